@@ -1,0 +1,44 @@
+// Warps from the unit square to directions and shapes, with their densities.
+#pragma once
+
+#include <vector>
+
+#include "core/math.h"
+
+namespace vslcuts {
+
+// Cosine-weighted hemisphere around +z (Malley's method over a concentric disk).
+Vec3 sampleCosineHemisphere(const Vec2& u);
+inline float cosineHemispherePdf(float cosTheta) { return cosTheta > 0 ? cosTheta * kInvPi : 0.0f; }
+
+Vec3 sampleUniformSphere(const Vec2& u);
+inline float uniformSpherePdf() { return 0.25f * kInvPi; }
+
+// Uniform over the cone {w : w.z >= cosThetaMax} around +z. oneMinusCos = 1 - cosThetaMax is
+// passed separately so that tiny cones keep their precision.
+Vec3 sampleUniformCone(const Vec2& u, float oneMinusCos);
+
+Vec2 sampleConcentricDisk(const Vec2& u);
+
+// Uniform barycentrics (b0, b1) on a triangle (Heitz 2019's low-distortion square-to-triangle map).
+Vec2 sampleUniformTriangle(const Vec2& u);
+
+// Discrete distribution over non-negative weights: sampling in O(log n), pdf in O(1).
+class Distribution1D {
+ public:
+  Distribution1D() = default;
+  explicit Distribution1D(const std::vector<double>& weights);
+  size_t size() const { return pmf_.size(); }
+  bool empty() const { return pmf_.empty() || total_ <= 0; }
+  double total() const { return total_; }
+  // Picks an index for u in [0,1); remaps u to a fresh uniform for reuse.
+  size_t sample(float u, float* uRemapped = nullptr) const;
+  float pmf(size_t i) const { return pmf_[i]; }
+
+ private:
+  std::vector<float> pmf_;
+  std::vector<double> cdf_;
+  double total_ = 0;
+};
+
+}  // namespace vslcuts

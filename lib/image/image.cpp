@@ -1,0 +1,103 @@
+#include "image/image.h"
+
+#include <ImfChannelList.h>
+#include <ImfFrameBuffer.h>
+#include <ImfHeader.h>
+#include <ImfInputFile.h>
+#include <ImfOutputFile.h>
+#include <ImfStringAttribute.h>
+#include <stb_image_write.h>
+
+#include <fstream>
+
+#include "core/error.h"
+#include "scene/texture.h"
+
+namespace vslcuts {
+
+double Image::meanLuminance() const {
+  double s = 0;
+  for (int y = 0; y < height; ++y)
+    for (int x = 0; x < width; ++x) s += luminance(rgb(x, y));
+  return width * height > 0 ? s / (double(width) * height) : 0.0;
+}
+
+void writeExr(const std::string& path, const std::vector<ExrLayer>& layers,
+              const std::map<std::string, std::string>& attributes) {
+  if (layers.empty() || !layers[0].image) throw Error("writeExr: no image");
+  int w = layers[0].image->width, h = layers[0].image->height;
+  try {
+    Imf::Header header(w, h);
+    header.compression() = Imf::ZIP_COMPRESSION;
+    for (const auto& [k, v] : attributes) header.insert(k, Imf::StringAttribute(v));
+    Imf::FrameBuffer fb;
+    for (const ExrLayer& l : layers) {
+      const Image& img = *l.image;
+      if (img.width != w || img.height != h) throw Error("writeExr: layer sizes differ");
+      for (size_t c = 0; c < l.channelNames.size(); ++c) {
+        std::string name = l.name.empty() ? l.channelNames[c] : l.name + "." + l.channelNames[c];
+        header.channels().insert(name, Imf::Channel(Imf::FLOAT));
+        fb.insert(name, Imf::Slice(Imf::FLOAT, (char*)(img.data.data() + c), sizeof(float) * img.channels,
+                                   sizeof(float) * img.channels * w));
+      }
+    }
+    Imf::OutputFile file(path.c_str(), header);
+    file.setFrameBuffer(fb);
+    file.writePixels(h);
+  } catch (const Error&) {
+    throw;
+  } catch (const std::exception& e) {
+    throw InputError(path, std::string("cannot write EXR: ") + e.what());
+  }
+}
+
+Image readExr(const std::string& path, std::map<std::string, std::string>* attributes) {
+  {
+    std::ifstream f(path, std::ios::binary);
+    if (!f) throw InputError(path, "cannot open the file");
+  }
+  try {
+    Imf::InputFile file(path.c_str());
+    const Imf::Header& hd = file.header();
+    Imath::Box2i dw = hd.dataWindow();
+    int w = dw.max.x - dw.min.x + 1, h = dw.max.y - dw.min.y + 1;
+    bool rgb = hd.channels().findChannel("R") && hd.channels().findChannel("G") &&
+               hd.channels().findChannel("B");
+    bool y = hd.channels().findChannel("Y");
+    if (!rgb && !y) throw InputError(path, "no R,G,B or Y channels");
+    Image img(w, h, rgb ? 3 : 1);
+    Imf::FrameBuffer fb;
+    char* base = (char*)(img.data.data()) - (size_t(dw.min.x) + size_t(dw.min.y) * w) * sizeof(float) * img.channels;
+    const char* names[3] = {"R", "G", "B"};
+    for (int c = 0; c < img.channels; ++c)
+      fb.insert(rgb ? names[c] : "Y", Imf::Slice(Imf::FLOAT, base + c * sizeof(float),
+                                                 sizeof(float) * img.channels, sizeof(float) * img.channels * w));
+    file.setFrameBuffer(fb);
+    file.readPixels(dw.min.y, dw.max.y);
+    if (attributes)
+      for (auto it = hd.begin(); it != hd.end(); ++it)
+        if (auto* s = dynamic_cast<const Imf::StringAttribute*>(&it.attribute())) (*attributes)[it.name()] = s->value();
+    return img;
+  } catch (const InputError&) {
+    throw;
+  } catch (const std::exception& e) {
+    throw InputError(path, std::string("not a readable OpenEXR file: ") + e.what());
+  }
+}
+
+void writePngPreview(const std::string& path, const Image& img, float exposureStops) {
+  float scale = std::exp2(exposureStops);
+  std::vector<unsigned char> px(size_t(img.width) * img.height * 3);
+  for (int y = 0; y < img.height; ++y)
+    for (int x = 0; x < img.width; ++x) {
+      Spectrum c = img.rgb(x, y) * scale;
+      for (int k = 0; k < 3; ++k) {
+        float v = std::isfinite(c[k]) ? linearToSrgb(c[k]) : 0.0f;
+        px[(size_t(y) * img.width + x) * 3 + k] = (unsigned char)std::lround(v * 255.0f);
+      }
+    }
+  if (!stbi_write_png(path.c_str(), img.width, img.height, 3, px.data(), img.width * 3))
+    throw InputError(path, "cannot write PNG");
+}
+
+}  // namespace vslcuts

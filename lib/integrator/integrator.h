@@ -1,0 +1,36 @@
+// What every integrator shares: per-thread counters and the per-sample entry point.
+#pragma once
+
+#include <cstdint>
+
+#include "core/rng.h"
+#include "scene/scene.h"
+
+namespace vslcuts {
+
+struct RayCounters {
+  uint64_t cameraRays = 0, bounceRays = 0, shadowRays = 0;
+  void operator+=(const RayCounters& o) {
+    cameraRays += o.cameraRays;
+    bounceRays += o.bounceRays;
+    shadowRays += o.shadowRays;
+  }
+};
+
+// First-hit feature buffers, averaged over a pixel's samples.
+struct Aovs {
+  Spectrum albedo{0};
+  Vec3 normal{0};
+  float depth = 0;
+};
+
+class Integrator {
+ public:
+  virtual ~Integrator() = default;
+  virtual const char* name() const = 0;
+  // Radiance along a camera ray. `aovs` may be null.
+  virtual Spectrum Li(const Scene& scene, const Ray& ray, Rng& rng, RayCounters& counters,
+                      Aovs* aovs) const = 0;
+};
+
+}  // namespace vslcuts

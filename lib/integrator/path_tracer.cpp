@@ -1,0 +1,90 @@
+#include "integrator/path_tracer.h"
+
+namespace vslcuts {
+
+Spectrum sampleDirect(const Scene& scene, const SurfaceInteraction& si, const Bsdf& bsdf,
+                      const Frame& frame, const Vec3& wo, Rng& rng, RayCounters& counters) {
+  LightSample ls;
+  float ul = rng.uniform();
+  Vec2 u(rng.uniform(), rng.uniform());
+  if (!scene.lights.sample(scene, si.p, ul, u, &ls)) return Spectrum(0);
+  if (glm::dot(ls.wi, si.ng) <= 0) return Spectrum(0);  // below the geometric surface
+  Vec3 wi = frame.toLocal(ls.wi);
+  Spectrum f = bsdf.eval(wo, wi);
+  if (isBlack(f)) return Spectrum(0);
+  ++counters.shadowRays;
+  bool vis;
+  if (ls.delta) {
+    Vec3 o = offsetRayOrigin(si.p, si.ng, ls.wi);
+    float tMax = std::isfinite(ls.dist) ? ls.dist * (1 - 1e-4f) : kInf;
+    vis = !scene.occluded(o, ls.wi, tMax);
+  } else {
+    vis = scene.visible(si.p, si.ng, ls.p, ls.n);
+  }
+  if (!vis) return Spectrum(0);
+  float w = ls.delta ? 1.0f : powerHeuristic(ls.pdf, bsdf.pdf(wo, wi));
+  return f * ls.L * (std::abs(wi.z) * w / ls.pdf);
+}
+
+Spectrum PathTracer::Li(const Scene& scene, const Ray& cameraRay, Rng& rng, RayCounters& counters,
+                        Aovs* aovs) const {
+  Spectrum L(0), beta(1);
+  Ray ray = cameraRay;
+  bool specularBounce = false;
+  float prevPdf = 0;
+  Vec3 prevP(0);
+  int depth = 0;
+  const int maxDepth = params_.maxDepth < 0 ? kMaxBounces : std::min(params_.maxDepth, kMaxBounces);
+  ++counters.cameraRays;
+  for (;;) {
+    SurfaceInteraction si;
+    if (!scene.intersect(ray, &si)) break;
+    if (scene.lights.triLight[si.tri] >= 0) {
+      Spectrum le = scene.lights.emitted(scene, si.tri, si.uv, si.frontFace);
+      if (!isBlack(le)) {
+        if (depth == 0 || specularBounce) {
+          L += beta * le;
+        } else {
+          float pl = scene.lights.pdfArea(scene, si.tri, prevP, si.p, si.ng);
+          L += beta * le * powerHeuristic(prevPdf, pl);
+        }
+      }
+    }
+    if (depth == maxDepth) break;
+    ++depth;
+
+    Frame frame;
+    Bsdf bsdf = scene.bsdf(si, &frame);
+    Vec3 wo = frame.toLocal(-ray.d);
+    if (aovs && depth == 1) {
+      aovs->albedo = bsdf.albedoApprox(std::max(wo.z, 0.0f));
+      aovs->normal = frame.n;
+      aovs->depth = si.t;
+    }
+    // An interpolated normal can face away from the viewer on silhouettes: no reflection there.
+    if (wo.z <= 0) break;
+    if (bsdf.hasNonDelta()) L += beta * sampleDirect(scene, si, bsdf, frame, wo, rng, counters);
+
+    BsdfSample bs;
+    float uc = rng.uniform();
+    Vec2 u(rng.uniform(), rng.uniform());
+    if (!bsdf.sample(wo, uc, u, &bs)) break;
+    Vec3 wi = frame.toWorld(bs.wi);
+    if (glm::dot(wi, si.ng) <= 0) break;  // shading-normal leak through the surface
+    beta *= bs.weight;
+    specularBounce = bs.delta;
+    prevPdf = bs.pdf;
+    prevP = si.p;
+    ray = Ray{offsetRayOrigin(si.p, si.ng, wi), wi, kInf};
+    ++counters.bounceRays;
+    if (depth >= params_.rrDepth) {
+      float q = std::max(0.0f, 1.0f - maxComponent(beta));
+      if (rng.uniform() < q) break;
+      beta /= 1.0f - q;
+    }
+    if (isBlack(beta)) break;
+  }
+  return L;
+}
+
+}  // namespace vslcuts

@@ -1,0 +1,47 @@
+// Reference path tracer (--method pt).
+//
+// Unidirectional path tracing with next-event estimation. Area lights are sampled by power and
+// combined with BSDF sampling by the power heuristic (Veach 1997); punctual lights are delta
+// lights and only reached by NEE; delta BSDF lobes skip NEE. Russian roulette on the path
+// throughput from rrDepth on (pbrt-v4's rule). maxDepth has pbrt's meaning: 1 = direct light
+// only, 2 = one indirect bounce, -1 = unlimited (Russian roulette ends paths; a hard cap of
+// kMaxBounces guards against a pathological albedo of 1).
+//
+// | parameter | default | meaning                                      |
+// |-----------|---------|----------------------------------------------|
+// | maxDepth  | -1      | longest path in segments, -1 = unlimited     |
+// | rrDepth   | 3       | first depth at which Russian roulette starts |
+#pragma once
+
+#include "integrator/integrator.h"
+
+namespace vslcuts {
+
+struct PathParams {
+  int maxDepth = -1;
+  int rrDepth = 3;
+};
+
+class PathTracer : public Integrator {
+ public:
+  static constexpr int kMaxBounces = 1024;
+  explicit PathTracer(const PathParams& p) : params_(p) {}
+  const char* name() const override { return "pt"; }
+  Spectrum Li(const Scene& scene, const Ray& ray, Rng& rng, RayCounters& counters,
+              Aovs* aovs) const override;
+
+ private:
+  PathParams params_;
+};
+
+// Direct light at a surface point from the real emitters: one light sample (MIS-weighted against
+// the BSDF for area lights). Shared by the path tracer and the many-light methods.
+Spectrum sampleDirect(const Scene& scene, const SurfaceInteraction& si, const Bsdf& bsdf,
+                      const Frame& frame, const Vec3& woLocal, Rng& rng, RayCounters& counters);
+
+inline float powerHeuristic(float a, float b) {
+  float a2 = a * a, b2 = b * b;
+  return a2 + b2 > 0 ? a2 / (a2 + b2) : 0.0f;
+}
+
+}  // namespace vslcuts

@@ -1,0 +1,157 @@
+#include "integrator/render.h"
+
+#include <tbb/blocked_range.h>
+#include <tbb/enumerable_thread_specific.h>
+#include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
+
+#include <chrono>
+
+#include "core/progress.h"
+
+namespace vslcuts {
+
+namespace {
+constexpr int kTile = 16;
+
+struct ThreadCounters {
+  RayCounters rays;
+  uint64_t nonFinite = 0;
+};
+
+struct Accumulators {
+  std::vector<glm::dvec3> color, normal;
+  std::vector<glm::dvec4> albedoDepth;
+};
+
+// Accumulates samples [s0, s1) of every pixel of a tile into double sums.
+void renderTile(const Scene& scene, const Integrator& integ, const RenderParams& p, int tx, int ty,
+                int s0, int s1, Accumulators& acc, ThreadCounters& tc) {
+  int x0 = tx * kTile, y0 = ty * kTile;
+  int x1 = std::min(x0 + kTile, p.width), y1 = std::min(y0 + kTile, p.height);
+  for (int y = y0; y < y1; ++y)
+    for (int x = x0; x < x1; ++x) {
+      size_t pix = size_t(y) * p.width + x;
+      for (int s = s0; s < s1; ++s) {
+        Rng rng = Rng::forKey(p.seed, pix, uint64_t(s));
+        Ray ray = scene.camera.generateRay(x + rng.uniform(), y + rng.uniform(), p.width, p.height);
+        Aovs a;
+        Spectrum L = integ.Li(scene, ray, rng, tc.rays, p.aovs ? &a : nullptr);
+        if (!isFinite(L) || L.x < 0 || L.y < 0 || L.z < 0) {
+          ++tc.nonFinite;  // rejected: counted and reported, never written
+          L = Spectrum(0);
+        }
+        acc.color[pix] += glm::dvec3(L);
+        if (p.aovs) {
+          acc.albedoDepth[pix] += glm::dvec4(a.albedo, a.depth);
+          acc.normal[pix] += glm::dvec3(a.normal);
+        }
+      }
+    }
+}
+}  // namespace
+
+void resolveResolution(const Scene& scene, RenderParams& p) {
+  float aspect = scene.camera.aspectRatio > 0 ? scene.camera.aspectRatio : 1.0f;
+  if (p.width <= 0 && p.height <= 0) {
+    if (aspect >= 1) {
+      p.width = 512;
+      p.height = std::max(1, int(std::lround(512 / aspect)));
+    } else {
+      p.height = 512;
+      p.width = std::max(1, int(std::lround(512 * aspect)));
+    }
+  } else if (p.width <= 0) {
+    p.width = std::max(1, int(std::lround(p.height * aspect)));
+  } else if (p.height <= 0) {
+    p.height = std::max(1, int(std::lround(p.width / aspect)));
+  }
+}
+
+RenderOutput render(const Scene& scene, const Integrator& integ, const RenderParams& pIn) {
+  RenderParams p = pIn;
+  resolveResolution(scene, p);
+  size_t npix = size_t(p.width) * p.height;
+  Accumulators acc;
+  acc.color.assign(npix, glm::dvec3(0));
+  if (p.aovs) {
+    acc.normal.assign(npix, glm::dvec3(0));
+    acc.albedoDepth.assign(npix, glm::dvec4(0));
+  }
+  int tilesX = (p.width + kTile - 1) / kTile, tilesY = (p.height + kTile - 1) / kTile;
+  int ntiles = tilesX * tilesY;
+  tbb::enumerable_thread_specific<ThreadCounters> counters;
+  auto t0 = std::chrono::steady_clock::now();
+  auto elapsed = [&] {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  };
+
+  tbb::task_arena arena(p.threads > 0 ? p.threads : tbb::task_arena::automatic);
+  int done = 0;
+  auto pass = [&](int s0, int s1, Progress* prog) {
+    arena.execute([&] {
+      tbb::parallel_for(tbb::blocked_range<int>(0, ntiles, 1), [&](const tbb::blocked_range<int>& r) {
+        for (int t = r.begin(); t < r.end(); ++t) {
+          renderTile(scene, integ, p, t % tilesX, t / tilesX, s0, s1, acc, counters.local());
+          if (prog) prog->add(uint64_t(s1 - s0));
+        }
+      });
+    });
+  };
+
+  if (p.timeBudget > 0) {
+    Progress prog(std::string("render ") + integ.name(), uint64_t(std::ceil(p.timeBudget * 10)),
+                  p.quiet);
+    int step = std::max(1, p.passSpp);
+    // At least one pass; then more while the budget lasts (predicted from the last pass).
+    double last = 0;
+    uint64_t shown = 0;
+    do {
+      double start = elapsed();
+      pass(done, done + step, nullptr);
+      done += step;
+      last = elapsed() - start;
+      uint64_t ticks = uint64_t(std::min(p.timeBudget, elapsed()) * 10);
+      prog.add(ticks - shown);
+      shown = ticks;
+    } while (elapsed() + last <= p.timeBudget);
+  } else {
+    Progress prog(std::string("render ") + integ.name(), uint64_t(ntiles) * p.spp, p.quiet);
+    // Passes of a few samples keep the progress bar moving without changing the result: every
+    // sample has its own RNG stream and per-pixel sums are added in sample order.
+    int step = std::max(1, std::min(p.spp, 8));
+    while (done < p.spp) {
+      int s1 = std::min(p.spp, done + step);
+      pass(done, s1, &prog);
+      done = s1;
+    }
+  }
+
+  RenderOutput out;
+  out.stats.seconds = elapsed();
+  out.stats.spp = done;
+  out.stats.samples = uint64_t(npix) * done;
+  for (const ThreadCounters& c : counters) {
+    out.stats.rays += c.rays;
+    out.stats.nonFinite += c.nonFinite;
+  }
+  out.color = Image(p.width, p.height, 3);
+  double inv = done > 0 ? 1.0 / done : 0.0;
+  for (size_t i = 0; i < npix; ++i)
+    for (int c = 0; c < 3; ++c) out.color.data[3 * i + c] = float(acc.color[i][c] * inv);
+  if (p.aovs) {
+    out.albedo = Image(p.width, p.height, 3);
+    out.normal = Image(p.width, p.height, 3);
+    out.depth = Image(p.width, p.height, 1);
+    for (size_t i = 0; i < npix; ++i) {
+      for (int c = 0; c < 3; ++c) {
+        out.albedo.data[3 * i + c] = float(acc.albedoDepth[i][c] * inv);
+        out.normal.data[3 * i + c] = float(acc.normal[i][c] * inv);
+      }
+      out.depth.data[i] = float(acc.albedoDepth[i][3] * inv);
+    }
+  }
+  return out;
+}
+
+}  // namespace vslcuts

@@ -1,0 +1,39 @@
+// The render driver: tiles over oneTBB, one RNG stream per (seed, pixel, sample) so the image is
+// bit-identical for any thread count, fixed sample counts or a time budget, NaN/Inf rejection.
+#pragma once
+
+#include <string>
+
+#include "image/image.h"
+#include "integrator/integrator.h"
+
+namespace vslcuts {
+
+struct RenderParams {
+  int width = 0, height = 0;  // 0: from the camera's aspect ratio, 512 on the long side
+  int spp = 16;
+  double timeBudget = 0;      // seconds; > 0 renders passes of passSpp until the budget is spent
+  int passSpp = 1;
+  uint64_t seed = 0;
+  int threads = 0;            // 0: all cores
+  bool quiet = false;
+  bool aovs = false;
+};
+
+struct RenderStats {
+  double seconds = 0;
+  int spp = 0;                // samples per pixel actually taken
+  uint64_t samples = 0, nonFinite = 0;
+  RayCounters rays;
+};
+
+struct RenderOutput {
+  Image color, albedo, normal, depth;
+  RenderStats stats;
+};
+
+RenderOutput render(const Scene& scene, const Integrator& integrator, const RenderParams& params);
+// Resolves 0 width/height from the camera.
+void resolveResolution(const Scene& scene, RenderParams& params);
+
+}  // namespace vslcuts

@@ -1,0 +1,41 @@
+#include "material/material.h"
+
+namespace vslcuts {
+
+Bsdf evalMaterial(const Material& m, const std::vector<Texture>& textures, const Vec2& uv,
+                  float* anisotropyRotation) {
+  if (anisotropyRotation) *anisotropyRotation = 0;
+  if (m.kind == Material::Kind::Ward)
+    return Bsdf::ward(m.wardRhoD, m.wardRhoS, m.wardAlphaX, m.wardAlphaY);
+
+  Spectrum base = m.baseColor;
+  if (m.baseColorTex >= 0) base *= Spectrum(textures[m.baseColorTex].sample(uv));
+  float metallic = m.metallic, roughness = m.roughness;
+  if (m.metallicRoughnessTex >= 0) {
+    Vec4 t = textures[m.metallicRoughnessTex].sample(uv);  // glTF: G = roughness, B = metallic
+    roughness *= t.y;
+    metallic *= t.z;
+  }
+  roughness = clampf(roughness, 0, 1);
+  float alpha = roughness * roughness;
+  float ax = alpha, ay = alpha;
+  if (m.anisotropyStrength > 0) {
+    // KHR_materials_anisotropy: alpha_t = mix(alpha, 1, s^2) along the (rotated) tangent.
+    ax = glm::mix(alpha, 1.0f, sqr(m.anisotropyStrength));
+    if (anisotropyRotation) *anisotropyRotation = m.anisotropyRotation;
+  }
+  // Dielectric F0 from the ior (KHR_materials_ior) scaled by KHR_materials_specular. ior = 1 has
+  // no interface at all: F0 = F90 = 0, so the specular layer is off and the diffuse is Lambert.
+  float f0 = sqr((m.ior - 1.0f) / (m.ior + 1.0f));
+  Spectrum dielF0 = glm::min(Spectrum(f0) * m.specularColor, Spectrum(1)) * m.specularFactor;
+  float dielF90 = f0 > 0 ? m.specularFactor : 0.0f;
+  return Bsdf::metalRough(base, metallic, ax, ay, dielF0, dielF90);
+}
+
+Spectrum evalEmission(const Material& m, const std::vector<Texture>& textures, const Vec2& uv) {
+  Spectrum e = m.emission;
+  if (m.emissiveTex >= 0) e *= Spectrum(textures[m.emissiveTex].sample(uv));
+  return e;
+}
+
+}  // namespace vslcuts

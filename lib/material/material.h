@@ -1,0 +1,47 @@
+// Scene materials as loaded from glTF (factors and texture references) and their evaluation into
+// a Bsdf at a surface point.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "material/bsdf.h"
+#include "scene/texture.h"
+
+namespace vslcuts {
+
+struct Material {
+  enum class Kind : uint8_t { Gltf, Ward };
+  std::string name;
+  Kind kind = Kind::Gltf;
+  // pbrMetallicRoughness
+  Spectrum baseColor{1};
+  int baseColorTex = -1;
+  float metallic = 1, roughness = 1;
+  int metallicRoughnessTex = -1;
+  int normalTex = -1;
+  float normalScale = 1;
+  // Emission: emissiveFactor * KHR_materials_emissive_strength, radiance in W/(m^2 sr).
+  Spectrum emission{0};
+  int emissiveTex = -1;
+  // KHR_materials_ior / KHR_materials_specular
+  float ior = 1.5f;
+  float specularFactor = 1;
+  Spectrum specularColor{1};
+  // KHR_materials_anisotropy
+  float anisotropyStrength = 0, anisotropyRotation = 0;
+  // extras.vslcuts ward model
+  Spectrum wardRhoD{0}, wardRhoS{0};
+  float wardAlphaX = 0.1f, wardAlphaY = 0.1f;
+  bool doubleSided = false;
+
+  bool isEmissive() const { return maxComponent(emission) > 0; }
+};
+
+// Evaluates a material's textures at uv into a Bsdf. The anisotropy rotation is returned as the
+// angle by which the caller rotates the tangent frame.
+Bsdf evalMaterial(const Material& m, const std::vector<Texture>& textures, const Vec2& uv,
+                  float* anisotropyRotation = nullptr);
+Spectrum evalEmission(const Material& m, const std::vector<Texture>& textures, const Vec2& uv);
+
+}  // namespace vslcuts

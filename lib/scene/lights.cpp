@@ -1,0 +1,119 @@
+#include "scene/lights.h"
+
+#include "scene/scene.h"
+
+namespace vslcuts {
+
+float LightSet::spotFalloff(const PunctualLight& l, float cosAngle) {
+  // glTF's recommended smooth falloff: quadratic in the cosine between outer and inner cone.
+  if (cosAngle >= l.cosInner) return 1;
+  if (cosAngle <= l.cosOuter) return 0;
+  float t = (cosAngle - l.cosOuter) / std::max(l.cosInner - l.cosOuter, 1e-6f);
+  return t * t;
+}
+
+void LightSet::build(const Scene& scene) {
+  size_t nt = scene.mesh.triMaterial.size();
+  triLight.assign(nt, -1);
+  emissiveTris.clear();
+  power.clear();
+  for (uint32_t t = 0; t < nt; ++t) {
+    const Material& m = scene.materials[scene.mesh.triMaterial[t]];
+    if (!m.isEmissive()) continue;
+    Spectrum le = m.emission;
+    if (m.emissiveTex >= 0) le *= Spectrum(scene.textures[m.emissiveTex].average());
+    // Power of a Lambertian emitter: pi * A * Le per emitting side.
+    double p = kPi * double(scene.triangleArea(t)) * luminance(le) * (m.doubleSided ? 2 : 1);
+    if (!(p > 0)) continue;
+    triLight[t] = int32_t(emissiveTris.size());
+    emissiveTris.push_back(t);
+    power.push_back(p);
+  }
+  const Bounds3& b = scene.bounds();
+  float radius = 0.5f * std::max(b.diagonal(), 1e-6f);
+  for (const PunctualLight& l : punctual) {
+    double p = luminance(l.intensity);
+    switch (l.type) {
+      case LightType::Point: p *= 4 * kPi; break;
+      case LightType::Spot: p *= 2 * kPi * (1 - 0.5 * (l.cosInner + l.cosOuter)); break;
+      case LightType::Directional: p *= kPi * radius * radius; break;
+      default: break;
+    }
+    power.push_back(std::max(p, 0.0));
+  }
+  distribution = Distribution1D(power);
+}
+
+Spectrum LightSet::emitted(const Scene& scene, uint32_t tri, const Vec2& uv, bool frontFace) const {
+  const Material& m = scene.materials[scene.mesh.triMaterial[tri]];
+  if (!frontFace && !m.doubleSided) return Spectrum(0);
+  return evalEmission(m, scene.textures, uv);
+}
+
+bool LightSet::sample(const Scene& scene, const Vec3& ref, float uLight, const Vec2& u,
+                      LightSample* ls) const {
+  if (distribution.empty()) return false;
+  size_t i = distribution.sample(uLight);
+  float pl = distribution.pmf(i);
+  if (!(pl > 0)) return false;
+  if (i < emissiveTris.size()) {
+    uint32_t tri = emissiveTris[i];
+    const TriangleMesh& mesh = scene.mesh;
+    const uint32_t* idx = &mesh.indices[3 * size_t(tri)];
+    Vec2 b = sampleUniformTriangle(u);
+    float b2 = 1 - b.x - b.y;
+    Vec3 p = b.x * mesh.positions[idx[0]] + b.y * mesh.positions[idx[1]] + b2 * mesh.positions[idx[2]];
+    Vec2 uv = b.x * mesh.uvs[idx[0]] + b.y * mesh.uvs[idx[1]] + b2 * mesh.uvs[idx[2]];
+    Vec3 n = scene.triangleNormal(tri);
+    Vec3 d = p - ref;
+    float d2 = glm::dot(d, d);
+    if (!(d2 > 0)) return false;
+    float dist = std::sqrt(d2);
+    Vec3 wi = d / dist;
+    float cosL = -glm::dot(n, wi);  // > 0 when ref sees the front side
+    Spectrum le = emitted(scene, tri, uv, cosL > 0);
+    float absCos = std::abs(cosL);
+    if (absCos == 0 || isBlack(le)) return false;
+    ls->wi = wi;
+    ls->dist = dist;
+    ls->L = le;
+    ls->pdf = pl / scene.triangleArea(tri) * d2 / absCos;  // area -> solid angle
+    ls->delta = false;
+    ls->p = p;
+    ls->n = cosL > 0 ? n : -n;
+    return std::isfinite(ls->pdf);
+  }
+  const PunctualLight& l = punctual[i - emissiveTris.size()];
+  ls->delta = true;
+  ls->pdf = pl;
+  ls->n = Vec3(0);
+  if (l.type == LightType::Directional) {
+    ls->wi = -l.direction;
+    ls->dist = kInf;
+    ls->L = l.intensity;
+    ls->p = ref + ls->wi * (2 * scene.bounds().diagonal() + 1);
+    return true;
+  }
+  Vec3 d = l.position - ref;
+  float d2 = glm::dot(d, d);
+  if (!(d2 > 0)) return false;
+  ls->dist = std::sqrt(d2);
+  ls->wi = d / ls->dist;
+  ls->p = l.position;
+  float fall = l.type == LightType::Spot ? spotFalloff(l, glm::dot(-ls->wi, l.direction)) : 1.0f;
+  ls->L = l.intensity * (fall / d2);
+  return fall > 0;
+}
+
+float LightSet::pdfArea(const Scene& scene, uint32_t tri, const Vec3& ref, const Vec3& pl,
+                        const Vec3& nl) const {
+  int32_t li = triLight[tri];
+  if (li < 0) return 0;
+  Vec3 d = pl - ref;
+  float d2 = glm::dot(d, d);
+  float absCos = std::abs(glm::dot(nl, d)) / std::sqrt(d2);
+  if (absCos == 0) return 0;
+  return distribution.pmf(size_t(li)) / scene.triangleArea(tri) * d2 / absCos;
+}
+
+}  // namespace vslcuts

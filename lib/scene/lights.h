@@ -1,0 +1,61 @@
+// The real emitters: emissive triangles (area lights) and KHR_lights_punctual point, spot and
+// directional lights, chosen for next-event estimation in proportion to their power.
+//
+// Units: area lights emit radiance Le in W/(m^2 sr); point and spot lights have radiant intensity
+// I = color * intensity in W/sr; a directional light gives irradiance E = color * intensity in
+// W/m^2 at normal incidence. No photometric conversion is applied.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "core/math.h"
+#include "core/sampling.h"
+
+namespace vslcuts {
+
+class Scene;
+
+enum class LightType : uint8_t { Area, Point, Spot, Directional };
+
+struct PunctualLight {
+  LightType type = LightType::Point;
+  Vec3 position{0};
+  Vec3 direction{0, 0, -1};  // where the light shines (spot, directional)
+  Spectrum intensity{0};     // W/sr (point, spot) or W/m^2 (directional)
+  float cosInner = 1, cosOuter = 0;
+};
+
+struct LightSample {
+  Vec3 wi;           // from the reference point towards the light (unit)
+  float dist = 0;    // distance to the light point (infinite for directional)
+  Spectrum L{0};     // radiance (area) or intensity / d^2 (punctual) arriving at the point
+  float pdf = 0;     // solid angle (area) or discrete probability (delta lights)
+  bool delta = false;
+  Vec3 p, n;         // point and normal on the light (n = 0 for punctual)
+};
+
+class LightSet {
+ public:
+  std::vector<uint32_t> emissiveTris;
+  std::vector<PunctualLight> punctual;
+  std::vector<int32_t> triLight;  // per scene triangle: index into emissiveTris or -1
+  std::vector<double> power;      // per light (area triangles first, then punctual), W (luminance)
+  Distribution1D distribution;
+
+  void build(const Scene& scene);
+  bool empty() const { return emissiveTris.empty() && punctual.empty(); }
+  size_t count() const { return emissiveTris.size() + punctual.size(); }
+  double totalPower() const { return distribution.total(); }
+
+  bool sample(const Scene& scene, const Vec3& ref, float uLight, const Vec2& u,
+              LightSample* ls) const;
+  // Solid-angle density with which sample() picks point pl (normal nl) on triangle tri.
+  float pdfArea(const Scene& scene, uint32_t tri, const Vec3& ref, const Vec3& pl,
+                const Vec3& nl) const;
+  // Emitted radiance leaving triangle tri at uv towards a viewer on the front (or back) side.
+  Spectrum emitted(const Scene& scene, uint32_t tri, const Vec2& uv, bool frontFace) const;
+  static float spotFalloff(const PunctualLight& l, float cosAngle);
+};
+
+}  // namespace vslcuts

@@ -1,0 +1,188 @@
+#include "scene/scene.h"
+
+#include <cstdio>
+
+#include "core/error.h"
+
+namespace vslcuts {
+
+namespace {
+void embreeError(void*, RTCError code, const char* str) {
+  std::fprintf(stderr, "Embree error %d: %s\n", int(code), str ? str : "");
+}
+}  // namespace
+
+Scene::Scene() {
+  device_ = rtcNewDevice("threads=0");
+  if (!device_) throw Error("Embree: cannot create a device");
+  rtcSetDeviceErrorFunction(device_, embreeError, nullptr);
+}
+
+Scene::~Scene() {
+  if (rtc_) rtcReleaseScene(rtc_);
+  if (device_) rtcReleaseDevice(device_);
+}
+
+Vec3 Scene::triangleNormal(uint32_t tri) const {
+  const uint32_t* idx = &mesh.indices[3 * size_t(tri)];
+  const Vec3& a = mesh.positions[idx[0]];
+  Vec3 n = glm::cross(mesh.positions[idx[1]] - a, mesh.positions[idx[2]] - a);
+  float l = glm::length(n);
+  return l > 0 ? n / l : Vec3(0, 0, 1);
+}
+
+float Scene::triangleArea(uint32_t tri) const {
+  const uint32_t* idx = &mesh.indices[3 * size_t(tri)];
+  const Vec3& a = mesh.positions[idx[0]];
+  return 0.5f * glm::length(glm::cross(mesh.positions[idx[1]] - a, mesh.positions[idx[2]] - a));
+}
+
+void Scene::commit() {
+  size_t nv = mesh.positions.size(), nt = mesh.indices.size() / 3;
+  if (mesh.uvs.size() != nv) mesh.uvs.resize(nv, Vec2(0));
+  if (mesh.normals.size() != nv) mesh.normals.resize(nv, Vec3(0));
+  if (mesh.vertexHasNormal.size() != nv) mesh.vertexHasNormal.resize(nv, 0);
+  if (mesh.tangents.size() != nv) mesh.tangents.resize(nv, Vec4(0));
+  if (materials.empty()) materials.push_back(Material{});
+  bounds_ = Bounds3{};
+  for (const Vec3& p : mesh.positions) bounds_.extend(p);
+  stats.triangles = nt;
+
+  if (rtc_) rtcReleaseScene(rtc_);
+  rtc_ = rtcNewScene(device_);
+  rtcSetSceneBuildQuality(rtc_, RTC_BUILD_QUALITY_HIGH);
+  if (nt > 0) {
+    RTCGeometry geom = rtcNewGeometry(device_, RTC_GEOMETRY_TYPE_TRIANGLE);
+    // Embree reads vertex buffers 16 bytes at a time: rtcSetNewGeometryBuffer pads for us.
+    auto* v = static_cast<float*>(rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_VERTEX, 0,
+                                                          RTC_FORMAT_FLOAT3, 3 * sizeof(float), nv));
+    auto* ix = static_cast<uint32_t*>(rtcSetNewGeometryBuffer(
+        geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 3 * sizeof(uint32_t), nt));
+    if (!v || !ix) throw Error("Embree: out of memory for " + std::to_string(nt) + " triangles");
+    for (size_t i = 0; i < nv; ++i) {
+      v[3 * i + 0] = mesh.positions[i].x;
+      v[3 * i + 1] = mesh.positions[i].y;
+      v[3 * i + 2] = mesh.positions[i].z;
+    }
+    std::copy(mesh.indices.begin(), mesh.indices.end(), ix);
+    rtcCommitGeometry(geom);
+    rtcAttachGeometry(rtc_, geom);
+    rtcReleaseGeometry(geom);
+  }
+  rtcCommitScene(rtc_);
+  if (rtcGetDeviceError(device_) != RTC_ERROR_NONE) throw Error("Embree: scene build failed");
+  lights.build(*this);
+  stats.emissiveTriangles = lights.emissiveTris.size();
+  stats.punctualLights = lights.punctual.size();
+  if (!hasCamera) frameCamera();
+}
+
+bool Scene::intersect(const Ray& ray, SurfaceInteraction* si) const {
+  RTCIntersectContext ctx;
+  rtcInitIntersectContext(&ctx);
+  RTCRayHit rh;
+  rh.ray.org_x = ray.o.x;
+  rh.ray.org_y = ray.o.y;
+  rh.ray.org_z = ray.o.z;
+  rh.ray.dir_x = ray.d.x;
+  rh.ray.dir_y = ray.d.y;
+  rh.ray.dir_z = ray.d.z;
+  rh.ray.tnear = 0;
+  rh.ray.tfar = ray.tMax;
+  rh.ray.mask = 0xFFFFFFFFu;
+  rh.ray.flags = 0;
+  rh.ray.time = 0;
+  rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+  rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+  rtcIntersect1(rtc_, &ctx, &rh);
+  if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) return false;
+
+  uint32_t tri = rh.hit.primID;
+  const uint32_t* idx = &mesh.indices[3 * size_t(tri)];
+  float u = rh.hit.u, v = rh.hit.v, w = 1 - u - v;  // Embree: p = w*p0 + u*p1 + v*p2
+  si->t = rh.ray.tfar;
+  si->p = w * mesh.positions[idx[0]] + u * mesh.positions[idx[1]] + v * mesh.positions[idx[2]];
+  si->tri = tri;
+  si->material = mesh.triMaterial[tri];
+  si->uv = w * mesh.uvs[idx[0]] + u * mesh.uvs[idx[1]] + v * mesh.uvs[idx[2]];
+  Vec3 ng = triangleNormal(tri);
+  si->frontFace = glm::dot(ng, ray.d) < 0;
+  if (!si->frontFace) ng = -ng;
+  si->ng = ng;
+
+  Vec3 ns = ng;
+  if (mesh.vertexHasNormal[idx[0]] && mesh.vertexHasNormal[idx[1]] && mesh.vertexHasNormal[idx[2]]) {
+    Vec3 n = w * mesh.normals[idx[0]] + u * mesh.normals[idx[1]] + v * mesh.normals[idx[2]];
+    float l = glm::length(n);
+    if (l > 0) {
+      ns = n / l;
+      if (glm::dot(ns, ng) < 0) ns = -ns;
+    }
+  }
+  Vec4 t4 = w * mesh.tangents[idx[0]] + u * mesh.tangents[idx[1]] + v * mesh.tangents[idx[2]];
+  Frame f = Frame::fromNormalTangent(ns, Vec3(t4));
+  // Keep the bitangent's handedness from glTF's tangent.w for normal mapping.
+  if (t4.w < 0) f.b = -f.b;
+  si->shading = f;
+  return true;
+}
+
+bool Scene::occluded(const Vec3& o, const Vec3& d, float tMax) const {
+  RTCIntersectContext ctx;
+  rtcInitIntersectContext(&ctx);
+  RTCRay r;
+  r.org_x = o.x;
+  r.org_y = o.y;
+  r.org_z = o.z;
+  r.dir_x = d.x;
+  r.dir_y = d.y;
+  r.dir_z = d.z;
+  r.tnear = 0;
+  r.tfar = tMax;
+  r.mask = 0xFFFFFFFFu;
+  r.flags = 0;
+  r.time = 0;
+  rtcOccluded1(rtc_, &ctx, &r);
+  return r.tfar == -kInf;
+}
+
+bool Scene::visible(const Vec3& p0, const Vec3& n0, const Vec3& p1, const Vec3& n1) const {
+  Vec3 d = p1 - p0;
+  Vec3 o0 = offsetRayOrigin(p0, n0, d);
+  Vec3 o1 = glm::dot(n1, n1) > 0 ? offsetRayOrigin(p1, n1, -d) : p1;
+  Vec3 dd = o1 - o0;
+  float len = glm::length(dd);
+  if (!(len > 0)) return true;
+  return !occluded(o0, dd / len, len * (1 - 1e-4f));
+}
+
+Bsdf Scene::bsdf(const SurfaceInteraction& si, Frame* frame) const {
+  const Material& m = materials[si.material];
+  float rot = 0;
+  Bsdf b = evalMaterial(m, textures, si.uv, &rot);
+  Frame f = si.shading;
+  if (m.normalTex >= 0) {
+    Vec4 t = textures[m.normalTex].sample(si.uv);
+    Vec3 nt(m.normalScale * (2 * t.x - 1), m.normalScale * (2 * t.y - 1), 2 * t.z - 1);
+    Vec3 n = glm::normalize(f.toWorld(nt));
+    // A normal map may not turn the shading normal below the surface.
+    if (std::isfinite(n.x) && glm::dot(n, si.ng) > 1e-3f) f = Frame::fromNormalTangent(n, f.t);
+  }
+  if (rot != 0) {
+    float c = std::cos(rot), s = std::sin(rot);
+    f = Frame::fromNormalTangent(f.n, c * f.t + s * f.b);
+  }
+  *frame = f;
+  return b;
+}
+
+void Scene::frameCamera() {
+  Vec3 c = bounds_.valid() ? bounds_.centre() : Vec3(0);
+  float r = bounds_.valid() ? std::max(0.5f * bounds_.diagonal(), 1e-3f) : 1.0f;
+  camera.yfov = glm::radians(45.0f);
+  float dist = r / std::sin(0.5f * camera.yfov);
+  camera.cameraToWorld = Mat4(1.0f);
+  camera.cameraToWorld[3] = Vec4(c + Vec3(0, 0, dist), 1.0f);  // looks down -Z at the centre
+}
+
+}  // namespace vslcuts

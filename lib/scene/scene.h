@@ -1,0 +1,93 @@
+// The renderable scene: world-space triangles in one Embree BVH, materials, textures, lights and
+// the camera. Built by the glTF loader (or by hand in tests) and immutable while rendering.
+#pragma once
+
+#include <embree3/rtcore.h>
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "material/material.h"
+#include "scene/camera.h"
+#include "scene/lights.h"
+#include "scene/ray.h"
+
+namespace vslcuts {
+
+struct Bounds3 {
+  Vec3 lo{kInf}, hi{-kInf};
+  void extend(const Vec3& p) {
+    lo = glm::min(lo, p);
+    hi = glm::max(hi, p);
+  }
+  bool valid() const { return lo.x <= hi.x; }
+  Vec3 centre() const { return 0.5f * (lo + hi); }
+  float diagonal() const { return valid() ? glm::length(hi - lo) : 0.0f; }
+};
+
+struct SurfaceInteraction {
+  Vec3 p;
+  Vec3 ng;       // geometric normal, on the side of the incoming ray
+  Frame shading; // shading frame, n on the same side as ng
+  Vec2 uv{0};
+  float t = 0;
+  uint32_t tri = 0;
+  int material = 0;
+  bool frontFace = true;  // the ray hit the counter-clockwise (emitting) side
+};
+
+struct TriangleMesh {
+  std::vector<Vec3> positions;
+  std::vector<Vec3> normals;   // per vertex; empty entries fall back to the face normal
+  std::vector<Vec2> uvs;
+  std::vector<Vec4> tangents;  // xyz + handedness; zero when not available
+  std::vector<uint32_t> indices;
+  std::vector<int> triMaterial;
+  std::vector<uint8_t> vertexHasNormal;
+};
+
+struct SceneStats {
+  size_t triangles = 0, skippedDegenerate = 0, skippedNonFinite = 0;
+  size_t emissiveTriangles = 0, punctualLights = 0;
+};
+
+class Scene {
+ public:
+  Scene();
+  ~Scene();
+  Scene(const Scene&) = delete;
+  Scene& operator=(const Scene&) = delete;
+
+  TriangleMesh mesh;
+  std::vector<Material> materials;
+  std::vector<Texture> textures;
+  Camera camera;
+  bool hasCamera = false;
+  LightSet lights;
+  SceneStats stats;
+  std::string name;
+
+  // Builds the BVH and the light distribution; call once after the mesh is filled.
+  void commit();
+  const Bounds3& bounds() const { return bounds_; }
+
+  bool intersect(const Ray& ray, SurfaceInteraction* si) const;
+  // True when the segment from o along unit d is blocked before tMax.
+  bool occluded(const Vec3& o, const Vec3& d, float tMax) const;
+  // Shadow ray between two surface points, offset at both ends.
+  bool visible(const Vec3& p0, const Vec3& n0, const Vec3& p1, const Vec3& n1) const;
+
+  Bsdf bsdf(const SurfaceInteraction& si, Frame* frame) const;
+  Vec3 triangleNormal(uint32_t tri) const;  // unit, counter-clockwise side
+  float triangleArea(uint32_t tri) const;
+  // Camera framing the whole scene, for files without a camera.
+  void frameCamera();
+
+ private:
+  RTCDevice device_ = nullptr;
+  RTCScene rtc_ = nullptr;
+  Bounds3 bounds_;
+};
+
+}  // namespace vslcuts

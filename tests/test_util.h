@@ -1,0 +1,22 @@
+// Helpers shared by the tests: temporary files, running the CLI, statistics.
+#pragma once
+
+#include <string>
+
+namespace vslcuts::test {
+
+std::string tempPath(const std::string& name);
+void writeFile(const std::string& path, const std::string& content);
+std::string readFile(const std::string& path);
+struct RunResult {
+  int exitCode = -1;
+  std::string output;  // stdout + stderr
+};
+// Runs the vslcuts binary with the given argument string (shell-quoted by the caller).
+RunResult runCli(const std::string& args);
+// Upper tail probability of the chi-square distribution with k degrees of freedom.
+double chiSquareSurvival(double x, double k);
+// Two-sided normal quantile for a tail probability p (e.g. p = 1e-3 -> 3.29).
+double normalQuantileTwoSided(double p);
+
+}  // namespace vslcuts::test
