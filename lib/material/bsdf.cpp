@@ -163,8 +163,9 @@ bool Bsdf::sample(const Vec3& wo, float uc, const Vec2& u, BsdfSample* s) const 
       float phi = std::atan2(alphaY * std::sin(2 * kPi * u.y), alphaX * std::cos(2 * kPi * u.y));
       float c = std::cos(phi), sn = std::sin(phi);
       float t2 = -std::log(1.0f - u.x) / (sqr(c / alphaX) + sqr(sn / alphaY));
+      // sin from tan, not from 1 - cos^2: that cancels catastrophically for sharp lobes.
       float cosH = 1.0f / std::sqrt(1.0f + t2);
-      float sinH = safeSqrt(1.0f - cosH * cosH);
+      float sinH = std::sqrt(t2) * cosH;
       h = Vec3(sinH * c, sinH * sn, cosH);
     } else {
       h = GgxDistribution{alphaX, alphaY}.sampleVisibleNormal(wo, u);
