@@ -13,7 +13,7 @@ add_library(vslcuts ${VSLCUTS_SOURCES} ${BUILTIN_CPP})
 add_library(vslcuts::vslcuts ALIAS vslcuts)
 target_include_directories(vslcuts PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>
-  $<INSTALL_INTERFACE:include/vslcuts>)
+  $<INSTALL_INTERFACE:include> $<INSTALL_INTERFACE:include/vslcuts>)
 target_compile_features(vslcuts PUBLIC cxx_std_17)
 target_compile_options(vslcuts PRIVATE -Wall -Wextra -Wno-unused-parameter)
 target_link_libraries(vslcuts

@@ -2,6 +2,7 @@
 
 #include <tiny_gltf.h>
 
+#include <cstdint>
 #include <cstring>
 #include <fstream>
 #include <functional>
@@ -122,7 +123,21 @@ std::vector<double> Loader::readAccessor(int index, const std::string& what, int
   size_t csize = componentSize(a.componentType);
   if (comps == 0 || csize == 0) fail(name + ": unsupported accessor type");
   *compsOut = comps;
+  // Bound the allocation below before the exact range checks in readView: every element of a
+  // bufferView-backed accessor takes at least one byte of the buffer; one without a bufferView
+  // (all zeros, or sparse) gets a fixed limit.
+  if (a.bufferView >= 0 && a.bufferView < int(m_.bufferViews.size())) {
+    int bi = m_.bufferViews[a.bufferView].buffer;
+    if (bi >= 0 && bi < int(m_.buffers.size()) && a.count > m_.buffers[bi].data.size())
+      fail(name + ": accessor out of range (count " + std::to_string(a.count) + " but buffer " +
+           std::to_string(bi) + " has only " + std::to_string(m_.buffers[bi].data.size()) + " bytes)");
+  } else if (a.bufferView < 0 && a.count > (size_t(1) << 28) / size_t(comps)) {
+    fail(name + ": count " + std::to_string(a.count) + " is too large for an accessor without a bufferView");
+  }
   std::vector<double> out(a.count * size_t(comps), 0.0);
+  // Saturating arithmetic for the range checks: offsets near 2^64 must not wrap around.
+  auto add = [](size_t x, size_t y) { return x > SIZE_MAX - y ? SIZE_MAX : x + y; };
+  auto mul = [](size_t x, size_t y) { return y != 0 && x > SIZE_MAX / y ? SIZE_MAX : x * y; };
 
   auto readView = [&](int viewIndex, size_t byteOffset, size_t count, int ncomp, int ctype,
                       size_t elemStrideDefault, const std::string& label,
@@ -133,14 +148,14 @@ std::vector<double> Loader::readAccessor(int index, const std::string& what, int
     if (v.buffer < 0 || v.buffer >= int(m_.buffers.size()))
       fail(label + ": buffer " + std::to_string(v.buffer) + " does not exist");
     const tg::Buffer& b = m_.buffers[v.buffer];
-    if (v.byteOffset + v.byteLength > b.data.size())
+    if (add(v.byteOffset, v.byteLength) > b.data.size())
       fail(label + ": bufferView " + std::to_string(viewIndex) + " runs past the end of buffer " +
-           std::to_string(v.buffer) + " (" + std::to_string(v.byteOffset + v.byteLength) + " > " +
+           std::to_string(v.buffer) + " (" + std::to_string(add(v.byteOffset, v.byteLength)) + " > " +
            std::to_string(b.data.size()) + " bytes; truncated or missing buffer?)");
     size_t elem = size_t(ncomp) * componentSize(ctype);
     size_t stride = v.byteStride ? v.byteStride : elemStrideDefault;
     if (count == 0) return;
-    size_t need = byteOffset + stride * (count - 1) + elem;
+    size_t need = add(add(byteOffset, mul(stride, count - 1)), elem);
     if (need > v.byteLength)
       fail(label + ": accessor out of range (needs " + std::to_string(need) +
            " bytes of bufferView " + std::to_string(viewIndex) + ", which has " +
@@ -418,6 +433,7 @@ void Loader::loadMesh(int meshIndex, const glm::dmat4& xf) {
       warnOnce(label + ": anisotropic or normal-mapped material without TANGENT or TEXCOORD_0; "
                "an arbitrary tangent frame is used");
 
+    size_t firstIndex = out.indices.size();
     for (size_t t = 0; t + 2 < idx.size(); t += 3) {
       uint32_t a = idx[t], b = idx[t + 1], c = idx[t + 2];
       if (flip) std::swap(b, c);
@@ -456,6 +472,28 @@ void Loader::loadMesh(int meshIndex, const glm::dmat4& xf) {
         float l = glm::length(Vec3(T));
         T = l > 0 ? Vec4(Vec3(T) / l, T.w) : Vec4(0);
       }
+
+    // Drop the vertices no kept triangle uses (those of skipped NaN/Inf or degenerate triangles)
+    // so that they cannot reach the scene bounds, the default camera framing or Embree.
+    std::vector<uint32_t> remap(nv, UINT32_MAX);
+    for (size_t i = firstIndex; i < out.indices.size(); ++i) remap[out.indices[i] - base] = 0;
+    uint32_t next = base;
+    for (size_t v = 0; v < nv; ++v) {
+      if (remap[v] == UINT32_MAX) continue;
+      remap[v] = next;
+      out.positions[next] = out.positions[base + v];
+      out.normals[next] = out.normals[base + v];
+      out.vertexHasNormal[next] = out.vertexHasNormal[base + v];
+      out.uvs[next] = out.uvs[base + v];
+      out.tangents[next] = out.tangents[base + v];
+      ++next;
+    }
+    out.positions.resize(next);
+    out.normals.resize(next);
+    out.vertexHasNormal.resize(next);
+    out.uvs.resize(next);
+    out.tangents.resize(next);
+    for (size_t i = firstIndex; i < out.indices.size(); ++i) out.indices[i] = remap[out.indices[i] - base];
   }
 }
 
@@ -604,9 +642,21 @@ std::unique_ptr<Scene> loadGltf(const std::string& path, Log& log) {
   tg::Model model;
   std::string err, warn;
   bool ok;
-  if (got == 4 && std::memcmp(magic, "glTF", 4) == 0)
+  if (got == 4 && std::memcmp(magic, "glTF", 4) == 0) {
+    // tinygltf only says "Invalid glTF binary" for a file cut short: say that it is truncated.
+    std::ifstream g(path, std::ios::binary | std::ios::ate);
+    uint64_t size = uint64_t(g.tellg());
+    uint32_t header[3] = {0, 0, 0};  // magic, version, total length (little-endian)
+    g.seekg(0);
+    g.read(reinterpret_cast<char*>(header), sizeof header);
+    if (size < sizeof header)
+      throw InputError(path, "truncated glTF binary: " + std::to_string(size) +
+                                 " bytes, shorter than the 12-byte GLB header");
+    if (header[2] > size)
+      throw InputError(path, "truncated glTF binary: the header declares " + std::to_string(header[2]) +
+                                 " bytes, the file has " + std::to_string(size));
     ok = loader.LoadBinaryFromFile(&model, &err, &warn, path);
-  else
+  } else
     ok = loader.LoadASCIIFromFile(&model, &err, &warn, path);
   return finish(loader, ok, model, err, warn, path, log);
 }

@@ -1,0 +1,306 @@
+// glTF loader features: node transforms, index types, interleaved and sparse accessors,
+// generated normals, textures (sRGB decoding), punctual lights, emissive strength, cameras.
+#include <gtest/gtest.h>
+#include <stb_image_write.h>
+
+#include <cstring>
+#include <nlohmann/json.hpp>
+
+#include "scene/gltf_loader.h"
+#include "test_util.h"
+
+using namespace vslcuts;
+using json = nlohmann::json;
+
+namespace {
+
+std::string base64(const std::string& in) {
+  static const char* t = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+  std::string out;
+  size_t i = 0;
+  for (; i + 2 < in.size(); i += 3) {
+    uint32_t v = (uint8_t(in[i]) << 16) | (uint8_t(in[i + 1]) << 8) | uint8_t(in[i + 2]);
+    for (int k = 3; k >= 0; --k) out += t[(v >> (6 * k)) & 63];
+  }
+  if (i + 1 == in.size()) {
+    uint32_t v = uint8_t(in[i]) << 16;
+    out += t[(v >> 18) & 63];
+    out += t[(v >> 12) & 63];
+    out += "==";
+  } else if (i + 2 == in.size()) {
+    uint32_t v = (uint8_t(in[i]) << 16) | (uint8_t(in[i + 1]) << 8);
+    out += t[(v >> 18) & 63];
+    out += t[(v >> 12) & 63];
+    out += t[(v >> 6) & 63];
+    out += '=';
+  }
+  return out;
+}
+
+template <class T>
+void append(std::string& buf, const T& v) {
+  buf.append(reinterpret_cast<const char*>(&v), sizeof(T));
+}
+void pad4(std::string& buf) {
+  while (buf.size() % 4) buf.push_back('\0');
+}
+
+// An emissive quad (so the scene has a light) plus whatever the test adds.
+struct GltfBuilder {
+  std::string bin;
+  json doc = {{"asset", {{"version", "2.0"}}}, {"scene", 0}, {"scenes", json::array({{{"nodes", json::array()}}})},
+              {"nodes", json::array()}, {"meshes", json::array()}, {"accessors", json::array()},
+              {"bufferViews", json::array()}, {"materials", json::array()}};
+
+  int view(size_t offset, size_t length, int stride = 0) {
+    json v = {{"buffer", 0}, {"byteOffset", offset}, {"byteLength", length}};
+    if (stride) v["byteStride"] = stride;
+    doc["bufferViews"].push_back(v);
+    return int(doc["bufferViews"].size()) - 1;
+  }
+  int accessor(json a) {
+    doc["accessors"].push_back(a);
+    return int(doc["accessors"].size()) - 1;
+  }
+  int floatVec3(const std::vector<Vec3>& v) {
+    pad4(bin);
+    size_t off = bin.size();
+    Vec3 lo(1e30f), hi(-1e30f);
+    for (const Vec3& p : v) {
+      append(bin, p.x), append(bin, p.y), append(bin, p.z);
+      lo = glm::min(lo, p), hi = glm::max(hi, p);
+    }
+    int bv = view(off, bin.size() - off);
+    return accessor({{"bufferView", bv}, {"componentType", 5126}, {"count", v.size()}, {"type", "VEC3"},
+                     {"min", {lo.x, lo.y, lo.z}}, {"max", {hi.x, hi.y, hi.z}}});
+  }
+  template <class I>
+  int indices(const std::vector<I>& ix, int componentType) {
+    pad4(bin);
+    size_t off = bin.size();
+    for (I i : ix) append(bin, i);
+    int bv = view(off, bin.size() - off);
+    return accessor({{"bufferView", bv}, {"componentType", componentType}, {"count", ix.size()}, {"type", "SCALAR"}});
+  }
+  int material(json m) {
+    doc["materials"].push_back(m);
+    return int(doc["materials"].size()) - 1;
+  }
+  int mesh(json prim) {
+    doc["meshes"].push_back({{"primitives", json::array({prim})}});
+    return int(doc["meshes"].size()) - 1;
+  }
+  int node(json n, bool root = true) {
+    doc["nodes"].push_back(n);
+    int i = int(doc["nodes"].size()) - 1;
+    if (root) doc["scenes"][0]["nodes"].push_back(i);
+    return i;
+  }
+  void addEmitter() {
+    int pos = floatVec3({{-1, 5, -1}, {1, 5, -1}, {1, 5, 1}, {-1, 5, 1}});
+    int idx = indices<uint32_t>({0, 2, 1, 0, 3, 2}, 5125);
+    int mat = material({{"emissiveFactor", {1, 1, 1}}});
+    node({{"mesh", mesh({{"attributes", {{"POSITION", pos}}}, {"indices", idx}, {"material", mat}})}});
+  }
+  std::string text() {
+    json d = doc;
+    d["buffers"] = json::array({{{"byteLength", bin.size()},
+                                 {"uri", "data:application/octet-stream;base64," + base64(bin)}}});
+    return d.dump();
+  }
+  std::unique_ptr<Scene> load(Log& log) {
+    log.quiet = true;
+    std::string path = test::tempPath("builder_" + std::to_string(counter()++) + ".gltf");
+    test::writeFile(path, text());
+    return loadGltf(path, log);
+  }
+  static int& counter() {
+    static int c = 0;
+    return c;
+  }
+};
+
+bool hasPosition(const Scene& s, const Vec3& p, float eps = 1e-5f) {
+  for (const Vec3& q : s.mesh.positions)
+    if (glm::length(q - p) < eps) return true;
+  return false;
+}
+
+}  // namespace
+
+TEST(Gltf, NodeHierarchyTrsAndMatrix) {
+  GltfBuilder b;
+  b.addEmitter();
+  int pos = b.floatVec3({{0, 0, 0}, {1, 0, 0}, {0, 1, 0}});
+  int m = b.mesh({{"attributes", {{"POSITION", pos}}}});
+  // child: translate (1,0,0) after parent: matrix scale 2 + translate (0,0,3); rotation 90 deg
+  // about z on the child. World of vertex (1,0,0): parent(child(v)).
+  int child = b.node({{"mesh", m}, {"translation", {1, 0, 0}},
+                      {"rotation", {0, 0, std::sin(kPi / 4), std::cos(kPi / 4)}}}, false);
+  b.node({{"children", {child}}, {"matrix", {2, 0, 0, 0, 0, 2, 0, 0, 0, 0, 2, 0, 0, 0, 3, 1}}});
+  Log log;
+  auto s = b.load(log);
+  // child(v) = R v + (1,0,0): (0,0,0)->(1,0,0); (1,0,0)->(1,1,0); (0,1,0)->(0,0,0)
+  // parent: 2x + (0,0,3)
+  EXPECT_TRUE(hasPosition(*s, {2, 0, 3}));
+  EXPECT_TRUE(hasPosition(*s, {2, 2, 3}));
+  EXPECT_TRUE(hasPosition(*s, {0, 0, 3}));
+}
+
+TEST(Gltf, IndexTypesAndNonIndexed) {
+  for (int type : {5121, 5123, 5125, -1}) {
+    GltfBuilder b;
+    b.addEmitter();
+    int pos = b.floatVec3({{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {1, 1, 0}});
+    json prim = {{"attributes", {{"POSITION", pos}}}};
+    if (type == 5121) prim["indices"] = b.indices<uint8_t>({0, 1, 2, 1, 3, 2}, type);
+    if (type == 5123) prim["indices"] = b.indices<uint16_t>({0, 1, 2, 1, 3, 2}, type);
+    if (type == 5125) prim["indices"] = b.indices<uint32_t>({0, 1, 2, 1, 3, 2}, type);
+    if (type == -1) {
+      int pos6 = b.floatVec3({{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {1, 0, 0}, {1, 1, 0}, {0, 1, 0}});
+      prim["attributes"]["POSITION"] = pos6;
+    }
+    b.node({{"mesh", b.mesh(prim)}});
+    Log log;
+    auto s = b.load(log);
+    EXPECT_EQ(s->stats.triangles, 2u + 2u) << type;  // 2 emitter + 2 quad
+  }
+}
+
+TEST(Gltf, InterleavedAndSparseAccessors) {
+  GltfBuilder b;
+  b.addEmitter();
+  // Interleaved POSITION + NORMAL, stride 24.
+  pad4(b.bin);
+  size_t off = b.bin.size();
+  std::vector<Vec3> p = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}};
+  for (const Vec3& v : p) {
+    append(b.bin, v), append(b.bin, Vec3(0, 0, 1));
+  }
+  int bv = b.view(off, b.bin.size() - off, 24);
+  int pos = b.accessor({{"bufferView", bv}, {"componentType", 5126}, {"count", 3}, {"type", "VEC3"},
+                        {"min", {0, 0, 0}}, {"max", {1, 1, 0}}});
+  // Sparse substitution: vertex 2 becomes (0, 3, 0).
+  pad4(b.bin);
+  size_t ioff = b.bin.size();
+  append(b.bin, uint16_t(2));
+  pad4(b.bin);
+  int iview = b.view(ioff, 2);
+  size_t voff = b.bin.size();
+  append(b.bin, Vec3(0, 3, 0));
+  int vview = b.view(voff, 12);
+  json& acc = b.doc["accessors"][pos];
+  acc["sparse"] = {{"count", 1},
+                   {"indices", {{"bufferView", iview}, {"componentType", 5123}}},
+                   {"values", {{"bufferView", vview}}}};
+  acc["max"] = {1, 3, 0};
+  int nrm = b.accessor({{"bufferView", bv}, {"byteOffset", 12}, {"componentType", 5126}, {"count", 3}, {"type", "VEC3"}});
+  b.node({{"mesh", b.mesh({{"attributes", {{"POSITION", pos}, {"NORMAL", nrm}}}})}});
+  Log log;
+  auto s = b.load(log);
+  EXPECT_TRUE(hasPosition(*s, {0, 3, 0}));
+  EXPECT_FALSE(hasPosition(*s, {0, 1, 0}));
+  EXPECT_TRUE(hasPosition(*s, {1, 0, 0}));
+  size_t withNormal = 0;
+  for (size_t i = 0; i < s->mesh.positions.size(); ++i)
+    if (s->mesh.vertexHasNormal[i]) {
+      ++withNormal;
+      EXPECT_NEAR(s->mesh.normals[i].z, 1.0f, 1e-6f);
+    }
+  EXPECT_EQ(withNormal, 3u);  // the emitter has none: flat normals are used there
+}
+
+TEST(Gltf, BaseColorTextureIsDecodedFromSrgb) {
+  GltfBuilder b;
+  b.addEmitter();
+  // 1x1 PNG of sRGB code 188 (linear 0.5029).
+  unsigned char px[3] = {188, 188, 188};
+  std::string pngData;
+  auto sink = [](void* ctx, void* data, int size) {
+    static_cast<std::string*>(ctx)->append(static_cast<char*>(data), size_t(size));
+  };
+  ASSERT_TRUE(stbi_write_png_to_func(sink, &pngData, 1, 1, 3, px, 3));
+  b.doc["images"] = json::array({{{"uri", "data:image/png;base64," + base64(pngData)}}});
+  b.doc["textures"] = json::array({{{"source", 0}}});
+  int mat = b.material({{"pbrMetallicRoughness", {{"baseColorTexture", {{"index", 0}}}, {"metallicFactor", 0.0}}}});
+  int pos = b.floatVec3({{0, 0, 0}, {1, 0, 0}, {0, 1, 0}});
+  b.node({{"mesh", b.mesh({{"attributes", {{"POSITION", pos}}}, {"material", mat}})}});
+  Log log;
+  auto s = b.load(log);
+  ASSERT_EQ(s->textures.size(), 1u);
+  Vec4 t = s->textures[0].sample(Vec2(0.5f));
+  EXPECT_NEAR(t.x, srgbToLinear(188 / 255.0f), 1e-5f);
+  EXPECT_NEAR(t.x, 0.5029f, 1e-3f);
+}
+
+TEST(Gltf, PunctualLightsAndEmissiveStrength) {
+  GltfBuilder b;
+  int pos = b.floatVec3({{-1, 0, -1}, {1, 0, -1}, {1, 0, 1}});
+  int mat = b.material({{"emissiveFactor", {0.5, 0.25, 1}},
+                        {"extensions", {{"KHR_materials_emissive_strength", {{"emissiveStrength", 4.0}}}}}});
+  b.node({{"mesh", b.mesh({{"attributes", {{"POSITION", pos}}}, {"material", mat}})}});
+  b.doc["extensionsUsed"] = {"KHR_lights_punctual", "KHR_materials_emissive_strength"};
+  b.doc["extensions"] = {{"KHR_lights_punctual",
+                          {{"lights", json::array({{{"type", "point"}, {"color", {1, 0.5, 0.25}}, {"intensity", 8}},
+                                                   {{"type", "spot"}, {"intensity", 2},
+                                                    {"spot", {{"innerConeAngle", 0.1}, {"outerConeAngle", 0.5}}}},
+                                                   {{"type", "directional"}, {"intensity", 3}}})}}}};
+  for (int i = 0; i < 3; ++i)
+    b.node({{"translation", {0, 2 + i, 0}}, {"extensions", {{"KHR_lights_punctual", {{"light", i}}}}}});
+  Log log;
+  auto s = b.load(log);
+  ASSERT_EQ(s->lights.punctual.size(), 3u);
+  EXPECT_EQ(s->lights.punctual[0].type, LightType::Point);
+  EXPECT_NEAR(s->lights.punctual[0].intensity.y, 4.0f, 1e-6f);
+  EXPECT_NEAR(s->lights.punctual[0].position.y, 2.0f, 1e-6f);
+  EXPECT_EQ(s->lights.punctual[1].type, LightType::Spot);
+  EXPECT_NEAR(s->lights.punctual[1].cosOuter, std::cos(0.5f), 1e-6f);
+  EXPECT_EQ(s->lights.punctual[2].type, LightType::Directional);
+  EXPECT_NEAR(s->lights.punctual[2].direction.z, -1.0f, 1e-6f);  // default -Z
+  EXPECT_NEAR(s->materials[0].emission.x, 2.0f, 1e-6f);
+  EXPECT_NEAR(s->materials[0].emission.z, 4.0f, 1e-6f);
+  EXPECT_EQ(s->lights.emissiveTris.size(), 1u);
+}
+
+TEST(Gltf, CameraFromNodeAndDefaultFraming) {
+  GltfBuilder b;
+  b.addEmitter();
+  b.doc["cameras"] = json::array({{{"type", "perspective"}, {"perspective", {{"yfov", 0.6}, {"znear", 0.1}, {"aspectRatio", 2.0}}}}});
+  b.node({{"camera", 0}, {"translation", {0, 1, 10}}});
+  Log log;
+  auto s = b.load(log);
+  EXPECT_TRUE(s->hasCamera);
+  EXPECT_NEAR(s->camera.yfov, 0.6f, 1e-6f);
+  EXPECT_NEAR(s->camera.position().z, 10.0f, 1e-5f);
+  EXPECT_NEAR(s->camera.forward().z, -1.0f, 1e-6f);
+  // Pixel (0,0) is top-left: its ray points up (+y) and left (-x).
+  Ray r = s->camera.generateRay(0, 0, 64, 32);
+  EXPECT_GT(r.d.y, 0);
+  EXPECT_LT(r.d.x, 0);
+
+  GltfBuilder nocam;
+  nocam.addEmitter();
+  auto s2 = nocam.load(log);
+  EXPECT_FALSE(s2->hasCamera);
+  Vec3 toCentre = glm::normalize(s2->bounds().centre() - s2->camera.position());
+  EXPECT_NEAR(glm::dot(toCentre, s2->camera.forward()), 1.0f, 1e-5f);
+}
+
+TEST(Gltf, UnsupportedFeaturesWarnOnce) {
+  GltfBuilder b;
+  b.addEmitter();
+  int pos = b.floatVec3({{0, 0, 0}, {1, 0, 0}, {0, 1, 0}});
+  json prim = {{"attributes", {{"POSITION", pos}}}, {"mode", 1}};
+  b.node({{"mesh", b.mesh(prim)}});
+  b.node({{"mesh", b.mesh(prim)}});
+  b.doc["extensionsUsed"] = {"KHR_materials_transmission"};
+  Log log;
+  auto s = b.load(log);
+  int lines = 0, transmission = 0;
+  for (const std::string& w : log.warnings) {
+    if (w.find("LINES") != std::string::npos) ++lines;
+    if (w.find("KHR_materials_transmission") != std::string::npos) ++transmission;
+  }
+  EXPECT_EQ(lines, 1);
+  EXPECT_EQ(transmission, 1);
+}
