@@ -144,7 +144,12 @@ int main(int argc, char** argv) {
       ->capture_default_str()->check(CLI::Range(-1, PathTracer::kMaxBounces));
   render->add_option("--rr-depth", ra.path.rrDepth, "Depth at which Russian roulette starts")->capture_default_str()
       ->check(CLI::Range(1, 1 << 20));
-  render->add_option("--seed", ra.render.seed, "Random seed (same seed, same image for any --threads)")->capture_default_str();
+  // CLI11 2.1 would otherwise read "-1" as 2^64 - 1 without a word.
+  CLI::Validator nonNegative(
+      [](std::string& v) { return v.rfind('-', 0) == 0 ? std::string("must be >= 0") : std::string(); },
+      "NONNEGATIVE");
+  render->add_option("--seed", ra.render.seed, "Random seed (same seed, same image for any --threads)")
+      ->capture_default_str()->check(nonNegative);
   render->add_option("--threads", ra.render.threads, "Worker threads (0 = all cores)")->capture_default_str()
       ->check(CLI::Range(0, 4096));
   render->add_option("--stats", ra.statsFile, "Write the run's figures as JSON");
@@ -152,6 +157,13 @@ int main(int argc, char** argv) {
   render->add_flag("--aovs", ra.render.aovs, "Add albedo, normal and depth layers to the EXR");
   render->add_flag("--no-png", ra.noPng, "Do not write the PNG preview");
   render->add_flag("-q,--quiet", ra.render.quiet, "No progress bar or info lines");
+
+  // `vslcuts --help` shows the render options too, not only the subcommand names.
+  app.footer([render] {
+    std::string h = render->help("vslcuts");
+    while (!h.empty() && h.back() == '\n') h.pop_back();
+    return h;
+  });
 
   std::string infoScene;
   CLI::App* info = app.add_subcommand("info", "Print what a scene contains");

@@ -131,7 +131,7 @@ std::vector<double> Loader::readAccessor(int index, const std::string& what, int
     if (bi >= 0 && bi < int(m_.buffers.size()) && a.count > m_.buffers[bi].data.size())
       fail(name + ": accessor out of range (count " + std::to_string(a.count) + " but buffer " +
            std::to_string(bi) + " has only " + std::to_string(m_.buffers[bi].data.size()) + " bytes)");
-  } else if (a.bufferView < 0 && a.count > (size_t(1) << 28) / size_t(comps)) {
+  } else if (a.bufferView < 0 && a.count > (size_t(1) << 26) / size_t(comps)) {
     fail(name + ": count " + std::to_string(a.count) + " is too large for an accessor without a bufferView");
   }
   std::vector<double> out(a.count * size_t(comps), 0.0);

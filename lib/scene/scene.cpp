@@ -45,7 +45,9 @@ void Scene::commit() {
   if (mesh.tangents.size() != nv) mesh.tangents.resize(nv, Vec4(0));
   if (materials.empty()) materials.push_back(Material{});
   bounds_ = Bounds3{};
-  for (const Vec3& p : mesh.positions) bounds_.extend(p);
+  // Bounds over referenced vertices only: a stray (e.g. non-finite) vertex of a skipped
+  // triangle must not move the default camera or the directional lights.
+  for (uint32_t i : mesh.indices) bounds_.extend(mesh.positions[i]);
   stats.triangles = nt;
 
   if (rtc_) rtcReleaseScene(rtc_);

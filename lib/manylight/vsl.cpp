@@ -1,0 +1,124 @@
+#include "manylight/vsl.h"
+
+#include "core/sampling.h"
+
+namespace vslcuts {
+
+namespace {
+// Angular width of a BSDF's sharpest non-diffuse lobe (radians, roughly alpha); pi for diffuse.
+double lobeWidth(const Bsdf& b) {
+  if (b.model == BsdfModel::Diffuse) return kPi;
+  return std::max(1e-4, double(std::min(b.alphaX, b.alphaY)));
+}
+}  // namespace
+
+VslCone vslCone(const Vec3& x, const Vec3& nx, const Vec3& y, double r) {
+  VslCone c;
+  glm::dvec3 d = glm::dvec3(y) - glm::dvec3(x);
+  c.dist = glm::length(d);
+  c.axis = c.dist > 0 ? Vec3(d / c.dist) : nx;
+  if (c.dist <= r) {
+    c.inside = true;
+    c.cosMax = 0;
+    c.oneMinusCos = 1;
+    c.sinMax = 1;
+    return c;
+  }
+  double s = r / c.dist;
+  c.sinMax = s;
+  c.cosMax = std::sqrt(std::max(0.0, (1 - s) * (1 + s)));
+  c.oneMinusCos = s * s / (1 + c.cosMax);
+  return c;
+}
+
+Spectrum vplContribution(const VirtualLight& l, const Vec3& x, const Frame& fx, const Bsdf& bx,
+                         const Vec3& woLocal) {
+  glm::dvec3 dd = glm::dvec3(l.p) - glm::dvec3(x);
+  double d2 = glm::dot(dd, dd);
+  if (!(d2 > 0)) return Spectrum(0);
+  Vec3 w = Vec3(dd / std::sqrt(d2));
+  Vec3 wx = fx.toLocal(w), wl = l.frame.toLocal(-w);
+  if (wx.z <= 0 || wl.z <= 0) return Spectrum(0);
+  Spectrum f = bx.eval(woLocal, wx) * l.bsdf.eval(l.wIn, wl);
+  return l.flux * f * float(double(wx.z) * wl.z / d2);
+}
+
+int vslRounds(const Bsdf& bx, const Bsdf& bl, double thetaMax, const VslParams& p) {
+  // Cone samples miss a lobe narrower than the cone; when both lobes are narrow (and maybe
+  // misaligned), neither BSDF technique covers the other's lobe either: add rounds in proportion
+  // to how much sharper the wider of the two lobes is than the cone.
+  double ratio = thetaMax / std::max(lobeWidth(bx), lobeWidth(bl));
+  int n = p.minRounds + int(std::min(double(p.maxRounds), std::floor(ratio)));
+  return std::max(p.minRounds, std::min(p.maxRounds, n));
+}
+
+Spectrum vslContribution(const VirtualLight& l, const Vec3& x, const Frame& fx, const Bsdf& bx,
+                         const Vec3& wo, const VslParams& params, Rng& rng, VslStats* stats) {
+  double r = l.radius;
+  VslCone cone = vslCone(x, fx.n, l.p, r);
+  if (!(r > 0) || (!cone.inside && cone.sinMax < params.vplLimit)) {
+    // Exact small-cone limit: the integrand is constant over Omega and |Omega| / (pi r^2) -> 1/d^2.
+    if (stats) ++stats->vplFallbacks;
+    return vplContribution(l, x, fx, bx, wo);
+  }
+  // Whole cone below the receiver's horizon or outside the light's emitting hemisphere.
+  const Vec3& nl = l.frame.n;
+  if (glm::dot(fx.n, cone.axis) < -cone.sinMax || glm::dot(nl, -cone.axis) < -cone.sinMax) {
+    if (stats) ++stats->culled;
+    return Spectrum(0);
+  }
+  Frame coneFrame = Frame::fromNormal(cone.axis);
+  double omega = cone.solidAngle();
+  float pCone = float(1.0 / omega);
+  auto inCone = [&](const Vec3& w) {
+    // 1 - w.axis <= 1 - cos(theta_max), in the cancellation-free form for tiny cones.
+    Vec3 lw = coneFrame.toLocal(w);
+    if (cone.inside) return lw.z >= 0;
+    if (lw.z <= 0) return false;
+    double sin2 = double(lw.x) * lw.x + double(lw.y) * lw.y;
+    double omc = sin2 / (1 + lw.z);
+    return omc <= cone.oneMinusCos;
+  };
+  // Integrand g(w) and the sum of the three densities at w.
+  auto evalTerm = [&](const Vec3& w, Spectrum* g) -> float {
+    Vec3 wx = fx.toLocal(w), wl = l.frame.toLocal(-w);
+    float pSum = pCone + bx.pdf(wo, wx) + l.bsdf.pdf(l.wIn, wl);
+    if (wx.z <= 0 || wl.z <= 0) {
+      *g = Spectrum(0);
+    } else {
+      *g = bx.eval(wo, wx) * l.bsdf.eval(l.wIn, wl) * (wx.z * wl.z);
+    }
+    return pSum;
+  };
+  int rounds = vslRounds(bx, l.bsdf, std::asin(std::min(1.0, cone.sinMax)), params);
+  glm::dvec3 sum(0);
+  for (int k = 0; k < rounds; ++k) {
+    Vec3 ws[3];
+    bool ok[3];
+    // 1. uniform in the cone
+    ws[0] = coneFrame.toWorld(sampleUniformCone(Vec2(rng.uniform(), rng.uniform()), float(cone.oneMinusCos)));
+    ok[0] = true;
+    // 2. BSDF sampling at x
+    BsdfSample bs;
+    float uc = rng.uniform();
+    Vec2 u(rng.uniform(), rng.uniform());
+    ok[1] = bx.sample(wo, uc, u, &bs) && !bs.delta;
+    if (ok[1]) ws[1] = fx.toWorld(bs.wi);
+    // 3. BSDF sampling at the light: outgoing v from the light, w = -v
+    uc = rng.uniform();
+    u = Vec2(rng.uniform(), rng.uniform());
+    ok[2] = l.bsdf.sample(l.wIn, uc, u, &bs) && !bs.delta;
+    if (ok[2]) ws[2] = -l.frame.toWorld(bs.wi);
+    for (int t = 0; t < 3; ++t) {
+      if (!ok[t] || !inCone(ws[t])) continue;  // outside the cone: contributes 0, still counted
+      Spectrum g;
+      float pSum = evalTerm(ws[t], &g);
+      if (pSum > 0 && !isBlack(g)) sum += glm::dvec3(g) / double(pSum);
+    }
+  }
+  if (stats) stats->rounds += uint64_t(rounds);
+  double norm = 1.0 / (kPi * r * r * rounds);
+  return l.flux * Spectrum(sum * norm);
+}
+
+}  // namespace vslcuts

@@ -1,0 +1,621 @@
+// Bad input: every malformed scene file or impossible option must end in a clear message that
+// names the file (or option) and the problem, and a non-zero exit -- never a crash (a signal,
+// exit code >= 128) and never a hang. NaN-vertex and degenerate triangles are skipped with a
+// warning that counts them; if that leaves a valid lit scene the render succeeds.
+//
+// The scene files are generated here, in a temporary directory: a small valid base scene (a
+// diffuse floor quad lit by an emissive quad above it, with a camera), written as .gltf with a
+// base64 data URI, as .gltf with an external .bin, or as .glb, and then corrupted per test.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <functional>
+#include <limits>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "core/error.h"
+#include "core/log.h"
+#include "scene/gltf_loader.h"
+#include "scene/scene.h"
+#include "test_util.h"
+
+namespace {
+
+using json = nlohmann::json;
+using vslcuts::InputError;
+using vslcuts::Log;
+using vslcuts::test::readFile;
+using vslcuts::test::RunResult;
+using vslcuts::test::tempPath;
+using vslcuts::test::writeFile;
+
+const float kNaN = std::numeric_limits<float>::quiet_NaN();
+const float kInf = std::numeric_limits<float>::infinity();
+
+// Like test_util's runCli, but under `timeout -s KILL` so that a hang fails the test (as a
+// signal, exit code >= 128) instead of blocking the suite.
+RunResult runCliTimed(const std::string& args, int seconds = 60) {
+  std::string cmd = "timeout -s KILL " + std::to_string(seconds) + " " + std::string(VSLCUTS_CLI) +
+                    " " + args + " 2>&1";
+  RunResult r;
+  FILE* p = popen(cmd.c_str(), "r");
+  if (!p) return r;
+  char buf[4096];
+  size_t n;
+  while ((n = fread(buf, 1, sizeof buf, p)) > 0) r.output.append(buf, n);
+  int status = pclose(p);
+  r.exitCode = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+  return r;
+}
+
+const std::string kSmall = " --width 16 --height 16 --spp 1 -q ";
+
+bool fileExists(const std::string& path) { return std::ifstream(path).good(); }
+
+std::string base64(const std::string& in) {
+  static const char* t = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+  std::string out;
+  size_t i = 0;
+  for (; i + 2 < in.size(); i += 3) {
+    uint32_t v = (uint8_t(in[i]) << 16) | (uint8_t(in[i + 1]) << 8) | uint8_t(in[i + 2]);
+    for (int k = 3; k >= 0; --k) out += t[(v >> (6 * k)) & 63];
+  }
+  if (i + 1 == in.size()) {
+    uint32_t v = uint8_t(in[i]) << 16;
+    out += t[(v >> 18) & 63];
+    out += t[(v >> 12) & 63];
+    out += "==";
+  } else if (i + 2 == in.size()) {
+    uint32_t v = (uint8_t(in[i]) << 16) | (uint8_t(in[i + 1]) << 8);
+    out += t[(v >> 18) & 63];
+    out += t[(v >> 12) & 63];
+    out += t[(v >> 6) & 63];
+    out += '=';
+  }
+  return out;
+}
+
+template <class T>
+void append(std::string& bin, const std::vector<T>& v) {
+  bin.append(reinterpret_cast<const char*>(v.data()), v.size() * sizeof(T));
+}
+
+// The base scene. Tests change the vertex/index arrays (before build()) or the JSON (after).
+struct TestScene {
+  // Floor: y = 0, [-1, 1]^2 in x and z, counter-clockwise seen from +y.
+  std::vector<float> floorPos = {-1, 0, -1, 1, 0, -1, 1, 0, 1, -1, 0, 1};
+  std::vector<uint16_t> floorIdx = {0, 2, 1, 0, 3, 2};
+  // Light: y = 1, [-0.5, 0.5]^2, counter-clockwise seen from below (emits downwards).
+  std::vector<float> lightPos = {-0.5f, 1, -0.5f, 0.5f, 1, -0.5f, 0.5f, 1, 0.5f, -0.5f, 1, 0.5f};
+  std::vector<uint16_t> lightIdx = {0, 1, 2, 0, 2, 3};
+  // Optional third primitive on the floor mesh: non-indexed triangles (9 floats each).
+  std::vector<float> extraPos;
+  float emission = 4.0f;
+  bool camera = true;  // without one the renderer frames the scene bounds
+
+  json doc;         // valid after build(); the buffer has no uri yet
+  std::string bin;  // the buffer's bytes
+
+  static json minMax(const std::vector<float>& p, json acc) {
+    float lo[3] = {kInf, kInf, kInf}, hi[3] = {-kInf, -kInf, -kInf};
+    for (size_t i = 0; i < p.size(); ++i) {
+      lo[i % 3] = std::min(lo[i % 3], p[i]);
+      hi[i % 3] = std::max(hi[i % 3], p[i]);
+    }
+    acc["min"] = {lo[0], lo[1], lo[2]};
+    acc["max"] = {hi[0], hi[1], hi[2]};
+    return acc;
+  }
+
+  TestScene& build() {
+    bin.clear();
+    append(bin, floorPos);
+    append(bin, lightPos);
+    size_t posBytes = bin.size();
+    append(bin, floorIdx);
+    append(bin, lightIdx);
+    size_t idxBytes = bin.size() - posBytes;
+    while (bin.size() % 4) bin += '\0';
+    size_t extraOffset = bin.size();
+    append(bin, extraPos);
+
+    doc = json::object();
+    doc["asset"] = {{"version", "2.0"}, {"generator", "vslcuts bad_input_test"}};
+    doc["scene"] = 0;
+    doc["scenes"] = json::array({{{"nodes", camera ? json{0, 1, 2} : json{0, 1}}}});
+    doc["nodes"] = json::array(
+        {{{"name", "floor"}, {"mesh", 0}},
+         {{"name", "light"}, {"mesh", 1}},
+         {{"name", "camera"}, {"camera", 0}, {"translation", {0.0, 0.6, 3.0}}}});
+    doc["cameras"] = json::array(
+        {{{"type", "perspective"},
+          {"perspective", {{"yfov", 0.8}, {"aspectRatio", 1.0}, {"znear", 0.01}}}}});
+    doc["materials"] = json::array(
+        {{{"name", "diffuse"},
+          {"pbrMetallicRoughness",
+           {{"baseColorFactor", {0.8, 0.8, 0.8, 1.0}}, {"metallicFactor", 0.0}, {"roughnessFactor", 1.0}}}},
+         {{"name", "emitter"},
+          {"pbrMetallicRoughness",
+           {{"baseColorFactor", {0.0, 0.0, 0.0, 1.0}}, {"metallicFactor", 0.0}}},
+          {"emissiveFactor", {1.0, 1.0, 1.0}},
+          {"extensions", {{"KHR_materials_emissive_strength", {{"emissiveStrength", emission}}}}}}});
+    doc["extensionsUsed"] = {"KHR_materials_emissive_strength"};
+    json floorPrims = json::array({{{"attributes", {{"POSITION", 0}}}, {"indices", 2}, {"material", 0}}});
+    if (!extraPos.empty()) floorPrims.push_back({{"attributes", {{"POSITION", 4}}}, {"material", 0}});
+    doc["meshes"] = json::array(
+        {{{"name", "floor"}, {"primitives", floorPrims}},
+         {{"name", "light"},
+          {"primitives", json::array({{{"attributes", {{"POSITION", 1}}}, {"indices", 3}, {"material", 1}}})}}});
+    doc["buffers"] = json::array({{{"byteLength", bin.size()}}});
+    doc["bufferViews"] = json::array(
+        {{{"buffer", 0}, {"byteOffset", 0}, {"byteLength", posBytes}, {"target", 34962}},
+         {{"buffer", 0}, {"byteOffset", posBytes}, {"byteLength", idxBytes}, {"target", 34963}}});
+    json acc = json::array();
+    acc.push_back(minMax(floorPos, {{"bufferView", 0}, {"byteOffset", 0}, {"componentType", 5126},
+                                    {"count", floorPos.size() / 3}, {"type", "VEC3"}}));
+    acc.push_back(minMax(lightPos, {{"bufferView", 0}, {"byteOffset", floorPos.size() * 4},
+                                    {"componentType", 5126}, {"count", lightPos.size() / 3}, {"type", "VEC3"}}));
+    acc.push_back({{"bufferView", 1}, {"byteOffset", 0}, {"componentType", 5123},
+                   {"count", floorIdx.size()}, {"type", "SCALAR"}});
+    acc.push_back({{"bufferView", 1}, {"byteOffset", floorIdx.size() * 2}, {"componentType", 5123},
+                   {"count", lightIdx.size()}, {"type", "SCALAR"}});
+    if (!extraPos.empty()) {
+      // min/max omitted: JSON cannot hold the NaNs some tests put here.
+      doc["bufferViews"].push_back({{"buffer", 0}, {"byteOffset", extraOffset},
+                                    {"byteLength", extraPos.size() * 4}, {"target", 34962}});
+      acc.push_back({{"bufferView", 2}, {"byteOffset", 0}, {"componentType", 5126},
+                     {"count", extraPos.size() / 3}, {"type", "VEC3"}});
+    }
+    doc["accessors"] = acc;
+    return *this;
+  }
+
+  // .gltf with the buffer as a base64 data URI.
+  std::string writeEmbedded(const std::string& name) const {
+    json d = doc;
+    d["buffers"][0]["uri"] = "data:application/octet-stream;base64," + base64(bin);
+    std::string path = tempPath(name);
+    writeFile(path, d.dump(1));
+    return path;
+  }
+  // .gltf next to an external .bin (written unless writeBin is false).
+  std::string writeExternal(const std::string& name, bool writeBin = true, size_t binBytes = std::string::npos) const {
+    std::string binName = name.substr(0, name.rfind('.')) + ".bin";
+    json d = doc;
+    d["buffers"][0]["uri"] = binName;
+    std::string path = tempPath(name);
+    writeFile(path, d.dump(1));
+    if (writeBin) writeFile(tempPath(binName), bin.substr(0, binBytes));
+    return path;
+  }
+  // Binary glTF bytes: header, JSON chunk padded with spaces, BIN chunk padded with zeros.
+  std::string glbBytes() const {
+    std::string js = doc.dump();
+    while (js.size() % 4) js += ' ';
+    std::string b = bin;
+    while (b.size() % 4) b += '\0';
+    auto u32 = [](uint32_t v) { return std::string(reinterpret_cast<const char*>(&v), 4); };
+    std::string out = "glTF" + u32(2) + u32(uint32_t(12 + 8 + js.size() + 8 + b.size()));
+    out += u32(uint32_t(js.size())) + u32(0x4E4F534Au) + js;
+    out += u32(uint32_t(b.size())) + u32(0x004E4942u) + b;
+    return out;
+  }
+};
+
+std::unique_ptr<vslcuts::Scene> load(const std::string& path, Log& log) { return vslcuts::loadGltf(path, log); }
+
+// `text` with every occurrence of `path` removed, so that a word of the file's name cannot pass
+// for a description of the problem.
+std::string withoutPath(std::string text, const std::string& path) {
+  for (size_t at; (at = text.find(path)) != std::string::npos;) text.erase(at, path.size());
+  return text;
+}
+
+// The loader API must throw InputError naming the file and the problem; the CLI must print
+// that, exit non-zero without a signal, and write no image.
+void expectRejected(const std::string& path, const std::vector<std::string>& problem) {
+  SCOPED_TRACE(path);
+  {
+    Log log;
+    try {
+      load(path, log);
+      ADD_FAILURE() << "loadGltf accepted a bad file";
+    } catch (const InputError& e) {
+      std::string what = e.what();
+      EXPECT_NE(what.find(path), std::string::npos) << "message does not name the file: " << what;
+      for (const std::string& p : problem)
+        EXPECT_NE(withoutPath(what, path).find(p), std::string::npos) << "message lacks '" << p << "': " << what;
+    } catch (const std::exception& e) {
+      ADD_FAILURE() << "threw something other than InputError: " << e.what();
+    }
+  }
+  std::string out = path + ".out.exr";
+  RunResult r = runCliTimed("render '" + path + "'" + kSmall + "-o '" + out + "'");
+  EXPECT_LT(r.exitCode, 128) << "the CLI died from a signal (crash or hang):\n" << r.output;
+  EXPECT_NE(r.exitCode, 0) << r.output;
+  EXPECT_NE(r.output.find(path), std::string::npos) << "CLI message does not name the file:\n" << r.output;
+  for (const std::string& p : problem)
+    EXPECT_NE(withoutPath(r.output, path).find(p), std::string::npos) << "CLI message lacks '" << p << "':\n" << r.output;
+  EXPECT_NE(withoutPath(r.output, path).find("error"), std::string::npos) << r.output;
+  EXPECT_FALSE(fileExists(out)) << "an image was written for a bad input";
+}
+
+// The CLI must refuse the option with a message naming it, exit non-zero and not crash.
+void expectOptionRejected(const std::string& args, const std::string& option) {
+  SCOPED_TRACE(args);
+  std::string out = tempPath("option_" + std::to_string(std::hash<std::string>()(args)) + ".exr");
+  RunResult r = runCliTimed("render " + args + " -q -o '" + out + "'");
+  EXPECT_LT(r.exitCode, 128) << r.output;
+  EXPECT_NE(r.exitCode, 0) << r.output;
+  EXPECT_NE(withoutPath(r.output, out).find(option), std::string::npos)
+      << "message does not name " << option << ":\n" << r.output;
+  EXPECT_FALSE(fileExists(out));
+}
+
+// ---------------------------------------------------------------------------------------------
+// The base scene itself must be valid in all three forms, or the corruptions below prove nothing.
+
+TEST(BadInputBase, ValidSceneLoadsInAllThreeForms) {
+  TestScene s;
+  s.build();
+  std::string glb = tempPath("base_valid.glb");
+  writeFile(glb, s.glbBytes());
+  for (const std::string& path :
+       {s.writeEmbedded("base_valid_embedded.gltf"), s.writeExternal("base_valid_external.gltf"), glb}) {
+    SCOPED_TRACE(path);
+    Log log;
+    std::unique_ptr<vslcuts::Scene> scene;
+    ASSERT_NO_THROW(scene = load(path, log));
+    EXPECT_EQ(scene->stats.triangles, 4u);
+    EXPECT_EQ(scene->stats.emissiveTriangles, 2u);
+    EXPECT_EQ(scene->stats.skippedDegenerate, 0u);
+    EXPECT_EQ(scene->stats.skippedNonFinite, 0u);
+    EXPECT_TRUE(scene->hasCamera);
+    EXPECT_TRUE(log.warnings.empty()) << log.warnings.front();
+  }
+}
+
+TEST(BadInputBase, ValidSceneRendersThroughTheCli) {
+  TestScene s;
+  std::string path = s.build().writeEmbedded("base_render.gltf");
+  std::string out = tempPath("base_render.exr"), stats = tempPath("base_render.json");
+  RunResult r = runCliTimed("render '" + path + "'" + kSmall + "-o '" + out + "' --stats '" + stats + "'");
+  ASSERT_EQ(r.exitCode, 0) << r.output;
+  EXPECT_TRUE(fileExists(out));
+  json st = json::parse(readFile(stats));
+  EXPECT_GT(st["mean_luminance"].get<double>(), 0.0) << "the base scene renders black";
+  EXPECT_TRUE(st["warnings"].empty()) << st["warnings"].dump();
+}
+
+// ---------------------------------------------------------------------------------------------
+// Files that cannot be read or parsed.
+
+TEST(BadInputFile, NonexistentFile) {
+  expectRejected(tempPath("does_not_exist.gltf"), {"cannot open"});
+}
+
+TEST(BadInputFile, EmptyFile) {
+  std::string path = tempPath("empty.gltf");
+  writeFile(path, "");
+  expectRejected(path, {"empty"});
+}
+
+TEST(BadInputFile, EmptyGlb) {
+  std::string path = tempPath("empty.glb");
+  writeFile(path, "");
+  expectRejected(path, {"empty"});
+}
+
+TEST(BadInputFile, MalformedJson) {
+  TestScene s;
+  std::string text = s.build().doc.dump(1);
+  // A stray comma after the first member: no longer JSON.
+  size_t brace = text.find('{');
+  text.insert(brace + 1, ",,");
+  std::string path = tempPath("malformed.gltf");
+  writeFile(path, text);
+  expectRejected(path, {"not a valid glTF"});
+}
+
+TEST(BadInputFile, NotJsonAtAll) {
+  std::string path = tempPath("garbage.gltf");
+  writeFile(path, "this is not a glTF file\n\x01\x02\x03");
+  expectRejected(path, {"not a valid glTF"});
+}
+
+TEST(BadInputFile, JsonButNotGltf) {
+  std::string path = tempPath("json_not_gltf.gltf");
+  writeFile(path, "[1, 2, 3]");
+  expectRejected(path, {"not a valid glTF"});
+}
+
+TEST(BadInputFile, TruncatedGltf) {
+  TestScene s;
+  std::string text = s.build().doc.dump(1);
+  for (size_t cut : {size_t(1), text.size() / 3, text.size() / 2, text.size() - 2}) {
+    std::string path = tempPath("truncated_" + std::to_string(cut) + ".gltf");
+    writeFile(path, text.substr(0, cut));
+    expectRejected(path, {"not a valid glTF"});
+  }
+}
+
+TEST(BadInputFile, TruncatedGlb) {
+  TestScene s;
+  std::string glb = s.build().glbBytes();
+  uint32_t jsonLen;
+  std::memcpy(&jsonLen, glb.data() + 12, 4);
+  size_t binStart = 20 + jsonLen;  // BIN chunk header
+  std::vector<size_t> cuts = {2,  4,  8,  11, 12, 16, 19, 20, 20 + jsonLen / 2, binStart, binStart + 4,
+                              binStart + 8, binStart + 8 + 40, glb.size() - 4, glb.size() - 1};
+  for (size_t cut : cuts) {
+    ASSERT_LT(cut, glb.size());
+    std::string path = tempPath("cut_" + std::to_string(cut) + ".glb");
+    writeFile(path, glb.substr(0, cut));
+    // Shorter than the magic it is not recognisable as binary glTF, so it fails as JSON.
+    expectRejected(path, {cut < 4 ? "not a valid glTF" : "truncated"});
+  }
+}
+
+TEST(BadInputFile, GlbWithWrongLengthField) {
+  // The header claims more bytes than the file has (a truncated download with intact header).
+  TestScene s;
+  std::string glb = s.build().glbBytes();
+  uint32_t len = uint32_t(glb.size() + 1000);
+  std::memcpy(&glb[8], &len, 4);
+  std::string path = tempPath("wrong_length.glb");
+  writeFile(path, glb);
+  expectRejected(path, {"truncated", std::to_string(len)});
+}
+
+// ---------------------------------------------------------------------------------------------
+// Buffers and accessors.
+
+TEST(BadInputBuffer, MissingExternalBin) {
+  TestScene s;
+  std::string path = s.build().writeExternal("missing_bin.gltf", /*writeBin=*/false);
+  expectRejected(path, {"missing_bin.bin", "not found"});
+}
+
+TEST(BadInputBuffer, TruncatedExternalBin) {
+  TestScene s;
+  s.build();
+  std::string path = s.writeExternal("short_bin.gltf", true, s.bin.size() / 2);
+  expectRejected(path, {});
+}
+
+TEST(BadInputBuffer, BufferViewPastEndOfBuffer) {
+  TestScene s;
+  s.build();
+  s.doc["bufferViews"][1]["byteLength"] = 4096;
+  expectRejected(s.writeEmbedded("view_past_buffer.gltf"), {"bufferView"});
+}
+
+TEST(BadInputBuffer, AccessorCountOutOfRange) {
+  TestScene s;
+  s.build();
+  s.doc["accessors"][0]["count"] = 1000;  // the floor positions: 4 in the bufferView
+  expectRejected(s.writeEmbedded("accessor_count.gltf"), {"accessor", "out of range"});
+}
+
+TEST(BadInputBuffer, AccessorOffsetOutOfRange) {
+  TestScene s;
+  s.build();
+  s.doc["accessors"][1]["byteOffset"] = 60;  // light positions: 48 + 60 > 96-byte view
+  expectRejected(s.writeEmbedded("accessor_offset.gltf"), {"accessor", "out of range"});
+}
+
+TEST(BadInputBuffer, AccessorCountTooLargeToAllocate) {
+  // Must be an InputError naming the file, not std::bad_alloc (or gigabytes zero-filled).
+  TestScene s;
+  s.build();
+  s.doc["accessors"][0]["count"] = 4000000000ull;
+  expectRejected(s.writeEmbedded("accessor_count_huge.gltf"), {"accessor", "out of range"});
+}
+
+TEST(BadInputBuffer, AccessorOffsetNear2To64DoesNotWrapAround) {
+  TestScene s;
+  s.build();
+  s.doc["accessors"][0]["byteOffset"] = 18446744073709551600ull;
+  expectRejected(s.writeEmbedded("accessor_offset_huge.gltf"), {"accessor", "out of range"});
+}
+
+TEST(BadInputBuffer, BufferViewOffsetNear2To64DoesNotWrapAround) {
+  TestScene s;
+  s.build();
+  s.doc["bufferViews"][0]["byteOffset"] = 18446744073709551600ull;
+  expectRejected(s.writeEmbedded("view_offset_huge.gltf"), {"bufferView 0 runs past the end"});
+}
+
+TEST(BadInputBuffer, AccessorWithoutBufferViewHugeCount) {
+  // No bufferView means all zeros; a count of 30 million must not allocate and zero 720 MB.
+  TestScene s;
+  s.build();
+  s.doc["accessors"][0].erase("bufferView");
+  s.doc["accessors"][0].erase("byteOffset");
+  s.doc["accessors"][0]["count"] = 30000000;
+  expectRejected(s.writeEmbedded("accessor_no_view_huge.gltf"), {"too large"});
+}
+
+TEST(BadInputBuffer, GlbBinChunkShorterThanBuffer) {
+  TestScene s;
+  s.build();
+  s.doc["buffers"][0]["byteLength"] = s.bin.size() + 64;
+  std::string path = tempPath("short_bin_chunk.glb");
+  writeFile(path, s.glbBytes());
+  expectRejected(path, {});
+}
+
+TEST(BadInputBuffer, NonexistentAccessor) {
+  TestScene s;
+  s.build();
+  s.doc["meshes"][0]["primitives"][0]["attributes"]["POSITION"] = 42;
+  expectRejected(s.writeEmbedded("accessor_missing.gltf"), {"42"});
+}
+
+TEST(BadInputBuffer, IndexOutOfRange) {
+  TestScene s;
+  s.floorIdx[4] = 9;  // the floor has 4 vertices
+  expectRejected(s.build().writeEmbedded("index_range.gltf"), {"index 9 out of range"});
+}
+
+TEST(BadInputBuffer, IndexOutOfRangeInGlb) {
+  TestScene s;
+  s.lightIdx[0] = 60000;
+  std::string path = tempPath("index_range.glb");
+  writeFile(path, s.build().glbBytes());
+  expectRejected(path, {"index 60000 out of range"});
+}
+
+// ---------------------------------------------------------------------------------------------
+// Geometry that is skipped with a counted warning, and scenes that end up unlit.
+
+TEST(BadInputGeometry, NaNTrianglesAreSkippedWithACountedWarning) {
+  TestScene s;
+  s.extraPos = {kNaN, 0, 0,   0.5f, 0, 0,   0, 0, 0.5f,    // one NaN coordinate
+                kNaN, kNaN, kNaN, kNaN, kNaN, kNaN, kNaN, kNaN, kNaN,  // all NaN
+                -0.2f, 0.01f, 0.2f, 0.2f, 0.01f, 0.2f, 0, 0.01f, -0.2f};  // valid, kept
+  s.build();
+  std::string path = s.writeEmbedded("nan_positions.gltf");
+  Log log;
+  std::unique_ptr<vslcuts::Scene> scene;
+  ASSERT_NO_THROW(scene = load(path, log));
+  EXPECT_EQ(scene->stats.skippedNonFinite, 2u);
+  EXPECT_EQ(scene->stats.skippedDegenerate, 0u);
+  EXPECT_EQ(scene->stats.triangles, 5u);
+  ASSERT_EQ(log.warnings.size(), 1u);
+  EXPECT_NE(log.warnings[0].find(path), std::string::npos) << log.warnings[0];
+  EXPECT_NE(log.warnings[0].find("2 triangles with NaN"), std::string::npos) << log.warnings[0];
+
+  std::string out = tempPath("nan_positions.exr"), stats = tempPath("nan_positions.json");
+  RunResult r = runCliTimed("render '" + path + "'" + kSmall + "-o '" + out + "' --stats '" + stats + "'");
+  ASSERT_EQ(r.exitCode, 0) << r.output;
+  EXPECT_NE(r.output.find("warning: " + path + ": 2 triangles with NaN"), std::string::npos) << r.output;
+  EXPECT_TRUE(fileExists(out));
+  json st = json::parse(readFile(stats));
+  EXPECT_EQ(st["scene"]["skipped_non_finite"].get<int>(), 2);
+  EXPECT_EQ(st["non_finite_rejected"].get<int>(), 0) << "skipped triangles leaked NaN into the image";
+  EXPECT_GT(st["mean_luminance"].get<double>(), 0.0);
+}
+
+TEST(BadInputGeometry, InfTrianglesAreSkippedToo) {
+  TestScene s;
+  s.extraPos = {kInf, 0, 0, 0.5f, 0, 0, 0, 0, 0.5f};
+  s.build();
+  Log log;
+  std::unique_ptr<vslcuts::Scene> scene;
+  ASSERT_NO_THROW(scene = load(s.writeEmbedded("inf_positions.gltf"), log));
+  EXPECT_EQ(scene->stats.skippedNonFinite, 1u);
+  EXPECT_EQ(scene->stats.triangles, 4u);
+  // The scene bounds (and so the default camera framing) must not be poisoned by the skipped vertex.
+  EXPECT_TRUE(std::isfinite(scene->bounds().diagonal())) << "bounds include the skipped Inf vertex";
+}
+
+TEST(BadInputGeometry, InfTriangleInASceneWithoutCameraStillRenders) {
+  // The default camera frames the scene bounds: a skipped Inf vertex in them gave an Inf camera
+  // position and Embree aborted (SIGABRT) on the first camera ray.
+  TestScene s;
+  s.camera = false;
+  s.extraPos = {kInf, 0, 0, 0.5f, 0, 0, 0, 0, 0.5f};
+  std::string path = s.build().writeEmbedded("inf_no_camera.gltf");
+  std::string out = tempPath("inf_no_camera.exr"), stats = tempPath("inf_no_camera.json");
+  RunResult r = runCliTimed("render '" + path + "'" + kSmall + "-o '" + out + "' --stats '" + stats + "'");
+  ASSERT_LT(r.exitCode, 128) << "crashed:\n" << r.output;
+  ASSERT_EQ(r.exitCode, 0) << r.output;
+  EXPECT_NE(r.output.find("1 triangles with NaN/Inf vertices skipped"), std::string::npos) << r.output;
+  json st = json::parse(readFile(stats));
+  EXPECT_GT(st["mean_luminance"].get<double>(), 0.0);
+  EXPECT_EQ(st["non_finite_rejected"].get<int>(), 0);
+}
+
+TEST(BadInputGeometry, DegenerateTrianglesAreSkippedWithACountedWarning) {
+  TestScene s;
+  s.extraPos = {100, 0, 0, 150, 0, 0, 200, 0, 0,          // collinear, far outside the scene
+                0, 0, 0,   0, 0, 0,   1, 0, 1,            // repeated vertex
+                0.5f, 0, 0.5f, 0.5f, 0, 0.5f, 0.5f, 0, 0.5f};  // a point
+  s.build();
+  std::string path = s.writeEmbedded("degenerate.gltf");
+  Log log;
+  std::unique_ptr<vslcuts::Scene> scene;
+  ASSERT_NO_THROW(scene = load(path, log));
+  EXPECT_EQ(scene->stats.skippedDegenerate, 3u);
+  EXPECT_EQ(scene->stats.skippedNonFinite, 0u);
+  EXPECT_EQ(scene->stats.triangles, 4u);
+  // Skipped triangles do not count towards the scene bounds (the base scene is [-1,0,-1]-[1,1,1]).
+  EXPECT_FLOAT_EQ(scene->bounds().hi.x, 1.0f);
+  EXPECT_FLOAT_EQ(scene->bounds().lo.x, -1.0f);
+  ASSERT_EQ(log.warnings.size(), 1u);
+  EXPECT_NE(log.warnings[0].find(path + ": 3 degenerate"), std::string::npos) << log.warnings[0];
+
+  std::string out = tempPath("degenerate.exr"), stats = tempPath("degenerate.json");
+  RunResult r = runCliTimed("render '" + path + "'" + kSmall + "-o '" + out + "' --stats '" + stats + "'");
+  ASSERT_EQ(r.exitCode, 0) << r.output;
+  EXPECT_NE(r.output.find("warning: " + path + ": 3 degenerate"), std::string::npos) << r.output;
+  json st = json::parse(readFile(stats));
+  EXPECT_EQ(st["scene"]["skipped_degenerate"].get<int>(), 3);
+  EXPECT_GT(st["mean_luminance"].get<double>(), 0.0);
+}
+
+TEST(BadInputGeometry, SceneWithNoLights) {
+  TestScene s;
+  s.emission = 0.0f;
+  expectRejected(s.build().writeEmbedded("no_lights.gltf"), {"no light sources"});
+}
+
+TEST(BadInputGeometry, NoLightsLeftAfterSkippingNaNEmitter) {
+  // Every light vertex NaN: both emissive triangles are skipped, nothing lights the floor.
+  TestScene s;
+  for (float& v : s.lightPos) v = kNaN;
+  expectRejected(s.build().writeEmbedded("nan_light.gltf"), {"no light sources"});
+}
+
+TEST(BadInputGeometry, NothingLeftAfterSkippingDegenerates) {
+  TestScene s;
+  for (size_t i = 0; i < s.floorPos.size(); ++i) s.floorPos[i] = 0.25f;
+  for (size_t i = 0; i < s.lightPos.size(); ++i) s.lightPos[i] = 1.0f;
+  expectRejected(s.build().writeEmbedded("all_degenerate.gltf"), {"no renderable triangles"});
+}
+
+// ---------------------------------------------------------------------------------------------
+// Impossible options and unknown scenes on the command line.
+
+TEST(BadInputOptions, UnknownMethod) { expectOptionRejected("--method lightcutz" + kSmall, "--method"); }
+TEST(BadInputOptions, ZeroSpp) { expectOptionRejected("--width 16 --height 16 --spp 0", "--spp"); }
+TEST(BadInputOptions, NegativeWidth) { expectOptionRejected("--width -5 --height 16 --spp 1", "--width"); }
+TEST(BadInputOptions, ZeroHeight) { expectOptionRejected("--width 16 --height 0 --spp 1", "--height"); }
+TEST(BadInputOptions, NonNumericSpp) { expectOptionRejected("--width 16 --height 16 --spp many", "--spp"); }
+TEST(BadInputOptions, NegativeThreads) { expectOptionRejected("--threads -3" + kSmall, "--threads"); }
+TEST(BadInputOptions, MaxDepthBelowMinusOne) { expectOptionRejected("--max-depth -2" + kSmall, "--max-depth"); }
+TEST(BadInputOptions, UnknownFlag) { expectOptionRejected("--frobnicate" + kSmall, "--frobnicate"); }
+TEST(BadInputOptions, NegativeSeed) { expectOptionRejected("--seed -1" + kSmall, "--seed"); }
+
+TEST(BadInputOptions, UnknownBuiltinScene) {
+  expectOptionRejected("builtin:no_such_scene" + kSmall, "builtin:no_such_scene");
+  RunResult r = runCliTimed("render builtin:no_such_scene" + kSmall);
+  EXPECT_NE(r.output.find("cornell_box"), std::string::npos) << "the known scenes are not listed:\n" << r.output;
+}
+
+TEST(BadInputOptions, UnwritableOutput) {
+  std::string out = tempPath("no_such_dir/out.exr");
+  RunResult r = runCliTimed("render" + kSmall + "-o '" + out + "'");
+  EXPECT_LT(r.exitCode, 128) << r.output;
+  EXPECT_NE(r.exitCode, 0) << r.output;
+  EXPECT_NE(r.output.find(out), std::string::npos) << r.output;
+}
+
+TEST(BadInputOptions, InfoOnABadFile) {
+  std::string path = tempPath("info_garbage.gltf");
+  writeFile(path, "{ nope");
+  RunResult r = runCliTimed("info '" + path + "'");
+  EXPECT_LT(r.exitCode, 128) << r.output;
+  EXPECT_NE(r.exitCode, 0) << r.output;
+  EXPECT_NE(r.output.find(path), std::string::npos) << r.output;
+}
+
+}  // namespace

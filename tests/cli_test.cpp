@@ -1,0 +1,219 @@
+// The vslcuts command line: help, default scene, --stats JSON, info, determinism across thread
+// counts, and the --aovs EXR layers.
+#include <ImfChannelList.h>
+#include <ImfFrameBuffer.h>
+#include <ImfHeader.h>
+#include <ImfInputFile.h>
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <regex>
+#include <set>
+#include <string>
+#include <vector>
+
+#include "image/image.h"
+#include "test_util.h"
+
+namespace {
+
+using json = nlohmann::json;
+using vslcuts::test::readFile;
+using vslcuts::test::RunResult;
+using vslcuts::test::tempPath;
+
+// Like test_util's runCli, but a hang is killed and shows up as a signal (exit code >= 128).
+RunResult runCliTimed(const std::string& args, int seconds = 60) {
+  std::string cmd = "timeout -s KILL " + std::to_string(seconds) + " " + std::string(VSLCUTS_CLI) +
+                    " " + args + " 2>&1";
+  RunResult r;
+  FILE* p = popen(cmd.c_str(), "r");
+  if (!p) return r;
+  char buf[4096];
+  size_t n;
+  while ((n = fread(buf, 1, sizeof buf, p)) > 0) r.output.append(buf, n);
+  int status = pclose(p);
+  r.exitCode = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+  return r;
+}
+
+size_t fileSize(const std::string& path) {
+  std::ifstream f(path, std::ios::binary | std::ios::ate);
+  return f ? size_t(f.tellg()) : 0;
+}
+
+const std::vector<std::string> kRenderOptions = {"--spp", "--seed", "--threads", "--max-depth", "--method"};
+
+void expectListsRenderOptions(const std::string& args) {
+  SCOPED_TRACE(args);
+  RunResult r = runCliTimed(args);
+  EXPECT_EQ(r.exitCode, 0) << r.output;
+  for (const std::string& opt : kRenderOptions)
+    EXPECT_NE(r.output.find(opt), std::string::npos) << "help does not list " << opt << ":\n" << r.output;
+}
+
+TEST(CliHelp, TopLevelHelpListsRenderOptions) { expectListsRenderOptions("--help"); }
+
+TEST(CliHelp, RenderHelpListsOptions) {
+  expectListsRenderOptions("render --help");
+  RunResult r = runCliTimed("render --help");
+  // The method's known values are shown, so a user can discover them.
+  EXPECT_NE(r.output.find("pt"), std::string::npos) << r.output;
+}
+
+TEST(CliHelp, NoSubcommandIsAnError) {
+  RunResult r = runCliTimed("");
+  EXPECT_NE(r.exitCode, 0) << r.output;
+  EXPECT_LT(r.exitCode, 128) << r.output;
+  EXPECT_NE(r.output.find("subcommand"), std::string::npos) << r.output;
+}
+
+TEST(CliRender, DefaultSceneWritesExrAndPng) {
+  std::string exr = tempPath("cli_default.exr"), png = tempPath("cli_default.png");
+  RunResult r = runCliTimed("render --width 16 --height 16 --spp 2 -q -o '" + exr + "'");
+  ASSERT_EQ(r.exitCode, 0) << r.output;
+  EXPECT_GT(fileSize(exr), 0u);
+  EXPECT_GT(fileSize(png), 0u);
+  EXPECT_EQ(readFile(png).substr(0, 8), std::string("\x89PNG\r\n\x1a\n", 8)) << "not a PNG";
+  std::map<std::string, std::string> attrs;
+  vslcuts::Image img = vslcuts::readExr(exr, &attrs);
+  EXPECT_EQ(img.width, 16);
+  EXPECT_EQ(img.height, 16);
+  EXPECT_GT(img.meanLuminance(), 0.0) << "the default scene rendered black";
+  for (float v : img.data) ASSERT_TRUE(std::isfinite(v));
+  ASSERT_TRUE(attrs.count("vslcuts/params"));
+  json params = json::parse(attrs["vslcuts/params"]);
+  EXPECT_EQ(params["scene"], "builtin:cornell_box");
+  EXPECT_EQ(params["spp"], 2);
+}
+
+TEST(CliRender, NoPngWritesOnlyExr) {
+  std::string exr = tempPath("cli_nopng.exr"), png = tempPath("cli_nopng.png");
+  RunResult r = runCliTimed("render --width 16 --height 16 --spp 1 -q --no-png -o '" + exr + "'");
+  ASSERT_EQ(r.exitCode, 0) << r.output;
+  EXPECT_GT(fileSize(exr), 0u);
+  EXPECT_FALSE(std::ifstream(png).good());
+}
+
+TEST(CliRender, StatsJsonHasTimeRaysAndNonFinite) {
+  std::string exr = tempPath("cli_stats.exr"), stats = tempPath("cli_stats.json");
+  RunResult r = runCliTimed("render --width 16 --height 16 --spp 2 -q -o '" + exr + "' --stats '" + stats + "'");
+  ASSERT_EQ(r.exitCode, 0) << r.output;
+  json st;
+  ASSERT_NO_THROW(st = json::parse(readFile(stats))) << readFile(stats);
+  for (const char* key : {"time", "rays", "non_finite_rejected"}) ASSERT_TRUE(st.contains(key)) << key;
+  ASSERT_TRUE(st["time"].is_object());
+  EXPECT_TRUE(st["time"]["render"].is_number());
+  EXPECT_GE(st["time"]["render"].get<double>(), 0.0);
+  ASSERT_TRUE(st["rays"].is_object());
+  EXPECT_EQ(st["rays"]["camera"].get<uint64_t>(), 16u * 16u * 2u) << "one camera ray per sample";
+  EXPECT_GT(st["rays"]["shadow"].get<uint64_t>(), 0u);
+  EXPECT_TRUE(st["non_finite_rejected"].is_number_integer());
+  EXPECT_EQ(st["non_finite_rejected"].get<int64_t>(), 0);
+  EXPECT_EQ(st["spp"], 2);
+  EXPECT_EQ(st["output"], exr);
+}
+
+TEST(CliInfo, BuiltinCornellBoxListsTriangles) {
+  RunResult r = runCliTimed("info builtin:cornell_box");
+  ASSERT_EQ(r.exitCode, 0) << r.output;
+  std::smatch m;
+  ASSERT_TRUE(std::regex_search(r.output, m, std::regex("triangles\\s+(\\d+)"))) << r.output;
+  EXPECT_GT(std::stoi(m[1]), 10) << r.output;  // a box with a light: at least a dozen triangles
+  EXPECT_NE(r.output.find("emissive"), std::string::npos) << r.output;
+}
+
+// Renders the built-in Cornell box at 32x32, 4 spp and returns the EXR's RGB.
+vslcuts::Image renderCornell(int threads, uint64_t seed) {
+  std::string exr = tempPath("det_t" + std::to_string(threads) + "_s" + std::to_string(seed) + ".exr");
+  RunResult r = runCliTimed("render builtin:cornell_box --width 32 --height 32 --spp 4 --seed " +
+                            std::to_string(seed) + " --threads " + std::to_string(threads) +
+                            " -q --no-png -o '" + exr + "'");
+  EXPECT_EQ(r.exitCode, 0) << r.output;
+  if (r.exitCode != 0) return {};
+  std::map<std::string, std::string> attrs;
+  vslcuts::Image img = vslcuts::readExr(exr, &attrs);
+  EXPECT_EQ(json::parse(attrs["vslcuts/params"])["seed"].get<uint64_t>(), seed);
+  return img;
+}
+
+TEST(CliDeterminism, SameSeedSameImageForAnyThreadCount) {
+  vslcuts::Image a = renderCornell(1, 7), b = renderCornell(2, 7);
+  ASSERT_EQ(a.width, 32);
+  ASSERT_EQ(a.height, 32);
+  ASSERT_EQ(b.width, 32);
+  ASSERT_EQ(b.height, 32);
+  EXPECT_GT(a.meanLuminance(), 0.0) << "a black image would be trivially identical";
+  ASSERT_EQ(a.data.size(), b.data.size());
+  size_t differ = 0;
+  for (size_t i = 0; i < a.data.size(); ++i) differ += a.data[i] != b.data[i];
+  EXPECT_EQ(differ, 0u) << "of " << a.data.size() << " floats differ between --threads 1 and 2";
+
+  vslcuts::Image c = renderCornell(2, 8);
+  ASSERT_EQ(c.data.size(), a.data.size());
+  size_t differSeed = 0;
+  for (size_t i = 0; i < a.data.size(); ++i) differSeed += a.data[i] != c.data[i];
+  EXPECT_GT(differSeed, a.data.size() / 4) << "a different seed should change most pixels";
+}
+
+TEST(CliAovs, ExrHasAlbedoNormalDepthLayers) {
+  std::string with = tempPath("aovs_on.exr"), without = tempPath("aovs_off.exr");
+  RunResult r = runCliTimed("render --width 16 --height 16 --spp 1 -q --no-png --aovs -o '" + with + "'");
+  ASSERT_EQ(r.exitCode, 0) << r.output;
+  r = runCliTimed("render --width 16 --height 16 --spp 1 -q --no-png -o '" + without + "'");
+  ASSERT_EQ(r.exitCode, 0) << r.output;
+
+  {
+    Imf::InputFile file(with.c_str());
+    const Imf::ChannelList& ch = file.header().channels();
+    std::set<std::string> layers;
+    ch.layers(layers);
+    for (const char* l : {"albedo", "normal", "depth"}) EXPECT_TRUE(layers.count(l)) << "no layer " << l;
+    for (const char* c : {"R", "G", "B", "albedo.R", "albedo.G", "albedo.B", "normal.X", "normal.Y",
+                          "normal.Z", "depth.Z"})
+      EXPECT_NE(ch.findChannel(c), nullptr) << "no channel " << c;
+
+    // The depth layer holds real distances: positive and finite where the box is seen.
+    Imath::Box2i dw = file.header().dataWindow();
+    int w = dw.max.x - dw.min.x + 1, h = dw.max.y - dw.min.y + 1;
+    std::vector<float> depth(size_t(w) * h, -1.0f), nx(size_t(w) * h), ny(nx), nz(nx);
+    Imf::FrameBuffer fb;
+    auto slice = [&](std::vector<float>& v) {
+      return Imf::Slice(Imf::FLOAT, (char*)(v.data() - dw.min.x - size_t(dw.min.y) * w), sizeof(float),
+                        sizeof(float) * w);
+    };
+    fb.insert("depth.Z", slice(depth));
+    fb.insert("normal.X", slice(nx));
+    fb.insert("normal.Y", slice(ny));
+    fb.insert("normal.Z", slice(nz));
+    file.setFrameBuffer(fb);
+    file.readPixels(dw.min.y, dw.max.y);
+    // At 1 spp every pixel is one camera ray: a hit has a positive depth and a unit normal, a
+    // miss (past the box's edge) has depth 0 and normal 0.
+    size_t hits = 0, bad = 0;
+    for (size_t i = 0; i < depth.size(); ++i) {
+      float l = std::sqrt(nx[i] * nx[i] + ny[i] * ny[i] + nz[i] * nz[i]);
+      if (std::isfinite(depth[i]) && depth[i] > 0) {
+        ++hits;
+        bad += !(std::abs(l - 1.0f) < 1e-3f);
+      } else {
+        bad += !(depth[i] == 0 && l == 0);
+      }
+    }
+    EXPECT_GT(hits, depth.size() / 2) << "the camera looks into the box: most pixels hit it";
+    EXPECT_EQ(bad, 0u) << "pixels with inconsistent depth/normal AOVs";
+  }
+  {
+    Imf::InputFile file(without.c_str());
+    std::set<std::string> layers;
+    file.header().channels().layers(layers);
+    EXPECT_TRUE(layers.empty()) << "layers written without --aovs";
+  }
+}
+
+}  // namespace

@@ -1,0 +1,196 @@
+// The VSL cone integral: its small-radius limit, the MIS estimator against dense quadrature,
+// continuity at d = r, and the stiff cases of ../shared/docs/vsl.md section 7. Statistical
+// comparisons use z = normal quantile at 1e-3 / (number of configurations) on the standard
+// error of the mean of independent estimates.
+#include <gtest/gtest.h>
+
+#include "core/sampling.h"
+#include "manylight/vsl.h"
+#include "test_util.h"
+
+using namespace vslcuts;
+
+namespace {
+
+struct Case {
+  std::string name;
+  Bsdf bx, bl;
+};
+
+std::vector<Case> cases() {
+  Bsdf lam = Bsdf::lambert(Spectrum(0.6f));
+  Bsdf ggx = Bsdf::metalRough(Spectrum(0.9f), 1.0f, 0.2f, 0.2f, Spectrum(0.04f), 1.0f);
+  Bsdf ggxA = Bsdf::metalRough(Spectrum(0.5f), 0.0f, 0.3f, 0.08f, Spectrum(0.04f), 1.0f);
+  Bsdf ward = Bsdf::ward(Spectrum(0.1f), Spectrum(0.7f), 0.08f, 0.3f);
+  Bsdf sharp = Bsdf::metalRough(Spectrum(0.9f), 1.0f, 0.05f, 0.05f, Spectrum(0.04f), 1.0f);
+  return {{"diffuse-diffuse", lam, lam},  {"ggx-diffuse", ggx, lam}, {"diffuse-ggx", lam, ggx},
+          {"ggx-ward", ggx, ward},        {"aniso-aniso", ggxA, ward}, {"sharp-sharp", sharp, sharp}};
+}
+
+struct Config {
+  Vec3 x{0}, wo;
+  Frame fx;
+  VirtualLight light;
+};
+
+// Receiver at the origin facing +z; light at distance d in direction (theta, phi), its normal
+// turned towards x by `tilt`; its incident direction chosen so the light's mirror lobe points
+// near x (a glossy highlight), offset by `miss`.
+Config makeConfig(const Case& s, double d, double r, float theta, float phi, float tilt, float miss) {
+  Config c;
+  c.fx = Frame::fromNormal(Vec3(0, 0, 1));
+  Vec3 dir(std::sin(theta) * std::cos(phi), std::sin(theta) * std::sin(phi), std::cos(theta));
+  c.light.p = Vec3(dir * float(d));
+  Vec3 toX = -dir;
+  Vec3 side = glm::normalize(glm::cross(toX, Vec3(0.3f, 0.9f, 0.1f)));
+  Vec3 nl = glm::normalize(toX * std::cos(tilt) + side * std::sin(tilt));
+  c.light.frame = Frame::fromNormal(nl);
+  Vec3 out = c.light.frame.toLocal(toX);
+  Vec3 mirrorIn(-out.x, -out.y, out.z);
+  Frame mf = Frame::fromNormal(mirrorIn);
+  c.light.wIn = glm::normalize(mf.toWorld(Vec3(std::sin(miss), 0, std::cos(miss))));
+  if (c.light.wIn.z < 0.05f) c.light.wIn = glm::normalize(Vec3(c.light.wIn.x, c.light.wIn.y, 0.05f));
+  c.light.bsdf = s.bl;
+  c.light.flux = Spectrum(1.0f);
+  c.light.radius = float(r);
+  // Viewer near the mirror direction of the light at x.
+  c.wo = glm::normalize(Vec3(-dir.x, -dir.y, dir.z) + Vec3(0.1f, 0.05f, 0));
+  (void)s;
+  return c;
+}
+
+// Dense midpoint quadrature of the cone integral in cone coordinates (theta, phi).
+Spectrum quadrature(const Config& c, const Bsdf& bx, int nTheta, int nPhi) {
+  VslCone cone = vslCone(c.x, c.fx.n, c.light.p, c.light.radius);
+  Frame cf = Frame::fromNormal(cone.axis);
+  double thetaMax = cone.inside ? kPi / 2 : std::asin(std::min(1.0, cone.sinMax));
+  glm::dvec3 sum(0);
+  for (int i = 0; i < nTheta; ++i) {
+    double th = (i + 0.5) * thetaMax / nTheta;
+    for (int j = 0; j < nPhi; ++j) {
+      double ph = (j + 0.5) * 2 * kPi / nPhi;
+      Vec3 w = cf.toWorld(Vec3(float(std::sin(th) * std::cos(ph)), float(std::sin(th) * std::sin(ph)),
+                               float(std::cos(th))));
+      Vec3 wx = c.fx.toLocal(w), wl = c.light.frame.toLocal(-w);
+      if (wx.z <= 0 || wl.z <= 0) continue;
+      Spectrum g = bx.eval(c.wo, wx) * c.light.bsdf.eval(c.light.wIn, wl) * (wx.z * wl.z);
+      sum += glm::dvec3(g) * std::sin(th);
+    }
+  }
+  double dOmega = (thetaMax / nTheta) * (2 * kPi / nPhi);
+  return c.light.flux * Spectrum(sum * dOmega / (kPi * double(c.light.radius) * c.light.radius));
+}
+
+struct Estimate {
+  glm::dvec3 mean{0}, se{0};
+};
+
+Estimate estimate(const Config& c, const Bsdf& bx, int n, uint64_t seed, VslParams p = {}) {
+  glm::dvec3 s(0), s2(0);
+  for (int k = 0; k < n; ++k) {
+    Rng rng = Rng::forKey(seed, uint64_t(k));
+    glm::dvec3 v(vslContribution(c.light, c.x, c.fx, bx, c.wo, p, rng));
+    s += v;
+    s2 += v * v;
+  }
+  Estimate e;
+  e.mean = s / double(n);
+  e.se = glm::sqrt(glm::max(s2 / double(n) - e.mean * e.mean, glm::dvec3(0)) / double(n));
+  return e;
+}
+
+}  // namespace
+
+TEST(Vsl, ConeGeometryIsStableForTinyAndInsideCones) {
+  VslCone c = vslCone(Vec3(0), Vec3(0, 0, 1), Vec3(0, 0, 1), 1e-7);
+  EXPECT_NEAR(c.oneMinusCos, 0.5e-14, 1e-20);  // 1 - cos = s^2 / (1 + cos), no cancellation
+  EXPECT_GT(c.solidAngle(), 0);
+  VslCone in = vslCone(Vec3(0), Vec3(0, 0, 1), Vec3(0, 0, 0.5f), 1.0);
+  EXPECT_TRUE(in.inside);
+  EXPECT_EQ(in.cosMax, 0);
+  VslCone at0 = vslCone(Vec3(0), Vec3(0, 0, 1), Vec3(0), 1.0);
+  EXPECT_TRUE(at0.inside);
+  EXPECT_NEAR(at0.axis.z, 1.0f, 1e-6f);  // d = 0: the receiver's normal
+}
+
+TEST(Vsl, SmallRadiusTendsToTheVplTerm) {
+  for (const Case& s : cases()) {
+    Config c = makeConfig(s, 1.0, 1e-3, 0.6f, 0.4f, 0.2f, 0.3f);
+    Spectrum vpl = vplContribution(c.light, c.x, c.fx, s.bx, c.wo);
+    ASSERT_GT(luminance(vpl), 0) << s.name;
+    Estimate e = estimate(c, s.bx, 400, 11);
+    // |Omega| / (pi r^2) = 1/d^2 (1 + O(s^2)) and the integrand varies by O(s / alpha) over the cone.
+    for (int ch = 0; ch < 3; ++ch)
+      EXPECT_NEAR(e.mean[ch], vpl[ch], 5 * e.se[ch] + 0.02 * vpl[ch]) << s.name;
+    // Below vplLimit the exact limit is used.
+    Config tiny = makeConfig(s, 1.0, 1e-7, 0.6f, 0.4f, 0.2f, 0.3f);
+    Rng rng(1, 1);
+    VslStats st;
+    Spectrum v = vslContribution(tiny.light, tiny.x, tiny.fx, s.bx, tiny.wo, VslParams{}, rng, &st);
+    EXPECT_EQ(st.vplFallbacks, 1u);
+    EXPECT_NEAR(v.x, vplContribution(tiny.light, tiny.x, tiny.fx, s.bx, tiny.wo).x, 1e-5f * vpl.x);
+  }
+}
+
+TEST(Vsl, MisEstimatorMatchesDenseQuadrature) {
+  std::vector<Case> ss = cases();
+  const double ratios[] = {0.05, 0.3, 0.9, 1.5};  // r / d; 1.5 = x inside the sphere
+  double z = test::normalQuantileTwoSided(1e-3 / (ss.size() * std::size(ratios)));
+  uint64_t seed = 100;
+  for (const Case& s : ss)
+    for (double ratio : ratios) {
+      Config c = makeConfig(s, 1.0, ratio, 0.5f, 1.0f, 0.3f, 0.2f);
+      Spectrum q = quadrature(c, s.bx, 600, 600);
+      Estimate e = estimate(c, s.bx, 4000, seed++);
+      for (int ch = 0; ch < 3; ++ch)
+        EXPECT_NEAR(e.mean[ch], q[ch], z * e.se[ch] + 2e-3 * q[ch])
+            << s.name << " r/d " << ratio << " channel " << ch;
+    }
+}
+
+TEST(Vsl, ContinuousAtTheSphereSurface) {
+  for (const Case& s : cases()) {
+    Config out = makeConfig(s, 1.0, 1.0 - 1e-4, 0.5f, 1.0f, 0.3f, 0.2f);
+    Config in = makeConfig(s, 1.0, 1.0 + 1e-4, 0.5f, 1.0f, 0.3f, 0.2f);
+    Spectrum qo = quadrature(out, s.bx, 600, 600), qi = quadrature(in, s.bx, 600, 600);
+    EXPECT_NEAR(qo.x, qi.x, 2e-3 * std::max(qo.x, qi.x) + 1e-9) << s.name;
+  }
+}
+
+TEST(Vsl, StiffCasesStayFinite) {
+  Bsdf sharpGgx = Bsdf::metalRough(Spectrum(0.9f), 1.0f, 1e-3f, 1e-3f, Spectrum(0.04f), 1.0f);
+  Bsdf sharpWard = Bsdf::ward(Spectrum(0.0f), Spectrum(0.9f), 1e-3f, 1e-3f);
+  std::vector<Case> ss = cases();
+  ss.push_back({"sharp1e-3", sharpGgx, sharpWard});
+  uint64_t evaluated = 0;
+  for (const Case& s : ss)
+    for (double ratio : {1e-7, 1e-4, 0.5, 1.0, 2.0, 1e6})
+      for (float theta : {0.0f, 1.2f, 1.55f, 1.5707f, 1.9f})  // up to grazing and below horizon
+        for (float flux : {1e-6f, 1.0f, 1e6f}) {
+          Config c = makeConfig(s, 1.0, ratio, theta, 0.3f, 0.0f, 0.0f);
+          c.light.flux = Spectrum(flux);
+          for (int k = 0; k < 20; ++k) {
+            Rng rng = Rng::forKey(7, evaluated++);
+            Spectrum v = vslContribution(c.light, c.x, c.fx, s.bx, c.wo, VslParams{}, rng);
+            ASSERT_TRUE(isFinite(v)) << s.name << " r/d " << ratio << " theta " << theta;
+            ASSERT_GE(v.x, 0.0f);
+          }
+        }
+  // d = 0: the light sits on the shading point.
+  Config c = makeConfig(ss[0], 1.0, 0.5, 0.5f, 0.3f, 0.0f, 0.0f);
+  c.light.p = c.x;
+  Rng rng(3, 3);
+  EXPECT_TRUE(isFinite(vslContribution(c.light, c.x, c.fx, ss[0].bx, c.wo, VslParams{}, rng)));
+}
+
+TEST(Vsl, BoundedByFluxOverProjectedArea) {
+  // The integral of f_x cos over Omega is at most the albedo, so L <= Phi max(f_i cos) / (pi r^2):
+  // for a Lambertian light, L <= Phi rho_i / pi / (pi r^2) * albedo_x.
+  Case s = cases()[0];
+  for (double ratio : {0.1, 0.9, 3.0}) {
+    Config c = makeConfig(s, 1.0, ratio, 0.4f, 0.0f, 0.0f, 0.0f);
+    Estimate e = estimate(c, s.bx, 2000, 5);
+    double bound = 0.6 / kPi / (kPi * ratio * ratio) * 0.6;
+    EXPECT_LE(e.mean.x, bound + 4 * e.se.x) << ratio;
+  }
+}
