@@ -35,52 +35,14 @@ using vslcuts::test::readFile;
 using vslcuts::test::RunResult;
 using vslcuts::test::tempPath;
 using vslcuts::test::writeFile;
+using vslcuts::test::base64;
 
 const float kNaN = std::numeric_limits<float>::quiet_NaN();
 const float kInf = std::numeric_limits<float>::infinity();
 
-// Like test_util's runCli, but under `timeout -s KILL` so that a hang fails the test (as a
-// signal, exit code >= 128) instead of blocking the suite.
-RunResult runCliTimed(const std::string& args, int seconds = 60) {
-  std::string cmd = "timeout -s KILL " + std::to_string(seconds) + " " + std::string(VSLCUTS_CLI) +
-                    " " + args + " 2>&1";
-  RunResult r;
-  FILE* p = popen(cmd.c_str(), "r");
-  if (!p) return r;
-  char buf[4096];
-  size_t n;
-  while ((n = fread(buf, 1, sizeof buf, p)) > 0) r.output.append(buf, n);
-  int status = pclose(p);
-  r.exitCode = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-  return r;
-}
-
 const std::string kSmall = " --width 16 --height 16 --spp 1 -q ";
 
 bool fileExists(const std::string& path) { return std::ifstream(path).good(); }
-
-std::string base64(const std::string& in) {
-  static const char* t = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-  std::string out;
-  size_t i = 0;
-  for (; i + 2 < in.size(); i += 3) {
-    uint32_t v = (uint8_t(in[i]) << 16) | (uint8_t(in[i + 1]) << 8) | uint8_t(in[i + 2]);
-    for (int k = 3; k >= 0; --k) out += t[(v >> (6 * k)) & 63];
-  }
-  if (i + 1 == in.size()) {
-    uint32_t v = uint8_t(in[i]) << 16;
-    out += t[(v >> 18) & 63];
-    out += t[(v >> 12) & 63];
-    out += "==";
-  } else if (i + 2 == in.size()) {
-    uint32_t v = (uint8_t(in[i]) << 16) | (uint8_t(in[i + 1]) << 8);
-    out += t[(v >> 18) & 63];
-    out += t[(v >> 12) & 63];
-    out += t[(v >> 6) & 63];
-    out += '=';
-  }
-  return out;
-}
 
 template <class T>
 void append(std::string& bin, const std::vector<T>& v) {
@@ -237,7 +199,7 @@ void expectRejected(const std::string& path, const std::vector<std::string>& pro
     }
   }
   std::string out = path + ".out.exr";
-  RunResult r = runCliTimed("render '" + path + "'" + kSmall + "-o '" + out + "'");
+  RunResult r = vslcuts::test::runCli("render '" + path + "'" + kSmall + "-o '" + out + "'");
   EXPECT_LT(r.exitCode, 128) << "the CLI died from a signal (crash or hang):\n" << r.output;
   EXPECT_NE(r.exitCode, 0) << r.output;
   EXPECT_NE(r.output.find(path), std::string::npos) << "CLI message does not name the file:\n" << r.output;
@@ -251,7 +213,7 @@ void expectRejected(const std::string& path, const std::vector<std::string>& pro
 void expectOptionRejected(const std::string& args, const std::string& option) {
   SCOPED_TRACE(args);
   std::string out = tempPath("option_" + std::to_string(std::hash<std::string>()(args)) + ".exr");
-  RunResult r = runCliTimed("render " + args + " -q -o '" + out + "'");
+  RunResult r = vslcuts::test::runCli("render " + args + " -q -o '" + out + "'");
   EXPECT_LT(r.exitCode, 128) << r.output;
   EXPECT_NE(r.exitCode, 0) << r.output;
   EXPECT_NE(withoutPath(r.output, out).find(option), std::string::npos)
@@ -286,7 +248,7 @@ TEST(BadInputBase, ValidSceneRendersThroughTheCli) {
   TestScene s;
   std::string path = s.build().writeEmbedded("base_render.gltf");
   std::string out = tempPath("base_render.exr"), stats = tempPath("base_render.json");
-  RunResult r = runCliTimed("render '" + path + "'" + kSmall + "-o '" + out + "' --stats '" + stats + "'");
+  RunResult r = vslcuts::test::runCli("render '" + path + "'" + kSmall + "-o '" + out + "' --stats '" + stats + "'");
   ASSERT_EQ(r.exitCode, 0) << r.output;
   EXPECT_TRUE(fileExists(out));
   json st = json::parse(readFile(stats));
@@ -494,7 +456,7 @@ TEST(BadInputGeometry, NaNTrianglesAreSkippedWithACountedWarning) {
   EXPECT_NE(log.warnings[0].find("2 triangles with NaN"), std::string::npos) << log.warnings[0];
 
   std::string out = tempPath("nan_positions.exr"), stats = tempPath("nan_positions.json");
-  RunResult r = runCliTimed("render '" + path + "'" + kSmall + "-o '" + out + "' --stats '" + stats + "'");
+  RunResult r = vslcuts::test::runCli("render '" + path + "'" + kSmall + "-o '" + out + "' --stats '" + stats + "'");
   ASSERT_EQ(r.exitCode, 0) << r.output;
   EXPECT_NE(r.output.find("warning: " + path + ": 2 triangles with NaN"), std::string::npos) << r.output;
   EXPECT_TRUE(fileExists(out));
@@ -525,7 +487,7 @@ TEST(BadInputGeometry, InfTriangleInASceneWithoutCameraStillRenders) {
   s.extraPos = {kInf, 0, 0, 0.5f, 0, 0, 0, 0, 0.5f};
   std::string path = s.build().writeEmbedded("inf_no_camera.gltf");
   std::string out = tempPath("inf_no_camera.exr"), stats = tempPath("inf_no_camera.json");
-  RunResult r = runCliTimed("render '" + path + "'" + kSmall + "-o '" + out + "' --stats '" + stats + "'");
+  RunResult r = vslcuts::test::runCli("render '" + path + "'" + kSmall + "-o '" + out + "' --stats '" + stats + "'");
   ASSERT_LT(r.exitCode, 128) << "crashed:\n" << r.output;
   ASSERT_EQ(r.exitCode, 0) << r.output;
   EXPECT_NE(r.output.find("1 triangles with NaN/Inf vertices skipped"), std::string::npos) << r.output;
@@ -554,7 +516,7 @@ TEST(BadInputGeometry, DegenerateTrianglesAreSkippedWithACountedWarning) {
   EXPECT_NE(log.warnings[0].find(path + ": 3 degenerate"), std::string::npos) << log.warnings[0];
 
   std::string out = tempPath("degenerate.exr"), stats = tempPath("degenerate.json");
-  RunResult r = runCliTimed("render '" + path + "'" + kSmall + "-o '" + out + "' --stats '" + stats + "'");
+  RunResult r = vslcuts::test::runCli("render '" + path + "'" + kSmall + "-o '" + out + "' --stats '" + stats + "'");
   ASSERT_EQ(r.exitCode, 0) << r.output;
   EXPECT_NE(r.output.find("warning: " + path + ": 3 degenerate"), std::string::npos) << r.output;
   json st = json::parse(readFile(stats));
@@ -597,13 +559,13 @@ TEST(BadInputOptions, NegativeSeed) { expectOptionRejected("--seed -1" + kSmall,
 
 TEST(BadInputOptions, UnknownBuiltinScene) {
   expectOptionRejected("builtin:no_such_scene" + kSmall, "builtin:no_such_scene");
-  RunResult r = runCliTimed("render builtin:no_such_scene" + kSmall);
+  RunResult r = vslcuts::test::runCli("render builtin:no_such_scene" + kSmall);
   EXPECT_NE(r.output.find("cornell_box"), std::string::npos) << "the known scenes are not listed:\n" << r.output;
 }
 
 TEST(BadInputOptions, UnwritableOutput) {
   std::string out = tempPath("no_such_dir/out.exr");
-  RunResult r = runCliTimed("render" + kSmall + "-o '" + out + "'");
+  RunResult r = vslcuts::test::runCli("render" + kSmall + "-o '" + out + "'");
   EXPECT_LT(r.exitCode, 128) << r.output;
   EXPECT_NE(r.exitCode, 0) << r.output;
   EXPECT_NE(r.output.find(out), std::string::npos) << r.output;
@@ -612,7 +574,7 @@ TEST(BadInputOptions, UnwritableOutput) {
 TEST(BadInputOptions, InfoOnABadFile) {
   std::string path = tempPath("info_garbage.gltf");
   writeFile(path, "{ nope");
-  RunResult r = runCliTimed("info '" + path + "'");
+  RunResult r = vslcuts::test::runCli("info '" + path + "'");
   EXPECT_LT(r.exitCode, 128) << r.output;
   EXPECT_NE(r.exitCode, 0) << r.output;
   EXPECT_NE(r.output.find(path), std::string::npos) << r.output;

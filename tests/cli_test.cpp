@@ -27,21 +27,6 @@ using vslcuts::test::readFile;
 using vslcuts::test::RunResult;
 using vslcuts::test::tempPath;
 
-// Like test_util's runCli, but a hang is killed and shows up as a signal (exit code >= 128).
-RunResult runCliTimed(const std::string& args, int seconds = 60) {
-  std::string cmd = "timeout -s KILL " + std::to_string(seconds) + " " + std::string(VSLCUTS_CLI) +
-                    " " + args + " 2>&1";
-  RunResult r;
-  FILE* p = popen(cmd.c_str(), "r");
-  if (!p) return r;
-  char buf[4096];
-  size_t n;
-  while ((n = fread(buf, 1, sizeof buf, p)) > 0) r.output.append(buf, n);
-  int status = pclose(p);
-  r.exitCode = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-  return r;
-}
-
 size_t fileSize(const std::string& path) {
   std::ifstream f(path, std::ios::binary | std::ios::ate);
   return f ? size_t(f.tellg()) : 0;
@@ -51,7 +36,7 @@ const std::vector<std::string> kRenderOptions = {"--spp", "--seed", "--threads",
 
 void expectListsRenderOptions(const std::string& args) {
   SCOPED_TRACE(args);
-  RunResult r = runCliTimed(args);
+  RunResult r = vslcuts::test::runCli(args);
   EXPECT_EQ(r.exitCode, 0) << r.output;
   for (const std::string& opt : kRenderOptions)
     EXPECT_NE(r.output.find(opt), std::string::npos) << "help does not list " << opt << ":\n" << r.output;
@@ -61,13 +46,13 @@ TEST(CliHelp, TopLevelHelpListsRenderOptions) { expectListsRenderOptions("--help
 
 TEST(CliHelp, RenderHelpListsOptions) {
   expectListsRenderOptions("render --help");
-  RunResult r = runCliTimed("render --help");
+  RunResult r = vslcuts::test::runCli("render --help");
   // The method's known values are shown, so a user can discover them.
   EXPECT_NE(r.output.find("pt"), std::string::npos) << r.output;
 }
 
 TEST(CliHelp, NoSubcommandIsAnError) {
-  RunResult r = runCliTimed("");
+  RunResult r = vslcuts::test::runCli("");
   EXPECT_NE(r.exitCode, 0) << r.output;
   EXPECT_LT(r.exitCode, 128) << r.output;
   EXPECT_NE(r.output.find("subcommand"), std::string::npos) << r.output;
@@ -75,7 +60,7 @@ TEST(CliHelp, NoSubcommandIsAnError) {
 
 TEST(CliRender, DefaultSceneWritesExrAndPng) {
   std::string exr = tempPath("cli_default.exr"), png = tempPath("cli_default.png");
-  RunResult r = runCliTimed("render --width 16 --height 16 --spp 2 -q -o '" + exr + "'");
+  RunResult r = vslcuts::test::runCli("render --width 16 --height 16 --spp 2 -q -o '" + exr + "'");
   ASSERT_EQ(r.exitCode, 0) << r.output;
   EXPECT_GT(fileSize(exr), 0u);
   EXPECT_GT(fileSize(png), 0u);
@@ -94,7 +79,7 @@ TEST(CliRender, DefaultSceneWritesExrAndPng) {
 
 TEST(CliRender, NoPngWritesOnlyExr) {
   std::string exr = tempPath("cli_nopng.exr"), png = tempPath("cli_nopng.png");
-  RunResult r = runCliTimed("render --width 16 --height 16 --spp 1 -q --no-png -o '" + exr + "'");
+  RunResult r = vslcuts::test::runCli("render --width 16 --height 16 --spp 1 -q --no-png -o '" + exr + "'");
   ASSERT_EQ(r.exitCode, 0) << r.output;
   EXPECT_GT(fileSize(exr), 0u);
   EXPECT_FALSE(std::ifstream(png).good());
@@ -102,7 +87,7 @@ TEST(CliRender, NoPngWritesOnlyExr) {
 
 TEST(CliRender, StatsJsonHasTimeRaysAndNonFinite) {
   std::string exr = tempPath("cli_stats.exr"), stats = tempPath("cli_stats.json");
-  RunResult r = runCliTimed("render --width 16 --height 16 --spp 2 -q -o '" + exr + "' --stats '" + stats + "'");
+  RunResult r = vslcuts::test::runCli("render --width 16 --height 16 --spp 2 -q -o '" + exr + "' --stats '" + stats + "'");
   ASSERT_EQ(r.exitCode, 0) << r.output;
   json st;
   ASSERT_NO_THROW(st = json::parse(readFile(stats))) << readFile(stats);
@@ -120,7 +105,7 @@ TEST(CliRender, StatsJsonHasTimeRaysAndNonFinite) {
 }
 
 TEST(CliInfo, BuiltinCornellBoxListsTriangles) {
-  RunResult r = runCliTimed("info builtin:cornell_box");
+  RunResult r = vslcuts::test::runCli("info builtin:cornell_box");
   ASSERT_EQ(r.exitCode, 0) << r.output;
   std::smatch m;
   ASSERT_TRUE(std::regex_search(r.output, m, std::regex("triangles\\s+(\\d+)"))) << r.output;
@@ -131,7 +116,7 @@ TEST(CliInfo, BuiltinCornellBoxListsTriangles) {
 // Renders the built-in Cornell box at 32x32, 4 spp and returns the EXR's RGB.
 vslcuts::Image renderCornell(int threads, uint64_t seed) {
   std::string exr = tempPath("det_t" + std::to_string(threads) + "_s" + std::to_string(seed) + ".exr");
-  RunResult r = runCliTimed("render builtin:cornell_box --width 32 --height 32 --spp 4 --seed " +
+  RunResult r = vslcuts::test::runCli("render builtin:cornell_box --width 32 --height 32 --spp 4 --seed " +
                             std::to_string(seed) + " --threads " + std::to_string(threads) +
                             " -q --no-png -o '" + exr + "'");
   EXPECT_EQ(r.exitCode, 0) << r.output;
@@ -163,9 +148,9 @@ TEST(CliDeterminism, SameSeedSameImageForAnyThreadCount) {
 
 TEST(CliAovs, ExrHasAlbedoNormalDepthLayers) {
   std::string with = tempPath("aovs_on.exr"), without = tempPath("aovs_off.exr");
-  RunResult r = runCliTimed("render --width 16 --height 16 --spp 1 -q --no-png --aovs -o '" + with + "'");
+  RunResult r = vslcuts::test::runCli("render --width 16 --height 16 --spp 1 -q --no-png --aovs -o '" + with + "'");
   ASSERT_EQ(r.exitCode, 0) << r.output;
-  r = runCliTimed("render --width 16 --height 16 --spp 1 -q --no-png -o '" + without + "'");
+  r = vslcuts::test::runCli("render --width 16 --height 16 --spp 1 -q --no-png -o '" + without + "'");
   ASSERT_EQ(r.exitCode, 0) << r.output;
 
   {

@@ -4,6 +4,7 @@
 #include <unistd.h>
 
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <fstream>
 #include <sstream>
@@ -33,8 +34,9 @@ std::string readFile(const std::string& path) {
   return ss.str();
 }
 
-RunResult runCli(const std::string& args) {
-  std::string cmd = std::string(VSLCUTS_CLI) + " " + args + " 2>&1";
+RunResult runCli(const std::string& args, int timeoutSeconds) {
+  std::string cmd = "timeout -s KILL " + std::to_string(timeoutSeconds) + " " +
+                    std::string(VSLCUTS_CLI) + " " + args + " 2>&1";
   RunResult r;
   FILE* p = popen(cmd.c_str(), "r");
   if (!p) return r;
@@ -44,6 +46,26 @@ RunResult runCli(const std::string& args) {
   int status = pclose(p);
   r.exitCode = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
   return r;
+}
+
+std::string base64(const std::string& in) {
+  static const char* t = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+  std::string out;
+  size_t i = 0;
+  for (; i + 2 < in.size(); i += 3) {
+    uint32_t v = (uint8_t(in[i]) << 16) | (uint8_t(in[i + 1]) << 8) | uint8_t(in[i + 2]);
+    for (int k = 3; k >= 0; --k) out += t[(v >> (6 * k)) & 63];
+  }
+  size_t rest = in.size() - i;
+  if (rest > 0) {
+    uint32_t v = uint8_t(in[i]) << 16;
+    if (rest == 2) v |= uint8_t(in[i + 1]) << 8;
+    out += t[(v >> 18) & 63];
+    out += t[(v >> 12) & 63];
+    out += rest == 2 ? t[(v >> 6) & 63] : '=';
+    out += '=';
+  }
+  return out;
 }
 
 namespace {

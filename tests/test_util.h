@@ -12,8 +12,10 @@ struct RunResult {
   int exitCode = -1;
   std::string output;  // stdout + stderr
 };
-// Runs the vslcuts binary with the given argument string (shell-quoted by the caller).
-RunResult runCli(const std::string& args);
+// Runs the vslcuts binary with the given argument string (shell-quoted by the caller) under
+// `timeout -s KILL`, so a hang shows up as a signal (exit code >= 128) instead of blocking.
+RunResult runCli(const std::string& args, int timeoutSeconds = 60);
+std::string base64(const std::string& bytes);
 // Upper tail probability of the chi-square distribution with k degrees of freedom.
 double chiSquareSurvival(double x, double k);
 // Two-sided normal quantile for a tail probability p (e.g. p = 1e-3 -> 3.29).
