@@ -10,7 +10,7 @@
 
 #include "core/error.h"
 #include "image/image.h"
-#include "integrator/path_tracer.h"
+#include "integrator/methods.h"
 #include "integrator/render.h"
 #include "scene/builtin.h"
 
@@ -20,9 +20,9 @@ using json = nlohmann::json;
 namespace {
 
 struct RenderArgs {
-  std::string scene, output = "render.exr", method = "pt", statsFile;
+  std::string scene, output = "render.exr", statsFile, clampMode = "term";
   RenderParams render;
-  PathParams path;
+  MethodParams m;
   float exposure = 0;
   bool noPng = false;
 };
@@ -41,26 +41,33 @@ int runRender(const RenderArgs& a) {
   std::unique_ptr<Scene> scene = loadSceneArg(a.scene, log);
   double loadSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 
-  std::unique_ptr<Integrator> integ;
-  if (a.method == "pt") integ = std::make_unique<PathTracer>(a.path);
-  if (!integ) throw InputError("--method", "unknown method '" + a.method + "' (known: pt)");
-
+  MethodParams mp = a.m;
+  mp.trace.seed = a.render.seed;
+  mp.trace.threads = a.render.threads;
+  mp.many.vpl.clampMode = a.clampMode == "none" ? ClampMode::None
+                          : a.clampMode == "geometry" ? ClampMode::Geometry
+                                                      : ClampMode::Term;
   RenderParams rp = a.render;
+  if (rp.spp <= 0) rp.spp = defaultSpp(mp.method);
   resolveResolution(*scene, rp);
+  json prep;
+  t0 = std::chrono::steady_clock::now();
+  std::unique_ptr<Integrator> integ = makeIntegrator(*scene, mp, &prep);
+  double prepSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  if (prep.contains("warning")) log.warn(scene->name + ": " + prep["warning"].get<std::string>());
   log.info("vslcuts: " + scene->name + ": " + std::to_string(scene->stats.triangles) + " triangles, " +
            std::to_string(scene->lights.count()) + " lights; " + std::to_string(rp.width) + "x" +
-           std::to_string(rp.height) + ", method " + a.method);
+           std::to_string(rp.height) + ", method " + mp.method +
+           (prep.contains("lights") ? ", " + std::to_string(prep["lights"].get<size_t>()) + " virtual lights" : ""));
   RenderOutput out = render(*scene, *integ, rp);
 
-  json params = {{"scene", scene->name},
-                 {"method", a.method},
-                 {"width", rp.width},
-                 {"height", rp.height},
-                 {"spp", rp.timeBudget > 0 ? out.stats.spp : rp.spp},
-                 {"time_budget", rp.timeBudget},
-                 {"seed", rp.seed},
-                 {"max_depth", a.path.maxDepth},
-                 {"rr_depth", a.path.rrDepth}};
+  json params = toJson(mp);
+  params["scene"] = scene->name;
+  params["width"] = rp.width;
+  params["height"] = rp.height;
+  params["spp"] = rp.timeBudget > 0 ? out.stats.spp : rp.spp;
+  params["time_budget"] = rp.timeBudget;
+  params["seed"] = rp.seed;
   std::vector<ExrLayer> layers = {{"", {"R", "G", "B"}, &out.color}};
   if (rp.aovs) {
     layers.push_back({"albedo", {"R", "G", "B"}, &out.albedo});
@@ -74,7 +81,11 @@ int runRender(const RenderArgs& a) {
   const RenderStats& st = out.stats;
   double mrays = (st.rays.cameraRays + st.rays.bounceRays + st.rays.shadowRays) / std::max(st.seconds, 1e-9) * 1e-6;
   json stats = {{"params", params},
-                {"time", {{"load", loadSeconds}, {"render", st.seconds}}},
+                {"time", {{"load", loadSeconds}, {"prepare", prepSeconds}, {"render", st.seconds}}},
+                {"many_light", prep},
+                {"light_pixel_pairs", st.rays.lightPairs},
+                {"mis_rounds_per_pair", st.rays.lightPairs ? double(st.rays.misRounds) / double(st.rays.lightPairs) : 0.0},
+                {"vsl_vpl_fallbacks", st.rays.vplFallbacks},
                 {"samples", st.samples},
                 {"spp", st.spp},
                 {"non_finite_rejected", st.nonFinite},
@@ -132,17 +143,21 @@ int main(int argc, char** argv) {
   CLI::App* render = app.add_subcommand("render", "Render a glTF scene to EXR (+ PNG preview)");
   render->add_option("scene", ra.scene, "glTF file (.gltf/.glb) or builtin:NAME; default: the built-in Cornell box");
   render->add_option("-o,--output", ra.output, "Output EXR; a tone-mapped PNG is written beside it")->capture_default_str();
-  render->add_option("--method", ra.method, "Integrator: pt (reference path tracer)")
-      ->capture_default_str()->check(CLI::IsMember({"pt"}));
-  render->add_option("--spp", ra.render.spp, "Samples per pixel")->capture_default_str()->check(CLI::Range(1, 1 << 24));
+  ra.render.spp = 0;
+  render->add_option("--method", ra.m.method,
+                     "Integrator: pt (reference path tracer), vpl (instant radiosity, clamped baseline), "
+                     "vsl (virtual spherical lights); vpl and vsl are brute force over all lights")
+      ->capture_default_str()->check(CLI::IsMember(methodNames()));
+  render->add_option("--spp", ra.render.spp, "Samples per pixel (0: 16 for pt, 4 for vpl/vsl)")
+      ->capture_default_str()->check(CLI::Range(0, 1 << 24));
   render->add_option("--time", ra.render.timeBudget, "Time budget in seconds (overrides --spp; renders 1-spp passes)")
       ->check(CLI::Range(0.0, 1e7));
   render->add_option("--width", ra.render.width, "Image width (default: 512 on the long side, camera aspect)")
       ->check(CLI::Range(1, 1 << 15));
   render->add_option("--height", ra.render.height, "Image height")->check(CLI::Range(1, 1 << 15));
-  render->add_option("--max-depth", ra.path.maxDepth, "Longest path (pbrt's meaning: 1 = direct only); -1 = unlimited")
+  render->add_option("--max-depth", ra.m.path.maxDepth, "Longest path (pbrt's meaning: 1 = direct only); -1 = unlimited")
       ->capture_default_str()->check(CLI::Range(-1, PathTracer::kMaxBounces));
-  render->add_option("--rr-depth", ra.path.rrDepth, "Depth at which Russian roulette starts")->capture_default_str()
+  render->add_option("--rr-depth", ra.m.path.rrDepth, "Depth at which Russian roulette starts")->capture_default_str()
       ->check(CLI::Range(1, 1 << 20));
   // CLI11 2.1 would otherwise read "-1" as 2^64 - 1 without a word.
   CLI::Validator nonNegative(
@@ -153,6 +168,27 @@ int main(int argc, char** argv) {
   render->add_option("--threads", ra.render.threads, "Worker threads (0 = all cores)")->capture_default_str()
       ->check(CLI::Range(0, 4096));
   render->add_option("--stats", ra.statsFile, "Write the run's figures as JSON");
+  render->add_option("--lights", ra.m.trace.count, "vpl/vsl: virtual lights to store (light paths are traced until at least this many)")
+      ->capture_default_str()->check(CLI::Range(size_t(1), size_t(1) << 30));
+  render->add_option("--clamp-mode", ra.clampMode, "vpl: term (min(C_i, c) on luminance), geometry (cos cos / d^2 <= b) or none")
+      ->capture_default_str()->check(CLI::IsMember({"term", "geometry", "none"}));
+  render->add_option("--clamp", ra.m.many.vpl.clamp, "vpl: the clamp c or b; 0 = automatic from --clamp-distance")
+      ->capture_default_str()->check(CLI::Range(0.0f, 1e30f));
+  render->add_option("--clamp-distance", ra.m.many.vpl.clampDistance,
+                     "vpl: automatic clamp = an average light's value at this distance (scene diagonals)")
+      ->capture_default_str()->check(CLI::Range(1e-6f, 10.0f));
+  render->add_option("--diffuse-emission", ra.m.many.vpl.diffuseEmission, "vpl: lights emit only their diffuse part (true/false)")
+      ->capture_default_str();
+  render->add_option("--vsl-k", ra.m.radius.k, "vsl: radius from the distance to the k-th nearest light")
+      ->capture_default_str()->check(CLI::Range(1, 1024));
+  render->add_option("--vsl-scale", ra.m.radius.scale, "vsl: radius scale s")->capture_default_str()
+      ->check(CLI::Range(1e-6f, 1e6f));
+  render->add_option("--vsl-rmin", ra.m.radius.rMin, "vsl: smallest radius in scene units (0: 1e-4 x diagonal)")
+      ->capture_default_str()->check(CLI::Range(0.0f, 1e30f));
+  render->add_option("--vsl-rmax", ra.m.radius.rMax, "vsl: largest radius in scene units (0: 0.05 x diagonal)")
+      ->capture_default_str()->check(CLI::Range(0.0f, 1e30f));
+  render->add_option("--vsl-max-rounds", ra.m.many.vsl.maxRounds, "vsl: most MIS rounds per light-pixel pair")
+      ->capture_default_str()->check(CLI::Range(1, 1024));
   render->add_option("--exposure", ra.exposure, "PNG preview exposure in stops")->capture_default_str();
   render->add_flag("--aovs", ra.render.aovs, "Add albedo, normal and depth layers to the EXR");
   render->add_flag("--no-png", ra.noPng, "Do not write the PNG preview");

@@ -10,10 +10,14 @@ namespace vslcuts {
 
 struct RayCounters {
   uint64_t cameraRays = 0, bounceRays = 0, shadowRays = 0;
+  uint64_t lightPairs = 0, misRounds = 0, vplFallbacks = 0;  // many-light methods
   void operator+=(const RayCounters& o) {
     cameraRays += o.cameraRays;
     bounceRays += o.bounceRays;
     shadowRays += o.shadowRays;
+    lightPairs += o.lightPairs;
+    misRounds += o.misRounds;
+    vplFallbacks += o.vplFallbacks;
   }
 };
 

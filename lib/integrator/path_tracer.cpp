@@ -26,6 +26,25 @@ Spectrum sampleDirect(const Scene& scene, const SurfaceInteraction& si, const Bs
   return f * ls.L * (std::abs(wi.z) * w / ls.pdf);
 }
 
+Spectrum directLighting(const Scene& scene, const SurfaceInteraction& si, const Bsdf& bsdf,
+                        const Frame& frame, const Vec3& wo, Rng& rng, RayCounters& counters) {
+  Spectrum L = sampleDirect(scene, si, bsdf, frame, wo, rng, counters);
+  BsdfSample bs;
+  float uc = rng.uniform();
+  Vec2 u(rng.uniform(), rng.uniform());
+  if (!bsdf.sample(wo, uc, u, &bs) || bs.delta) return L;
+  Vec3 wi = frame.toWorld(bs.wi);
+  if (glm::dot(wi, si.ng) <= 0) return L;
+  SurfaceInteraction hit;
+  ++counters.bounceRays;
+  if (!scene.intersect(Ray{offsetRayOrigin(si.p, si.ng, wi), wi, kInf}, &hit)) return L;
+  if (scene.lights.triLight[hit.tri] < 0) return L;
+  Spectrum le = scene.lights.emitted(scene, hit.tri, hit.uv, hit.frontFace);
+  if (isBlack(le)) return L;
+  float pl = scene.lights.pdfArea(scene, hit.tri, si.p, hit.p, hit.ng);
+  return L + bs.weight * le * powerHeuristic(bs.pdf, pl);
+}
+
 Spectrum PathTracer::Li(const Scene& scene, const Ray& cameraRay, Rng& rng, RayCounters& counters,
                         Aovs* aovs) const {
   Spectrum L(0), beta(1);

@@ -13,7 +13,9 @@ struct VirtualLight {
   Vec3 wIn;           // incident direction in the local frame, pointing back along the path
   Bsdf bsdf;          // BSDF at the light
   Spectrum flux{0};   // path throughput / number of light paths, W
+  Vec3 ng;            // geometric normal on the path's side (shadow-ray offsets)
   float radius = 0;   // VSL radius (0 for a VPL)
+  uint32_t depth = 0; // scattering vertices on the light path up to this one (1 = first hit)
 };
 
 }  // namespace vslcuts

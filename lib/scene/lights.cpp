@@ -116,4 +116,66 @@ float LightSet::pdfArea(const Scene& scene, uint32_t tri, const Vec3& ref, const
   return distribution.pmf(size_t(li)) / scene.triangleArea(tri) * d2 / absCos;
 }
 
+bool LightSet::sampleEmission(const Scene& scene, float uLight, const Vec2& uPos, const Vec2& uDir,
+                              EmissionSample* es) const {
+  if (distribution.empty()) return false;
+  size_t i = distribution.sample(uLight);
+  float pl = distribution.pmf(i);
+  if (!(pl > 0)) return false;
+  if (i < emissiveTris.size()) {
+    uint32_t tri = emissiveTris[i];
+    const TriangleMesh& mesh = scene.mesh;
+    const uint32_t* idx = &mesh.indices[3 * size_t(tri)];
+    Vec2 b = sampleUniformTriangle(uPos);
+    float b2 = 1 - b.x - b.y;
+    es->p = b.x * mesh.positions[idx[0]] + b.y * mesh.positions[idx[1]] + b2 * mesh.positions[idx[2]];
+    Vec2 uv = b.x * mesh.uvs[idx[0]] + b.y * mesh.uvs[idx[1]] + b2 * mesh.uvs[idx[2]];
+    Vec3 n = scene.triangleNormal(tri);
+    const Material& m = scene.materials[mesh.triMaterial[tri]];
+    Vec2 ud = uDir;
+    float sideScale = 1;
+    if (m.doubleSided) {  // pick a side, each with probability 1/2
+      sideScale = 2;
+      if (ud.x < 0.5f) {
+        ud.x *= 2;
+      } else {
+        ud.x = (ud.x - 0.5f) * 2;
+        n = -n;
+      }
+    }
+    Vec3 local = sampleCosineHemisphere(ud);
+    es->d = Frame::fromNormal(n).toWorld(local);
+    es->n = n;
+    // Le cos / (pl * 1/A * cos/pi * 1/sides) = Le pi A sides / pl.
+    es->weight = evalEmission(m, scene.textures, uv) * (kPi * scene.triangleArea(tri) * sideScale / pl);
+    return local.z > 0;
+  }
+  const PunctualLight& l = punctual[i - emissiveTris.size()];
+  es->n = Vec3(0);
+  if (l.type == LightType::Directional) {
+    // A disc of the scene's bounding radius, perpendicular to the light, outside the scene.
+    const Bounds3& b = scene.bounds();
+    float radius = 0.5f * std::max(b.diagonal(), 1e-6f);
+    Frame f = Frame::fromNormal(l.direction);
+    Vec2 d = sampleConcentricDisk(uPos) * radius;
+    es->p = b.centre() - l.direction * (radius * 1.01f) + f.t * d.x + f.b * d.y;
+    es->d = l.direction;
+    es->weight = l.intensity * (kPi * radius * radius / pl);
+    return true;
+  }
+  es->p = l.position;
+  if (l.type == LightType::Point) {
+    es->d = sampleUniformSphere(uDir);
+    es->weight = l.intensity * (4 * kPi / pl);
+    return true;
+  }
+  // Spot: uniform in the outer cone, weighted by the falloff.
+  float omc = 1 - l.cosOuter;
+  Vec3 local = sampleUniformCone(uDir, omc);
+  es->d = Frame::fromNormal(l.direction).toWorld(local);
+  float fall = spotFalloff(l, local.z);
+  es->weight = l.intensity * (fall * 2 * kPi * omc / pl);
+  return fall > 0;
+}
+
 }  // namespace vslcuts

@@ -35,6 +35,14 @@ struct LightSample {
   Vec3 p, n;         // point and normal on the light (n = 0 for punctual)
 };
 
+// A ray leaving an emitter, for particle tracing: weight = emitted radiance (or intensity)
+// times cosine over the joint density of light choice, position and direction.
+struct EmissionSample {
+  Vec3 p, n;           // origin and surface normal (n = 0 for punctual lights)
+  Vec3 d;              // unit direction
+  Spectrum weight{0};  // flux carried by this sample, W
+};
+
 class LightSet {
  public:
   std::vector<uint32_t> emissiveTris;
@@ -56,6 +64,10 @@ class LightSet {
   // Emitted radiance leaving triangle tri at uv towards a viewer on the front (or back) side.
   Spectrum emitted(const Scene& scene, uint32_t tri, const Vec2& uv, bool frontFace) const;
   static float spotFalloff(const PunctualLight& l, float cosAngle);
+  // Power-proportional light choice, uniform position, cosine (area) or uniform (point, spot
+  // cone) direction; directional lights start on a disc covering the scene.
+  bool sampleEmission(const Scene& scene, float uLight, const Vec2& uPos, const Vec2& uDir,
+                      EmissionSample* es) const;
 };
 
 }  // namespace vslcuts

@@ -1,0 +1,103 @@
+#include "integrator/many_light.h"
+
+#include "integrator/path_tracer.h"
+
+namespace vslcuts {
+
+ManyLightIntegrator::ManyLightIntegrator(const Scene& scene, std::vector<VirtualLight> lights,
+                                         const ManyLightParams& p)
+    : lights_(std::move(lights)), params_(p) {
+  bool vpl = p.method == ManyLightMethod::Vpl;
+  if (vpl && p.vpl.diffuseEmission)
+    for (VirtualLight& l : lights_) l.bsdf = Bsdf::lambert(l.bsdf.diffuse);
+  clamp_ = p.vpl.clamp;
+  if (vpl && p.vpl.clampMode != ClampMode::None && !(clamp_ > 0)) {
+    // Automatic clamp: what an average light gives at distance d_c on a white Lambertian receiver
+    // at normal incidence, Phi_avg / (pi^2 d_c^2) (Lambert at both ends); b = 1 / d_c^2.
+    double dc = std::max(1e-6, double(p.vpl.clampDistance) * scene.bounds().diagonal());
+    double flux = 0;
+    for (const VirtualLight& l : lights_) flux += luminance(l.flux);
+    double avg = lights_.empty() ? 0.0 : flux / double(lights_.size());
+    clamp_ = p.vpl.clampMode == ClampMode::Geometry ? float(1.0 / (dc * dc))
+                                                    : float(avg / (kPi * kPi * dc * dc));
+  }
+}
+
+Spectrum ManyLightIntegrator::indirect(const Scene& scene, const SurfaceInteraction& si,
+                                       const Bsdf& bsdf, const Frame& frame, const Vec3& wo,
+                                       int depth, Rng& rng, RayCounters& counters) const {
+  glm::dvec3 sum(0);
+  const bool vsl = params_.method == ManyLightMethod::Vsl;
+  const ClampMode mode = params_.vpl.clampMode;
+  VslStats vs;
+  for (const VirtualLight& l : lights_) {
+    if (params_.maxDepth >= 0 && int(l.depth) + depth > params_.maxDepth) continue;
+    ++counters.lightPairs;
+    Spectrum c;
+    if (vsl) {
+      c = vslContribution(l, si.p, frame, bsdf, wo, params_.vsl, rng, &vs);
+    } else if (mode == ClampMode::Geometry) {
+      Vec3 d = l.p - si.p;
+      float d2 = glm::dot(d, d);
+      if (!(d2 > 0)) continue;
+      Vec3 w = d / std::sqrt(d2);
+      Vec3 wx = frame.toLocal(w), wl = l.frame.toLocal(-w);
+      if (wx.z <= 0 || wl.z <= 0) continue;
+      float g = std::min(wx.z * wl.z / d2, clamp_);
+      c = l.flux * bsdf.eval(wo, wx) * l.bsdf.eval(l.wIn, wl) * g;
+    } else {
+      c = vplContribution(l, si.p, frame, bsdf, wo);
+      if (mode == ClampMode::Term) {
+        float lum = luminance(c);
+        if (lum > clamp_) c *= clamp_ / lum;
+      }
+    }
+    if (isBlack(c)) continue;
+    ++counters.shadowRays;
+    if (!scene.visible(si.p, si.ng, l.p, l.ng)) continue;
+    sum += glm::dvec3(c);
+  }
+  counters.misRounds += vs.rounds;
+  counters.vplFallbacks += vs.vplFallbacks;
+  return Spectrum(sum);
+}
+
+Spectrum ManyLightIntegrator::Li(const Scene& scene, const Ray& cameraRay, Rng& rng,
+                                 RayCounters& counters, Aovs* aovs) const {
+  Spectrum L(0), beta(1);
+  Ray ray = cameraRay;
+  int depth = 0;
+  const int maxDepth = params_.maxDepth < 0 ? PathTracer::kMaxBounces : params_.maxDepth;
+  ++counters.cameraRays;
+  for (;;) {
+    SurfaceInteraction si;
+    if (!scene.intersect(ray, &si)) break;
+    // Reached only at depth 0 or after delta bounces: emission counts in full.
+    if (scene.lights.triLight[si.tri] >= 0) L += beta * scene.lights.emitted(scene, si.tri, si.uv, si.frontFace);
+    if (depth == maxDepth) break;
+    ++depth;
+    Frame frame;
+    Bsdf bsdf = scene.bsdf(si, &frame);
+    Vec3 wo = frame.toLocal(-ray.d);
+    if (aovs && depth == 1) {
+      aovs->albedo = bsdf.albedoApprox(std::max(wo.z, 0.0f));
+      aovs->normal = frame.n;
+      aovs->depth = si.t;
+    }
+    if (wo.z <= 0) break;
+    if (bsdf.hasNonDelta()) {
+      L += beta * directLighting(scene, si, bsdf, frame, wo, rng, counters);
+      L += beta * indirect(scene, si, bsdf, frame, wo, depth, rng, counters);
+    }
+    if (!bsdf.hasDeltaLobe()) break;
+    // The mirror lobe is followed deterministically, weighted by its Fresnel term.
+    beta *= schlick(bsdf.specular, bsdf.f90, wo.z);
+    Vec3 wi = frame.toWorld(Vec3(-wo.x, -wo.y, wo.z));
+    if (glm::dot(wi, si.ng) <= 0 || isBlack(beta)) break;
+    ray = Ray{offsetRayOrigin(si.p, si.ng, wi), wi, kInf};
+    ++counters.bounceRays;
+  }
+  return L;
+}
+
+}  // namespace vslcuts

@@ -1,0 +1,62 @@
+// Many-light integrators over a set of virtual lights, brute force (every light, every pixel):
+// --method vpl (instant radiosity, the clamped baseline) and --method vsl (virtual spherical
+// lights). Camera rays follow delta lobes to the first non-delta vertex x; there the emitted and
+// the direct light are computed exactly (light + BSDF sampling with MIS) and the virtual lights
+// add the indirect light. A light of light-path depth j serves x at depth k when j + k <= maxDepth,
+// so --max-depth means what it means for the path tracer.
+//
+// | parameter                 | default | meaning                                                 |
+// |---------------------------|---------|---------------------------------------------------------|
+// | vpl.clampMode             | term    | term: min(C_i, c) on the luminance of each contribution; |
+// |                           |         | geometry: G = cos cos / d^2 <= b (Kollig-Keller); none   |
+// | vpl.clamp                 | auto    | c (term) or b (geometry); auto from clampDistance        |
+// | vpl.clampDistance         | 0.05    | auto clamp: the value at distance 0.05 x scene diagonal  |
+// | vpl.diffuseEmission       | true    | lights emit only their diffuse part (classic baseline)   |
+// | vsl (see manylight/vsl.h) |         | MIS rounds, small-cone limit                             |
+#pragma once
+
+#include <vector>
+
+#include "integrator/integrator.h"
+#include "manylight/virtual_light.h"
+#include "manylight/vsl.h"
+
+namespace vslcuts {
+
+enum class ManyLightMethod { Vpl, Vsl };
+enum class ClampMode { None, Term, Geometry };
+
+struct VplParams {
+  ClampMode clampMode = ClampMode::Term;
+  float clamp = 0;            // 0: automatic
+  float clampDistance = 0.05f;  // in scene diagonals
+  bool diffuseEmission = true;
+};
+
+struct ManyLightParams {
+  ManyLightMethod method = ManyLightMethod::Vpl;
+  int maxDepth = -1;
+  VplParams vpl;
+  VslParams vsl;
+};
+
+class ManyLightIntegrator : public Integrator {
+ public:
+  // Takes the lights by value: the baseline's diffuse emission rewrites their BSDFs.
+  ManyLightIntegrator(const Scene& scene, std::vector<VirtualLight> lights, const ManyLightParams& p);
+  const char* name() const override { return params_.method == ManyLightMethod::Vsl ? "vsl" : "vpl"; }
+  Spectrum Li(const Scene& scene, const Ray& ray, Rng& rng, RayCounters& counters,
+              Aovs* aovs) const override;
+  float clampValue() const { return clamp_; }
+  size_t lightCount() const { return lights_.size(); }
+
+ private:
+  Spectrum indirect(const Scene& scene, const SurfaceInteraction& si, const Bsdf& bsdf,
+                    const Frame& frame, const Vec3& wo, int depth, Rng& rng,
+                    RayCounters& counters) const;
+  std::vector<VirtualLight> lights_;
+  ManyLightParams params_;
+  float clamp_ = 0;
+};
+
+}  // namespace vslcuts

@@ -1,0 +1,67 @@
+#include "integrator/methods.h"
+
+#include "core/error.h"
+
+namespace vslcuts {
+
+const std::vector<std::string>& methodNames() {
+  static const std::vector<std::string> names = {"pt", "vpl", "vsl"};
+  return names;
+}
+
+int defaultSpp(const std::string& method) { return method == "pt" ? 16 : 4; }
+
+std::unique_ptr<Integrator> makeIntegrator(const Scene& scene, MethodParams p, nlohmann::json* stats) {
+  if (p.method == "pt") return std::make_unique<PathTracer>(p.path);
+  if (p.method != "vpl" && p.method != "vsl") {
+    std::string known;
+    for (const auto& n : methodNames()) known += (known.empty() ? "" : ", ") + n;
+    throw InputError("--method", "unknown method '" + p.method + "' (known: " + known + ")");
+  }
+  p.trace.maxDepth = p.path.maxDepth;
+  p.many.maxDepth = p.path.maxDepth;
+  p.many.method = p.method == "vsl" ? ManyLightMethod::Vsl : ManyLightMethod::Vpl;
+  VirtualLightSet set = traceVirtualLights(scene, p.trace);
+  nlohmann::json st = {{"lights", set.lights.size()},
+                       {"light_paths", set.paths},
+                       {"light_rays", set.rays},
+                       {"bytes_per_light", sizeof(VirtualLight)},
+                       {"time_generation", set.seconds},
+                       {"glossy_lights", set.anyGlossy}};
+  if (set.lights.empty() && p.trace.count > 0 && p.path.maxDepth != 0 && p.path.maxDepth != 1)
+    st["warning"] = "no light path stored a virtual light (only delta surfaces or nothing hit?)";
+  if (p.method == "vsl") {
+    RadiusStats rs = assignVslRadii(set.lights, p.radius, scene.bounds().diagonal(), p.trace.threads);
+    st["radius"] = {{"min", rs.min}, {"median", rs.median}, {"max", rs.max},
+                    {"clamp_min", rs.rMin}, {"clamp_max", rs.rMax}, {"k", p.radius.k},
+                    {"scale", p.radius.scale}};
+    st["time_knn"] = rs.seconds;
+  }
+  auto integ = std::make_unique<ManyLightIntegrator>(scene, std::move(set.lights), p.many);
+  if (p.method == "vpl") st["clamp_value"] = integ->clampValue();
+  if (stats) *stats = st;
+  return integ;
+}
+
+nlohmann::json toJson(const MethodParams& p) {
+  nlohmann::json j = {{"method", p.method}, {"max_depth", p.path.maxDepth}, {"rr_depth", p.path.rrDepth}};
+  if (p.method == "pt") return j;
+  j["lights"] = p.trace.count;
+  if (p.method == "vpl") {
+    const char* modes[] = {"none", "term", "geometry"};
+    j["clamp_mode"] = modes[int(p.many.vpl.clampMode)];
+    j["clamp"] = p.many.vpl.clamp;
+    j["clamp_distance"] = p.many.vpl.clampDistance;
+    j["diffuse_emission"] = p.many.vpl.diffuseEmission;
+  } else {
+    j["vsl_k"] = p.radius.k;
+    j["vsl_scale"] = p.radius.scale;
+    j["vsl_rmin"] = p.radius.rMin;
+    j["vsl_rmax"] = p.radius.rMax;
+    j["vsl_min_rounds"] = p.many.vsl.minRounds;
+    j["vsl_max_rounds"] = p.many.vsl.maxRounds;
+  }
+  return j;
+}
+
+}  // namespace vslcuts

@@ -1,0 +1,36 @@
+// From a method name and its parameter structs to a ready integrator: the one place that knows
+// which stages each method needs (pt: none; vpl: light tracing; vsl: + k-NN radii).
+#pragma once
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "integrator/many_light.h"
+#include "integrator/path_tracer.h"
+#include "manylight/light_tracer.h"
+#include "manylight/vsl_radius.h"
+
+namespace vslcuts {
+
+struct MethodParams {
+  std::string method = "pt";
+  PathParams path;
+  LightTraceParams trace;
+  ManyLightParams many;
+  VslRadiusParams radius;
+};
+
+const std::vector<std::string>& methodNames();
+int defaultSpp(const std::string& method);
+
+// Builds the integrator (tracing lights etc. as the method needs); `stats` receives the
+// preparation figures (lights, radii, times). Throws InputError for an unknown method.
+std::unique_ptr<Integrator> makeIntegrator(const Scene& scene, MethodParams params,
+                                           nlohmann::json* stats);
+
+nlohmann::json toJson(const MethodParams& p);
+
+}  // namespace vslcuts

@@ -1,0 +1,44 @@
+#include "manylight/knn.h"
+
+#include <flann/flann.hpp>
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
+
+namespace vslcuts {
+
+std::vector<float> kthNeighbourDistances(const std::vector<Vec3>& points, int k, int threads) {
+  size_t n = points.size();
+  std::vector<float> out(n, kInf);
+  if (n < 2 || k < 1) return out;
+  int kk = int(std::min<size_t>(size_t(k), n - 1)) + 1;  // + the point itself
+  std::vector<float> data(3 * n);
+  for (size_t i = 0; i < n; ++i) {
+    data[3 * i] = points[i].x;
+    data[3 * i + 1] = points[i].y;
+    data[3 * i + 2] = points[i].z;
+  }
+  flann::Matrix<float> dataset(data.data(), n, 3);
+  flann::Index<flann::L2_Simple<float>> index(dataset, flann::KDTreeSingleIndexParams(12));
+  index.buildIndex();
+  tbb::task_arena arena(threads > 0 ? threads : tbb::task_arena::automatic);
+  const size_t chunk = 4096;
+  arena.execute([&] {
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, n, chunk), [&](const tbb::blocked_range<size_t>& r) {
+      size_t m = r.size();
+      std::vector<size_t> idx(m * kk);
+      std::vector<float> dist(m * kk);
+      flann::Matrix<float> q(data.data() + 3 * r.begin(), m, 3);
+      flann::Matrix<size_t> mi(idx.data(), m, kk);
+      flann::Matrix<float> md(dist.data(), m, kk);
+      flann::SearchParams sp(flann::FLANN_CHECKS_UNLIMITED);
+      sp.cores = 1;
+      index.knnSearch(q, mi, md, size_t(kk), sp);
+      // Sorted squared distances; the query itself is one of the zero-distance entries.
+      for (size_t i = 0; i < m; ++i) out[r.begin() + i] = std::sqrt(std::max(0.0f, md[i][kk - 1]));
+    });
+  });
+  return out;
+}
+
+}  // namespace vslcuts

@@ -1,0 +1,110 @@
+#include "manylight/light_tracer.h"
+
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
+
+#include <chrono>
+
+#include "core/error.h"
+#include "core/rng.h"
+
+namespace vslcuts {
+
+namespace {
+
+constexpr int kMaxLightDepth = 1024;
+
+// One light path; returns the rays it traced.
+uint64_t tracePath(const Scene& scene, const LightTraceParams& p, uint64_t pathIndex,
+                   std::vector<VirtualLight>& out) {
+  Rng rng = Rng::forKey(p.seed ^ 0x6c696768745f7472ULL, pathIndex);
+  EmissionSample es;
+  float ul = rng.uniform();
+  Vec2 up(rng.uniform(), rng.uniform()), ud(rng.uniform(), rng.uniform());
+  if (!scene.lights.sampleEmission(scene, ul, up, ud, &es)) return 0;
+  Spectrum beta = es.weight;
+  Ray ray{glm::dot(es.n, es.n) > 0 ? offsetRayOrigin(es.p, es.n, es.d) : es.p, es.d, kInf};
+  int maxStore = p.maxDepth < 0 ? kMaxLightDepth : p.maxDepth - 1;
+  uint64_t rays = 0;
+  for (uint32_t depth = 1; depth <= uint32_t(kMaxLightDepth); ++depth) {
+    if (int(depth) > maxStore) break;
+    SurfaceInteraction si;
+    ++rays;
+    if (!scene.intersect(ray, &si)) break;
+    Frame frame;
+    Bsdf bsdf = scene.bsdf(si, &frame);
+    Vec3 wIn = frame.toLocal(-ray.d);
+    if (wIn.z <= 0) break;
+    if (bsdf.hasNonDelta()) {
+      VirtualLight vl;
+      vl.p = si.p;
+      vl.frame = frame;
+      vl.wIn = wIn;
+      vl.bsdf = bsdf;
+      vl.flux = beta;
+      vl.ng = si.ng;
+      vl.depth = depth;
+      out.push_back(vl);
+    }
+    BsdfSample bs;
+    float uc = rng.uniform();
+    Vec2 u(rng.uniform(), rng.uniform());
+    if (!bsdf.sample(wIn, uc, u, &bs)) break;
+    Vec3 wOut = frame.toWorld(bs.wi);
+    float ngOut = glm::dot(wOut, si.ng);
+    if (ngOut <= 0) break;
+    // Adjoint BSDF with shading normals: |wIn.ns| |wOut.ng| / (|wIn.ng| |wOut.ns|).
+    float ngIn = std::abs(glm::dot(-ray.d, si.ng));
+    float corr = (wIn.z * ngOut) / std::max(ngIn * std::abs(bs.wi.z), 1e-12f);
+    beta *= bs.weight * corr;
+    ray = Ray{offsetRayOrigin(si.p, si.ng, wOut), wOut, kInf};
+    if (int(depth) >= p.rrDepth) {
+      float q = std::max(0.0f, 1.0f - maxComponent(beta / glm::max(es.weight, Spectrum(1e-30f))));
+      if (rng.uniform() < q) break;
+      beta /= 1.0f - q;
+    }
+    if (isBlack(beta) || !isFinite(beta)) break;
+  }
+  return rays;
+}
+
+}  // namespace
+
+VirtualLightSet traceVirtualLights(const Scene& scene, const LightTraceParams& p) {
+  auto t0 = std::chrono::steady_clock::now();
+  VirtualLightSet set;
+  if (p.count == 0) return set;
+  if (scene.lights.empty()) throw Error("no emitters to trace virtual lights from");
+  tbb::task_arena arena(p.threads > 0 ? p.threads : tbb::task_arena::automatic);
+  const size_t batch = 4096;
+  uint64_t next = 0;
+  bool done = false;
+  // A scene whose paths store nothing (e.g. all mirrors) must not loop forever.
+  const uint64_t maxPaths = std::max<uint64_t>(uint64_t(p.count) * 1000, 1u << 20);
+  while (!done && next < maxPaths) {
+    std::vector<std::vector<VirtualLight>> perPath(batch);
+    std::vector<uint64_t> rays(batch, 0);
+    arena.execute([&] {
+      tbb::parallel_for(tbb::blocked_range<size_t>(0, batch, 64), [&](const tbb::blocked_range<size_t>& r) {
+        for (size_t i = r.begin(); i < r.end(); ++i) rays[i] = tracePath(scene, p, next + i, perPath[i]);
+      });
+    });
+    for (size_t i = 0; i < batch && !done; ++i) {
+      set.paths++;
+      set.rays += rays[i];
+      for (VirtualLight& vl : perPath[i]) set.lights.push_back(vl);
+      if (set.lights.size() >= p.count) done = true;
+    }
+    next += batch;
+  }
+  float inv = set.paths > 0 ? float(1.0 / double(set.paths)) : 0.0f;
+  for (VirtualLight& vl : set.lights) {
+    vl.flux *= inv;
+    if (vl.bsdf.model != BsdfModel::Diffuse) set.anyGlossy = true;
+  }
+  set.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return set;
+}
+
+}  // namespace vslcuts
