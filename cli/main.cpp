@@ -148,8 +148,8 @@ int main(int argc, char** argv) {
                      "Integrator: pt (reference path tracer), vpl (instant radiosity, clamped baseline), "
                      "vsl (virtual spherical lights); vpl and vsl are brute force over all lights")
       ->capture_default_str()->check(CLI::IsMember(methodNames()));
-  render->add_option("--spp", ra.render.spp, "Samples per pixel (0: 16 for pt, 4 for vpl/vsl)")
-      ->capture_default_str()->check(CLI::Range(0, 1 << 24));
+  render->add_option("--spp", ra.render.spp, "Samples per pixel (default: 16 for pt, 4 for vpl/vsl)")
+      ->check(CLI::Range(1, 1 << 24));
   render->add_option("--time", ra.render.timeBudget, "Time budget in seconds (overrides --spp; renders 1-spp passes)")
       ->check(CLI::Range(0.0, 1e7));
   render->add_option("--width", ra.render.width, "Image width (default: 512 on the long side, camera aspect)")
