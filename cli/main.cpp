@@ -86,6 +86,7 @@ int runRender(const RenderArgs& a) {
                 {"light_pixel_pairs", st.rays.lightPairs},
                 {"mis_rounds_per_pair", st.rays.lightPairs ? double(st.rays.misRounds) / double(st.rays.lightPairs) : 0.0},
                 {"vsl_vpl_fallbacks", st.rays.vplFallbacks},
+                {"vsl_closed_form_pairs", st.rays.closedForm},
                 {"samples", st.samples},
                 {"spp", st.spp},
                 {"non_finite_rejected", st.nonFinite},

@@ -148,6 +148,29 @@ TEST(Vsl, MisEstimatorMatchesDenseQuadrature) {
     }
 }
 
+TEST(Vsl, DiffusePairsUseTheClosedFormWhereTheConeClearsBothHorizons) {
+  Case s = cases()[0];
+  Config c = makeConfig(s, 1.0, 0.2, 0.5f, 1.0f, 0.3f, 0.2f);
+  Rng rng(1, 2);
+  VslStats st;
+  Spectrum a = vslContribution(c.light, c.x, c.fx, s.bx, c.wo, VslParams{}, rng, &st);
+  EXPECT_EQ(st.closedForm, 1u);
+  EXPECT_EQ(st.rounds, 0u);
+  Spectrum q = quadrature(c, s.bx, 1000, 1000);
+  EXPECT_NEAR(a.x, q.x, 1e-3f * q.x);
+  // A cone that crosses the receiver's horizon is sampled instead: with both lobes much wider
+  // than the cone, by the cone technique alone; still unbiased against quadrature.
+  Config g = makeConfig(s, 1.0, 0.2, 1.45f, 1.0f, 0.3f, 0.2f);
+  VslStats sg;
+  vslContribution(g.light, g.x, g.fx, s.bx, g.wo, VslParams{}, rng, &sg);
+  EXPECT_EQ(sg.closedForm, 0u);
+  EXPECT_EQ(sg.coneOnly, 1u);
+  Spectrum qg = quadrature(g, s.bx, 1000, 1000);
+  Estimate e = estimate(g, s.bx, 4000, 21);
+  ASSERT_GT(qg.x, 0);
+  EXPECT_NEAR(e.mean.x, qg.x, test::normalQuantileTwoSided(1e-3) * e.se.x + 2e-3 * qg.x);
+}
+
 TEST(Vsl, ContinuousAtTheSphereSurface) {
   for (const Case& s : cases()) {
     Config out = makeConfig(s, 1.0, 1.0 - 1e-4, 0.5f, 1.0f, 0.3f, 0.2f);

@@ -10,7 +10,7 @@ namespace vslcuts {
 
 struct RayCounters {
   uint64_t cameraRays = 0, bounceRays = 0, shadowRays = 0;
-  uint64_t lightPairs = 0, misRounds = 0, vplFallbacks = 0;  // many-light methods
+  uint64_t lightPairs = 0, misRounds = 0, vplFallbacks = 0, closedForm = 0;  // many-light
   void operator+=(const RayCounters& o) {
     cameraRays += o.cameraRays;
     bounceRays += o.bounceRays;
@@ -18,6 +18,7 @@ struct RayCounters {
     lightPairs += o.lightPairs;
     misRounds += o.misRounds;
     vplFallbacks += o.vplFallbacks;
+    closedForm += o.closedForm;
   }
 };
 

@@ -59,6 +59,7 @@ Spectrum ManyLightIntegrator::indirect(const Scene& scene, const SurfaceInteract
   }
   counters.misRounds += vs.rounds;
   counters.vplFallbacks += vs.vplFallbacks;
+  counters.closedForm += vs.closedForm;
   return Spectrum(sum);
 }
 

@@ -8,6 +8,7 @@ namespace {
 // Angular width of a BSDF's sharpest non-diffuse lobe (radians, roughly alpha); pi for diffuse.
 double lobeWidth(const Bsdf& b) {
   if (b.model == BsdfModel::Diffuse) return kPi;
+  if (b.model == BsdfModel::MetalRough && b.alphaX == 0) return kPi;  // delta part is not sampled here
   return std::max(1e-4, double(std::min(b.alphaX, b.alphaY)));
 }
 }  // namespace
@@ -67,6 +68,22 @@ Spectrum vslContribution(const VirtualLight& l, const Vec3& x, const Frame& fx, 
     if (stats) ++stats->culled;
     return Spectrum(0);
   }
+  if (bx.model == BsdfModel::Diffuse && l.bsdf.model == BsdfModel::Diffuse) {
+    double cx = glm::dot(fx.n, cone.axis), cl = -glm::dot(nl, cone.axis);
+    if (cx >= cone.sinMax && cl >= cone.sinMax) {
+      // Both cosines positive over the whole cone: the integral of (n_x.w)(m.w), m = -n_l, is
+      // n_x^T (Integral of w w^T) m with Integral w w^T = A a a^T + B (I - a a^T) over the cone:
+      // A = Integral cos^2 = 2 pi (1 - c^3) / 3, B = pi (1 - c)^2 (2 + c) / 3 (c = cos theta_max),
+      // both written with 1 - c for precision. Exact; no sampling needed.
+      double c = cone.cosMax, omc = cone.oneMinusCos;
+      double A = 2 * kPi * omc * (1 + c + c * c) / 3, B = kPi * omc * omc * (2 + c) / 3;
+      double nm = -double(glm::dot(fx.n, nl));
+      double integral = A * cx * cl + B * (nm - cx * cl);
+      if (stats) ++stats->closedForm;
+      return l.flux * (l.bsdf.diffuse * bx.diffuse) *
+             float(kInvPi * kInvPi * integral / (kPi * r * r));
+    }
+  }
   Frame coneFrame = Frame::fromNormal(cone.axis);
   double omega = cone.solidAngle();
   float pCone = float(1.0 / omega);
@@ -90,7 +107,19 @@ Spectrum vslContribution(const VirtualLight& l, const Vec3& x, const Frame& fx, 
     }
     return pSum;
   };
-  int rounds = vslRounds(bx, l.bsdf, std::asin(std::min(1.0, cone.sinMax)), params);
+  double thetaMax = std::asin(std::min(1.0, cone.sinMax));
+  // Both lobes much wider than the cone: the integrand is nearly constant over it, BSDF samples
+  // would almost never land inside, and uniform cone sampling alone is near-exact. Using one
+  // technique only is still unbiased; it saves two BSDF samples and their evaluations.
+  if (!cone.inside && thetaMax < params.coneOnlyRatio * std::min(lobeWidth(bx), lobeWidth(l.bsdf))) {
+    Vec3 w = coneFrame.toWorld(sampleUniformCone(Vec2(rng.uniform(), rng.uniform()), float(cone.oneMinusCos)));
+    Vec3 wx = fx.toLocal(w), wl = l.frame.toLocal(-w);
+    if (stats) ++stats->coneOnly;
+    if (wx.z <= 0 || wl.z <= 0) return Spectrum(0);
+    Spectrum g = bx.eval(wo, wx) * l.bsdf.eval(l.wIn, wl) * (wx.z * wl.z);
+    return l.flux * g * float(omega / (kPi * r * r));
+  }
+  int rounds = vslRounds(bx, l.bsdf, thetaMax, params);
   glm::dvec3 sum(0);
   for (int k = 0; k < rounds; ++k) {
     Vec3 ws[3];

@@ -12,11 +12,14 @@
 // | minRounds  | 1       | MIS rounds for lobes wide compared with the cone                 |
 // | maxRounds  | 8       | rounds when both lobes are much sharper than the cone            |
 // | vplLimit   | 1e-4    | r/d below which the exact small-cone limit (the VPL term) is used |
+// | coneOnlyRatio | 0.1  | cone sampling only when theta_max < ratio x the sharper lobe width |
 //
 // Decisions where the paper is silent (../shared/docs/vsl.md):
 // - x inside the sphere (d <= r): the cone is the hemisphere around w_c (cos theta_max = 0), the
 //   value the cone formula reaches at d = r, so the contribution is continuous there; at d = 0 the
 //   axis is the receiver's normal.
+// - diffuse at both ends with the cone above both horizons: the integral has a closed form
+//   (n_x^T (Integral of w w^T over the cone) n_l), used instead of sampling.
 // - horizons: a light is culled only when the whole cone is below the receiver's horizon
 //   (n_x.w_c < -sin theta_max) or outside the light's hemisphere; partial cones are integrated.
 #pragma once
@@ -30,6 +33,7 @@ struct VslParams {
   int minRounds = 1;
   int maxRounds = 8;
   double vplLimit = 1e-4;
+  double coneOnlyRatio = 0.1;  // cone sampling alone when theta_max < this x the sharpest lobe width
 };
 
 // Cone geometry with the cancellation-free forms: 1 - cos = s^2 / (1 + cos), s = r / d.
@@ -42,7 +46,7 @@ struct VslCone {
 VslCone vslCone(const Vec3& x, const Vec3& nx, const Vec3& y, double r);
 
 struct VslStats {
-  uint64_t rounds = 0, vplFallbacks = 0, culled = 0;
+  uint64_t rounds = 0, vplFallbacks = 0, culled = 0, closedForm = 0, coneOnly = 0;
 };
 
 // The VPL term (no clamping): Phi f_i(w_in, -w) <-n_i.w>+ <n_x.w>+ / d^2 f_x(w, wo).
