@@ -73,6 +73,7 @@ int runRender(const RenderArgs& a) {
     layers.push_back({"albedo", {"R", "G", "B"}, &out.albedo});
     layers.push_back({"normal", {"X", "Y", "Z"}, &out.normal});
     layers.push_back({"depth", {"Z"}, &out.depth});
+    if (mp.method.find("cuts") != std::string::npos) layers.push_back({"cutsize", {"Y"}, &out.cutSize});
   }
   writeExr(a.output, layers, {{"vslcuts/params", params.dump()}, {"software", "vslcuts 0.1"}});
   std::string png = replaceExtension(a.output, ".png");
@@ -87,6 +88,9 @@ int runRender(const RenderArgs& a) {
                 {"mis_rounds_per_pair", st.rays.lightPairs ? double(st.rays.misRounds) / double(st.rays.lightPairs) : 0.0},
                 {"vsl_vpl_fallbacks", st.rays.vplFallbacks},
                 {"vsl_closed_form_pairs", st.rays.closedForm},
+                {"cut", {{"average", st.rays.cuts ? double(st.rays.cutNodes) / double(st.rays.cuts) : 0.0},
+                         {"max", st.rays.maxCutSize}, {"cuts", st.rays.cuts}}},
+                {"shadow_rays_per_pixel", double(st.rays.shadowRays) / double(rp.width * rp.height)},
                 {"samples", st.samples},
                 {"spp", st.spp},
                 {"non_finite_rejected", st.nonFinite},
@@ -147,7 +151,8 @@ int main(int argc, char** argv) {
   ra.render.spp = 0;
   render->add_option("--method", ra.m.method,
                      "Integrator: pt (reference path tracer), vpl (instant radiosity, clamped baseline), "
-                     "vsl (virtual spherical lights); vpl and vsl are brute force over all lights")
+                     "vsl (virtual spherical lights), brute force over all lights; vpl-cuts, vsl-cuts: "
+                     "the same with a light tree and per-pixel cuts")
       ->capture_default_str()->check(CLI::IsMember(methodNames()));
   render->add_option("--spp", ra.render.spp, "Samples per pixel (default: 16 for pt, 4 for vpl/vsl)")
       ->check(CLI::Range(1, 1 << 24));
@@ -188,10 +193,16 @@ int main(int argc, char** argv) {
       ->capture_default_str()->check(CLI::Range(0.0f, 1e30f));
   render->add_option("--vsl-rmax", ra.m.radius.rMax, "vsl: largest radius in scene units (0: 0.05 x diagonal)")
       ->capture_default_str()->check(CLI::Range(0.0f, 1e30f));
+  render->add_option("--cut-error", ra.m.many.cut.error, "cuts: relative error threshold of the cut")
+      ->capture_default_str()->check(CLI::Range(0.0f, 10.0f));
+  render->add_option("--max-cut", ra.m.many.cut.maxCut, "cuts: largest cut (nodes per shading point)")
+      ->capture_default_str()->check(CLI::Range(1, 1 << 24));
+  render->add_flag("--stochastic", ra.m.many.cut.stochastic,
+                   "cuts: sample one light per cut node instead of the fixed representative");
   render->add_option("--vsl-max-rounds", ra.m.many.vsl.maxRounds, "vsl: most MIS rounds per light-pixel pair")
       ->capture_default_str()->check(CLI::Range(1, 1024));
   render->add_option("--exposure", ra.exposure, "PNG preview exposure in stops")->capture_default_str();
-  render->add_flag("--aovs", ra.render.aovs, "Add albedo, normal and depth layers to the EXR");
+  render->add_flag("--aovs", ra.render.aovs, "Add albedo, normal and depth layers to the EXR (and cutsize for the cut methods)");
   render->add_flag("--no-png", ra.noPng, "Do not write the PNG preview");
   render->add_flag("-q,--quiet", ra.render.quiet, "No progress bar or info lines");
 

@@ -1,6 +1,7 @@
 // What every integrator shares: per-thread counters and the per-sample entry point.
 #pragma once
 
+#include <algorithm>
 #include <cstdint>
 
 #include "core/rng.h"
@@ -11,6 +12,7 @@ namespace vslcuts {
 struct RayCounters {
   uint64_t cameraRays = 0, bounceRays = 0, shadowRays = 0;
   uint64_t lightPairs = 0, misRounds = 0, vplFallbacks = 0, closedForm = 0;  // many-light
+  uint64_t cuts = 0, cutNodes = 0, maxCutSize = 0;
   void operator+=(const RayCounters& o) {
     cameraRays += o.cameraRays;
     bounceRays += o.bounceRays;
@@ -19,6 +21,9 @@ struct RayCounters {
     misRounds += o.misRounds;
     vplFallbacks += o.vplFallbacks;
     closedForm += o.closedForm;
+    cuts += o.cuts;
+    cutNodes += o.cutNodes;
+    maxCutSize = std::max(maxCutSize, o.maxCutSize);
   }
 };
 
@@ -27,6 +32,7 @@ struct Aovs {
   Spectrum albedo{0};
   Vec3 normal{0};
   float depth = 0;
+  float cutSize = 0;  // light-cut nodes at the first shading point (cut methods)
 };
 
 class Integrator {

@@ -1,13 +1,30 @@
 #include "integrator/many_light.h"
 
+#include <algorithm>
+
 #include "integrator/path_tracer.h"
 
 namespace vslcuts {
+
+const char* ManyLightIntegrator::name() const {
+  bool vsl = params_.method == ManyLightMethod::Vsl;
+  if (params_.cuts) return vsl ? "vsl-cuts" : "vpl-cuts";
+  return vsl ? "vsl" : "vpl";
+}
 
 ManyLightIntegrator::ManyLightIntegrator(const Scene& scene, std::vector<VirtualLight> lights,
                                          const ManyLightParams& p)
     : lights_(std::move(lights)), params_(p) {
   bool vpl = p.method == ManyLightMethod::Vpl;
+  if (p.cuts && p.maxDepth >= 0) {
+    // A tree cannot skip lights per pixel: keep those that can serve a first hit (depth 1).
+    // Points behind mirrors (depth > 1) then use lights one level deeper than --max-depth allows.
+    size_t before = lights_.size();
+    lights_.erase(std::remove_if(lights_.begin(), lights_.end(),
+                                 [&](const VirtualLight& l) { return int(l.depth) + 1 > p.maxDepth; }),
+                  lights_.end());
+    droppedForDepth_ = before - lights_.size();
+  }
   if (vpl && p.vpl.diffuseEmission)
     for (VirtualLight& l : lights_) l.bsdf = Bsdf::lambert(l.bsdf.diffuse);
   clamp_ = p.vpl.clamp;
@@ -21,41 +38,60 @@ ManyLightIntegrator::ManyLightIntegrator(const Scene& scene, std::vector<Virtual
     clamp_ = p.vpl.clampMode == ClampMode::Geometry ? float(1.0 / (dc * dc))
                                                     : float(avg / (kPi * kPi * dc * dc));
   }
+  if (p.cuts && lights_.size() > p.treeThreshold)
+    tree_ = std::make_unique<LightTree>(lights_, scene.bounds().diagonal(), p.seed);
+}
+
+Spectrum ManyLightIntegrator::evalLight(const Scene& scene, const VirtualLight& l,
+                                        const SurfaceInteraction& si, const Bsdf& bsdf,
+                                        const Frame& frame, const Vec3& wo, Rng& rng,
+                                        RayCounters& counters, VslStats& vs) const {
+  ++counters.lightPairs;
+  Spectrum c;
+  if (params_.method == ManyLightMethod::Vsl) {
+    c = vslContribution(l, si.p, frame, bsdf, wo, params_.vsl, rng, &vs);
+  } else if (params_.vpl.clampMode == ClampMode::Geometry) {
+    Vec3 d = l.p - si.p;
+    float d2 = glm::dot(d, d);
+    if (!(d2 > 0)) return Spectrum(0);
+    Vec3 w = d / std::sqrt(d2);
+    Vec3 wx = frame.toLocal(w), wl = l.frame.toLocal(-w);
+    if (wx.z <= 0 || wl.z <= 0) return Spectrum(0);
+    float g = std::min(wx.z * wl.z / d2, clamp_);
+    c = l.flux * bsdf.eval(wo, wx) * l.bsdf.eval(l.wIn, wl) * g;
+  } else {
+    c = vplContribution(l, si.p, frame, bsdf, wo);
+    if (params_.vpl.clampMode == ClampMode::Term) {
+      float lum = luminance(c);
+      if (lum > clamp_) c *= clamp_ / lum;
+    }
+  }
+  if (isBlack(c)) return c;
+  ++counters.shadowRays;
+  return scene.visible(si.p, si.ng, l.p, l.ng) ? c : Spectrum(0);
 }
 
 Spectrum ManyLightIntegrator::indirect(const Scene& scene, const SurfaceInteraction& si,
                                        const Bsdf& bsdf, const Frame& frame, const Vec3& wo,
-                                       int depth, Rng& rng, RayCounters& counters) const {
-  glm::dvec3 sum(0);
-  const bool vsl = params_.method == ManyLightMethod::Vsl;
-  const ClampMode mode = params_.vpl.clampMode;
+                                       int depth, Rng& rng, RayCounters& counters,
+                                       float* cutSize) const {
   VslStats vs;
-  for (const VirtualLight& l : lights_) {
-    if (params_.maxDepth >= 0 && int(l.depth) + depth > params_.maxDepth) continue;
-    ++counters.lightPairs;
-    Spectrum c;
-    if (vsl) {
-      c = vslContribution(l, si.p, frame, bsdf, wo, params_.vsl, rng, &vs);
-    } else if (mode == ClampMode::Geometry) {
-      Vec3 d = l.p - si.p;
-      float d2 = glm::dot(d, d);
-      if (!(d2 > 0)) continue;
-      Vec3 w = d / std::sqrt(d2);
-      Vec3 wx = frame.toLocal(w), wl = l.frame.toLocal(-w);
-      if (wx.z <= 0 || wl.z <= 0) continue;
-      float g = std::min(wx.z * wl.z / d2, clamp_);
-      c = l.flux * bsdf.eval(wo, wx) * l.bsdf.eval(l.wIn, wl) * g;
-    } else {
-      c = vplContribution(l, si.p, frame, bsdf, wo);
-      if (mode == ClampMode::Term) {
-        float lum = luminance(c);
-        if (lum > clamp_) c *= clamp_ / lum;
-      }
+  glm::dvec3 sum(0);
+  if (tree_) {
+    CutPoint pt{si.p, frame, wo, &bsdf};
+    CutStats cs;
+    auto eval = [&](uint32_t i) { return evalLight(scene, lights_[i], si, bsdf, frame, wo, rng, counters, vs); };
+    sum = glm::dvec3(evaluateCut(*tree_, pt, params_.method == ManyLightMethod::Vsl, params_.cut,
+                                 eval, rng, cs));
+    counters.cuts += cs.cuts;
+    counters.cutNodes += cs.cutNodes;
+    if (cutSize) *cutSize = float(cs.cutNodes);
+    counters.maxCutSize = std::max(counters.maxCutSize, cs.maxCutSize);
+  } else {
+    for (const VirtualLight& l : lights_) {
+      if (params_.maxDepth >= 0 && int(l.depth) + depth > params_.maxDepth) continue;
+      sum += glm::dvec3(evalLight(scene, l, si, bsdf, frame, wo, rng, counters, vs));
     }
-    if (isBlack(c)) continue;
-    ++counters.shadowRays;
-    if (!scene.visible(si.p, si.ng, l.p, l.ng)) continue;
-    sum += glm::dvec3(c);
   }
   counters.misRounds += vs.rounds;
   counters.vplFallbacks += vs.vplFallbacks;
@@ -88,7 +124,8 @@ Spectrum ManyLightIntegrator::Li(const Scene& scene, const Ray& cameraRay, Rng& 
     if (wo.z <= 0) break;
     if (bsdf.hasNonDelta()) {
       L += beta * directLighting(scene, si, bsdf, frame, wo, rng, counters);
-      L += beta * indirect(scene, si, bsdf, frame, wo, depth, rng, counters);
+      L += beta * indirect(scene, si, bsdf, frame, wo, depth, rng, counters,
+                           aovs && depth == 1 ? &aovs->cutSize : nullptr);
     }
     if (!bsdf.hasDeltaLobe()) break;
     // The mirror lobe is followed deterministically, weighted by its Fresnel term.

@@ -15,9 +15,11 @@
 // | vsl (see manylight/vsl.h) |         | MIS rounds, small-cone limit                             |
 #pragma once
 
+#include <memory>
 #include <vector>
 
 #include "integrator/integrator.h"
+#include "manylight/lightcut.h"
 #include "manylight/virtual_light.h"
 #include "manylight/vsl.h"
 
@@ -36,6 +38,10 @@ struct VplParams {
 struct ManyLightParams {
   ManyLightMethod method = ManyLightMethod::Vpl;
   int maxDepth = -1;
+  bool cuts = false;          // light tree + per-pixel cuts instead of brute force
+  CutParams cut;
+  size_t treeThreshold = 16;  // at most this many lights: no tree, every light is evaluated
+  uint64_t seed = 0;          // representative choice in the tree
   VplParams vpl;
   VslParams vsl;
 };
@@ -44,19 +50,26 @@ class ManyLightIntegrator : public Integrator {
  public:
   // Takes the lights by value: the baseline's diffuse emission rewrites their BSDFs.
   ManyLightIntegrator(const Scene& scene, std::vector<VirtualLight> lights, const ManyLightParams& p);
-  const char* name() const override { return params_.method == ManyLightMethod::Vsl ? "vsl" : "vpl"; }
+  const char* name() const override;
   Spectrum Li(const Scene& scene, const Ray& ray, Rng& rng, RayCounters& counters,
               Aovs* aovs) const override;
   float clampValue() const { return clamp_; }
   size_t lightCount() const { return lights_.size(); }
+  const LightTree* tree() const { return tree_.get(); }
+  size_t droppedForDepth() const { return droppedForDepth_; }
 
  private:
   Spectrum indirect(const Scene& scene, const SurfaceInteraction& si, const Bsdf& bsdf,
                     const Frame& frame, const Vec3& wo, int depth, Rng& rng,
-                    RayCounters& counters) const;
+                    RayCounters& counters, float* cutSize) const;
+  Spectrum evalLight(const Scene& scene, const VirtualLight& l, const SurfaceInteraction& si,
+                     const Bsdf& bsdf, const Frame& frame, const Vec3& wo, Rng& rng,
+                     RayCounters& counters, VslStats& vs) const;
   std::vector<VirtualLight> lights_;
   ManyLightParams params_;
   float clamp_ = 0;
+  std::unique_ptr<LightTree> tree_;
+  size_t droppedForDepth_ = 0;
 };
 
 }  // namespace vslcuts

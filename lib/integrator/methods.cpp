@@ -1,11 +1,13 @@
 #include "integrator/methods.h"
 
+#include <algorithm>
+
 #include "core/error.h"
 
 namespace vslcuts {
 
 const std::vector<std::string>& methodNames() {
-  static const std::vector<std::string> names = {"pt", "vpl", "vsl"};
+  static const std::vector<std::string> names = {"pt", "vpl", "vsl", "vpl-cuts", "vsl-cuts"};
   return names;
 }
 
@@ -13,14 +15,18 @@ int defaultSpp(const std::string& method) { return method == "pt" ? 16 : 4; }
 
 std::unique_ptr<Integrator> makeIntegrator(const Scene& scene, MethodParams p, nlohmann::json* stats) {
   if (p.method == "pt") return std::make_unique<PathTracer>(p.path);
-  if (p.method != "vpl" && p.method != "vsl") {
+  bool known = std::find(methodNames().begin(), methodNames().end(), p.method) != methodNames().end();
+  if (!known) {
     std::string known;
     for (const auto& n : methodNames()) known += (known.empty() ? "" : ", ") + n;
     throw InputError("--method", "unknown method '" + p.method + "' (known: " + known + ")");
   }
   p.trace.maxDepth = p.path.maxDepth;
   p.many.maxDepth = p.path.maxDepth;
-  p.many.method = p.method == "vsl" ? ManyLightMethod::Vsl : ManyLightMethod::Vpl;
+  bool vsl = p.method == "vsl" || p.method == "vsl-cuts";
+  p.many.method = vsl ? ManyLightMethod::Vsl : ManyLightMethod::Vpl;
+  p.many.cuts = p.method == "vpl-cuts" || p.method == "vsl-cuts";
+  p.many.seed = p.trace.seed;
   VirtualLightSet set = traceVirtualLights(scene, p.trace);
   nlohmann::json st = {{"lights", set.lights.size()},
                        {"light_paths", set.paths},
@@ -30,7 +36,7 @@ std::unique_ptr<Integrator> makeIntegrator(const Scene& scene, MethodParams p, n
                        {"glossy_lights", set.anyGlossy}};
   if (set.lights.empty() && p.trace.count > 0 && p.path.maxDepth != 0 && p.path.maxDepth != 1)
     st["warning"] = "no light path stored a virtual light (only delta surfaces or nothing hit?)";
-  if (p.method == "vsl") {
+  if (vsl) {
     RadiusStats rs = assignVslRadii(set.lights, p.radius, scene.bounds().diagonal(), p.trace.threads);
     st["radius"] = {{"min", rs.min}, {"median", rs.median}, {"max", rs.max},
                     {"clamp_min", rs.rMin}, {"clamp_max", rs.rMax}, {"k", p.radius.k},
@@ -38,7 +44,17 @@ std::unique_ptr<Integrator> makeIntegrator(const Scene& scene, MethodParams p, n
     st["time_knn"] = rs.seconds;
   }
   auto integ = std::make_unique<ManyLightIntegrator>(scene, std::move(set.lights), p.many);
-  if (p.method == "vpl") st["clamp_value"] = integ->clampValue();
+  if (!vsl) st["clamp_value"] = integ->clampValue();
+  if (p.many.cuts) {
+    if (const LightTree* t = integ->tree()) {
+      st["tree"] = {{"nodes", t->stats().nodes}, {"depth", t->stats().depth},
+                    {"bytes_per_node", LightTree::bytesPerNode()}, {"time_build", t->stats().seconds}};
+    } else {
+      st["tree"] = {{"skipped", "at most " + std::to_string(p.many.treeThreshold) +
+                                    " lights: every light is evaluated, no tree"}};
+    }
+    if (integ->droppedForDepth() > 0) st["dropped_for_max_depth"] = integ->droppedForDepth();
+  }
   if (stats) *stats = st;
   return integ;
 }
@@ -47,7 +63,7 @@ nlohmann::json toJson(const MethodParams& p) {
   nlohmann::json j = {{"method", p.method}, {"max_depth", p.path.maxDepth}, {"rr_depth", p.path.rrDepth}};
   if (p.method == "pt") return j;
   j["lights"] = p.trace.count;
-  if (p.method == "vpl") {
+  if (p.method.rfind("vpl", 0) == 0) {
     const char* modes[] = {"none", "term", "geometry"};
     j["clamp_mode"] = modes[int(p.many.vpl.clampMode)];
     j["clamp"] = p.many.vpl.clamp;
@@ -60,6 +76,11 @@ nlohmann::json toJson(const MethodParams& p) {
     j["vsl_rmax"] = p.radius.rMax;
     j["vsl_min_rounds"] = p.many.vsl.minRounds;
     j["vsl_max_rounds"] = p.many.vsl.maxRounds;
+  }
+  if (p.method.find("cuts") != std::string::npos) {
+    j["cut_error"] = p.many.cut.error;
+    j["max_cut"] = p.many.cut.maxCut;
+    j["stochastic"] = p.many.cut.stochastic;
   }
   return j;
 }

@@ -22,6 +22,7 @@ struct ThreadCounters {
 struct Accumulators {
   std::vector<glm::dvec3> color, normal;
   std::vector<glm::dvec4> albedoDepth;
+  std::vector<double> cutSize;
 };
 
 // Accumulates samples [s0, s1) of every pixel of a tile into double sums.
@@ -45,6 +46,7 @@ void renderTile(const Scene& scene, const Integrator& integ, const RenderParams&
         if (p.aovs) {
           acc.albedoDepth[pix] += glm::dvec4(a.albedo, a.depth);
           acc.normal[pix] += glm::dvec3(a.normal);
+          acc.cutSize[pix] += a.cutSize;
         }
       }
     }
@@ -77,6 +79,7 @@ RenderOutput render(const Scene& scene, const Integrator& integ, const RenderPar
   if (p.aovs) {
     acc.normal.assign(npix, glm::dvec3(0));
     acc.albedoDepth.assign(npix, glm::dvec4(0));
+    acc.cutSize.assign(npix, 0.0);
   }
   int tilesX = (p.width + kTile - 1) / kTile, tilesY = (p.height + kTile - 1) / kTile;
   int ntiles = tilesX * tilesY;
@@ -143,12 +146,14 @@ RenderOutput render(const Scene& scene, const Integrator& integ, const RenderPar
     out.albedo = Image(p.width, p.height, 3);
     out.normal = Image(p.width, p.height, 3);
     out.depth = Image(p.width, p.height, 1);
+    out.cutSize = Image(p.width, p.height, 1);
     for (size_t i = 0; i < npix; ++i) {
       for (int c = 0; c < 3; ++c) {
         out.albedo.data[3 * i + c] = float(acc.albedoDepth[i][c] * inv);
         out.normal.data[3 * i + c] = float(acc.normal[i][c] * inv);
       }
       out.depth.data[i] = float(acc.albedoDepth[i][3] * inv);
+      out.cutSize.data[i] = float(acc.cutSize[i] * inv);
     }
   }
   return out;

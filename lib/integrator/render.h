@@ -28,7 +28,7 @@ struct RenderStats {
 };
 
 struct RenderOutput {
-  Image color, albedo, normal, depth;
+  Image color, albedo, normal, depth, cutSize;
   RenderStats stats;
 };
 

@@ -1,0 +1,128 @@
+#include "manylight/bounds.h"
+
+namespace vslcuts {
+
+DirCone merge(const DirCone& a, const DirCone& b) {
+  if (a.cosTheta <= -1 || b.cosTheta <= -1) return DirCone{a.axis, -1};
+  float ta = safeAcos(a.cosTheta), tb = safeAcos(b.cosTheta);
+  float d = safeAcos(glm::dot(a.axis, b.axis));
+  if (std::min(d + tb, kPi) <= ta) return a;
+  if (std::min(d + ta, kPi) <= tb) return b;
+  float t = 0.5f * (ta + d + tb);
+  if (t >= kPi) return DirCone{a.axis, -1};
+  // Rotate a's axis towards b's by t - ta, in the plane of the two axes.
+  Vec3 ortho = b.axis - a.axis * glm::dot(a.axis, b.axis);
+  float ol = glm::length(ortho);
+  if (!(ol > 1e-7f)) return DirCone{a.axis, std::cos(t)};
+  ortho /= ol;
+  float rot = t - ta;
+  Vec3 axis = glm::normalize(a.axis * std::cos(rot) + ortho * std::sin(rot));
+  // Widen by a few ulps so rounding never leaves a member outside.
+  return DirCone{axis, std::cos(std::min(kPi, t * 1.0001f + 1e-6f))};
+}
+
+namespace {
+float coneBoxBound(const Vec3& lo, const Vec3& hi, const Vec3& axis) {
+  // Corners of the box [lo, hi] (already relative to x) in a frame around axis, their extents.
+  Frame f = Frame::fromNormal(axis);
+  Vec3 mn(kInf), mx(-kInf);
+  for (int i = 0; i < 8; ++i) {
+    Vec3 c((i & 1) ? hi.x : lo.x, (i & 2) ? hi.y : lo.y, (i & 4) ? hi.z : lo.z);
+    Vec3 l = f.toLocal(c);
+    mn = glm::min(mn, l);
+    mx = glm::max(mx, l);
+  }
+  float zHi = mx.z;
+  if (zHi <= 0) return 0.0f;
+  float mX = (mn.x <= 0 && mx.x >= 0) ? 0.0f : std::min(std::abs(mn.x), std::abs(mx.x));
+  float mY = (mn.y <= 0 && mx.y >= 0) ? 0.0f : std::min(std::abs(mn.y), std::abs(mx.y));
+  float den = std::sqrt(mX * mX + mY * mY + zHi * zHi);
+  return den > 0 ? std::min(1.0f, zHi / den) : 1.0f;
+}
+}  // namespace
+
+float boxCosineBound(const Box3& b, const Vec3& x, const Vec3& axis) {
+  return coneBoxBound(b.lo - x, b.hi - x, axis);
+}
+
+float boxCosineBoundToward(const Box3& b, const Vec3& x, const Vec3& axis) {
+  return coneBoxBound(x - b.hi, x - b.lo, axis);
+}
+
+float orientedCosineBound(const Box3& b, const Vec3& x, const DirCone& cone) {
+  if (cone.cosTheta <= -1) return 1.0f;
+  float cMin = boxCosineBoundToward(b, x, cone.axis);  // cos of the smallest angle to the axis
+  float thetaMin = safeAcos(cMin), beta = safeAcos(cone.cosTheta);
+  if (thetaMin <= beta) return 1.0f;
+  return std::max(0.0f, std::cos(thetaMin - beta));
+}
+
+float pointGeometryBound(const Box3& b, const Vec3& x) {
+  float d2 = b.distance2(x);
+  return d2 > 0 ? 1.0f / d2 : kInf;
+}
+
+float sphereGeometryBound(const Box3& b, const Vec3& x, float rMin, float rMax) {
+  float d2 = b.distance2(x);
+  float g = 2.0f / std::max(d2, rMin * rMin);
+  if (d2 > rMax * rMax) g = std::min(g, 1.0f / (d2 - rMax * rMax));
+  return g;
+}
+
+LobeBound lobeBound(const Bsdf& b, const Vec3& wo) {
+  LobeBound lb;
+  lb.diffuse = maxComponent(b.diffuse) * kInvPi;
+  if (wo.z <= 0) return LobeBound{};  // the BSDF is zero for every incident direction
+  float cosO = wo.z;
+  if (b.model == BsdfModel::MetalRough && b.alphaX > 0) {
+    // f cos_i = F D G2 / (4 cos_o) <= max F D G1(wo) / (4 cos_o) (G2 <= G1(wo) as Lambda >= 0;
+    // G1 / cos_o stays finite at grazing); D <= shape(theta_h) / (pi ax ay).
+    float fMax = std::max(maxComponent(b.specular), b.f90);
+    float g1 = GgxDistribution{b.alphaX, b.alphaY}.G1(wo);
+    lb.gloss.ggxNorm = fMax * g1 / (kPi * b.alphaX * b.alphaY * 4.0f * cosO);
+    lb.gloss.ggxAlpha = std::max(b.alphaX, b.alphaY);
+  } else if (b.model == BsdfModel::Ward) {
+    // GMD Ward: f cos_i = rho_s e^{-E} cos_i / (pi ax ay 4 (wo.h)^2 h_z^4); with
+    // 2 (wo.h) h_z = cos_i + cos_o and (cos_i + cos_o)^2 >= 4 cos_i cos_o this is at most
+    // rho_s / (4 pi ax ay cos_o) * e^{-E} / h_z^2, and e^{-E} / h_z^2 <= e^{-t/a^2} (1 + t)
+    // with t = tan^2(theta_h) and a the larger alpha.
+    lb.gloss.wardNorm = maxComponent(b.specular) / (kPi * b.alphaX * b.alphaY * 4.0f * cosO);
+    lb.gloss.wardAlpha = std::max(b.alphaX, b.alphaY);
+  }
+  return lb;
+}
+
+float glossyBound(const GlossyLobe& g, float thetaH) {
+  float th = clampf(thetaH, 0.0f, 0.5f * kPi);
+  float c = std::cos(th), t = th < 0.5f * kPi - 1e-6f ? sqr(std::tan(th)) : kInf;
+  float v = 0;
+  if (g.ggxNorm > 0) {
+    // GGX: D(h) <= 1 / (pi ax ay cos^4 (1 + tan^2 / a^2)^2) with a the larger alpha
+    // (monotone decreasing in theta_h).
+    // Written as 1 / (cos^2 + sin^2 / a^2)^2, finite up to theta_h = pi/2.
+    float a2 = sqr(g.ggxAlpha), sn = std::sin(th);
+    v += g.ggxNorm / sqr(c * c + sn * sn / a2);
+  }
+  if (g.wardNorm > 0) {
+    // max over t' >= t of e^{-t'/a^2} (1 + t'): peak at t* = a^2 - 1 when a > 1.
+    float a2 = sqr(g.wardAlpha);
+    float tt = std::max(t, a2 - 1.0f);
+    float shape = std::isfinite(tt) ? std::exp(-tt / a2) * (1.0f + tt) : 0.0f;
+    v += g.wardNorm * shape;
+  }
+  return v;
+}
+
+float minAngleToBox(const Vec3& dir, const Box3& b, const Vec3& x, bool toward) {
+  Vec3 c = 0.5f * (b.lo + b.hi);
+  float R = 0.5f * glm::length(b.hi - b.lo);
+  Vec3 v = toward ? x - c : c - x;
+  float d = glm::length(v);
+  if (d <= R || d == 0) return 0.0f;
+  float gamma = std::asin(std::min(1.0f, R / d));
+  float ang = safeAcos(glm::dot(dir, v / d));
+  // A little slack for rounding in acos/asin.
+  return std::max(0.0f, ang - gamma - 1e-4f);
+}
+
+}  // namespace vslcuts

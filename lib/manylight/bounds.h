@@ -1,0 +1,94 @@
+// Conservative bounds for light-cut refinement (../shared/docs/lightcuts.md sec. 3-4): upper
+// bounds of each factor of a cluster's contribution to a shading point, so that
+// sum_i lum(C_i) <= lum(I_C) * M_ub * G_ub * E_ub. Each is proved by a randomized test against the
+// exact contribution of every light of random clusters (tests/bounds_test.cpp).
+#pragma once
+
+#include <algorithm>
+
+#include "core/math.h"
+#include "material/bsdf.h"
+
+namespace vslcuts {
+
+struct Box3 {
+  Vec3 lo{kInf}, hi{-kInf};
+  void extend(const Vec3& p) {
+    lo = glm::min(lo, p);
+    hi = glm::max(hi, p);
+  }
+  void extend(const Box3& b) {
+    lo = glm::min(lo, b.lo);
+    hi = glm::max(hi, b.hi);
+  }
+  Box3 grown(float r) const { return Box3{lo - Vec3(r), hi + Vec3(r)}; }
+  float diagonal() const { return lo.x <= hi.x ? glm::length(hi - lo) : 0.0f; }
+  float distance2(const Vec3& p) const {  // 0 inside
+    Vec3 d = glm::max(glm::max(lo - p, p - hi), Vec3(0));
+    return glm::dot(d, d);
+  }
+};
+
+// A cone of directions: axis and the cosine of its half-angle (-1: all directions).
+struct DirCone {
+  Vec3 axis{0, 0, 1};
+  float cosTheta = 1;
+  static DirCone of(const Vec3& w) { return DirCone{w, 1.0f}; }
+};
+// Smallest cone (up to the usual approximation of Conty & Kulla 2018) containing both.
+DirCone merge(const DirCone& a, const DirCone& b);
+
+// Upper bound of cos(angle(v, axis)) over all v in the box (B - x): the box trick with the
+// corners expressed in a frame around axis (the tangential minimum is taken per axis of that
+// frame, which is what makes it conservative). 1 when x is inside B.
+float boxCosineBound(const Box3& b, const Vec3& x, const Vec3& axis);
+// The same for directions from the box towards x, i.e. over v in (x - B).
+float boxCosineBoundToward(const Box3& b, const Vec3& x, const Vec3& axis);
+
+// Upper bound of the emitting cosine n_i . (x - y)/|x - y| for normals n_i in `cone` and y in B.
+float orientedCosineBound(const Box3& b, const Vec3& x, const DirCone& cone);
+
+// Geometric term bounds: point lights 1 / d_min^2 (inf inside the box); spherical lights the
+// bound of the note, finite everywhere for rMin > 0:
+//   min( 2 / max(d^2, rMin^2), 1 / (d^2 - rMax^2) [d > rMax] ),  d = distance from x to the box.
+float pointGeometryBound(const Box3& b, const Vec3& x);
+float sphereGeometryBound(const Box3& b, const Vec3& x, float rMin, float rMax);
+
+// Glossy part of a BSDF for a fixed outgoing direction: f_spec cos_i <= norm * shape(theta_h),
+// theta_h the half-vector angle, shape(0) <= 1 (GGX) or its maximum (Ward), each non-increasing
+// in theta_h and non-decreasing in alpha. Clusters keep the largest norm and the widest alpha.
+struct GlossyLobe {
+  float ggxNorm = 0, ggxAlpha = 0;    // max F / (4 pi ax ay cos_o), max alpha
+  float wardNorm = 0, wardAlpha = 0;  // max rho_s / (4 pi ax ay cos_o), max alpha
+  void merge(const GlossyLobe& o) {
+    ggxNorm = std::max(ggxNorm, o.ggxNorm);
+    ggxAlpha = std::max(ggxAlpha, o.ggxAlpha);
+    wardNorm = std::max(wardNorm, o.wardNorm);
+    wardAlpha = std::max(wardAlpha, o.wardAlpha);
+  }
+  bool any() const { return ggxNorm > 0 || wardNorm > 0; }
+  // Flux-weighted accumulation for clusters: sum_i Phi_i norm_i, widest alpha.
+  void accumulate(const GlossyLobe& o, float weight) {
+    ggxNorm += weight * o.ggxNorm;
+    wardNorm += weight * o.wardNorm;
+    if (o.ggxNorm > 0) ggxAlpha = std::max(ggxAlpha, o.ggxAlpha);
+    if (o.wardNorm > 0) wardAlpha = std::max(wardAlpha, o.wardAlpha);
+  }
+};
+// Bound of f_spec cos_i over all incident directions whose half vector is at least thetaH from
+// the normal.
+float glossyBound(const GlossyLobe& g, float thetaH);
+
+// A BSDF's reflectance bound: f cos_i <= diffuse * cos_i + glossy part, for a given wo.
+struct LobeBound {
+  float diffuse = 0;  // max channel of the diffuse lobe / pi
+  GlossyLobe gloss;
+  float specularPeak() const { return glossyBound(gloss, 0.0f); }
+};
+LobeBound lobeBound(const Bsdf& b, const Vec3& woLocal);
+
+// Smallest angle between unit `dir` and the directions from x to points of the box (toward =
+// false) or from points of the box to x (toward = true); 0 when x is inside its bounding sphere.
+float minAngleToBox(const Vec3& dir, const Box3& b, const Vec3& x, bool toward);
+
+}  // namespace vslcuts

@@ -1,0 +1,171 @@
+#include "manylight/light_tree.h"
+
+#include <algorithm>
+#include <chrono>
+
+#include "core/rng.h"
+
+namespace vslcuts {
+
+namespace {
+constexpr int kBins = 12;
+
+// Split-cost accumulator. The normal-cone term uses 1 - |mean normal| as a cheap proxy for
+// 1 - cos(beta) (0 for parallel normals, 1 for normals that cancel); exact cones are merged
+// per node after the split.
+struct Cluster {
+  Box3 box;
+  Vec3 normalSum{0};
+  double lum = 0;
+  uint32_t count = 0;
+  void add(const Vec3& p, const Vec3& n, double l) {
+    box.extend(p);
+    normalSum += n;
+    lum += l;
+    ++count;
+  }
+  void add(const Cluster& o) {
+    if (!o.count) return;
+    box.extend(o.box);
+    normalSum += o.normalSum;
+    lum += o.lum;
+    count += o.count;
+  }
+  double cost(double c2) const {
+    if (!count) return 0;
+    double a = box.diagonal(), b = 1.0 - glm::length(normalSum) / count;
+    return std::max(lum, 1e-30) * (a * a + c2 * b * b);
+  }
+};
+}  // namespace
+
+LightTree::LightTree(const std::vector<VirtualLight>& lights, float diag, uint64_t seed)
+    : lights_(&lights), seed_(seed) {
+  auto t0 = std::chrono::steady_clock::now();
+  if (lights.empty()) return;
+  c2_ = std::max(diag * diag, 1e-12f);
+  lum_.resize(lights.size());
+  emit_.resize(lights.size());
+  lobeAxis_.resize(lights.size());
+  for (size_t i = 0; i < lights.size(); ++i) {
+    const VirtualLight& l = lights[i];
+    lum_[i] = std::max(luminance(l.flux), 0.0f);
+    emit_[i] = lobeBound(l.bsdf, l.wIn);
+    lobeAxis_[i] = l.frame.toWorld(Vec3(-l.wIn.x, -l.wIn.y, l.wIn.z));
+  }
+  nodes_.reserve(2 * lights.size());
+  std::vector<uint32_t> idx(lights.size());
+  for (size_t i = 0; i < idx.size(); ++i) idx[i] = uint32_t(i);
+  build(idx, 0, idx.size(), 1);
+  stats_.nodes = nodes_.size();
+  stats_.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+// Direction clustered by the split cost: the lobe axis for glossy emitters (their emission is
+// concentrated around it), the normal otherwise.
+Vec3 LightTree::costDir(uint32_t i) const {
+  return emit_[i].gloss.any() ? lobeAxis_[i] : (*lights_)[i].frame.n;
+}
+
+int32_t LightTree::makeLeaf(uint32_t i) {
+  const VirtualLight& l = (*lights_)[i];
+  LightTreeNode n;
+  n.box.extend(l.p);
+  n.normals = DirCone::of(l.frame.n);
+  n.flux = l.flux;
+  n.lum = lum_[i];
+  n.rMin = n.rMax = l.radius;
+  n.emitDiffuse = lum_[i] * emit_[i].diffuse;
+  n.emitGloss.accumulate(emit_[i].gloss, lum_[i]);
+  n.lobeAxes = DirCone::of(lobeAxis_[i]);
+  n.rep = i;
+  nodes_.push_back(n);
+  return int32_t(nodes_.size() - 1);
+}
+
+int32_t LightTree::build(std::vector<uint32_t>& idx, size_t begin, size_t end, size_t depth) {
+  stats_.depth = std::max(stats_.depth, depth);
+  if (end - begin == 1) return makeLeaf(idx[begin]);
+  const std::vector<VirtualLight>& L = *lights_;
+  Box3 cb;
+  for (size_t i = begin; i < end; ++i) cb.extend(L[idx[i]].p);
+  Vec3 ext = cb.hi - cb.lo;
+  int bestAxis = -1, bestSplit = -1;
+  double bestCost = kInf;
+  // Past depth 64 (pathological clustering), split by count so the depth stays O(log n) + 64.
+  for (int axis = 0; axis < 3 && depth <= 64; ++axis) {
+    if (!(ext[axis] > 0)) continue;
+    Cluster bins[kBins];
+    float scale = kBins / ext[axis];
+    for (size_t i = begin; i < end; ++i) {
+      const VirtualLight& l = L[idx[i]];
+      int b = std::min(kBins - 1, int((l.p[axis] - cb.lo[axis]) * scale));
+      bins[b].add(l.p, costDir(idx[i]), lum_[idx[i]]);
+    }
+    Cluster right[kBins];
+    Cluster acc;
+    for (int b = kBins - 1; b > 0; --b) {
+      acc.add(bins[b]);
+      right[b] = acc;
+    }
+    Cluster left;
+    for (int s = 1; s < kBins; ++s) {
+      left.add(bins[s - 1]);
+      if (!left.count || !right[s].count) continue;
+      double c = left.cost(c2_) + right[s].cost(c2_);
+      if (c < bestCost) {
+        bestCost = c;
+        bestAxis = axis;
+        bestSplit = s;
+      }
+    }
+  }
+  size_t mid;
+  // The first split that can separates glossy from diffuse emitters: glossy clusters then keep
+  // narrow lobe-axis cones and their falloff bounds bite.
+  auto isGlossy = [&](uint32_t i) { return emit_[i].gloss.any(); };
+  size_t nGlossy = size_t(std::count_if(idx.begin() + begin, idx.begin() + end, isGlossy));
+  if (nGlossy > 0 && nGlossy < end - begin) {
+    auto it = std::partition(idx.begin() + begin, idx.begin() + end, isGlossy);
+    mid = size_t(it - idx.begin());
+  } else if (bestAxis < 0) {
+    mid = begin + (end - begin) / 2;  // coincident centres: split by count
+  } else {
+    float scale = kBins / ext[bestAxis];
+    auto it = std::partition(idx.begin() + begin, idx.begin() + end, [&](uint32_t i) {
+      return std::min(kBins - 1, int((L[i].p[bestAxis] - cb.lo[bestAxis]) * scale)) < bestSplit;
+    });
+    mid = size_t(it - idx.begin());
+    if (mid == begin || mid == end) mid = begin + (end - begin) / 2;
+  }
+  int32_t self = int32_t(nodes_.size());
+  nodes_.emplace_back();
+  int32_t a = build(idx, begin, mid, depth + 1);
+  int32_t b = build(idx, mid, end, depth + 1);
+  const LightTreeNode &na = nodes_[a], &nb = nodes_[b];
+  LightTreeNode n;
+  n.box = na.box;
+  n.box.extend(nb.box);
+  n.normals = merge(na.normals, nb.normals);
+  n.flux = na.flux + nb.flux;
+  n.lum = na.lum + nb.lum;
+  n.rMin = std::min(na.rMin, nb.rMin);
+  n.rMax = std::max(na.rMax, nb.rMax);
+  n.emitDiffuse = na.emitDiffuse + nb.emitDiffuse;
+  n.emitGloss = na.emitGloss;
+  n.emitGloss.accumulate(nb.emitGloss, 1.0f);
+  // Only glossy lights constrain the lobe-axis cone.
+  if (!na.emitGloss.any()) n.lobeAxes = nb.lobeAxes;
+  else if (!nb.emitGloss.any()) n.lobeAxes = na.lobeAxes;
+  else n.lobeAxes = merge(na.lobeAxes, nb.lobeAxes);
+  // Representative: one of the children's, with probability proportional to luminous flux.
+  float u = Rng::forKey(seed_, uint64_t(self), 0x7265705fULL).uniform();
+  double tot = double(na.lum) + nb.lum;
+  n.rep = (tot > 0 ? u * tot < na.lum : u < 0.5f) ? na.rep : nb.rep;
+  n.child[0] = a;
+  n.child[1] = b;
+  nodes_[self] = n;
+  return self;
+}
+
+}  // namespace vslcuts

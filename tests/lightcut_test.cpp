@@ -1,0 +1,302 @@
+// Light tree structure, conservative cut bounds (randomized, against the exact contribution of
+// every light of random clusters) and the cut's error guarantee against brute force.
+#include <gtest/gtest.h>
+
+#include <functional>
+
+#include "core/sampling.h"
+#include "integrator/methods.h"
+#include "integrator/render.h"
+#include "manylight/lightcut.h"
+#include "manylight/vsl.h"
+#include "scene/builtin.h"
+#include "test_util.h"
+
+using namespace vslcuts;
+
+namespace {
+
+Bsdf randomBsdf(Rng& rng) {
+  float u = rng.uniform();
+  float a = 0.02f + 0.6f * rng.uniform(), b = 0.02f + 0.6f * rng.uniform();
+  if (u < 0.3f) return Bsdf::lambert(Spectrum(rng.uniform(), rng.uniform(), rng.uniform()));
+  if (u < 0.55f) return Bsdf::metalRough(Spectrum(0.9f), 1.0f, a, a, Spectrum(0.04f), 1.0f);
+  if (u < 0.75f) return Bsdf::metalRough(Spectrum(0.5f, 0.4f, 0.3f), 0.0f, a, b, Spectrum(0.04f), 1.0f);
+  return Bsdf::ward(Spectrum(0.1f), Spectrum(0.6f), a, b);
+}
+
+Vec3 randomDir(Rng& rng) { return sampleUniformSphere(Vec2(rng.uniform(), rng.uniform())); }
+
+Vec3 randomUpper(Rng& rng) {
+  Vec3 w = sampleCosineHemisphere(Vec2(rng.uniform(), rng.uniform()));
+  w.z = std::max(w.z, 0.02f);
+  return glm::normalize(w);
+}
+
+// A random cluster: lights in a box of size `extent` around `centre`, normals within a cone.
+std::vector<VirtualLight> randomCluster(Rng& rng, int n, const Vec3& centre, float extent, float rMin,
+                                        float rMax) {
+  Vec3 axis = randomDir(rng);
+  float spread = rng.uniform() * 2.0f;
+  std::vector<VirtualLight> ls(n);
+  for (VirtualLight& l : ls) {
+    l.p = centre + extent * (Vec3(rng.uniform(), rng.uniform(), rng.uniform()) - 0.5f);
+    Vec3 nrm = glm::normalize(axis + spread * randomDir(rng));
+    l.frame = Frame::fromNormal(nrm);
+    l.ng = nrm;
+    l.wIn = randomUpper(rng);
+    l.bsdf = randomBsdf(rng);
+    l.flux = Spectrum(rng.uniform() + 0.01f, rng.uniform() + 0.01f, rng.uniform() + 0.01f);
+    l.radius = rMin + (rMax - rMin) * rng.uniform();
+    l.depth = 1;
+  }
+  return ls;
+}
+
+// The exact VSL contribution by dense quadrature of the cone integral (no visibility).
+Spectrum vslQuadrature(const VirtualLight& l, const Vec3& x, const Frame& fx, const Bsdf& bx,
+                       const Vec3& wo, int n) {
+  VslCone cone = vslCone(x, fx.n, l.p, l.radius);
+  Frame cf = Frame::fromNormal(cone.axis);
+  double thetaMax = cone.inside ? kPi / 2 : std::asin(std::min(1.0, cone.sinMax));
+  glm::dvec3 sum(0);
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j) {
+      double th = (i + 0.5) * thetaMax / n, ph = (j + 0.5) * 2 * kPi / n;
+      Vec3 w = cf.toWorld(Vec3(float(std::sin(th) * std::cos(ph)), float(std::sin(th) * std::sin(ph)),
+                               float(std::cos(th))));
+      Vec3 wx = fx.toLocal(w), wl = l.frame.toLocal(-w);
+      if (wx.z <= 0 || wl.z <= 0) continue;
+      sum += glm::dvec3(bx.eval(wo, wx) * l.bsdf.eval(l.wIn, wl) * (wx.z * wl.z)) * std::sin(th);
+    }
+  double dOmega = (thetaMax / n) * (2 * kPi / n);
+  return l.flux * Spectrum(sum * dOmega / (kPi * double(l.radius) * l.radius));
+}
+
+void collectLights(const LightTree& t, int32_t node, std::vector<uint32_t>& out) {
+  const LightTreeNode& n = t.nodes()[node];
+  if (n.leaf()) {
+    out.push_back(n.rep);
+    return;
+  }
+  collectLights(t, n.child[0], out);
+  collectLights(t, n.child[1], out);
+}
+
+}  // namespace
+
+TEST(Bounds, BoxCosineIsAnUpperBound) {
+  Rng rng(11, 3);
+  for (int k = 0; k < 20000; ++k) {
+    Box3 b;
+    Vec3 c = 3.0f * randomDir(rng) * rng.uniform();
+    b.extend(c);
+    b.extend(c + Vec3(rng.uniform(), rng.uniform(), rng.uniform()) * 2.0f);
+    Vec3 x(0), axis = randomDir(rng);
+    float ub = boxCosineBound(b, x, axis), ubT = boxCosineBoundToward(b, x, axis);
+    for (int s = 0; s < 8; ++s) {
+      Vec3 p = glm::mix(b.lo, b.hi, Vec3(rng.uniform(), rng.uniform(), rng.uniform()));
+      Vec3 v = p - x;
+      float l = glm::length(v);
+      if (l == 0) continue;
+      ASSERT_GE(ub + 1e-5f, glm::dot(v / l, axis));
+      ASSERT_GE(ubT + 1e-5f, glm::dot(-v / l, axis));
+    }
+  }
+}
+
+TEST(Bounds, MergedConesContainBoth) {
+  Rng rng(12, 3);
+  for (int k = 0; k < 20000; ++k) {
+    DirCone a{randomDir(rng), 1 - 2 * rng.uniform()}, b{randomDir(rng), 1 - 2 * rng.uniform()};
+    DirCone m = merge(a, b);
+    for (const DirCone& c : {a, b}) {
+      // A direction on the boundary of c must be inside m.
+      Frame f = Frame::fromNormal(c.axis);
+      float s = safeSqrt(1 - c.cosTheta * c.cosTheta), phi = 2 * kPi * rng.uniform();
+      Vec3 w = f.toWorld(Vec3(s * std::cos(phi), s * std::sin(phi), c.cosTheta));
+      ASSERT_GE(glm::dot(w, m.axis), m.cosTheta - 1e-4f);
+    }
+  }
+}
+
+// For random clusters, shading points (outside, inside the box, inside spheres, grazing) and
+// materials, every node's bound is at least the summed exact luminance of its lights.
+TEST(Bounds, NodeBoundsAreConservative) {
+  Rng rng(13, 5);
+  int checked = 0, insideBox = 0, insideSphere = 0;
+  for (int trial = 0; trial < 1200; ++trial) {
+    bool spherical = trial % 2 == 1;
+    float extent = 0.05f + rng.uniform();
+    Vec3 centre = Vec3(0, 0, 0.2f + 2.0f * rng.uniform()) + 0.5f * randomDir(rng);
+    std::vector<VirtualLight> ls = randomCluster(rng, 8, centre, extent, 0.01f, spherical ? 0.4f : 0.0f);
+    LightTree tree(ls, 5.0f, uint64_t(trial));
+    Vec3 x(0);
+    if (trial % 5 == 0) x = ls[0].p + Vec3(0.3f * ls[0].radius);  // near / inside a sphere
+    if (trial % 7 == 0) x = centre;                                // inside the box
+    Frame fx = Frame::fromNormal(trial % 3 == 0 ? glm::normalize(Vec3(1, 0, 0.05f)) : randomUpper(rng));
+    Vec3 wo = randomUpper(rng);
+    Bsdf bx = randomBsdf(rng);
+    CutPoint pt{x, fx, wo, &bx};
+    ReceiverBound rb = receiverBound(pt);
+    std::vector<float> exact(ls.size());
+    for (size_t i = 0; i < ls.size(); ++i)
+      exact[i] = luminance(spherical ? vslQuadrature(ls[i], x, fx, bx, wo, 64)
+                                     : vplContribution(ls[i], x, fx, bx, wo));
+    for (size_t ni = 0; ni < tree.nodes().size(); ++ni) {
+      std::vector<uint32_t> members;
+      collectLights(tree, int32_t(ni), members);
+      double sum = 0;
+      for (uint32_t m : members) sum += exact[m];
+      float b = nodeBound(tree.nodes()[ni], pt, rb, spherical);
+      ASSERT_GE(double(b) * (1 + 1e-3) + 1e-12, sum) << "trial " << trial << " node " << ni;
+      if (tree.nodes()[ni].box.distance2(x) == 0) ++insideBox;
+      ++checked;
+    }
+    for (const VirtualLight& l : ls)
+      if (glm::length(l.p - x) < l.radius && spherical) ++insideSphere;
+  }
+  EXPECT_GT(checked, 12000);
+  EXPECT_GT(insideBox, 10);
+  EXPECT_GT(insideSphere, 3);
+}
+
+TEST(LightTree, StructureForSmallAndDegenerateSets) {
+  Rng rng(14, 1);
+  for (int n : {1, 2, 3, 17, 1000}) {
+    for (bool coincident : {false, true}) {
+      std::vector<VirtualLight> ls = randomCluster(rng, n, Vec3(0), 1.0f, 0.01f, 0.1f);
+      if (coincident)
+        for (VirtualLight& l : ls) l.p = Vec3(0.5f);
+      LightTree t(ls, 2.0f, 1);
+      ASSERT_EQ(t.nodes().size(), size_t(2 * n - 1));
+      std::vector<uint32_t> members;
+      collectLights(t, 0, members);
+      std::sort(members.begin(), members.end());
+      for (int i = 0; i < n; ++i) ASSERT_EQ(members[i], uint32_t(i));  // every light once
+      Spectrum flux(0);
+      for (const VirtualLight& l : ls) flux += l.flux;
+      EXPECT_NEAR(t.nodes()[0].flux.x, flux.x, 1e-3f * flux.x);
+      for (const VirtualLight& l : ls) {
+        EXPECT_EQ(t.nodes()[0].box.distance2(l.p), 0.0f);
+        EXPECT_GE(glm::dot(l.frame.n, t.nodes()[0].normals.axis), t.nodes()[0].normals.cosTheta - 1e-4f);
+      }
+      EXPECT_LE(t.stats().depth, size_t(64 + 2 + 2 * std::log2(double(n) + 1)));
+    }
+  }
+}
+
+TEST(LightTree, AMillionLights) {
+  Rng rng(15, 1);
+  std::vector<VirtualLight> ls = randomCluster(rng, 1000000, Vec3(0), 10.0f, 0.01f, 0.1f);
+  LightTree t(ls, 17.0f, 2);
+  EXPECT_EQ(t.nodes().size(), size_t(2 * ls.size() - 1));
+  EXPECT_LE(t.stats().depth, size_t(64 + 2 + 2 * std::log2(1e6)));
+  std::printf("[   INFO   ] 1e6 lights: build %.2f s, depth %zu, %zu bytes/node\n", t.stats().seconds,
+              t.stats().depth, LightTree::bytesPerNode());
+}
+
+// The cut guarantee: with every unrefined node's error at most its bound and the refinement
+// stopping when the largest bound is below error x total, |cut - brute force| is at most the sum
+// of the cut's bounds; with error 0 the cut reaches the leaves and equals brute force.
+TEST(Lightcut, ErrorIsWithinTheBoundsAndZeroErrorIsBruteForce) {
+  Log log;
+  log.quiet = true;
+  for (const char* sceneName : {"cornell_box", "cornell_glossy"}) {
+    auto scene = loadBuiltinScene(sceneName, log);
+    for (bool spherical : {false, true}) {
+      MethodParams mp;
+      mp.method = spherical ? "vsl" : "vpl";
+      mp.trace.count = 1500;
+      mp.many.vpl.clampMode = ClampMode::None;
+      mp.many.vpl.diffuseEmission = false;
+      LightTraceParams tp;
+      tp.count = 1500;
+      VirtualLightSet set = traceVirtualLights(*scene, tp);
+      if (spherical) assignVslRadii(set.lights, VslRadiusParams{}, scene->bounds().diagonal());
+      LightTree tree(set.lights, scene->bounds().diagonal(), 5);
+      Rng rng(16, 1);
+      int points = 0;
+      for (int k = 0; k < 400 && points < 60; ++k) {
+        Ray r = scene->camera.generateRay(64 * rng.uniform(), 64 * rng.uniform(), 64, 64);
+        SurfaceInteraction si;
+        if (!scene->intersect(r, &si)) continue;
+        Frame fr;
+        Bsdf bsdf = scene->bsdf(si, &fr);
+        Vec3 wo = fr.toLocal(-r.d);
+        if (wo.z <= 0 || !bsdf.hasNonDelta()) continue;
+        ++points;
+        // Deterministic per-light values (VSL: the quadrature), visibility included.
+        std::vector<Spectrum> value(set.lights.size());
+        double brute = 0;
+        for (size_t i = 0; i < set.lights.size(); ++i) {
+          const VirtualLight& l = set.lights[i];
+          Spectrum c = spherical ? vslQuadrature(l, si.p, fr, bsdf, wo, 24) : vplContribution(l, si.p, fr, bsdf, wo);
+          if (!isBlack(c) && !scene->visible(si.p, si.ng, l.p, l.ng)) c = Spectrum(0);
+          value[i] = c;
+          brute += luminance(c);
+        }
+        auto eval = [&](uint32_t i) { return value[i]; };
+        CutPoint pt{si.p, fr, wo, &bsdf};
+        CutStats cs;
+        CutParams cp;
+        cp.maxCut = 1 << 30;
+        Spectrum cut = evaluateCut(tree, pt, spherical, cp, eval, rng, cs);
+        // Guaranteed: |error| <= cut size x error x total (each unrefined bound <= error x total).
+        double total = luminance(cut);
+        EXPECT_LE(std::abs(total - brute), double(cs.cutNodes) * cp.error * total + 1e-6 * brute + 1e-12)
+            << sceneName << (spherical ? " vsl" : " vpl");
+        CutParams zero = cp;
+        zero.error = 0;
+        CutStats zs;
+        Spectrum all = evaluateCut(tree, pt, spherical, zero, eval, rng, zs);
+        EXPECT_NEAR(luminance(all), brute, 1e-4 * brute + 1e-9);
+        EXPECT_LE(zs.cutNodes, set.lights.size());  // zero-bound nodes (no light reaches x) stay
+      }
+      EXPECT_GE(points, 40);
+    }
+  }
+}
+
+// Image level: the cut images' mean stays within the cut error threshold of brute force on the
+// same light set (same seed); per pixel the guarantee is the test above.
+TEST(Lightcut, ImagesMatchBruteForceOnTheMean) {
+  Log log;
+  log.quiet = true;
+  auto scene = loadBuiltinScene("cornell_box", log);
+  for (const char* m : {"vpl", "vsl"}) {
+    double means[2];
+    for (int cuts = 0; cuts < 2; ++cuts) {
+      MethodParams mp;
+      mp.method = std::string(m) + (cuts ? "-cuts" : "");
+      mp.trace.count = 2000;
+      mp.trace.seed = 4;
+      nlohmann::json st;
+      auto integ = makeIntegrator(*scene, mp, &st);
+      if (cuts) EXPECT_TRUE(st.contains("tree"));
+      RenderParams rp;
+      rp.width = rp.height = 24;
+      rp.spp = 1;
+      rp.seed = 3;
+      rp.quiet = true;
+      RenderOutput out = render(*scene, *integ, rp);
+      EXPECT_EQ(out.stats.nonFinite, 0u);
+      means[cuts] = out.color.meanLuminance();
+      if (cuts) EXPECT_LT(out.stats.rays.shadowRays, uint64_t(24 * 24 * 2000 / 2)) << m;
+    }
+    EXPECT_NEAR(means[1], means[0], CutParams{}.error * means[0]) << m;
+  }
+}
+
+TEST(Lightcut, FewLightsSkipTheTree) {
+  Log log;
+  log.quiet = true;
+  auto scene = loadBuiltinScene("cornell_box", log);
+  MethodParams mp;
+  mp.method = "vpl-cuts";
+  mp.trace.count = 5;
+  nlohmann::json st;
+  auto integ = makeIntegrator(*scene, mp, &st);
+  ASSERT_TRUE(st.contains("tree"));
+  EXPECT_TRUE(st["tree"].contains("skipped"));
+}
