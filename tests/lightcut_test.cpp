@@ -273,7 +273,9 @@ TEST(Lightcut, ImagesMatchBruteForceOnTheMean) {
       mp.trace.seed = 4;
       nlohmann::json st;
       auto integ = makeIntegrator(*scene, mp, &st);
-      if (cuts) EXPECT_TRUE(st.contains("tree"));
+      if (cuts) {
+        EXPECT_TRUE(st.contains("tree"));
+      }
       RenderParams rp;
       rp.width = rp.height = 24;
       rp.spp = 1;
@@ -282,7 +284,9 @@ TEST(Lightcut, ImagesMatchBruteForceOnTheMean) {
       RenderOutput out = render(*scene, *integ, rp);
       EXPECT_EQ(out.stats.nonFinite, 0u);
       means[cuts] = out.color.meanLuminance();
-      if (cuts) EXPECT_LT(out.stats.rays.shadowRays, uint64_t(24 * 24 * 2000 / 2)) << m;
+      if (cuts) {
+        EXPECT_LT(out.stats.rays.shadowRays, uint64_t(24 * 24 * 2000 / 2)) << m;
+      }
     }
     EXPECT_NEAR(means[1], means[0], CutParams{}.error * means[0]) << m;
   }
