@@ -32,6 +32,7 @@ void renderTile(const Scene& scene, const Integrator& integ, const RenderParams&
   int x1 = std::min(x0 + kTile, p.width), y1 = std::min(y0 + kTile, p.height);
   for (int y = y0; y < y1; ++y)
     for (int x = x0; x < x1; ++x) {
+      if (p.pixelStride > 1 && (x % p.pixelStride || y % p.pixelStride)) continue;
       size_t pix = size_t(y) * p.width + x;
       for (int s = s0; s < s1; ++s) {
         Rng rng = Rng::forKey(p.seed, pix, uint64_t(s));

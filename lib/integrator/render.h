@@ -18,6 +18,7 @@ struct RenderParams {
   int threads = 0;            // 0: all cores
   bool quiet = false;
   bool aovs = false;
+  int pixelStride = 1;        // > 1: only pixels with x and y divisible by it (benchmark subsets)
 };
 
 struct RenderStats {

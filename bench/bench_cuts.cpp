@@ -1,0 +1,150 @@
+// Scaling of light cuts with the number of virtual lights, measured in one run:
+//
+//   vslcuts_bench_cuts [SCENE] [--size S] [--ref-spp N] [--lights a,b,...] [--subset K]
+//                      [--method vsl|vpl] [--threads T]
+//
+// (a) per light count: light tracing, k-NN and tree build times, tree and light memory, cut
+//     render time, average and maximum cut; brute force on every K-th pixel in x and y (its time
+//     times K^2 is the extrapolated full-image brute-force time);
+// (b) light-pixel evaluations per second in the cut loop against Embree's raw rtcOccluded1 rate
+//     for random surface-to-surface rays on the same scene;
+// (c) error of the cut image against brute force (on the subset) and against a path-traced
+//     reference (whole image; the reference's own noise adds to it).
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
+
+#include <chrono>
+#include <cstdio>
+#include <sstream>
+#include <string>
+
+#include "image/metrics.h"
+#include "integrator/methods.h"
+#include "integrator/render.h"
+#include "scene/builtin.h"
+
+using namespace vslcuts;
+
+namespace {
+double since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+// Metrics over the pixels of the subset only.
+ImageMetrics subsetMetrics(const Image& a, const Image& b, int k) {
+  int w = (a.width + k - 1) / k, h = (a.height + k - 1) / k;
+  Image sa(w, h), sb(w, h);
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x)
+      for (int c = 0; c < 3; ++c) {
+        sa.at(x, y)[c] = a.at(x * k, y * k)[c];
+        sb.at(x, y)[c] = b.at(x * k, y * k)[c];
+      }
+  return compareImages(sa, sb);
+}
+
+double rawOcclusionRate(const Scene& scene, tbb::task_arena& arena) {
+  std::vector<double> areas(scene.mesh.triMaterial.size());
+  for (size_t t = 0; t < areas.size(); ++t) areas[t] = scene.triangleArea(uint32_t(t));
+  Distribution1D dist(areas);
+  auto point = [&](Rng& rng, Vec3* n) {
+    size_t tri = dist.sample(rng.uniform());
+    const uint32_t* idx = &scene.mesh.indices[3 * tri];
+    Vec2 b = sampleUniformTriangle(Vec2(rng.uniform(), rng.uniform()));
+    *n = scene.triangleNormal(uint32_t(tri));
+    return b.x * scene.mesh.positions[idx[0]] + b.y * scene.mesh.positions[idx[1]] +
+           (1 - b.x - b.y) * scene.mesh.positions[idx[2]];
+  };
+  const size_t n = 2000000;
+  auto t0 = std::chrono::steady_clock::now();
+  arena.execute([&] {
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, n, 4096), [&](const tbb::blocked_range<size_t>& r) {
+      for (size_t i = r.begin(); i < r.end(); ++i) {
+        Rng rng = Rng::forKey(9, i);
+        Vec3 n0, n1;
+        Vec3 p0 = point(rng, &n0), p1 = point(rng, &n1);
+        scene.visible(p0, n0, p1, n1);
+      }
+    });
+  });
+  return n / since(t0);
+}
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::string sceneArg = "builtin:glossy_room", lightsArg = "1000,10000,100000,1000000", method = "vsl";
+  int size = 128, refSpp = 4096, subset = 8, threads = 0;
+  for (int i = 1; i < argc; ++i) {
+    std::string a = argv[i];
+    auto next = [&] { return i + 1 < argc ? std::string(argv[++i]) : std::string(); };
+    if (a == "--size") size = std::stoi(next());
+    else if (a == "--ref-spp") refSpp = std::stoi(next());
+    else if (a == "--lights") lightsArg = next();
+    else if (a == "--subset") subset = std::stoi(next());
+    else if (a == "--method") method = next();
+    else if (a == "--threads") threads = std::stoi(next());
+    else sceneArg = a;
+  }
+  try {
+    Log log;
+    log.quiet = true;
+    auto scene = loadSceneArg(sceneArg, log);
+    tbb::task_arena arena(threads > 0 ? threads : tbb::task_arena::automatic);
+    double raw = rawOcclusionRate(*scene, arena);
+    RenderParams rp;
+    rp.width = rp.height = size;
+    rp.threads = threads;
+    rp.quiet = true;
+    rp.spp = refSpp;
+    RenderOutput ref = render(*scene, PathTracer(PathParams{}), rp);
+    std::printf("scene %s, %dx%d, %d threads; reference: pt %d spp (%.1f s); raw rtcOccluded1 %.2f M/s\n",
+                scene->name.c_str(), size, size, arena.max_concurrency(), refSpp, ref.stats.seconds, raw * 1e-6);
+    std::printf("%9s %7s %7s %7s %8s %9s %8s %6s %9s %10s %8s %8s %8s %8s\n", "lights", "trace", "knn", "tree",
+                "mem MB", "cut s", "avg cut", "max", "brute s*", "Meval/s", "vsBF", "relBF", "vsPT", "relPT");
+    std::stringstream ls(lightsArg);
+    std::string tok;
+    while (std::getline(ls, tok, ',')) {
+      size_t n = std::stoul(tok);
+      MethodParams mp;
+      mp.method = method + "-cuts";
+      mp.trace.count = n;
+      mp.trace.threads = threads;
+      mp.trace.seed = 1;
+      nlohmann::json st;
+      auto integ = makeIntegrator(*scene, mp, &st);
+      rp.spp = 1;
+      rp.pixelStride = 1;
+      RenderOutput cut = render(*scene, *integ, rp);
+      // Brute force on the subset, same light set (same seed).
+      MethodParams bp = mp;
+      bp.method = method;
+      auto brute = makeIntegrator(*scene, bp, nullptr);
+      rp.pixelStride = subset;
+      RenderOutput bf = render(*scene, *brute, rp);
+      double bruteFull = bf.stats.seconds * subset * subset;
+      ImageMetrics vsBf = subsetMetrics(cut.color, bf.color, subset);
+      ImageMetrics vsPt = compareImages(cut.color, ref.color);
+      const RayCounters& rc = cut.stats.rays;
+      double lightsMB = double(st["lights"].get<size_t>()) * st["bytes_per_light"].get<size_t>() / 1e6;
+      double treeMB = st["tree"].contains("nodes")
+                          ? double(st["tree"]["nodes"].get<size_t>()) * st["tree"]["bytes_per_node"].get<size_t>() / 1e6
+                          : 0.0;
+      double tTree = st["tree"].contains("time_build") ? st["tree"]["time_build"].get<double>() : 0.0;
+      std::printf("%9zu %7.2f %7.2f %7.2f %8.1f %9.2f %8.1f %6llu %9.1f %10.2f %8.4f %8.4f %8.4f %8.4f\n", n,
+                  st["time_generation"].get<double>(), st.value("time_knn", 0.0), tTree, lightsMB + treeMB,
+                  cut.stats.seconds, rc.cuts ? double(rc.cutNodes) / rc.cuts : 0.0,
+                  (unsigned long long)rc.maxCutSize, bruteFull, rc.lightPairs / cut.stats.seconds * 1e-6,
+                  vsBf.meanRatio, vsBf.relMse, vsPt.meanRatio, vsPt.relMse);
+      std::fflush(stdout);
+      writePngPreview("bench_cuts_" + method + "_" + tok + ".png", cut.color);
+    }
+    std::printf("* brute force timed on every %d-th pixel in x and y, times %d. vsBF/relBF: mean ratio and "
+                "relMSE against brute force on those pixels; vsPT/relPT: against the path tracer.\n",
+                subset, subset * subset);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "vslcuts_bench_cuts: error: %s\n", e.what());
+    return 1;
+  }
+  return 0;
+}
