@@ -50,11 +50,8 @@ double rawOcclusionRate(const Scene& scene, tbb::task_arena& arena) {
   Distribution1D dist(areas);
   auto point = [&](Rng& rng, Vec3* n) {
     size_t tri = dist.sample(rng.uniform());
-    const uint32_t* idx = &scene.mesh.indices[3 * tri];
-    Vec2 b = sampleUniformTriangle(Vec2(rng.uniform(), rng.uniform()));
     *n = scene.triangleNormal(uint32_t(tri));
-    return b.x * scene.mesh.positions[idx[0]] + b.y * scene.mesh.positions[idx[1]] +
-           (1 - b.x - b.y) * scene.mesh.positions[idx[2]];
+    return scene.pointOnTriangle(uint32_t(tri), sampleUniformTriangle(Vec2(rng.uniform(), rng.uniform())));
   };
   const size_t n = 2000000;
   auto t0 = std::chrono::steady_clock::now();

@@ -30,11 +30,8 @@ double seconds(std::chrono::steady_clock::time_point t0) {
 
 Vec3 randomSurfacePoint(const Scene& s, const Distribution1D& areas, Rng& rng, Vec3* n) {
   size_t tri = areas.sample(rng.uniform());
-  const uint32_t* idx = &s.mesh.indices[3 * tri];
-  Vec2 b = sampleUniformTriangle(Vec2(rng.uniform(), rng.uniform()));
   *n = s.triangleNormal(uint32_t(tri));
-  return b.x * s.mesh.positions[idx[0]] + b.y * s.mesh.positions[idx[1]] +
-         (1 - b.x - b.y) * s.mesh.positions[idx[2]];
+  return s.pointOnTriangle(uint32_t(tri), sampleUniformTriangle(Vec2(rng.uniform(), rng.uniform())));
 }
 
 }  // namespace

@@ -122,7 +122,7 @@ int runRender(const RenderArgs& a) {
 int runInfo(const std::string& sceneArg) {
   Log log;
   std::unique_ptr<Scene> scene = loadSceneArg(sceneArg, log);
-  const Bounds3& b = scene->bounds();
+  const Box3& b = scene->bounds();
   std::printf("scene      %s\ntriangles  %zu (skipped: %zu degenerate, %zu non-finite)\n", scene->name.c_str(),
               scene->stats.triangles, scene->stats.skippedDegenerate, scene->stats.skippedNonFinite);
   std::printf("materials  %zu\ntextures   %zu\nlights     %zu emissive triangles, %zu punctual; %.4g W total\n",

@@ -17,11 +17,7 @@ using namespace vslcuts;
 
 namespace {
 
-std::unique_ptr<Scene> loadTestScene(const std::string& name) {
-  Log log;
-  log.quiet = true;
-  return loadGltf(std::string(VSLCUTS_TEST_DATA) + "/" + name, log);
-}
+using test::loadTestScene;
 
 // Two-sided Student t quantile at p = 1e-3 for df degrees of freedom (tabulated).
 double tQuantile1e3(int df) {

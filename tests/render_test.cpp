@@ -16,11 +16,7 @@ using namespace vslcuts;
 
 namespace {
 
-std::unique_ptr<Scene> loadTestScene(const std::string& name) {
-  Log log;
-  log.quiet = true;
-  return loadGltf(std::string(VSLCUTS_TEST_DATA) + "/" + name, log);
-}
+using test::loadTestScene;
 
 RenderOutput renderPt(const Scene& scene, int size, int spp, int maxDepth, uint64_t seed = 1) {
   RenderParams rp;

@@ -1,5 +1,7 @@
 #include "test_util.h"
 
+#include "scene/gltf_loader.h"
+
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -20,6 +22,12 @@ std::string tempPath(const std::string& name) {
     return std::string(d);
   }();
   return dir + "/" + name;
+}
+
+std::unique_ptr<Scene> loadTestScene(const std::string& name) {
+  Log log;
+  log.quiet = true;
+  return loadGltf(std::string(VSLCUTS_TEST_DATA) + "/" + name, log);
 }
 
 void writeFile(const std::string& path, const std::string& content) {

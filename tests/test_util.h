@@ -1,11 +1,16 @@
 // Helpers shared by the tests: temporary files, running the CLI, statistics.
 #pragma once
 
+#include <memory>
 #include <string>
+
+#include "scene/scene.h"
 
 namespace vslcuts::test {
 
 std::string tempPath(const std::string& name);
+// A scene from tests/data, loaded quietly.
+std::unique_ptr<Scene> loadTestScene(const std::string& name);
 void writeFile(const std::string& path, const std::string& content);
 std::string readFile(const std::string& path);
 struct RunResult {

@@ -6,28 +6,11 @@
 
 #include <algorithm>
 
+#include "core/bounds.h"
 #include "core/math.h"
 #include "material/bsdf.h"
 
 namespace vslcuts {
-
-struct Box3 {
-  Vec3 lo{kInf}, hi{-kInf};
-  void extend(const Vec3& p) {
-    lo = glm::min(lo, p);
-    hi = glm::max(hi, p);
-  }
-  void extend(const Box3& b) {
-    lo = glm::min(lo, b.lo);
-    hi = glm::max(hi, b.hi);
-  }
-  Box3 grown(float r) const { return Box3{lo - Vec3(r), hi + Vec3(r)}; }
-  float diagonal() const { return lo.x <= hi.x ? glm::length(hi - lo) : 0.0f; }
-  float distance2(const Vec3& p) const {  // 0 inside
-    Vec3 d = glm::max(glm::max(lo - p, p - hi), Vec3(0));
-    return glm::dot(d, d);
-  }
-};
 
 // A cone of directions: axis and the cosine of its half-angle (-1: all directions).
 struct DirCone {

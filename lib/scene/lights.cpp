@@ -29,7 +29,7 @@ void LightSet::build(const Scene& scene) {
     emissiveTris.push_back(t);
     power.push_back(p);
   }
-  const Bounds3& b = scene.bounds();
+  const Box3& b = scene.bounds();
   float radius = 0.5f * std::max(b.diagonal(), 1e-6f);
   for (const PunctualLight& l : punctual) {
     double p = luminance(l.intensity);
@@ -58,12 +58,8 @@ bool LightSet::sample(const Scene& scene, const Vec3& ref, float uLight, const V
   if (!(pl > 0)) return false;
   if (i < emissiveTris.size()) {
     uint32_t tri = emissiveTris[i];
-    const TriangleMesh& mesh = scene.mesh;
-    const uint32_t* idx = &mesh.indices[3 * size_t(tri)];
-    Vec2 b = sampleUniformTriangle(u);
-    float b2 = 1 - b.x - b.y;
-    Vec3 p = b.x * mesh.positions[idx[0]] + b.y * mesh.positions[idx[1]] + b2 * mesh.positions[idx[2]];
-    Vec2 uv = b.x * mesh.uvs[idx[0]] + b.y * mesh.uvs[idx[1]] + b2 * mesh.uvs[idx[2]];
+    Vec2 uv;
+    Vec3 p = scene.pointOnTriangle(tri, sampleUniformTriangle(u), &uv);
     Vec3 n = scene.triangleNormal(tri);
     Vec3 d = p - ref;
     float d2 = glm::dot(d, d);
@@ -124,14 +120,10 @@ bool LightSet::sampleEmission(const Scene& scene, float uLight, const Vec2& uPos
   if (!(pl > 0)) return false;
   if (i < emissiveTris.size()) {
     uint32_t tri = emissiveTris[i];
-    const TriangleMesh& mesh = scene.mesh;
-    const uint32_t* idx = &mesh.indices[3 * size_t(tri)];
-    Vec2 b = sampleUniformTriangle(uPos);
-    float b2 = 1 - b.x - b.y;
-    es->p = b.x * mesh.positions[idx[0]] + b.y * mesh.positions[idx[1]] + b2 * mesh.positions[idx[2]];
-    Vec2 uv = b.x * mesh.uvs[idx[0]] + b.y * mesh.uvs[idx[1]] + b2 * mesh.uvs[idx[2]];
+    Vec2 uv;
+    es->p = scene.pointOnTriangle(tri, sampleUniformTriangle(uPos), &uv);
     Vec3 n = scene.triangleNormal(tri);
-    const Material& m = scene.materials[mesh.triMaterial[tri]];
+    const Material& m = scene.materials[scene.mesh.triMaterial[tri]];
     Vec2 ud = uDir;
     float sideScale = 1;
     if (m.doubleSided) {  // pick a side, each with probability 1/2
@@ -154,7 +146,7 @@ bool LightSet::sampleEmission(const Scene& scene, float uLight, const Vec2& uPos
   es->n = Vec3(0);
   if (l.type == LightType::Directional) {
     // A disc of the scene's bounding radius, perpendicular to the light, outside the scene.
-    const Bounds3& b = scene.bounds();
+    const Box3& b = scene.bounds();
     float radius = 0.5f * std::max(b.diagonal(), 1e-6f);
     Frame f = Frame::fromNormal(l.direction);
     Vec2 d = sampleConcentricDisk(uPos) * radius;

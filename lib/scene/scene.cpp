@@ -37,6 +37,13 @@ float Scene::triangleArea(uint32_t tri) const {
   return 0.5f * glm::length(glm::cross(mesh.positions[idx[1]] - a, mesh.positions[idx[2]] - a));
 }
 
+Vec3 Scene::pointOnTriangle(uint32_t tri, const Vec2& b, Vec2* uv) const {
+  const uint32_t* idx = &mesh.indices[3 * size_t(tri)];
+  float b2 = 1 - b.x - b.y;
+  if (uv) *uv = b.x * mesh.uvs[idx[0]] + b.y * mesh.uvs[idx[1]] + b2 * mesh.uvs[idx[2]];
+  return b.x * mesh.positions[idx[0]] + b.y * mesh.positions[idx[1]] + b2 * mesh.positions[idx[2]];
+}
+
 void Scene::commit() {
   size_t nv = mesh.positions.size(), nt = mesh.indices.size() / 3;
   if (mesh.uvs.size() != nv) mesh.uvs.resize(nv, Vec2(0));
@@ -44,7 +51,7 @@ void Scene::commit() {
   if (mesh.vertexHasNormal.size() != nv) mesh.vertexHasNormal.resize(nv, 0);
   if (mesh.tangents.size() != nv) mesh.tangents.resize(nv, Vec4(0));
   if (materials.empty()) materials.push_back(Material{});
-  bounds_ = Bounds3{};
+  bounds_ = Box3{};
   // Bounds over referenced vertices only: a stray (e.g. non-finite) vertex of a skipped
   // triangle must not move the default camera or the directional lights.
   for (uint32_t i : mesh.indices) bounds_.extend(mesh.positions[i]);

@@ -8,23 +8,13 @@
 #include <string>
 #include <vector>
 
+#include "core/bounds.h"
 #include "material/material.h"
 #include "scene/camera.h"
 #include "scene/lights.h"
 #include "scene/ray.h"
 
 namespace vslcuts {
-
-struct Bounds3 {
-  Vec3 lo{kInf}, hi{-kInf};
-  void extend(const Vec3& p) {
-    lo = glm::min(lo, p);
-    hi = glm::max(hi, p);
-  }
-  bool valid() const { return lo.x <= hi.x; }
-  Vec3 centre() const { return 0.5f * (lo + hi); }
-  float diagonal() const { return valid() ? glm::length(hi - lo) : 0.0f; }
-};
 
 struct SurfaceInteraction {
   Vec3 p;
@@ -70,7 +60,7 @@ class Scene {
 
   // Builds the BVH and the light distribution; call once after the mesh is filled.
   void commit();
-  const Bounds3& bounds() const { return bounds_; }
+  const Box3& bounds() const { return bounds_; }
 
   bool intersect(const Ray& ray, SurfaceInteraction* si) const;
   // True when the segment from o along unit d is blocked before tMax.
@@ -81,13 +71,15 @@ class Scene {
   Bsdf bsdf(const SurfaceInteraction& si, Frame* frame) const;
   Vec3 triangleNormal(uint32_t tri) const;  // unit, counter-clockwise side
   float triangleArea(uint32_t tri) const;
+  // Point and uv at barycentrics (b0, b1) of triangle tri.
+  Vec3 pointOnTriangle(uint32_t tri, const Vec2& b, Vec2* uv = nullptr) const;
   // Camera framing the whole scene, for files without a camera.
   void frameCamera();
 
  private:
   RTCDevice device_ = nullptr;
   RTCScene rtc_ = nullptr;
-  Bounds3 bounds_;
+  Box3 bounds_;
 };
 
 }  // namespace vslcuts
