@@ -10,6 +10,7 @@
 
 #include "core/error.h"
 #include "image/image.h"
+#include "image/metrics.h"
 #include "integrator/methods.h"
 #include "integrator/render.h"
 #include "scene/builtin.h"
@@ -119,6 +120,35 @@ int runRender(const RenderArgs& a) {
   return 0;
 }
 
+struct CompareArgs {
+  std::string test, ref, errorMap;
+  bool json = false;
+  double maxError = 1.0;
+};
+
+int runCompare(const CompareArgs& a) {
+  Image t = readExr(a.test), r = readExr(a.ref);
+  if (t.width != r.width || t.height != r.height)
+    throw InputError(a.test, "is " + std::to_string(t.width) + "x" + std::to_string(t.height) + " but " + a.ref +
+                                 " is " + std::to_string(r.width) + "x" + std::to_string(r.height));
+  if (size_t n = countNonFinite(r)) throw InputError(a.ref, std::to_string(n) + " NaN/Inf pixels in the reference");
+  size_t badTest = countNonFinite(t);
+  ImageMetrics m = compareImages(t, r);
+  if (!a.errorMap.empty()) writePngPreview(a.errorMap, errorMap(t, r, a.maxError));
+  if (a.json) {
+    json j = {{"test", a.test}, {"reference", a.ref}, {"width", t.width}, {"height", t.height},
+              {"rmse", m.rmse}, {"relmse", m.relMse}, {"mare", m.mare}, {"ssim", m.ssim},
+              {"mean_luminance_ratio", m.meanRatio}, {"test_non_finite_pixels", badTest}};
+    std::printf("%s\n", j.dump(2).c_str());
+  } else {
+    std::printf("test       %s\nreference  %s (%dx%d)\n", a.test.c_str(), a.ref.c_str(), r.width, r.height);
+    std::printf("RMSE       %.6g\nrelMSE     %.6g\nMARE       %.6g\nSSIM       %.6f\nmean ratio %.6f\n", m.rmse,
+                m.relMse, m.mare, m.ssim, m.meanRatio);
+    if (badTest) std::printf("warning: %zu NaN/Inf pixels in the test image\n", badTest);
+  }
+  return 0;
+}
+
 int runInfo(const std::string& sceneArg) {
   Log log;
   std::unique_ptr<Scene> scene = loadSceneArg(sceneArg, log);
@@ -213,6 +243,15 @@ int main(int argc, char** argv) {
     return h;
   });
 
+  CompareArgs ca;
+  CLI::App* compare = app.add_subcommand("compare", "Error metrics of a test EXR against a reference EXR");
+  compare->add_option("test", ca.test, "Test image (EXR)")->required();
+  compare->add_option("reference", ca.ref, "Reference image (EXR)")->required();
+  compare->add_flag("--json", ca.json, "Print the metrics as JSON");
+  compare->add_option("--error-map", ca.errorMap, "Write a false-colour map of |t - r| / (r + 0.01) (PNG)");
+  compare->add_option("--max-error", ca.maxError, "Relative error at the top of the error map's colour scale")
+      ->capture_default_str()->check(CLI::Range(1e-6, 1e6));
+
   std::string infoScene;
   CLI::App* info = app.add_subcommand("info", "Print what a scene contains");
   info->add_option("scene", infoScene, "glTF file or builtin:NAME");
@@ -225,6 +264,7 @@ int main(int argc, char** argv) {
   try {
     if (*render) return runRender(ra);
     if (*info) return runInfo(infoScene);
+    if (*compare) return runCompare(ca);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "vslcuts: error: %s\n", e.what());
     return 1;

@@ -10,9 +10,21 @@ struct ImageMetrics {
   double relMse = 0;     // mean of (t - r)^2 / (r^2 + eps), eps = 1e-2, on luminance
   double mare = 0;       // mean of |t - r| / (r + eps), on luminance
   double meanRatio = 0;  // mean luminance of test / reference
+  double ssim = 0;       // on tone-mapped luminance (see ssim())
 };
 
 // Throws Error when the sizes differ.
 ImageMetrics compareImages(const Image& test, const Image& ref);
+
+// Mean SSIM (Wang et al. 2004) of the luminance after the PNG preview's tone map (clamped to
+// [0, 1], sRGB-encoded), 11x11 Gaussian window with sigma 1.5, C1 = 0.01^2, C2 = 0.03^2.
+double ssim(const Image& test, const Image& ref);
+
+// False-colour map of the per-pixel relative error |t - r| / (r + 0.01) on luminance, 0 (dark
+// blue) to `maxError` and beyond (yellow), as an RGB image in [0, 1].
+Image errorMap(const Image& test, const Image& ref, double maxError = 1.0);
+
+// Pixels that are NaN or Inf in any channel.
+size_t countNonFinite(const Image& img);
 
 }  // namespace vslcuts
