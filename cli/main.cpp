@@ -4,6 +4,7 @@
 #include <nlohmann/json.hpp>
 
 #include <chrono>
+#include <csignal>
 #include <cstdio>
 #include <fstream>
 #include <iostream>
@@ -51,6 +52,12 @@ int runRender(const RenderArgs& a) {
   RenderParams rp = a.render;
   if (rp.spp <= 0) rp.spp = defaultSpp(mp.method);
   resolveResolution(*scene, rp);
+  if (!rp.checkpointPath.empty()) {
+    json id = toJson(mp);
+    id["scene"] = scene->name;
+    id["seed"] = rp.seed;
+    rp.identity = id.dump();
+  }
   json prep;
   t0 = std::chrono::steady_clock::now();
   std::unique_ptr<Integrator> integ = makeIntegrator(*scene, mp, &prep);
@@ -61,6 +68,8 @@ int runRender(const RenderArgs& a) {
            std::to_string(rp.height) + ", method " + mp.method +
            (prep.contains("lights") ? ", " + std::to_string(prep["lights"].get<size_t>()) + " virtual lights" : ""));
   RenderOutput out = render(*scene, *integ, rp);
+  if (out.stats.resumedSpp > 0)
+    log.info("vslcuts: resumed from " + rp.checkpointPath + " at " + std::to_string(out.stats.resumedSpp) + " spp");
 
   json params = toJson(mp);
   params["scene"] = scene->name;
@@ -68,6 +77,8 @@ int runRender(const RenderArgs& a) {
   params["height"] = rp.height;
   params["spp"] = rp.timeBudget > 0 ? out.stats.spp : rp.spp;
   params["time_budget"] = rp.timeBudget;
+  params["interrupted"] = out.stats.interrupted;
+  params["resumed_spp"] = out.stats.resumedSpp;
   params["seed"] = rp.seed;
   std::vector<ExrLayer> layers = {{"", {"R", "G", "B"}, &out.color}};
   if (rp.aovs) {
@@ -117,6 +128,11 @@ int runRender(const RenderArgs& a) {
                 a.output.c_str(), a.noPng ? "" : (" + " + png).c_str(), st.seconds, st.spp, mrays,
                 out.color.meanLuminance(), (unsigned long long)st.nonFinite);
   std::fprintf(stderr, "%s\n", line);
+  if (out.stats.interrupted) {
+    std::fprintf(stderr, "vslcuts: interrupted; the image so far (%d spp) was written%s\n", st.spp,
+                 rp.checkpointPath.empty() ? "" : (", checkpoint " + rp.checkpointPath).c_str());
+    return 130;
+  }
   return 0;
 }
 
@@ -169,7 +185,13 @@ int runInfo(const std::string& sceneArg) {
 
 }  // namespace
 
+extern "C" void onInterrupt(int) {
+  requestInterrupt();
+  std::signal(SIGINT, SIG_DFL);  // a second Ctrl-C stops at once
+}
+
 int main(int argc, char** argv) {
+  std::signal(SIGINT, onInterrupt);
   CLI::App app{"vslcuts: many-light renderer for glossy global illumination (virtual spherical lights, lightcuts)"};
   app.require_subcommand(1);
   app.set_version_flag("--version", "vslcuts 0.1.0");
@@ -235,6 +257,13 @@ int main(int argc, char** argv) {
   render->add_flag("--aovs", ra.render.aovs, "Add albedo, normal and depth layers to the EXR (and cutsize for the cut methods)");
   render->add_flag("--no-png", ra.noPng, "Do not write the PNG preview");
   render->add_flag("-q,--quiet", ra.render.quiet, "No progress bar or info lines");
+  render->add_option("--checkpoint", ra.render.checkpointPath,
+                     "Save the running sums here (every --checkpoint-interval s, at the end, on Ctrl-C)");
+  render->add_option("--checkpoint-interval", ra.render.checkpointSeconds, "Seconds between checkpoints")
+      ->capture_default_str()->check(CLI::Range(0.0, 1e7));
+  render->add_flag("--resume", ra.render.resume,
+                   "Continue from --checkpoint if it exists (same scene, method and parameters; --spp is the new "
+                   "total, --time the additional time)");
 
   // `vslcuts --help` shows the render options too, not only the subcommand names.
   app.footer([render] {

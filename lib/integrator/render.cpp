@@ -5,7 +5,13 @@
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
 
+#include <atomic>
 #include <chrono>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+
+#include "core/error.h"
 
 #include "core/progress.h"
 
@@ -13,6 +19,7 @@ namespace vslcuts {
 
 namespace {
 constexpr int kTile = 16;
+std::atomic<bool> gInterrupt{false};
 
 struct ThreadCounters {
   RayCounters rays;
@@ -52,7 +59,63 @@ void renderTile(const Scene& scene, const Integrator& integ, const RenderParams&
       }
     }
 }
+constexpr char kMagic[8] = {'V', 'S', 'L', 'C', 'K', 'P', 'T', '1'};
+
+template <class T>
+void put(std::ofstream& f, const T& v) {
+  f.write(reinterpret_cast<const char*>(&v), sizeof(T));
+}
+template <class T>
+bool get(std::ifstream& f, T& v) {
+  return bool(f.read(reinterpret_cast<char*>(&v), sizeof(T)));
+}
+
+void writeCheckpoint(const RenderParams& p, const Accumulators& acc, int done, uint64_t nonFinite) {
+  std::string tmp = p.checkpointPath + ".tmp";
+  {
+    std::ofstream f(tmp, std::ios::binary);
+    if (!f) throw InputError(p.checkpointPath, "cannot write the checkpoint");
+    f.write(kMagic, 8);
+    put(f, uint64_t(p.identity.size()));
+    f.write(p.identity.data(), std::streamsize(p.identity.size()));
+    put(f, int32_t(p.width)), put(f, int32_t(p.height)), put(f, uint8_t(p.aovs)), put(f, int32_t(done));
+    put(f, nonFinite);
+    auto blob = [&](const auto& v) { f.write(reinterpret_cast<const char*>(v.data()), std::streamsize(v.size() * sizeof(v[0]))); };
+    blob(acc.color);
+    if (p.aovs) blob(acc.normal), blob(acc.albedoDepth), blob(acc.cutSize);
+    if (!f) throw InputError(p.checkpointPath, "cannot write the checkpoint (disk full?)");
+  }
+  // Atomic replace: an interruption while writing never leaves a half checkpoint.
+  if (std::rename(tmp.c_str(), p.checkpointPath.c_str()) != 0)
+    throw InputError(p.checkpointPath, "cannot replace the checkpoint");
+}
+
+// Returns the samples done, 0 when there is no checkpoint; throws when it does not match.
+int readCheckpoint(const RenderParams& p, Accumulators& acc, uint64_t* nonFinite) {
+  std::ifstream f(p.checkpointPath, std::ios::binary);
+  if (!f) return 0;
+  char magic[8];
+  uint64_t idLen = 0;
+  if (!f.read(magic, 8) || std::memcmp(magic, kMagic, 8) != 0 || !get(f, idLen) || idLen > (1u << 20))
+    throw InputError(p.checkpointPath, "not a vslcuts checkpoint");
+  std::string id(idLen, '\0');
+  f.read(&id[0], std::streamsize(idLen));
+  int32_t w = 0, h = 0, done = 0;
+  uint8_t aovs = 0;
+  if (!get(f, w) || !get(f, h) || !get(f, aovs) || !get(f, done) || !get(f, *nonFinite))
+    throw InputError(p.checkpointPath, "truncated checkpoint");
+  if (id != p.identity || w != p.width || h != p.height || bool(aovs) != p.aovs)
+    throw InputError(p.checkpointPath, "was made by a different render (scene, method, parameters, size or "
+                                       "--aovs differ); remove it or choose another --checkpoint");
+  auto blob = [&](auto& v) { return bool(f.read(reinterpret_cast<char*>(v.data()), std::streamsize(v.size() * sizeof(v[0])))); };
+  bool ok = blob(acc.color);
+  if (p.aovs) ok = ok && blob(acc.normal) && blob(acc.albedoDepth) && blob(acc.cutSize);
+  if (!ok) throw InputError(p.checkpointPath, "truncated checkpoint");
+  return done;
+}
 }  // namespace
+
+void requestInterrupt() { gInterrupt.store(true); }
 
 void resolveResolution(const Scene& scene, RenderParams& p) {
   float aspect = scene.camera.aspectRatio > 0 ? scene.camera.aspectRatio : 1.0f;
@@ -92,6 +155,22 @@ RenderOutput render(const Scene& scene, const Integrator& integ, const RenderPar
 
   tbb::task_arena arena(p.threads > 0 ? p.threads : tbb::task_arena::automatic);
   int done = 0;
+  uint64_t resumedNonFinite = 0;
+  if (p.resume && !p.checkpointPath.empty()) done = readCheckpoint(p, acc, &resumedNonFinite);
+  const int resumed = done;
+  double lastCheckpoint = 0;
+  // After every pass: a checkpoint when one is due; true when the render must stop early.
+  auto afterPass = [&] {
+    bool stop = gInterrupt.load();
+    if (!p.checkpointPath.empty() && (stop || elapsed() - lastCheckpoint >= p.checkpointSeconds)) {
+      uint64_t nf = resumedNonFinite;
+      for (const ThreadCounters& c : counters) nf += c.nonFinite;
+      writeCheckpoint(p, acc, done, nf);
+      lastCheckpoint = elapsed();
+    }
+    return stop;
+  };
+  bool interrupted = false;
   auto pass = [&](int s0, int s1, Progress* prog) {
     arena.execute([&] {
       tbb::parallel_for(tbb::blocked_range<int>(0, ntiles, 1), [&](const tbb::blocked_range<int>& r) {
@@ -118,20 +197,31 @@ RenderOutput render(const Scene& scene, const Integrator& integ, const RenderPar
       uint64_t ticks = uint64_t(std::min(p.timeBudget, elapsed()) * 10);
       prog.add(ticks - shown);
       shown = ticks;
+      if ((interrupted = afterPass())) break;
     } while (elapsed() + last <= p.timeBudget);
   } else {
     Progress prog(std::string("render ") + integ.name(), uint64_t(ntiles) * p.spp, p.quiet);
     // Passes of a few samples keep the progress bar moving without changing the result: every
     // sample has its own RNG stream and per-pixel sums are added in sample order.
     int step = std::max(1, std::min(p.spp, 8));
+    prog.add(uint64_t(ntiles) * std::min(done, p.spp));
     while (done < p.spp) {
       int s1 = std::min(p.spp, done + step);
       pass(done, s1, &prog);
       done = s1;
+      if ((interrupted = afterPass())) break;
     }
+  }
+  if (!p.checkpointPath.empty() && !interrupted) {
+    uint64_t nf = resumedNonFinite;
+    for (const ThreadCounters& c : counters) nf += c.nonFinite;
+    writeCheckpoint(p, acc, done, nf);
   }
 
   RenderOutput out;
+  out.stats.interrupted = interrupted;
+  out.stats.resumedSpp = resumed;
+  out.stats.nonFinite = resumedNonFinite;
   out.stats.seconds = elapsed();
   out.stats.spp = done;
   out.stats.samples = uint64_t(npix) * done;

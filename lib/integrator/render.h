@@ -19,10 +19,20 @@ struct RenderParams {
   bool quiet = false;
   bool aovs = false;
   int pixelStride = 1;        // > 1: only pixels with x and y divisible by it (benchmark subsets)
+  // Checkpoints: the per-pixel sums and the samples done, written every checkpointSeconds, at
+  // the end and on interruption; with resume, a render continues from the file when it exists
+  // and was made with the same `identity` (scene + method + parameters), so that the result
+  // equals one uninterrupted render of the same total samples, bit for bit.
+  std::string checkpointPath;
+  double checkpointSeconds = 300;
+  bool resume = false;
+  std::string identity;
 };
 
 struct RenderStats {
   double seconds = 0;
+  bool interrupted = false;   // stopped early by requestInterrupt() (e.g. Ctrl-C)
+  int resumedSpp = 0;         // samples per pixel taken over from a checkpoint
   int spp = 0;                // samples per pixel actually taken
   uint64_t samples = 0, nonFinite = 0;
   RayCounters rays;
@@ -34,6 +44,8 @@ struct RenderOutput {
 };
 
 RenderOutput render(const Scene& scene, const Integrator& integrator, const RenderParams& params);
+// Asks running renders to stop after their current pass (async-signal-safe).
+void requestInterrupt();
 // Resolves 0 width/height from the camera.
 void resolveResolution(const Scene& scene, RenderParams& params);
 

@@ -1,0 +1,88 @@
+// Long references: checkpoints, resuming (bit-identical to one uninterrupted render), refusal of
+// a foreign or damaged checkpoint, and Ctrl-C writing the image so far.
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <fstream>
+
+#include "core/error.h"
+#include "image/image.h"
+#include "integrator/path_tracer.h"
+#include "integrator/render.h"
+#include "test_util.h"
+
+using namespace vslcuts;
+
+namespace {
+RenderParams params(int spp, const std::string& ck, bool resume) {
+  RenderParams rp;
+  rp.width = rp.height = 16;
+  rp.spp = spp;
+  rp.seed = 5;
+  rp.quiet = true;
+  rp.checkpointPath = ck;
+  rp.resume = resume;
+  rp.identity = "furnace pt seed 5";
+  return rp;
+}
+}  // namespace
+
+TEST(Checkpoint, ResumeIsBitIdenticalToOneRender) {
+  auto scene = test::loadTestScene("furnace.gltf");
+  PathTracer pt(PathParams{});
+  RenderOutput full = render(*scene, pt, params(8, "", false));
+  std::string ck = test::tempPath("resume.ckpt");
+  std::remove(ck.c_str());
+  RenderOutput half = render(*scene, pt, params(3, ck, true));  // no file yet: starts from 0
+  EXPECT_EQ(half.stats.resumedSpp, 0);
+  RenderOutput rest = render(*scene, pt, params(8, ck, true));
+  EXPECT_EQ(rest.stats.resumedSpp, 3);
+  EXPECT_EQ(rest.stats.spp, 8);
+  EXPECT_EQ(rest.color.data, full.color.data);
+  EXPECT_NE(half.color.data, full.color.data);
+}
+
+TEST(Checkpoint, ForeignOrDamagedCheckpointsAreRefused) {
+  auto scene = test::loadTestScene("furnace.gltf");
+  PathTracer pt(PathParams{});
+  std::string ck = test::tempPath("foreign.ckpt");
+  std::remove(ck.c_str());
+  render(*scene, pt, params(2, ck, false));
+  RenderParams other = params(4, ck, true);
+  other.identity = "another render";
+  EXPECT_THROW(render(*scene, pt, other), InputError);
+  RenderParams size = params(4, ck, true);
+  size.width = 8;
+  EXPECT_THROW(render(*scene, pt, size), InputError);
+  std::string data = test::readFile(ck);
+  test::writeFile(ck, data.substr(0, data.size() / 2));
+  try {
+    render(*scene, pt, params(4, ck, true));
+    FAIL() << "a truncated checkpoint was accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find(ck), std::string::npos);
+    EXPECT_NE(std::string(e.what()).find("truncated"), std::string::npos);
+  }
+  test::writeFile(ck, "garbage");
+  EXPECT_THROW(render(*scene, pt, params(4, ck, true)), InputError);
+}
+
+TEST(Checkpoint, InterruptWritesTheImageSoFar) {
+  std::string out = test::tempPath("interrupted.exr"), ck = test::tempPath("interrupted.ckpt");
+  std::string cmd = "sh -c '" + std::string(VSLCUTS_CLI) +
+                    " render builtin:cornell_box --time 60 --width 32 --height 32 -q --no-png -o " + out +
+                    " --checkpoint " + ck + " & pid=$!; sleep 1.5; kill -INT $pid; wait $pid; echo exit=$?' 2>&1";
+  FILE* p = popen(cmd.c_str(), "r");
+  ASSERT_NE(p, nullptr);
+  std::string output;
+  char buf[512];
+  size_t n;
+  while ((n = fread(buf, 1, sizeof buf, p)) > 0) output.append(buf, n);
+  pclose(p);
+  EXPECT_NE(output.find("exit=130"), std::string::npos) << output;
+  EXPECT_NE(output.find("interrupted"), std::string::npos) << output;
+  Image img = readExr(out);
+  EXPECT_EQ(img.width, 32);
+  EXPECT_GT(img.meanLuminance(), 0.0);
+  EXPECT_FALSE(test::readFile(ck).empty());
+}
