@@ -15,6 +15,7 @@
 #include "integrator/methods.h"
 #include "integrator/render.h"
 #include "scene/builtin.h"
+#include "study/study.h"
 
 using namespace vslcuts;
 using json = nlohmann::json;
@@ -281,6 +282,26 @@ int main(int argc, char** argv) {
   compare->add_option("--max-error", ca.maxError, "Relative error at the top of the error map's colour scale")
       ->capture_default_str()->check(CLI::Range(1e-6, 1e6));
 
+  StudyParams sp;
+  CLI::App* study = app.add_subcommand("study", "Run a grid of methods and budgets against a reference: CSV, JSON, plots, HTML report");
+  study->add_option("scene", sp.scene, "glTF file or builtin:NAME")->required();
+  study->add_option("--reference", sp.reference, "Reference EXR (path tracer)")->required();
+  study->add_option("--make-reference", sp.makeReference, "Render the reference for this many seconds if it is missing")
+      ->check(CLI::Range(0.0, 1e7));
+  study->add_option("--width", sp.width, "Width of a reference made here")->capture_default_str()->check(CLI::Range(1, 1 << 15));
+  study->add_option("--height", sp.height, "Height of a reference made here")->capture_default_str()->check(CLI::Range(1, 1 << 15));
+  study->add_option("--out", sp.outDir, "Output folder")->capture_default_str();
+  study->add_option("--methods", sp.methods, "Methods, comma-separated")->delimiter(',')->capture_default_str()
+      ->check(CLI::IsMember(methodNames()));
+  study->add_option("--pt-times", sp.ptTimes, "Time budgets of the path tracer (s)")->delimiter(',')->capture_default_str();
+  study->add_option("--lights", sp.lights, "Light counts of the many-light methods")->delimiter(',')->capture_default_str();
+  study->add_option("--cut-errors", sp.cutErrors, "Cut thresholds of the cut methods")->delimiter(',')->capture_default_str();
+  study->add_option("--spp", sp.spp, "Samples per pixel of the many-light methods")->capture_default_str()->check(CLI::Range(1, 1 << 20));
+  study->add_option("--max-pairs", sp.maxPairs, "Skip brute-force runs above this many light-pixel pairs")->capture_default_str();
+  study->add_option("--seed", sp.seed, "Random seed")->capture_default_str();
+  study->add_option("--threads", sp.threads, "Worker threads (0 = all cores)")->capture_default_str()->check(CLI::Range(0, 4096));
+  study->add_flag("-q,--quiet", sp.quiet, "No progress bars or info lines");
+
   std::string infoScene;
   CLI::App* info = app.add_subcommand("info", "Print what a scene contains");
   info->add_option("scene", infoScene, "glTF file or builtin:NAME");
@@ -294,6 +315,15 @@ int main(int argc, char** argv) {
     if (*render) return runRender(ra);
     if (*info) return runInfo(infoScene);
     if (*compare) return runCompare(ca);
+    if (*study) {
+      Log log;
+      log.quiet = sp.quiet;
+      StudyResult r = runStudy(sp, log);
+      std::fprintf(stderr, "vslcuts: study of %zu runs written to %s (study.csv, study.json, relmse_vs_time.svg/.png, index.html)\n",
+                   r.runs.size(), sp.outDir.c_str());
+      for (const auto& [t, m] : r.bestAtTime) std::fprintf(stderr, "  at %8.3g s lowest relMSE: %s\n", t, m.c_str());
+      return 0;
+    }
   } catch (const std::exception& e) {
     std::fprintf(stderr, "vslcuts: error: %s\n", e.what());
     return 1;

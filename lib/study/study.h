@@ -1,0 +1,60 @@
+// Error-against-time studies: a grid of methods and budgets rendered against one reference, with
+// each run's parameters, wall time (preparation included) and error metrics, written as CSV and
+// JSON, log-log plots of error against time (SVG and PNG) and an HTML report that needs no
+// network.
+//
+// | parameter     | default                    | meaning                                        |
+// |---------------|----------------------------|------------------------------------------------|
+// | methods       | pt, vpl, vsl, vsl-cuts     | methods to run (vpl is the clamped baseline)   |
+// | ptTimes       | 1, 2, 4, 8, 16 s           | time budgets of the path tracer                |
+// | lights        | 1e3, 1e4, 1e5              | light counts of the many-light methods         |
+// | cutErrors     | 0.02                       | cut thresholds of the cut methods              |
+// | spp           | 4                          | samples per pixel of the many-light methods    |
+// | maxPairs      | 4e9                        | brute-force runs above this many light-pixel   |
+// |               |                            | pairs are skipped (and listed as skipped)      |
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "core/log.h"
+#include "image/metrics.h"
+
+namespace vslcuts {
+
+struct StudyParams {
+  std::string scene;        // path or builtin:NAME
+  std::string reference;    // EXR
+  double makeReference = 0; // > 0: render the reference for this many seconds if it is missing
+  int width = 256, height = 256;  // of a reference made here
+  std::string outDir = "study";
+  std::vector<std::string> methods = {"pt", "vpl", "vsl", "vsl-cuts"};
+  std::vector<double> ptTimes = {1, 2, 4, 8, 16};
+  std::vector<size_t> lights = {1000, 10000, 100000};
+  std::vector<float> cutErrors = {0.02f};
+  int spp = 4;  // anti-aliasing: at 1 spp visible emitter edges dominate relMSE
+  double maxPairs = 4e9;
+  uint64_t seed = 1;
+  int threads = 0;
+  bool quiet = false;
+};
+
+struct StudyRun {
+  std::string name, method;
+  nlohmann::json params;
+  double seconds = 0;
+  ImageMetrics metrics;
+};
+
+struct StudyResult {
+  std::vector<StudyRun> runs;
+  std::vector<std::string> skipped;
+  // At a few equal times: which method has the lowest relMSE (log-log interpolation).
+  std::vector<std::pair<double, std::string>> bestAtTime;
+};
+
+StudyResult runStudy(const StudyParams& params, Log& log);
+
+}  // namespace vslcuts
