@@ -75,11 +75,13 @@ LobeBound lobeBound(const Bsdf& b, const Vec3& wo) {
   if (wo.z <= 0) return LobeBound{};  // the BSDF is zero for every incident direction
   float cosO = wo.z;
   if (b.model == BsdfModel::MetalRough && b.alphaX > 0) {
-    // f cos_i = F D G2 / (4 cos_o) <= max F D G1(wo) / (4 cos_o) (G2 <= G1(wo) as Lambda >= 0;
-    // G1 / cos_o stays finite at grazing); D <= shape(theta_h) / (pi ax ay).
-    float fMax = std::max(maxComponent(b.specular), b.f90);
+    // f cos_i = F D G2 / (4 cos_o) <= F D G1(wo) / (4 cos_o) (G2 <= G1(wo) as Lambda >= 0;
+    // G1 / cos_o stays finite at grazing); D <= shape(theta_h) / (pi ax ay); F is bounded by
+    // glossyBound from the range of wo.h.
     float g1 = GgxDistribution{b.alphaX, b.alphaY}.G1(wo);
-    lb.gloss.ggxNorm = fMax * g1 / (kPi * b.alphaX * b.alphaY * 4.0f * cosO);
+    lb.gloss.ggxNorm = g1 / (kPi * b.alphaX * b.alphaY * 4.0f * cosO);
+    lb.gloss.f0 = maxComponent(b.specular);
+    lb.gloss.f90 = b.f90;
     lb.gloss.ggxAlpha = std::max(b.alphaX, b.alphaY);
   } else if (b.model == BsdfModel::Ward) {
     // GMD Ward: f cos_i = rho_s e^{-E} cos_i / (pi ax ay 4 (wo.h)^2 h_z^4); with
@@ -92,7 +94,7 @@ LobeBound lobeBound(const Bsdf& b, const Vec3& wo) {
   return lb;
 }
 
-float glossyBound(const GlossyLobe& g, float thetaH) {
+float glossyBound(const GlossyLobe& g, float thetaH, float cosD) {
   float th = clampf(thetaH, 0.0f, 0.5f * kPi);
   float c = std::cos(th), t = th < 0.5f * kPi - 1e-6f ? sqr(std::tan(th)) : kInf;
   float v = 0;
@@ -101,7 +103,9 @@ float glossyBound(const GlossyLobe& g, float thetaH) {
     // (monotone decreasing in theta_h).
     // Written as 1 / (cos^2 + sin^2 / a^2)^2, finite up to theta_h = pi/2.
     float a2 = sqr(g.ggxAlpha), sn = std::sin(th);
-    v += g.ggxNorm / sqr(c * c + sn * sn / a2);
+    // Schlick's F is monotone between F0 (wo.h = 1) and F90 (wo.h = 0).
+    float f = std::max(g.f0, schlick(g.f0, g.f90, clampf(cosD, 0.0f, 1.0f)));
+    v += f * g.ggxNorm / sqr(c * c + sn * sn / a2);
   }
   if (g.wardNorm > 0) {
     // max over t' >= t of e^{-t'/a^2} (1 + t'): peak at t* = a^2 - 1 when a > 1.
@@ -111,6 +115,16 @@ float glossyBound(const GlossyLobe& g, float thetaH) {
     v += g.wardNorm * shape;
   }
   return v;
+}
+
+float maxAngleToBox(const Vec3& dir, const Box3& b, const Vec3& x, bool toward) {
+  Vec3 c = 0.5f * (b.lo + b.hi);
+  float R = 0.5f * glm::length(b.hi - b.lo);
+  Vec3 v = toward ? x - c : c - x;
+  float d = glm::length(v);
+  if (d <= R || d == 0) return kPi;
+  float gamma = std::asin(std::min(1.0f, R / d));
+  return std::min(kPi, safeAcos(glm::dot(dir, v / d)) + gamma + 1e-4f);
 }
 
 float minAngleToBox(const Vec3& dir, const Box3& b, const Vec3& x, bool toward) {

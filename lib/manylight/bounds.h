@@ -41,37 +41,39 @@ float sphereGeometryBound(const Box3& b, const Vec3& x, float rMin, float rMax);
 // theta_h the half-vector angle, shape(0) <= 1 (GGX) or its maximum (Ward), each non-increasing
 // in theta_h and non-decreasing in alpha. Clusters keep the largest norm and the widest alpha.
 struct GlossyLobe {
-  float ggxNorm = 0, ggxAlpha = 0;    // max F / (4 pi ax ay cos_o), max alpha
+  float ggxNorm = 0, ggxAlpha = 0;    // G1(wo) / (4 pi ax ay cos_o) (Fresnel apart), max alpha
+  float f0 = 0, f90 = 0;              // Schlick parameters of the GGX lobes (max)
   float wardNorm = 0, wardAlpha = 0;  // max rho_s / (4 pi ax ay cos_o), max alpha
-  void merge(const GlossyLobe& o) {
-    ggxNorm = std::max(ggxNorm, o.ggxNorm);
-    ggxAlpha = std::max(ggxAlpha, o.ggxAlpha);
-    wardNorm = std::max(wardNorm, o.wardNorm);
-    wardAlpha = std::max(wardAlpha, o.wardAlpha);
-  }
   bool any() const { return ggxNorm > 0 || wardNorm > 0; }
   // Flux-weighted accumulation for clusters: sum_i Phi_i norm_i, widest alpha.
   void accumulate(const GlossyLobe& o, float weight) {
     ggxNorm += weight * o.ggxNorm;
     wardNorm += weight * o.wardNorm;
-    if (o.ggxNorm > 0) ggxAlpha = std::max(ggxAlpha, o.ggxAlpha);
+    if (o.ggxNorm > 0) {
+      ggxAlpha = std::max(ggxAlpha, o.ggxAlpha);
+      f0 = std::max(f0, o.f0);
+      f90 = std::max(f90, o.f90);
+    }
     if (o.wardNorm > 0) wardAlpha = std::max(wardAlpha, o.wardAlpha);
   }
 };
 // Bound of f_spec cos_i over all incident directions whose half vector is at least thetaH from
-// the normal.
-float glossyBound(const GlossyLobe& g, float thetaH);
+// the normal and makes a cosine of at least cosD with wo (Schlick's F is monotone in it; 0 is
+// always safe).
+float glossyBound(const GlossyLobe& g, float thetaH, float cosD = 0.0f);
 
 // A BSDF's reflectance bound: f cos_i <= diffuse * cos_i + glossy part, for a given wo.
 struct LobeBound {
   float diffuse = 0;  // max channel of the diffuse lobe / pi
   GlossyLobe gloss;
-  float specularPeak() const { return glossyBound(gloss, 0.0f); }
+  float specularPeak() const { return glossyBound(gloss, 0.0f, 0.0f); }
 };
 LobeBound lobeBound(const Bsdf& b, const Vec3& woLocal);
 
 // Smallest angle between unit `dir` and the directions from x to points of the box (toward =
 // false) or from points of the box to x (toward = true); 0 when x is inside its bounding sphere.
 float minAngleToBox(const Vec3& dir, const Box3& b, const Vec3& x, bool toward);
+// Largest angle between unit `dir` and those directions (pi when x is inside the bounding sphere).
+float maxAngleToBox(const Vec3& dir, const Box3& b, const Vec3& x, bool toward);
 
 }  // namespace vslcuts

@@ -47,11 +47,13 @@ LightTree::LightTree(const std::vector<VirtualLight>& lights, float diag, uint64
   lum_.resize(lights.size());
   emit_.resize(lights.size());
   lobeAxis_.resize(lights.size());
+  inDir_.resize(lights.size());
   for (size_t i = 0; i < lights.size(); ++i) {
     const VirtualLight& l = lights[i];
     lum_[i] = std::max(luminance(l.flux), 0.0f);
     emit_[i] = lobeBound(l.bsdf, l.wIn);
     lobeAxis_[i] = l.frame.toWorld(Vec3(-l.wIn.x, -l.wIn.y, l.wIn.z));
+    inDir_[i] = l.frame.toWorld(l.wIn);
   }
   nodes_.reserve(2 * lights.size());
   std::vector<uint32_t> idx(lights.size());
@@ -78,6 +80,7 @@ int32_t LightTree::makeLeaf(uint32_t i) {
   n.emitDiffuse = lum_[i] * emit_[i].diffuse;
   n.emitGloss.accumulate(emit_[i].gloss, lum_[i]);
   n.lobeAxes = DirCone::of(lobeAxis_[i]);
+  n.inDirs = DirCone::of(inDir_[i]);
   n.rep = i;
   nodes_.push_back(n);
   return int32_t(nodes_.size() - 1);
@@ -155,9 +158,14 @@ int32_t LightTree::build(std::vector<uint32_t>& idx, size_t begin, size_t end, s
   n.emitGloss = na.emitGloss;
   n.emitGloss.accumulate(nb.emitGloss, 1.0f);
   // Only glossy lights constrain the lobe-axis cone.
-  if (!na.emitGloss.any()) n.lobeAxes = nb.lobeAxes;
-  else if (!nb.emitGloss.any()) n.lobeAxes = na.lobeAxes;
-  else n.lobeAxes = merge(na.lobeAxes, nb.lobeAxes);
+  if (!na.emitGloss.any()) {
+    n.lobeAxes = nb.lobeAxes, n.inDirs = nb.inDirs;
+  } else if (!nb.emitGloss.any()) {
+    n.lobeAxes = na.lobeAxes, n.inDirs = na.inDirs;
+  } else {
+    n.lobeAxes = merge(na.lobeAxes, nb.lobeAxes);
+    n.inDirs = merge(na.inDirs, nb.inDirs);
+  }
   // Representative: one of the children's, with probability proportional to luminous flux.
   float u = Rng::forKey(seed_, uint64_t(self), 0x7265705fULL).uniform();
   double tot = double(na.lum) + nb.lum;

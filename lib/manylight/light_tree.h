@@ -28,6 +28,7 @@ struct LightTreeNode {
   float emitDiffuse = 0;
   GlossyLobe emitGloss;
   DirCone lobeAxes;       // mirror directions of the glossy lights' incident directions
+  DirCone inDirs;         // the glossy lights' incident directions (for the Fresnel bound)
   uint32_t rep = 0;    // representative light
   int32_t child[2] = {-1, -1};
   bool leaf() const { return child[0] < 0; }
@@ -56,7 +57,7 @@ class LightTree {
   std::vector<LightTreeNode> nodes_;
   std::vector<float> lum_;
   std::vector<LobeBound> emit_;
-  std::vector<Vec3> lobeAxis_;
+  std::vector<Vec3> lobeAxis_, inDir_;
   float c2_ = 1;
   uint64_t seed_ = 0;
   LightTreeStats stats_;

@@ -8,6 +8,7 @@ ReceiverBound receiverBound(const CutPoint& pt) {
   ReceiverBound rb;
   rb.lobe = lobeBound(*pt.bsdf, pt.wo);
   rb.mirror = pt.frame.toWorld(Vec3(-pt.wo.x, -pt.wo.y, pt.wo.z));
+  rb.wo = pt.frame.toWorld(pt.wo);
   return rb;
 }
 
@@ -20,14 +21,19 @@ float nodeBound(const LightTreeNode& n, const CutPoint& pt, const ReceiverBound&
   // direction) and the directions to the box, since reflecting about h instead of n rotates the
   // mirror direction by at most 2 angle(h, n).
   float m = rb.lobe.diffuse * cosX;
-  if (rb.lobe.gloss.any()) m += glossyBound(rb.lobe.gloss, 0.5f * minAngleToBox(rb.mirror, dirBox, pt.x, false));
+  // wo.h = cos(angle(wo, wi) / 2) >= cos(largest angle from wo to the box / 2) bounds Fresnel.
+  if (rb.lobe.gloss.any())
+    m += glossyBound(rb.lobe.gloss, 0.5f * minAngleToBox(rb.mirror, dirBox, pt.x, false),
+                     std::cos(0.5f * maxAngleToBox(rb.wo, dirBox, pt.x, false)));
   float cosL = orientedCosineBound(dirBox, pt.x, n.normals);
   if (cosL <= 0) return 0.0f;
   float e = n.emitDiffuse * cosL;
   if (n.emitGloss.any()) {
     float beta = n.lobeAxes.cosTheta <= -1 ? kPi : safeAcos(n.lobeAxes.cosTheta);
     float delta = std::max(0.0f, minAngleToBox(n.lobeAxes.axis, dirBox, pt.x, true) - beta);
-    e += glossyBound(n.emitGloss, 0.5f * delta);
+    float betaIn = n.inDirs.cosTheta <= -1 ? kPi : safeAcos(n.inDirs.cosTheta);
+    float maxD = std::min(kPi, maxAngleToBox(n.inDirs.axis, dirBox, pt.x, true) + betaIn);
+    e += glossyBound(n.emitGloss, 0.5f * delta, std::cos(0.5f * maxD));
   }
   float b = m * g * e;  // the flux is inside e
   return std::isnan(b) ? kInf : b;

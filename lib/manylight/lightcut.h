@@ -50,6 +50,7 @@ Spectrum evaluateCut(const LightTree& tree, const CutPoint& pt, bool spherical, 
 struct ReceiverBound {
   LobeBound lobe;
   Vec3 mirror;  // world reflection of wo: the receiver lobe's axis
+  Vec3 wo;      // world outgoing direction
 };
 ReceiverBound receiverBound(const CutPoint& pt);
 // The bound of one node at a shading point (exposed for the bound tests).
