@@ -296,7 +296,8 @@ int main(int argc, char** argv) {
   study->add_option("--pt-times", sp.ptTimes, "Time budgets of the path tracer (s)")->delimiter(',')->capture_default_str();
   study->add_option("--lights", sp.lights, "Light counts of the many-light methods")->delimiter(',')->capture_default_str();
   study->add_option("--cut-errors", sp.cutErrors, "Cut thresholds of the cut methods")->delimiter(',')->capture_default_str();
-  study->add_option("--spp", sp.spp, "Samples per pixel of the many-light methods")->capture_default_str()->check(CLI::Range(1, 1 << 20));
+  study->add_option("--spp", sp.spps, "Samples per pixel of the many-light methods (a list)")->delimiter(',')
+      ->capture_default_str()->check(CLI::Range(1, 1 << 20));
   study->add_option("--max-pairs", sp.maxPairs, "Skip brute-force runs above this many light-pixel pairs")->capture_default_str();
   study->add_option("--seed", sp.seed, "Random seed")->capture_default_str();
   study->add_option("--threads", sp.threads, "Worker threads (0 = all cores)")->capture_default_str()->check(CLI::Range(0, 4096));

@@ -138,9 +138,11 @@ StudyResult runStudy(const StudyParams& p, Log& log) {
     }
     bool cuts = m.find("cuts") != std::string::npos;
     for (size_t n : p.lights)
-      for (float e : cuts ? p.cutErrors : std::vector<float>{0.0f}) {
-        double pairs = double(ref.width) * ref.height * p.spp * double(n);
-        std::string name = m + "_" + std::to_string(n) + (cuts ? "_e" + fmt(e) : "");
+      for (float e : cuts ? p.cutErrors : std::vector<float>{0.0f})
+      for (int spp : p.spps) {
+        double pairs = double(ref.width) * ref.height * spp * double(n);
+        std::string name = m + "_" + std::to_string(n) + (cuts ? "_e" + fmt(e) : "") +
+                           (p.spps.size() > 1 ? "_" + std::to_string(spp) + "spp" : "");
         if (!cuts && pairs > p.maxPairs) {
           result.skipped.push_back(name + ": " + fmt(pairs) + " light-pixel pairs is over the brute-force limit " + fmt(p.maxPairs));
           continue;
@@ -152,7 +154,7 @@ StudyResult runStudy(const StudyParams& p, Log& log) {
         mp.trace.threads = p.threads;
         mp.many.cut.error = e;
         RenderParams rp;
-        rp.spp = p.spp;
+        rp.spp = spp;
         rp.seed = p.seed;
         runOne(name, mp, rp);
       }

@@ -9,7 +9,7 @@
 // | ptTimes       | 1, 2, 4, 8, 16 s           | time budgets of the path tracer                |
 // | lights        | 1e3, 1e4, 1e5              | light counts of the many-light methods         |
 // | cutErrors     | 0.02                       | cut thresholds of the cut methods              |
-// | spp           | 4                          | samples per pixel of the many-light methods    |
+// | spps          | 4                          | samples per pixel of the many-light methods    |
 // | maxPairs      | 4e9                        | brute-force runs above this many light-pixel   |
 // |               |                            | pairs are skipped (and listed as skipped)      |
 #pragma once
@@ -34,7 +34,7 @@ struct StudyParams {
   std::vector<double> ptTimes = {1, 2, 4, 8, 16};
   std::vector<size_t> lights = {1000, 10000, 100000};
   std::vector<float> cutErrors = {0.02f};
-  int spp = 4;  // anti-aliasing: at 1 spp visible emitter edges dominate relMSE
+  std::vector<int> spps = {4};  // anti-aliasing: at 1 spp visible emitter edges dominate relMSE
   double maxPairs = 4e9;
   uint64_t seed = 1;
   int threads = 0;
