@@ -35,6 +35,13 @@ struct Aovs {
   float cutSize = 0;  // light-cut nodes at the first shading point (cut methods)
 };
 
+// Fills the feature buffers from the first shading point of a camera path.
+inline void recordFirstHit(Aovs* aovs, const Bsdf& bsdf, const Frame& frame, const Vec3& woLocal, float t) {
+  aovs->albedo = bsdf.albedoApprox(std::max(woLocal.z, 0.0f));
+  aovs->normal = frame.n;
+  aovs->depth = t;
+}
+
 class Integrator {
  public:
   virtual ~Integrator() = default;

@@ -116,11 +116,7 @@ Spectrum ManyLightIntegrator::Li(const Scene& scene, const Ray& cameraRay, Rng& 
     Frame frame;
     Bsdf bsdf = scene.bsdf(si, &frame);
     Vec3 wo = frame.toLocal(-ray.d);
-    if (aovs && depth == 1) {
-      aovs->albedo = bsdf.albedoApprox(std::max(wo.z, 0.0f));
-      aovs->normal = frame.n;
-      aovs->depth = si.t;
-    }
+    if (aovs && depth == 1) recordFirstHit(aovs, bsdf, frame, wo, si.t);
     if (wo.z <= 0) break;
     if (bsdf.hasNonDelta()) {
       L += beta * directLighting(scene, si, bsdf, frame, wo, rng, counters);

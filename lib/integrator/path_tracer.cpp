@@ -75,11 +75,7 @@ Spectrum PathTracer::Li(const Scene& scene, const Ray& cameraRay, Rng& rng, RayC
     Frame frame;
     Bsdf bsdf = scene.bsdf(si, &frame);
     Vec3 wo = frame.toLocal(-ray.d);
-    if (aovs && depth == 1) {
-      aovs->albedo = bsdf.albedoApprox(std::max(wo.z, 0.0f));
-      aovs->normal = frame.n;
-      aovs->depth = si.t;
-    }
+    if (aovs && depth == 1) recordFirstHit(aovs, bsdf, frame, wo, si.t);
     // An interpolated normal can face away from the viewer on silhouettes: no reflection there.
     if (wo.z <= 0) break;
     if (bsdf.hasNonDelta()) L += beta * sampleDirect(scene, si, bsdf, frame, wo, rng, counters);
