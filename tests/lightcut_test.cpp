@@ -163,12 +163,13 @@ TEST(Bounds, NodeBoundsAreConservative) {
 
 TEST(LightTree, StructureForSmallAndDegenerateSets) {
   Rng rng(14, 1);
-  for (int n : {1, 2, 3, 17, 1000}) {
+  for (int n : {1, 2, 3, 17, 1000})
+  for (LightTreeBuild build : {LightTreeBuild::TopDown, LightTreeBuild::Agglomerative}) {
     for (bool coincident : {false, true}) {
       std::vector<VirtualLight> ls = randomCluster(rng, n, Vec3(0), 1.0f, 0.01f, 0.1f);
       if (coincident)
         for (VirtualLight& l : ls) l.p = Vec3(0.5f);
-      LightTree t(ls, 2.0f, 1);
+      LightTree t(ls, 2.0f, 1, build);
       ASSERT_EQ(t.nodes().size(), size_t(2 * n - 1));
       std::vector<uint32_t> members;
       collectLights(t, 0, members);
@@ -181,7 +182,9 @@ TEST(LightTree, StructureForSmallAndDegenerateSets) {
         EXPECT_EQ(t.nodes()[0].box.distance2(l.p), 0.0f);
         EXPECT_GE(glm::dot(l.frame.n, t.nodes()[0].normals.axis), t.nodes()[0].normals.cosTheta - 1e-4f);
       }
-      EXPECT_LE(t.stats().depth, size_t(64 + 2 + 2 * std::log2(double(n) + 1)));
+      if (build == LightTreeBuild::TopDown) {
+        EXPECT_LE(t.stats().depth, size_t(64 + 2 + 2 * std::log2(double(n) + 1)));
+      }
     }
   }
 }
@@ -214,7 +217,8 @@ TEST(Lightcut, ErrorIsWithinTheBoundsAndZeroErrorIsBruteForce) {
       tp.count = 1500;
       VirtualLightSet set = traceVirtualLights(*scene, tp);
       if (spherical) assignVslRadii(set.lights, VslRadiusParams{}, scene->bounds().diagonal());
-      LightTree tree(set.lights, scene->bounds().diagonal(), 5);
+      LightTree tree(set.lights, scene->bounds().diagonal(), 5,
+                     spherical ? LightTreeBuild::Agglomerative : LightTreeBuild::TopDown);
       Rng rng(16, 1);
       int points = 0;
       for (int k = 0; k < 400 && points < 60; ++k) {

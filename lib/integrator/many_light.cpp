@@ -39,7 +39,7 @@ ManyLightIntegrator::ManyLightIntegrator(const Scene& scene, std::vector<Virtual
                                                     : float(avg / (kPi * kPi * dc * dc));
   }
   if (p.cuts && lights_.size() > p.treeThreshold)
-    tree_ = std::make_unique<LightTree>(lights_, scene.bounds().diagonal(), p.seed);
+    tree_ = std::make_unique<LightTree>(lights_, scene.bounds().diagonal(), p.seed, p.treeBuild);
 }
 
 Spectrum ManyLightIntegrator::evalLight(const Scene& scene, const VirtualLight& l,

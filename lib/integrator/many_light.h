@@ -41,6 +41,7 @@ struct ManyLightParams {
   bool cuts = false;          // light tree + per-pixel cuts instead of brute force
   CutParams cut;
   size_t treeThreshold = 16;  // at most this many lights: no tree, every light is evaluated
+  LightTreeBuild treeBuild = LightTreeBuild::TopDown;
   uint64_t seed = 0;          // representative choice in the tree
   VplParams vpl;
   VslParams vsl;

@@ -1,6 +1,7 @@
 // A binary light tree over virtual lights (Lightcuts, Walter et al. 2005) for per-pixel cuts.
 //
-// Built top-down: at each node the lights are binned by centroid (12 bins per axis) and split
+// Built top-down (the default; an O(n^2) bottom-up agglomerative build is kept for comparison):
+// at each node the lights are binned by centroid (12 bins per axis) and split
 // where the Lightcuts cluster metric I_C (alpha_C^2 + c^2 (1 - cos beta_C)^2) summed over both
 // sides is smallest (alpha = box diagonal, beta = normal-cone half-angle, c = scene diagonal);
 // coincident centroids are split by count. Leaves hold one light. Each node keeps the box of
@@ -39,10 +40,13 @@ struct LightTreeStats {
   double seconds = 0;
 };
 
+enum class LightTreeBuild { TopDown, Agglomerative };
+
 class LightTree {
  public:
   LightTree() = default;
-  LightTree(const std::vector<VirtualLight>& lights, float sceneDiagonal, uint64_t seed);
+  LightTree(const std::vector<VirtualLight>& lights, float sceneDiagonal, uint64_t seed,
+            LightTreeBuild method = LightTreeBuild::TopDown);
   const std::vector<LightTreeNode>& nodes() const { return nodes_; }
   bool empty() const { return nodes_.empty(); }
   const LightTreeStats& stats() const { return stats_; }
@@ -52,6 +56,8 @@ class LightTree {
  private:
   int32_t build(std::vector<uint32_t>& idx, size_t begin, size_t end, size_t depth);
   int32_t makeLeaf(uint32_t light);
+  void makeInner(int32_t self, int32_t a, int32_t b);
+  void buildAgglomerative();
   Vec3 costDir(uint32_t light) const;
   const std::vector<VirtualLight>* lights_ = nullptr;
   std::vector<LightTreeNode> nodes_;
