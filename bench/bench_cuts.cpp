@@ -1,7 +1,7 @@
 // Scaling of light cuts with the number of virtual lights, measured in one run:
 //
 //   vslcuts_bench_cuts [SCENE] [--size S] [--ref-spp N] [--lights a,b,...] [--subset K]
-//                      [--method vsl|vpl] [--build topdown|agglomerative] [--threads T]
+//                      [--method vsl|vpl] [--build topdown|agglomerative] [--stochastic] [--threads T]
 //
 // (a) per light count: light tracing, k-NN and tree build times, tree and light memory, cut
 //     render time, average and maximum cut; brute force on every K-th pixel in x and y (its time
@@ -73,6 +73,7 @@ int main(int argc, char** argv) {
   std::string sceneArg = "builtin:glossy_room", lightsArg = "1000,10000,100000,1000000", method = "vsl";
   int size = 128, refSpp = 4096, subset = 8, threads = 0;
   LightTreeBuild build = LightTreeBuild::TopDown;
+  bool stochastic = false;
   for (int i = 1; i < argc; ++i) {
     std::string a = argv[i];
     auto next = [&] { return i + 1 < argc ? std::string(argv[++i]) : std::string(); };
@@ -82,6 +83,7 @@ int main(int argc, char** argv) {
     else if (a == "--subset") subset = std::stoi(next());
     else if (a == "--method") method = next();
     else if (a == "--threads") threads = std::stoi(next());
+    else if (a == "--stochastic") stochastic = true;
     else if (a == "--build") build = next() == "agglomerative" ? LightTreeBuild::Agglomerative : LightTreeBuild::TopDown;
     else sceneArg = a;
   }
@@ -99,7 +101,7 @@ int main(int argc, char** argv) {
     RenderOutput ref = render(*scene, PathTracer(PathParams{}), rp);
     std::printf("scene %s, %dx%d, %d threads, %s tree; reference: pt %d spp (%.1f s); raw rtcOccluded1 %.2f M/s\n",
                 scene->name.c_str(), size, size, arena.max_concurrency(),
-                build == LightTreeBuild::TopDown ? "top-down" : "agglomerative", refSpp, ref.stats.seconds, raw * 1e-6);
+                build == LightTreeBuild::TopDown ? (stochastic ? "top-down, stochastic" : "top-down") : "agglomerative", refSpp, ref.stats.seconds, raw * 1e-6);
     std::printf("%9s %7s %7s %7s %8s %9s %8s %6s %9s %10s %8s %8s %8s %8s\n", "lights", "trace", "knn", "tree",
                 "mem MB", "cut s", "avg cut", "max", "brute s*", "Meval/s", "vsBF", "relBF", "vsPT", "relPT");
     std::stringstream ls(lightsArg);
@@ -112,6 +114,7 @@ int main(int argc, char** argv) {
       mp.trace.threads = threads;
       mp.trace.seed = 1;
       mp.many.treeBuild = build;
+      mp.many.cut.stochastic = stochastic;
       nlohmann::json st;
       auto integ = makeIntegrator(*scene, mp, &st);
       rp.spp = 1;

@@ -46,6 +46,7 @@ int runRender(const RenderArgs& a) {
 
   MethodParams mp = a.m;
   mp.trace.seed = a.render.seed;
+  if (a.render.width > 0 && a.render.height > 0) mp.viewAspect = float(a.render.width) / float(a.render.height);
   mp.trace.threads = a.render.threads;
   mp.many.vpl.clampMode = a.clampMode == "none" ? ClampMode::None
                           : a.clampMode == "geometry" ? ClampMode::Geometry
@@ -229,6 +230,9 @@ int main(int argc, char** argv) {
   render->add_option("--stats", ra.statsFile, "Write the run's figures as JSON");
   render->add_option("--lights", ra.m.trace.count, "vpl/vsl: virtual lights to store (light paths are traced until at least this many)")
       ->capture_default_str()->check(CLI::Range(size_t(1), size_t(1) << 30));
+  render->add_option("--cull-view", ra.m.cullView,
+                     "vpl/vsl: drop virtual lights that cannot reach what the camera sees (true/false)")
+      ->capture_default_str();
   render->add_option("--clamp-mode", ra.clampMode, "vpl: term (min(C_i, c) on luminance), geometry (cos cos / d^2 <= b) or none")
       ->capture_default_str()->check(CLI::IsMember({"term", "geometry", "none"}));
   render->add_option("--clamp", ra.m.many.vpl.clamp, "vpl: the clamp c or b; 0 = automatic from --clamp-distance")

@@ -10,6 +10,7 @@
 #include "integrator/methods.h"
 #include "integrator/render.h"
 #include "manylight/knn.h"
+#include "scene/builtin.h"
 #include "scene/gltf_loader.h"
 #include "test_util.h"
 
@@ -193,4 +194,32 @@ TEST(ManyLight, MaxDepthOneUsesNoVirtualLights) {
   rp.quiet = true;
   RenderOutput out = render(*scene, *integ, rp);
   EXPECT_NEAR(out.color.meanLuminance(), 1.5, 0.05);  // Le + rho Le, direct is exact MC
+}
+
+// Lights outside the view are dropped only when they cannot light anything the camera sees:
+// with VPLs (whose evaluation draws no random numbers) the image is bit-identical with and
+// without the culling, and on the glossy room some lights are dropped.
+TEST(ManyLight, ViewCullingDropsOnlyUselessLights) {
+  Log log;
+  log.quiet = true;
+  auto scene = loadBuiltinScene("glossy_room", log);
+  std::vector<float> images[2];
+  size_t dropped = 0;
+  for (int cull = 0; cull < 2; ++cull) {
+    MethodParams mp;
+    mp.method = "vpl";
+    mp.trace.count = 2000;
+    mp.many.vpl.clampMode = ClampMode::None;
+    mp.cullView = cull == 1;
+    nlohmann::json st;
+    auto integ = makeIntegrator(*scene, mp, &st);
+    if (cull) dropped = st["dropped_outside_view"].get<size_t>();
+    RenderParams rp;
+    rp.width = rp.height = 24;
+    rp.spp = 1;
+    rp.quiet = true;
+    images[cull] = render(*scene, *integ, rp).color.data;
+  }
+  EXPECT_GT(dropped, 0u);
+  EXPECT_EQ(images[0], images[1]);
 }

@@ -3,6 +3,7 @@
 #include <algorithm>
 
 #include "core/error.h"
+#include "manylight/view_cull.h"
 
 namespace vslcuts {
 
@@ -43,6 +44,11 @@ std::unique_ptr<Integrator> makeIntegrator(const Scene& scene, MethodParams p, n
                     {"scale", p.radius.scale}};
     st["time_knn"] = rs.seconds;
   }
+  if (p.cullView && !set.lights.empty()) {
+    float aspect = p.viewAspect > 0 ? p.viewAspect : (scene.camera.aspectRatio > 0 ? scene.camera.aspectRatio : 1.0f);
+    size_t dropped = cullOutsideView(set.lights, visibleBounds(scene, aspect));
+    st["dropped_outside_view"] = dropped;
+  }
   auto integ = std::make_unique<ManyLightIntegrator>(scene, std::move(set.lights), p.many);
   if (!vsl) st["clamp_value"] = integ->clampValue();
   if (p.many.cuts) {
@@ -63,6 +69,7 @@ nlohmann::json toJson(const MethodParams& p) {
   nlohmann::json j = {{"method", p.method}, {"max_depth", p.path.maxDepth}, {"rr_depth", p.path.rrDepth}};
   if (p.method == "pt") return j;
   j["lights"] = p.trace.count;
+  j["cull_view"] = p.cullView;
   if (p.method.rfind("vpl", 0) == 0) {
     const char* modes[] = {"none", "term", "geometry"};
     j["clamp_mode"] = modes[int(p.many.vpl.clampMode)];

@@ -21,6 +21,8 @@ struct MethodParams {
   LightTraceParams trace;
   ManyLightParams many;
   VslRadiusParams radius;
+  bool cullView = true;   // drop virtual lights that cannot reach what the camera sees
+  float viewAspect = 0;   // image aspect for that test (0: the camera's, else 1)
 };
 
 const std::vector<std::string>& methodNames();
