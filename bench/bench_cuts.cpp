@@ -19,6 +19,7 @@
 #include <sstream>
 #include <string>
 
+#include "bench_util.h"
 #include "image/metrics.h"
 #include "integrator/methods.h"
 #include "integrator/render.h"
@@ -45,14 +46,7 @@ ImageMetrics subsetMetrics(const Image& a, const Image& b, int k) {
 }
 
 double rawOcclusionRate(const Scene& scene, tbb::task_arena& arena) {
-  std::vector<double> areas(scene.mesh.triMaterial.size());
-  for (size_t t = 0; t < areas.size(); ++t) areas[t] = scene.triangleArea(uint32_t(t));
-  Distribution1D dist(areas);
-  auto point = [&](Rng& rng, Vec3* n) {
-    size_t tri = dist.sample(rng.uniform());
-    *n = scene.triangleNormal(uint32_t(tri));
-    return scene.pointOnTriangle(uint32_t(tri), sampleUniformTriangle(Vec2(rng.uniform(), rng.uniform())));
-  };
+  SurfaceSampler surface(scene);
   const size_t n = 2000000;
   auto t0 = std::chrono::steady_clock::now();
   arena.execute([&] {
@@ -60,7 +54,7 @@ double rawOcclusionRate(const Scene& scene, tbb::task_arena& arena) {
       for (size_t i = r.begin(); i < r.end(); ++i) {
         Rng rng = Rng::forKey(9, i);
         Vec3 n0, n1;
-        Vec3 p0 = point(rng, &n0), p1 = point(rng, &n1);
+        Vec3 p0 = surface.sample(rng, &n0), p1 = surface.sample(rng, &n1);
         scene.visible(p0, n0, p1, n1);
       }
     });

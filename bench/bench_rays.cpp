@@ -15,6 +15,7 @@
 #include <cstring>
 #include <string>
 
+#include "bench_util.h"
 #include "core/rng.h"
 #include "integrator/path_tracer.h"
 #include "integrator/render.h"
@@ -26,12 +27,6 @@ namespace {
 
 double seconds(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-}
-
-Vec3 randomSurfacePoint(const Scene& s, const Distribution1D& areas, Rng& rng, Vec3* n) {
-  size_t tri = areas.sample(rng.uniform());
-  *n = s.triangleNormal(uint32_t(tri));
-  return s.pointOnTriangle(uint32_t(tri), sampleUniformTriangle(Vec2(rng.uniform(), rng.uniform())));
 }
 
 }  // namespace
@@ -68,9 +63,7 @@ int main(int argc, char** argv) {
     double camRate = nCam / seconds(t0);
 
     // Raw shadow rays between random surface points.
-    std::vector<double> areas(scene->mesh.triMaterial.size());
-    for (size_t t = 0; t < areas.size(); ++t) areas[t] = scene->triangleArea(uint32_t(t));
-    Distribution1D areaDist(areas);
+    SurfaceSampler surface(*scene);
     const size_t nShadow = 4000000;
     t0 = std::chrono::steady_clock::now();
     arena.execute([&] {
@@ -78,8 +71,8 @@ int main(int argc, char** argv) {
         for (size_t i = br.begin(); i < br.end(); ++i) {
           Rng rng = Rng::forKey(2, i);
           Vec3 n0, n1;
-          Vec3 p0 = randomSurfacePoint(*scene, areaDist, rng, &n0);
-          Vec3 p1 = randomSurfacePoint(*scene, areaDist, rng, &n1);
+          Vec3 p0 = surface.sample(rng, &n0);
+          Vec3 p1 = surface.sample(rng, &n1);
           scene->visible(p0, n0, p1, n1);
         }
       });

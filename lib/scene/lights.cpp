@@ -50,12 +50,18 @@ Spectrum LightSet::emitted(const Scene& scene, uint32_t tri, const Vec2& uv, boo
   return evalEmission(m, scene.textures, uv);
 }
 
+bool LightSet::choose(float u, size_t* i, float* pmf) const {
+  if (distribution.empty()) return false;
+  *i = distribution.sample(u);
+  *pmf = distribution.pmf(*i);
+  return *pmf > 0;
+}
+
 bool LightSet::sample(const Scene& scene, const Vec3& ref, float uLight, const Vec2& u,
                       LightSample* ls) const {
-  if (distribution.empty()) return false;
-  size_t i = distribution.sample(uLight);
-  float pl = distribution.pmf(i);
-  if (!(pl > 0)) return false;
+  size_t i;
+  float pl;
+  if (!choose(uLight, &i, &pl)) return false;
   if (i < emissiveTris.size()) {
     uint32_t tri = emissiveTris[i];
     Vec2 uv;
@@ -114,10 +120,9 @@ float LightSet::pdfArea(const Scene& scene, uint32_t tri, const Vec3& ref, const
 
 bool LightSet::sampleEmission(const Scene& scene, float uLight, const Vec2& uPos, const Vec2& uDir,
                               EmissionSample* es) const {
-  if (distribution.empty()) return false;
-  size_t i = distribution.sample(uLight);
-  float pl = distribution.pmf(i);
-  if (!(pl > 0)) return false;
+  size_t i;
+  float pl;
+  if (!choose(uLight, &i, &pl)) return false;
   if (i < emissiveTris.size()) {
     uint32_t tri = emissiveTris[i];
     Vec2 uv;

@@ -64,6 +64,8 @@ class LightSet {
   // Emitted radiance leaving triangle tri at uv towards a viewer on the front (or back) side.
   Spectrum emitted(const Scene& scene, uint32_t tri, const Vec2& uv, bool frontFace) const;
   static float spotFalloff(const PunctualLight& l, float cosAngle);
+  // Power-proportional choice of a light (index and probability); false when there is none.
+  bool choose(float u, size_t* index, float* pmf) const;
   // Power-proportional light choice, uniform position, cosine (area) or uniform (point, spot
   // cone) direction; directional lights start on a disc covering the scene.
   bool sampleEmission(const Scene& scene, float uLight, const Vec2& uPos, const Vec2& uDir,
