@@ -2,9 +2,11 @@
 //
 //   vslcuts_bench_cuts [SCENE] [--size S] [--ref-spp N] [--lights a,b,...] [--subset K]
 //                      [--method vsl|vpl] [--build topdown|agglomerative] [--stochastic] [--threads T]
+//                      [--max-cut N] [--spp N]
 //
 // (a) per light count: light tracing, k-NN and tree build times, tree and light memory, cut
-//     render time, average and maximum cut; brute force on every K-th pixel in x and y (its time
+//     render time, average and maximum cut, the % of cuts that hit --max-cut, the median and
+//     90th percentile of bound / exact contribution over refined nodes (probe pixels); brute force on every K-th pixel in x and y (its time
 //     times K^2 is the extrapolated full-image brute-force time);
 // (b) light-pixel evaluations per second in the cut loop against Embree's raw rtcOccluded1 rate
 //     for random surface-to-surface rays on the same scene;
@@ -65,7 +67,7 @@ double rawOcclusionRate(const Scene& scene, tbb::task_arena& arena) {
 
 int main(int argc, char** argv) {
   std::string sceneArg = "builtin:glossy_room", lightsArg = "1000,10000,100000,1000000", method = "vsl";
-  int size = 128, refSpp = 4096, subset = 8, threads = 0;
+  int size = 128, refSpp = 4096, subset = 8, threads = 0, maxCut = 1000, spp = 1;
   LightTreeBuild build = LightTreeBuild::TopDown;
   bool stochastic = false;
   for (int i = 1; i < argc; ++i) {
@@ -77,6 +79,8 @@ int main(int argc, char** argv) {
     else if (a == "--subset") subset = std::stoi(next());
     else if (a == "--method") method = next();
     else if (a == "--threads") threads = std::stoi(next());
+    else if (a == "--max-cut") maxCut = std::stoi(next());
+    else if (a == "--spp") spp = std::stoi(next());
     else if (a == "--stochastic") stochastic = true;
     else if (a == "--build") build = next() == "agglomerative" ? LightTreeBuild::Agglomerative : LightTreeBuild::TopDown;
     else sceneArg = a;
@@ -96,8 +100,9 @@ int main(int argc, char** argv) {
     std::printf("scene %s, %dx%d, %d threads, %s tree; reference: pt %d spp (%.1f s); raw rtcOccluded1 %.2f M/s\n",
                 scene->name.c_str(), size, size, arena.max_concurrency(),
                 build == LightTreeBuild::TopDown ? (stochastic ? "top-down, stochastic" : "top-down") : "agglomerative", refSpp, ref.stats.seconds, raw * 1e-6);
-    std::printf("%9s %7s %7s %7s %8s %9s %8s %6s %9s %10s %8s %8s %8s %8s\n", "lights", "trace", "knn", "tree",
-                "mem MB", "cut s", "avg cut", "max", "brute s*", "Meval/s", "vsBF", "relBF", "vsPT", "relPT");
+    std::printf("%9s %7s %7s %7s %8s %9s %8s %6s %7s %7s %7s %9s %10s %8s %8s %8s %8s\n", "lights", "trace", "knn",
+                "tree", "mem MB", "cut s", "avg cut", "max", "capped%", "slack50", "slack90", "brute s*", "Meval/s",
+                "vsBF", "relBF", "vsPT", "relPT");
     std::stringstream ls(lightsArg);
     std::string tok;
     while (std::getline(ls, tok, ',')) {
@@ -109,9 +114,10 @@ int main(int argc, char** argv) {
       mp.trace.seed = 1;
       mp.many.treeBuild = build;
       mp.many.cut.stochastic = stochastic;
+      mp.many.cut.maxCut = maxCut;
       nlohmann::json st;
       auto integ = makeIntegrator(*scene, mp, &st);
-      rp.spp = 1;
+      rp.spp = spp;
       rp.pixelStride = 1;
       RenderOutput cut = render(*scene, *integ, rp);
       // Brute force on the subset, same light set (same seed).
@@ -129,10 +135,13 @@ int main(int argc, char** argv) {
                           ? double(st["tree"]["nodes"].get<size_t>()) * st["tree"]["bytes_per_node"].get<size_t>() / 1e6
                           : 0.0;
       double tTree = st["tree"].contains("time_build") ? st["tree"]["time_build"].get<double>() : 0.0;
-      std::printf("%9zu %7.2f %7.2f %7.2f %8.1f %9.2f %8.1f %6llu %9.1f %10.2f %8.4f %8.4f %8.4f %8.4f\n", n,
+      nlohmann::json cj = cutStatsJson(*scene, *integ, rc, size, size, slackPixelsFor(n));
+      double slack50 = cj.contains("slack") ? cj["slack"]["median"].get<double>() : 0.0;
+      double slack90 = cj.contains("slack") ? cj["slack"]["p90"].get<double>() : 0.0;
+      std::printf("%9zu %7.2f %7.2f %7.2f %8.1f %9.2f %8.1f %6llu %7.2f %7.2f %7.2f %9.1f %10.2f %8.4f %8.4f %8.4f %8.4f\n", n,
                   st["time_generation"].get<double>(), st.value("time_knn", 0.0), tTree, lightsMB + treeMB,
                   cut.stats.seconds, rc.cuts ? double(rc.cutNodes) / rc.cuts : 0.0,
-                  (unsigned long long)rc.maxCutSize, bruteFull, rc.lightPairs / cut.stats.seconds * 1e-6,
+                  (unsigned long long)rc.maxCutSize, cj.value("capped_percent", 0.0), slack50, slack90, bruteFull, rc.lightPairs / cut.stats.seconds * 1e-6,
                   vsBf.meanRatio, vsBf.relMse, vsPt.meanRatio, vsPt.relMse);
       std::fflush(stdout);
       writePngPreview("bench_cuts_" + method + "_" + tok + ".png", cut.color);

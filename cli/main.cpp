@@ -102,8 +102,9 @@ int runRender(const RenderArgs& a) {
                 {"mis_rounds_per_pair", st.rays.lightPairs ? double(st.rays.misRounds) / double(st.rays.lightPairs) : 0.0},
                 {"vsl_vpl_fallbacks", st.rays.vplFallbacks},
                 {"vsl_closed_form_pairs", st.rays.closedForm},
-                {"cut", {{"average", st.rays.cuts ? double(st.rays.cutNodes) / double(st.rays.cuts) : 0.0},
-                         {"max", st.rays.maxCutSize}, {"cuts", st.rays.cuts}}},
+                {"cut", a.statsFile.empty() ? json::object()
+                                            : cutStatsJson(*scene, *integ, st.rays, rp.width, rp.height,
+                                                           slackPixelsFor(prep.is_object() ? prep.value("lights", size_t(0)) : 0))},
                 {"shadow_rays_per_pixel", double(st.rays.shadowRays) / double(rp.width * rp.height)},
                 {"samples", st.samples},
                 {"spp", st.spp},

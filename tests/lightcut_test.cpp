@@ -120,23 +120,57 @@ TEST(Bounds, MergedConesContainBoth) {
   }
 }
 
-// For random clusters, shading points (outside, inside the box, inside spheres, grazing) and
-// materials, every node's bound is at least the summed exact luminance of its lights.
-TEST(Bounds, NodeBoundsAreConservative) {
-  Rng rng(13, 5);
-  int checked = 0, insideBox = 0, insideSphere = 0;
-  for (int trial = 0; trial < 1200; ++trial) {
+// One randomized population of (cluster node, shading point) pairs: random clusters, shading
+// points outside, inside the box, inside spheres and grazing, random materials (sharp, grazing,
+// anisotropic, Ward and GGX, metal and dielectric). `visit` gets each node's bound terms and the
+// summed exact luminance of its lights (VSL: dense quadrature of the cone integral).
+struct BoundCase {
+  NodeBoundTerms terms;
+  double exact;
+  bool insideBox, anisotropicReceiver;
+};
+void forEachBoundCase(int trials, uint64_t seed, const std::function<void(const BoundCase&)>& visit,
+                      int* insideSphere = nullptr) {
+  Rng rng(seed, 5);
+  for (int trial = 0; trial < trials; ++trial) {
     bool spherical = trial % 2 == 1;
-    float extent = 0.05f + rng.uniform();
-    Vec3 centre = Vec3(0, 0, 0.2f + 2.0f * rng.uniform()) + 0.5f * randomDir(rng);
-    std::vector<VirtualLight> ls = randomCluster(rng, 8, centre, extent, 0.01f, spherical ? 0.4f : 0.0f);
+    std::vector<VirtualLight> ls;
+    Vec3 x(0), wo;
+    Frame fx;
+    Bsdf bx;
+    if (trial % 8 == 3) {
+      // Where the sphere's albedo terms are tight: spheres of radius h/2 at height h over x
+      // (cones of 30 degrees), facing x; either a sharp mirror-like receiver under Lambertian
+      // lights (rho_x M_l binds) or a Lambertian receiver under sharp lights aimed at it
+      // (rho_l M_x binds).
+      bool sharpReceiver = (trial / 8) % 2 == 0;
+      float h = 0.5f + 1.5f * rng.uniform();
+      fx = Frame::fromNormal(Vec3(0, 0, 1));
+      wo = Vec3(0, 0, 1);
+      Bsdf sharp = Bsdf::metalRough(Spectrum(1.0f), 1.0f, 0.05f, 0.05f, Spectrum(0.04f), 1.0f);
+      bx = sharpReceiver ? sharp : Bsdf::lambert(Spectrum(0.7f));
+      ls.resize(8);
+      for (VirtualLight& l : ls) {
+        l.p = Vec3(0.01f * h * (rng.uniform() - 0.5f), 0.01f * h * (rng.uniform() - 0.5f), h);
+        l.frame = Frame::fromNormal(Vec3(0, 0, -1));
+        l.ng = l.frame.n;
+        l.wIn = Vec3(0, 0, 1);
+        l.bsdf = sharpReceiver ? Bsdf::lambert(Spectrum(0.8f)) : sharp;
+        l.flux = Spectrum(0.5f + rng.uniform());
+        l.radius = 0.5f * h;
+        l.depth = 1;
+      }
+    } else {
+      float extent = 0.05f + rng.uniform();
+      Vec3 centre = Vec3(0, 0, 0.2f + 2.0f * rng.uniform()) + 0.5f * randomDir(rng);
+      ls = randomCluster(rng, 8, centre, extent, 0.01f, spherical ? 0.4f : 0.0f);
+      if (trial % 5 == 0) x = ls[0].p + Vec3(0.3f * ls[0].radius);  // near / inside a sphere
+      if (trial % 7 == 0) x = centre;                                // inside the box
+      fx = Frame::fromNormal(trial % 3 == 0 ? glm::normalize(Vec3(1, 0, 0.05f)) : randomUpper(rng));
+      wo = randomUpper(rng);
+      bx = randomBsdf(rng);
+    }
     LightTree tree(ls, 5.0f, uint64_t(trial));
-    Vec3 x(0);
-    if (trial % 5 == 0) x = ls[0].p + Vec3(0.3f * ls[0].radius);  // near / inside a sphere
-    if (trial % 7 == 0) x = centre;                                // inside the box
-    Frame fx = Frame::fromNormal(trial % 3 == 0 ? glm::normalize(Vec3(1, 0, 0.05f)) : randomUpper(rng));
-    Vec3 wo = randomUpper(rng);
-    Bsdf bx = randomBsdf(rng);
     CutPoint pt{x, fx, wo, &bx};
     ReceiverBound rb = receiverBound(pt);
     std::vector<float> exact(ls.size());
@@ -148,17 +182,51 @@ TEST(Bounds, NodeBoundsAreConservative) {
       collectLights(tree, int32_t(ni), members);
       double sum = 0;
       for (uint32_t m : members) sum += exact[m];
-      float b = nodeBound(tree.nodes()[ni], pt, rb, spherical);
-      ASSERT_GE(double(b) * (1 + 1e-3) + 1e-12, sum) << "trial " << trial << " node " << ni;
-      if (tree.nodes()[ni].box.distance2(x) == 0) ++insideBox;
-      ++checked;
+      visit(BoundCase{nodeBoundTerms(tree.nodes()[ni], pt, rb, spherical), sum,
+                      tree.nodes()[ni].box.distance2(x) == 0, rb.anisotropic});
     }
-    for (const VirtualLight& l : ls)
-      if (glm::length(l.p - x) < l.radius && spherical) ++insideSphere;
+    if (insideSphere)
+      for (const VirtualLight& l : ls)
+        if (glm::length(l.p - x) < l.radius && spherical) ++*insideSphere;
   }
+}
+
+bool holds(float bound, double exact) { return double(bound) * (1 + 1e-3) + 1e-12 >= exact; }
+
+// Every node's bound is at least the summed exact luminance of its lights.
+TEST(Bounds, NodeBoundsAreConservative) {
+  int checked = 0, insideBox = 0, insideSphere = 0, aniso = 0;
+  forEachBoundCase(1200, 13, [&](const BoundCase& c) {
+    ASSERT_TRUE(holds(c.terms.combine(), c.exact)) << "bound " << c.terms.combine() << " exact " << c.exact;
+    insideBox += c.insideBox;
+    aniso += c.anisotropicReceiver;
+    ++checked;
+  }, &insideSphere);
   EXPECT_GT(checked, 12000);
   EXPECT_GT(insideBox, 10);
   EXPECT_GT(insideSphere, 3);
+  EXPECT_GT(aniso, 2000);
+}
+
+// The bounds are not loose by construction: scaling any one factor down by 20% breaks the bound
+// for some node of the same population (m, g and e in the product term; the receiver albedo and
+// the area-weighted emission in the second sphere term; the area-weighted light albedo in the
+// third), and so does scaling m on anisotropic receivers alone (the two-alpha bound).
+TEST(Bounds, EveryFactorIsNeeded) {
+  const char* names[] = {"m", "g", "e", "rhoX", "eArea", "albedoArea", "m (anisotropic receivers)"};
+  std::vector<BoundCase> cases;
+  forEachBoundCase(1200, 13, [&](const BoundCase& c) { cases.push_back(c); });
+  for (int f = 0; f < 7; ++f) {
+    int broken = 0;
+    for (const BoundCase& c : cases) {
+      if (f == 6 && !c.anisotropicReceiver) continue;
+      NodeBoundTerms t = c.terms;
+      float* factor[] = {&t.m, &t.g, &t.e, &t.rhoX, &t.eArea, &t.albedoArea, &t.m};
+      *factor[f] *= 0.8f;
+      if (!holds(t.combine(), c.exact)) ++broken;
+    }
+    EXPECT_GT(broken, 0) << "scaling " << names[f] << " by 0.8 never breaks the bound";
+  }
 }
 
 TEST(LightTree, StructureForSmallAndDegenerateSets) {
@@ -307,4 +375,54 @@ TEST(Lightcut, FewLightsSkipTheTree) {
   auto integ = makeIntegrator(*scene, mp, &st);
   ASSERT_TRUE(st.contains("tree"));
   EXPECT_TRUE(st["tree"].contains("skipped"));
+}
+
+// The Weber threshold covers the light already known at the point (direct light, emission): a
+// larger known part can only shorten the cut, a huge one stops it at the nodes whose bound is finite; a cut stopped by
+// --max-cut with a bound still above the threshold is counted as capped, one that ended by the
+// threshold is not.
+TEST(Lightcut, KnownLightRaisesTheThresholdAndCappedCutsAreCounted) {
+  Log log;
+  log.quiet = true;
+  auto scene = loadBuiltinScene("cornell_box", log);
+  LightTraceParams tp;
+  tp.count = 1500;
+  VirtualLightSet set = traceVirtualLights(*scene, tp);
+  LightTree tree(set.lights, scene->bounds().diagonal(), 5);
+  Rng rng(17, 1);
+  int points = 0, shorter = 0;
+  for (int k = 0; k < 200 && points < 20; ++k) {
+    Ray r = scene->camera.generateRay(64 * rng.uniform(), 64 * rng.uniform(), 64, 64);
+    SurfaceInteraction si;
+    if (!scene->intersect(r, &si)) continue;
+    Frame fr;
+    Bsdf bsdf = scene->bsdf(si, &fr);
+    Vec3 wo = fr.toLocal(-r.d);
+    if (wo.z <= 0 || !bsdf.hasNonDelta()) continue;
+    ++points;
+    auto eval = [&](uint32_t i) { return vplContribution(set.lights[i], si.p, fr, bsdf, wo); };
+    CutPoint pt{si.p, fr, wo, &bsdf};
+    CutParams cp;
+    cp.maxCut = 1 << 30;
+    CutStats s0, s1, s2, s3, s4;
+    Spectrum c0 = evaluateCut(tree, pt, false, cp, eval, rng, s0, 0.0f);
+    float total = luminance(c0);
+    evaluateCut(tree, pt, false, cp, eval, rng, s1, total);
+    evaluateCut(tree, pt, false, cp, eval, rng, s2, 1e9f * (total + 1.0f));
+    evaluateCut(tree, pt, false, cp, eval, rng, s3, std::numeric_limits<float>::quiet_NaN());
+    EXPECT_LE(s1.cutNodes, s0.cutNodes);
+    // Only nodes with an infinite point-light bound (x inside their box) are still refined.
+    EXPECT_LE(s2.cutNodes, s1.cutNodes);
+    shorter += s2.cutNodes < s0.cutNodes;
+    EXPECT_EQ(s3.cutNodes, s0.cutNodes);  // a non-finite known part is ignored
+    EXPECT_EQ(s0.capped + s1.capped + s2.capped, 0u);
+    CutParams small = cp;
+    small.maxCut = 2;
+    small.error = 0;
+    evaluateCut(tree, pt, false, small, eval, rng, s4, 0.0f);
+    EXPECT_EQ(s4.cutNodes, 2u);
+    EXPECT_EQ(s4.capped, 1u);
+  }
+  EXPECT_GE(points, 10);
+  EXPECT_GE(shorter, points / 2);
 }

@@ -12,7 +12,7 @@ namespace vslcuts {
 struct RayCounters {
   uint64_t cameraRays = 0, bounceRays = 0, shadowRays = 0;
   uint64_t lightPairs = 0, misRounds = 0, vplFallbacks = 0, closedForm = 0;  // many-light
-  uint64_t cuts = 0, cutNodes = 0, maxCutSize = 0;
+  uint64_t cuts = 0, cutNodes = 0, maxCutSize = 0, cutsCapped = 0;
   void operator+=(const RayCounters& o) {
     cameraRays += o.cameraRays;
     bounceRays += o.bounceRays;
@@ -23,6 +23,7 @@ struct RayCounters {
     closedForm += o.closedForm;
     cuts += o.cuts;
     cutNodes += o.cutNodes;
+    cutsCapped += o.cutsCapped;
     maxCutSize = std::max(maxCutSize, o.maxCutSize);
   }
 };

@@ -74,7 +74,7 @@ Spectrum ManyLightIntegrator::evalLight(const Scene& scene, const VirtualLight& 
 Spectrum ManyLightIntegrator::indirect(const Scene& scene, const SurfaceInteraction& si,
                                        const Bsdf& bsdf, const Frame& frame, const Vec3& wo,
                                        int depth, Rng& rng, RayCounters& counters,
-                                       float* cutSize) const {
+                                       float* cutSize, float known) const {
   VslStats vs;
   glm::dvec3 sum(0);
   if (tree_) {
@@ -82,8 +82,9 @@ Spectrum ManyLightIntegrator::indirect(const Scene& scene, const SurfaceInteract
     CutStats cs;
     auto eval = [&](uint32_t i) { return evalLight(scene, lights_[i], si, bsdf, frame, wo, rng, counters, vs); };
     sum = glm::dvec3(evaluateCut(*tree_, pt, params_.method == ManyLightMethod::Vsl, params_.cut,
-                                 eval, rng, cs));
+                                 eval, rng, cs, known));
     counters.cuts += cs.cuts;
+    counters.cutsCapped += cs.capped;
     counters.cutNodes += cs.cutNodes;
     if (cutSize) *cutSize = float(cs.cutNodes);
     counters.maxCutSize = std::max(counters.maxCutSize, cs.maxCutSize);
@@ -99,6 +100,46 @@ Spectrum ManyLightIntegrator::indirect(const Scene& scene, const SurfaceInteract
   return Spectrum(sum);
 }
 
+ManyLightIntegrator::Slack ManyLightIntegrator::cutSlack(const Scene& scene, int width, int height,
+                                                      int pixels) const {
+  Slack out;
+  if (!tree_ || pixels <= 0) return out;
+  int n = std::max(1, int(std::lround(std::sqrt(double(pixels)))));
+  std::vector<float> ratios, exact(lights_.size());
+  bool vsl = params_.method == ManyLightMethod::Vsl;
+  for (int j = 0; j < n; ++j)
+    for (int i = 0; i < n; ++i) {
+      Ray ray = scene.camera.generateRay((i + 0.5f) * width / n, (j + 0.5f) * height / n, width, height);
+      SurfaceInteraction si;
+      if (!scene.intersect(ray, &si)) continue;
+      Frame frame;
+      Bsdf bsdf = scene.bsdf(si, &frame);
+      Vec3 wo = frame.toLocal(-ray.d);
+      if (wo.z <= 0 || !bsdf.hasNonDelta()) continue;
+      // Exact per-light values: the VSL estimator with many rounds (its noise only blurs the
+      // ratios), the VPL term as it is.
+      VslParams vp = params_.vsl;
+      vp.minRounds = vp.maxRounds = 16;
+      Rng rng = Rng::forKey(0x736c61636bULL, uint64_t(j), uint64_t(i));
+      for (size_t k = 0; k < lights_.size(); ++k)
+        exact[k] = luminance(vsl ? vslContribution(lights_[k], si.p, frame, bsdf, wo, vp, rng)
+                                 : vplContribution(lights_[k], si.p, frame, bsdf, wo));
+      CutPoint pt{si.p, frame, wo, &bsdf};
+      vslcuts::cutSlack(*tree_, pt, vsl, params_.cut, exact, &ratios);
+      ++out.points;
+    }
+  out.nodes = ratios.size();
+  if (ratios.empty()) return out;
+  auto quantile = [&](double q) {
+    size_t k = std::min(ratios.size() - 1, size_t(q * double(ratios.size())));
+    std::nth_element(ratios.begin(), ratios.begin() + long(k), ratios.end());
+    return double(ratios[k]);
+  };
+  out.median = quantile(0.5);
+  out.p90 = quantile(0.9);
+  return out;
+}
+
 Spectrum ManyLightIntegrator::Li(const Scene& scene, const Ray& cameraRay, Rng& rng,
                                  RayCounters& counters, Aovs* aovs) const {
   Spectrum L(0), beta(1);
@@ -110,7 +151,9 @@ Spectrum ManyLightIntegrator::Li(const Scene& scene, const Ray& cameraRay, Rng& 
     SurfaceInteraction si;
     if (!scene.intersect(ray, &si)) break;
     // Reached only at depth 0 or after delta bounces: emission counts in full.
-    if (scene.lights.triLight[si.tri] >= 0) L += beta * scene.lights.emitted(scene, si.tri, si.uv, si.frontFace);
+    Spectrum Le(0);
+    if (scene.lights.triLight[si.tri] >= 0) Le = scene.lights.emitted(scene, si.tri, si.uv, si.frontFace);
+    L += beta * Le;
     if (depth == maxDepth) break;
     ++depth;
     Frame frame;
@@ -119,9 +162,12 @@ Spectrum ManyLightIntegrator::Li(const Scene& scene, const Ray& cameraRay, Rng& 
     if (aovs && depth == 1) recordFirstHit(aovs, bsdf, frame, wo, si.t);
     if (wo.z <= 0) break;
     if (bsdf.hasNonDelta()) {
-      L += beta * directLighting(scene, si, bsdf, frame, wo, rng, counters);
+      Spectrum direct = directLighting(scene, si, bsdf, frame, wo, rng, counters);
+      L += beta * direct;
+      // The cut's Weber threshold sees everything known at this point (its direct light and
+      // emission), not only the indirect sum it estimates.
       L += beta * indirect(scene, si, bsdf, frame, wo, depth, rng, counters,
-                           aovs && depth == 1 ? &aovs->cutSize : nullptr);
+                           aovs && depth == 1 ? &aovs->cutSize : nullptr, luminance(direct + Le));
     }
     if (!bsdf.hasDeltaLobe()) break;
     // The mirror lobe is followed deterministically, weighted by its Fresnel term.

@@ -56,13 +56,23 @@ class ManyLightIntegrator : public Integrator {
               Aovs* aovs) const override;
   float clampValue() const { return clamp_; }
   size_t lightCount() const { return lights_.size(); }
+  const std::vector<VirtualLight>& lights() const { return lights_; }
   const LightTree* tree() const { return tree_.get(); }
   size_t droppedForDepth() const { return droppedForDepth_; }
+
+  // Slack of the cut bounds (cut methods): at up to `pixels` pixel centres of a width x height
+  // image (a stratified grid), the cut is run with exact unoccluded per-light values and every
+  // refined node's bound / exact contribution is collected. Costs pixels x lights evaluations.
+  struct Slack {
+    size_t points = 0, nodes = 0;
+    double median = 0, p90 = 0;
+  };
+  Slack cutSlack(const Scene& scene, int width, int height, int pixels) const;
 
  private:
   Spectrum indirect(const Scene& scene, const SurfaceInteraction& si, const Bsdf& bsdf,
                     const Frame& frame, const Vec3& wo, int depth, Rng& rng,
-                    RayCounters& counters, float* cutSize) const;
+                    RayCounters& counters, float* cutSize, float known) const;
   Spectrum evalLight(const Scene& scene, const VirtualLight& l, const SurfaceInteraction& si,
                      const Bsdf& bsdf, const Frame& frame, const Vec3& wo, Rng& rng,
                      RayCounters& counters, VslStats& vs) const;

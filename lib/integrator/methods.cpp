@@ -1,6 +1,7 @@
 #include "integrator/methods.h"
 
 #include <algorithm>
+#include <chrono>
 
 #include "core/error.h"
 #include "manylight/view_cull.h"
@@ -90,6 +91,30 @@ nlohmann::json toJson(const MethodParams& p) {
     j["stochastic"] = p.many.cut.stochastic;
   }
   return j;
+}
+
+nlohmann::json cutStatsJson(const Scene& scene, const Integrator& integ, const RayCounters& rays,
+                            int width, int height, int slackPixels) {
+  const auto* ml = dynamic_cast<const ManyLightIntegrator*>(&integ);
+  if (!ml || !ml->tree()) return nlohmann::json::object();
+  double cuts = double(rays.cuts);
+  nlohmann::json j = {{"average", cuts > 0 ? double(rays.cutNodes) / cuts : 0.0},
+                      {"max", rays.maxCutSize},
+                      {"cuts", rays.cuts},
+                      {"capped", rays.cutsCapped},
+                      {"capped_percent", cuts > 0 ? 100.0 * double(rays.cutsCapped) / cuts : 0.0},
+                      {"ended_by_threshold_percent", cuts > 0 ? 100.0 * (1.0 - double(rays.cutsCapped) / cuts) : 0.0}};
+  if (slackPixels > 0) {
+    auto t0 = std::chrono::steady_clock::now();
+    ManyLightIntegrator::Slack s = ml->cutSlack(scene, width, height, slackPixels);
+    j["slack"] = {{"points", s.points}, {"refined_nodes", s.nodes}, {"median", s.median}, {"p90", s.p90},
+                  {"time_slack", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()}};
+  }
+  return j;
+}
+
+int slackPixelsFor(size_t lights, double budget) {
+  return int(std::clamp(budget / double(std::max<size_t>(lights, 1)), 4.0, 64.0));
 }
 
 }  // namespace vslcuts

@@ -35,4 +35,13 @@ std::unique_ptr<Integrator> makeIntegrator(const Scene& scene, MethodParams para
 
 nlohmann::json toJson(const MethodParams& p);
 
+// The cut figures of a render (empty for methods without cuts): average and largest cut, cuts
+// that hit --max-cut (count, %), the share of cuts that ended by the threshold, and with
+// `slackPixels` > 0 the median and 90th percentile of bound / exact contribution over refined
+// nodes at that many probe pixels (ManyLightIntegrator::cutSlack; timed as "time_slack").
+nlohmann::json cutStatsJson(const Scene& scene, const Integrator& integ, const RayCounters& rays,
+                            int width, int height, int slackPixels);
+// Probe pixels for cutSlack within about `budget` light evaluations (4 to 64).
+int slackPixelsFor(size_t lights, double budget = 2e7);
+
 }  // namespace vslcuts

@@ -83,6 +83,7 @@ LobeBound lobeBound(const Bsdf& b, const Vec3& wo) {
     lb.gloss.f0 = maxComponent(b.specular);
     lb.gloss.f90 = b.f90;
     lb.gloss.ggxAlpha = std::max(b.alphaX, b.alphaY);
+    lb.alphaX = b.alphaX, lb.alphaY = b.alphaY;
   } else if (b.model == BsdfModel::Ward) {
     // GMD Ward: f cos_i = rho_s e^{-E} cos_i / (pi ax ay 4 (wo.h)^2 h_z^4); with
     // 2 (wo.h) h_z = cos_i + cos_o and (cos_i + cos_o)^2 >= 4 cos_i cos_o this is at most
@@ -90,31 +91,79 @@ LobeBound lobeBound(const Bsdf& b, const Vec3& wo) {
     // with t = tan^2(theta_h) and a the larger alpha.
     lb.gloss.wardNorm = maxComponent(b.specular) / (kPi * b.alphaX * b.alphaY * 4.0f * cosO);
     lb.gloss.wardAlpha = std::max(b.alphaX, b.alphaY);
+    lb.alphaX = b.alphaX, lb.alphaY = b.alphaY;
   }
   return lb;
 }
 
-float glossyBound(const GlossyLobe& g, float thetaH, float cosD) {
+float glossyBound(const GlossyLobe& g, float thetaH, float cosD, float stretchMin) {
   float th = clampf(thetaH, 0.0f, 0.5f * kPi);
   float c = std::cos(th), t = th < 0.5f * kPi - 1e-6f ? sqr(std::tan(th)) : kInf;
   float v = 0;
   if (g.ggxNorm > 0) {
-    // GGX: D(h) <= 1 / (pi ax ay cos^4 (1 + tan^2 / a^2)^2) with a the larger alpha
-    // (monotone decreasing in theta_h).
-    // Written as 1 / (cos^2 + sin^2 / a^2)^2, finite up to theta_h = pi/2.
+    // GGX: D(h) = 1 / (pi ax ay P(h)^2) with P(h) >= cos^2 + sin^2 / a^2 (a the larger alpha,
+    // monotone in theta_h, finite up to pi/2) and P(h) >= stretchMin.
     float a2 = sqr(g.ggxAlpha), sn = std::sin(th);
+    float p = std::max(c * c + sn * sn / a2, stretchMin);
     // Schlick's F is monotone between F0 (wo.h = 1) and F90 (wo.h = 0).
     float f = std::max(g.f0, schlick(g.f0, g.f90, clampf(cosD, 0.0f, 1.0f)));
-    v += f * g.ggxNorm / sqr(c * c + sn * sn / a2);
+    v += f * g.ggxNorm / sqr(p);
   }
   if (g.wardNorm > 0) {
-    // max over t' >= t of e^{-t'/a^2} (1 + t'): peak at t* = a^2 - 1 when a > 1.
+    // The exponent E = (hx^2/ax^2 + hy^2/ay^2) / hz^2 = P / hz^2 - 1 is at least t / a^2 and at
+    // least q = stretchMin / cos^2 - 1 (hz <= cos theta_h). With 1 / hz^2 = 1 + t', the bound is
+    // the max over t' >= t of e^{-max(t'/a^2, q)} (1 + t') = h(max(t, q a^2, a^2 - 1)),
+    // h(t) = e^{-t/a^2} (1 + t) (h rises up to a^2 - 1, then falls; below q a^2 the factor
+    // e^{-q} (1 + t') is at most h(q a^2)).
     float a2 = sqr(g.wardAlpha);
-    float tt = std::max(t, a2 - 1.0f);
+    float q = c > 0 ? stretchMin / (c * c) - 1.0f : 0.0f;
+    float tt = std::max({t, q * a2, a2 - 1.0f});
     float shape = std::isfinite(tt) ? std::exp(-tt / a2) * (1.0f + tt) : 0.0f;
     v += g.wardNorm * shape;
   }
   return v;
+}
+
+float stretchedCapMin(const Vec3& c, float gamma, float ax, float ay) {
+  if (!(gamma < 0.5f * kPi) || !(ax > 0) || !(ay > 0)) return 1.0f;
+  double cg = std::cos(double(gamma)), sg = std::sin(double(gamma));
+  if (std::abs(double(c.z)) >= cg) return 1.0f;  // +z or -z inside the cap
+  Frame f = Frame::fromNormal(c);
+  glm::dvec3 A(1.0 / (double(ax) * ax), 1.0 / (double(ay) * ay), 1.0);
+  auto q = [&](const Vec3& u, const Vec3& v) {
+    return A.x * u.x * v.x + A.y * u.y * v.y + A.z * u.z * v.z;
+  };
+  double cc = q(c, c), c1 = q(c, f.t), c2 = q(c, f.b), e11 = q(f.t, f.t), e22 = q(f.b, f.b), e12 = q(f.t, f.b);
+  double a0 = cg * cg * cc + sg * sg * 0.5 * (e11 + e22);
+  double h1 = 2 * cg * sg * std::hypot(c1, c2);
+  double h2 = sg * sg * std::hypot(0.5 * (e11 - e22), e12);
+  // A little slack for the float frame and rounding.
+  return float(std::max(1.0, (a0 - h1 - h2) * (1 - 1e-4)));
+}
+
+bool halfVectorCone(const Vec3& wo, const Vec3& a, float gamma, Vec3* axis, float* halfAngle) {
+  float thetaMax = safeAcos(glm::dot(wo, a)) + gamma;
+  if (!(thetaMax < kPi - 1e-3f)) return false;
+  Vec3 s = wo + a;
+  float len = glm::length(s);
+  if (!(len > 1e-6f)) return false;
+  *axis = s / len;
+  *halfAngle = gamma / (2.0f * std::cos(0.5f * thetaMax)) * 1.0001f + 1e-6f;
+  return *halfAngle < 0.5f * kPi;
+}
+
+float albedoBound(const Bsdf& b) {
+  float d = maxComponent(b.diffuse);
+  switch (b.model) {
+    case BsdfModel::Diffuse: return d;
+    case BsdfModel::Ward: return d + maxComponent(b.specular);
+    case BsdfModel::MetalRough: {
+      float layer = 1.0f - std::min(b.f0Diffuse, b.f90Diffuse);
+      float spec = b.alphaX > 0 ? std::max(maxComponent(b.specular), b.f90) : 0.0f;
+      return d * clampf(layer, 0.0f, 1.0f) + spec;
+    }
+  }
+  return 1.0f;
 }
 
 float maxAngleToBox(const Vec3& dir, const Box3& b, const Vec3& x, bool toward) {

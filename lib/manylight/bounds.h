@@ -59,13 +59,34 @@ struct GlossyLobe {
 };
 // Bound of f_spec cos_i over all incident directions whose half vector is at least thetaH from
 // the normal and makes a cosine of at least cosD with wo (Schlick's F is monotone in it; 0 is
-// always safe).
-float glossyBound(const GlossyLobe& g, float thetaH, float cosD = 0.0f);
+// always safe). `stretchMin` is a lower bound of P(h) = h^T diag(1/ax^2, 1/ay^2, 1) h over those
+// half vectors (stretchedCapMin; 0: unknown), which is what an anisotropic lobe falls off with.
+float glossyBound(const GlossyLobe& g, float thetaH, float cosD = 0.0f, float stretchMin = 0.0f);
+
+// Lower bound of P(h) = h^T diag(1/ax^2, 1/ay^2, 1) h over the unit vectors h (local frame) within
+// angle gamma of the unit axis c. P's only local minima on the sphere are +-z (value 1), so when
+// neither lies in the cap the minimum is on its boundary circle, where P is a trigonometric
+// polynomial of degree 2 in the circle's angle t: A0 + A1 cos t + B1 sin t + A2 cos 2t + B2 sin 2t
+// >= A0 - |(A1, B1)| - |(A2, B2)|.
+float stretchedCapMin(const Vec3& c, float gamma, float ax, float ay);
+
+// A cone (unit axis, half-angle) that contains every half vector normalize(wo + wi) for wi within
+// gamma of the unit axis a: |dh| <= |dwi| / |wo + wi| = |dwi| / (2 cos(angle(wo, wi) / 2)), so the
+// half vectors stay within gamma / (2 cos(theta_max / 2)) of normalize(wo + a), theta_max the
+// largest angle between wo and the cone. False when that is not a useful cone.
+bool halfVectorCone(const Vec3& wo, const Vec3& a, float gamma, Vec3* axis, float* halfAngle);
+
+// Upper bound of the directional albedo Integral f(wo, wi) cos_i dwi over every wo: the diffuse
+// lobe's reflectance (times the largest 1 - F of the layer) plus the specular lobe's largest
+// Fresnel (GGX: the visible normals integrate to one, so Integral F D G2 / (4 cos_o) dwi <= max F;
+// Ward in the bounded-albedo form: rho_s).
+float albedoBound(const Bsdf& b);
 
 // A BSDF's reflectance bound: f cos_i <= diffuse * cos_i + glossy part, for a given wo.
 struct LobeBound {
   float diffuse = 0;  // max channel of the diffuse lobe / pi
   GlossyLobe gloss;
+  float alphaX = 0, alphaY = 0;  // the lobe's own alphas (the receiver's anisotropic bound)
   float specularPeak() const { return glossyBound(gloss, 0.0f, 0.0f); }
 };
 LobeBound lobeBound(const Bsdf& b, const Vec3& woLocal);

@@ -20,8 +20,8 @@ struct Cluster {
   Vec3 normalSum{0};
   double lum = 0;
   uint32_t count = 0;
-  void add(const Vec3& p, const Vec3& n, double l) {
-    box.extend(p);
+  void add(const Box3& b, const Vec3& n, double l) {
+    box.extend(b);
     normalSum += n;
     lum += l;
     ++count;
@@ -79,12 +79,19 @@ int32_t LightTree::makeLeaf(uint32_t i) {
   const VirtualLight& l = (*lights_)[i];
   LightTreeNode n;
   n.box.extend(l.p);
+  n.sphereBox = n.box.grown(l.radius);
   n.normals = DirCone::of(l.frame.n);
   n.flux = l.flux;
   n.lum = lum_[i];
   n.rMin = n.rMax = l.radius;
   n.emitDiffuse = lum_[i] * emit_[i].diffuse;
   n.emitGloss.accumulate(emit_[i].gloss, lum_[i]);
+  if (l.radius > 0) {
+    float area = lum_[i] / (kPi * l.radius * l.radius);
+    n.emitDiffuseArea = area * emit_[i].diffuse;
+    n.emitGlossArea.accumulate(emit_[i].gloss, area);
+    n.albedoArea = area * albedoBound(l.bsdf);
+  }
   n.lobeAxes = DirCone::of(lobeAxis_[i]);
   n.inDirs = DirCone::of(inDir_[i]);
   n.rep = i;
@@ -109,7 +116,8 @@ int32_t LightTree::build(std::vector<uint32_t>& idx, size_t begin, size_t end, s
     for (size_t i = begin; i < end; ++i) {
       const VirtualLight& l = L[idx[i]];
       int b = std::min(kBins - 1, int((l.p[axis] - cb.lo[axis]) * scale));
-      bins[b].add(l.p, costDir(idx[i]), lum_[idx[i]]);
+      // The cost sees the spheres, so that lights of very different radii are kept apart.
+      bins[b].add(Box3{l.p, l.p}.grown(l.radius), costDir(idx[i]), lum_[idx[i]]);
     }
     Cluster right[kBins];
     Cluster acc;
@@ -160,6 +168,8 @@ void LightTree::makeInner(int32_t self, int32_t a, int32_t b) {
   LightTreeNode n;
   n.box = na.box;
   n.box.extend(nb.box);
+  n.sphereBox = na.sphereBox;
+  n.sphereBox.extend(nb.sphereBox);
   n.normals = merge(na.normals, nb.normals);
   n.flux = na.flux + nb.flux;
   n.lum = na.lum + nb.lum;
@@ -168,6 +178,10 @@ void LightTree::makeInner(int32_t self, int32_t a, int32_t b) {
   n.emitDiffuse = na.emitDiffuse + nb.emitDiffuse;
   n.emitGloss = na.emitGloss;
   n.emitGloss.accumulate(nb.emitGloss, 1.0f);
+  n.emitDiffuseArea = na.emitDiffuseArea + nb.emitDiffuseArea;
+  n.emitGlossArea = na.emitGlossArea;
+  n.emitGlossArea.accumulate(nb.emitGlossArea, 1.0f);
+  n.albedoArea = na.albedoArea + nb.albedoArea;
   // Only glossy lights constrain the lobe-axis cone.
   if (!na.emitGloss.any()) {
     n.lobeAxes = nb.lobeAxes, n.inDirs = nb.inDirs;

@@ -20,6 +20,7 @@ namespace vslcuts {
 
 struct LightTreeNode {
   Box3 box;            // light centres
+  Box3 sphereBox;      // the lights' spheres (centres grown by each radius; = box for points)
   DirCone normals;     // light normals
   Spectrum flux{0};
   float lum = 0;       // luminance of flux
@@ -28,6 +29,10 @@ struct LightTreeNode {
   // (widest alpha), so that sum_i lum(Phi_i) f_i cos_i <= emitDiffuse cos + glossy(emitGloss).
   float emitDiffuse = 0;
   GlossyLobe emitGloss;
+  // Spherical lights: the same sums weighted by 1 / (pi r_i^2), and sum_i lum(Phi_i) rho_i /
+  // (pi r_i^2) with rho_i a bound of light i's directional albedo (the sphere bounds, lightcut.h).
+  float emitDiffuseArea = 0, albedoArea = 0;
+  GlossyLobe emitGlossArea;
   DirCone lobeAxes;       // mirror directions of the glossy lights' incident directions
   DirCone inDirs;         // the glossy lights' incident directions (for the Fresnel bound)
   uint32_t rep = 0;    // representative light

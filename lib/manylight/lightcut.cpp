@@ -9,34 +9,77 @@ ReceiverBound receiverBound(const CutPoint& pt) {
   rb.lobe = lobeBound(*pt.bsdf, pt.wo);
   rb.mirror = pt.frame.toWorld(Vec3(-pt.wo.x, -pt.wo.y, pt.wo.z));
   rb.wo = pt.frame.toWorld(pt.wo);
+  rb.albedo = albedoBound(*pt.bsdf);
+  rb.anisotropic = rb.lobe.gloss.any() && rb.lobe.alphaX != rb.lobe.alphaY;
   return rb;
 }
 
-float nodeBound(const LightTreeNode& n, const CutPoint& pt, const ReceiverBound& rb, bool spherical) {
-  Box3 dirBox = spherical ? n.box.grown(n.rMax) : n.box;
-  float g = spherical ? sphereGeometryBound(n.box, pt.x, n.rMin, n.rMax) : pointGeometryBound(n.box, pt.x);
+float NodeBoundTerms::combine() const {
+  float b = m * g * e;  // the flux is inside e
+  if (spherical) b = std::min({b, rhoX * eArea, m * albedoArea});
+  return std::isnan(b) ? kInf : b;
+}
+
+namespace {
+// Emission bound of a node's lights towards x from its flux-weighted (or area-weighted) sums.
+float emissionBound(const LightTreeNode& n, float emitDiffuse, const GlossyLobe& gloss, float cosL,
+                    const Box3& dirBox, const Vec3& x) {
+  float e = emitDiffuse * cosL;
+  if (gloss.any()) {
+    float beta = n.lobeAxes.cosTheta <= -1 ? kPi : safeAcos(n.lobeAxes.cosTheta);
+    float delta = std::max(0.0f, minAngleToBox(n.lobeAxes.axis, dirBox, x, true) - beta);
+    float betaIn = n.inDirs.cosTheta <= -1 ? kPi : safeAcos(n.inDirs.cosTheta);
+    float maxD = std::min(kPi, maxAngleToBox(n.inDirs.axis, dirBox, x, true) + betaIn);
+    e += glossyBound(gloss, 0.5f * delta, std::cos(0.5f * maxD));
+  }
+  return e;
+}
+}  // namespace
+
+NodeBoundTerms nodeBoundTerms(const LightTreeNode& n, const CutPoint& pt, const ReceiverBound& rb,
+                              bool spherical) {
+  NodeBoundTerms t;
+  t.spherical = spherical;
+  // Every direction from x into a light's sphere points into the box of the spheres.
+  const Box3& dirBox = spherical ? n.sphereBox : n.box;
   float cosX = boxCosineBound(dirBox, pt.x, pt.frame.n);
-  if (cosX <= 0) return 0.0f;
+  float cosL = cosX > 0 ? orientedCosineBound(dirBox, pt.x, n.normals) : 0.0f;
+  if (cosX <= 0 || cosL <= 0) return t;  // every term 0
+  t.g = spherical ? sphereGeometryBound(n.box, pt.x, n.rMin, n.rMax) : pointGeometryBound(n.box, pt.x);
   // Glossy lobes: the half vector is at least half the angle between the lobe axis (mirror
   // direction) and the directions to the box, since reflecting about h instead of n rotates the
   // mirror direction by at most 2 angle(h, n).
-  float m = rb.lobe.diffuse * cosX;
-  // wo.h = cos(angle(wo, wi) / 2) >= cos(largest angle from wo to the box / 2) bounds Fresnel.
-  if (rb.lobe.gloss.any())
-    m += glossyBound(rb.lobe.gloss, 0.5f * minAngleToBox(rb.mirror, dirBox, pt.x, false),
-                     std::cos(0.5f * maxAngleToBox(rb.wo, dirBox, pt.x, false)));
-  float cosL = orientedCosineBound(dirBox, pt.x, n.normals);
-  if (cosL <= 0) return 0.0f;
-  float e = n.emitDiffuse * cosL;
-  if (n.emitGloss.any()) {
-    float beta = n.lobeAxes.cosTheta <= -1 ? kPi : safeAcos(n.lobeAxes.cosTheta);
-    float delta = std::max(0.0f, minAngleToBox(n.lobeAxes.axis, dirBox, pt.x, true) - beta);
-    float betaIn = n.inDirs.cosTheta <= -1 ? kPi : safeAcos(n.inDirs.cosTheta);
-    float maxD = std::min(kPi, maxAngleToBox(n.inDirs.axis, dirBox, pt.x, true) + betaIn);
-    e += glossyBound(n.emitGloss, 0.5f * delta, std::cos(0.5f * maxD));
+  t.m = rb.lobe.diffuse * cosX;
+  if (rb.lobe.gloss.any()) {
+    float thetaH = 0.5f * minAngleToBox(rb.mirror, dirBox, pt.x, false);
+    float stretch = 0;
+    if (rb.anisotropic) {
+      // Anisotropic lobe: the cone of half vectors bounds P(h) with both alphas.
+      Vec3 c = 0.5f * (dirBox.lo + dirBox.hi) - pt.x;
+      float d = glm::length(c), R = 0.5f * glm::length(dirBox.hi - dirBox.lo);
+      Vec3 hAxis;
+      float hAngle;
+      if (d > R && halfVectorCone(rb.wo, c / d, std::asin(std::min(1.0f, R / d)) * 1.0001f + 1e-6f, &hAxis, &hAngle)) {
+        Vec3 hl = pt.frame.toLocal(hAxis);
+        stretch = stretchedCapMin(hl, hAngle, rb.lobe.alphaX, rb.lobe.alphaY);
+        thetaH = std::max(thetaH, safeAcos(hl.z) - hAngle);
+      }
+    }
+    // wo.h = cos(angle(wo, wi) / 2) >= cos(largest angle from wo to the box / 2) bounds Fresnel.
+    t.m += glossyBound(rb.lobe.gloss, thetaH, std::cos(0.5f * maxAngleToBox(rb.wo, dirBox, pt.x, false)),
+                       stretch);
   }
-  float b = m * g * e;  // the flux is inside e
-  return std::isnan(b) ? kInf : b;
+  t.e = emissionBound(n, n.emitDiffuse, n.emitGloss, cosL, dirBox, pt.x);
+  if (spherical) {
+    t.rhoX = rb.albedo;
+    t.eArea = emissionBound(n, n.emitDiffuseArea, n.emitGlossArea, cosL, dirBox, pt.x);
+    t.albedoArea = n.albedoArea;
+  }
+  return t;
+}
+
+float nodeBound(const LightTreeNode& n, const CutPoint& pt, const ReceiverBound& rb, bool spherical) {
+  return nodeBoundTerms(n, pt, rb, spherical).combine();
 }
 
 namespace {
@@ -49,14 +92,14 @@ struct Entry {
 }  // namespace
 
 Spectrum evaluateCut(const LightTree& tree, const CutPoint& pt, bool spherical, const CutParams& p,
-                     const std::function<Spectrum(uint32_t)>& evalLight, Rng& rng, CutStats& stats) {
+                     const std::function<Spectrum(uint32_t)>& evalLight, Rng& rng, CutStats& stats,
+                     float known, std::vector<std::pair<int32_t, float>>* refined) {
   const std::vector<LightTreeNode>& nodes = tree.nodes();
   if (nodes.empty()) return Spectrum(0);
   ReceiverBound rb = receiverBound(pt);
   thread_local std::vector<Entry> heap;
-  thread_local std::vector<std::pair<int32_t, Spectrum>> leaves;
   heap.clear();
-  leaves.clear();
+  known = std::isfinite(known) ? std::max(known, 0.0f) : 0.0f;
   // Node estimate = repValue * lum(node) / lum(representative light).
   auto estimate = [&](int32_t ni, const Spectrum& rv, float repLum) {
     return repLum > 0 ? rv * (nodes[ni].lum / repLum) : Spectrum(0);
@@ -69,20 +112,17 @@ Spectrum evaluateCut(const LightTree& tree, const CutPoint& pt, bool spherical, 
     Spectrum rv = evalLight(r);
     ++stats.evaluations;
     total = estimate(0, rv, repLumOf(r));
-    if (nodes[0].leaf()) {
-      leaves.push_back({0, total});
-    } else {
-      heap.push_back({nodeBound(nodes[0], pt, rb, spherical), 0, rv});
-    }
+    if (!nodes[0].leaf()) heap.push_back({nodeBound(nodes[0], pt, rb, spherical), 0, rv});
   }
   while (!heap.empty() && int(cutSize) < p.maxCut) {
     std::pop_heap(heap.begin(), heap.end());
     Entry top = heap.back();
-    if (!(top.bound > p.error * std::max(luminance(total), 0.0f))) {
+    if (!(top.bound > p.error * (known + std::max(luminance(total), 0.0f)))) {
       std::push_heap(heap.begin(), heap.end());
       break;
     }
     heap.pop_back();
+    if (refined) refined->push_back({top.node, top.bound});
     const LightTreeNode& n = nodes[top.node];
     uint32_t parentRep = n.rep;
     total -= estimate(top.node, top.repValue, repLumOf(parentRep));
@@ -98,14 +138,17 @@ Spectrum evaluateCut(const LightTree& tree, const CutPoint& pt, bool spherical, 
       }
       Spectrum est = estimate(ci, rv, repLumOf(cn.rep));
       total += est;
-      if (cn.leaf()) {
-        leaves.push_back({ci, est});
-      } else {
+      if (!cn.leaf()) {
         heap.push_back({nodeBound(cn, pt, rb, spherical), ci, rv});
         std::push_heap(heap.begin(), heap.end());
       }
     }
     ++cutSize;
+  }
+  // Stopped by the size limit with a node still above the threshold?
+  if (!heap.empty() && int(cutSize) >= p.maxCut) {
+    float worst = std::max_element(heap.begin(), heap.end())->bound;
+    if (worst > p.error * (known + std::max(luminance(total), 0.0f))) ++stats.capped;
   }
   if (p.stochastic) {
     // Replace each interior cut node's fixed-representative estimate by one flux-proportional
@@ -129,6 +172,24 @@ Spectrum evaluateCut(const LightTree& tree, const CutPoint& pt, bool spherical, 
   stats.cutNodes += cutSize;
   stats.maxCutSize = std::max<uint64_t>(stats.maxCutSize, cutSize);
   return glm::max(total, Spectrum(0));
+}
+
+void cutSlack(const LightTree& tree, const CutPoint& pt, bool spherical, const CutParams& p,
+              const std::vector<float>& exact, std::vector<float>* ratios) {
+  const std::vector<LightTreeNode>& nodes = tree.nodes();
+  if (nodes.empty()) return;
+  // Exact subtree sums: children come after their parent in the node array.
+  std::vector<double> sum(nodes.size(), 0.0);
+  for (size_t k = nodes.size(); k-- > 0;)
+    sum[k] = nodes[k].leaf() ? double(exact[nodes[k].rep]) : sum[nodes[k].child[0]] + sum[nodes[k].child[1]];
+  std::vector<std::pair<int32_t, float>> refined;
+  CutStats cs;
+  CutParams q = p;
+  q.stochastic = false;
+  Rng rng(0, 0);
+  evaluateCut(tree, pt, spherical, q, [&](uint32_t i) { return Spectrum(exact[i]); }, rng, cs, 0.0f, &refined);
+  for (const auto& [node, bound] : refined)
+    if (sum[node] > 0) ratios->push_back(float(double(bound) / sum[node]));
 }
 
 }  // namespace vslcuts

@@ -33,6 +33,7 @@ struct CutParams {
 
 struct CutStats {
   uint64_t cuts = 0, cutNodes = 0, maxCutSize = 0, evaluations = 0;
+  uint64_t capped = 0;  // cuts that stopped at maxCut with a bound still above the threshold
 };
 
 struct CutPoint {
@@ -42,18 +43,51 @@ struct CutPoint {
   const Bsdf* bsdf;
 };
 
-// `evalLight(i)` returns light i's contribution including visibility.
+// `evalLight(i)` returns light i's contribution including visibility. `known` is the luminance
+// of the light at this point that the cut does not estimate (the exact direct light and
+// emission): the Weber threshold compares a node's bound with error x (known + cut estimate),
+// the whole of what the pixel sees there, as Lightcuts does with direct light in its tree.
+// `refined`, when given, receives (node, bound) of every node the cut refined.
 Spectrum evaluateCut(const LightTree& tree, const CutPoint& pt, bool spherical, const CutParams& p,
-                     const std::function<Spectrum(uint32_t)>& evalLight, Rng& rng, CutStats& stats);
+                     const std::function<Spectrum(uint32_t)>& evalLight, Rng& rng, CutStats& stats,
+                     float known = 0.0f,
+                     std::vector<std::pair<int32_t, float>>* refined = nullptr);
+
+// Slack of the bounds at one shading point: runs the cut with every light's exact unoccluded
+// luminance `exact` (indexed by light) and appends bound / (exact sum of the subtree) for every
+// refined node whose lights contribute.
+void cutSlack(const LightTree& tree, const CutPoint& pt, bool spherical, const CutParams& p,
+              const std::vector<float>& exact, std::vector<float>* ratios);
 
 // Per-shading-point data for the bounds: the receiver's lobe bound and mirror direction.
 struct ReceiverBound {
   LobeBound lobe;
   Vec3 mirror;  // world reflection of wo: the receiver lobe's axis
   Vec3 wo;      // world outgoing direction
+  float albedo = 0;  // bound of the receiver's directional albedo
+  bool anisotropic = false;
 };
 ReceiverBound receiverBound(const CutPoint& pt);
-// The bound of one node at a shading point (exposed for the bound tests).
+
+// The factors of a node's bound (docs/cut_bounds.md). With the maxima over the directions from x
+// into the node's spheres, M_x of f_x cos_x and M_l,i of f_i cos_i, every light obeys
+//   Integral_Omega f_x cos_x f_i cos_i dw <= min(|Omega| M_x M_l,i, rho_x M_l,i, rho_i M_x),
+// so for the node  sum_i lum(Phi_i) / (pi r_i^2) Integral ... <=
+//   min( m g e,  rhoX eArea,  m albedoArea )
+// (point lights: m g e alone).
+struct NodeBoundTerms {
+  float m = 0;           // M_x: receiver f cos over the directions to the node
+  float g = 0;           // |Omega| / (pi r^2) (spheres) or 1 / d^2 (points), maximum
+  float e = 0;           // sum_i lum(Phi_i) M_l,i
+  float rhoX = 0;        // receiver directional albedo bound
+  float eArea = 0;       // sum_i lum(Phi_i) M_l,i / (pi r_i^2)
+  float albedoArea = 0;  // sum_i lum(Phi_i) rho_i / (pi r_i^2)
+  bool spherical = false;
+  float combine() const;
+};
+NodeBoundTerms nodeBoundTerms(const LightTreeNode& n, const CutPoint& pt, const ReceiverBound& rb,
+                              bool spherical);
+// The bound of one node at a shading point: nodeBoundTerms(...).combine().
 float nodeBound(const LightTreeNode& n, const CutPoint& pt, const ReceiverBound& rb, bool spherical);
 
 }  // namespace vslcuts
