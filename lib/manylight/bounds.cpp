@@ -52,9 +52,9 @@ float boxCosineBoundToward(const Box3& b, const Vec3& x, const Vec3& axis) {
 float orientedCosineBound(const Box3& b, const Vec3& x, const DirCone& cone) {
   if (cone.cosTheta <= -1) return 1.0f;
   float cMin = boxCosineBoundToward(b, x, cone.axis);  // cos of the smallest angle to the axis
-  float thetaMin = safeAcos(cMin), beta = safeAcos(cone.cosTheta);
-  if (thetaMin <= beta) return 1.0f;
-  return std::max(0.0f, std::cos(thetaMin - beta));
+  if (cMin >= cone.cosTheta) return 1.0f;
+  float sMin = safeSqrt(1 - cMin * cMin), sBeta = safeSqrt(1 - cone.cosTheta * cone.cosTheta);
+  return clampf(cMin * cone.cosTheta + sMin * sBeta, 0.0f, 1.0f);
 }
 
 float pointGeometryBound(const Box3& b, const Vec3& x) {

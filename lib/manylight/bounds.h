@@ -28,7 +28,9 @@ float boxCosineBound(const Box3& b, const Vec3& x, const Vec3& axis);
 // The same for directions from the box towards x, i.e. over v in (x - B).
 float boxCosineBoundToward(const Box3& b, const Vec3& x, const Vec3& axis);
 
-// Upper bound of the emitting cosine n_i . (x - y)/|x - y| for normals n_i in `cone` and y in B.
+// Upper bound of the emitting cosine n_i . (x - y)/|x - y| for normals n_i in `cone` and y in B:
+// 1 when the smallest angle theta from the axis to (x - B) is within the cone's half-angle
+// beta, else cos(theta - beta) (written with cosines and sines: no acos in the cut loop).
 float orientedCosineBound(const Box3& b, const Vec3& x, const DirCone& cone);
 
 // Geometric term bounds: point lights 1 / d_min^2 (inf inside the box); spherical lights the

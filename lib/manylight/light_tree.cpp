@@ -65,8 +65,33 @@ LightTree::LightTree(const std::vector<VirtualLight>& lights, float diag, uint64
     buildAgglomerative();
   else
     build(idx, 0, idx.size(), 1);
+  relayout();
   stats_.nodes = nodes_.size();
   stats_.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+// Puts the two children of every node next to each other (one cache line fetch brings the
+// sibling the cut is about to bound too), parents still before their children: the root, then
+// for each node in depth-first order its two children side by side.
+void LightTree::relayout() {
+  if (nodes_.size() < 3) return;
+  std::vector<LightTreeNode> out;
+  out.reserve(nodes_.size());
+  out.push_back(nodes_[0]);
+  std::vector<int32_t> stack{0};  // indices into `out` whose children are still to be placed
+  while (!stack.empty()) {
+    int32_t i = stack.back();
+    stack.pop_back();
+    if (out[i].leaf()) continue;
+    int32_t first = int32_t(out.size());
+    for (int c = 0; c < 2; ++c) {
+      out.push_back(nodes_[out[i].child[c]]);
+      out[i].child[c] = first + c;
+    }
+    stack.push_back(first + 1);
+    stack.push_back(first);
+  }
+  nodes_.swap(out);
 }
 
 // Direction clustered by the split cost: the lobe axis for glossy emitters (their emission is
@@ -191,6 +216,8 @@ void LightTree::makeInner(int32_t self, int32_t a, int32_t b) {
     n.lobeAxes = merge(na.lobeAxes, nb.lobeAxes);
     n.inDirs = merge(na.inDirs, nb.inDirs);
   }
+  n.lobeAxesAngle = n.lobeAxes.cosTheta <= -1 ? kPi : safeAcos(n.lobeAxes.cosTheta);
+  n.inDirsAngle = n.inDirs.cosTheta <= -1 ? kPi : safeAcos(n.inDirs.cosTheta);
   // Representative: one of the children's, with probability proportional to luminous flux.
   float u = Rng::forKey(seed_, uint64_t(self), 0x7265705fULL).uniform();
   double tot = double(na.lum) + nb.lum;

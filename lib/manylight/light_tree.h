@@ -35,6 +35,7 @@ struct LightTreeNode {
   GlossyLobe emitGlossArea;
   DirCone lobeAxes;       // mirror directions of the glossy lights' incident directions
   DirCone inDirs;         // the glossy lights' incident directions (for the Fresnel bound)
+  float lobeAxesAngle = 0, inDirsAngle = 0;  // half-angles of those cones (pi: all directions)
   uint32_t rep = 0;    // representative light
   int32_t child[2] = {-1, -1};
   bool leaf() const { return child[0] < 0; }
@@ -63,6 +64,7 @@ class LightTree {
   int32_t makeLeaf(uint32_t light);
   void makeInner(int32_t self, int32_t a, int32_t b);
   void buildAgglomerative();
+  void relayout();
   Vec3 costDir(uint32_t light) const;
   const std::vector<VirtualLight>* lights_ = nullptr;
   std::vector<LightTreeNode> nodes_;

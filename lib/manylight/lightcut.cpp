@@ -21,17 +21,20 @@ float NodeBoundTerms::combine() const {
 }
 
 namespace {
-// Emission bound of a node's lights towards x from its flux-weighted (or area-weighted) sums.
-float emissionBound(const LightTreeNode& n, float emitDiffuse, const GlossyLobe& gloss, float cosL,
-                    const Box3& dirBox, const Vec3& x) {
+// Where a node's glossy emission can reach x: the half-angle from the lobe-axis cone to the
+// directions towards x (its half is a lower bound of the lights' half-vector angle) and the
+// cosine bounding Fresnel from the incident directions. Shared by e and eArea.
+struct EmissionGeometry {
+  float thetaH = 0, cosD = 0;
+};
+EmissionGeometry emissionGeometry(const LightTreeNode& n, const Box3& dirBox, const Vec3& x) {
+  float delta = std::max(0.0f, minAngleToBox(n.lobeAxes.axis, dirBox, x, true) - n.lobeAxesAngle);
+  float maxD = std::min(kPi, maxAngleToBox(n.inDirs.axis, dirBox, x, true) + n.inDirsAngle);
+  return EmissionGeometry{0.5f * delta, std::cos(0.5f * maxD)};
+}
+float emissionBound(float emitDiffuse, const GlossyLobe& gloss, float cosL, const EmissionGeometry& eg) {
   float e = emitDiffuse * cosL;
-  if (gloss.any()) {
-    float beta = n.lobeAxes.cosTheta <= -1 ? kPi : safeAcos(n.lobeAxes.cosTheta);
-    float delta = std::max(0.0f, minAngleToBox(n.lobeAxes.axis, dirBox, x, true) - beta);
-    float betaIn = n.inDirs.cosTheta <= -1 ? kPi : safeAcos(n.inDirs.cosTheta);
-    float maxD = std::min(kPi, maxAngleToBox(n.inDirs.axis, dirBox, x, true) + betaIn);
-    e += glossyBound(gloss, 0.5f * delta, std::cos(0.5f * maxD));
-  }
+  if (gloss.any()) e += glossyBound(gloss, eg.thetaH, eg.cosD);
   return e;
 }
 }  // namespace
@@ -69,10 +72,12 @@ NodeBoundTerms nodeBoundTerms(const LightTreeNode& n, const CutPoint& pt, const 
     t.m += glossyBound(rb.lobe.gloss, thetaH, std::cos(0.5f * maxAngleToBox(rb.wo, dirBox, pt.x, false)),
                        stretch);
   }
-  t.e = emissionBound(n, n.emitDiffuse, n.emitGloss, cosL, dirBox, pt.x);
+  EmissionGeometry eg;
+  if (n.emitGloss.any()) eg = emissionGeometry(n, dirBox, pt.x);
+  t.e = emissionBound(n.emitDiffuse, n.emitGloss, cosL, eg);
   if (spherical) {
     t.rhoX = rb.albedo;
-    t.eArea = emissionBound(n, n.emitDiffuseArea, n.emitGlossArea, cosL, dirBox, pt.x);
+    t.eArea = emissionBound(n.emitDiffuseArea, n.emitGlossArea, cosL, eg);
     t.albedoArea = n.albedoArea;
   }
   return t;
