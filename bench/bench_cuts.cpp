@@ -100,9 +100,9 @@ int main(int argc, char** argv) {
     std::printf("scene %s, %dx%d, %d threads, %s tree; reference: pt %d spp (%.1f s); raw rtcOccluded1 %.2f M/s\n",
                 scene->name.c_str(), size, size, arena.max_concurrency(),
                 build == LightTreeBuild::TopDown ? (stochastic ? "top-down, stochastic" : "top-down") : "agglomerative", refSpp, ref.stats.seconds, raw * 1e-6);
-    std::printf("%9s %7s %7s %7s %8s %9s %8s %6s %7s %7s %7s %9s %10s %8s %8s %8s %8s\n", "lights", "trace", "knn",
+    std::printf("%9s %7s %7s %7s %8s %9s %8s %6s %7s %7s %7s %9s %10s %8s %8s %8s %8s %8s %8s\n", "lights", "trace", "knn",
                 "tree", "mem MB", "cut s", "avg cut", "max", "capped%", "slack50", "slack90", "brute s*", "Meval/s",
-                "vsBF", "relBF", "vsPT", "relPT");
+                "eval/raw", "pair/VPL", "vsBF", "relBF", "vsPT", "relPT");
     std::stringstream ls(lightsArg);
     std::string tok;
     while (std::getline(ls, tok, ',')) {
@@ -127,6 +127,20 @@ int main(int argc, char** argv) {
       rp.pixelStride = subset;
       RenderOutput bf = render(*scene, *brute, rp);
       double bruteFull = bf.stats.seconds * subset * subset;
+      // Cost of one light-pixel pair against a VPL pair (same lights, same pixels, unclamped,
+      // glossy emission kept): brute force times per pair.
+      double pairRatio = 1.0;
+      if (method == "vsl") {
+        MethodParams vp = bp;
+        vp.method = "vpl";
+        vp.many.vpl.clampMode = ClampMode::None;
+        vp.many.vpl.diffuseEmission = false;
+        auto vplBrute = makeIntegrator(*scene, vp, nullptr);
+        RenderOutput vbf = render(*scene, *vplBrute, rp);
+        double perVsl = bf.stats.seconds / double(std::max<uint64_t>(bf.stats.rays.lightPairs, 1));
+        double perVpl = vbf.stats.seconds / double(std::max<uint64_t>(vbf.stats.rays.lightPairs, 1));
+        pairRatio = perVsl / perVpl;
+      }
       ImageMetrics vsBf = subsetMetrics(cut.color, bf.color, subset);
       ImageMetrics vsPt = compareImages(cut.color, ref.color);
       const RayCounters& rc = cut.stats.rays;
@@ -138,10 +152,11 @@ int main(int argc, char** argv) {
       nlohmann::json cj = cutStatsJson(*scene, *integ, rc, size, size, slackPixelsFor(n));
       double slack50 = cj.contains("slack") ? cj["slack"]["median"].get<double>() : 0.0;
       double slack90 = cj.contains("slack") ? cj["slack"]["p90"].get<double>() : 0.0;
-      std::printf("%9zu %7.2f %7.2f %7.2f %8.1f %9.2f %8.1f %6llu %7.2f %7.2f %7.2f %9.1f %10.2f %8.4f %8.4f %8.4f %8.4f\n", n,
+      double evalRate = rc.lightPairs / cut.stats.seconds;
+      std::printf("%9zu %7.2f %7.2f %7.2f %8.1f %9.2f %8.1f %6llu %7.2f %7.2f %7.2f %9.1f %10.2f %7.0f%% %8.2f %8.4f %8.4f %8.4f %8.4f\n", n,
                   st["time_generation"].get<double>(), st.value("time_knn", 0.0), tTree, lightsMB + treeMB,
                   cut.stats.seconds, rc.cuts ? double(rc.cutNodes) / rc.cuts : 0.0,
-                  (unsigned long long)rc.maxCutSize, cj.value("capped_percent", 0.0), slack50, slack90, bruteFull, rc.lightPairs / cut.stats.seconds * 1e-6,
+                  (unsigned long long)rc.maxCutSize, cj.value("capped_percent", 0.0), slack50, slack90, bruteFull, evalRate * 1e-6, 100.0 * evalRate / raw, pairRatio,
                   vsBf.meanRatio, vsBf.relMse, vsPt.meanRatio, vsPt.relMse);
       std::fflush(stdout);
       writePngPreview("bench_cuts_" + method + "_" + tok + ".png", cut.color);
@@ -149,6 +164,9 @@ int main(int argc, char** argv) {
     std::printf("* brute force timed on every %d-th pixel in x and y, times %d. vsBF/relBF: mean ratio and "
                 "relMSE against brute force on those pixels; vsPT/relPT: against the path tracer.\n",
                 subset, subset * subset);
+    std::printf("  eval/raw: light-pixel evaluations per second in the cut against raw rtcOccluded1; pair/VPL: brute-force "
+                "time per VSL pair over time per VPL pair (unclamped, glossy emission) on the subset; slack50/90: median and "
+                "90th percentile of bound / exact over refined nodes at probe pixels; capped%%: cuts that hit --max-cut.\n");
   } catch (const std::exception& e) {
     std::fprintf(stderr, "vslcuts_bench_cuts: error: %s\n", e.what());
     return 1;
