@@ -83,6 +83,27 @@ void collectLights(const LightTree& t, int32_t node, std::vector<uint32_t>& out)
   collectLights(t, n.child[1], out);
 }
 
+// Shading points of random camera rays through a 64x64 image that have a non-delta lobe facing
+// the camera: at most `count` of `tries` rays.
+struct ShadingPoint {
+  SurfaceInteraction si;
+  Frame frame;
+  Bsdf bsdf;
+  Vec3 wo;
+};
+std::vector<ShadingPoint> randomShadingPoints(const Scene& scene, Rng& rng, int tries, int count) {
+  std::vector<ShadingPoint> out;
+  for (int k = 0; k < tries && int(out.size()) < count; ++k) {
+    Ray r = scene.camera.generateRay(64 * rng.uniform(), 64 * rng.uniform(), 64, 64);
+    ShadingPoint sp;
+    if (!scene.intersect(r, &sp.si)) continue;
+    sp.bsdf = scene.bsdf(sp.si, &sp.frame);
+    sp.wo = sp.frame.toLocal(-r.d);
+    if (sp.wo.z > 0 && sp.bsdf.hasNonDelta()) out.push_back(sp);
+  }
+  return out;
+}
+
 }  // namespace
 
 TEST(Bounds, BoxCosineIsAnUpperBound) {
@@ -105,6 +126,62 @@ TEST(Bounds, BoxCosineIsAnUpperBound) {
   }
 }
 
+// A random unit direction within angle gamma of unit axis c (every fourth one on the boundary).
+Vec3 inCap(Rng& rng, const Vec3& c, float gamma, bool boundary) {
+  // By angle, not by cosine: 1 - cos(gamma) is lost in float for tiny caps.
+  Frame f = Frame::fromNormal(c);
+  float th = boundary ? gamma : gamma * std::sqrt(rng.uniform()), phi = 2 * kPi * rng.uniform();
+  float s = std::sin(th);
+  return glm::normalize(f.toWorld(Vec3(s * std::cos(phi), s * std::sin(phi), std::cos(th))));
+}
+
+// stretchedCapMin never exceeds P(h) = h^T diag(1/ax^2, 1/ay^2, 1) h inside its cap, including
+// alphas of 1 and above; and it is not trivial: for narrow caps away from the normal it is
+// within 10% of the smallest sampled P.
+TEST(Bounds, StretchedCapMinIsALowerBound) {
+  Rng rng(21, 1);
+  const float alphas[] = {0.02f, 0.1f, 0.4f, 0.9f, 1.0f, 1.5f};
+  int tight = 0, narrow = 0;
+  for (int k = 0; k < 20000; ++k) {
+    float ax = alphas[k % 6], ay = alphas[(k / 6) % 6];
+    Vec3 c = randomDir(rng);
+    float gamma = (k % 3 == 0 ? 0.05f : 1.5f) * rng.uniform();
+    float lb = stretchedCapMin(c, gamma, ax, ay);
+    double minP = kInf;
+    for (int s = 0; s < 64; ++s) {
+      Vec3 h = inCap(rng, c, gamma, s % 4 == 0);
+      double p = sqr(h.x / ax) + sqr(h.y / ay) + double(h.z) * h.z;
+      minP = std::min(minP, p);
+      ASSERT_LE(lb, p * (1 + 1e-3)) << "alphas " << ax << " " << ay << " gamma " << gamma;
+    }
+    if (gamma < 0.05f && ax < 1 && ay < 1 && std::abs(c.z) < 0.9f) {
+      ++narrow;
+      tight += lb >= 0.9 * minP;
+    }
+  }
+  EXPECT_GT(narrow, 500);
+  EXPECT_GE(tight, narrow * 95 / 100);
+}
+
+// Every half vector normalize(wo + wi) for wi in the cone lies in halfVectorCone's cone.
+TEST(Bounds, HalfVectorConeContainsHalfVectors) {
+  Rng rng(22, 1);
+  int used = 0;
+  for (int k = 0; k < 20000; ++k) {
+    Vec3 wo = randomDir(rng), a = randomDir(rng);
+    float gamma = 0.6f * rng.uniform();
+    Vec3 axis;
+    float half;
+    if (!halfVectorCone(wo, a, gamma, &axis, &half)) continue;
+    ++used;
+    for (int s = 0; s < 16; ++s) {
+      Vec3 h = glm::normalize(wo + inCap(rng, a, gamma, s % 2 == 0));
+      ASSERT_GE(glm::dot(h, axis), std::cos(half) - 1e-5f);
+    }
+  }
+  EXPECT_GT(used, 5000);
+}
+
 TEST(Bounds, MergedConesContainBoth) {
   Rng rng(12, 3);
   for (int k = 0; k < 20000; ++k) {
@@ -112,9 +189,7 @@ TEST(Bounds, MergedConesContainBoth) {
     DirCone m = merge(a, b);
     for (const DirCone& c : {a, b}) {
       // A direction on the boundary of c must be inside m.
-      Frame f = Frame::fromNormal(c.axis);
-      float s = safeSqrt(1 - c.cosTheta * c.cosTheta), phi = 2 * kPi * rng.uniform();
-      Vec3 w = f.toWorld(Vec3(s * std::cos(phi), s * std::sin(phi), c.cosTheta));
+      Vec3 w = inCap(rng, c.axis, safeAcos(c.cosTheta), true);
       ASSERT_GE(glm::dot(w, m.axis), m.cosTheta - 1e-4f);
     }
   }
@@ -288,16 +363,12 @@ TEST(Lightcut, ErrorIsWithinTheBoundsAndZeroErrorIsBruteForce) {
       LightTree tree(set.lights, scene->bounds().diagonal(), 5,
                      spherical ? LightTreeBuild::Agglomerative : LightTreeBuild::TopDown);
       Rng rng(16, 1);
-      int points = 0;
-      for (int k = 0; k < 400 && points < 60; ++k) {
-        Ray r = scene->camera.generateRay(64 * rng.uniform(), 64 * rng.uniform(), 64, 64);
-        SurfaceInteraction si;
-        if (!scene->intersect(r, &si)) continue;
-        Frame fr;
-        Bsdf bsdf = scene->bsdf(si, &fr);
-        Vec3 wo = fr.toLocal(-r.d);
-        if (wo.z <= 0 || !bsdf.hasNonDelta()) continue;
-        ++points;
+      std::vector<ShadingPoint> pts = randomShadingPoints(*scene, rng, 400, 60);
+      for (const ShadingPoint& sp : pts) {
+        const SurfaceInteraction& si = sp.si;
+        const Frame& fr = sp.frame;
+        const Bsdf& bsdf = sp.bsdf;
+        const Vec3& wo = sp.wo;
         // Deterministic per-light values (VSL: the quadrature), visibility included.
         std::vector<Spectrum> value(set.lights.size());
         double brute = 0;
@@ -325,7 +396,7 @@ TEST(Lightcut, ErrorIsWithinTheBoundsAndZeroErrorIsBruteForce) {
         EXPECT_NEAR(luminance(all), brute, 1e-4 * brute + 1e-9);
         EXPECT_LE(zs.cutNodes, set.lights.size());  // zero-bound nodes (no light reaches x) stay
       }
-      EXPECT_GE(points, 40);
+      EXPECT_GE(pts.size(), 40u);
     }
   }
 }
@@ -390,16 +461,13 @@ TEST(Lightcut, KnownLightRaisesTheThresholdAndCappedCutsAreCounted) {
   VirtualLightSet set = traceVirtualLights(*scene, tp);
   LightTree tree(set.lights, scene->bounds().diagonal(), 5);
   Rng rng(17, 1);
-  int points = 0, shorter = 0;
-  for (int k = 0; k < 200 && points < 20; ++k) {
-    Ray r = scene->camera.generateRay(64 * rng.uniform(), 64 * rng.uniform(), 64, 64);
-    SurfaceInteraction si;
-    if (!scene->intersect(r, &si)) continue;
-    Frame fr;
-    Bsdf bsdf = scene->bsdf(si, &fr);
-    Vec3 wo = fr.toLocal(-r.d);
-    if (wo.z <= 0 || !bsdf.hasNonDelta()) continue;
-    ++points;
+  std::vector<ShadingPoint> pts = randomShadingPoints(*scene, rng, 200, 20);
+  int shorter = 0;
+  for (const ShadingPoint& sp : pts) {
+    const SurfaceInteraction& si = sp.si;
+    const Frame& fr = sp.frame;
+    const Bsdf& bsdf = sp.bsdf;
+    const Vec3& wo = sp.wo;
     auto eval = [&](uint32_t i) { return vplContribution(set.lights[i], si.p, fr, bsdf, wo); };
     CutPoint pt{si.p, fr, wo, &bsdf};
     CutParams cp;
@@ -423,6 +491,6 @@ TEST(Lightcut, KnownLightRaisesTheThresholdAndCappedCutsAreCounted) {
     EXPECT_EQ(s4.cutNodes, 2u);
     EXPECT_EQ(s4.capped, 1u);
   }
-  EXPECT_GE(points, 10);
-  EXPECT_GE(shorter, points / 2);
+  EXPECT_GE(pts.size(), 10u);
+  EXPECT_GE(shorter, int(pts.size()) / 2);
 }

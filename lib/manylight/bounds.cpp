@@ -125,7 +125,10 @@ float glossyBound(const GlossyLobe& g, float thetaH, float cosD, float stretchMi
 }
 
 float stretchedCapMin(const Vec3& c, float gamma, float ax, float ay) {
-  if (!(gamma < 0.5f * kPi) || !(ax > 0) || !(ay > 0)) return 1.0f;
+  // The argument needs both alphas below 1 (then +-z are the only local minima, value 1, and
+  // P >= 1 everywhere). An alpha of exactly 1 still gives P >= 1; above 1, P dips below 1.
+  if (!(ax > 0) || !(ay > 0) || ax > 1 || ay > 1) return 0.0f;
+  if (!(gamma < 0.5f * kPi) || ax == 1 || ay == 1) return 1.0f;
   double cg = std::cos(double(gamma)), sg = std::sin(double(gamma));
   if (std::abs(double(c.z)) >= cg) return 1.0f;  // +z or -z inside the cap
   Frame f = Frame::fromNormal(c);

@@ -69,7 +69,7 @@ float glossyBound(const GlossyLobe& g, float thetaH, float cosD = 0.0f, float st
 // angle gamma of the unit axis c. P's only local minima on the sphere are +-z (value 1), so when
 // neither lies in the cap the minimum is on its boundary circle, where P is a trigonometric
 // polynomial of degree 2 in the circle's angle t: A0 + A1 cos t + B1 sin t + A2 cos 2t + B2 sin 2t
-// >= A0 - |(A1, B1)| - |(A2, B2)|.
+// >= A0 - |(A1, B1)| - |(A2, B2)|. Needs ax, ay <= 1 (0, "no information", otherwise).
 float stretchedCapMin(const Vec3& c, float gamma, float ax, float ay);
 
 // A cone (unit axis, half-angle) that contains every half vector normalize(wo + wi) for wi within

@@ -152,7 +152,7 @@ Spectrum evaluateCut(const LightTree& tree, const CutPoint& pt, bool spherical, 
   }
   // Stopped by the size limit with a node still above the threshold?
   if (!heap.empty() && int(cutSize) >= p.maxCut) {
-    float worst = std::max_element(heap.begin(), heap.end())->bound;
+    float worst = heap.front().bound;  // still a max-heap
     if (worst > p.error * (known + std::max(luminance(total), 0.0f))) ++stats.capped;
   }
   if (p.stochastic) {
