@@ -820,6 +820,68 @@ def box_inward(md, lo, hi):
             quad(md, pts, sub(inside, centroid(pts)))
 
 
+def uv_sphere(md, centre, radius, nu=32, nv=16):
+    """Sphere of flat outward-facing triangles (counter-clockwise seen from outside)."""
+    def point(i, j):
+        th, ph = math.pi * j / nv, 2.0 * math.pi * i / nu
+        n = (math.sin(th) * math.cos(ph), math.cos(th), math.sin(th) * math.sin(ph))
+        return add(centre, mul(n, radius)), None
+    for j in range(nv):
+        for i in range(nu):
+            quad_pts = [point(i, j), point(i + 1, j), point(i + 1, j + 1), point(i, j + 1)]
+            for tri in ((0, 2, 1), (0, 3, 2)):
+                pts = [quad_pts[k] for k in tri]
+                a, b, c = (q[0] for q in pts)
+                fn = cross(sub(b, a), sub(c, a))
+                if length(fn) < 1e-12:
+                    continue  # degenerate at the poles
+                if dot(fn, sub(a, centre)) < 0.0:
+                    pts, fn = [pts[0], pts[2], pts[1]], mul(fn, -1.0)
+                n = normalize(fn)  # flat: the data/ convention
+                md.indices.extend(md.add_vertex(q[0], n) for q in pts)
+
+
+# Veach's multiple-importance scene (Veach 1997, fig. 9.2), rebuilt: four metal plates of
+# increasing smoothness (front = roughest) tilted to mirror four emitting spheres of equal
+# power and radii from 0.05 to 0.6 m towards the camera, over a grey floor and back wall. The
+# spheres' surfaces also reflect (grey base), so small convex receivers sit next to the light.
+VEACH_SPHERE_POWER = 40.0  # W each
+
+
+def build_veach_mis():
+    b = GltfBuilder("veach_mis")
+    grey = b.material(lambert("backdrop_grey", (0.4, 0.4, 0.4)))
+    md = MeshData()
+    quad(md, [(-6.0, 0.0, -5.0), (6.0, 0.0, -5.0), (6.0, 0.0, 4.0), (-6.0, 0.0, 4.0)], (0.0, 1.0, 0.0))
+    quad(md, [(-6.0, 0.0, -5.0), (6.0, 0.0, -5.0), (6.0, 8.0, -5.0), (-6.0, 8.0, -5.0)], (0.0, 0.0, 1.0))
+    b.add_mesh_node("backdrop", [(md, grey)])
+    cam = (0.0, 2.0, 6.0)
+    spheres_mean = (0.0, 3.2, -2.5)
+    for k, rough in enumerate((0.6, 0.35, 0.2, 0.08)):
+        c = (0.0, 0.5 + 0.3 * k, 1.5 - 0.75 * k)
+        n = normalize(add(normalize(sub(cam, c)), normalize(sub(spheres_mean, c))))
+        u = (1.0, 0.0, 0.0)
+        v = normalize(cross(n, u))
+        hu, hv = 2.2, 0.3
+        corners = [add(c, add(mul(u, su * hu), mul(v, sv * hv)))
+                   for su, sv in ((-1, -1), (1, -1), (1, 1), (-1, 1))]
+        pm = MeshData()
+        quad(pm, corners, n)
+        mat = b.material(metal("plate_%d" % k, [0.8, 0.8, 0.8], rough))
+        b.add_mesh_node("plate_%d" % k, [(pm, mat)])
+    for k, r in enumerate((0.05, 0.12, 0.3, 0.6)):
+        sm = MeshData()
+        uv_sphere(sm, (-1.5 + 1.0 * k, 3.2, -2.5), r)
+        # Power P = pi L 4 pi r^2 for a Lambertian emitting sphere.
+        radiance = VEACH_SPHERE_POWER / (4.0 * math.pi * math.pi * r * r)
+        mat = b.material(emitter("sphere_light_%d" % k, (radiance, radiance, radiance),
+                                 base_rgb=(0.5, 0.5, 0.5)))
+        b.add_mesh_node("sphere_%d" % k, [(sm, mat)])
+    pitch = math.degrees(math.atan2(1.0 - cam[1], cam[2]))
+    b.add_camera("camera", cam, look_rotation(0.0, pitch), math.radians(45.0))
+    return b
+
+
 def build_plane_point():
     b = GltfBuilder("plane_point")
     mat = b.material(lambert("plane_grey", (0.5, 0.5, 0.5)))
@@ -1299,6 +1361,7 @@ def main():
 
     b, room_info = build_glossy_room(GLOSSY_ROOM_STRENGTH)
     outputs.append((b.write(os.path.join(DATA_DIR, "glossy_room.gltf")), "room"))
+    outputs.append((build_veach_mis().write(os.path.join(DATA_DIR, "veach_mis.gltf")), "open"))
     outputs.append((build_furnace().write(os.path.join(TEST_DATA_DIR, "furnace.gltf")), "furnace"))
     outputs.append((build_plane_point().write(os.path.join(TEST_DATA_DIR, "plane_point.gltf")),
                     "open"))

@@ -136,7 +136,7 @@ TEST(PathTracer, CornellBoxRedWallOnTheLeft) {
 TEST(PathTracer, GlossyScenesRenderWithoutNonFinite) {
   Log log;
   log.quiet = true;
-  for (const char* name : {"cornell_glossy", "glossy_room"}) {
+  for (const char* name : {"cornell_glossy", "glossy_room", "veach_mis"}) {
     auto scene = loadBuiltinScene(name, log);
     RenderOutput out = renderPt(*scene, 32, 4, -1);
     EXPECT_EQ(out.stats.nonFinite, 0u) << name;
