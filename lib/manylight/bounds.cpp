@@ -169,26 +169,28 @@ float albedoBound(const Bsdf& b) {
   return 1.0f;
 }
 
-float maxAngleToBox(const Vec3& dir, const Box3& b, const Vec3& x, bool toward) {
-  Vec3 c = 0.5f * (b.lo + b.hi);
+BoxView BoxView::of(const Box3& b, const Vec3& x) {
+  BoxView v;
+  Vec3 c = 0.5f * (b.lo + b.hi) - x;
   float R = 0.5f * glm::length(b.hi - b.lo);
-  Vec3 v = toward ? x - c : c - x;
-  float d = glm::length(v);
-  if (d <= R || d == 0) return kPi;
-  float gamma = std::asin(std::min(1.0f, R / d));
-  return std::min(kPi, safeAcos(glm::dot(dir, v / d)) + gamma + 1e-4f);
+  v.dist = glm::length(c);
+  if (v.dist <= R || v.dist == 0) return v;
+  v.inside = false;
+  v.dir = c / v.dist;
+  v.gamma = std::asin(std::min(1.0f, R / v.dist));
+  return v;
 }
 
-float minAngleToBox(const Vec3& dir, const Box3& b, const Vec3& x, bool toward) {
-  Vec3 c = 0.5f * (b.lo + b.hi);
-  float R = 0.5f * glm::length(b.hi - b.lo);
-  Vec3 v = toward ? x - c : c - x;
-  float d = glm::length(v);
-  if (d <= R || d == 0) return 0.0f;
-  float gamma = std::asin(std::min(1.0f, R / d));
-  float ang = safeAcos(glm::dot(dir, v / d));
-  // A little slack for rounding in acos/asin.
+float BoxView::minAngle(const Vec3& axis, bool toward) const {
+  if (inside) return 0.0f;
+  float ang = safeAcos(toward ? -glm::dot(axis, dir) : glm::dot(axis, dir));
   return std::max(0.0f, ang - gamma - 1e-4f);
+}
+
+float BoxView::maxAngle(const Vec3& axis, bool toward) const {
+  if (inside) return kPi;
+  float ang = safeAcos(toward ? -glm::dot(axis, dir) : glm::dot(axis, dir));
+  return std::min(kPi, ang + gamma + 1e-4f);
 }
 
 }  // namespace vslcuts

@@ -93,10 +93,18 @@ struct LobeBound {
 };
 LobeBound lobeBound(const Bsdf& b, const Vec3& woLocal);
 
-// Smallest angle between unit `dir` and the directions from x to points of the box (toward =
-// false) or from points of the box to x (toward = true); 0 when x is inside its bounding sphere.
-float minAngleToBox(const Vec3& dir, const Box3& b, const Vec3& x, bool toward);
-// Largest angle between unit `dir` and those directions (pi when x is inside the bounding sphere).
-float maxAngleToBox(const Vec3& dir, const Box3& b, const Vec3& x, bool toward);
+// The directions between x and the points of a box, through its bounding sphere: computed once
+// per node and shared by every angle bound of it (one asin, then one acos per query).
+struct BoxView {
+  Vec3 dir{0, 0, 1};  // unit direction from x to the box centre
+  float dist = 0, gamma = kPi;  // distance to the centre, angular radius asin(R / dist)
+  bool inside = true;           // x within the bounding sphere: every direction possible
+  static BoxView of(const Box3& b, const Vec3& x);
+  // Smallest angle between unit `axis` and the directions from x to the box (toward = false) or
+  // from the box to x (toward = true); 0 inside. A little slack covers acos/asin rounding.
+  float minAngle(const Vec3& axis, bool toward) const;
+  // Largest such angle (pi inside).
+  float maxAngle(const Vec3& axis, bool toward) const;
+};
 
 }  // namespace vslcuts

@@ -27,9 +27,9 @@ namespace {
 struct EmissionGeometry {
   float thetaH = 0, cosD = 0;
 };
-EmissionGeometry emissionGeometry(const LightTreeNode& n, const Box3& dirBox, const Vec3& x) {
-  float delta = std::max(0.0f, minAngleToBox(n.lobeAxes.axis, dirBox, x, true) - n.lobeAxesAngle);
-  float maxD = std::min(kPi, maxAngleToBox(n.inDirs.axis, dirBox, x, true) + n.inDirsAngle);
+EmissionGeometry emissionGeometry(const LightTreeNode& n, const BoxView& view) {
+  float delta = std::max(0.0f, view.minAngle(n.lobeAxes.axis, true) - n.lobeAxesAngle);
+  float maxD = std::min(kPi, view.maxAngle(n.inDirs.axis, true) + n.inDirsAngle);
   return EmissionGeometry{0.5f * delta, std::cos(0.5f * maxD)};
 }
 float emissionBound(float emitDiffuse, const GlossyLobe& gloss, float cosL, const EmissionGeometry& eg) {
@@ -53,27 +53,27 @@ NodeBoundTerms nodeBoundTerms(const LightTreeNode& n, const CutPoint& pt, const 
   // direction) and the directions to the box, since reflecting about h instead of n rotates the
   // mirror direction by at most 2 angle(h, n).
   t.m = rb.lobe.diffuse * cosX;
-  if (rb.lobe.gloss.any()) {
-    float thetaH = 0.5f * minAngleToBox(rb.mirror, dirBox, pt.x, false);
+  bool glossy = rb.lobe.gloss.any(), glossyLights = n.emitGloss.any();
+  BoxView view;
+  if (glossy || glossyLights) view = BoxView::of(dirBox, pt.x);
+  if (glossy) {
+    float thetaH = 0.5f * view.minAngle(rb.mirror, false);
     float stretch = 0;
     if (rb.anisotropic) {
       // Anisotropic lobe: the cone of half vectors bounds P(h) with both alphas.
-      Vec3 c = 0.5f * (dirBox.lo + dirBox.hi) - pt.x;
-      float d = glm::length(c), R = 0.5f * glm::length(dirBox.hi - dirBox.lo);
       Vec3 hAxis;
       float hAngle;
-      if (d > R && halfVectorCone(rb.wo, c / d, std::asin(std::min(1.0f, R / d)) * 1.0001f + 1e-6f, &hAxis, &hAngle)) {
+      if (!view.inside && halfVectorCone(rb.wo, view.dir, view.gamma * 1.0001f + 1e-6f, &hAxis, &hAngle)) {
         Vec3 hl = pt.frame.toLocal(hAxis);
         stretch = stretchedCapMin(hl, hAngle, rb.lobe.alphaX, rb.lobe.alphaY);
         thetaH = std::max(thetaH, safeAcos(hl.z) - hAngle);
       }
     }
     // wo.h = cos(angle(wo, wi) / 2) >= cos(largest angle from wo to the box / 2) bounds Fresnel.
-    t.m += glossyBound(rb.lobe.gloss, thetaH, std::cos(0.5f * maxAngleToBox(rb.wo, dirBox, pt.x, false)),
-                       stretch);
+    t.m += glossyBound(rb.lobe.gloss, thetaH, std::cos(0.5f * view.maxAngle(rb.wo, false)), stretch);
   }
   EmissionGeometry eg;
-  if (n.emitGloss.any()) eg = emissionGeometry(n, dirBox, pt.x);
+  if (glossyLights) eg = emissionGeometry(n, view);
   t.e = emissionBound(n.emitDiffuse, n.emitGloss, cosL, eg);
   if (spherical) {
     t.rhoX = rb.albedo;

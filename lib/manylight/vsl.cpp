@@ -96,10 +96,16 @@ Spectrum vslContribution(const VirtualLight& l, const Vec3& x, const Frame& fx, 
     double omc = sin2 / (1 + lw.z);
     return omc <= cone.oneMinusCos;
   };
-  // Integrand g(w) and the sum of the three densities at w.
+  // A BSDF technique whose lobe is much wider than the cone almost never lands inside it: it is
+  // left out of the mixture (zero samples, and its density out of the balance heuristic), which
+  // keeps the estimator unbiased and saves its sample and pdf evaluations.
+  double thetaMax = std::asin(std::min(1.0, cone.sinMax));
+  bool useX = cone.inside || !(thetaMax < params.coneOnlyRatio * lobeWidth(bx));
+  bool useL = cone.inside || !(thetaMax < params.coneOnlyRatio * lobeWidth(l.bsdf));
+  // Integrand g(w) and the sum of the densities of the techniques in use at w.
   auto evalTerm = [&](const Vec3& w, Spectrum* g) -> float {
     Vec3 wx = fx.toLocal(w), wl = l.frame.toLocal(-w);
-    float pSum = pCone + bx.pdf(wo, wx) + l.bsdf.pdf(l.wIn, wl);
+    float pSum = pCone + (useX ? bx.pdf(wo, wx) : 0.0f) + (useL ? l.bsdf.pdf(l.wIn, wl) : 0.0f);
     if (wx.z <= 0 || wl.z <= 0) {
       *g = Spectrum(0);
     } else {
@@ -107,11 +113,10 @@ Spectrum vslContribution(const VirtualLight& l, const Vec3& x, const Frame& fx, 
     }
     return pSum;
   };
-  double thetaMax = std::asin(std::min(1.0, cone.sinMax));
   // Both lobes much wider than the cone: the integrand is nearly constant over it, BSDF samples
   // would almost never land inside, and uniform cone sampling alone is near-exact. Using one
   // technique only is still unbiased; it saves two BSDF samples and their evaluations.
-  if (!cone.inside && thetaMax < params.coneOnlyRatio * std::min(lobeWidth(bx), lobeWidth(l.bsdf))) {
+  if (!useX && !useL) {
     Vec3 w = coneFrame.toWorld(sampleUniformCone(Vec2(rng.uniform(), rng.uniform()), float(cone.oneMinusCos)));
     Vec3 wx = fx.toLocal(w), wl = l.frame.toLocal(-w);
     if (stats) ++stats->coneOnly;
@@ -129,15 +134,20 @@ Spectrum vslContribution(const VirtualLight& l, const Vec3& x, const Frame& fx, 
     ok[0] = true;
     // 2. BSDF sampling at x
     BsdfSample bs;
-    float uc = rng.uniform();
-    Vec2 u(rng.uniform(), rng.uniform());
-    ok[1] = bx.sample(wo, uc, u, &bs) && !bs.delta;
-    if (ok[1]) ws[1] = fx.toWorld(bs.wi);
+    ok[1] = ok[2] = false;
+    if (useX) {
+      float uc = rng.uniform();
+      Vec2 u(rng.uniform(), rng.uniform());
+      ok[1] = bx.sample(wo, uc, u, &bs) && !bs.delta;
+      if (ok[1]) ws[1] = fx.toWorld(bs.wi);
+    }
     // 3. BSDF sampling at the light: outgoing v from the light, w = -v
-    uc = rng.uniform();
-    u = Vec2(rng.uniform(), rng.uniform());
-    ok[2] = l.bsdf.sample(l.wIn, uc, u, &bs) && !bs.delta;
-    if (ok[2]) ws[2] = -l.frame.toWorld(bs.wi);
+    if (useL) {
+      float uc = rng.uniform();
+      Vec2 u(rng.uniform(), rng.uniform());
+      ok[2] = l.bsdf.sample(l.wIn, uc, u, &bs) && !bs.delta;
+      if (ok[2]) ws[2] = -l.frame.toWorld(bs.wi);
+    }
     for (int t = 0; t < 3; ++t) {
       if (!ok[t] || !inCone(ws[t])) continue;  // outside the cone: contributes 0, still counted
       Spectrum g;

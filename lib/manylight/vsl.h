@@ -12,7 +12,8 @@
 // | minRounds  | 1       | MIS rounds for lobes wide compared with the cone                 |
 // | maxRounds  | 8       | rounds when both lobes are much sharper than the cone            |
 // | vplLimit   | 1e-4    | r/d below which the exact small-cone limit (the VPL term) is used |
-// | coneOnlyRatio | 0.1  | cone sampling only when theta_max < ratio x the sharper lobe width |
+// | coneOnlyRatio | 0.1  | a BSDF technique is left out when theta_max < ratio x its lobe width |
+// |               |      | (both left out: cone sampling alone)                             |
 //
 // Decisions where the paper is silent (../shared/docs/vsl.md):
 // - x inside the sphere (d <= r): the cone is the hemisphere around w_c (cos theta_max = 0), the
@@ -33,7 +34,7 @@ struct VslParams {
   int minRounds = 1;
   int maxRounds = 8;
   double vplLimit = 1e-4;
-  double coneOnlyRatio = 0.1;  // cone sampling alone when theta_max < this x the sharpest lobe width
+  double coneOnlyRatio = 0.1;  // BSDF technique left out when theta_max < this x its lobe width
 };
 
 // Cone geometry with the cancellation-free forms: 1 - cos = s^2 / (1 + cos), s = r / d.
