@@ -163,6 +163,52 @@ TEST(Bounds, StretchedCapMinIsALowerBound) {
   EXPECT_GE(tight, narrow * 95 / 100);
 }
 
+// BoxView's half-angle bounds against sampled box points: the smallest angle from an axis to
+// the box, less a cone half-angle beta, is never under-estimated by more than rounding, the
+// largest angle plus beta never over-estimated, including axes within 1e-3 rad of the box
+// (where float acos loses digits); for tiny far boxes the bound is within 1e-4 rad of the truth.
+TEST(Bounds, BoxViewAngleBoundsHold) {
+  Rng rng(23, 1);
+  int tightChecked = 0;
+  for (int k = 0; k < 20000; ++k) {
+    bool tiny = k % 2 == 0;
+    Vec3 c = (1.0f + 4.0f * rng.uniform()) * randomDir(rng);
+    Box3 b;
+    b.extend(c);
+    b.extend(c + Vec3(rng.uniform(), rng.uniform(), rng.uniform()) * (tiny ? 1e-4f : 1.0f));
+    Vec3 x(0);
+    BoxView v = BoxView::of(b, x);
+    Vec3 towardBox = glm::normalize(0.5f * (b.lo + b.hi) - x);
+    // Axes near the box direction (1e-3 rad off) and random ones; half of them "toward".
+    Vec3 axis = k % 4 < 2 ? glm::normalize(towardBox + 1e-3f * randomDir(rng)) : randomDir(rng);
+    bool toward = k % 3 == 0;
+    if (toward) axis = -axis;
+    float beta = k % 5 == 0 ? 0.3f * rng.uniform() : 0.0f;
+    DirCone cone{axis, std::cos(beta), beta, std::sin(beta)};
+    HalfAngle lo = v.halfMinAngle(cone, toward);
+    float cosHi = v.cosHalfMaxAngle(cone, toward);
+    double minTrue = kPi, maxTrue = 0;
+    for (int s = 0; s < 32; ++s) {
+      Vec3 p = glm::mix(b.lo, b.hi, Vec3(rng.uniform(), rng.uniform(), rng.uniform()));
+      glm::dvec3 w = glm::normalize(glm::dvec3(toward ? x - p : p - x));
+      double ang = std::atan2(glm::length(glm::cross(w, glm::dvec3(axis))), glm::dot(w, glm::dvec3(axis)));
+      minTrue = std::min(minTrue, ang);
+      maxTrue = std::max(maxTrue, ang);
+    }
+    double deltaTrue = std::max(0.0, minTrue - beta);
+    ASSERT_LE(lo.t, sqr(std::tan(0.5 * deltaTrue)) * (1 + 1e-5) + 1e-14) << k << " beta " << beta << " min " << minTrue << " gamma " << v.gamma() << " A " << std::acos(double(glm::dot(axis, v.dir))) << " toward " << toward;
+    if (maxTrue + beta < kPi) {
+      ASSERT_LE(cosHi, std::cos(0.5 * (maxTrue + beta)) + 1e-6) << k;
+    }
+    if (tiny && !v.inside) {
+      ++tightChecked;
+      double deltaBound = 2 * std::atan(std::sqrt(double(lo.t)));
+      EXPECT_NEAR(deltaBound, deltaTrue, 1e-4) << k << " toward " << toward << " beta " << beta << " true " << deltaTrue << " gamma " << v.gamma() << " bound " << deltaBound << " lo.t " << lo.t;
+    }
+  }
+  EXPECT_GT(tightChecked, 5000);
+}
+
 // Every half vector normalize(wo + wi) for wi in the cone lies in halfVectorCone's cone.
 TEST(Bounds, HalfVectorConeContainsHalfVectors) {
   Rng rng(22, 1);
@@ -191,6 +237,23 @@ TEST(Bounds, MergedConesContainBoth) {
       // A direction on the boundary of c must be inside m.
       Vec3 w = inCap(rng, c.axis, safeAcos(c.cosTheta), true);
       ASSERT_GE(glm::dot(w, m.axis), m.cosTheta - 1e-4f);
+    }
+  }
+}
+
+// The same for narrow cones of nearly parallel axes (1e-3 rad and below), measured by angle:
+// their float cosines are 1, so the merge must work with angles to stay conservative.
+TEST(Bounds, NarrowMergedConesContainBoth) {
+  Rng rng(24, 1);
+  for (int k = 0; k < 20000; ++k) {
+    Vec3 base = randomDir(rng);
+    DirCone a = DirCone::of(glm::normalize(base + 1e-3f * randomDir(rng)));
+    DirCone b = DirCone::of(glm::normalize(base + 1e-3f * randomDir(rng)));
+    if (k % 2) a = merge(a, DirCone::of(glm::normalize(base + 1e-3f * randomDir(rng))));
+    DirCone m = merge(a, b);
+    for (const DirCone& c : {a, b}) {
+      Vec3 w = inCap(rng, c.axis, c.angle(), true);
+      ASSERT_LE(angleBetween(w, m.axis), m.angle() + 2e-6f) << k;
     }
   }
 }

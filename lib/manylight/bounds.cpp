@@ -2,23 +2,28 @@
 
 namespace vslcuts {
 
+float angleBetween(const Vec3& a, const Vec3& b) {
+  return std::atan2(glm::length(glm::cross(a, b)), glm::dot(a, b));
+}
+
 DirCone merge(const DirCone& a, const DirCone& b) {
-  if (a.cosTheta <= -1 || b.cosTheta <= -1) return DirCone{a.axis, -1};
-  float ta = safeAcos(a.cosTheta), tb = safeAcos(b.cosTheta);
-  float d = safeAcos(glm::dot(a.axis, b.axis));
+  if (a.cosTheta <= -1 || b.cosTheta <= -1) return DirCone{a.axis, -1, kPi, 0};
+  float ta = a.angle(), tb = b.angle();
+  float d = angleBetween(a.axis, b.axis);
   if (std::min(d + tb, kPi) <= ta) return a;
   if (std::min(d + ta, kPi) <= tb) return b;
   float t = 0.5f * (ta + d + tb);
-  if (t >= kPi) return DirCone{a.axis, -1};
+  if (t >= kPi) return DirCone{a.axis, -1, kPi, 0};
   // Rotate a's axis towards b's by t - ta, in the plane of the two axes.
   Vec3 ortho = b.axis - a.axis * glm::dot(a.axis, b.axis);
   float ol = glm::length(ortho);
-  if (!(ol > 1e-7f)) return DirCone{a.axis, std::cos(t)};
+  if (!(ol > 1e-7f)) return DirCone{a.axis, std::cos(t), t, std::sin(t)};
   ortho /= ol;
   float rot = t - ta;
   Vec3 axis = glm::normalize(a.axis * std::cos(rot) + ortho * std::sin(rot));
-  // Widen by a few ulps so rounding never leaves a member outside.
-  return DirCone{axis, std::cos(std::min(kPi, t * 1.0001f + 1e-6f))};
+  // Widen by a little so rounding (of the axis rotation too) never leaves a member outside.
+  float wide = std::min(kPi, t * 1.0001f + 1e-6f);
+  return DirCone{axis, std::cos(wide), wide, std::sin(wide)};
 }
 
 namespace {
@@ -52,9 +57,10 @@ float boxCosineBoundToward(const Box3& b, const Vec3& x, const Vec3& axis) {
 float orientedCosineBound(const Box3& b, const Vec3& x, const DirCone& cone) {
   if (cone.cosTheta <= -1) return 1.0f;
   float cMin = boxCosineBoundToward(b, x, cone.axis);  // cos of the smallest angle to the axis
-  if (cMin >= cone.cosTheta) return 1.0f;
-  float sMin = safeSqrt(1 - cMin * cMin), sBeta = safeSqrt(1 - cone.cosTheta * cone.cosTheta);
-  return clampf(cMin * cone.cosTheta + sMin * sBeta, 0.0f, 1.0f);
+  float cBeta = cone.cosTheta, sBeta = cone.sinAngle();
+  if (cMin >= cBeta) return 1.0f;
+  float sMin = safeSqrt(1 - cMin * cMin);
+  return clampf(cMin * cBeta + sMin * sBeta, 0.0f, 1.0f);
 }
 
 float pointGeometryBound(const Box3& b, const Vec3& x) {
@@ -96,15 +102,34 @@ LobeBound lobeBound(const Bsdf& b, const Vec3& wo) {
   return lb;
 }
 
-float glossyBound(const GlossyLobe& g, float thetaH, float cosD, float stretchMin) {
+HalfAngle HalfAngle::ofAngle(float thetaH) {
   float th = clampf(thetaH, 0.0f, 0.5f * kPi);
-  float c = std::cos(th), t = th < 0.5f * kPi - 1e-6f ? sqr(std::tan(th)) : kInf;
+  float c = std::cos(th), sn = std::sin(th);
+  HalfAngle h;
+  h.c2 = c * c;
+  h.s2 = sn * sn;
+  h.t = th < 0.5f * kPi - 1e-6f ? sqr(std::tan(th)) : kInf;
+  return h;
+}
+
+HalfAngle HalfAngle::halfOf(double c, double s) {
+  // tan(a/2) = s / (1 + c), cos^2(a/2) = (1 + c) / 2: no cancellation for small a.
+  HalfAngle h;
+  double onePlus = 1 + std::clamp(c, -1.0, 1.0);
+  h.c2 = float(0.5 * onePlus);
+  h.s2 = float(std::max(0.0, 1 - 0.5 * onePlus));
+  h.t = onePlus > 1e-12 ? float(sqr(std::max(0.0, s) / onePlus)) : kInf;
+  return h;
+}
+
+float glossyBound(const GlossyLobe& g, const HalfAngle& h, float cosD, float stretchMin) {
+  const float c2 = h.c2, s2 = h.s2, t = h.t;
   float v = 0;
   if (g.ggxNorm > 0) {
     // GGX: D(h) = 1 / (pi ax ay P(h)^2) with P(h) >= cos^2 + sin^2 / a^2 (a the larger alpha,
     // monotone in theta_h, finite up to pi/2) and P(h) >= stretchMin.
-    float a2 = sqr(g.ggxAlpha), sn = std::sin(th);
-    float p = std::max(c * c + sn * sn / a2, stretchMin);
+    float a2 = sqr(g.ggxAlpha);
+    float p = std::max(c2 + s2 / a2, stretchMin);
     // Schlick's F is monotone between F0 (wo.h = 1) and F90 (wo.h = 0).
     float f = std::max(g.f0, schlick(g.f0, g.f90, clampf(cosD, 0.0f, 1.0f)));
     v += f * g.ggxNorm / sqr(p);
@@ -116,7 +141,7 @@ float glossyBound(const GlossyLobe& g, float thetaH, float cosD, float stretchMi
     // h(t) = e^{-t/a^2} (1 + t) (h rises up to a^2 - 1, then falls; below q a^2 the factor
     // e^{-q} (1 + t') is at most h(q a^2)).
     float a2 = sqr(g.wardAlpha);
-    float q = c > 0 ? stretchMin / (c * c) - 1.0f : 0.0f;
+    float q = c2 > 0 ? stretchMin / c2 - 1.0f : 0.0f;
     float tt = std::max({t, q * a2, a2 - 1.0f});
     float shape = std::isfinite(tt) ? std::exp(-tt / a2) * (1.0f + tt) : 0.0f;
     v += g.wardNorm * shape;
@@ -172,25 +197,58 @@ float albedoBound(const Bsdf& b) {
 BoxView BoxView::of(const Box3& b, const Vec3& x) {
   BoxView v;
   Vec3 c = 0.5f * (b.lo + b.hi) - x;
-  float R = 0.5f * glm::length(b.hi - b.lo);
-  v.dist = glm::length(c);
-  if (v.dist <= R || v.dist == 0) return v;
+  double R = 0.5 * double(glm::length(b.hi - b.lo)), d = glm::length(c);
+  if (d <= R || d == 0) return v;
   v.inside = false;
-  v.dir = c / v.dist;
-  v.gamma = std::asin(std::min(1.0f, R / v.dist));
+  v.dir = c / float(d);
+  v.sinG = R / d;
+  v.cosG = std::sqrt((1 - v.sinG) * (1 + v.sinG));
   return v;
 }
 
-float BoxView::minAngle(const Vec3& axis, bool toward) const {
-  if (inside) return 0.0f;
-  float ang = safeAcos(toward ? -glm::dot(axis, dir) : glm::dot(axis, dir));
-  return std::max(0.0f, ang - gamma - 1e-4f);
+namespace {
+// Rounding slack: angles are widened (or narrowed) by 2e-6 rad, above the float error of dot
+// and cross products of unit vectors.
+constexpr double kSlackCos = 0.999999999998, kSlackSin = 2e-6;  // cos, sin of 2e-6
+
+// Cosine and sine of the angle between unit a and b: the sine from |a x b| (accurate at small
+// angles), the cosine from it where the angle is small (a float dot product is 1 below ~3e-4
+// rad), else from the dot product; normalised as a pair.
+void cosSinBetween(const Vec3& a, const Vec3& b, double* c, double* s) {
+  glm::dvec3 da(a), db(b);
+  double sn = glm::length(glm::cross(da, db)), cs = glm::dot(da, db);
+  if (sn < 0.5) cs = std::copysign(std::sqrt(1 - sn * sn), cs);
+  double r = std::sqrt(cs * cs + sn * sn);
+  *c = r > 0 ? cs / r : 1.0;
+  *s = r > 0 ? sn / r : 0.0;
+}
+}  // namespace
+
+HalfAngle BoxView::halfMinAngle(const DirCone& cone, bool toward) const {
+  if (inside || cone.cosTheta <= -1) return HalfAngle{};
+  double cA, sA;
+  cosSinBetween(toward ? -cone.axis : cone.axis, dir, &cA, &sA);
+  double cB = cone.cosTheta, sB = cone.sinAngle();
+  // phi = gamma + beta + slack; the angle delta = A - phi when positive.
+  double cP = cosG * cB - sinG * sB, sP = sinG * cB + cosG * sB;
+  double cP2 = cP * kSlackCos - sP * kSlackSin, sP2 = sP * kSlackCos + cP * kSlackSin;
+  if (sP2 < 0 || cA >= cP2) return HalfAngle{};  // phi >= pi, or A <= phi
+  double cD = cA * cP2 + sA * sP2, sD = sA * cP2 - cA * sP2;
+  return HalfAngle::halfOf(cD, sD);
 }
 
-float BoxView::maxAngle(const Vec3& axis, bool toward) const {
-  if (inside) return kPi;
-  float ang = safeAcos(toward ? -glm::dot(axis, dir) : glm::dot(axis, dir));
-  return std::min(kPi, ang + gamma + 1e-4f);
+float BoxView::cosHalfMaxAngle(const DirCone& cone, bool toward) const {
+  if (inside || cone.cosTheta <= -1) return 0.0f;
+  double cA, sA;
+  cosSinBetween(toward ? -cone.axis : cone.axis, dir, &cA, &sA);
+  double cB = cone.cosTheta, sB = cone.sinAngle();
+  double cP = cosG * cB - sinG * sB, sP = sinG * cB + cosG * sB;
+  if (sP < 0) return 0.0f;  // gamma + beta >= pi
+  // M = A + phi + slack; cos(M / 2) = sqrt((1 + cos M) / 2) while M < pi.
+  double cM = cA * cP - sA * sP, sM = sA * cP + cA * sP;
+  double cM2 = cM * kSlackCos - sM * kSlackSin, sM2 = sM * kSlackCos + cM * kSlackSin;
+  if (sM2 < 0) return 0.0f;  // M >= pi (M is in [0, 2 pi))
+  return float(std::sqrt(std::max(0.0, 0.5 * (1 + cM2))));
 }
 
 }  // namespace vslcuts

@@ -12,12 +12,21 @@
 
 namespace vslcuts {
 
-// A cone of directions: axis and the cosine of its half-angle (-1: all directions).
+// A cone of directions: axis and the cosine of its half-angle (-1: all directions). The angle
+// itself is kept too where it is known (merge, of): below ~3e-4 rad its float cosine is 1.
 struct DirCone {
   Vec3 axis{0, 0, 1};
   float cosTheta = 1;
-  static DirCone of(const Vec3& w) { return DirCone{w, 1.0f}; }
+  float theta = -1;     // half-angle; < 0: derive from cosTheta
+  float sinTheta = -1;  // its sine; < 0: derive from cosTheta
+  float angle() const { return cosTheta <= -1 ? kPi : (theta >= 0 ? theta : safeAcos(cosTheta)); }
+  float sinAngle() const {
+    return cosTheta <= -1 ? 0.0f : (sinTheta >= 0 ? sinTheta : safeSqrt(1 - cosTheta * cosTheta));
+  }
+  static DirCone of(const Vec3& w) { return DirCone{w, 1.0f, 0.0f, 0.0f}; }
 };
+// Angle between unit vectors, accurate at small angles (atan2 of |a x b| and a.b).
+float angleBetween(const Vec3& a, const Vec3& b);
 // Smallest cone (up to the usual approximation of Conty & Kulla 2018) containing both.
 DirCone merge(const DirCone& a, const DirCone& b);
 
@@ -63,7 +72,19 @@ struct GlossyLobe {
 // the normal and makes a cosine of at least cosD with wo (Schlick's F is monotone in it; 0 is
 // always safe). `stretchMin` is a lower bound of P(h) = h^T diag(1/ax^2, 1/ay^2, 1) h over those
 // half vectors (stretchedCapMin; 0: unknown), which is what an anisotropic lobe falls off with.
-float glossyBound(const GlossyLobe& g, float thetaH, float cosD = 0.0f, float stretchMin = 0.0f);
+// The half-vector angle theta_h enters as cos^2, sin^2 and tan^2 (HalfAngle: computed from the
+// cosine and sine of the full angle without acos, exact near 0 where sharp lobes need it).
+struct HalfAngle {
+  float c2 = 1, s2 = 0, t = 0;  // cos^2, sin^2, tan^2 of theta_h
+  static HalfAngle ofAngle(float thetaH);
+  // Half of the angle whose cosine and sine are (c, s), s >= 0.
+  static HalfAngle halfOf(double c, double s);
+  bool atLeast(const HalfAngle& o) const { return t >= o.t; }
+};
+float glossyBound(const GlossyLobe& g, const HalfAngle& h, float cosD = 0.0f, float stretchMin = 0.0f);
+inline float glossyBound(const GlossyLobe& g, float thetaH, float cosD = 0.0f, float stretchMin = 0.0f) {
+  return glossyBound(g, HalfAngle::ofAngle(thetaH), cosD, stretchMin);
+}
 
 // Lower bound of P(h) = h^T diag(1/ax^2, 1/ay^2, 1) h over the unit vectors h (local frame) within
 // angle gamma of the unit axis c. P's only local minima on the sphere are +-z (value 1), so when
@@ -93,18 +114,23 @@ struct LobeBound {
 };
 LobeBound lobeBound(const Bsdf& b, const Vec3& woLocal);
 
-// The directions between x and the points of a box, through its bounding sphere: computed once
-// per node and shared by every angle bound of it (one asin, then one acos per query).
+// The directions between x and the points of a box, through its bounding sphere of radius R at
+// distance d: computed once per node and shared by all its angle bounds. Angles are combined as
+// cosine-sine pairs (no acos/asin): the angular radius has sin = R/d, and the angle to an axis
+// has cos = dot and sin = |cross|, accurate at small angles where float acos is not.
 struct BoxView {
   Vec3 dir{0, 0, 1};  // unit direction from x to the box centre
-  float dist = 0, gamma = kPi;  // distance to the centre, angular radius asin(R / dist)
-  bool inside = true;           // x within the bounding sphere: every direction possible
+  double cosG = -1, sinG = 0;  // angular radius gamma
+  bool inside = true;          // x within the bounding sphere: every direction possible
   static BoxView of(const Box3& b, const Vec3& x);
-  // Smallest angle between unit `axis` and the directions from x to the box (toward = false) or
-  // from the box to x (toward = true); 0 inside. A little slack covers acos/asin rounding.
-  float minAngle(const Vec3& axis, bool toward) const;
-  // Largest such angle (pi inside).
-  float maxAngle(const Vec3& axis, bool toward) const;
+  float gamma() const { return inside ? kPi : float(std::atan2(sinG, cosG)); }
+  // Half of the smallest angle between unit `axis` and the directions from x to the box
+  // (toward = false) or from the box to x (toward = true), less a cone half-angle beta (clamped
+  // at 0): what the glossy bounds take. 0 inside.
+  // beta is the half-angle of `cone` (its axis is the axis); toward a plain axis: beta = 0.
+  HalfAngle halfMinAngle(const DirCone& cone, bool toward) const;
+  // Cosine of half the largest such angle plus beta (0 when that reaches pi): the Fresnel bound.
+  float cosHalfMaxAngle(const DirCone& cone, bool toward) const;
 };
 
 }  // namespace vslcuts

@@ -216,8 +216,6 @@ void LightTree::makeInner(int32_t self, int32_t a, int32_t b) {
     n.lobeAxes = merge(na.lobeAxes, nb.lobeAxes);
     n.inDirs = merge(na.inDirs, nb.inDirs);
   }
-  n.lobeAxesAngle = n.lobeAxes.cosTheta <= -1 ? kPi : safeAcos(n.lobeAxes.cosTheta);
-  n.inDirsAngle = n.inDirs.cosTheta <= -1 ? kPi : safeAcos(n.inDirs.cosTheta);
   // Representative: one of the children's, with probability proportional to luminous flux.
   float u = Rng::forKey(seed_, uint64_t(self), 0x7265705fULL).uniform();
   double tot = double(na.lum) + nb.lum;

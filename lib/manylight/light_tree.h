@@ -35,7 +35,6 @@ struct LightTreeNode {
   GlossyLobe emitGlossArea;
   DirCone lobeAxes;       // mirror directions of the glossy lights' incident directions
   DirCone inDirs;         // the glossy lights' incident directions (for the Fresnel bound)
-  float lobeAxesAngle = 0, inDirsAngle = 0;  // half-angles of those cones (pi: all directions)
   uint32_t rep = 0;    // representative light
   int32_t child[2] = {-1, -1};
   bool leaf() const { return child[0] < 0; }

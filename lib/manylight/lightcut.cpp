@@ -25,12 +25,11 @@ namespace {
 // directions towards x (its half is a lower bound of the lights' half-vector angle) and the
 // cosine bounding Fresnel from the incident directions. Shared by e and eArea.
 struct EmissionGeometry {
-  float thetaH = 0, cosD = 0;
+  HalfAngle thetaH;
+  float cosD = 0;
 };
 EmissionGeometry emissionGeometry(const LightTreeNode& n, const BoxView& view) {
-  float delta = std::max(0.0f, view.minAngle(n.lobeAxes.axis, true) - n.lobeAxesAngle);
-  float maxD = std::min(kPi, view.maxAngle(n.inDirs.axis, true) + n.inDirsAngle);
-  return EmissionGeometry{0.5f * delta, std::cos(0.5f * maxD)};
+  return EmissionGeometry{view.halfMinAngle(n.lobeAxes, true), view.cosHalfMaxAngle(n.inDirs, true)};
 }
 float emissionBound(float emitDiffuse, const GlossyLobe& gloss, float cosL, const EmissionGeometry& eg) {
   float e = emitDiffuse * cosL;
@@ -57,20 +56,21 @@ NodeBoundTerms nodeBoundTerms(const LightTreeNode& n, const CutPoint& pt, const 
   BoxView view;
   if (glossy || glossyLights) view = BoxView::of(dirBox, pt.x);
   if (glossy) {
-    float thetaH = 0.5f * view.minAngle(rb.mirror, false);
+    HalfAngle thetaH = view.halfMinAngle(DirCone::of(rb.mirror), false);
     float stretch = 0;
     if (rb.anisotropic) {
       // Anisotropic lobe: the cone of half vectors bounds P(h) with both alphas.
       Vec3 hAxis;
       float hAngle;
-      if (!view.inside && halfVectorCone(rb.wo, view.dir, view.gamma * 1.0001f + 1e-6f, &hAxis, &hAngle)) {
+      if (!view.inside && halfVectorCone(rb.wo, view.dir, view.gamma() * 1.0001f + 1e-6f, &hAxis, &hAngle)) {
         Vec3 hl = pt.frame.toLocal(hAxis);
         stretch = stretchedCapMin(hl, hAngle, rb.lobe.alphaX, rb.lobe.alphaY);
-        thetaH = std::max(thetaH, safeAcos(hl.z) - hAngle);
+        HalfAngle cap = HalfAngle::ofAngle(safeAcos(hl.z) - hAngle);
+        if (cap.atLeast(thetaH)) thetaH = cap;
       }
     }
     // wo.h = cos(angle(wo, wi) / 2) >= cos(largest angle from wo to the box / 2) bounds Fresnel.
-    t.m += glossyBound(rb.lobe.gloss, thetaH, std::cos(0.5f * view.maxAngle(rb.wo, false)), stretch);
+    t.m += glossyBound(rb.lobe.gloss, thetaH, view.cosHalfMaxAngle(DirCone::of(rb.wo), false), stretch);
   }
   EmissionGeometry eg;
   if (glossyLights) eg = emissionGeometry(n, view);
