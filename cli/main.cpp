@@ -257,6 +257,9 @@ int main(int argc, char** argv) {
       ->capture_default_str()->check(CLI::Range(1, 1 << 24));
   render->add_flag("--stochastic", ra.m.many.cut.stochastic,
                    "cuts: sample one light per cut node instead of the fixed representative");
+  render->add_option("--cut-group", ra.m.many.cut.group,
+                     "cuts: samples of a pixel that share one cut (1: a cut per sample; not with --stochastic)")
+      ->capture_default_str()->check(CLI::Range(1, 16));
   render->add_option("--vsl-max-rounds", ra.m.many.vsl.maxRounds, "vsl: most MIS rounds per light-pixel pair")
       ->capture_default_str()->check(CLI::Range(1, 1024));
   render->add_option("--exposure", ra.exposure, "PNG preview exposure in stops")->capture_default_str();

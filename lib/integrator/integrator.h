@@ -50,6 +50,15 @@ class Integrator {
   // Radiance along a camera ray. `aovs` may be null.
   virtual Spectrum Li(const Scene& scene, const Ray& ray, Rng& rng, RayCounters& counters,
                       Aovs* aovs) const = 0;
+  // How many samples of one pixel the integrator evaluates together (the cut methods share one
+  // light cut among them); 1: each sample alone.
+  virtual int sampleGroup() const { return 1; }
+  // Radiance of n camera rays of one pixel: `rngs[k]` is sample k's stream, `groupRng` the
+  // group's own; `aovs` is null or n entries. The default evaluates each ray alone.
+  virtual void LiGroup(const Scene& scene, const Ray* rays, Rng* rngs, int n, Rng& /*groupRng*/,
+                       RayCounters& counters, Aovs* aovs, Spectrum* out) const {
+    for (int k = 0; k < n; ++k) out[k] = Li(scene, rays[k], rngs[k], counters, aovs ? &aovs[k] : nullptr);
+  }
 };
 
 }  // namespace vslcuts

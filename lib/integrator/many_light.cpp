@@ -3,6 +3,7 @@
 #include <algorithm>
 
 #include "integrator/path_tracer.h"
+#include "manylight/group_cut.h"
 
 namespace vslcuts {
 
@@ -142,6 +143,12 @@ ManyLightIntegrator::Slack ManyLightIntegrator::cutSlack(const Scene& scene, int
 
 Spectrum ManyLightIntegrator::Li(const Scene& scene, const Ray& cameraRay, Rng& rng,
                                  RayCounters& counters, Aovs* aovs) const {
+  return tracePath(scene, cameraRay, rng, counters, aovs, nullptr);
+}
+
+Spectrum ManyLightIntegrator::tracePath(const Scene& scene, const Ray& cameraRay, Rng& rng,
+                                        RayCounters& counters, Aovs* aovs,
+                                        std::vector<GatherRecord>* deferred) const {
   Spectrum L(0), beta(1);
   Ray ray = cameraRay;
   int depth = 0;
@@ -166,8 +173,12 @@ Spectrum ManyLightIntegrator::Li(const Scene& scene, const Ray& cameraRay, Rng& 
       L += beta * direct;
       // The cut's Weber threshold sees everything known at this point (its direct light and
       // emission), not only the indirect sum it estimates.
-      L += beta * indirect(scene, si, bsdf, frame, wo, depth, rng, counters,
-                           aovs && depth == 1 ? &aovs->cutSize : nullptr, luminance(direct + Le));
+      if (deferred) {
+        deferred->push_back({si, bsdf, frame, wo, beta, luminance(beta * (direct + Le)), depth});
+      } else {
+        L += beta * indirect(scene, si, bsdf, frame, wo, depth, rng, counters,
+                             aovs && depth == 1 ? &aovs->cutSize : nullptr, luminance(direct + Le));
+      }
     }
     if (!bsdf.hasDeltaLobe()) break;
     // The mirror lobe is followed deterministically, weighted by its Fresnel term.
@@ -178,6 +189,51 @@ Spectrum ManyLightIntegrator::Li(const Scene& scene, const Ray& cameraRay, Rng& 
     ++counters.bounceRays;
   }
   return L;
+}
+
+int ManyLightIntegrator::sampleGroup() const {
+  return tree_ && !params_.cut.stochastic ? std::max(1, params_.cut.group) : 1;
+}
+
+void ManyLightIntegrator::LiGroup(const Scene& scene, const Ray* rays, Rng* rngs, int n, Rng& groupRng,
+                                  RayCounters& counters, Aovs* aovs, Spectrum* out) const {
+  if (sampleGroup() == 1) {
+    Integrator::LiGroup(scene, rays, rngs, n, groupRng, counters, aovs, out);
+    return;
+  }
+  // Every sample's emission and direct light as usual; its shading points wait for one cut
+  // shared by the group (manylight/group_cut.h), whose sum is spread evenly over the samples.
+  thread_local std::vector<GatherRecord> recs;
+  thread_local std::vector<GatherPoint> pts;
+  recs.clear();
+  pts.clear();
+  for (int k = 0; k < n; ++k)
+    out[k] = tracePath(scene, rays[k], rngs[k], counters, aovs ? &aovs[k] : nullptr, &recs);
+  if (recs.empty()) return;
+  float known = 0;
+  for (const GatherRecord& r : recs) {
+    pts.push_back({CutPoint{r.si.p, r.frame, r.wo, &r.bsdf}, r.beta});
+    known += r.known;
+  }
+  VslStats vs;
+  CutStats cs;
+  auto eval = [&](uint32_t light, uint32_t point) {
+    const GatherRecord& r = recs[point];
+    return evalLight(scene, lights_[light], r.si, r.bsdf, r.frame, r.wo, groupRng, counters, vs);
+  };
+  Spectrum sum = evaluateGroupCut(*tree_, pts, params_.method == ManyLightMethod::Vsl, params_.cut, eval,
+                                  groupRng, cs, known);
+  for (int k = 0; k < n; ++k) {
+    out[k] += sum / float(n);
+    if (aovs) aovs[k].cutSize = float(cs.cutNodes);
+  }
+  counters.cuts += cs.cuts;
+  counters.cutsCapped += cs.capped;
+  counters.cutNodes += cs.cutNodes;
+  counters.maxCutSize = std::max(counters.maxCutSize, cs.maxCutSize);
+  counters.misRounds += vs.rounds;
+  counters.vplFallbacks += vs.vplFallbacks;
+  counters.closedForm += vs.closedForm;
 }
 
 }  // namespace vslcuts

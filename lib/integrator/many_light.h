@@ -54,6 +54,10 @@ class ManyLightIntegrator : public Integrator {
   const char* name() const override;
   Spectrum Li(const Scene& scene, const Ray& ray, Rng& rng, RayCounters& counters,
               Aovs* aovs) const override;
+  // The cut methods share one cut among cut.group samples of a pixel (not with --stochastic).
+  int sampleGroup() const override;
+  void LiGroup(const Scene& scene, const Ray* rays, Rng* rngs, int n, Rng& groupRng,
+               RayCounters& counters, Aovs* aovs, Spectrum* out) const override;
   float clampValue() const { return clamp_; }
   size_t lightCount() const { return lights_.size(); }
   const std::vector<VirtualLight>& lights() const { return lights_; }
@@ -70,6 +74,20 @@ class ManyLightIntegrator : public Integrator {
   Slack cutSlack(const Scene& scene, int width, int height, int pixels) const;
 
  private:
+  // A shading point whose indirect light waits for the group's cut.
+  struct GatherRecord {
+    SurfaceInteraction si;
+    Bsdf bsdf;
+    Frame frame;
+    Vec3 wo;
+    Spectrum beta;
+    float known;  // lum(beta x (direct + emission)) there
+    int depth;
+  };
+  // One camera path: emission, direct light and (deferred == null) the indirect light at every
+  // non-delta vertex; otherwise those vertices are appended to `deferred`.
+  Spectrum tracePath(const Scene& scene, const Ray& ray, Rng& rng, RayCounters& counters, Aovs* aovs,
+                     std::vector<GatherRecord>* deferred) const;
   Spectrum indirect(const Scene& scene, const SurfaceInteraction& si, const Bsdf& bsdf,
                     const Frame& frame, const Vec3& wo, int depth, Rng& rng,
                     RayCounters& counters, float* cutSize, float known) const;

@@ -89,6 +89,7 @@ nlohmann::json toJson(const MethodParams& p) {
     j["cut_error"] = p.many.cut.error;
     j["max_cut"] = p.many.cut.maxCut;
     j["stochastic"] = p.many.cut.stochastic;
+    j["cut_group"] = p.many.cut.group;
   }
   return j;
 }

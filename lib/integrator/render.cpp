@@ -33,29 +33,48 @@ struct Accumulators {
 };
 
 // Accumulates samples [s0, s1) of every pixel of a tile into double sums.
+constexpr int kMaxGroup = 16;
+constexpr uint64_t kGroupStream = uint64_t(1) << 62;  // the groups' streams, apart from the samples'
+
 void renderTile(const Scene& scene, const Integrator& integ, const RenderParams& p, int tx, int ty,
                 int s0, int s1, Accumulators& acc, ThreadCounters& tc) {
+  const int group = std::clamp(integ.sampleGroup(), 1, kMaxGroup);
   int x0 = tx * kTile, y0 = ty * kTile;
   int x1 = std::min(x0 + kTile, p.width), y1 = std::min(y0 + kTile, p.height);
   for (int y = y0; y < y1; ++y)
     for (int x = x0; x < x1; ++x) {
       if (p.pixelStride > 1 && (x % p.pixelStride || y % p.pixelStride)) continue;
       size_t pix = size_t(y) * p.width + x;
-      for (int s = s0; s < s1; ++s) {
-        Rng rng = Rng::forKey(p.seed, pix, uint64_t(s));
-        Ray ray = scene.camera.generateRay(x + rng.uniform(), y + rng.uniform(), p.width, p.height);
-        Aovs a;
-        Spectrum L = integ.Li(scene, ray, rng, tc.rays, p.aovs ? &a : nullptr);
-        if (!isFinite(L) || L.x < 0 || L.y < 0 || L.z < 0) {
-          ++tc.nonFinite;  // rejected: counted and reported, never written
-          L = Spectrum(0);
+      // Samples are evaluated in groups of G aligned to multiples of G (clipped to the pass), so
+      // the grouping does not depend on threads; each sample keeps its own stream.
+      for (int g0 = s0; g0 < s1;) {
+        int g1 = std::min(s1, (g0 / group + 1) * group), n = g1 - g0;
+        Ray rays[kMaxGroup];
+        Rng rngs[kMaxGroup];
+        Aovs a[kMaxGroup];
+        Spectrum L[kMaxGroup];
+        for (int k = 0; k < n; ++k) {
+          rngs[k] = Rng::forKey(p.seed, pix, uint64_t(g0 + k));
+          rays[k] = scene.camera.generateRay(x + rngs[k].uniform(), y + rngs[k].uniform(), p.width, p.height);
         }
-        acc.color[pix] += glm::dvec3(L);
-        if (p.aovs) {
-          acc.albedoDepth[pix] += glm::dvec4(a.albedo, a.depth);
-          acc.normal[pix] += glm::dvec3(a.normal);
-          acc.cutSize[pix] += a.cutSize;
+        Rng groupRng = Rng::forKey(p.seed, pix, kGroupStream | uint64_t(g0));
+        if (n == 1)
+          L[0] = integ.Li(scene, rays[0], rngs[0], tc.rays, p.aovs ? &a[0] : nullptr);
+        else
+          integ.LiGroup(scene, rays, rngs, n, groupRng, tc.rays, p.aovs ? a : nullptr, L);
+        for (int k = 0; k < n; ++k) {
+          if (!isFinite(L[k]) || L[k].x < 0 || L[k].y < 0 || L[k].z < 0) {
+            ++tc.nonFinite;  // rejected: counted and reported, never written
+            L[k] = Spectrum(0);
+          }
+          acc.color[pix] += glm::dvec3(L[k]);
+          if (p.aovs) {
+            acc.albedoDepth[pix] += glm::dvec4(a[k].albedo, a[k].depth);
+            acc.normal[pix] += glm::dvec3(a[k].normal);
+            acc.cutSize[pix] += a[k].cutSize;
+          }
         }
+        g0 = g1;
       }
     }
 }
@@ -185,7 +204,8 @@ RenderOutput render(const Scene& scene, const Integrator& integ, const RenderPar
   if (p.timeBudget > 0) {
     Progress prog(std::string("render ") + integ.name(), uint64_t(std::ceil(p.timeBudget * 10)),
                   p.quiet);
-    int step = std::max(1, p.passSpp);
+    // Passes of at least one sample group, so that grouped samples are not split by passes.
+    int step = std::max({1, p.passSpp, integ.sampleGroup()});
     // At least one pass; then more while the budget lasts (predicted from the last pass).
     double last = 0;
     uint64_t shown = 0;

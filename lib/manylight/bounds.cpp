@@ -54,13 +54,19 @@ float boxCosineBoundToward(const Box3& b, const Vec3& x, const Vec3& axis) {
   return coneBoxBound(x - b.hi, x - b.lo, axis);
 }
 
-float orientedCosineBound(const Box3& b, const Vec3& x, const DirCone& cone) {
+float widenByCone(float cMin, const DirCone& cone) {
   if (cone.cosTheta <= -1) return 1.0f;
-  float cMin = boxCosineBoundToward(b, x, cone.axis);  // cos of the smallest angle to the axis
   float cBeta = cone.cosTheta, sBeta = cone.sinAngle();
+  if (sBeta == 0) return cMin;
   if (cMin >= cBeta) return 1.0f;
   float sMin = safeSqrt(1 - cMin * cMin);
   return clampf(cMin * cBeta + sMin * sBeta, 0.0f, 1.0f);
+}
+
+float orientedCosineBound(const Box3& b, const Vec3& x, const DirCone& cone) {
+  if (cone.cosTheta <= -1) return 1.0f;
+  // cos of the smallest angle between the axis and (x - B), widened by the cone.
+  return widenByCone(boxCosineBoundToward(b, x, cone.axis), cone);
 }
 
 float pointGeometryBound(const Box3& b, const Vec3& x) {
@@ -73,6 +79,13 @@ float sphereGeometryBound(const Box3& b, const Vec3& x, float rMin, float rMax) 
   float g = 2.0f / std::max(d2, rMin * rMin);
   if (d2 > rMax * rMax) g = std::min(g, 1.0f / (d2 - rMax * rMax));
   return g;
+}
+
+void LobeBound::maxWith(const LobeBound& o) {
+  diffuse = std::max(diffuse, o.diffuse);
+  gloss.maxWith(o.gloss);
+  alphaX = std::max(alphaX, o.alphaX);
+  alphaY = std::max(alphaY, o.alphaY);
 }
 
 LobeBound lobeBound(const Bsdf& b, const Vec3& wo) {

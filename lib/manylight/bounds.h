@@ -37,6 +37,14 @@ float boxCosineBound(const Box3& b, const Vec3& x, const Vec3& axis);
 // The same for directions from the box towards x, i.e. over v in (x - B).
 float boxCosineBoundToward(const Box3& b, const Vec3& x, const Vec3& axis);
 
+// The box of differences b - x for b in B and x in X (directions from X into B point into it;
+// a point x is the degenerate box X = {x}).
+inline Box3 minkowskiDifference(const Box3& b, const Box3& x) { return Box3{b.lo - x.hi, b.hi - x.lo}; }
+
+// Widens the cosine bound cMin of the smallest angle to a cone's axis by the cone's half-angle:
+// 1 when the angle is within it, else cos(theta - beta).
+float widenByCone(float cMin, const DirCone& cone);
+
 // Upper bound of the emitting cosine n_i . (x - y)/|x - y| for normals n_i in `cone` and y in B:
 // 1 when the smallest angle theta from the axis to (x - B) is within the cone's half-angle
 // beta, else cos(theta - beta) (written with cosines and sines: no acos in the cut loop).
@@ -66,6 +74,15 @@ struct GlossyLobe {
       f90 = std::max(f90, o.f90);
     }
     if (o.wardNorm > 0) wardAlpha = std::max(wardAlpha, o.wardAlpha);
+  }
+  // Pointwise maximum, for a set of receivers (each bound by the largest of everything).
+  void maxWith(const GlossyLobe& o) {
+    ggxNorm = std::max(ggxNorm, o.ggxNorm);
+    wardNorm = std::max(wardNorm, o.wardNorm);
+    ggxAlpha = std::max(ggxAlpha, o.ggxAlpha);
+    wardAlpha = std::max(wardAlpha, o.wardAlpha);
+    f0 = std::max(f0, o.f0);
+    f90 = std::max(f90, o.f90);
   }
 };
 // Bound of f_spec cos_i over all incident directions whose half vector is at least thetaH from
@@ -111,6 +128,7 @@ struct LobeBound {
   GlossyLobe gloss;
   float alphaX = 0, alphaY = 0;  // the lobe's own alphas (the receiver's anisotropic bound)
   float specularPeak() const { return glossyBound(gloss, 0.0f, 0.0f); }
+  void maxWith(const LobeBound& o);
 };
 LobeBound lobeBound(const Bsdf& b, const Vec3& woLocal);
 

@@ -6,12 +6,27 @@ namespace vslcuts {
 
 ReceiverBound receiverBound(const CutPoint& pt) {
   ReceiverBound rb;
+  rb.points.extend(pt.x);
+  rb.normals = DirCone::of(pt.frame.n);
+  rb.mirrors = DirCone::of(pt.frame.toWorld(Vec3(-pt.wo.x, -pt.wo.y, pt.wo.z)));
+  rb.wos = DirCone::of(pt.frame.toWorld(pt.wo));
   rb.lobe = lobeBound(*pt.bsdf, pt.wo);
-  rb.mirror = pt.frame.toWorld(Vec3(-pt.wo.x, -pt.wo.y, pt.wo.z));
-  rb.wo = pt.frame.toWorld(pt.wo);
   rb.albedo = albedoBound(*pt.bsdf);
   rb.anisotropic = rb.lobe.gloss.any() && rb.lobe.alphaX != rb.lobe.alphaY;
+  rb.frame = pt.frame;
   return rb;
+}
+
+ReceiverBound merge(const ReceiverBound& a, const ReceiverBound& b) {
+  ReceiverBound m = a;
+  m.points.extend(b.points);
+  m.normals = merge(a.normals, b.normals);
+  m.mirrors = merge(a.mirrors, b.mirrors);
+  m.wos = merge(a.wos, b.wos);
+  m.lobe.maxWith(b.lobe);
+  m.albedo = std::max(a.albedo, b.albedo);
+  m.anisotropic = false;  // the two-alpha bound needs one frame
+  return m;
 }
 
 float NodeBoundTerms::combine() const {
@@ -38,39 +53,41 @@ float emissionBound(float emitDiffuse, const GlossyLobe& gloss, float cosL, cons
 }
 }  // namespace
 
-NodeBoundTerms nodeBoundTerms(const LightTreeNode& n, const CutPoint& pt, const ReceiverBound& rb,
-                              bool spherical) {
+NodeBoundTerms nodeBoundTerms(const LightTreeNode& n, const ReceiverBound& rb, bool spherical) {
   NodeBoundTerms t;
   t.spherical = spherical;
-  // Every direction from x into a light's sphere points into the box of the spheres.
-  const Box3& dirBox = spherical ? n.sphereBox : n.box;
-  float cosX = boxCosineBound(dirBox, pt.x, pt.frame.n);
-  float cosL = cosX > 0 ? orientedCosineBound(dirBox, pt.x, n.normals) : 0.0f;
+  // Every direction from a receiver into a light's sphere points into D = (box of the spheres)
+  // - (box of the receivers); the bounds below take D with the receivers at the origin.
+  const Vec3 o(0);
+  Box3 D = minkowskiDifference(spherical ? n.sphereBox : n.box, rb.points);
+  float cosX = widenByCone(boxCosineBound(D, o, rb.normals.axis), rb.normals);
+  float cosL = cosX > 0 ? orientedCosineBound(D, o, n.normals) : 0.0f;
   if (cosX <= 0 || cosL <= 0) return t;  // every term 0
-  t.g = spherical ? sphereGeometryBound(n.box, pt.x, n.rMin, n.rMax) : pointGeometryBound(n.box, pt.x);
+  Box3 centres = minkowskiDifference(n.box, rb.points);
+  t.g = spherical ? sphereGeometryBound(centres, o, n.rMin, n.rMax) : pointGeometryBound(centres, o);
   // Glossy lobes: the half vector is at least half the angle between the lobe axis (mirror
   // direction) and the directions to the box, since reflecting about h instead of n rotates the
-  // mirror direction by at most 2 angle(h, n).
+  // mirror direction by at most 2 angle(h, n); a cone of mirror directions takes its half-angle off.
   t.m = rb.lobe.diffuse * cosX;
   bool glossy = rb.lobe.gloss.any(), glossyLights = n.emitGloss.any();
   BoxView view;
-  if (glossy || glossyLights) view = BoxView::of(dirBox, pt.x);
+  if (glossy || glossyLights) view = BoxView::of(D, o);
   if (glossy) {
-    HalfAngle thetaH = view.halfMinAngle(DirCone::of(rb.mirror), false);
+    HalfAngle thetaH = view.halfMinAngle(rb.mirrors, false);
     float stretch = 0;
     if (rb.anisotropic) {
       // Anisotropic lobe: the cone of half vectors bounds P(h) with both alphas.
       Vec3 hAxis;
       float hAngle;
-      if (!view.inside && halfVectorCone(rb.wo, view.dir, view.gamma() * 1.0001f + 1e-6f, &hAxis, &hAngle)) {
-        Vec3 hl = pt.frame.toLocal(hAxis);
+      if (!view.inside && halfVectorCone(rb.wos.axis, view.dir, view.gamma() * 1.0001f + 1e-6f, &hAxis, &hAngle)) {
+        Vec3 hl = rb.frame.toLocal(hAxis);
         stretch = stretchedCapMin(hl, hAngle, rb.lobe.alphaX, rb.lobe.alphaY);
         HalfAngle cap = HalfAngle::ofAngle(safeAcos(hl.z) - hAngle);
         if (cap.atLeast(thetaH)) thetaH = cap;
       }
     }
     // wo.h = cos(angle(wo, wi) / 2) >= cos(largest angle from wo to the box / 2) bounds Fresnel.
-    t.m += glossyBound(rb.lobe.gloss, thetaH, view.cosHalfMaxAngle(DirCone::of(rb.wo), false), stretch);
+    t.m += glossyBound(rb.lobe.gloss, thetaH, view.cosHalfMaxAngle(rb.wos, false), stretch);
   }
   EmissionGeometry eg;
   if (glossyLights) eg = emissionGeometry(n, view);
@@ -83,8 +100,8 @@ NodeBoundTerms nodeBoundTerms(const LightTreeNode& n, const CutPoint& pt, const 
   return t;
 }
 
-float nodeBound(const LightTreeNode& n, const CutPoint& pt, const ReceiverBound& rb, bool spherical) {
-  return nodeBoundTerms(n, pt, rb, spherical).combine();
+float nodeBound(const LightTreeNode& n, const ReceiverBound& rb, bool spherical) {
+  return nodeBoundTerms(n, rb, spherical).combine();
 }
 
 namespace {
@@ -117,7 +134,7 @@ Spectrum evaluateCut(const LightTree& tree, const CutPoint& pt, bool spherical, 
     Spectrum rv = evalLight(r);
     ++stats.evaluations;
     total = estimate(0, rv, repLumOf(r));
-    if (!nodes[0].leaf()) heap.push_back({nodeBound(nodes[0], pt, rb, spherical), 0, rv});
+    if (!nodes[0].leaf()) heap.push_back({nodeBound(nodes[0], rb, spherical), 0, rv});
   }
   while (!heap.empty() && int(cutSize) < p.maxCut) {
     std::pop_heap(heap.begin(), heap.end());
@@ -144,7 +161,7 @@ Spectrum evaluateCut(const LightTree& tree, const CutPoint& pt, bool spherical, 
       Spectrum est = estimate(ci, rv, repLumOf(cn.rep));
       total += est;
       if (!cn.leaf()) {
-        heap.push_back({nodeBound(cn, pt, rb, spherical), ci, rv});
+        heap.push_back({nodeBound(cn, rb, spherical), ci, rv});
         std::push_heap(heap.begin(), heap.end());
       }
     }

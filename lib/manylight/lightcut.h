@@ -15,6 +15,7 @@
 // | error      | 0.02    | relative error threshold (Weber's law)    |
 // | maxCut     | 1000    | largest cut                               |
 // | stochastic | false   | sample a light per cut node               |
+// | group      | 4       | samples of a pixel sharing one cut        |
 #pragma once
 
 #include <functional>
@@ -29,6 +30,7 @@ struct CutParams {
   float error = 0.02f;
   int maxCut = 1000;
   bool stochastic = false;
+  int group = 4;  // samples of a pixel that share one cut (group_cut.h); 1: a cut per sample
 };
 
 struct CutStats {
@@ -59,15 +61,20 @@ Spectrum evaluateCut(const LightTree& tree, const CutPoint& pt, bool spherical, 
 void cutSlack(const LightTree& tree, const CutPoint& pt, bool spherical, const CutParams& p,
               const std::vector<float>& exact, std::vector<float>* ratios);
 
-// Per-shading-point data for the bounds: the receiver's lobe bound and mirror direction.
+// What the bounds need of the receiving side: one shading point (receiverBound) or a set of them
+// (merge: the samples of a pixel that share a cut). Directions from the points into a cluster
+// point into the Minkowski difference of the cluster's box and `points`; normals, mirror and
+// outgoing directions lie in their cones; the lobe and albedo bounds are maxima over the set.
 struct ReceiverBound {
+  Box3 points;
+  DirCone normals, mirrors, wos;  // world
   LobeBound lobe;
-  Vec3 mirror;  // world reflection of wo: the receiver lobe's axis
-  Vec3 wo;      // world outgoing direction
-  float albedo = 0;  // bound of the receiver's directional albedo
-  bool anisotropic = false;
+  float albedo = 0;        // bound of the directional albedo
+  bool anisotropic = false;  // one point with an anisotropic lobe: the two-alpha bound
+  Frame frame;             // that point's shading frame
 };
 ReceiverBound receiverBound(const CutPoint& pt);
+ReceiverBound merge(const ReceiverBound& a, const ReceiverBound& b);
 
 // The factors of a node's bound (docs/cut_bounds.md). With the maxima over the directions from x
 // into the node's spheres, M_x of f_x cos_x and M_l,i of f_i cos_i, every light obeys
@@ -85,9 +92,8 @@ struct NodeBoundTerms {
   bool spherical = false;
   float combine() const;
 };
-NodeBoundTerms nodeBoundTerms(const LightTreeNode& n, const CutPoint& pt, const ReceiverBound& rb,
-                              bool spherical);
-// The bound of one node at a shading point: nodeBoundTerms(...).combine().
-float nodeBound(const LightTreeNode& n, const CutPoint& pt, const ReceiverBound& rb, bool spherical);
+NodeBoundTerms nodeBoundTerms(const LightTreeNode& n, const ReceiverBound& rb, bool spherical);
+// The bound of one node at a receiver: nodeBoundTerms(...).combine().
+float nodeBound(const LightTreeNode& n, const ReceiverBound& rb, bool spherical);
 
 }  // namespace vslcuts
