@@ -100,9 +100,9 @@ int main(int argc, char** argv) {
     std::printf("scene %s, %dx%d, %d threads, %s tree; reference: pt %d spp (%.1f s); raw rtcOccluded1 %.2f M/s\n",
                 scene->name.c_str(), size, size, arena.max_concurrency(),
                 build == LightTreeBuild::TopDown ? (stochastic ? "top-down, stochastic" : "top-down") : "agglomerative", refSpp, ref.stats.seconds, raw * 1e-6);
-    std::printf("%9s %7s %7s %7s %8s %9s %8s %6s %7s %7s %7s %9s %10s %8s %8s %8s %8s %8s %8s\n", "lights", "trace", "knn",
+    std::printf("%9s %7s %7s %7s %8s %9s %8s %6s %7s %7s %7s %9s %10s %8s %8s %7s %8s %8s %8s %8s\n", "lights", "trace", "knn",
                 "tree", "mem MB", "cut s", "avg cut", "max", "capped%", "slack50", "slack90", "brute s*", "Meval/s",
-                "eval/raw", "pair/VPL", "vsBF", "relBF", "vsPT", "relPT");
+                "eval/raw", "pair/VPL", "4spp/1", "vsBF", "relBF", "vsPT", "relPT");
     std::stringstream ls(lightsArg);
     std::string tok;
     while (std::getline(ls, tok, ',')) {
@@ -149,14 +149,22 @@ int main(int argc, char** argv) {
                           ? double(st["tree"]["nodes"].get<size_t>()) * st["tree"]["bytes_per_node"].get<size_t>() / 1e6
                           : 0.0;
       double tTree = st["tree"].contains("time_build") ? st["tree"]["time_build"].get<double>() : 0.0;
+      // 4 samples per pixel sharing one cut per pixel, against this 1-sample render.
+      double spp4Ratio = 0;
+      if (spp == 1) {
+        RenderParams r4 = rp;
+        r4.spp = 4;
+        r4.pixelStride = 1;
+        spp4Ratio = render(*scene, *integ, r4).stats.seconds / cut.stats.seconds;
+      }
       nlohmann::json cj = cutStatsJson(*scene, *integ, rc, size, size, slackPixelsFor(n));
       double slack50 = cj.contains("slack") ? cj["slack"]["median"].get<double>() : 0.0;
       double slack90 = cj.contains("slack") ? cj["slack"]["p90"].get<double>() : 0.0;
       double evalRate = rc.lightPairs / cut.stats.seconds;
-      std::printf("%9zu %7.2f %7.2f %7.2f %8.1f %9.2f %8.1f %6llu %7.2f %7.2f %7.2f %9.1f %10.2f %7.0f%% %8.2f %8.4f %8.4f %8.4f %8.4f\n", n,
+      std::printf("%9zu %7.2f %7.2f %7.2f %8.1f %9.2f %8.1f %6llu %7.2f %7.2f %7.2f %9.1f %10.2f %7.0f%% %8.2f %7.2f %8.4f %8.4f %8.4f %8.4f\n", n,
                   st["time_generation"].get<double>(), st.value("time_knn", 0.0), tTree, lightsMB + treeMB,
                   cut.stats.seconds, rc.cuts ? double(rc.cutNodes) / rc.cuts : 0.0,
-                  (unsigned long long)rc.maxCutSize, cj.value("capped_percent", 0.0), slack50, slack90, bruteFull, evalRate * 1e-6, 100.0 * evalRate / raw, pairRatio,
+                  (unsigned long long)rc.maxCutSize, cj.value("capped_percent", 0.0), slack50, slack90, bruteFull, evalRate * 1e-6, 100.0 * evalRate / raw, pairRatio, spp4Ratio,
                   vsBf.meanRatio, vsBf.relMse, vsPt.meanRatio, vsPt.relMse);
       std::fflush(stdout);
       writePngPreview("bench_cuts_" + method + "_" + tok + ".png", cut.color);
@@ -165,7 +173,8 @@ int main(int argc, char** argv) {
                 "relMSE against brute force on those pixels; vsPT/relPT: against the path tracer.\n",
                 subset, subset * subset);
     std::printf("  eval/raw: light-pixel evaluations per second in the cut against raw rtcOccluded1; pair/VPL: brute-force "
-                "time per VSL pair over time per VPL pair (unclamped, glossy emission) on the subset; slack50/90: median and "
+                "time per VSL pair over time per VPL pair (unclamped, glossy emission) on the subset; 4spp/1: render time at "
+                "4 spp (one cut per pixel, --cut-group 4) over 1 spp; slack50/90: median and "
                 "90th percentile of bound / exact over refined nodes at probe pixels; capped%%: cuts that hit --max-cut.\n");
   } catch (const std::exception& e) {
     std::fprintf(stderr, "vslcuts_bench_cuts: error: %s\n", e.what());
