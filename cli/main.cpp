@@ -196,6 +196,12 @@ int runInfo(const std::string& sceneArg) {
   std::printf("materials  %zu\ntextures   %zu (%.1f MB)\nlights     %zu emissive triangles, %zu punctual; %.4g W total\n",
               scene->materials.size(), scene->textures.size(), double(texBytes) * 1e-6, scene->stats.emissiveTriangles,
               scene->stats.punctualLights, scene->lights.totalPower());
+  const LightSet& ls = scene->lights;
+  std::printf("sampler    %s (%s)", ls.useTree ? "tree" : "power", ls.samplerReason.c_str());
+  if (ls.useTree)
+    std::printf(": %zu nodes, depth %d, %.1f bytes per emitter, built in %.3f s", ls.tree.nodeCount(), ls.tree.depth(),
+                double(ls.tree.bytes()) / double(std::max<size_t>(1, ls.tree.lightCount())), ls.treeSeconds);
+  std::printf("\n");
   std::printf("bounds     [%g %g %g] - [%g %g %g]\ncamera     %s, yfov %.2f deg\n", b.lo.x, b.lo.y, b.lo.z,
               b.hi.x, b.hi.y, b.hi.z, scene->hasCamera ? "from file" : "default framing",
               glm::degrees(scene->camera.yfov));
@@ -306,6 +312,11 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0.0f, 1e30f))->check(finiteNumber);
   render->add_option("--env-rotate", envRotate, "Rotation of --env about +Y, degrees")->capture_default_str()
       ->check(CLI::Range(-1e6f, 1e6f))->check(finiteNumber);
+  std::string lightSampler = "auto";
+  render->add_option("--light-sampler", lightSampler,
+                     "Next-event estimation's light choice: power, tree (a light tree weighing each emitter by its "
+                     "bound at the receiver), auto (tree above " + std::to_string(kAutoTreeEmitters) + " emitters)")
+      ->capture_default_str()->check(CLI::IsMember({"auto", "power", "tree"}));
   render->add_flag("--allow-outside-paths", ra.load.allowOutsidePaths,
                    "Let a scene's buffers and images lie outside its folder (refused by default)");
   bool noDefaultLight = false;
@@ -386,6 +397,9 @@ int main(int argc, char** argv) {
       ra.envFile = envFile, ra.envScale = envScale, ra.envRotate = envRotate;
       if (!envFile.empty()) ra.load.envMap = EnvironmentMap::load(envFile, envScale, envRotate);
       ra.load.defaultLight = !noDefaultLight;
+      ra.load.lightSampler = lightSampler == "tree"    ? LightSamplerKind::Tree
+                             : lightSampler == "power" ? LightSamplerKind::Power
+                                                       : LightSamplerKind::Auto;
       // Options that the chosen method does not use: say so rather than ignore them silently.
       const MethodInfo& info = methodInfo(ra.m.method);
       for (const std::string& o : methodSpecificOptions())

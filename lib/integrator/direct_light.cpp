@@ -7,7 +7,7 @@ Spectrum sampleDirect(const Scene& scene, const SurfaceInteraction& si, const Bs
   LightSample ls;
   float ul = rng.uniform();
   Vec2 u(rng.uniform(), rng.uniform());
-  if (!scene.lights.sample(scene, si.p, ul, u, &ls)) return Spectrum(0);
+  if (!scene.lights.sample(scene, si.p, si.ng, ul, u, &ls)) return Spectrum(0);
   if (glm::dot(ls.wi, si.ng) <= 0) return Spectrum(0);  // below the geometric surface
   Vec3 wi = frame.toLocal(ls.wi);
   Spectrum f = bsdf.eval(wo, wi);
@@ -46,7 +46,7 @@ Spectrum directLighting(const Scene& scene, const SurfaceInteraction& si, const 
   if (scene.lights.triLight[hit.tri] < 0) return L;
   Spectrum le = scene.lights.emitted(scene, hit.tri, hit.uv, hit.frontFace);
   if (isBlack(le)) return L;
-  float pl = scene.lights.pdfArea(scene, hit.tri, si.p, hit.p, hit.ng);
+  float pl = scene.lights.pdfArea(scene, hit.tri, si.p, si.ng, hit.p, hit.ng);
   return L + bs.weight * le * powerHeuristic(bs.pdf, pl);
 }
 

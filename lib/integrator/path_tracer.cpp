@@ -10,7 +10,7 @@ Spectrum PathTracer::Li(const Scene& scene, const Ray& cameraRay, Rng& rng, RayC
   Ray ray = cameraRay;
   bool specularBounce = false;
   float prevPdf = 0;
-  Vec3 prevP(0);
+  Vec3 prevP(0), prevN(0);  // the last vertex and its normal (for the light choice pmf)
   int depth = 0;
   const int maxDepth = params_.maxDepth < 0 ? kMaxBounces : std::min(params_.maxDepth, kMaxBounces);
   ++counters.cameraRays;
@@ -29,7 +29,7 @@ Spectrum PathTracer::Li(const Scene& scene, const Ray& cameraRay, Rng& rng, RayC
         if (depth == 0 || specularBounce) {
           L += beta * le;
         } else {
-          float pl = scene.lights.pdfArea(scene, si.tri, prevP, si.p, si.ng);
+          float pl = scene.lights.pdfArea(scene, si.tri, prevP, prevN, si.p, si.ng);
           L += beta * le * powerHeuristic(prevPdf, pl);
         }
       }
@@ -55,6 +55,7 @@ Spectrum PathTracer::Li(const Scene& scene, const Ray& cameraRay, Rng& rng, RayC
     specularBounce = bs.delta;
     prevPdf = bs.pdf;
     prevP = si.p;
+    prevN = si.ng;
     ray = Ray{offsetRayOrigin(si.p, si.ng, wi), wi, kInf};
     ++counters.bounceRays;
     if (depth >= params_.rrDepth) {

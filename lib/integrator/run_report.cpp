@@ -19,6 +19,18 @@ uint64_t counterByName(const Integrator& integ, const RayCounters& c, const std:
   return 0;
 }
 
+nlohmann::json lightSamplerJson(const LightSet& lights) {
+  nlohmann::json j = {{"kind", lights.useTree ? "tree" : "power"}, {"reason", lights.samplerReason}};
+  if (lights.useTree) {
+    const EmitterTree& t = lights.tree;
+    j["tree"] = {{"emitters", t.lightCount()}, {"nodes", t.nodeCount()}, {"depth", t.depth()},
+                 {"bytes", t.bytes()},
+                 {"bytes_per_emitter", t.lightCount() ? double(t.bytes()) / double(t.lightCount()) : 0.0},
+                 {"build_seconds", lights.treeSeconds}, {"p_infinite", lights.pInfinite}};
+  }
+  return j;
+}
+
 nlohmann::json runJson(const RunRecord& r) {
   const RenderStats& st = r.output->stats;
   const Scene& scene = *r.scene;
@@ -56,6 +68,7 @@ nlohmann::json runJson(const RunRecord& r) {
                     return b;
                   }()},
                  {"punctual_lights", scene.stats.punctualLights}}},
+      {"light_sampler", lightSamplerJson(scene.lights)},
       {"mean_luminance", r.output->color.meanLuminance()},
       {"warnings", r.warnings},
       {"output", r.outputPath}};

@@ -23,6 +23,8 @@ struct RunRecord {
   bool full = false;       // costly diagnostics (the cut's bound slack)
 };
 
+// The light sampler of next-event estimation: which, why, and the tree's size.
+nlohmann::json lightSamplerJson(const LightSet& lights);
 nlohmann::json runJson(const RunRecord& r);
 
 // A method's counter by its slot name (Integrator::statNames); 0 when it has none of that name.

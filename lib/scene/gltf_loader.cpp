@@ -704,6 +704,7 @@ std::unique_ptr<Scene> Loader::build() {
     fail("the camera lies beyond +-1e16 from the origin, where rays cannot be traced");
   scene_->lights.envL = glm::max(options_.envColor, Spectrum(0));
   scene_->lights.envMap = options_.envMap;
+  scene_->lights.samplerChoice = options_.lightSampler;
   scene_->commit();
   // Lights that emit nothing (zero or negative intensity, a spot with a closed cone) are no light.
   if (scene_->lights.empty() || !(scene_->lights.totalPower() > 0)) {

@@ -3,6 +3,8 @@
 #include "scene/scene.h"
 
 #include <algorithm>
+#include <chrono>
+#include <cstdio>
 
 namespace vslcuts {
 
@@ -153,6 +155,113 @@ void LightSet::build(const Scene& scene) {
   if (hasEnv())
     power.push_back(kPi * double(radius) * radius * (envMap ? envMap->integral() : 4 * kPi * luminance(envL)));
   distribution = Distribution1D(power);
+  buildSampler(scene);
+}
+
+const char* lightSamplerName(LightSamplerKind k) {
+  switch (k) {
+    case LightSamplerKind::Power: return "power";
+    case LightSamplerKind::Tree: return "tree";
+    default: return "auto";
+  }
+}
+
+void LightSet::buildSampler(const Scene& scene) {
+  auto t0 = std::chrono::steady_clock::now();
+  // The finite emitters' bounds for the tree, in the global light order; infinite ones aside.
+  infinite.clear();
+  std::vector<EmitterBounds> eb(count());
+  std::vector<double> infPower;
+  size_t finite = 0;
+  for (size_t i = 0; i < emissiveTris.size(); ++i) {
+    uint32_t t = emissiveTris[i];
+    const uint32_t* idx = &scene.mesh.indices[3 * size_t(t)];
+    EmitterBounds& b = eb[i];
+    for (int k = 0; k < 3; ++k) b.box.extend(scene.mesh.positions[idx[k]]);
+    b.w = scene.triangleNormal(t);
+    b.phi = float(power[i]);
+    b.cosO = 1;   // one normal
+    b.cosE = 0;   // Lambertian: emission up to 90 degrees from it
+    b.twoSided = scene.materials[scene.mesh.triMaterial[t]].doubleSided;
+    finite += power[i] > 0;
+  }
+  for (size_t k = 0; k < punctual.size(); ++k) {
+    const PunctualLight& l = punctual[k];
+    size_t i = emissiveTris.size() + k;
+    if (l.type == LightType::Directional) {
+      infinite.push_back(uint32_t(i));
+      infPower.push_back(power[i]);
+      continue;
+    }
+    EmitterBounds& b = eb[i];
+    b.box.extend(l.position);
+    b.phi = float(power[i]);
+    if (l.type == LightType::Spot) {
+      // Full intensity within the inner cone (theta_o), falling to zero at the outer one.
+      b.w = l.direction;
+      b.cosO = l.cosInner;
+      b.cosE = std::cos(std::max(0.0f, std::acos(std::clamp(l.cosOuter, -1.0f, 1.0f)) -
+                                           std::acos(std::clamp(l.cosInner, -1.0f, 1.0f))));
+    } else {
+      b.cosO = -1;  // every direction
+      b.cosE = 0;
+    }
+    finite += power[i] > 0;
+  }
+  if (hasEnv()) {
+    infinite.push_back(uint32_t(count() - 1));
+    infPower.push_back(power.back());
+  }
+  infiniteDist = Distribution1D(infPower);
+  char why[160];
+  switch (samplerChoice) {
+    case LightSamplerKind::Power:
+      useTree = false;
+      samplerReason = "--light-sampler power";
+      break;
+    case LightSamplerKind::Tree:
+      useTree = true;
+      samplerReason = "--light-sampler tree";
+      break;
+    default:
+      useTree = finite > kAutoTreeEmitters;
+      std::snprintf(why, sizeof why, "auto: %zu finite emitters (%s than %zu)", finite,
+                    useTree ? "more" : "no more", kAutoTreeEmitters);
+      samplerReason = why;
+  }
+  tree = EmitterTree();
+  if (useTree) {
+    for (uint32_t i : infinite) eb[i].phi = 0;  // not in the tree
+    tree.build(eb);
+    // Infinitely far lights take a share like one more tree: 1 / (1 + 1) with one of them.
+    size_t ni = infiniteDist.empty() ? 0 : infinite.size();
+    pInfinite = ni == 0 ? 0.0f : tree.empty() ? 1.0f : float(ni) / float(ni + 1);
+  }
+  treeSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+bool LightSet::chooseFor(const Vec3& ref, const Vec3& refN, float u, size_t* i, float* pmf) const {
+  if (!useTree) return choose(u, i, pmf);
+  double ud = u;
+  if (ud < pInfinite) {
+    size_t k = infiniteDist.sample(float(ud / pInfinite));
+    *i = infinite[k];
+    *pmf = pInfinite * infiniteDist.pmf(k);
+    return *pmf > 0;
+  }
+  uint32_t li;
+  float pt;
+  if (!tree.sample(ref, refN, pInfinite > 0 ? (ud - pInfinite) / (1 - pInfinite) : ud, &li, &pt)) return false;
+  *i = li;
+  *pmf = (1 - pInfinite) * pt;
+  return *pmf > 0;
+}
+
+float LightSet::pmfFor(const Vec3& ref, const Vec3& refN, size_t i) const {
+  if (!useTree) return distribution.empty() ? 0.0f : distribution.pmf(i);
+  for (size_t k = 0; k < infinite.size(); ++k)
+    if (infinite[k] == i) return pInfinite * infiniteDist.pmf(k);
+  return (1 - pInfinite) * tree.pmf(ref, refN, uint32_t(i));
 }
 
 Spectrum LightSet::emitted(const Scene& scene, uint32_t tri, const TexCoords& uv, bool frontFace) const {
@@ -163,7 +272,8 @@ Spectrum LightSet::emitted(const Scene& scene, uint32_t tri, const TexCoords& uv
 
 float LightSet::pdfEnv(const Vec3& dir) const {
   if (!hasEnv() || distribution.empty()) return 0;
-  float pmf = distribution.pmf(emissiveTris.size() + punctual.size());
+  // The environment is infinite: its choice does not depend on the receiver.
+  float pmf = pmfFor(Vec3(0), Vec3(0), emissiveTris.size() + punctual.size());
   return pmf * (envMap ? envMap->pdf(dir) : 1 / (4 * kPi));
 }
 
@@ -174,11 +284,11 @@ bool LightSet::choose(float u, size_t* i, float* pmf) const {
   return *pmf > 0;
 }
 
-bool LightSet::sample(const Scene& scene, const Vec3& ref, float uLight, const Vec2& u,
+bool LightSet::sample(const Scene& scene, const Vec3& ref, const Vec3& refN, float uLight, const Vec2& u,
                       LightSample* ls) const {
   size_t i;
   float pl;
-  if (!choose(uLight, &i, &pl)) return false;
+  if (!chooseFor(ref, refN, uLight, &i, &pl)) return false;
   if (i < emissiveTris.size()) {
     uint32_t tri = emissiveTris[i];
     TexCoords uv;
@@ -238,7 +348,7 @@ bool LightSet::sample(const Scene& scene, const Vec3& ref, float uLight, const V
   return fall > 0;
 }
 
-float LightSet::pdfArea(const Scene& scene, uint32_t tri, const Vec3& ref, const Vec3& pl,
+float LightSet::pdfArea(const Scene& scene, uint32_t tri, const Vec3& ref, const Vec3& refN, const Vec3& pl,
                         const Vec3& nl) const {
   int32_t li = triLight[tri];
   if (li < 0) return 0;
@@ -246,7 +356,7 @@ float LightSet::pdfArea(const Scene& scene, uint32_t tri, const Vec3& ref, const
   float d2 = glm::dot(d, d);
   float absCos = std::abs(glm::dot(nl, d)) / std::sqrt(d2);
   if (absCos == 0) return 0;
-  return distribution.pmf(size_t(li)) / scene.triangleArea(tri) * d2 / absCos;
+  return pmfFor(ref, refN, size_t(li)) / scene.triangleArea(tri) * d2 / absCos;
 }
 
 bool LightSet::sampleEmission(const Scene& scene, float uLight, const Vec2& uPos, const Vec2& uDir,

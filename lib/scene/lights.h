@@ -1,5 +1,7 @@
 // The real emitters: emissive triangles (area lights) and KHR_lights_punctual point, spot and
-// directional lights, chosen for next-event estimation in proportion to their power.
+// directional lights. Next-event estimation chooses one in proportion to its power, or, with
+// many emitters, by a light tree that weighs each by its bound at the receiver (EmitterTree);
+// light tracing always chooses by power.
 //
 // Units: area lights emit radiance Le in W/(m^2 sr); point and spot lights have radiant intensity
 // I = color * intensity in W/sr; a directional light gives irradiance E = color * intensity in
@@ -8,11 +10,13 @@
 
 #include <cstdint>
 #include <memory>
+#include <string>
 #include <vector>
 
 #include "core/math.h"
 #include "core/sampling.h"
 #include "material/texture.h"
+#include "scene/emitter_tree.h"
 #include "scene/environment.h"
 
 namespace vslcuts {
@@ -47,8 +51,26 @@ struct EmissionSample {
   Spectrum weight{0};  // flux carried by this sample, W
 };
 
+// How next-event estimation picks a light: by power alone, or by the emitter tree (auto: the
+// tree when the scene has more than kAutoTreeEmitters emitters that are not infinitely far).
+enum class LightSamplerKind : uint8_t { Auto, Power, Tree };
+constexpr size_t kAutoTreeEmitters = 8;
+const char* lightSamplerName(LightSamplerKind k);
+
 class LightSet {
  public:
+  // Chosen before Scene::commit; the sampler in use and why once built.
+  LightSamplerKind samplerChoice = LightSamplerKind::Auto;
+  bool useTree = false;
+  std::string samplerReason;
+  double treeSeconds = 0;  // build time of the emitter tree
+  EmitterTree tree;        // over area, point and spot lights (global light indices)
+  // Infinitely far lights (directional lights, the environment) are not in the tree: with the
+  // tree sampler one of them is chosen with probability pInfinite, then by power among them.
+  std::vector<uint32_t> infinite;
+  Distribution1D infiniteDist;
+  float pInfinite = 0;
+
   std::vector<uint32_t> emissiveTris;
   std::vector<PunctualLight> punctual;
   std::vector<int32_t> triLight;  // per scene triangle: index into emissiveTris or -1
@@ -61,19 +83,27 @@ class LightSet {
   std::shared_ptr<const EnvironmentMap> envMap;
   bool hasEnv() const { return envMap != nullptr || maxComponent(envL) > 0; }
   Spectrum envRadiance(const Vec3& dir) const { return envMap ? envMap->radiance(dir) : envL; }
-  // Solid-angle density with which sample() picks direction dir of the environment.
+  // Solid-angle density with which sample() picks direction dir of the environment (the same
+  // for every receiver with either sampler).
   float pdfEnv(const Vec3& dir) const;
 
   void build(const Scene& scene);
+  void buildSampler(const Scene& scene);  // the tree or not, from samplerChoice (part of build)
   bool empty() const { return emissiveTris.empty() && punctual.empty() && !hasEnv(); }
   size_t count() const { return emissiveTris.size() + punctual.size() + (hasEnv() ? 1 : 0); }
   double totalPower() const { return distribution.total(); }
 
-  bool sample(const Scene& scene, const Vec3& ref, float uLight, const Vec2& u,
+  // A light sample for the receiver at ref with geometric normal refN (on the side light may
+  // arrive from; 0 for a point in space).
+  bool sample(const Scene& scene, const Vec3& ref, const Vec3& refN, float uLight, const Vec2& u,
               LightSample* ls) const;
-  // Solid-angle density with which sample() picks point pl (normal nl) on triangle tri.
-  float pdfArea(const Scene& scene, uint32_t tri, const Vec3& ref, const Vec3& pl,
+  // Solid-angle density with which sample() picks point pl (normal nl) on triangle tri for the
+  // same receiver (ref, refN).
+  float pdfArea(const Scene& scene, uint32_t tri, const Vec3& ref, const Vec3& refN, const Vec3& pl,
                 const Vec3& nl) const;
+  // The light choice of sample(): index and probability for the receiver (ref, refN).
+  bool chooseFor(const Vec3& ref, const Vec3& refN, float u, size_t* index, float* pmf) const;
+  float pmfFor(const Vec3& ref, const Vec3& refN, size_t index) const;
   // Emitted radiance leaving triangle tri at uv towards a viewer on the front (or back) side.
   Spectrum emitted(const Scene& scene, uint32_t tri, const TexCoords& uv, bool frontFace) const;
   static float spotFalloff(const PunctualLight& l, float cosAngle);

@@ -55,6 +55,7 @@ struct LoadOptions {
   std::shared_ptr<const EnvironmentMap> envMap;  // replaces envColor when set
   bool defaultLight = false;
   bool allowOutsidePaths = false;  // external buffers and images may lie outside the scene's folder
+  LightSamplerKind lightSampler = LightSamplerKind::Auto;  // next-event estimation's light choice
 };
 
 class Scene {

@@ -1,0 +1,394 @@
+// The emitter tree (next-event estimation's light choice by a light tree). On a scene with every
+// kind of light (one- and two-sided emissive triangles facing anywhere, point and spot lights,
+// a directional light and the environment) and random receivers:
+// - the choice probabilities sum to one over all lights (to float rounding), and sample()
+//   returns the pmf() of what it picked;
+// - the sampling frequency matches pmf() (chi-square; each receiver's test fails by chance with
+//   probability 1e-4);
+// - a light the tree never picks for a receiver cannot reach it (randomised check of its
+//   emission and the receiver's cosine), so the choice is unbiased;
+// - direct-light estimates with the tree and with power sampling agree (Welch's t at a Sidak-
+//   corrected two-sided 1e-4 over the receivers), and so do path-traced images;
+// - with one emitter the image equals power sampling's bit for bit;
+// - the tree takes 28 (2n - 1) + 8 n bytes for n lights and stays shallow for coincident ones.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <map>
+
+#include "core/rng.h"
+#include "core/sampling.h"
+#include "integrator/path_tracer.h"
+#include "integrator/render.h"
+#include "scene/emitter_tree.h"
+#include "scene/scene.h"
+#include "test_util.h"
+
+using namespace vslcuts;
+
+namespace {
+
+void aimCamera(Scene& s);
+
+void addTriangle(Scene& s, const Vec3& a, const Vec3& b, const Vec3& c, int material) {
+  uint32_t base = uint32_t(s.mesh.positions.size());
+  s.mesh.positions.insert(s.mesh.positions.end(), {a, b, c});
+  s.mesh.indices.insert(s.mesh.indices.end(), {base, base + 1, base + 2});
+  s.mesh.triMaterial.push_back(material);
+}
+
+// A 10 x 10 m Lambertian floor (y = 0, facing up) under `tris` small emissive triangles facing
+// random ways (a third of them two-sided), `points` point lights and `spots` spot lights at
+// random places 0.3-3 m above it, plus a directional light and an environment when asked.
+std::unique_ptr<Scene> mixedScene(LightSamplerKind kind, int tris, int points, int spots, bool infinite,
+                                  uint64_t seed = 7) {
+  auto s = std::make_unique<Scene>();
+  Material floor;
+  floor.baseColor = Spectrum(0.5f);
+  Material oneSided, twoSided;
+  oneSided.emission = Spectrum(4, 3, 2);
+  twoSided.emission = Spectrum(1, 2, 3);
+  twoSided.doubleSided = true;
+  s->materials = {floor, oneSided, twoSided};
+  addTriangle(*s, Vec3(-5, 0, -5), Vec3(-5, 0, 5), Vec3(5, 0, 5), 0);
+  addTriangle(*s, Vec3(-5, 0, -5), Vec3(5, 0, 5), Vec3(5, 0, -5), 0);
+  Rng rng(seed, 1);
+  auto place = [&] { return Vec3(8 * rng.uniform() - 4, 0.3f + 2.7f * rng.uniform(), 8 * rng.uniform() - 4); };
+  for (int i = 0; i < tris; ++i) {
+    Vec3 c = place();
+    Vec3 n = sampleUniformSphere(Vec2(rng.uniform(), rng.uniform()));
+    Frame f = Frame::fromNormal(n);
+    float size = 0.05f + 0.3f * rng.uniform();
+    addTriangle(*s, c + size * f.t, c + size * f.b, c - size * (f.t + f.b), i % 3 == 0 ? 2 : 1);
+  }
+  for (int i = 0; i < points + spots; ++i) {
+    PunctualLight l;
+    l.position = place();
+    l.intensity = Spectrum(0.5f + rng.uniform(), 1, 0.5f + rng.uniform());
+    if (i >= points) {
+      l.type = LightType::Spot;
+      l.direction = sampleUniformSphere(Vec2(rng.uniform(), rng.uniform()));
+      l.cosOuter = std::cos(0.3f + 0.8f * rng.uniform());
+      l.cosInner = std::cos(std::acos(l.cosOuter) * rng.uniform());
+    }
+    s->lights.punctual.push_back(l);
+  }
+  if (infinite) {
+    PunctualLight sun;
+    sun.type = LightType::Directional;
+    sun.direction = glm::normalize(Vec3(0.3f, -1, 0.2f));
+    sun.intensity = Spectrum(2);
+    s->lights.punctual.push_back(sun);
+    s->lights.envL = Spectrum(0.3f);
+  }
+  s->lights.samplerChoice = kind;
+  s->commit();
+  aimCamera(*s);
+  return s;
+}
+
+// A camera at (0, 5, 7) looking at the floor's centre (cameras look down their -Z).
+void aimCamera(Scene& s) {
+  Vec3 eye(0, 5, 7), fwd = glm::normalize(Vec3(0) - eye);
+  Vec3 right = glm::normalize(glm::cross(fwd, Vec3(0, 1, 0))), up = glm::cross(right, fwd);
+  s.camera.yfov = glm::radians(60.0f);
+  s.camera.cameraToWorld = Mat4(Vec4(right, 0), Vec4(up, 0), Vec4(-fwd, 0), Vec4(eye, 1));
+}
+
+struct Receiver {
+  Vec3 p, n;
+};
+
+std::vector<Receiver> receivers(int count, uint64_t seed) {
+  Rng rng(seed, 2);
+  std::vector<Receiver> r;
+  for (int i = 0; i < count; ++i) {
+    Vec3 p(9 * rng.uniform() - 4.5f, 3.5f * rng.uniform(), 9 * rng.uniform() - 4.5f);
+    Vec3 n = i % 5 == 4 ? Vec3(0) : sampleUniformSphere(Vec2(rng.uniform(), rng.uniform()));
+    if (i % 5 == 0) p.y = 0, n = Vec3(0, 1, 0);  // on the floor
+    r.push_back({p, n});
+  }
+  return r;
+}
+
+TEST(EmitterTree, AutoChoosesTheTreeAboveAHandfulOfEmitters) {
+  EXPECT_FALSE(mixedScene(LightSamplerKind::Auto, 4, 2, 2, false)->lights.useTree);
+  auto many = mixedScene(LightSamplerKind::Auto, 40, 5, 5, true);
+  EXPECT_TRUE(many->lights.useTree);
+  EXPECT_NE(many->lights.samplerReason.find("50 finite emitters"), std::string::npos) << many->lights.samplerReason;
+  EXPECT_FALSE(mixedScene(LightSamplerKind::Power, 40, 5, 5, true)->lights.useTree);
+}
+
+TEST(EmitterTree, ProbabilitiesSumToOneAndMatchTheSample) {
+  auto s = mixedScene(LightSamplerKind::Tree, 300, 30, 30, true);
+  const LightSet& L = s->lights;
+  ASSERT_TRUE(L.useTree);
+  EXPECT_FLOAT_EQ(L.pInfinite, 2.0f / 3.0f);  // two infinite lights and the tree
+  Rng rng(3, 3);
+  for (const Receiver& r : receivers(60, 11)) {
+    double sum = 0;
+    for (size_t i = 0; i < L.count(); ++i) sum += L.pmfFor(r.p, r.n, i);
+    // Either every light can be chosen (sum 1), or no finite one can reach r (sum pInfinite).
+    bool finiteReach = false;
+    for (int k = 0; k < 64; ++k) {
+      size_t i;
+      float pmf;
+      float u = L.pInfinite + (1 - L.pInfinite) * rng.uniform();
+      if (L.chooseFor(r.p, r.n, u, &i, &pmf)) {
+        finiteReach = true;
+        EXPECT_NEAR(pmf, L.pmfFor(r.p, r.n, i), 1e-6f * pmf) << "light " << i;
+      }
+    }
+    // Mass that reaches a node whose children both bound to zero is a failed sample (no light
+    // can be reached there), so the sum is at most one; the chi-square test counts failures.
+    EXPECT_LE(sum, 1.0 + 2e-5) << "receiver " << r.p.x << "," << r.p.y << "," << r.p.z;
+    EXPECT_GE(sum, finiteReach ? L.pInfinite + 1e-3 : L.pInfinite - 2e-5);
+  }
+}
+
+TEST(EmitterTree, SamplingFrequencyMatchesPmfChiSquare) {
+  auto s = mixedScene(LightSamplerKind::Tree, 200, 20, 20, false);
+  const LightSet& L = s->lights;
+  const int kSamples = 400000;
+  int tested = 0;
+  for (const Receiver& r : receivers(4, 5)) {
+    std::vector<double> count(L.count(), 0);
+    Rng rng(17, uint64_t(tested));
+    for (int k = 0; k < kSamples; ++k) {
+      size_t i;
+      float pmf;
+      if (L.chooseFor(r.p, r.n, rng.uniform(), &i, &pmf)) count[i] += 1;
+    }
+    // Bins with fewer than 5 expected samples are pooled.
+    double stat = 0, poolObs = 0, poolExp = 0;
+    int bins = 0;
+    for (size_t i = 0; i < L.count(); ++i) {
+      double e = kSamples * double(L.pmfFor(r.p, r.n, i));
+      if (e < 5) {
+        poolObs += count[i], poolExp += e;
+        EXPECT_FALSE(e == 0 && count[i] > 0) << "light " << i << " sampled with pmf 0";
+        continue;
+      }
+      stat += (count[i] - e) * (count[i] - e) / e;
+      ++bins;
+    }
+    // Failed samples are one more bin: expected N (1 - sum of pmf).
+    double fails = kSamples, pmfSum = 0;
+    for (double c : count) fails -= c;
+    for (size_t i = 0; i < L.count(); ++i) pmfSum += L.pmfFor(r.p, r.n, i);
+    double eFail = kSamples * std::max(0.0, 1 - pmfSum);
+    if (eFail >= 5) stat += (fails - eFail) * (fails - eFail) / eFail, ++bins;
+    else poolObs += fails, poolExp += eFail;
+    if (poolExp >= 5) stat += (poolObs - poolExp) * (poolObs - poolExp) / poolExp, ++bins;
+    if (bins < 2) continue;
+    double p = test::chiSquareSurvival(stat, bins - 1);
+    EXPECT_GT(p, 1e-4) << "chi2 " << stat << " over " << bins << " bins";
+    ++tested;
+  }
+  EXPECT_GE(tested, 3);
+}
+
+// Whether a light can bring light to (p, n) at all: some point of it emits towards p from above
+// the receiver's surface (random points on triangles; n = 0 accepts every direction).
+bool canReach(const Scene& s, size_t i, const Receiver& r, Rng& rng) {
+  const LightSet& L = s.lights;
+  auto above = [&](const Vec3& x) { return r.n == Vec3(0) || glm::dot(x - r.p, r.n) > 0; };
+  if (i < L.emissiveTris.size()) {
+    uint32_t t = L.emissiveTris[i];
+    Vec3 nl = s.triangleNormal(t);
+    bool two = s.materials[s.mesh.triMaterial[t]].doubleSided;
+    for (int k = 0; k < 256; ++k) {
+      Vec3 x = s.pointOnTriangle(t, sampleUniformTriangle(Vec2(rng.uniform(), rng.uniform())));
+      float c = glm::dot(nl, r.p - x);
+      if ((c > 0 || (two && c < 0)) && above(x)) return true;
+    }
+    return false;
+  }
+  const PunctualLight& l = L.punctual[i - L.emissiveTris.size()];
+  if (l.type == LightType::Directional) return true;
+  if (!above(l.position)) return false;
+  if (l.type == LightType::Point) return true;
+  return LightSet::spotFalloff(l, glm::dot(glm::normalize(r.p - l.position), l.direction)) > 0;
+}
+
+TEST(EmitterTree, LightsNeverChosenCannotReachTheReceiver) {
+  auto s = mixedScene(LightSamplerKind::Tree, 400, 40, 80, false);
+  const LightSet& L = s->lights;
+  Rng rng(23, 0);
+  size_t zeros = 0;
+  for (const Receiver& r : receivers(40, 29)) {
+    for (size_t i = 0; i < L.count(); ++i) {
+      if (L.pmfFor(r.p, r.n, i) > 0) continue;
+      ++zeros;
+      EXPECT_FALSE(canReach(*s, i, r, rng)) << "light " << i << " has pmf 0 at receiver " << r.p.x << ","
+                                            << r.p.y << "," << r.p.z;
+    }
+  }
+  EXPECT_GT(zeros, 1000u);  // the check has cases: lights behind receivers or facing away
+}
+
+// Irradiance-like direct estimate sum L cos / pdf (no visibility) with each sampler: same mean.
+TEST(EmitterTree, DirectEstimateAgreesWithPowerSampling) {
+  auto tree = mixedScene(LightSamplerKind::Tree, 150, 15, 15, true);
+  auto power = mixedScene(LightSamplerKind::Power, 150, 15, 15, true);
+  ASSERT_TRUE(tree->lights.useTree);
+  ASSERT_FALSE(power->lights.useTree);
+  const int kSamples = 200000;
+  std::vector<Receiver> rs = receivers(6, 41);
+  double z = test::normalQuantileTwoSided(1e-4 / double(rs.size()));
+  for (const Receiver& r : rs) {
+    if (r.n == Vec3(0)) continue;
+    double mean[2], var[2];
+    for (int m = 0; m < 2; ++m) {
+      const Scene& sc = m ? *power : *tree;
+      Rng rng(101, uint64_t(m));
+      double sum = 0, sum2 = 0;
+      for (int k = 0; k < kSamples; ++k) {
+        LightSample ls;
+        double v = 0;
+        if (sc.lights.sample(sc, r.p, r.n, rng.uniform(), Vec2(rng.uniform(), rng.uniform()), &ls))
+          v = luminance(ls.L) * std::max(0.0f, glm::dot(ls.wi, r.n)) / ls.pdf;
+        sum += v, sum2 += v * v;
+      }
+      mean[m] = sum / kSamples;
+      var[m] = (sum2 / kSamples - mean[m] * mean[m]) / (kSamples - 1);
+    }
+    double t = (mean[0] - mean[1]) / std::sqrt(var[0] + var[1]);
+    EXPECT_LT(std::abs(t), z) << "tree " << mean[0] << " power " << mean[1];
+  }
+}
+
+RenderOutput renderPt(const Scene& scene, int spp, uint64_t seed) {
+  RenderParams rp;
+  rp.width = rp.height = 24;
+  rp.spp = spp;
+  rp.seed = seed;
+  rp.quiet = true;
+  return render(scene, PathTracer(PathParams{}), rp);
+}
+
+TEST(EmitterTree, PathTracedImageAgreesWithPowerSampling) {
+  auto tree = mixedScene(LightSamplerKind::Tree, 150, 15, 15, true);
+  auto power = mixedScene(LightSamplerKind::Power, 150, 15, 15, true);
+  RenderOutput a = renderPt(*tree, 8, 1), b = renderPt(*power, 8, 2);
+  EXPECT_EQ(a.stats.nonFinite, 0u);
+  EXPECT_GT(a.color.meanLuminance(), 0.05);
+  // Welch's t over the pixels' luminance (independent estimates of the same pixel values):
+  // the difference of the two images' means against its standard error, z(1e-4).
+  int n = a.color.width * a.color.height;
+  double d = 0, d2 = 0;
+  for (int y = 0; y < a.color.height; ++y)
+    for (int x = 0; x < a.color.width; ++x) {
+      double v = luminance(a.color.rgb(x, y)) - luminance(b.color.rgb(x, y));
+      d += v, d2 += v * v;
+    }
+  double md = d / n, se = std::sqrt((d2 / n - md * md) / (n - 1));
+  EXPECT_LT(std::abs(md), test::normalQuantileTwoSided(1e-4) * se + 1e-7) << "mean difference " << md;
+}
+
+// The floor under one emitter 1.5 m above its centre: a triangle facing down or a point light.
+std::unique_ptr<Scene> oneEmitter(LightSamplerKind kind, bool triangle) {
+  auto s = mixedScene(kind, 0, 0, 0, false);
+  if (triangle) {
+    addTriangle(*s, Vec3(-0.3f, 1.5f, -0.3f), Vec3(0.3f, 1.5f, -0.3f), Vec3(0, 1.5f, 0.4f), 1);
+  } else {
+    PunctualLight l;
+    l.position = Vec3(0, 1.5f, 0);
+    l.intensity = Spectrum(3);
+    s->lights.punctual.push_back(l);
+  }
+  s->commit();
+  aimCamera(*s);
+  return s;
+}
+
+TEST(EmitterTree, OneEmitterGivesTheSameImageAsPowerSampling) {
+  for (int tris : {1, 0}) {
+    auto tree = oneEmitter(LightSamplerKind::Tree, tris);
+    auto power = oneEmitter(LightSamplerKind::Power, tris);
+    ASSERT_TRUE(tree->lights.useTree);
+    RenderOutput a = renderPt(*tree, 4, 9), b = renderPt(*power, 4, 9);
+    ASSERT_EQ(a.color.data.size(), b.color.data.size());
+    EXPECT_TRUE(a.color.data == b.color.data) << (tris ? "one triangle" : "one point light");
+    EXPECT_GT(a.color.meanLuminance(), 0.0);
+  }
+}
+
+TEST(EmitterTree, SizeAndDepth) {
+  // Bytes per light: 2n - 1 nodes of 28 bytes and an 8-byte path.
+  std::vector<EmitterBounds> lights(5000);
+  Rng rng(5, 5);
+  for (EmitterBounds& b : lights) {
+    b.box.extend(Vec3(rng.uniform(), rng.uniform(), rng.uniform()) * 100.0f);
+    b.phi = 1 + rng.uniform();
+    b.cosO = -1;
+  }
+  EmitterTree t;
+  t.build(lights);
+  EXPECT_EQ(t.nodeCount(), 2 * lights.size() - 1);
+  EXPECT_EQ(t.bytes(), 28 * (2 * lights.size() - 1) + 8 * lights.size());
+  EXPECT_LE(double(t.bytes()) / double(lights.size()), 64.0);
+  // Coincident lights cannot be split by position: the build halves them, a balanced tree.
+  std::vector<EmitterBounds> same(10000);
+  for (EmitterBounds& b : same) b.box.extend(Vec3(1, 2, 3)), b.phi = 1, b.cosO = -1;
+  t.build(same);
+  EXPECT_LE(t.depth(), 15);
+  double sum = 0;
+  for (uint32_t i = 0; i < same.size(); ++i) sum += t.pmf(Vec3(0), Vec3(0, 1, 0), i);
+  EXPECT_NEAR(sum, 1.0, 1e-4);
+  // Lights of zero power are left out and never chosen.
+  same[3].phi = 0;
+  t.build(same);
+  EXPECT_EQ(t.lightCount(), same.size() - 1);
+  EXPECT_EQ(t.pmf(Vec3(0), Vec3(0), 3), 0.0f);
+}
+
+TEST(EmitterTree, NodeBoundsContainTheirLights) {
+  // Every node's decoded (quantised) bounds hold the exact bounds of each light below it: box
+  // inside box, normal inside the cone, emission spread no wider; the powers add up.
+  std::vector<EmitterBounds> lights(3000);
+  Rng rng(8, 8);
+  for (size_t k = 0; k < lights.size(); ++k) {
+    EmitterBounds& b = lights[k];
+    Vec3 c(rng.uniform() * 50, rng.uniform() * 5, rng.uniform() * 50);
+    b.box.extend(c);
+    b.box.extend(c + Vec3(rng.uniform(), rng.uniform(), rng.uniform()) * 0.2f);
+    // Clustered normals (most face down) with some spread-out ones and some spot-like cones.
+    b.w = k % 4 ? glm::normalize(Vec3(0.2f * rng.uniform() - 0.1f, -1, 0.2f * rng.uniform() - 0.1f))
+                : sampleUniformSphere(Vec2(rng.uniform(), rng.uniform()));
+    b.phi = rng.uniform() + 0.01f;
+    b.cosO = k % 7 == 0 ? std::cos(rng.uniform()) : 1.0f;
+    b.cosE = k % 7 == 0 ? std::cos(0.5f * rng.uniform()) : 0.0f;
+  }
+  EmitterTree t;
+  t.build(lights);
+  ASSERT_EQ(t.nodeCount(), 2 * lights.size() - 1);
+  // Subtrees are contiguous (depth-first): node i's spans [i, end(i)).
+  std::vector<size_t> end(t.nodeCount());
+  for (size_t i = t.nodeCount(); i-- > 0;) end[i] = t.leafLight(i) >= 0 ? i + 1 : end[t.secondChild(i)];
+  size_t checked = 0;
+  for (size_t i = 0; i < t.nodeCount(); ++i) {
+    EmitterBounds nb = t.nodeBounds(i);
+    double phi = 0;
+    for (size_t j = i; j < end[i]; ++j) {
+      int64_t li = t.leafLight(j);
+      if (li < 0) continue;
+      const EmitterBounds& b = lights[size_t(li)];
+      phi += b.phi;
+      for (int a = 0; a < 3; ++a) {
+        ASSERT_LE(nb.box.lo[a], b.box.lo[a]) << "node " << i;
+        ASSERT_GE(nb.box.hi[a], b.box.hi[a]) << "node " << i;
+      }
+      // The light's cone (axis b.w, half-angle acos b.cosO) inside the node's.
+      glm::dvec3 u(nb.w), v(b.w);
+      double angle = 2 * std::atan2(glm::length(u - v), glm::length(u + v)) + std::acos(double(b.cosO));
+      ASSERT_TRUE(nb.cosO <= -1 || angle <= std::acos(double(nb.cosO)) + 1e-6) << "node " << i;
+      ASSERT_LE(nb.cosE, b.cosE) << "node " << i;
+      ++checked;
+    }
+    EXPECT_NEAR(nb.phi, phi, 1e-4 * phi) << "node " << i;
+  }
+  EXPECT_GT(checked, lights.size() * 10);
+}
+
+}  // namespace
