@@ -34,7 +34,7 @@ inline Vec3 decodeOct(uint32_t code) {
     v.x = (1 - std::abs(v.y)) * (x >= 0 ? 1.0f : -1.0f);
     v.y = (1 - std::abs(x)) * (v.y >= 0 ? 1.0f : -1.0f);
   }
-  return glm::normalize(v);
+  return v * (1 / std::sqrt(glm::dot(v, v)));
 }
 
 // A cosine in [-1, 1] in `bits` bits, rounded down (the decoded cone is never narrower); the
@@ -44,8 +44,8 @@ uint16_t quantCos(float c, int bits) {
   return uint16_t(std::floor((std::clamp(double(c), -1.0, 1.0) + 1) * 0.5 * levels));
 }
 inline float dequantCos(uint16_t q, int bits) {
-  float levels = float((1u << bits) - 1);
-  return std::max(-1.0f, float(q) / levels * 2 - 1 - 1e-6f);
+  const float scale = 2.0f / float((1u << bits) - 1);
+  return std::max(-1.0f, float(q) * scale - 1 - 1e-6f);
 }
 
 // The angle between unit vectors, accurate near 0 and pi (acos of a dot product loses ~3e-4
@@ -115,26 +115,36 @@ inline float clusterImportance(const Cluster& b, const Vec3& p, const Vec3& n) {
   // bounding sphere is taken to be at the disc's centre, phi / r^2 (its lateral offset says
   // little about a flat cluster it lies under), and every direction is possible: no cone test.
   if (d2 <= r2) return b.phi / std::max(r2, 1e-30f);
-  // The box seen from p lies within theta_b of the direction to its centre.
-  float sinB2 = r2 / d2, sinB = std::sqrt(sinB2), cosB = safeSqrt(1 - sinB2);
-  Vec3 wi = d / std::sqrt(d2);  // from the cluster towards p
+  // The box seen from p lies within theta_b of the direction to its centre. Sines are taken
+  // only where a clamped subtraction needs them (most nodes skip them: cheap traversal).
+  float invD = 1 / std::sqrt(d2);
+  float sinB2 = r2 * invD * invD, cosB = safeSqrt(1 - sinB2);
+  Vec3 wi = d * invD;  // from the cluster towards p
   float cosW = glm::dot(b.w, wi);
   if (b.twoSided) cosW = std::abs(cosW);
-  float sinW = safeSqrt(1 - cosW * cosW);
   // theta' = max(0, theta_w - theta_o - theta_b): the smallest angle between an emitter normal
   // and a direction from the cluster to p, by two clamped angle subtractions on (cos, sin).
-  float cosO = b.cosO, sinO = safeSqrt(1 - cosO * cosO);
+  const float cosO = b.cosO;
   float cosX = 1, sinX = 0;
-  if (cosW < cosO) cosX = cosW * cosO + sinW * sinO, sinX = sinW * cosO - cosW * sinO;
-  float cosP = cosX >= cosB ? 1.0f : cosX * cosB + sinX * sinB;
+  if (cosW < cosO) {
+    float sinW = safeSqrt(1 - cosW * cosW), sinO = safeSqrt(1 - cosO * cosO);
+    cosX = cosW * cosO + sinW * sinO, sinX = sinW * cosO - cosW * sinO;
+  }
+  float sinB = -1;
+  float cosP = 1;
+  if (cosX < cosB) sinB = std::sqrt(sinB2), cosP = cosX * cosB + sinX * sinB;
   if (cosP <= b.cosE) return 0;  // p lies outside every emission cone
   float imp = b.phi * cosP / (d2 + r2);
   if (n != Vec3(0)) {
     // The receiver's cosine, bounded the same way: theta_i' = max(0, theta_i - theta_b) where
     // theta_i is the angle between n and the direction from p to the centre. Light from below
     // the surface is never used (next-event estimation rejects it), hence one-sided.
-    float cosI = -glm::dot(wi, n), sinI = safeSqrt(1 - cosI * cosI);
-    float cosIp = cosI >= cosB ? 1.0f : cosI * cosB + sinI * sinB;
+    float cosI = -glm::dot(wi, n);
+    float cosIp = 1;
+    if (cosI < cosB) {
+      if (sinB < 0) sinB = std::sqrt(sinB2);
+      cosIp = cosI * cosB + safeSqrt(1 - cosI * cosI) * sinB;
+    }
     if (cosIp <= 0) return 0;
     imp *= cosIp;
   }
