@@ -20,6 +20,7 @@
 #include <string>
 
 #include "core/rng.h"
+#include "core/sampling.h"
 #include "image/metrics.h"
 #include "integrator/path_tracer.h"
 #include "integrator/render.h"
@@ -44,9 +45,11 @@ double seconds(std::chrono::steady_clock::time_point t0) {
 }
 
 void benchBuild(const std::vector<size_t>& counts) {
-  std::printf("## Emitter tree build (synthetic hall emitters)\n\n");
-  std::printf("| emitters | build (s, best of 3) | nodes | depth | bytes per emitter |\n|---:|---:|---:|---:|---:|\n");
-  for (size_t n : counts) {
+  std::printf("## Emitter tree build (synthetic emitters)\n\n");
+  std::printf("| emitters | normals | build (s, best of 3) | nodes | depth | bytes per emitter |\n"
+              "|---:|---|---:|---:|---:|---:|\n");
+  for (size_t n : counts)
+   for (bool random : {false, true}) {
     std::vector<EmitterBounds> lights(n);
     Rng rng(1, n);
     for (EmitterBounds& b : lights) {
@@ -54,7 +57,8 @@ void benchBuild(const std::vector<size_t>& counts) {
       float h = 0.02f + 0.05f * rng.uniform();
       b.box.extend(c - Vec3(h, 0, h));
       b.box.extend(c + Vec3(h, 0, h));
-      b.w = Vec3(0, -1, 0);
+      // Hall-like: all facing down; or facing anywhere (a lit mesh, a crowd of lamps).
+      b.w = random ? sampleUniformSphere(Vec2(rng.uniform(), rng.uniform())) : Vec3(0, -1, 0);
       b.phi = (1 + 7 * rng.uniform()) * h * h;
     }
     EmitterTree t;
@@ -64,7 +68,7 @@ void benchBuild(const std::vector<size_t>& counts) {
       t.build(lights);
       best = std::min(best, seconds(t0));
     }
-    std::printf("| %zu | %.3f | %zu | %d | %.1f |\n", n, best, t.nodeCount(), t.depth(),
+    std::printf("| %zu | %s | %.3f | %zu | %d | %.1f |\n", n, random ? "random" : "one (down)", best, t.nodeCount(), t.depth(),
                 double(t.bytes()) / double(t.lightCount()));
   }
   std::printf("\n");

@@ -61,6 +61,7 @@ struct Cone {
 };
 Cone coneUnion(const Cone& a, const Cone& b) {
   if (a.theta >= kPi || b.theta >= kPi) return Cone{a.w, kPi};
+  if (a.w == b.w) return a.theta >= b.theta ? a : b;
   float d = angleBetween(a.w, b.w);
   if (std::min(d + b.theta, kPi) <= a.theta) return a;
   if (std::min(d + a.theta, kPi) <= b.theta) return b;
@@ -81,7 +82,13 @@ Cone coneUnion(const Cone& a, const Cone& b) {
 // docs/emitter_tree.md). Cone-shaped clusters of small measure are cheap to sample.
 float orientationMeasure(float thetaO, float thetaE) {
   float thetaW = std::min(thetaO + thetaE, kPi);
+  if (thetaO == 0) return 0.5f * kPi * (1 - std::cos(2 * thetaW));  // one normal: pi sin^2 theta_w
   float so = std::sin(thetaO), co = std::cos(thetaO);
+  // Lambertian emitters (theta_e = pi/2): cos(2 theta_w - theta_o) is -cos theta_o below
+  // theta_o = pi/2 and cos theta_o above, so one sine and cosine do.
+  if (thetaE == 0.5f * kPi)
+    return thetaO <= 0.5f * kPi ? 2 * kPi * (1 - co) + 0.5f * kPi * (kPi * so + 2 * co)
+                                : 2 * kPi * (1 - co) + kPi * (kPi - thetaO) * so;
   return 2 * kPi * (1 - co) + 0.5f * kPi * (2 * (thetaW - thetaO) * so - std::cos(2 * thetaW - thetaO) + co);
 }
 
@@ -223,9 +230,10 @@ EmitterTree::Node EmitterTree::encode(const EmitterBounds& b) const {
       nd.qlo[a] = 0, nd.qhi[a] = 0;
     }
   }
-  // The axis's code is off by up to ~1e-4 rad: widen theta_o by the actual error.
+  // The axis's code is off by up to ~4e-5 rad: widen theta_o by the actual error, bounded
+  // without trigonometry: angle <= (pi/2) sin(angle) = (pi/2) |u x v| for angles up to pi/2.
   nd.octW = encodeOct(b.w);
-  float err = angleBetween(decodeOct(nd.octW), glm::normalize(b.w)) + 1e-5f;
+  float err = 0.5f * kPi * glm::length(glm::cross(decodeOct(nd.octW), glm::normalize(b.w))) + 1e-5f;
   float cosO = b.cosO <= -1 ? -1.0f : std::cos(std::min(kPi, safeAcos(b.cosO) + err));
   nd.qCosO = uint16_t(quantCos(cosO, 15) | (b.twoSided ? 0x8000 : 0));
   nd.qCosE = quantCos(b.cosE, 16);
@@ -301,9 +309,25 @@ void EmitterTree::buildRange(Prim* prims, size_t count, uint32_t nodeIndex, int 
     }
     return;
   }
-  EmitterBounds all = boundsOf(prims, count);
+  // Pass 1: the node's box, power, normal sum and spread, and the box of the centroids.
+  EmitterBounds all;
+  all.cosE = 1;
   Box3 cbox;
-  for (size_t i = 0; i < count; ++i) cbox.extend(prims[i].c);
+  Vec3 wsum(0);
+  double phiSum = 0;
+  for (size_t i = 0; i < count; ++i) {
+    const EmitterBounds& b = prims[i].b;
+    all.box.extend(b.box);
+    cbox.extend(prims[i].c);
+    phiSum += b.phi;
+    wsum += b.w;
+    all.cosE = std::min(all.cosE, b.cosE);
+    all.twoSided = all.twoSided || b.twoSided;
+  }
+  all.phi = float(phiSum);
+  const float wlen = glm::length(wsum);
+  const bool fullSphere = !(wlen > 1e-4f * float(count));  // normals cancel out
+  all.w = fullSphere ? Vec3(0, 0, 1) : wsum / wlen;
   Vec3 cext = cbox.hi - cbox.lo;
   Vec3 ext = all.box.hi - all.box.lo;
   float maxExt = std::max({ext.x, ext.y, ext.z});
@@ -312,50 +336,73 @@ void EmitterTree::buildRange(Prim* prims, size_t count, uint32_t nodeIndex, int 
   // orientation measure x surface area (Conty & Kulla 2018, eq. 11), times the box's aspect
   // along the axis so that thin splits are not preferred.
   constexpr int kBuckets = 12;
+  struct Bucket {
+    Box3 box;
+    double phi = 0;
+    Vec3 wsum{0};
+    float cosE = 1;
+    size_t count = 0;
+    float theta = 0;  // widest cone of normals of a prim in the bucket
+    Cone cone;
+  };
+  float bscale[3], blo[3];
+  for (int a = 0; a < 3; ++a) bscale[a] = cext[a] > 0 ? kBuckets / cext[a] : 0, blo[a] = cbox.lo[a];
+  auto bucketOf = [&](const Prim& p, int a) { return std::clamp(int((p.c[a] - blo[a]) * bscale[a]), 0, kBuckets - 1); };
+  // Pass 2: the node cone's widest single normal (least dot product with the axis; its angle is
+  // then measured accurately) and the widest cone of normals.
+  if (fullSphere) {
+    all.cosO = -1;
+  } else {
+    float minDot = 2, thetaCones = 0;
+    Vec3 widest = all.w;
+    for (size_t i = 0; i < count; ++i) {
+      const EmitterBounds& b = prims[i].b;
+      float dt = glm::dot(all.w, b.w);
+      if (b.cosO >= 1) {
+        if (dt < minDot) minDot = dt, widest = b.w;
+      } else {
+        thetaCones = std::max(thetaCones, angleBetween(all.w, b.w) + safeAcos(b.cosO));
+      }
+    }
+    // 2e-6: the float rounding of the dot product that picked the widest.
+    float theta = std::max(thetaCones, angleBetween(all.w, widest) + 2e-6f);
+    all.cosO = theta >= kPi ? -1.0f : std::cos(std::min(kPi, theta + 1e-5f));
+  }
+
   float bestCost = kInf;
   int bestAxis = -1, bestSplit = 0;
-  if (depth < capDepth_) {
-    for (int a = 0; a < 3; ++a) {
-      if (!(cext[a] > 0)) continue;
-      struct Bucket {
-        Box3 box;
-        double phi = 0;
-        Vec3 wsum{0};
-        float cosE = 1;
-        size_t count = 0;
-        float minDot = 1, theta = 0;
-        Cone cone;
-      } bk[kBuckets];
-      auto bucketOf = [&](const Prim& p) {
-        int b = int(kBuckets * (p.c[a] - cbox.lo[a]) / cext[a]);
-        return std::clamp(b, 0, kBuckets - 1);
-      };
-      for (size_t i = 0; i < count; ++i) {
-        Bucket& b = bk[bucketOf(prims[i])];
-        b.box.extend(prims[i].b.box);
-        b.phi += prims[i].b.phi;
-        b.wsum += prims[i].b.w;
-        b.cosE = std::min(b.cosE, prims[i].b.cosE);
-        ++b.count;
+  // Pass 3 (and 4): the buckets of all three axes, then the split costs.
+  auto evaluateSplits = [&] {
+    Bucket bk[3][kBuckets];
+    for (size_t i = 0; i < count; ++i) {
+      const EmitterBounds& b = prims[i].b;
+      for (int a = 0; a < 3; ++a) {
+        Bucket& k = bk[a][bucketOf(prims[i], a)];
+        k.box.extend(b.box);
+        k.phi += b.phi;
+        k.wsum += b.w;
+        k.cosE = std::min(k.cosE, b.cosE);
+        if (b.cosO < 1) k.theta = std::max(k.theta, safeAcos(b.cosO));
+        ++k.count;
       }
-      for (Bucket& b : bk) {
+    }
+    // The buckets' cones only steer the split (the node's own cone is exact, above), so they are
+    // estimated from the normal sums without another pass: the spread of n unit normals whose
+    // sum has length R is taken as acos(R / n) (0 when they agree), widened by the widest cone
+    // of normals among them (point and spot lights).
+    for (int a = 0; a < 3; ++a)
+      for (Bucket& b : bk[a]) {
+        if (!b.count) continue;
         float l = glm::length(b.wsum);
         b.cone.w = l > 0 ? b.wsum / l : Vec3(0, 0, 1);
-        if (!(l > 1e-4f * float(b.count))) b.theta = kPi;
+        b.cone.theta = l > 1e-4f * float(b.count) ? std::min(kPi, safeAcos(l / float(b.count)) + b.theta) : kPi;
       }
-      for (size_t i = 0; i < count; ++i) {
-        Bucket& b = bk[bucketOf(prims[i])];
-        if (b.theta >= kPi) continue;
-        float dt = glm::dot(b.cone.w, prims[i].b.w);
-        if (prims[i].b.cosO >= 1) b.minDot = std::min(b.minDot, dt);
-        else b.theta = std::max(b.theta, safeAcos(dt) + safeAcos(prims[i].b.cosO));
-      }
-      // (Split costs only: these cones need not be exact, the node's own is recomputed.)
-      for (Bucket& b : bk) b.cone.theta = std::min(kPi, std::max(b.theta, safeAcos(b.minDot)));
+    auto sideCost = [](const Box3& box, double phi, const Cone& cone, float cosE) {
+      return phi * orientationMeasure(cone.theta, safeAcos(cosE)) * surfaceArea(box);
+    };
+    for (int a = 0; a < 3; ++a) {
+      if (!(cext[a] > 0)) continue;
       // Costs of the left side [0, s] and the right side [s + 1, 11] for each split s.
-      auto sideCost = [](const Box3& box, double phi, const Cone& cone, float cosE) {
-        return phi * orientationMeasure(cone.theta, safeAcos(cosE)) * surfaceArea(box);
-      };
       double left[kBuckets - 1];
       {
         Box3 box;
@@ -363,9 +410,10 @@ void EmitterTree::buildRange(Prim* prims, size_t count, uint32_t nodeIndex, int 
         Cone cone{Vec3(0, 0, 1), -1};
         float cosE = 1;
         for (int s = 0; s < kBuckets - 1; ++s) {
-          if (bk[s].count) {
-            box.extend(bk[s].box), phi += bk[s].phi, cosE = std::min(cosE, bk[s].cosE);
-            cone = cone.theta < 0 ? bk[s].cone : coneUnion(cone, bk[s].cone);
+          const Bucket& b = bk[a][s];
+          if (b.count) {
+            box.extend(b.box), phi += b.phi, cosE = std::min(cosE, b.cosE);
+            cone = cone.theta < 0 ? b.cone : coneUnion(cone, b.cone);
           }
           left[s] = phi > 0 ? sideCost(box, phi, cone, cosE) : 0;
         }
@@ -376,7 +424,7 @@ void EmitterTree::buildRange(Prim* prims, size_t count, uint32_t nodeIndex, int 
       float cosE = 1;
       size_t rightCount = 0;
       for (int s = kBuckets - 2; s >= 0; --s) {
-        const Bucket& b = bk[s + 1];
+        const Bucket& b = bk[a][s + 1];
         if (b.count) {
           box.extend(b.box), phi += b.phi, cosE = std::min(cosE, b.cosE), rightCount += b.count;
           cone = cone.theta < 0 ? b.cone : coneUnion(cone, b.cone);
@@ -386,14 +434,14 @@ void EmitterTree::buildRange(Prim* prims, size_t count, uint32_t nodeIndex, int 
         if (cost < bestCost) bestCost = float(cost), bestAxis = a, bestSplit = s;
       }
     }
-  }
+  };
+  // Nodes of a few lights (three quarters of all nodes) are split at the median of their widest
+  // centroid axis: binning them would cost more than it could gain.
+  if (depth < capDepth_ && count > 4) evaluateSplits();
   size_t mid;
   if (bestAxis >= 0) {
     int a = bestAxis;
-    Prim* m = std::partition(prims, prims + count, [&](const Prim& p) {
-      int b = std::clamp(int(kBuckets * (p.c[a] - cbox.lo[a]) / cext[a]), 0, kBuckets - 1);
-      return b <= bestSplit;
-    });
+    Prim* m = std::partition(prims, prims + count, [&](const Prim& p) { return bucketOf(p, a) <= bestSplit; });
     mid = size_t(m - prims);
   } else {
     mid = 0;
