@@ -315,7 +315,7 @@ TEST(EmitterTree, OneEmitterGivesTheSameImageAsPowerSampling) {
 }
 
 TEST(EmitterTree, SizeAndDepth) {
-  // Bytes per light: 2n - 1 nodes of 28 bytes and an 8-byte path.
+  // At most 64 bytes per light: 112-byte 4-wide nodes (one per ~2-4 lights) and an 8-byte path.
   std::vector<EmitterBounds> lights(5000);
   Rng rng(5, 5);
   for (EmitterBounds& b : lights) {
@@ -325,16 +325,26 @@ TEST(EmitterTree, SizeAndDepth) {
   }
   EmitterTree t;
   t.build(lights);
-  EXPECT_EQ(t.nodeCount(), 2 * lights.size() - 1);
-  EXPECT_EQ(t.bytes(), 28 * (2 * lights.size() - 1) + 8 * lights.size());
+  EXPECT_EQ(t.bytes(), 112 * t.nodeCount() + 4 * lights.size());  // 4-byte paths: depth <= 16
   EXPECT_LE(double(t.bytes()) / double(lights.size()), 64.0);
+  EXPECT_LE(t.depth(), 12);
   // Coincident lights cannot be split by position: the build halves them, a balanced tree.
   std::vector<EmitterBounds> same(10000);
   for (EmitterBounds& b : same) b.box.extend(Vec3(1, 2, 3)), b.phi = 1, b.cosO = -1;
   t.build(same);
-  EXPECT_LE(t.depth(), 15);
+  EXPECT_LE(t.depth(), 8);  // 4-wide levels of a balanced binary tree of 10^4 leaves: ceil(14 / 2) + 1
   double sum = 0;
   for (uint32_t i = 0; i < same.size(); ++i) sum += t.pmf(Vec3(0), Vec3(0, 1, 0), i);
+  EXPECT_NEAR(sum, 1.0, 1e-4);
+  // Lights at x = 2^k make a chain (each split takes the farthest one off): deeper than 16
+  // 4-wide levels, so paths take 8 bytes; probabilities still sum to one.
+  std::vector<EmitterBounds> chain(64);
+  for (size_t k = 0; k < chain.size(); ++k) chain[k].box.extend(Vec3(std::ldexp(1.0f, int(k)), 0, 0)), chain[k].phi = 1, chain[k].cosO = -1;
+  t.build(chain);
+  EXPECT_GT(t.depth(), 16);
+  EXPECT_EQ(t.bytes(), 112 * t.nodeCount() + 8 * chain.size());
+  sum = 0;
+  for (uint32_t i = 0; i < chain.size(); ++i) sum += t.pmf(Vec3(3, 1, 0), Vec3(0), i);
   EXPECT_NEAR(sum, 1.0, 1e-4);
   // Lights of zero power are left out and never chosen.
   same[3].phi = 0;
@@ -343,11 +353,9 @@ TEST(EmitterTree, SizeAndDepth) {
   EXPECT_EQ(t.pmf(Vec3(0), Vec3(0), 3), 0.0f);
 }
 
-TEST(EmitterTree, NodeBoundsContainTheirLights) {
-  // Every node's decoded (quantised) bounds hold the exact bounds of each light below it: box
-  // inside box, normal inside the cone, emission spread no wider; the powers add up.
-  std::vector<EmitterBounds> lights(3000);
-  Rng rng(8, 8);
+std::vector<EmitterBounds> clusteredLights(size_t count, uint64_t seed) {
+  std::vector<EmitterBounds> lights(count);
+  Rng rng(seed, 8);
   for (size_t k = 0; k < lights.size(); ++k) {
     EmitterBounds& b = lights[k];
     Vec3 c(rng.uniform() * 50, rng.uniform() * 5, rng.uniform() * 50);
@@ -359,36 +367,88 @@ TEST(EmitterTree, NodeBoundsContainTheirLights) {
     b.phi = rng.uniform() + 0.01f;
     b.cosO = k % 7 == 0 ? std::cos(rng.uniform()) : 1.0f;
     b.cosE = k % 7 == 0 ? std::cos(0.5f * rng.uniform()) : 0.0f;
+    b.twoSided = k % 5 == 0;
   }
+  return lights;
+}
+
+// The lights below child k of 4-wide node g.
+void lightsBelow(const EmitterTree& t, size_t g, int k, std::vector<uint32_t>* out) {
+  if (t.childLight(g, k) >= 0) {
+    out->push_back(uint32_t(t.childLight(g, k)));
+    return;
+  }
+  int64_t c = t.childNode(g, k);
+  if (c < 0) return;
+  for (int j = 0; j < 4; ++j) lightsBelow(t, size_t(c), j, out);
+}
+
+TEST(EmitterTree, NodeBoundsContainTheirLights) {
+  // Every node's decoded (quantised) bounds hold the exact bounds of each light below it: box
+  // inside box, normal inside the cone, emission spread no wider; the powers add up; every
+  // light is below exactly one leaf.
+  std::vector<EmitterBounds> lights = clusteredLights(3000, 8);
   EmitterTree t;
   t.build(lights);
-  ASSERT_EQ(t.nodeCount(), 2 * lights.size() - 1);
-  // Subtrees are contiguous (depth-first): node i's spans [i, end(i)).
-  std::vector<size_t> end(t.nodeCount());
-  for (size_t i = t.nodeCount(); i-- > 0;) end[i] = t.leafLight(i) >= 0 ? i + 1 : end[t.secondChild(i)];
+  std::vector<int> leaves(lights.size(), 0);
   size_t checked = 0;
-  for (size_t i = 0; i < t.nodeCount(); ++i) {
-    EmitterBounds nb = t.nodeBounds(i);
-    double phi = 0;
-    for (size_t j = i; j < end[i]; ++j) {
-      int64_t li = t.leafLight(j);
-      if (li < 0) continue;
-      const EmitterBounds& b = lights[size_t(li)];
-      phi += b.phi;
-      for (int a = 0; a < 3; ++a) {
-        ASSERT_LE(nb.box.lo[a], b.box.lo[a]) << "node " << i;
-        ASSERT_GE(nb.box.hi[a], b.box.hi[a]) << "node " << i;
+  for (size_t g = 0; g < t.nodeCount(); ++g)
+    for (int k = 0; k < 4; ++k) {
+      std::vector<uint32_t> below;
+      lightsBelow(t, g, k, &below);
+      if (below.empty()) continue;
+      if (t.childLight(g, k) >= 0) ++leaves[below[0]];
+      EmitterBounds nb = t.childBounds(g, k);
+      double phi = 0;
+      for (uint32_t li : below) {
+        const EmitterBounds& b = lights[li];
+        phi += b.phi;
+        for (int a = 0; a < 3; ++a) {
+          ASSERT_LE(nb.box.lo[a], b.box.lo[a]) << "node " << g << "." << k;
+          ASSERT_GE(nb.box.hi[a], b.box.hi[a]) << "node " << g << "." << k;
+        }
+        // The light's cone (axis b.w, half-angle acos b.cosO) inside the node's.
+        glm::dvec3 u(nb.w), v(b.w);
+        double angle = 2 * std::atan2(glm::length(u - v), glm::length(u + v)) + std::acos(double(b.cosO));
+        ASSERT_TRUE(nb.cosO <= -1 || angle <= std::acos(double(nb.cosO)) + 1e-6) << "node " << g << "." << k;
+        ASSERT_LE(nb.cosE, b.cosE) << "node " << g << "." << k;
+        ASSERT_TRUE(nb.twoSided || !b.twoSided);
+        ++checked;
       }
-      // The light's cone (axis b.w, half-angle acos b.cosO) inside the node's.
-      glm::dvec3 u(nb.w), v(b.w);
-      double angle = 2 * std::atan2(glm::length(u - v), glm::length(u + v)) + std::acos(double(b.cosO));
-      ASSERT_TRUE(nb.cosO <= -1 || angle <= std::acos(double(nb.cosO)) + 1e-6) << "node " << i;
-      ASSERT_LE(nb.cosE, b.cosE) << "node " << i;
-      ++checked;
+      EXPECT_NEAR(nb.phi, phi, 1e-4 * phi) << "node " << g << "." << k;
     }
-    EXPECT_NEAR(nb.phi, phi, 1e-4 * phi) << "node " << i;
+  for (size_t i = 0; i < lights.size(); ++i) EXPECT_EQ(leaves[i], 1) << "light " << i;
+  EXPECT_GT(checked, lights.size() * 5);
+}
+
+TEST(EmitterTree, VectorImportanceMatchesTheScalarOne) {
+  // sample() evaluates four children at once (SSE); it must compute emitterImportance() of the
+  // decoded bounds, up to float rounding (relative 1e-3 plus the slack below) in all but 0.1%
+  // of the cases (a cone boundary within rounding).
+  std::vector<EmitterBounds> lights = clusteredLights(2000, 9);
+  EmitterTree t;
+  t.build(lights);
+  Rng rng(31, 0);
+  size_t cases = 0, off = 0;
+  for (const Receiver& r : receivers(40, 3)) {
+    Vec3 p = r.p * Vec3(6, 2, 6);  // over the lights' 50 x 5 x 50 m
+    for (size_t g = 0; g < t.nodeCount(); ++g)
+      for (int k = 0; k < 4; ++k) {
+        EmitterBounds b = t.childBounds(g, k);
+        if (!(b.phi > 0)) continue;
+        float v = t.childImportance(g, k, p, r.n), s = emitterImportance(b, p, r.n);
+        ++cases;
+        // The test decodes the box corner by corner, sample() centre and extent: the centres
+        // differ by float rounding, which moves grazing cosines near 0 by ~1e-4. Hence an
+        // absolute slack of 1e-3 of the unclamped scale phi / (d^2 + r^2).
+        Vec3 h = 0.5f * (b.box.hi - b.box.lo);
+        Vec3 dc = p - b.box.centre();
+        float scale = b.phi / (glm::dot(dc, dc) + glm::dot(h, h));
+        if (!(std::abs(v - s) <= 1e-3f * std::max(v, s) + 1e-3f * scale)) ++off;
+      }
   }
-  EXPECT_GT(checked, lights.size() * 10);
+  EXPECT_GT(cases, 100000u);
+  EXPECT_LE(double(off), 1e-3 * double(cases)) << off << " of " << cases;
 }
 
 }  // namespace

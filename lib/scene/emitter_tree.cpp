@@ -1,10 +1,12 @@
 #include "scene/emitter_tree.h"
 
+#include <emmintrin.h>
 #include <tbb/parallel_invoke.h>
 
 #include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <cstring>
 
 namespace vslcuts {
 
@@ -241,8 +243,7 @@ EmitterTree::Node EmitterTree::encode(const EmitterBounds& b) const {
   return nd;
 }
 
-EmitterBounds EmitterTree::nodeBounds(size_t i) const {
-  const Node& nd = nodes_[i];
+EmitterBounds EmitterTree::decode(const Node& nd) const {
   EmitterBounds b;
   for (int a = 0; a < 3; ++a) {
     b.box.lo[a] = rootLo_[a] + rootExtent_[a] * (float(nd.qlo[a]) / 65535);
@@ -256,19 +257,157 @@ EmitterBounds EmitterTree::nodeBounds(size_t i) const {
   return b;
 }
 
-__attribute__((always_inline)) inline float EmitterTree::importance(const Node& nd, const Vec3& p,
-                                                                    const Vec3& n) const {
-  // Decode only what the importance reads: the box's centre and half-diagonal, the axis and the
-  // two cosines (the same values nodeBounds() gives, up to float rounding of the box).
-  Vec3 qlo(nd.qlo[0], nd.qlo[1], nd.qlo[2]), qhi(nd.qhi[0], nd.qhi[1], nd.qhi[2]);
-  Vec3 half = (qhi - qlo) * boxHalfStep_;
-  Cluster cl{rootLo_ + (qlo + qhi) * boxHalfStep_, glm::dot(half, half), decodeOct(nd.octW), nd.phi,
-             dequantCos(nd.qCosO & 0x7fff, 15), dequantCos(nd.qCosE, 16), (nd.qCosO & 0x8000) != 0};
-  return clusterImportance(cl, p, n);
+namespace {
+inline __m128 sel(__m128 mask, __m128 a, __m128 b) { return _mm_or_ps(_mm_and_ps(mask, a), _mm_andnot_ps(mask, b)); }
+inline __m128 u16x4(const uint16_t* q) {
+  __m128i v = _mm_loadl_epi64(reinterpret_cast<const __m128i*>(q));
+  return _mm_cvtepi32_ps(_mm_unpacklo_epi16(v, _mm_setzero_si128()));
+}
+inline __m128 sqrt0(__m128 x) { return _mm_sqrt_ps(_mm_max_ps(x, _mm_setzero_ps())); }
+}  // namespace
+
+// clusterImportance() for the four children of a group at once, branch-free: every lane takes
+// both sides of each clamped subtraction and a mask picks one (lanes of empty children or
+// receivers inside a bounding sphere compute garbage that the masks discard).
+void EmitterTree::importance4(const Group& g, const Vec3& p, const Vec3& n, float out[4]) const {
+  const __m128 one = _mm_set1_ps(1), zero = _mm_setzero_ps();
+  __m128 r2 = zero, d2 = zero, d[3];
+  for (int a = 0; a < 3; ++a) {
+    __m128 lo = u16x4(g.qlo[a]), hi = u16x4(g.qhi[a]), step = _mm_set1_ps(boxHalfStep_[a]);
+    __m128 c = _mm_add_ps(_mm_set1_ps(rootLo_[a]), _mm_mul_ps(_mm_add_ps(lo, hi), step));
+    __m128 h = _mm_mul_ps(_mm_sub_ps(hi, lo), step);
+    r2 = _mm_add_ps(r2, _mm_mul_ps(h, h));
+    d[a] = _mm_sub_ps(_mm_set1_ps(p[a]), c);
+    d2 = _mm_add_ps(d2, _mm_mul_ps(d[a], d[a]));
+  }
+  const __m128 phi = _mm_load_ps(g.phi);
+  const __m128 inside = _mm_cmple_ps(d2, r2);
+  const __m128 invD = _mm_div_ps(one, _mm_sqrt_ps(d2));
+  const __m128 sinB2 = _mm_mul_ps(r2, _mm_mul_ps(invD, invD));
+  const __m128 cosB = sqrt0(_mm_sub_ps(one, sinB2)), sinB = _mm_sqrt_ps(_mm_min_ps(sinB2, one));
+  __m128 wi[3];
+  for (int a = 0; a < 3; ++a) wi[a] = _mm_mul_ps(d[a], invD);
+  // The axes: octahedral decode and normalisation.
+  const __m128i code = _mm_load_si128(reinterpret_cast<const __m128i*>(g.octW));
+  const __m128 qs = _mm_set1_ps(2.0f / 65535);
+  __m128 ox = _mm_sub_ps(_mm_mul_ps(_mm_cvtepi32_ps(_mm_and_si128(code, _mm_set1_epi32(0xffff))), qs), one);
+  __m128 oy = _mm_sub_ps(_mm_mul_ps(_mm_cvtepi32_ps(_mm_srli_epi32(code, 16)), qs), one);
+  const __m128 signBit = _mm_set1_ps(-0.0f);
+  const __m128 ax = _mm_andnot_ps(signBit, ox), ay = _mm_andnot_ps(signBit, oy);
+  __m128 oz = _mm_sub_ps(_mm_sub_ps(one, ax), ay);
+  const __m128 fold = _mm_cmplt_ps(oz, zero);
+  __m128 fx = _mm_mul_ps(_mm_sub_ps(one, ay), _mm_or_ps(_mm_and_ps(ox, signBit), one));
+  __m128 fy = _mm_mul_ps(_mm_sub_ps(one, ax), _mm_or_ps(_mm_and_ps(oy, signBit), one));
+  ox = sel(fold, fx, ox), oy = sel(fold, fy, oy);
+  const __m128 inv = _mm_div_ps(one, _mm_sqrt_ps(_mm_add_ps(_mm_add_ps(_mm_mul_ps(ox, ox), _mm_mul_ps(oy, oy)), _mm_mul_ps(oz, oz))));
+  __m128 cosW = _mm_mul_ps(_mm_add_ps(_mm_add_ps(_mm_mul_ps(ox, wi[0]), _mm_mul_ps(oy, wi[1])), _mm_mul_ps(oz, wi[2])), inv);
+  // Cosines and the two-sided flag.
+  const __m128i qo = _mm_unpacklo_epi16(_mm_loadl_epi64(reinterpret_cast<const __m128i*>(g.qCosO)), _mm_setzero_si128());
+  const __m128 twoSided = _mm_castsi128_ps(_mm_cmpeq_epi32(_mm_and_si128(qo, _mm_set1_epi32(0x8000)), _mm_set1_epi32(0x8000)));
+  cosW = sel(twoSided, _mm_andnot_ps(signBit, cosW), cosW);
+  const __m128 minus1 = _mm_set1_ps(-1), eps = _mm_set1_ps(1 + 1e-6f);
+  const __m128 cosO = _mm_max_ps(minus1, _mm_sub_ps(_mm_mul_ps(_mm_cvtepi32_ps(_mm_and_si128(qo, _mm_set1_epi32(0x7fff))),
+                                                               _mm_set1_ps(2.0f / 32767)), eps));
+  const __m128 cosE = _mm_max_ps(minus1, _mm_sub_ps(_mm_mul_ps(u16x4(g.qCosE), qs), eps));
+  // theta' = max(0, theta_w - theta_o - theta_b).
+  const __m128 sinW = sqrt0(_mm_sub_ps(one, _mm_mul_ps(cosW, cosW))), sinO = sqrt0(_mm_sub_ps(one, _mm_mul_ps(cosO, cosO)));
+  const __m128 c1 = _mm_cmplt_ps(cosW, cosO);
+  const __m128 cosX = sel(c1, _mm_add_ps(_mm_mul_ps(cosW, cosO), _mm_mul_ps(sinW, sinO)), one);
+  const __m128 sinX = sel(c1, _mm_sub_ps(_mm_mul_ps(sinW, cosO), _mm_mul_ps(cosW, sinO)), zero);
+  const __m128 cosP = sel(_mm_cmplt_ps(cosX, cosB), _mm_add_ps(_mm_mul_ps(cosX, cosB), _mm_mul_ps(sinX, sinB)), one);
+  __m128 alive = _mm_cmpgt_ps(cosP, cosE);
+  __m128 imp = _mm_div_ps(_mm_mul_ps(phi, cosP), _mm_add_ps(d2, r2));
+  if (n != Vec3(0)) {
+    const __m128 cosI = _mm_sub_ps(zero, _mm_add_ps(_mm_add_ps(_mm_mul_ps(wi[0], _mm_set1_ps(n.x)), _mm_mul_ps(wi[1], _mm_set1_ps(n.y))),
+                                                    _mm_mul_ps(wi[2], _mm_set1_ps(n.z))));
+    const __m128 sinI = sqrt0(_mm_sub_ps(one, _mm_mul_ps(cosI, cosI)));
+    const __m128 cosIp = sel(_mm_cmplt_ps(cosI, cosB), _mm_add_ps(_mm_mul_ps(cosI, cosB), _mm_mul_ps(sinI, sinB)), one);
+    alive = _mm_and_ps(alive, _mm_cmpgt_ps(cosIp, zero));
+    imp = _mm_mul_ps(imp, cosIp);
+  }
+  __m128 res = _mm_and_ps(alive, imp);
+  res = sel(inside, _mm_div_ps(phi, _mm_max_ps(r2, _mm_set1_ps(1e-30f))), res);
+  res = _mm_and_ps(_mm_cmpgt_ps(phi, zero), res);
+  _mm_storeu_ps(out, res);
+}
+
+EmitterBounds EmitterTree::childBounds(size_t gi, int k) const {
+  const Group& g = groups_[gi];
+  Node nd{};
+  for (int a = 0; a < 3; ++a) nd.qlo[a] = g.qlo[a][k], nd.qhi[a] = g.qhi[a][k];
+  nd.octW = g.octW[k], nd.phi = g.phi[k], nd.qCosO = g.qCosO[k], nd.qCosE = g.qCosE[k];
+  return decode(nd);
+}
+int64_t EmitterTree::childLight(size_t g, int k) const {
+  uint32_t c = groups_[g].child[k];
+  return groups_[g].phi[k] > 0 && (c & kLeaf) ? int64_t(c & ~kLeaf) : -1;
+}
+int64_t EmitterTree::childNode(size_t g, int k) const {
+  uint32_t c = groups_[g].child[k];
+  return groups_[g].phi[k] > 0 && !(c & kLeaf) ? int64_t(c) : -1;
+}
+float EmitterTree::childImportance(size_t g, int k, const Vec3& p, const Vec3& n) const {
+  float imp[4];
+  importance4(groups_[g], p, n, imp);
+  return imp[k];
+}
+
+// Group of binary node b's children and grandchildren (a leaf child stays one child), filled
+// depth first; paths get 2 bits per level.
+uint32_t EmitterTree::collapse(size_t b, int depth, uint64_t trail) {
+  uint32_t gi = uint32_t(groups_.size());
+  groups_.emplace_back();
+  // Start from b's two children and open inner ones, shallowest (then most powerful) first,
+  // until there are four: every inner child left is then at least two binary levels below b
+  // (or b's children are both leaves), so 4-wide depth <= binary depth / 2 and paths fit in 64
+  // bits; nodes are fuller than opening each child once (fewer bytes per light).
+  size_t slot[4];
+  int slotDepth[4];
+  int m = 0;
+  slot[m] = b + 1, slotDepth[m++] = 1;
+  slot[m] = nodes_[b].child, slotDepth[m++] = 1;
+  while (m < 4) {
+    int best = -1;
+    for (int k = 0; k < m; ++k) {
+      if (nodes_[slot[k]].child & kLeaf) continue;
+      if (best < 0 || slotDepth[k] < slotDepth[best] ||
+          (slotDepth[k] == slotDepth[best] && nodes_[slot[k]].phi > nodes_[slot[best]].phi))
+        best = k;
+    }
+    if (best < 0) break;
+    size_t c = slot[best];
+    int d = slotDepth[best] + 1;
+    slot[best] = c + 1, slotDepth[best] = d;
+    slot[m] = nodes_[c].child, slotDepth[m++] = d;
+  }
+  {
+    Group& g = groups_[gi];
+    std::memset(&g, 0, sizeof g);
+    for (int k = 0; k < m; ++k) {
+      const Node& nd = nodes_[slot[k]];
+      for (int a = 0; a < 3; ++a) g.qlo[a][k] = nd.qlo[a], g.qhi[a][k] = nd.qhi[a];
+      g.octW[k] = nd.octW, g.phi[k] = nd.phi, g.qCosO[k] = nd.qCosO, g.qCosE[k] = nd.qCosE;
+    }
+  }
+  for (int k = 0; k < m; ++k) {
+    const Node& nd = nodes_[slot[k]];
+    uint64_t t = trail | uint64_t(k) << (2 * depth);
+    uint32_t child;
+    if (nd.child & kLeaf) {
+      child = nd.child;
+      trail_[nd.child & ~kLeaf] = t;
+      depth_ = std::max(depth_, depth + 1);
+    } else {
+      child = collapse(slot[k], depth + 1, t);
+    }
+    groups_[gi].child[k] = child;  // (after the recursion: groups_ may have moved)
+  }
+  return gi;
 }
 
 void EmitterTree::build(const std::vector<EmitterBounds>& lights) {
   nodes_.clear();
+  trail32_.clear();
   trail_.assign(lights.size(), kNoTrail);
   lightCount_ = 0;
   depth_ = 0;
@@ -292,21 +431,29 @@ void EmitterTree::build(const std::vector<EmitterBounds>& lights) {
   int logn = 0;
   while ((size_t(1) << logn) < prims.size()) ++logn;
   capDepth_ = std::max(0, 62 - logn);
-  std::atomic<int> maxDepth{0};
-  depthOut_ = &maxDepth;
-  buildRange(prims.data(), prims.size(), 0, 0, 0);
-  depth_ = maxDepth.load();
-  depthOut_ = nullptr;
+  buildRange(prims.data(), prims.size(), 0, 0);
+  // The 4-wide tree; the binary one is dropped.
+  groups_.clear();
+  if (prims.size() == 1) {
+    single_ = prims[0].id;
+    trail_[single_] = 0;
+  } else {
+    groups_.reserve(prims.size() / 2 + 1);
+    collapse(0, 0, 0);
+    groups_.shrink_to_fit();
+  }
+  if (depth_ <= 16) {  // paths of at most 32 bits: keep them in 4 bytes
+    trail32_.resize(trail_.size());
+    for (size_t i = 0; i < trail_.size(); ++i) trail32_[i] = trail_[i] == kNoTrail ? ~0u : uint32_t(trail_[i]);
+    std::vector<uint64_t>().swap(trail_);
+  }
+  std::vector<Node>().swap(nodes_);
 }
 
-void EmitterTree::buildRange(Prim* prims, size_t count, uint32_t nodeIndex, int depth, uint64_t trail) {
+void EmitterTree::buildRange(Prim* prims, size_t count, uint32_t nodeIndex, int depth) {
   if (count == 1) {
     nodes_[nodeIndex] = encode(prims[0].b);
     nodes_[nodeIndex].child = kLeaf | prims[0].id;
-    trail_[prims[0].id] = trail;
-    int d = depthOut_->load(std::memory_order_relaxed);
-    while (depth > d && !depthOut_->compare_exchange_weak(d, depth)) {
-    }
     return;
   }
   // Pass 1: the node's box, power, normal sum and spread, and the box of the centroids.
@@ -459,9 +606,8 @@ void EmitterTree::buildRange(Prim* prims, size_t count, uint32_t nodeIndex, int 
   nd = encode(all);
   uint32_t second = nodeIndex + uint32_t(2 * mid);  // the first subtree holds 2 mid - 1 nodes
   nd.child = second;
-  uint64_t bit = depth < 64 ? uint64_t(1) << depth : 0;
-  auto goLeft = [&] { buildRange(prims, mid, nodeIndex + 1, depth + 1, trail); };
-  auto goRight = [&] { buildRange(prims + mid, count - mid, second, depth + 1, trail | bit); };
+  auto goLeft = [&] { buildRange(prims, mid, nodeIndex + 1, depth + 1); };
+  auto goRight = [&] { buildRange(prims + mid, count - mid, second, depth + 1); };
   if (count > 8192) {
     tbb::parallel_invoke(goLeft, goRight);
   } else {
@@ -471,46 +617,69 @@ void EmitterTree::buildRange(Prim* prims, size_t count, uint32_t nodeIndex, int 
 }
 
 bool EmitterTree::sample(const Vec3& p, const Vec3& n, double u, uint32_t* light, float* pmf) const {
-  if (nodes_.empty()) return false;
-  size_t i = 0;
-  double pr = 1;
-  while (!(nodes_[i].child & kLeaf)) {
-    size_t c0 = i + 1, c1 = nodes_[i].child;
-    // The far grandchildren are the likely cache misses of the next step: ask for them now.
-    if (!(nodes_[c0].child & kLeaf)) __builtin_prefetch(&nodes_[nodes_[c0].child]);
-    if (!(nodes_[c1].child & kLeaf)) __builtin_prefetch(&nodes_[nodes_[c1].child]);
-    float a = importance(nodes_[c0], p, n), b = importance(nodes_[c1], p, n);
-    if (!(a + b > 0)) return false;
-    double p0 = double(a) / (double(a) + double(b));
-    if (u < p0) {
-      u /= p0, pr *= p0, i = c0;
-    } else {
-      u = (u - p0) / (1 - p0), pr *= 1 - p0, i = c1;
-    }
-    u = std::min(u, 1 - 0x1p-53);
+  if (lightCount_ == 0) return false;
+  if (groups_.empty()) {
+    *light = single_;
+    *pmf = 1;
+    return true;
   }
-  *light = nodes_[i].child & ~kLeaf;
-  *pmf = float(pr);
-  return pr > 0;
+  uint32_t gi = 0;
+  double pr = 1;
+  for (;;) {
+    const Group& g = groups_[gi];
+    float imp[4];
+    importance4(g, p, n, imp);
+    double total = double(imp[0]) + double(imp[1]) + double(imp[2]) + double(imp[3]);
+    if (!(total > 0)) return false;
+    // The child whose share of the total covers u (the last one with any share if rounding
+    // leaves u past them all).
+    int k = 0, last = -1;
+    double pk = 0;
+    for (; k < 4; ++k) {
+      if (!(imp[k] > 0)) continue;
+      last = k;
+      pk = double(imp[k]) / total;
+      if (u < pk) break;
+      u -= pk;
+    }
+    if (k == 4) k = last, pk = double(imp[k]) / total, u = pk * (1 - 0x1p-53);
+    pr *= pk;
+    u = std::min(u / pk, 1 - 0x1p-53);
+    uint32_t c = g.child[k];
+    if (c & kLeaf) {
+      *light = c & ~kLeaf;
+      *pmf = float(pr);
+      return pr > 0;
+    }
+    __builtin_prefetch(&groups_[c]);
+    gi = c;
+  }
 }
 
 float EmitterTree::pmf(const Vec3& p, const Vec3& n, uint32_t light) const {
-  if (light >= trail_.size() || trail_[light] == kNoTrail) return 0;
-  uint64_t t = trail_[light];
-  size_t i = 0;
-  double pr = 1;
-  for (int depth = 0; !(nodes_[i].child & kLeaf); ++depth) {
-    size_t c0 = i + 1, c1 = nodes_[i].child;
-    // The far grandchildren are the likely cache misses of the next step: ask for them now.
-    if (!(nodes_[c0].child & kLeaf)) __builtin_prefetch(&nodes_[nodes_[c0].child]);
-    if (!(nodes_[c1].child & kLeaf)) __builtin_prefetch(&nodes_[nodes_[c1].child]);
-    float a = importance(nodes_[c0], p, n), b = importance(nodes_[c1], p, n);
-    if (!(a + b > 0)) return 0;
-    double p0 = double(a) / (double(a) + double(b));
-    if (t >> depth & 1) pr *= 1 - p0, i = c1;
-    else pr *= p0, i = c0;
+  uint64_t t;
+  if (!trail32_.empty()) {
+    if (light >= trail32_.size() || trail32_[light] == ~0u) return 0;
+    t = trail32_[light];
+  } else {
+    if (light >= trail_.size() || trail_[light] == kNoTrail) return 0;
+    t = trail_[light];
   }
-  return float(pr);
+  if (groups_.empty()) return light == single_ ? 1.0f : 0.0f;
+  uint32_t gi = 0;
+  double pr = 1;
+  for (int depth = 0;; ++depth) {
+    const Group& g = groups_[gi];
+    float imp[4];
+    importance4(g, p, n, imp);
+    double total = double(imp[0]) + double(imp[1]) + double(imp[2]) + double(imp[3]);
+    int k = int(t >> (2 * depth) & 3);
+    if (!(total > 0) || !(imp[k] > 0)) return 0;
+    pr *= double(imp[k]) / total;
+    uint32_t c = g.child[k];
+    if (c & kLeaf) return float(pr);
+    gi = c;
+  }
 }
 
 }  // namespace vslcuts

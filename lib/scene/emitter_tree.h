@@ -5,10 +5,12 @@
 // (Conty Estevez & Kulla 2018, "Importance Sampling of Many Lights with Adaptive Tree Splitting";
 // the same design as pbrt-v4's BVH light sampler). Derivations: docs/emitter_tree.md.
 //
-// Nodes are quantised to 28 bytes (box in 16-bit steps of the root box, normal in an octahedral
-// 2x16-bit code, cosines in 15/16 bits, each rounded so the decoded bound contains the exact
-// one); a leaf holds one light, so a tree of n lights has 2n-1 nodes plus an 8-byte path per
-// light for pmf(): 64 bytes per light.
+// The tree is built binary, then collapsed to 4-wide nodes whose four children are evaluated at
+// once with SSE (half the levels, a quarter of the importance evaluations' time). A child's
+// bounds are quantised to 28 bytes (box in 16-bit steps of the root box, normal in an
+// octahedral 2x16-bit code, cosines in 15/16 bits, each rounded so the decoded bound contains
+// the exact one); a leaf child is one light. With a 4-byte path per light for pmf() (8 bytes
+// in trees deeper than 16 levels), a tree takes 45-62 bytes per light.
 #pragma once
 
 #include <atomic>
@@ -39,22 +41,25 @@ class EmitterTree {
  public:
   // lights[i] describes light i; lights with phi <= 0 are left out (never chosen, pmf 0).
   void build(const std::vector<EmitterBounds>& lights);
-  bool empty() const { return nodes_.empty(); }
+  bool empty() const { return lightCount_ == 0; }
   size_t lightCount() const { return lightCount_; }
-  size_t nodeCount() const { return nodes_.size(); }
-  size_t bytes() const { return nodes_.size() * sizeof(Node) + trail_.size() * sizeof(uint64_t); }
-  int depth() const { return depth_; }
+  size_t nodeCount() const { return groups_.size(); }  // 4-wide nodes
+  size_t bytes() const {
+    return groups_.size() * sizeof(Group) + trail_.size() * sizeof(uint64_t) + trail32_.size() * sizeof(uint32_t);
+  }
+  int depth() const { return depth_; }                 // levels of 4-wide nodes
 
   // Picks a light for the receiver (p, n) with probability pmf; false when none can reach it.
   bool sample(const Vec3& p, const Vec3& n, double u, uint32_t* light, float* pmf) const;
   // The probability with which sample() picks `light` for (p, n).
   float pmf(const Vec3& p, const Vec3& n, uint32_t light) const;
 
-  // The structure, for tests: the decoded bounds of node i, the light of a leaf (-1 for an inner
-  // node) and an inner node's second child (its first is i + 1).
-  EmitterBounds nodeBounds(size_t i) const;
-  int64_t leafLight(size_t i) const { return nodes_[i].child & 0x80000000u ? int64_t(nodes_[i].child & 0x7fffffffu) : -1; }
-  size_t secondChild(size_t i) const { return nodes_[i].child; }
+  // The structure, for tests: child k (0-3) of 4-wide node g: its decoded bounds, its light
+  // (a leaf; else -1), its node (an inner child; else -1). Empty children have power 0.
+  EmitterBounds childBounds(size_t g, int k) const;
+  int64_t childLight(size_t g, int k) const;
+  int64_t childNode(size_t g, int k) const;
+  float childImportance(size_t g, int k, const Vec3& p, const Vec3& n) const;  // what sample() uses
 
  private:
   struct Node {
@@ -66,18 +71,32 @@ class EmitterTree {
     uint32_t child;           // leaf (bit 31): the light's index; else the second child
   };
   static_assert(sizeof(Node) == 28, "nodes are 28 bytes");
+  // Four children's Nodes, field by field (structure of arrays, for SSE loads).
+  struct alignas(16) Group {
+    uint16_t qlo[3][4], qhi[3][4];
+    uint32_t octW[4];
+    float phi[4];
+    uint16_t qCosO[4], qCosE[4];
+    uint32_t child[4];  // leaf (bit 31): the light; else a Group index; empty: phi 0
+  };
+  static_assert(sizeof(Group) == 112, "4-wide nodes are 112 bytes");
   struct Prim;
   Node encode(const EmitterBounds& b) const;
-  float importance(const Node& nd, const Vec3& p, const Vec3& n) const;
-  void buildRange(Prim* prims, size_t count, uint32_t nodeIndex, int depth, uint64_t trail);
+  EmitterBounds decode(const Node& nd) const;
+  void importance4(const Group& g, const Vec3& p, const Vec3& n, float out[4]) const;
+  void buildRange(Prim* prims, size_t count, uint32_t nodeIndex, int depth);
+  uint32_t collapse(size_t binary, int depth, uint64_t trail);
 
-  std::vector<Node> nodes_;       // depth first: a node's first child follows it
-  std::vector<uint64_t> trail_;   // per light: bit k = which child at depth k (0 first, 1 second)
+  std::vector<Node> nodes_;       // the binary tree while building: depth first, a node's first
+                                  // child follows it
+  std::vector<Group> groups_;     // the 4-wide tree; group 0 is the root
+  uint32_t single_ = 0;           // the light when there is only one (no groups)
+  std::vector<uint64_t> trail_;   // per light: bits 2k, 2k+1 = its child at 4-wide depth k
+  std::vector<uint32_t> trail32_; // the same in 32 bits when the tree is at most 16 levels deep
   Vec3 rootLo_{0}, rootExtent_{0}, boxHalfStep_{0};
   size_t lightCount_ = 0;
   int depth_ = 0;
-  int capDepth_ = 62;                      // below this depth splits are balanced (build)
-  std::atomic<int>* depthOut_ = nullptr;  // deepest leaf so far (build)
+  int capDepth_ = 62;  // below this binary depth splits are balanced (build)
 };
 
 }  // namespace vslcuts
