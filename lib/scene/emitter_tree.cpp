@@ -1,5 +1,7 @@
 #include "scene/emitter_tree.h"
 
+#include "core/large_array.h"
+
 #include <emmintrin.h>
 #include <tbb/parallel_invoke.h>
 
@@ -354,18 +356,25 @@ float EmitterTree::childImportance(size_t g, int k, const Vec3& p, const Vec3& n
 
 // Group of binary node b's children and grandchildren (a leaf child stays one child), filled
 // depth first; paths get 2 bits per level.
-uint32_t EmitterTree::collapse(size_t b, int depth, uint64_t trail) {
-  uint32_t gi = uint32_t(groups_.size());
-  groups_.emplace_back();
+uint32_t EmitterTree::collapse(size_t b, size_t lights, int depth, uint64_t trail, std::vector<Group>& out,
+                               int* maxDepth) {
+  uint32_t gi = uint32_t(out.size());
+  out.emplace_back();
   // Start from b's two children and open inner ones, shallowest (then most powerful) first,
   // until there are four: every inner child left is then at least two binary levels below b
   // (or b's children are both leaves), so 4-wide depth <= binary depth / 2 and paths fit in 64
-  // bits; nodes are fuller than opening each child once (fewer bytes per light).
-  size_t slot[4];
+  // bits; nodes are fuller than opening each child once (fewer bytes per light). A binary
+  // node x with m leaves has its second child at x + 2 m_first: the leaf counts follow.
+  size_t slot[4], count[4];
   int slotDepth[4];
   int m = 0;
-  slot[m] = b + 1, slotDepth[m++] = 1;
-  slot[m] = nodes_[b].child, slotDepth[m++] = 1;
+  auto open = [&](size_t x, size_t lx, int d, int k) {
+    size_t first = (nodes_[x].child - x) / 2;
+    slot[k] = x + 1, count[k] = first, slotDepth[k] = d;
+    slot[m] = nodes_[x].child, count[m] = lx - first, slotDepth[m++] = d;
+  };
+  m = 1;
+  open(b, lights, 1, 0);
   while (m < 4) {
     int best = -1;
     for (int k = 0; k < m; ++k) {
@@ -375,13 +384,10 @@ uint32_t EmitterTree::collapse(size_t b, int depth, uint64_t trail) {
         best = k;
     }
     if (best < 0) break;
-    size_t c = slot[best];
-    int d = slotDepth[best] + 1;
-    slot[best] = c + 1, slotDepth[best] = d;
-    slot[m] = nodes_[c].child, slotDepth[m++] = d;
+    open(slot[best], count[best], slotDepth[best] + 1, best);
   }
   {
-    Group& g = groups_[gi];
+    Group& g = out[gi];
     std::memset(&g, 0, sizeof g);
     for (int k = 0; k < m; ++k) {
       const Node& nd = nodes_[slot[k]];
@@ -389,6 +395,8 @@ uint32_t EmitterTree::collapse(size_t b, int depth, uint64_t trail) {
       g.octW[k] = nd.octW, g.phi[k] = nd.phi, g.qCosO[k] = nd.qCosO, g.qCosE[k] = nd.qCosE;
     }
   }
+  // Inner children, depth first (one after the other: a parallel version that collapsed big
+  // subtrees into arrays of their own and appended them measured slower, by the copies).
   for (int k = 0; k < m; ++k) {
     const Node& nd = nodes_[slot[k]];
     uint64_t t = trail | uint64_t(k) << (2 * depth);
@@ -396,50 +404,51 @@ uint32_t EmitterTree::collapse(size_t b, int depth, uint64_t trail) {
     if (nd.child & kLeaf) {
       child = nd.child;
       trail_[nd.child & ~kLeaf] = t;
-      depth_ = std::max(depth_, depth + 1);
+      *maxDepth = std::max(*maxDepth, depth + 1);
     } else {
-      child = collapse(slot[k], depth + 1, t);
+      child = collapse(slot[k], count[k], depth + 1, t, out, maxDepth);
     }
-    groups_[gi].child[k] = child;  // (after the recursion: groups_ may have moved)
+    out[gi].child[k] = child;  // (after the recursion: out may have moved)
   }
   return gi;
 }
 
 void EmitterTree::build(const std::vector<EmitterBounds>& lights) {
-  nodes_.clear();
+  nodes_.reset();
   trail32_.clear();
   trail_.assign(lights.size(), kNoTrail);
   lightCount_ = 0;
   depth_ = 0;
-  std::vector<Prim> prims;
-  prims.reserve(lights.size());
+  LargeArray<Prim> primStore(lights.size());
+  size_t np = 0;
   Box3 root;
   for (size_t i = 0; i < lights.size(); ++i) {
     const EmitterBounds& b = lights[i];
     if (!(b.phi > 0) || !b.box.valid()) continue;
-    prims.push_back(Prim{b, b.box.centre(), uint32_t(i)});
+    primStore[np++] = Prim{b, b.box.centre(), uint32_t(i)};
     root.extend(b.box);
   }
-  lightCount_ = prims.size();
-  if (prims.empty()) return;
+  lightCount_ = np;
+  if (np == 0) return;
+  Prim* prims = primStore.data();
   rootLo_ = root.lo;
   rootExtent_ = root.hi - root.lo;
   boxHalfStep_ = rootExtent_ * (0.5f / 65535);
-  nodes_.resize(2 * prims.size() - 1);
+  nodes_.reset(2 * np - 1);  // uninitialised: every node is written once
   // Leaves deeper than 63 would overflow a path; below capDepth_ splits are balanced, so no
   // leaf lies deeper than capDepth_ + ceil(log2 n) <= 62.
   int logn = 0;
-  while ((size_t(1) << logn) < prims.size()) ++logn;
+  while ((size_t(1) << logn) < np) ++logn;
   capDepth_ = std::max(0, 62 - logn);
-  buildRange(prims.data(), prims.size(), 0, 0);
+  buildRange(prims, np, 0, 0);
   // The 4-wide tree; the binary one is dropped.
   groups_.clear();
-  if (prims.size() == 1) {
+  if (np == 1) {
     single_ = prims[0].id;
     trail_[single_] = 0;
   } else {
-    groups_.reserve(prims.size() / 2 + 1);
-    collapse(0, 0, 0);
+    groups_.reserve(np / 2 + 1);
+    collapse(0, np, 0, 0, groups_, &depth_);
     groups_.shrink_to_fit();
   }
   if (depth_ <= 16) {  // paths of at most 32 bits: keep them in 4 bytes
@@ -447,7 +456,7 @@ void EmitterTree::build(const std::vector<EmitterBounds>& lights) {
     for (size_t i = 0; i < trail_.size(); ++i) trail32_[i] = trail_[i] == kNoTrail ? ~0u : uint32_t(trail_[i]);
     std::vector<uint64_t>().swap(trail_);
   }
-  std::vector<Node>().swap(nodes_);
+  nodes_.reset();
 }
 
 void EmitterTree::buildRange(Prim* prims, size_t count, uint32_t nodeIndex, int depth) {

@@ -13,11 +13,12 @@
 // in trees deeper than 16 levels), a tree takes 45-62 bytes per light.
 #pragma once
 
-#include <atomic>
 #include <cstdint>
+#include <memory>
 #include <vector>
 
 #include "core/box.h"
+#include "core/large_array.h"
 #include "core/math.h"
 
 namespace vslcuts {
@@ -85,9 +86,9 @@ class EmitterTree {
   EmitterBounds decode(const Node& nd) const;
   void importance4(const Group& g, const Vec3& p, const Vec3& n, float out[4]) const;
   void buildRange(Prim* prims, size_t count, uint32_t nodeIndex, int depth);
-  uint32_t collapse(size_t binary, int depth, uint64_t trail);
+  uint32_t collapse(size_t binary, size_t lights, int depth, uint64_t trail, std::vector<Group>& out, int* maxDepth);
 
-  std::vector<Node> nodes_;       // the binary tree while building: depth first, a node's first
+  LargeArray<Node> nodes_;        // the binary tree while building: depth first, a node's first
                                   // child follows it
   std::vector<Group> groups_;     // the 4-wide tree; group 0 is the root
   uint32_t single_ = 0;           // the light when there is only one (no groups)
