@@ -45,6 +45,7 @@ Config makeConfig(const Case& s, double d, double r, float theta, float phi, flo
   Vec3 side = glm::normalize(glm::cross(toX, Vec3(0.3f, 0.9f, 0.1f)));
   Vec3 nl = glm::normalize(toX * std::cos(tilt) + side * std::sin(tilt));
   c.light.frame = Frame::fromNormal(nl);
+  c.light.ng = nl;
   Vec3 out = c.light.frame.toLocal(toX);
   Vec3 mirrorIn(-out.x, -out.y, out.z);
   Frame mf = Frame::fromNormal(mirrorIn);

@@ -29,7 +29,10 @@ struct GatherContext {
     Spectrum v = kind->eval(l, x, rng, c);
     if (isBlack(v)) return v;
     ++c.shadowRays;
-    return scene->visible(x.si.p, x.si.ng, l.p, l.ng) ? v : Spectrum(0);
+    // Each end stays on its own side (the receiver's ng faces the ray that found it, the light's
+    // the path that left it): a VSL on the inner face of a closed wall must not light its outer
+    // face, which an offset towards the other end would let through (tests/leak_test.cpp).
+    return scene->visibleSided(x.si.p, x.si.ng, l.p, l.ng) ? v : Spectrum(0);
   }
   // Whether light l may serve point x under --max-depth.
   bool depthAllows(const VirtualLight& l, const ShadingPoint& x) const {

@@ -55,6 +55,12 @@ int vslRounds(const Bsdf& bx, const Bsdf& bl, double thetaMax, const VslParams& 
 
 Spectrum vslContribution(const VirtualLight& l, const Vec3& x, const Frame& fx, const Bsdf& bx,
                          const Vec3& wo, const VslParams& params, Rng& rng, VslStats* stats) {
+  // A light on a surface reaches only its own side of it. Its sphere spreads where the light
+  // is, but does not make it emit from behind the surface: a receiver behind the light's
+  // tangent plane gets nothing. (Without this, receivers within r of a wall's far side got the
+  // part of the cone integral whose directions leave the light's hemisphere backwards: light
+  // through closed walls, ~0.4% of the open scene's mean in tests/leak_test.cpp.)
+  if (!(glm::dot(glm::dvec3(x) - glm::dvec3(l.p), glm::dvec3(l.ng)) > 0)) return Spectrum(0);
   double r = l.radius;
   VslCone cone = vslCone(x, fx.n, l.p, r);
   if (!(r > 0) || (!cone.inside && cone.sinMax < params.vplLimit)) {

@@ -223,6 +223,14 @@ bool Scene::visible(const Vec3& p0, const Vec3& n0, const Vec3& p1, const Vec3& 
   return !occluded(o0, dd / len, len * (1 - 1e-4f));
 }
 
+bool Scene::visibleSided(const Vec3& p0, const Vec3& n0, const Vec3& p1, const Vec3& n1) const {
+  Vec3 o0 = p0 + rayEpsilon(p0) * n0, o1 = p1 + rayEpsilon(p1) * n1;
+  Vec3 dd = o1 - o0;
+  float len = glm::length(dd);
+  if (!(len > 0)) return true;
+  return !occluded(o0, dd / len, len * (1 - 1e-4f));
+}
+
 Bsdf Scene::bsdf(const SurfaceInteraction& si, Frame* frame) const {
   const Material& m = materials[si.material];
   float rot = 0;

@@ -83,6 +83,11 @@ class Scene {
   bool occluded(const Vec3& o, const Vec3& d, float tMax) const;
   // Shadow ray between two surface points, offset at both ends.
   bool visible(const Vec3& p0, const Vec3& n0, const Vec3& p1, const Vec3& n1) const;
+  // The same between two points each seen from one side: every end is offset along its own
+  // normal (n0, n1 point to the side it is seen from), never towards the other end. For virtual
+  // lights, whose contribution does not vanish when the other end lies behind a surface (a
+  // sphere light next to a wall), an end offset through its surface would see through it.
+  bool visibleSided(const Vec3& p0, const Vec3& n0, const Vec3& p1, const Vec3& n1) const;
 
   Bsdf bsdf(const SurfaceInteraction& si, Frame* frame) const;
   Vec3 triangleNormal(uint32_t tri) const;  // unit, counter-clockwise side
