@@ -11,6 +11,23 @@ endif()
 
 option(VSLCUTS_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(VSLCUTS_BUILD_BENCH "Build the benchmarks" ON)
+option(VSLCUTS_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer (every target)" OFF)
+option(VSLCUTS_FUZZ "Build the libFuzzer targets in tests/fuzz (clang; implies VSLCUTS_SANITIZE)" OFF)
+if(VSLCUTS_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "VSLCUTS_FUZZ needs clang (libFuzzer): configure with -DCMAKE_CXX_COMPILER=clang++")
+  endif()
+  set(VSLCUTS_SANITIZE ON)
+  add_compile_options(-fsanitize=fuzzer-no-link)  # coverage for the fuzzer, in every object
+endif()
+if(VSLCUTS_SANITIZE)
+  # Any finding is fatal (no recovery), so a sanitizer test run fails on the first report.
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+    add_compile_options(-Wno-maybe-uninitialized)  # false alarms in <regex> under -fsanitize
+  endif()
+endif()
 
 find_package(embree 3 REQUIRED)
 find_package(flann REQUIRED)
@@ -31,6 +48,9 @@ if(VSLCUTS_BUILD_TESTS)
 endif()
 if(VSLCUTS_BUILD_BENCH)
   add_subdirectory(bench)
+endif()
+if(VSLCUTS_FUZZ)
+  add_subdirectory(tests/fuzz)
 endif()
 
 include(CMakePackageConfigHelpers)

@@ -317,6 +317,9 @@ int main(int argc, char** argv) {
                      "Next-event estimation's light choice: power, tree (a light tree weighing each emitter by its "
                      "bound at the receiver), auto (tree above " + std::to_string(kAutoTreeEmitters) + " emitters)")
       ->capture_default_str()->check(CLI::IsMember({"auto", "power", "tree"}));
+  render->add_option("--max-texture-pixels", ra.load.maxTexturePixels,
+                     "Refuse scene images with more pixels than this (their headers are read before decoding)")
+      ->capture_default_str()->check(CLI::Range(uint64_t(1), uint64_t(1) << 40));
   render->add_flag("--allow-outside-paths", ra.load.allowOutsidePaths,
                    "Let a scene's buffers and images lie outside its folder (refused by default)");
   bool noDefaultLight = false;

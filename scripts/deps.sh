@@ -1,10 +1,11 @@
 #!/usr/bin/env bash
-# Checks the Debian 12 packages vslcuts builds against. As root it installs what is missing;
+# Checks the Debian 12 packages vslcuts builds against (and any given as arguments, e.g. clang
+# for the sanitizer and fuzz runs of scripts/test.sh). As root it installs what is missing;
 # otherwise it prints the exact apt-get line and fails.
 set -euo pipefail
 pkgs=(build-essential cmake pkg-config libembree-dev libflann-dev liblz4-dev libopenexr-dev libglm-dev
       libtinygltf-dev nlohmann-json3-dev libstb-dev libtbb-dev libcli11-dev libgtest-dev
-      libbenchmark-dev)
+      libbenchmark-dev "$@")
 missing=()
 for p in "${pkgs[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

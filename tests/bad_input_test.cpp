@@ -22,6 +22,7 @@
 
 #include "core/error.h"
 #include "core/log.h"
+#include "image/image.h"
 #include "scene/gltf_loader.h"
 #include "scene/scene.h"
 #include "test_util.h"
@@ -729,3 +730,140 @@ TEST(BadInputOptions, InfoOnABadFile) {
 }
 
 }  // namespace
+
+// Wrong JSON types (a string where glTF wants an integer, ...) would be dropped silently by the
+// parser and a default used: an error naming the field instead. Free-form extras stay free.
+TEST(BadInputJson, WrongTypesNameTheField) {
+  {
+    TestScene s;
+    s.build();
+    s.doc["accessors"][0]["count"] = "4";
+    expectRejected(s.writeEmbedded("type_count.gltf"), {"accessors[0].count", "integer"});
+  }
+  {
+    TestScene s;
+    s.build();
+    s.doc["accessors"][2]["count"] = 6.0;  // 6.0 is a number, not an integer (the spec's and tinygltf's view)
+    expectRejected(s.writeEmbedded("type_count_float.gltf"), {"accessors[2].count", "integer"});
+  }
+  {
+    TestScene s;
+    s.build();
+    s.doc["materials"][0]["pbrMetallicRoughness"]["metallicFactor"] = "high";
+    expectRejected(s.writeEmbedded("type_metallic.gltf"), {"materials[0].pbrMetallicRoughness.metallicFactor", "number"});
+  }
+  {
+    TestScene s;
+    s.build();
+    s.doc["nodes"][2]["translation"] = {0.0, "up", 3.0};
+    expectRejected(s.writeEmbedded("type_translation.gltf"), {"nodes[2].translation[1]", "number"});
+  }
+  {
+    TestScene s;
+    s.build();
+    s.doc["meshes"][0]["primitives"] = {{"attributes", {{"POSITION", 0}}}};  // an object, not an array
+    expectRejected(s.writeEmbedded("type_primitives.gltf"), {"meshes[0].primitives", "array"});
+  }
+  {
+    TestScene s;
+    s.build();
+    s.doc["materials"][0]["extras"] = {{"index", "anything"}, {"count", {1, "two"}}};
+    Log log;
+    log.quiet = true;
+    EXPECT_NO_THROW(load(s.writeEmbedded("type_extras_ok.gltf"), log));
+  }
+}
+
+// A bufferView's byteStride smaller than the element it strides over would read elements that
+// overlap: refused.
+TEST(BadInputBuffer, ByteStrideSmallerThanTheElement) {
+  TestScene s;
+  s.build();
+  s.doc["bufferViews"][0]["byteStride"] = 4;  // positions: VEC3 float, 12 bytes
+  expectRejected(s.writeEmbedded("stride_small.gltf"), {"byteStride", "smaller"});
+}
+
+// A sparse count beyond the accessor's own count is refused before anything is allocated (a
+// 1.5 KB file asked for 16 GiB).
+TEST(BadInputBuffer, SparseCountBeyondTheAccessorIsRefused) {
+  TestScene s;
+  s.build();
+  s.doc["accessors"][0]["sparse"] = {{"count", 2147483647},
+                                     {"indices", {{"bufferView", 1}, {"componentType", 5123}}},
+                                     {"values", {{"bufferView", 0}}}};
+  expectRejected(s.writeEmbedded("sparse_huge.gltf"), {"sparse", "count"});
+}
+
+// A node DAG (each node lists the next twice) would expand to 2^30 mesh instances: capped.
+TEST(BadInputJson, NodeDagExpansionIsCapped) {
+  TestScene s;
+  s.build();
+  json nodes = s.doc["nodes"];
+  size_t first = nodes.size();
+  const int kLevels = 30;
+  for (int k = 0; k < kLevels; ++k) {
+    json n = {{"name", "dag" + std::to_string(k)}};
+    if (k + 1 < kLevels) n["children"] = {first + k + 1, first + k + 1};
+    else n["mesh"] = 0;
+    nodes.push_back(n);
+  }
+  s.doc["nodes"] = nodes;
+  s.doc["scenes"][0]["nodes"].push_back(first);
+  expectRejected(s.writeEmbedded("node_dag.gltf"), {"node instances"});
+}
+
+// An image header claiming 16384 x 16384 pixels is refused before decoding (a 261 KB PNG
+// used to take 5 GB), naming the limit's option.
+TEST(BadInputBuffer, HugeImagesAreRefusedBeforeDecoding) {
+  auto be32 = [](uint32_t v) {
+    std::string s(4, '\0');
+    for (int i = 0; i < 4; ++i) s[i] = char(v >> (24 - 8 * i));
+    return s;
+  };
+  auto crc = [](const std::string& bytes) {
+    uint32_t c = 0xffffffffu;
+    for (unsigned char b : bytes) {
+      c ^= b;
+      for (int k = 0; k < 8; ++k) c = (c >> 1) ^ (0xedb88320u & (0u - (c & 1)));
+    }
+    return c ^ 0xffffffffu;
+  };
+  std::string ihdr = "IHDR" + be32(16384) + be32(16384) + std::string("\x08\x06\x00\x00\x00", 5);
+  std::string png = std::string("\x89PNG\r\n\x1a\n", 8) + be32(13) + ihdr + be32(crc(ihdr));
+  std::string idat = "IDAT" + std::string("\x78\x9c\x03\x00\x00\x00\x00\x01", 8);
+  png += be32(8) + idat + be32(crc(idat));
+  std::string iend = "IEND";
+  png += be32(0) + iend + be32(crc(iend));
+  TestScene s;
+  s.build();
+  s.doc["images"] = json::array({{{"uri", "data:image/png;base64," + base64(png)}}});
+  s.doc["textures"] = json::array({{{"source", 0}}});
+  s.doc["materials"][0]["pbrMetallicRoughness"]["baseColorTexture"] = {{"index", 0}};
+  expectRejected(s.writeEmbedded("huge_image.gltf"), {"268435456 pixels", "--max-texture-pixels"});
+}
+
+// An EXR whose header claims a 100,000 x 100,000 data window (OpenEXR would allocate its offset
+// table, and vslcuts the pixels, from it) is refused from the header alone, naming the file.
+TEST(BadInputFile, ExrDataWindowBeyondTheFileIsRefused) {
+  vslcuts::Image img(4, 4);
+  std::string path = tempPath("window_huge.exr");
+  vslcuts::writeExr(path, {vslcuts::ExrLayer{"", {"R", "G", "B"}, &img}});
+  std::string bytes = readFile(path);
+  const std::string tag = std::string("dataWindow\0box2i\0", 17);
+  size_t at = bytes.find(tag);
+  ASSERT_NE(at, std::string::npos);
+  int32_t box[4] = {0, 0, 99999, 99999};  // xMin yMin xMax yMax, after the 4-byte size
+  std::memcpy(&bytes[at + tag.size() + 4], box, sizeof box);
+  writeFile(path, bytes);
+  try {
+    vslcuts::readExr(path);
+    ADD_FAILURE() << "the EXR was accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find(path), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("data window"), std::string::npos) << e.what();
+  }
+  RunResult r = vslcuts::test::runCli("compare '" + path + "' '" + path + "'");
+  EXPECT_LT(r.exitCode, 128) << r.output;
+  EXPECT_NE(r.exitCode, 0) << r.output;
+  EXPECT_NE(r.output.find("data window"), std::string::npos) << r.output;
+}

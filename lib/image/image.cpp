@@ -4,6 +4,9 @@
 #include <ImfFrameBuffer.h>
 #include <ImfHeader.h>
 #include <ImfInputFile.h>
+#include <ImfStdIO.h>
+#include <ImfVersion.h>
+#include <ImfXdr.h>
 #include <ImfOutputFile.h>
 #include <ImfStringAttribute.h>
 #include <stb_image_write.h>
@@ -95,10 +98,66 @@ Image readExr(const std::string& path, std::map<std::string, std::string>* attri
     if (!f) throw InputError(path, "cannot open the file");
   }
   try {
+    // The header's attribute list, walked by hand first: each is name\0 type\0 int32 size and
+    // `size` bytes, and OpenEXR allocates `size` before reading it (a mutated 1 KB file made it
+    // take 2 GB). Every size must fit in what is left of the file.
+    {
+      // The first 16 MiB hold any sane header; attributes are checked against the whole file.
+      std::ifstream f(path, std::ios::binary | std::ios::ate);
+      const uint64_t fileSize = uint64_t(std::max<std::streamoff>(0, f.tellg()));
+      std::string bytes(size_t(std::min<uint64_t>(fileSize, uint64_t(16) << 20)), '\0');
+      f.seekg(0);
+      f.read(&bytes[0], std::streamsize(bytes.size()));
+      size_t at = 8;  // magic, version
+      auto cstr = [&](size_t* pos) {
+        size_t end = bytes.find('\0', *pos);
+        if (end == std::string::npos || end - *pos > 255) return false;
+        *pos = end + 1;
+        return true;
+      };
+      for (int n = 0;; ++n) {
+        if (at >= bytes.size() || n > 10000) throw InputError(path, "truncated OpenEXR header");
+        if (bytes[at] == '\0') break;  // end of the (first part's) header
+        if (!cstr(&at) || !cstr(&at) || at + 4 > bytes.size()) throw InputError(path, "damaged OpenEXR header");
+        int32_t size;
+        std::memcpy(&size, &bytes[at], 4);
+        at += 4;
+        if (size < 0 || uint64_t(size) > fileSize - at)
+          throw InputError(path, "OpenEXR header attribute of " + std::to_string(size) + " bytes runs past the end of the file");
+        at += size_t(size);
+        if (at >= bytes.size() && bytes.size() < fileSize) break;  // beyond the first 16 MiB: left to OpenEXR
+      }
+    }
+    // The header alone next: Imf::InputFile allocates its line-offset table from the data
+    // window while it opens the file, before anything can be checked.
+    Imath::Box2i dw;
+    {
+      Imf::StdIFStream is(path.c_str());
+      int magic = 0, version = 0;
+      Imf::Xdr::read<Imf::StreamIO>(is, magic);
+      Imf::Xdr::read<Imf::StreamIO>(is, version);
+      if (magic != Imf::MAGIC) throw InputError(path, "not an OpenEXR file (bad magic number)");
+      Imf::Header probe;
+      probe.readFrom(is, version);
+      dw = probe.dataWindow();
+    }
+    // The data window sizes the allocation: check it against the file before allocating. No
+    // EXR compression packs a half-float channel sample into less than 1/1000 of a byte (ZIP's
+    // deflate tops out near 1:1032), so a window far beyond that is a damaged or hostile header.
+    int64_t w64 = int64_t(dw.max.x) - dw.min.x + 1, h64 = int64_t(dw.max.y) - dw.min.y + 1;
+    uint64_t fileBytes = 0;
+    {
+      std::ifstream f(path, std::ios::binary | std::ios::ate);
+      fileBytes = uint64_t(std::max<std::streamoff>(0, f.tellg()));
+    }
+    if (w64 <= 0 || h64 <= 0 || uint64_t(w64) * uint64_t(h64) > (uint64_t(1) << 28) ||
+        uint64_t(w64) * uint64_t(h64) * 2 > fileBytes * 1100)
+      throw InputError(path, "data window " + std::to_string(w64) + " x " + std::to_string(h64) +
+                                 " is implausible for a file of " + std::to_string(fileBytes) + " bytes (refused)");
+    int w = int(w64), h = int(h64);
     Imf::InputFile file(path.c_str());
     const Imf::Header& hd = file.header();
-    Imath::Box2i dw = hd.dataWindow();
-    int w = dw.max.x - dw.min.x + 1, h = dw.max.y - dw.min.y + 1;
+    if (hd.dataWindow() != dw) throw InputError(path, "inconsistent data window");
     bool rgb = hd.channels().findChannel("R") && hd.channels().findChannel("G") &&
                hd.channels().findChannel("B");
     bool y = hd.channels().findChannel("Y");

@@ -6,6 +6,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "scene/gltf_schema.h"
+
 #include <limits.h>
 #include <stdlib.h>
 #include <sys/stat.h>
@@ -110,6 +112,7 @@ class Loader {
   std::unique_ptr<Scene> scene_;
   std::map<int, int> textureIndex_;  // glTF texture -> Scene texture (per colour space)
   std::set<std::string> warned_;
+  size_t nodeInstances_ = 0;  // nodes visited: a DAG of nodes listing children twice grows 2^depth
 
   [[noreturn]] void fail(const std::string& what) const { throw InputError(file_, what); }
   void warnOnce(const std::string& what) {
@@ -151,6 +154,17 @@ std::vector<double> Loader::readAccessor(int index, const std::string& what, int
   } else if (a.bufferView < 0 && a.count > (size_t(1) << 26) / size_t(comps)) {
     fail(name + ": count " + std::to_string(a.count) + " is too large for an accessor without a bufferView");
   }
+  // The exact range of the accessor in its bufferView, before anything is allocated for it (a
+  // MAT4 accessor takes 128 bytes of doubles per element).
+  if (a.bufferView >= 0 && a.bufferView < int(m_.bufferViews.size()) && a.count > 0) {
+    const tg::BufferView& v = m_.bufferViews[a.bufferView];
+    size_t elem = size_t(comps) * csize, stride = v.byteStride ? v.byteStride : elem;
+    size_t span = a.count - 1 > SIZE_MAX / std::max<size_t>(stride, 1) ? SIZE_MAX : (a.count - 1) * stride;
+    size_t need = span > SIZE_MAX - a.byteOffset - elem ? SIZE_MAX : span + a.byteOffset + elem;
+    if (a.byteOffset > SIZE_MAX - elem || need > v.byteLength)
+      fail(name + ": accessor out of range (needs " + (need == SIZE_MAX ? std::string("more than 2^64") : std::to_string(need)) +
+           " bytes of bufferView " + std::to_string(a.bufferView) + ", which has " + std::to_string(v.byteLength) + ")");
+  }
   std::vector<double> out(a.count * size_t(comps), 0.0);
   // Saturating arithmetic for the range checks: offsets near 2^64 must not wrap around.
   auto add = [](size_t x, size_t y) { return x > SIZE_MAX - y ? SIZE_MAX : x + y; };
@@ -170,6 +184,9 @@ std::vector<double> Loader::readAccessor(int index, const std::string& what, int
            std::to_string(v.buffer) + " (" + std::to_string(add(v.byteOffset, v.byteLength)) + " > " +
            std::to_string(b.data.size()) + " bytes; truncated or missing buffer?)");
     size_t elem = size_t(ncomp) * componentSize(ctype);
+    if (v.byteStride && v.byteStride < elem)
+      fail(label + ": bufferView " + std::to_string(viewIndex) + " has byteStride " + std::to_string(v.byteStride) +
+           ", smaller than its " + std::to_string(elem) + "-byte elements (they would overlap)");
     size_t stride = v.byteStride ? v.byteStride : elemStrideDefault;
     if (count == 0) return;
     size_t need = add(add(byteOffset, mul(stride, count - 1)), elem);
@@ -190,6 +207,9 @@ std::vector<double> Loader::readAccessor(int index, const std::string& what, int
   }
   if (a.sparse.isSparse) {
     size_t n = size_t(std::max(a.sparse.count, 0));
+    // Checked before anything is allocated: a sparse count cannot exceed the accessor's.
+    if (n > a.count)
+      fail(name + ": sparse count " + std::to_string(n) + " exceeds the accessor's count " + std::to_string(a.count));
     std::vector<size_t> idx(n);
     int ictype = a.sparse.indices.componentType;
     if (componentSize(ictype) == 0) fail(name + ": bad sparse index type");
@@ -649,6 +669,10 @@ glm::dmat4 nodeMatrix(const tg::Node& n) {
 void Loader::loadNode(int ni, const glm::dmat4& parent, int depth) {
   if (ni < 0 || ni >= int(m_.nodes.size())) fail("node " + std::to_string(ni) + " does not exist");
   if (depth > 256) fail("node hierarchy deeper than 256 levels (a cycle?)");
+  constexpr size_t kMaxNodeInstances = size_t(1) << 20;
+  if (++nodeInstances_ > kMaxNodeInstances)
+    fail("the node graph expands to more than " + std::to_string(kMaxNodeInstances) +
+         " node instances (nodes listed as children of several parents, or twice; refused)");
   const tg::Node& n = m_.nodes[ni];
   glm::dmat4 xf = parent * nodeMatrix(n);
   if (n.skin >= 0) warnOnce("skins are not supported; meshes are rendered in bind pose");
@@ -817,12 +841,18 @@ struct DeferredImages {
     image->as_is = false;
     return true;
   }
-  void decode(tg::Model& model) {
+  // Headers first: an image above maxPixels is refused before it is decoded (a 261 KB PNG
+  // claiming 16384^2 pixels took 5 GB).
+  void decode(tg::Model& model, const std::string& name, uint64_t maxPixels) {
     tbb::parallel_for(size_t(0), std::min(encoded.size(), model.images.size()), [&](size_t i) {
       const std::vector<unsigned char>& e = encoded[i];
       if (e.empty()) return;
       tg::Image& img = model.images[i];
       int w = 0, h = 0, comp = 0, n = int(e.size());
+      if (stbi_info_from_memory(e.data(), n, &w, &h, &comp) && uint64_t(w) * uint64_t(h) > maxPixels)
+        throw InputError(name, "image " + std::to_string(i) + " is " + std::to_string(w) + " x " + std::to_string(h) +
+                                   " = " + std::to_string(uint64_t(w) * uint64_t(h)) + " pixels, more than --max-texture-pixels " +
+                                   std::to_string(maxPixels) + " (raise it to load this image)");
       if (stbi_is_16_bit_from_memory(e.data(), n)) {
         if (stbi_us* px = stbi_load_16_from_memory(e.data(), n, &w, &h, &comp, 4)) {
           img.image.assign(reinterpret_cast<unsigned char*>(px), reinterpret_cast<unsigned char*>(px) + size_t(w) * h * 8);
@@ -856,7 +886,7 @@ std::unique_ptr<Scene> finish(bool ok, tg::Model& model, const std::string& err,
     log.warn(name + ": " + w);
   }
   auto t0 = std::chrono::steady_clock::now();
-  images.decode(model);
+  images.decode(model, name, options.maxTexturePixels);
   auto t1 = std::chrono::steady_clock::now();
   std::unique_ptr<Scene> scene = Loader(model, name, log, options).build();
   SceneStats& st = scene->stats;
@@ -909,13 +939,17 @@ std::unique_ptr<Scene> loadGltf(const std::string& path, Log& log, const LoadOpt
     g.seekg(12);
     if (g.read(reinterpret_cast<char*>(chunk), sizeof chunk) && chunk[0] <= size - 20) {
       std::string text(chunk[0], '\0');
-      if (g.read(&text[0], std::streamsize(chunk[0]))) checkJsonDepth(text.data(), text.data() + text.size(), path);
+      if (g.read(&text[0], std::streamsize(chunk[0]))) {
+        checkJsonDepth(text.data(), text.data() + text.size(), path);
+        checkGltfJsonTypes(text.data(), text.data() + text.size(), path);
+      }
     }
     ok = loader.LoadBinaryFromFile(&model, &err, &warn, path);
   } else {
     std::ifstream g(path, std::ios::binary);
     std::string text((std::istreambuf_iterator<char>(g)), std::istreambuf_iterator<char>());
     checkJsonDepth(text.data(), text.data() + text.size(), path);
+    checkGltfJsonTypes(text.data(), text.data() + text.size(), path);
     ok = loader.LoadASCIIFromFile(&model, &err, &warn, path);
   }
   return finish(ok, model, err, warn, path, log, images,
@@ -933,6 +967,7 @@ std::unique_ptr<Scene> loadGltfFromString(const std::string& json, const std::st
   tg::Model model;
   std::string err, warn;
   checkJsonDepth(json.data(), json.data() + json.size(), name);
+  checkGltfJsonTypes(json.data(), json.data() + json.size(), name);
   bool ok = loader.LoadASCIIFromString(&model, &err, &warn, json.data(), unsigned(json.size()), baseDir);
   return finish(ok, model, err, warn, name, log, images,
                 std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), options);

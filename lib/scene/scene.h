@@ -55,6 +55,7 @@ struct LoadOptions {
   std::shared_ptr<const EnvironmentMap> envMap;  // replaces envColor when set
   bool defaultLight = false;
   bool allowOutsidePaths = false;  // external buffers and images may lie outside the scene's folder
+  uint64_t maxTexturePixels = uint64_t(1) << 26;  // larger images are refused (header read first)
   LightSamplerKind lightSampler = LightSamplerKind::Auto;  // next-event estimation's light choice
 };
 
