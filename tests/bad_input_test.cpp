@@ -867,3 +867,45 @@ TEST(BadInputFile, ExrDataWindowBeyondTheFileIsRefused) {
   EXPECT_NE(r.exitCode, 0) << r.output;
   EXPECT_NE(r.output.find("data window"), std::string::npos) << r.output;
 }
+
+// Found by fuzz_gltf: an emitter 3e9 m across (traceable, below the 1e16 limit) had an infinite
+// area in float (the cross product's squared length overflowed) and so an infinite power, and
+// the light distribution threw a bare std::invalid_argument. Areas are now computed in double.
+TEST(BadInputGeometry, HugeButTraceableEmittersHaveFinitePower) {
+  TestScene s;
+  for (float& v : s.lightPos) v *= 3e9f;
+  for (float& v : s.floorPos) v *= 3e9f;
+  s.build();
+  Log log;
+  log.quiet = true;
+  auto scene = load(s.writeEmbedded("huge_emitter.gltf"), log);
+  EXPECT_TRUE(std::isfinite(scene->lights.totalPower()));
+  EXPECT_GT(scene->lights.totalPower(), 0.0);
+}
+
+// Found by fuzz_exr: a data window far from the origin made readExr compute a base pointer
+// outside its array (undefined behaviour, caught by UBSan in the sanitizer run). It reads.
+TEST(BadInputFile, ExrDataWindowFarFromTheOriginReads) {
+  vslcuts::Image img(4, 4);
+  for (size_t i = 0; i < img.data.size(); ++i) img.data[i] = float(i);
+  std::string path = tempPath("window_far.exr");
+  vslcuts::writeExr(path, {vslcuts::ExrLayer{"", {"R", "G", "B"}, &img}});
+  std::string bytes = readFile(path);
+  const std::string tag = std::string("dataWindow\0box2i\0", 17);
+  size_t at = bytes.find(tag);
+  ASSERT_NE(at, std::string::npos);
+  int32_t box[4] = {1000000000, 1000000000, 1000000003, 1000000003};
+  std::memcpy(&bytes[at + tag.size() + 4], box, sizeof box);
+  writeFile(path, bytes);
+  vslcuts::Image back;
+  try {
+    back = vslcuts::readExr(path);
+  } catch (const InputError& e) {
+    // OpenEXR may refuse the moved window (its line offsets); a clear error is fine too.
+    EXPECT_NE(std::string(e.what()).find(path), std::string::npos) << e.what();
+    return;
+  }
+  ASSERT_EQ(back.width, 4);
+  ASSERT_EQ(back.height, 4);
+  EXPECT_EQ(back.data, img.data);
+}

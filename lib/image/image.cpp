@@ -131,6 +131,7 @@ Image readExr(const std::string& path, std::map<std::string, std::string>* attri
     // The header alone next: Imf::InputFile allocates its line-offset table from the data
     // window while it opens the file, before anything can be checked.
     Imath::Box2i dw;
+    uint64_t channels = 0;
     {
       Imf::StdIFStream is(path.c_str());
       int magic = 0, version = 0;
@@ -140,6 +141,7 @@ Image readExr(const std::string& path, std::map<std::string, std::string>* attri
       Imf::Header probe;
       probe.readFrom(is, version);
       dw = probe.dataWindow();
+      for (auto it = probe.channels().begin(); it != probe.channels().end(); ++it) ++channels;
     }
     // The data window sizes the allocation: check it against the file before allocating. No
     // EXR compression packs a half-float channel sample into less than 1/1000 of a byte (ZIP's
@@ -150,10 +152,12 @@ Image readExr(const std::string& path, std::map<std::string, std::string>* attri
       std::ifstream f(path, std::ios::binary | std::ios::ate);
       fileBytes = uint64_t(std::max<std::streamoff>(0, f.tellg()));
     }
-    if (w64 <= 0 || h64 <= 0 || uint64_t(w64) * uint64_t(h64) > (uint64_t(1) << 28) ||
-        uint64_t(w64) * uint64_t(h64) * 2 > fileBytes * 1100)
-      throw InputError(path, "data window " + std::to_string(w64) + " x " + std::to_string(h64) +
-                                 " is implausible for a file of " + std::to_string(fileBytes) + " bytes (refused)");
+    // (Every channel counts: OpenEXR decodes all of them, wanted or not.)
+    if (w64 <= 0 || h64 <= 0 || uint64_t(w64) * uint64_t(h64) > (uint64_t(1) << 28) || channels > 1024 ||
+        uint64_t(w64) * uint64_t(h64) * std::max<uint64_t>(channels, 1) * 2 > fileBytes * 1100)
+      throw InputError(path, "data window " + std::to_string(w64) + " x " + std::to_string(h64) + " with " +
+                                 std::to_string(channels) + " channels is implausible for a file of " +
+                                 std::to_string(fileBytes) + " bytes (refused)");
     int w = int(w64), h = int(h64);
     Imf::InputFile file(path.c_str());
     const Imf::Header& hd = file.header();
@@ -164,11 +168,12 @@ Image readExr(const std::string& path, std::map<std::string, std::string>* attri
     if (!rgb && !y) throw InputError(path, "no R,G,B or Y channels");
     Image img(w, h, rgb ? 3 : 1);
     Imf::FrameBuffer fb;
-    char* base = (char*)(img.data.data()) - (size_t(dw.min.x) + size_t(dw.min.y) * w) * sizeof(float) * img.channels;
+    // Slice::Make places pixel (min.x, min.y) of the window at our first pixel (a base pointer
+    // computed here would point outside the array: undefined behaviour, found by fuzz_exr).
     const char* names[3] = {"R", "G", "B"};
     for (int c = 0; c < img.channels; ++c)
-      fb.insert(rgb ? names[c] : "Y", Imf::Slice(Imf::FLOAT, base + c * sizeof(float),
-                                                 sizeof(float) * img.channels, sizeof(float) * img.channels * w));
+      fb.insert(rgb ? names[c] : "Y", Imf::Slice::Make(Imf::FLOAT, img.data.data() + c, dw, sizeof(float) * img.channels,
+                                                       sizeof(float) * img.channels * size_t(w)));
     file.setFrameBuffer(fb);
     file.readPixels(dw.min.y, dw.max.y);
     if (attributes)

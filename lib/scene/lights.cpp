@@ -2,6 +2,8 @@
 
 #include "scene/scene.h"
 
+#include "core/error.h"
+
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -133,6 +135,8 @@ void LightSet::build(const Scene& scene) {
     }
     // Power of a Lambertian emitter: pi * A * Le per emitting side.
     double p = kPi * double(scene.triangleArea(t)) * lum * (m.doubleSided ? 2 : 1);
+    if (std::isinf(p))
+      throw InputError(scene.name, "emissive triangle " + std::to_string(t) + " has an infinite power (its area x radiance overflows)");
     if (!(p > 0)) continue;
     triLight[t] = int32_t(emissiveTris.size());
     emissiveTris.push_back(t);
@@ -148,12 +152,16 @@ void LightSet::build(const Scene& scene) {
       case LightType::Directional: p *= kPi * radius * radius; break;
       default: break;
     }
+    if (!std::isfinite(p))
+      throw InputError(scene.name, "a punctual light has an infinite power (its intensity overflows over the scene)");
     power.push_back(std::max(p, 0.0));
   }
   // The environment's flux into the bounding sphere of radius R: L x pi x 4 pi R^2, which is also
   // the expected weight of its emission samples (sampleEmission), so particles carry ~equal flux.
   if (hasEnv())
     power.push_back(kPi * double(radius) * radius * (envMap ? envMap->integral() : 4 * kPi * luminance(envL)));
+  if (!power.empty() && !std::isfinite(power.back()))
+    throw InputError(scene.name, "the environment's power over the scene is infinite");
   distribution = Distribution1D(power);
   buildSampler(scene);
 }

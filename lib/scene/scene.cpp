@@ -26,18 +26,20 @@ Scene::~Scene() {
   if (device_) rtcReleaseDevice(device_);
 }
 
+// In double: the squared length of a cross product of float edges overflows float for
+// coordinates beyond ~1e9 (an infinite area made a light of infinite power; found by fuzz_gltf).
 Vec3 Scene::triangleNormal(uint32_t tri) const {
   const uint32_t* idx = &mesh.indices[3 * size_t(tri)];
-  const Vec3& a = mesh.positions[idx[0]];
-  Vec3 n = glm::cross(mesh.positions[idx[1]] - a, mesh.positions[idx[2]] - a);
-  float l = glm::length(n);
-  return l > 0 ? n / l : Vec3(0, 0, 1);
+  glm::dvec3 a(mesh.positions[idx[0]]);
+  glm::dvec3 n = glm::cross(glm::dvec3(mesh.positions[idx[1]]) - a, glm::dvec3(mesh.positions[idx[2]]) - a);
+  double l = glm::length(n);
+  return l > 0 ? Vec3(n / l) : Vec3(0, 0, 1);
 }
 
 float Scene::triangleArea(uint32_t tri) const {
   const uint32_t* idx = &mesh.indices[3 * size_t(tri)];
-  const Vec3& a = mesh.positions[idx[0]];
-  return 0.5f * glm::length(glm::cross(mesh.positions[idx[1]] - a, mesh.positions[idx[2]] - a));
+  glm::dvec3 a(mesh.positions[idx[0]]);
+  return float(0.5 * glm::length(glm::cross(glm::dvec3(mesh.positions[idx[1]]) - a, glm::dvec3(mesh.positions[idx[2]]) - a)));
 }
 
 Vec3 Scene::pointOnTriangle(uint32_t tri, const Vec2& b, TexCoords* uv) const {
