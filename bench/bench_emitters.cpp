@@ -19,6 +19,7 @@
 #include <sstream>
 #include <string>
 
+#include "bench_util.h"
 #include "core/rng.h"
 #include "core/sampling.h"
 #include "image/metrics.h"
@@ -30,15 +31,6 @@
 using namespace vslcuts;
 
 namespace {
-
-template <class T>
-std::vector<T> parseList(const std::string& s) {
-  std::vector<T> v;
-  std::stringstream ss(s);
-  std::string tok;
-  while (std::getline(ss, tok, ',')) v.push_back(T(std::stod(tok)));
-  return v;
-}
 
 double seconds(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

@@ -26,15 +26,6 @@ using namespace vslcuts;
 
 namespace {
 
-template <class T>
-std::vector<T> parseList(const std::string& s) {
-  std::vector<T> v;
-  std::stringstream ss(s);
-  std::string tok;
-  while (std::getline(ss, tok, ',')) v.push_back(T(std::stod(tok)));
-  return v;
-}
-
 double interpolate(std::vector<std::pair<double, double>> pts, double t) {
   std::sort(pts.begin(), pts.end());
   for (size_t i = 0; i + 1 < pts.size(); ++i)

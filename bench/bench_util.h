@@ -2,6 +2,8 @@
 // a pixel subset (brute force is rendered on every k-th pixel in x and y).
 #pragma once
 
+#include <sstream>
+#include <string>
 #include <vector>
 
 #include "core/rng.h"
@@ -10,6 +12,16 @@
 #include "scene/scene.h"
 
 namespace vslcuts {
+
+// "1,2.5,3" -> {1, 2.5, 3} (the benchmarks' comma-separated list options).
+template <class T>
+std::vector<T> parseList(const std::string& s) {
+  std::vector<T> v;
+  std::stringstream ss(s);
+  std::string tok;
+  while (std::getline(ss, tok, ',')) v.push_back(T(std::stod(tok)));
+  return v;
+}
 
 // Area-uniform points on every triangle of a scene.
 class SurfaceSampler {

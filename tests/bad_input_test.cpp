@@ -9,6 +9,7 @@
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
@@ -842,19 +843,23 @@ TEST(BadInputBuffer, HugeImagesAreRefusedBeforeDecoding) {
   expectRejected(s.writeEmbedded("huge_image.gltf"), {"268435456 pixels", "--max-texture-pixels"});
 }
 
-// An EXR whose header claims a 100,000 x 100,000 data window (OpenEXR would allocate its offset
-// table, and vslcuts the pixels, from it) is refused from the header alone, naming the file.
-TEST(BadInputFile, ExrDataWindowBeyondTheFileIsRefused) {
-  vslcuts::Image img(4, 4);
-  std::string path = tempPath("window_huge.exr");
+// Writes img as an EXR, then overwrites the header's dataWindow (xMin yMin xMax yMax).
+void writeExrWithWindow(const std::string& path, const vslcuts::Image& img, const std::array<int32_t, 4>& box) {
   vslcuts::writeExr(path, {vslcuts::ExrLayer{"", {"R", "G", "B"}, &img}});
   std::string bytes = readFile(path);
   const std::string tag = std::string("dataWindow\0box2i\0", 17);
   size_t at = bytes.find(tag);
   ASSERT_NE(at, std::string::npos);
-  int32_t box[4] = {0, 0, 99999, 99999};  // xMin yMin xMax yMax, after the 4-byte size
-  std::memcpy(&bytes[at + tag.size() + 4], box, sizeof box);
+  std::memcpy(&bytes[at + tag.size() + 4], box.data(), sizeof(int32_t) * 4);  // after the 4-byte size
   writeFile(path, bytes);
+}
+
+// An EXR whose header claims a 100,000 x 100,000 data window (OpenEXR would allocate its offset
+// table, and vslcuts the pixels, from it) is refused from the header alone, naming the file.
+TEST(BadInputFile, ExrDataWindowBeyondTheFileIsRefused) {
+  vslcuts::Image img(4, 4);
+  std::string path = tempPath("window_huge.exr");
+  writeExrWithWindow(path, img, {0, 0, 99999, 99999});
   try {
     vslcuts::readExr(path);
     ADD_FAILURE() << "the EXR was accepted";
@@ -889,14 +894,7 @@ TEST(BadInputFile, ExrDataWindowFarFromTheOriginReads) {
   vslcuts::Image img(4, 4);
   for (size_t i = 0; i < img.data.size(); ++i) img.data[i] = float(i);
   std::string path = tempPath("window_far.exr");
-  vslcuts::writeExr(path, {vslcuts::ExrLayer{"", {"R", "G", "B"}, &img}});
-  std::string bytes = readFile(path);
-  const std::string tag = std::string("dataWindow\0box2i\0", 17);
-  size_t at = bytes.find(tag);
-  ASSERT_NE(at, std::string::npos);
-  int32_t box[4] = {1000000000, 1000000000, 1000000003, 1000000003};
-  std::memcpy(&bytes[at + tag.size() + 4], box, sizeof box);
-  writeFile(path, bytes);
+  writeExrWithWindow(path, img, {1000000000, 1000000000, 1000000003, 1000000003});
   vslcuts::Image back;
   try {
     back = vslcuts::readExr(path);

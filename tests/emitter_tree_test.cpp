@@ -383,6 +383,27 @@ void lightsBelow(const EmitterTree& t, size_t g, int k, std::vector<uint32_t>* o
   for (int j = 0; j < 4; ++j) lightsBelow(t, size_t(c), j, out);
 }
 
+TEST(EmitterTree, ReceiverAtAPointLightGetsFiniteProbabilities) {
+  // Coincident lights: the root box has no extent, so r = 0, and at d = 0 the importance is
+  // capped instead of inf (phi / 1e-30 overflows float; inf / inf would be a NaN choice).
+  std::vector<EmitterBounds> lights(3);
+  for (int k = 0; k < 3; ++k) lights[k].box.extend(Vec3(1, 0, 0)), lights[k].phi = 1e10f, lights[k].cosO = -1;
+  EmitterTree t;
+  t.build(lights);
+  double sum = 0;
+  for (uint32_t i = 0; i < 3; ++i) {
+    float p = t.pmf(Vec3(1, 0, 0), Vec3(0), i);
+    EXPECT_TRUE(std::isfinite(p));
+    sum += p;
+  }
+  EXPECT_NEAR(sum, 1.0, 1e-5);
+  uint32_t li;
+  float pmf;
+  ASSERT_TRUE(t.sample(Vec3(1, 0, 0), Vec3(0), 0.5, &li, &pmf));
+  EXPECT_TRUE(std::isfinite(pmf) && pmf > 0);
+  EXPECT_EQ(pmf, t.pmf(Vec3(1, 0, 0), Vec3(0), li));
+}
+
 TEST(EmitterTree, NodeBoundsContainTheirLights) {
   // Every node's decoded (quantised) bounds hold the exact bounds of each light below it: box
   // inside box, normal inside the cone, emission spread no wider; the powers add up; every

@@ -114,6 +114,10 @@ struct Cluster {
   bool twoSided;
 };
 
+// Importances are capped: a receiver at coincident point lights (r = 0, d = 0) would otherwise
+// give inf, and inf / inf a NaN choice probability. Four capped values still sum finitely.
+constexpr float kMaxImportance = 1e30f;
+
 inline float clusterImportance(const Cluster& b, const Vec3& p, const Vec3& n) {
   if (!(b.phi > 0)) return 0;
   const Vec3& c = b.c;
@@ -125,7 +129,7 @@ inline float clusterImportance(const Cluster& b, const Vec3& p, const Vec3& n) {
   // so a cluster is weighed as the disc it spreads its power over. A receiver inside the
   // bounding sphere is taken to be at the disc's centre, phi / r^2 (its lateral offset says
   // little about a flat cluster it lies under), and every direction is possible: no cone test.
-  if (d2 <= r2) return b.phi / std::max(r2, 1e-30f);
+  if (d2 <= r2) return std::min(b.phi / std::max(r2, 1e-30f), kMaxImportance);
   // The box seen from p lies within theta_b of the direction to its centre. Sines are taken
   // only where a clamped subtraction needs them (most nodes skip them: cheap traversal).
   float invD = 1 / std::sqrt(d2);
@@ -159,7 +163,7 @@ inline float clusterImportance(const Cluster& b, const Vec3& p, const Vec3& n) {
     if (cosIp <= 0) return 0;
     imp *= cosIp;
   }
-  return imp;
+  return std::min(imp, kMaxImportance);
 }
 
 }  // namespace
@@ -175,52 +179,6 @@ struct EmitterTree::Prim {
   uint32_t id;
 };
 
-namespace {
-
-// The bounds of a set of prims: the union box, the summed power and a cone around the mean
-// normal holding every prim's cone (two passes: the axis, then the widest angle from it).
-template <typename P>
-EmitterBounds boundsOf(const P* prims, size_t count) {
-  EmitterBounds out;
-  out.cosE = 1;
-  Vec3 wsum(0);
-  double phi = 0;
-  for (size_t i = 0; i < count; ++i) {
-    const EmitterBounds& b = prims[i].b;
-    out.box.extend(b.box);
-    phi += b.phi;
-    wsum += b.w;
-    out.cosE = std::min(out.cosE, b.cosE);
-    out.twoSided = out.twoSided || b.twoSided;
-  }
-  out.phi = float(phi);
-  float len = glm::length(wsum);
-  if (!(len > 1e-4f * float(count))) {  // normals cancel out: every direction
-    out.w = Vec3(0, 0, 1);
-    out.cosO = -1;
-    return out;
-  }
-  out.w = wsum / len;
-  // The widest normal, found by its dot product (cheap) and measured accurately once.
-  float minDot = 2, theta = 0;
-  Vec3 widest = out.w;
-  for (size_t i = 0; i < count; ++i) {
-    const EmitterBounds& b = prims[i].b;
-    float dt = glm::dot(out.w, b.w);
-    if (b.cosO >= 1) {  // a single normal: only the angle to it
-      if (dt < minDot) minDot = dt, widest = b.w;
-    } else {
-      theta = std::max(theta, angleBetween(out.w, b.w) + safeAcos(b.cosO));
-    }
-  }
-  // 2e-6: the float rounding of the dot product that picked the widest (a normal within that of
-  // it may be wider by that much).
-  theta = std::max(theta, angleBetween(out.w, widest) + 2e-6f);
-  out.cosO = theta >= kPi ? -1.0f : std::cos(std::min(kPi, theta + 1e-5f));
-  return out;
-}
-
-}  // namespace
 
 EmitterTree::Node EmitterTree::encode(const EmitterBounds& b) const {
   Node nd{};
@@ -329,7 +287,7 @@ void EmitterTree::importance4(const Group& g, const Vec3& p, const Vec3& n, floa
   }
   __m128 res = _mm_and_ps(alive, imp);
   res = sel(inside, _mm_div_ps(phi, _mm_max_ps(r2, _mm_set1_ps(1e-30f))), res);
-  res = _mm_and_ps(_mm_cmpgt_ps(phi, zero), res);
+  res = _mm_min_ps(_mm_and_ps(_mm_cmpgt_ps(phi, zero), res), _mm_set1_ps(kMaxImportance));
   _mm_storeu_ps(out, res);
 }
 
