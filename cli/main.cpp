@@ -9,6 +9,7 @@
 #include <fstream>
 #include <iostream>
 
+#include "core/cluster.h"
 #include "core/error.h"
 #include "image/image.h"
 #include "image/metrics.h"
@@ -22,6 +23,35 @@ using namespace vslcuts;
 using json = nlohmann::json;
 
 namespace {
+
+// The MPI job this process is a rank of (null: one process). Until `settled`, an error on one
+// rank would leave the others waiting in a collective, so it ends the whole job at once.
+Cluster* gCluster = nullptr;
+bool gSettled = false;
+bool lead() { return !gCluster || gCluster->rank() == 0; }
+
+// An error every rank knows of (agreed by Cluster::agree): each rank exits, rank 0 says why.
+struct AgreedError : Error {
+  explicit AgreedError(const std::string& what) : Error(what) {}
+};
+
+// Runs `phase` on every rank; when it fails on any, every rank throws the first failure.
+template <class F>
+void onEveryRank(const F& phase) {
+  std::string err;
+  try {
+    phase();
+  } catch (const Interrupted&) {
+    throw;
+  } catch (const std::exception& e) {
+    if (!gCluster) throw;
+    err = e.what();
+  }
+  if (gCluster) {
+    std::string first = gCluster->agree(err);
+    if (!first.empty()) throw AgreedError(first);
+  }
+}
 
 struct RenderArgs {
   std::string scene, output = "render.exr", statsFile, clampMode = "term";
@@ -44,10 +74,26 @@ std::string replaceExtension(const std::string& path, const std::string& ext) {
 
 int runRender(const RenderArgs& a) {
   Log log;
-  log.quiet = a.render.quiet;
+  log.quiet = a.render.quiet || !lead();
+  log.silent = !lead();
   for (const std::string& w : a.ignored) log.warn("vslcuts: " + w);
   auto t0 = std::chrono::steady_clock::now();
-  std::unique_ptr<Scene> scene = loadSceneArg(a.scene, log, a.load);
+  std::unique_ptr<Scene> scene;
+  std::string png = replaceExtension(a.output, ".png");
+  // Every rank loads the scene; rank 0 alone writes, and checks its outputs before the render,
+  // not after it.
+  onEveryRank([&] {
+    if (lead()) {
+      if (!a.noPng && png == a.output)
+        throw InputError(a.output, "the output must be the EXR (the PNG preview is written beside it as " +
+                                       replaceExtension(a.output, ".exr") + " -> .png); use -o NAME.exr");
+      checkWritable(a.output);
+      if (!a.noPng) checkWritable(png);
+      if (!a.statsFile.empty()) checkWritable(a.statsFile);
+      if (!a.render.checkpointPath.empty()) checkWritable(a.render.checkpointPath);
+    }
+    scene = loadSceneArg(a.scene, log, a.load);
+  });
   double loadSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 
   MethodParams mp = a.m;
@@ -57,16 +103,9 @@ int runRender(const RenderArgs& a) {
   mp.many.vpl.clampMode = a.clampMode == "none" ? ClampMode::None
                           : a.clampMode == "geometry" ? ClampMode::Geometry
                                                       : ClampMode::Term;
-  // Every output is checked before the render, not after it.
-  std::string png = replaceExtension(a.output, ".png");
-  if (!a.noPng && png == a.output)
-    throw InputError(a.output, "the output must be the EXR (the PNG preview is written beside it as " +
-                                   replaceExtension(a.output, ".exr") + " -> .png); use -o NAME.exr");
-  checkWritable(a.output);
-  if (!a.noPng) checkWritable(png);
-  if (!a.statsFile.empty()) checkWritable(a.statsFile);
-  if (!a.render.checkpointPath.empty()) checkWritable(a.render.checkpointPath);
+  mp.trace.cluster = gCluster;
   RenderParams rp = a.render;
+  rp.cluster = gCluster;
   if (rp.spp <= 0) rp.spp = defaultSpp(mp.method);
   resolveResolution(*scene, rp);
   if (!rp.checkpointPath.empty()) {
@@ -84,16 +123,51 @@ int runRender(const RenderArgs& a) {
   mp.quiet = rp.quiet;
   json prep;
   t0 = std::chrono::steady_clock::now();
+  const uint64_t bytes0 = gCluster ? gCluster->bytesSent : 0;
   std::unique_ptr<Integrator> integ = makeIntegrator(*scene, mp, &prep);
   double prepSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const uint64_t prepBytes = gCluster ? gCluster->bytesSent - bytes0 : 0;
   for (const std::string& w : prepareWarnings(prep)) log.warn(scene->name + ": " + w);
   log.info("vslcuts: " + scene->name + ": " + std::to_string(scene->stats.triangles) + " triangles, " +
            std::to_string(scene->lights.count()) + " lights; " + std::to_string(rp.width) + "x" +
            std::to_string(rp.height) + ", method " + mp.method +
-           (prep.contains("lights") ? ", " + std::to_string(prep["lights"].get<size_t>()) + " virtual lights" : ""));
+           (prep.contains("lights") ? ", " + std::to_string(prep["lights"].get<size_t>()) + " virtual lights" : "") +
+           (gCluster ? ", " + std::to_string(gCluster->size()) + " MPI ranks" : ""));
   RenderOutput out = render(*scene, *integ, rp);
-  if (out.stats.resumedSpp > 0)
+  // Every rank's preparation figures to rank 0 (the last collective: afterwards only rank 0
+  // works, and an error there ends it alone).
+  json mpi;
+  if (gCluster) {
+    Packer mine;
+    mine.put(loadSeconds), mine.put(prepSeconds), mine.put(prepBytes);
+    std::vector<std::string> all = gCluster->allgather(mine.bytes);
+    gSettled = true;
+    if (!lead()) return 0;
+    mpi = {{"ranks", gCluster->size()}, {"per_rank", json::array()}};
+    uint64_t tiles = 0, bytes = 0;
+    for (int r = 0; r < gCluster->size(); ++r) {
+      Unpacker in(all[size_t(r)]);
+      double load = in.get<double>(), prepare = in.get<double>();
+      uint64_t pb = in.get<uint64_t>();
+      const RankStats& rs = out.stats.ranks.at(size_t(r));
+      tiles += rs.tiles;
+      bytes += pb + rs.bytesSent;
+      mpi["per_rank"].push_back({{"rank", r}, {"threads", rs.threads}, {"tiles", rs.tiles},
+                                 {"time_load", load}, {"time_prepare", prepare}, {"time_render_busy", rs.busySeconds},
+                                 {"bytes_sent_prepare", pb}, {"bytes_sent_render", rs.bytesSent}});
+    }
+    mpi["tiles"] = tiles;
+    mpi["bytes_sent"] = bytes;
+    mpi["bytes_sent_per_rank"] = double(bytes) / gCluster->size();
+  }
+  if (out.stats.resumedSpp > 0) {
     log.info("vslcuts: resumed from " + rp.checkpointPath + " at " + std::to_string(out.stats.resumedSpp) + " spp");
+    // Samples are evaluated in aligned groups (one cut per group): a first part that ended inside
+    // a group split it, so the sum differs (in rounding, not in expectation) from one render.
+    if (out.stats.resumedSpp % integ->sampleGroup() != 0 && lead())
+      log.warn("vslcuts: the checkpoint ended inside a sample group of " + std::to_string(integ->sampleGroup()) +
+               " (--cut-group); the result is not bit-identical to one uninterrupted render");
+  }
 
   json params = toJson(mp);
   params["scene"] = scene->name;
@@ -135,9 +209,11 @@ int runRender(const RenderArgs& a) {
     rec.warnings = log.warnings;
     rec.outputPath = a.output;
     rec.full = true;
+    json j = runJson(rec);
+    if (!mpi.is_null()) j["mpi"] = mpi;
     std::ofstream f(a.statsFile);
     if (!f) throw InputError(a.statsFile, "cannot write the stats file");
-    f << runJson(rec).dump(2) << "\n";
+    f << j.dump(2) << "\n";
   }
   char line[512];
   std::snprintf(line, sizeof line,
@@ -213,14 +289,25 @@ int runInfo(const std::string& sceneArg) {
 
 }  // namespace
 
-extern "C" void onInterrupt(int) {
+extern "C" void onInterrupt(int sig) {
   requestInterrupt();
-  std::signal(SIGINT, SIG_DFL);  // a second Ctrl-C stops at once
+  std::signal(sig, SIG_DFL);  // a second Ctrl-C stops at once
 }
+
+int runMain(int argc, char** argv);
 
 int main(int argc, char** argv) {
   interruptFlag();  // the flag exists before the handler can touch it (a static initialised in a handler is not signal-safe)
   std::signal(SIGINT, onInterrupt);
+  gCluster = startCluster(&argc, &argv);
+  // mpirun passes Ctrl-C on to the ranks as SIGTERM: the same as Ctrl-C.
+  if (gCluster) std::signal(SIGTERM, onInterrupt);
+  int code = runMain(argc, argv);
+  finalizeCluster();
+  return code;
+}
+
+int runMain(int argc, char** argv) {
   CLI::App app{"vslcuts: many-light renderer for glossy global illumination (virtual spherical lights, lightcuts)"};
   app.require_subcommand(1);
   app.set_version_flag("--version", "vslcuts 0.1.0");
@@ -334,6 +421,10 @@ int main(int argc, char** argv) {
                      "Save the running sums here (every --checkpoint-interval s, at the end, on Ctrl-C)");
   render->add_option("--checkpoint-interval", ra.render.checkpointSeconds, "Seconds between checkpoints")
       ->capture_default_str()->check(CLI::Range(0.0, 1e7))->check(finiteNumber);
+  double mpiTimeout = 600;
+  render->add_option("--mpi-timeout", mpiTimeout,
+                     "Under MPI: seconds a rank waits for another before it ends the job as hung")
+      ->capture_default_str()->check(CLI::Range(1.0, 1e7))->check(finiteNumber);
   render->add_flag("--resume", ra.render.resume,
                    "Continue from --checkpoint if it exists (same scene, method and parameters; --spp is the new "
                    "total, --time the additional time)");
@@ -392,8 +483,10 @@ int main(int argc, char** argv) {
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
+    if (!lead()) return e.get_exit_code();  // every rank parses alike: rank 0 alone says so
     return app.exit(e);
   }
+  if (gCluster) gCluster->timeoutSeconds = mpiTimeout;
   try {
     if (*render) {
       if (envColor.size() == 3) ra.load.envColor = Spectrum(envColor[0], envColor[1], envColor[2]);
@@ -410,6 +503,7 @@ int main(int argc, char** argv) {
           ra.ignored.push_back(o + " has no effect with --method " + ra.m.method);
       return runRender(ra);
     }
+    if (gCluster && !lead() && (*info || *compare)) return 0;  // one answer, from rank 0
     if (*info) return runInfo(infoScene);
     if (*compare) return runCompare(ca);
     if (*study) {
@@ -423,10 +517,15 @@ int main(int argc, char** argv) {
       for (const auto& [t, m] : r.bestAtTime) std::fprintf(stderr, "  at %8.3g s lowest relMSE: %s\n", t, m.c_str());
       return 0;
     }
+  } catch (const AgreedError& e) {
+    if (lead()) std::fprintf(stderr, "vslcuts: error: %s\n", e.what());
+    return 1;
   } catch (const Interrupted& e) {
+    if (gCluster && !gSettled) gCluster->abort(std::string(e.what()) + "; nothing was written", 130);
     std::fprintf(stderr, "vslcuts: %s; nothing was written\n", e.what());
     return 130;
   } catch (const std::exception& e) {
+    if (gCluster && !gSettled) gCluster->abort(e.what(), 1);
     std::fprintf(stderr, "vslcuts: error: %s\n", e.what());
     return 1;
   }

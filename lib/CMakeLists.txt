@@ -1,4 +1,7 @@
 file(GLOB_RECURSE VSLCUTS_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+if(NOT VSLCUTS_MPI)
+  list(FILTER VSLCUTS_SOURCES EXCLUDE REGEX "cluster_mpi\\.cpp$")
+endif()
 file(GLOB_RECURSE VSLCUTS_HEADERS CONFIGURE_DEPENDS RELATIVE ${CMAKE_CURRENT_SOURCE_DIR} *.h)
 file(GLOB VSLCUTS_BUILTIN_SCENES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/data/*.gltf)
 
@@ -19,6 +22,11 @@ target_compile_options(vslcuts PRIVATE -Wall -Wextra -Wno-unused-parameter)
 target_link_libraries(vslcuts
   PUBLIC embree glm::glm TBB::tbb nlohmann_json::nlohmann_json
   PRIVATE TinyGLTF::TinyGLTF OpenEXR::OpenEXR PkgConfig::STB flann::flann_cpp)
+
+if(VSLCUTS_MPI)
+  target_link_libraries(vslcuts PRIVATE MPI::MPI_CXX)
+  target_compile_definitions(vslcuts PRIVATE VSLCUTS_HAVE_MPI)
+endif()
 
 install(TARGETS vslcuts EXPORT vslcutsTargets
   LIBRARY DESTINATION lib ARCHIVE DESTINATION lib RUNTIME DESTINATION bin)

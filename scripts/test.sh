@@ -1,11 +1,13 @@
 #!/usr/bin/env bash
-# README command 2: build and run the whole test suite -- the release build, then the same suite
-# built with clang under AddressSanitizer + UndefinedBehaviorSanitizer (any report fails), then
-# each libFuzzer target for a short fixed time on a seed corpus of small valid inputs.
+# README command 2: build and run the whole test suite -- the release build (with MPI), then the
+# same suite built under AddressSanitizer + UndefinedBehaviorSanitizer (any report fails), then
+# each libFuzzer target (clang) for a short fixed time on a seed corpus of small valid inputs.
 # VSLCUTS_QUICK=1 runs the release suite only; VSLCUTS_FUZZ_SECONDS sets the fuzz time.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-scripts/build.sh
+# The release build with MPI (Open MPI), so that the distributed tests run (mpiexec -n 3 on
+# loopback); the sanitizer and fuzz builds below are the builds without it.
+VSLCUTS_MPI=1 scripts/build.sh
 ctest --test-dir build --output-on-failure -j"$(nproc)"
 [ "${VSLCUTS_QUICK:-0}" = 1 ] && exit 0
 

@@ -8,5 +8,8 @@ target_compile_definitions(vslcuts_tests PRIVATE
   VSLCUTS_SCENE_DATA="${PROJECT_SOURCE_DIR}/data"
   VSLCUTS_CLI="$<TARGET_FILE:vslcuts_cli>")
 add_dependencies(vslcuts_tests vslcuts_cli)
+if(VSLCUTS_MPI)
+  target_compile_definitions(vslcuts_tests PRIVATE VSLCUTS_MPIEXEC="${MPIEXEC_EXECUTABLE}")
+endif()
 include(GoogleTest)
 gtest_discover_tests(vslcuts_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)

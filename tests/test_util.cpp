@@ -43,8 +43,11 @@ std::string readFile(const std::string& path) {
 }
 
 RunResult runCli(const std::string& args, int timeoutSeconds) {
-  std::string cmd = "timeout -s KILL " + std::to_string(timeoutSeconds) + " " +
-                    std::string(VSLCUTS_CLI) + " " + args + " 2>&1";
+  return runShell(std::string(VSLCUTS_CLI) + " " + args, timeoutSeconds);
+}
+
+RunResult runShell(const std::string& command, int timeoutSeconds) {
+  std::string cmd = "timeout -s KILL " + std::to_string(timeoutSeconds) + " " + command + " 2>&1";
   RunResult r;
   FILE* p = popen(cmd.c_str(), "r");
   if (!p) return r;

@@ -20,6 +20,8 @@ struct RunResult {
 // Runs the vslcuts binary with the given argument string (shell-quoted by the caller) under
 // `timeout -s KILL`, so a hang shows up as a signal (exit code >= 128) instead of blocking.
 RunResult runCli(const std::string& args, int timeoutSeconds = 60);
+// Runs a shell command the same way (stdout + stderr, killed after timeoutSeconds).
+RunResult runShell(const std::string& command, int timeoutSeconds = 60);
 std::string base64(const std::string& bytes);
 // Upper tail probability of the chi-square distribution with k degrees of freedom.
 double chiSquareSurvival(double x, double k);

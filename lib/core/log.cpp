@@ -6,7 +6,7 @@ namespace vslcuts {
 
 void Log::warn(const std::string& msg) {
   warnings.push_back(msg);
-  std::fprintf(stderr, "warning: %s\n", msg.c_str());
+  if (!silent) std::fprintf(stderr, "warning: %s\n", msg.c_str());
 }
 
 void Log::info(const std::string& msg) const {

@@ -9,6 +9,7 @@ namespace vslcuts {
 
 struct Log {
   bool quiet = false;
+  bool silent = false;  // warnings are kept but not printed (the other ranks of an MPI job)
   std::vector<std::string> warnings;
   void warn(const std::string& msg);
   void info(const std::string& msg) const;

@@ -10,6 +10,9 @@
 #include <cstdio>
 #include <cstring>
 #include <fstream>
+#include <functional>
+#include <memory>
+#include <thread>
 
 #include "core/error.h"
 #include "core/interrupt.h"
@@ -26,10 +29,22 @@ struct ThreadCounters {
   uint64_t nonFinite = 0;
 };
 
+// Per-pixel double sums of the image, or of one tile (a distributed render's rank holds only
+// the tiles it renders): pixel (x, y) is at (y - oy) * stride + (x - ox).
 struct Accumulators {
   std::vector<glm::dvec3> color, normal;
   std::vector<glm::dvec4> albedoDepth;
   std::vector<std::vector<double>> extra;  // the integrator's own AOV layers
+  int ox = 0, oy = 0, stride = 0;
+  void allocate(size_t n, bool aovs, size_t extraLayers) {
+    color.assign(n, glm::dvec3(0));
+    if (aovs) {
+      normal.assign(n, glm::dvec3(0));
+      albedoDepth.assign(n, glm::dvec4(0));
+      extra.assign(extraLayers, std::vector<double>(n, 0.0));
+    }
+  }
+  size_t at(int x, int y) const { return size_t(y - oy) * size_t(stride) + size_t(x - ox); }
 };
 
 // Accumulates samples [s0, s1) of every pixel of a tile into double sums.
@@ -44,14 +59,14 @@ void renderTile(const Scene& scene, const Integrator& integ, const RenderParams&
   for (int y = y0; y < y1; ++y)
     for (int x = x0; x < x1; ++x) {
       if (p.pixelStride > 1 && (x % p.pixelStride || y % p.pixelStride)) continue;
-      size_t pix = size_t(y) * p.width + x;
+      size_t pix = size_t(y) * p.width + x, a = acc.at(x, y);
       // Samples are evaluated in groups of G aligned to multiples of G (clipped to the pass), so
       // the grouping does not depend on threads; each sample keeps its own stream.
       for (int g0 = s0; g0 < s1;) {
         int g1 = std::min(s1, (g0 / group + 1) * group), n = g1 - g0;
         Ray rays[kMaxGroup];
         Rng rngs[kMaxGroup];
-        Aovs a[kMaxGroup];
+        Aovs av[kMaxGroup];
         Spectrum L[kMaxGroup];
         for (int k = 0; k < n; ++k) {
           rngs[k] = Rng::forKey(p.seed, pix, uint64_t(g0 + k));
@@ -59,19 +74,19 @@ void renderTile(const Scene& scene, const Integrator& integ, const RenderParams&
         }
         Rng groupRng = Rng::forKey(p.seed, pix, kGroupStream | uint64_t(g0));
         if (n == 1)
-          L[0] = integ.Li(scene, rays[0], rngs[0], tc.rays, p.aovs ? &a[0] : nullptr);
+          L[0] = integ.Li(scene, rays[0], rngs[0], tc.rays, p.aovs ? &av[0] : nullptr);
         else
-          integ.LiGroup(scene, rays, rngs, n, groupRng, tc.rays, p.aovs ? a : nullptr, L);
+          integ.LiGroup(scene, rays, rngs, n, groupRng, tc.rays, p.aovs ? av : nullptr, L);
         for (int k = 0; k < n; ++k) {
           if (!isFinite(L[k]) || L[k].x < 0 || L[k].y < 0 || L[k].z < 0) {
             ++tc.nonFinite;  // rejected: counted and reported, never written
             L[k] = Spectrum(0);
           }
-          acc.color[pix] += glm::dvec3(L[k]);
+          acc.color[a] += glm::dvec3(L[k]);
           if (p.aovs) {
-            acc.albedoDepth[pix] += glm::dvec4(a[k].albedo, a[k].depth);
-            acc.normal[pix] += glm::dvec3(a[k].normal);
-            for (size_t e = 0; e < acc.extra.size(); ++e) acc.extra[e][pix] += a[k].extra[e];
+            acc.albedoDepth[a] += glm::dvec4(av[k].albedo, av[k].depth);
+            acc.normal[a] += glm::dvec3(av[k].normal);
+            for (size_t e = 0; e < acc.extra.size(); ++e) acc.extra[e][a] += av[k].extra[e];
           }
         }
         g0 = g1;
@@ -166,6 +181,234 @@ int readCheckpoint(const RenderParams& p, Accumulators& acc, uint64_t* nonFinite
       throw InputError(p.checkpointPath, "damaged checkpoint (a pixel sum is negative or not finite)");
   return done;
 }
+// Distributed renders (RenderParams::cluster). Messages: a worker's result/request (its thread
+// count, then rendered tiles with their sums; none in its first request), rank 0's work (the
+// pass's samples and tiles with their sums so far, or the end), and at the end the worker's
+// counters and figures.
+enum : int { kTagResult = 7101, kTagWork = 7102, kTagStats = 7103 };
+
+void forTilePixels(const RenderParams& p, int t, int tilesX, const std::function<void(int, int)>& f) {
+  int x0 = (t % tilesX) * kTile, y0 = (t / tilesX) * kTile;
+  for (int y = y0; y < std::min(y0 + kTile, p.height); ++y)
+    for (int x = x0; x < std::min(x0 + kTile, p.width); ++x) f(x, y);
+}
+
+// A tile's sums in pixel order: colour; with AOVs normal, albedo + depth and the extra layers.
+void packTile(const Accumulators& acc, const RenderParams& p, int t, int tilesX, Packer& out) {
+  forTilePixels(p, t, tilesX, [&](int x, int y) {
+    size_t a = acc.at(x, y);
+    out.put(acc.color[a]);
+    if (p.aovs) {
+      out.put(acc.normal[a]);
+      out.put(acc.albedoDepth[a]);
+      for (const auto& e : acc.extra) out.put(e[a]);
+    }
+  });
+}
+void unpackTile(Unpacker& in, const RenderParams& p, int t, int tilesX, Accumulators& acc) {
+  forTilePixels(p, t, tilesX, [&](int x, int y) {
+    size_t a = acc.at(x, y);
+    acc.color[a] = in.get<glm::dvec3>();
+    if (p.aovs) {
+      acc.normal[a] = in.get<glm::dvec3>();
+      acc.albedoDepth[a] = in.get<glm::dvec4>();
+      for (auto& e : acc.extra) e[a] = in.get<double>();
+    }
+  });
+}
+
+double secondsSince(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+// Rank 0's side: one shared tile counter per pass, drawn from by its own threads one tile at a
+// time and by a serving thread in chunks (a rank's thread count) for the other ranks. A rank
+// gets its next chunk when it returns the last, so a slow rank simply renders fewer tiles.
+class Coordinator {
+ public:
+  Coordinator(Cluster& c, const RenderParams& p, int tilesX, int ntiles, Accumulators& acc)
+      : c_(c), p_(p), tilesX_(tilesX), ntiles_(ntiles), acc_(acc), threads_(size_t(c.size()), 0),
+        nonFinite_(size_t(c.size()), 0), contacted_(size_t(c.size()), false), bytes0_(c.bytesSent) {}
+
+  template <class RenderLocal>
+  void pass(int s0, int s1, Progress* prog, const RenderLocal& renderLocal, tbb::task_arena& arena) {
+    std::atomic<int> next{0};
+    std::string failure;
+    std::thread server([&] {
+      try {
+        serve(s0, s1, next, prog);
+      } catch (const std::exception& e) {
+        failure = e.what();
+      }
+    });
+    auto t0 = std::chrono::steady_clock::now();
+    arena.execute([&] {
+      tbb::parallel_for(0, arena.max_concurrency(), 1, [&](int) {
+        for (int t; (t = next.fetch_add(1)) < ntiles_;) {
+          renderLocal(t);
+          ++localTiles;
+          if (prog) prog->add(uint64_t(s1 - s0));
+        }
+      });
+    });
+    localBusy += secondsSince(t0);
+    server.join();
+    if (!failure.empty()) c_.abort("distributed render: " + failure, 1);
+  }
+
+  // Ends the workers and collects their counters; returns every rank's figures (rank 0's left
+  // for the caller to fill).
+  std::vector<RankStats> finish(RayCounters& rays, uint64_t& nonFinite) {
+    std::vector<RankStats> ranks(size_t(c_.size()));
+    Packer end;
+    end.put(int32_t(0));
+    for (int r = 1; r < c_.size(); ++r) {
+      if (!contacted_[size_t(r)]) c_.recv(r, kTagResult, "a rank's first request for tiles");
+      c_.send(r, kTagWork, end.bytes);
+    }
+    for (int r = 1; r < c_.size(); ++r) {
+      std::string msg = c_.recv(r, kTagStats, "a rank's final figures");
+      Unpacker in(msg);
+      rays += in.get<RayCounters>();
+      nonFinite += in.get<uint64_t>();
+      ranks[size_t(r)] = in.get<RankStats>();
+    }
+    ranks[0].bytesSent = c_.bytesSent - bytes0_;
+    return ranks;
+  }
+
+  // The other ranks' rejected samples so far (for checkpoints).
+  uint64_t remoteNonFinite() const {
+    uint64_t n = 0;
+    for (uint64_t v : nonFinite_) n += v;
+    return n;
+  }
+
+  double localBusy = 0;
+  std::atomic<uint64_t> localTiles{0};
+
+ private:
+  void serve(int s0, int s1, std::atomic<int>& next, Progress* prog) {
+    int outstanding = 0;
+    int sleepUs = 20;
+    auto lastHeard = std::chrono::steady_clock::now();
+    for (;;) {
+      while (!idle_.empty()) {
+        int r = idle_.back();
+        int chunk = std::max(1, threads_[size_t(r)]);
+        int t0 = next.fetch_add(chunk);
+        if (t0 >= ntiles_) break;
+        int t1 = std::min(t0 + chunk, ntiles_);
+        Packer w;
+        w.put(int32_t(1)), w.put(int32_t(s0)), w.put(int32_t(s1)), w.put(int32_t(t1 - t0));
+        for (int t = t0; t < t1; ++t) {
+          w.put(int32_t(t));
+          packTile(acc_, p_, t, tilesX_, w);
+        }
+        c_.send(r, kTagWork, w.bytes);
+        idle_.pop_back();
+        ++outstanding;
+      }
+      if (next.load() >= ntiles_ && outstanding == 0) return;
+      int src = c_.probe(kTagResult);
+      if (src < 0) {
+        std::this_thread::sleep_for(std::chrono::microseconds(sleepUs));
+        sleepUs = std::min(2 * sleepUs, 1000);
+        if (outstanding > 0 && secondsSince(lastHeard) > c_.timeoutSeconds)
+          c_.abort("no tiles came back for " + std::to_string(int(c_.timeoutSeconds)) + " s; a rank has hung", 1);
+        continue;
+      }
+      sleepUs = 20;
+      lastHeard = std::chrono::steady_clock::now();
+      std::string msg = c_.recv(src, kTagResult, "a rank's tiles");
+      Unpacker in(msg);
+      threads_[size_t(src)] = in.get<int32_t>();
+      nonFinite_[size_t(src)] = in.get<uint64_t>();
+      contacted_[size_t(src)] = true;
+      int n = in.get<int32_t>();
+      if (n < 0 || n > ntiles_) throw Error("malformed tile message from rank " + std::to_string(src));
+      for (int k = 0; k < n; ++k) {
+        int t = in.get<int32_t>();
+        if (t < 0 || t >= ntiles_) throw Error("malformed tile message from rank " + std::to_string(src));
+        unpackTile(in, p_, t, tilesX_, acc_);
+        if (prog) prog->add(uint64_t(s1 - s0));
+      }
+      if (n > 0) --outstanding;
+      idle_.push_back(src);
+    }
+  }
+
+  Cluster& c_;
+  const RenderParams& p_;
+  int tilesX_, ntiles_;
+  Accumulators& acc_;
+  std::vector<int> threads_;
+  std::vector<uint64_t> nonFinite_;  // rejected samples so far, per rank
+  std::vector<bool> contacted_;
+  std::vector<int> idle_;  // ranks waiting for tiles
+  uint64_t bytes0_;
+};
+
+// A worker rank: renders the tiles it is sent on top of the sums that come with them.
+RenderOutput renderWorker(const Scene& scene, const Integrator& integ, const RenderParams& p, size_t extraLayers) {
+  Cluster& c = *p.cluster;
+  const uint64_t bytes0 = c.bytesSent;
+  tbb::task_arena arena(p.threads > 0 ? p.threads : tbb::task_arena::automatic);
+  tbb::enumerable_thread_specific<ThreadCounters> counters;
+  const int tilesX = (p.width + kTile - 1) / kTile;
+  RankStats rs;
+  rs.threads = arena.max_concurrency();
+  Packer request;
+  request.put(int32_t(rs.threads)), request.put(uint64_t(0)), request.put(int32_t(0));
+  c.send(0, kTagResult, request.bytes);
+  auto start = std::chrono::steady_clock::now();
+  for (;;) {
+    std::string msg = c.recv(0, kTagWork, "tiles from rank 0");
+    Unpacker in(msg);
+    if (in.get<int32_t>() == 0) break;
+    int s0 = in.get<int32_t>(), s1 = in.get<int32_t>(), n = in.get<int32_t>();
+    std::vector<int> tiles(size_t(std::max(n, 0)));
+    std::vector<Accumulators> bufs(tiles.size());
+    for (size_t k = 0; k < tiles.size(); ++k) {
+      tiles[k] = in.get<int32_t>();
+      Accumulators& b = bufs[k];
+      b.allocate(size_t(kTile) * kTile, p.aovs, extraLayers);
+      b.ox = (tiles[k] % tilesX) * kTile, b.oy = (tiles[k] / tilesX) * kTile, b.stride = kTile;
+      unpackTile(in, p, tiles[k], tilesX, b);
+    }
+    auto t0 = std::chrono::steady_clock::now();
+    arena.execute([&] {
+      tbb::parallel_for(0, n, 1, [&](int k) {
+        renderTile(scene, integ, p, tiles[size_t(k)] % tilesX, tiles[size_t(k)] / tilesX, s0, s1, bufs[size_t(k)],
+                   counters.local());
+      });
+    });
+    rs.busySeconds += secondsSince(t0);
+    rs.tiles += uint64_t(n);
+    uint64_t nonFinite = 0;
+    for (const ThreadCounters& t : counters) nonFinite += t.nonFinite;
+    Packer out;
+    out.put(int32_t(rs.threads)), out.put(nonFinite), out.put(int32_t(n));
+    for (size_t k = 0; k < tiles.size(); ++k) {
+      out.put(int32_t(tiles[k]));
+      packTile(bufs[k], p, tiles[k], tilesX, out);
+    }
+    c.send(0, kTagResult, out.bytes);
+  }
+  ThreadCounters total;
+  for (const ThreadCounters& t : counters) {
+    total.rays += t.rays;
+    total.nonFinite += t.nonFinite;
+  }
+  rs.bytesSent = c.bytesSent - bytes0;
+  Packer st;
+  st.put(total.rays), st.put(total.nonFinite), st.put(rs);
+  c.send(0, kTagStats, st.bytes);
+  RenderOutput out;
+  out.stats.seconds = secondsSince(start);
+  return out;
+}
+
 }  // namespace
 
 
@@ -190,14 +433,12 @@ RenderOutput render(const Scene& scene, const Integrator& integ, const RenderPar
   RenderParams p = pIn;
   resolveResolution(scene, p);
   size_t npix = size_t(p.width) * p.height;
+  const size_t extraLayers = std::min(integ.aovNames().size(), size_t(kAovSlots));
+  const bool distributed = p.cluster && p.cluster->size() > 1;
+  if (distributed && p.cluster->rank() != 0) return renderWorker(scene, integ, p, extraLayers);
   Accumulators acc;
-  acc.color.assign(npix, glm::dvec3(0));
-  if (p.aovs) {
-    acc.normal.assign(npix, glm::dvec3(0));
-    acc.albedoDepth.assign(npix, glm::dvec4(0));
-    size_t extra = std::min(integ.aovNames().size(), size_t(kAovSlots));
-    acc.extra.assign(extra, std::vector<double>(npix, 0.0));
-  }
+  acc.allocate(npix, p.aovs, extraLayers);
+  acc.stride = p.width;
   int tilesX = (p.width + kTile - 1) / kTile, tilesY = (p.height + kTile - 1) / kTile;
   int ntiles = tilesX * tilesY;
   tbb::enumerable_thread_specific<ThreadCounters> counters;
@@ -207,6 +448,8 @@ RenderOutput render(const Scene& scene, const Integrator& integ, const RenderPar
   };
 
   tbb::task_arena arena(p.threads > 0 ? p.threads : tbb::task_arena::automatic);
+  std::unique_ptr<Coordinator> coord;
+  if (distributed) coord = std::make_unique<Coordinator>(*p.cluster, p, tilesX, ntiles, acc);
   int done = 0;
   uint64_t resumedNonFinite = 0;
   if (p.resume && !p.checkpointPath.empty()) done = readCheckpoint(p, acc, &resumedNonFinite);
@@ -216,7 +459,7 @@ RenderOutput render(const Scene& scene, const Integrator& integ, const RenderPar
   auto afterPass = [&] {
     bool stop = interruptRequested();
     if (!p.checkpointPath.empty() && (stop || elapsed() - lastCheckpoint >= p.checkpointSeconds)) {
-      uint64_t nf = resumedNonFinite;
+      uint64_t nf = resumedNonFinite + (coord ? coord->remoteNonFinite() : 0);
       for (const ThreadCounters& c : counters) nf += c.nonFinite;
       writeCheckpoint(p, acc, done, nf);
       lastCheckpoint = elapsed();
@@ -225,6 +468,12 @@ RenderOutput render(const Scene& scene, const Integrator& integ, const RenderPar
   };
   bool interrupted = false;
   auto pass = [&](int s0, int s1, Progress* prog) {
+    if (coord) {
+      coord->pass(s0, s1, prog, [&](int t) {
+        renderTile(scene, integ, p, t % tilesX, t / tilesX, s0, s1, acc, counters.local());
+      }, arena);
+      return;
+    }
     arena.execute([&] {
       tbb::parallel_for(tbb::blocked_range<int>(0, ntiles, 1), [&](const tbb::blocked_range<int>& r) {
         for (int t = r.begin(); t < r.end(); ++t) {
@@ -267,15 +516,24 @@ RenderOutput render(const Scene& scene, const Integrator& integ, const RenderPar
     }
   }
   if (!p.checkpointPath.empty() && !interrupted) {
-    uint64_t nf = resumedNonFinite;
+    uint64_t nf = resumedNonFinite + (coord ? coord->remoteNonFinite() : 0);
     for (const ThreadCounters& c : counters) nf += c.nonFinite;
     writeCheckpoint(p, acc, done, nf);
   }
 
   RenderOutput out;
+  if (coord) {
+    double busy = coord->localBusy;
+    uint64_t localTiles = coord->localTiles.load();
+    std::vector<RankStats> ranks = coord->finish(out.stats.rays, out.stats.nonFinite);
+    ranks[0].threads = arena.max_concurrency();
+    ranks[0].tiles = localTiles;
+    ranks[0].busySeconds = busy;
+    out.stats.ranks = ranks;
+  }
   out.stats.interrupted = interrupted;
   out.stats.resumedSpp = resumed;
-  out.stats.nonFinite = resumedNonFinite;
+  out.stats.nonFinite += resumedNonFinite;
   out.stats.seconds = elapsed();
   out.stats.spp = done;
   out.stats.samples = uint64_t(npix) * done;

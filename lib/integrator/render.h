@@ -5,6 +5,7 @@
 #include <string>
 #include <vector>
 
+#include "core/cluster.h"
 #include "image/image.h"
 #include "core/interrupt.h"  // requestInterrupt(): running renders stop after their current pass
 #include "integrator/integrator.h"
@@ -29,6 +30,20 @@ struct RenderParams {
   double checkpointSeconds = 300;
   bool resume = false;
   std::string identity;
+  // Non-null (an MPI job): every rank calls render() with the same parameters. Rank 0 keeps the
+  // sums, the passes, checkpoints and the result and hands tiles out dynamically, to its own
+  // threads and in chunks to the other ranks, which render each tile on top of its sums so far
+  // (sent along) and send the new sums back; so every pixel's sum is formed in sample order,
+  // bit for bit as in one process. The other ranks return an empty RenderOutput.
+  Cluster* cluster = nullptr;
+};
+
+// One rank's share of a distributed render.
+struct RankStats {
+  int threads = 0;
+  uint64_t tiles = 0;       // tile passes rendered
+  double busySeconds = 0;   // rendering (not waiting)
+  uint64_t bytesSent = 0;   // by the render's messages
 };
 
 struct RenderStats {
@@ -38,6 +53,7 @@ struct RenderStats {
   int spp = 0;                // samples per pixel actually taken
   uint64_t samples = 0, nonFinite = 0;
   RayCounters rays;
+  std::vector<RankStats> ranks;  // distributed: per rank, rank 0 first (empty in one process)
 };
 
 struct RenderOutput {

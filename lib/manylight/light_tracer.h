@@ -7,7 +7,8 @@
 // vertex itself stores nothing: direct light is computed exactly, virtual lights carry indirect
 // light only. Paths are traced in batches with one RNG stream per path index and merged in path
 // order until `count` lights are stored; the last path is kept whole, so a set can hold a few
-// lights more than asked. Flux = path throughput / number of paths traced.
+// lights more than asked. Under MPI each batch is split over the ranks (see
+// LightTraceParams::cluster). Flux = path throughput / number of paths traced.
 //
 // | parameter | default | meaning                                                         |
 // |-----------|---------|-----------------------------------------------------------------|
@@ -19,6 +20,7 @@
 
 #include <vector>
 
+#include "core/cluster.h"
 #include "manylight/virtual_light.h"
 #include "scene/scene.h"
 
@@ -30,6 +32,9 @@ struct LightTraceParams {
   int maxDepth = -1;
   int rrDepth = 3;
   int threads = 0;
+  // Non-null: each batch of paths is traced in shares over the ranks and all-gathered, so every
+  // rank ends with the set one process would trace (same paths, same order, bit for bit).
+  Cluster* cluster = nullptr;
 };
 
 struct VirtualLightSet {
