@@ -30,29 +30,6 @@ Cluster* gCluster = nullptr;
 bool gSettled = false;
 bool lead() { return !gCluster || gCluster->rank() == 0; }
 
-// An error every rank knows of (agreed by Cluster::agree): each rank exits, rank 0 says why.
-struct AgreedError : Error {
-  explicit AgreedError(const std::string& what) : Error(what) {}
-};
-
-// Runs `phase` on every rank; when it fails on any, every rank throws the first failure.
-template <class F>
-void onEveryRank(const F& phase) {
-  std::string err;
-  try {
-    phase();
-  } catch (const Interrupted&) {
-    throw;
-  } catch (const std::exception& e) {
-    if (!gCluster) throw;
-    err = e.what();
-  }
-  if (gCluster) {
-    std::string first = gCluster->agree(err);
-    if (!first.empty()) throw AgreedError(first);
-  }
-}
-
 struct RenderArgs {
   std::string scene, output = "render.exr", statsFile, clampMode = "term";
   RenderParams render;
@@ -82,7 +59,7 @@ int runRender(const RenderArgs& a) {
   std::string png = replaceExtension(a.output, ".png");
   // Every rank loads the scene; rank 0 alone writes, and checks its outputs before the render,
   // not after it.
-  onEveryRank([&] {
+  onEveryRank(gCluster, [&] {
     if (lead()) {
       if (!a.noPng && png == a.output)
         throw InputError(a.output, "the output must be the EXR (the PNG preview is written beside it as " +
@@ -323,6 +300,7 @@ int runMain(int argc, char** argv) {
       },
       "FINITE");
   RenderArgs ra;
+  double mpiTimeout = 600;
   CLI::App* render = app.add_subcommand("render", "Render a glTF scene to EXR (+ PNG preview)");
   render->add_option("scene", ra.scene, "glTF file (.gltf/.glb) or builtin:NAME; default: the built-in Cornell box");
   render->add_option("-o,--output", ra.output, "Output EXR; a tone-mapped PNG is written beside it")->capture_default_str();
@@ -421,7 +399,6 @@ int runMain(int argc, char** argv) {
                      "Save the running sums here (every --checkpoint-interval s, at the end, on Ctrl-C)");
   render->add_option("--checkpoint-interval", ra.render.checkpointSeconds, "Seconds between checkpoints")
       ->capture_default_str()->check(CLI::Range(0.0, 1e7))->check(finiteNumber);
-  double mpiTimeout = 600;
   render->add_option("--mpi-timeout", mpiTimeout,
                      "Under MPI: seconds a rank waits for another before it ends the job as hung")
       ->capture_default_str()->check(CLI::Range(1.0, 1e7))->check(finiteNumber);
@@ -447,8 +424,8 @@ int runMain(int argc, char** argv) {
 
   StudyParams sp;
   CLI::App* study = app.add_subcommand("study", "Run a grid of methods and budgets against a reference: CSV, JSON, plots, HTML report");
-  study->add_option("scene", sp.scene, "glTF file or builtin:NAME")->required();
-  study->add_option("--reference", sp.reference, "Reference EXR (path tracer)")->required();
+  study->add_option("scene", sp.scene, "glTF file or builtin:NAME (not with --merge)");
+  study->add_option("--reference", sp.reference, "Reference EXR (path tracer; with --merge: default the shards' own)");
   study->add_option("--make-reference", sp.makeReference, "Render the reference for this many seconds if it is missing")
       ->check(CLI::Range(0.0, 1e7))->check(finiteNumber);
   study->add_option("--width", sp.width, "Width of a reference made here")->capture_default_str()->check(CLI::Range(1, 1 << 15));
@@ -475,6 +452,15 @@ int runMain(int argc, char** argv) {
   study->add_option("--seed", sp.seed, "Random seed")->capture_default_str();
   study->add_option("--threads", sp.threads, "Worker threads (0 = all cores)")->capture_default_str()->check(CLI::Range(0, 4096));
   study->add_flag("-q,--quiet", sp.quiet, "No progress bars or info lines");
+  std::string shard;
+  study->add_option("--shard", shard,
+                    "K/N: run only every N-th run of the grid from the K-th (job arrays without MPI); writes "
+                    "OUT/shard-K-of-N.json and OUT/runs/ for --merge");
+  std::vector<std::string> mergeDirs;
+  study->add_option("--merge", mergeDirs, "Merge the shards written into these folders into one study in --out (no runs)")
+      ->check(CLI::ExistingDirectory);
+  study->add_option("--mpi-timeout", mpiTimeout, "Under MPI: seconds a rank waits for another before it ends the job as hung")
+      ->capture_default_str()->check(CLI::Range(1.0, 1e7))->check(finiteNumber);
 
   std::string infoScene;
   CLI::App* info = app.add_subcommand("info", "Print what a scene contains");
@@ -510,8 +496,33 @@ int runMain(int argc, char** argv) {
       sp.stochastic.clear();
       for (const std::string& k : cutKinds) sp.stochastic.push_back(k == "stochastic");
       Log log;
-      log.quiet = sp.quiet;
+      log.quiet = sp.quiet || !lead();
+      log.silent = !lead();
+      if (!shard.empty()) {
+        int k = 0, n = 0;
+        char rest = 0;
+        if (std::sscanf(shard.c_str(), "%d/%d%c", &k, &n, &rest) != 2 || n < 1 || k < 1 || k > n)
+          throw InputError("--shard", "'" + shard + "' is not K/N with 1 <= K <= N");
+        sp.shard = k, sp.shards = n;
+      }
+      if (!mergeDirs.empty()) {
+        if (!shard.empty()) throw InputError("--merge", "merges shards; it runs none itself (drop --shard)");
+        if (gCluster && !lead()) return 0;
+        StudyResult r = mergeStudies(sp, mergeDirs, log);
+        std::fprintf(stderr, "vslcuts: %zu runs merged into %s\n", r.runs.size(), sp.outDir.c_str());
+        return 0;
+      }
+      if (sp.scene.empty()) throw InputError("study", "needs a scene (or --merge DIR...)");
+      if (sp.reference.empty()) throw InputError("study", "needs --reference EXR");
+      sp.cluster = gCluster;
       StudyResult r = runStudy(sp, log);
+      gSettled = true;
+      if (!lead()) return 0;
+      if (sp.shards > 0) {
+        std::fprintf(stderr, "vslcuts: shard %d/%d: %zu runs written to %s\n", sp.shard, sp.shards, r.runs.size(),
+                     sp.outDir.c_str());
+        return 0;
+      }
       std::fprintf(stderr, "vslcuts: study of %zu runs written to %s (study.csv, study.json, relmse_vs_time.svg/.png, index.html)\n",
                    r.runs.size(), sp.outDir.c_str());
       for (const auto& [t, m] : r.bestAtTime) std::fprintf(stderr, "  at %8.3g s lowest relMSE: %s\n", t, m.c_str());

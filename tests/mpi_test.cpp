@@ -1,7 +1,8 @@
 // Distributed renders over MPI (loopback, `mpiexec --oversubscribe -n 3`): the image equals one
 // process's bit for bit whatever the rank and thread counts (pt, vsl, vsl-cuts, with AOVs and
-// several passes), a checkpoint written by one rank count resumes under another, and a rank that
-// fails to load the scene, dies or hangs ends the job with a non-zero exit, never a hang.
+// several passes), a checkpoint written by one rank count resumes under another, a 2-rank study
+// has the one-process study's metrics, and a rank that fails to load the scene, dies or hangs
+// ends the job with a non-zero exit, never a hang.
 // Skipped with a message when the build has no MPI (-DVSLCUTS_MPI=ON).
 #include <gtest/gtest.h>
 
@@ -149,6 +150,30 @@ TEST_F(Mpi, InterruptWritesTheImageSoFar) {
   Image img = readExr(out);
   EXPECT_EQ(img.width, 32);
   EXPECT_GT(img.meanLuminance(), 0.0);
+}
+
+// A 2-rank study has the runs and metrics of the one-process study (fixed sample counts, so that
+// the metrics repeat exactly; times differ).
+TEST_F(Mpi, StudyOnTwoRanksEqualsOneProcess) {
+  std::string ref = test::tempPath("mpi_study_ref.exr"), one = test::tempPath("mpi_study_one"),
+              two = test::tempPath("mpi_study_two");
+  std::remove(ref.c_str());
+  std::string args = " study builtin:cornell_box --reference " + ref +
+                     " --make-reference 0.3 --width 16 --height 16 --methods vpl,vsl-cuts --lights 150,300 -q ";
+  test::RunResult a = test::runCli(args + "--out " + one);
+  ASSERT_EQ(a.exitCode, 0) << a.output;
+  test::RunResult b = test::runShell(mpiexec(2) + cli() + args + "--threads 1 --out " + two);
+  ASSERT_EQ(b.exitCode, 0) << b.output;
+  nlohmann::json x = nlohmann::json::parse(test::readFile(one + "/study.json"));
+  nlohmann::json y = nlohmann::json::parse(test::readFile(two + "/study.json"));
+  ASSERT_EQ(x["runs"].size(), 6u);
+  ASSERT_EQ(y["runs"].size(), x["runs"].size());
+  for (size_t i = 0; i < x["runs"].size(); ++i) {
+    EXPECT_EQ(y["runs"][i]["name"], x["runs"][i]["name"]);
+    for (const char* m : {"relmse", "rmse", "mare", "ssim", "mean_ratio"})
+      EXPECT_EQ(y["runs"][i][m], x["runs"][i][m]) << x["runs"][i]["name"] << " " << m;
+    EXPECT_FALSE(test::readFile(two + "/runs/" + x["runs"][i]["name"].get<std::string>() + ".exr").empty());
+  }
 }
 #else
 TEST_F(Mpi, Skipped) {}

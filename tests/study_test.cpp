@@ -79,3 +79,57 @@ TEST(Study, MissingReferenceIsAClearError) {
     EXPECT_NE(std::string(e.what()).find("no_such_reference.exr"), std::string::npos);
   }
 }
+
+namespace {
+StudyParams fixedGrid(const std::string& out, const std::string& ref) {
+  StudyParams p;
+  p.scene = "builtin:cornell_box";
+  p.outDir = out;
+  p.reference = ref;
+  p.makeReference = 0.3;
+  p.width = p.height = 16;
+  p.methods = {"vpl", "vsl-cuts"};  // fixed sample counts: the metrics repeat exactly
+  p.lights = {150, 300};
+  p.quiet = true;
+  return p;
+}
+}  // namespace
+
+// Three shards (written into two folders) merge into the study one run of the grid writes.
+TEST(Study, ShardsMergeIntoTheSameStudy) {
+  Log log;
+  log.quiet = true;
+  std::string ref = test::tempPath("shard_ref.exr");
+  std::remove(ref.c_str());
+  StudyResult whole = runStudy(fixedGrid(test::tempPath("shard_whole"), ref), log);
+  ASSERT_EQ(whole.runs.size(), 2u + 2u * 2u);
+  std::string a = test::tempPath("shard_a"), b = test::tempPath("shard_b");
+  for (int k = 1; k <= 3; ++k) {
+    StudyParams p = fixedGrid(k == 2 ? b : a, ref);
+    p.shard = k, p.shards = 3;
+    StudyResult part = runStudy(p, log);
+    EXPECT_EQ(part.runs.size(), 2u) << "shard " << k;
+  }
+  // A missing shard is named.
+  StudyParams m = fixedGrid(test::tempPath("shard_merged"), ref);
+  try {
+    mergeStudies(m, {a}, log);
+    FAIL() << "merged with shard 2 missing";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("shards missing: 2 of 3"), std::string::npos) << e.what();
+  }
+  StudyResult merged = mergeStudies(m, {a, b}, log);
+  ASSERT_EQ(merged.runs.size(), whole.runs.size());
+  for (size_t i = 0; i < whole.runs.size(); ++i) {
+    EXPECT_EQ(merged.runs[i].name, whole.runs[i].name);
+    EXPECT_EQ(merged.runs[i].metrics.relMse, whole.runs[i].metrics.relMse) << whole.runs[i].name;
+    EXPECT_EQ(merged.runs[i].metrics.ssim, whole.runs[i].metrics.ssim) << whole.runs[i].name;
+    EXPECT_FALSE(test::readFile(m.outDir + "/runs/" + whole.runs[i].name + ".png").empty());
+  }
+  nlohmann::json j = nlohmann::json::parse(test::readFile(m.outDir + "/study.json"));
+  EXPECT_EQ(j["runs"].size(), whole.runs.size());
+  EXPECT_FALSE(test::readFile(m.outDir + "/index.html").empty());
+  EXPECT_FALSE(test::readFile(m.outDir + "/relmse_vs_time.svg").empty());
+  // A shard twice (the same folder given twice) is refused.
+  EXPECT_THROW(mergeStudies(m, {a, b, a}, log), InputError);
+}

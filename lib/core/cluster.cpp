@@ -1,5 +1,7 @@
 #include "core/cluster.h"
 
+#include "core/interrupt.h"
+
 #include <cstring>
 #include <stdexcept>
 
@@ -10,6 +12,22 @@ std::string Cluster::agree(const std::string& error) {
   for (size_t r = 0; r < all.size(); ++r)
     if (!all[r].empty()) return "rank " + std::to_string(r) + ": " + all[r];
   return "";
+}
+
+void onEveryRank(Cluster* cluster, const std::function<void()>& phase) {
+  std::string err;
+  try {
+    phase();
+  } catch (const Interrupted&) {
+    throw;
+  } catch (const std::exception& e) {
+    if (!cluster) throw;
+    err = e.what();
+  }
+  if (cluster) {
+    std::string first = cluster->agree(err);
+    if (!first.empty()) throw AgreedError(first);
+  }
 }
 
 void Unpacker::getBytes(void* data, size_t n) {

@@ -9,9 +9,12 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
+
+#include "core/error.h"
 
 namespace vslcuts {
 
@@ -41,6 +44,16 @@ class Cluster {
   double timeoutSeconds = 3600;
   uint64_t bytesSent = 0;  // by this rank, point to point and in collectives
 };
+
+// An error every rank of a job knows of: each rank ends, rank 0 reports it.
+struct AgreedError : Error {
+  explicit AgreedError(const std::string& what) : Error(what) {}
+};
+
+// Runs `phase` (which may fail on some ranks only, e.g. loading a file) on every rank; when it
+// fails on any, every rank throws AgreedError with the first failure. Without a cluster the
+// phase's own exception passes through; Interrupted always does.
+void onEveryRank(Cluster* cluster, const std::function<void()>& phase);
 
 // The cluster this process was started in: non-null only when the binary was built with
 // VSLCUTS_MPI and launched by an MPI launcher (mpirun, mpiexec, srun) with more than one rank.

@@ -1,12 +1,16 @@
 #include "study/study.h"
 
+#include <dirent.h>
 #include <sys/stat.h>
 
 #include <chrono>
 #include <cmath>
 #include <fstream>
+#include <atomic>
+#include <functional>
 #include <map>
 #include <sstream>
+#include <thread>
 
 #include "core/error.h"
 #include "integrator/methods.h"
@@ -99,82 +103,30 @@ void writeReport(const StudyParams& p, const StudyResult& r, const Image& ref) {
 
 }  // namespace
 
-StudyResult runStudy(const StudyParams& p, Log& log) {
-  makeDir(p.outDir);
-  makeDir(p.outDir + "/runs");
-  std::unique_ptr<Scene> scene = loadSceneArg(p.scene, log);
-  if (!exists(p.reference)) {
-    if (!(p.makeReference > 0))
-      throw InputError(p.reference, "does not exist (render one with --method pt --time, or pass --make-reference SECONDS)");
-    log.info("study: rendering the reference for " + fmt(p.makeReference) + " s");
-    RenderParams rp;
-    rp.width = p.width, rp.height = p.height, rp.timeBudget = p.makeReference, rp.seed = p.seed + 1000003,
-    rp.threads = p.threads, rp.quiet = p.quiet;
-    RenderOutput out = render(*scene, PathTracer(PathParams{}), rp);
-    writeExr(p.reference, {{"", {"R", "G", "B"}, &out.color}}, {{"vslcuts/params", "reference pt " + fmt(p.makeReference) + " s"}});
-  }
-  Image ref = readExr(p.reference);
-  if (size_t n = countNonFinite(ref)) throw InputError(p.reference, std::to_string(n) + " NaN/Inf pixels in the reference");
-  writePngPreview(p.outDir + "/reference.png", ref);
+namespace {
 
-  for (const std::string& m : p.methods) methodInfo(m);  // an unknown name fails before any run
-  StudyResult result;
-  auto runOne = [&](const std::string& name, MethodParams mp, RenderParams rp) {
-    rp.width = ref.width, rp.height = ref.height, rp.threads = p.threads, rp.quiet = p.quiet;
-    mp.width = ref.width, mp.height = ref.height, mp.quiet = p.quiet;
-    auto t0 = std::chrono::steady_clock::now();
-    nlohmann::json prep;
-    auto integ = makeIntegrator(*scene, mp, &prep);
-    double prepSecs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    RenderOutput out = render(*scene, *integ, rp);
-    double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    StudyRun run;
-    run.name = name;
-    run.method = mp.method;
-    // A curve per method over the light counts; stochastic cuts, and each MRCS cluster count
-    // when there are several, are curves of their own.
-    const GathererInfo* gi = methodInfo(mp.method).gatherer;
-    run.curve = mp.method;
-    if (gi && gi->name == "cut" && mp.many.cut.stochastic) run.curve += " stochastic";
-    if (gi && gi->name == "mrcs" && p.mrcsClusters.size() > 1) run.curve += " c" + std::to_string(mp.many.mrcs.clusters);
-    if (gi && gi->name == "mrcs" && p.mrcsRows.size() > 1) run.curve += " r" + std::to_string(mp.many.mrcs.rows);
-    run.params = toJson(mp);
-    run.params["spp"] = out.stats.spp;
-    run.params["time_budget"] = rp.timeBudget;
-    run.params["seed"] = rp.seed;
-    run.seconds = secs;
-    run.metrics = compareImages(out.color, ref);
-    for (const std::string& w : prepareWarnings(prep)) {
-      run.warnings.push_back(w);
-      log.warn("study: " + name + ": " + w);
-    }
-    if (out.stats.nonFinite > 0)
-      run.warnings.push_back(std::to_string(out.stats.nonFinite) + " non-finite samples rejected");
-    RunRecord rec;
-    rec.scene = scene.get();
-    rec.integrator = integ.get();
-    rec.params = run.params;
-    rec.prepare = prep;
-    rec.output = &out;
-    rec.prepareSeconds = prepSecs;
-    rec.warnings = run.warnings;
-    run.stats = runJson(rec);
-    writeExr(p.outDir + "/runs/" + name + ".exr", {{"", {"R", "G", "B"}, &out.color}}, {{"vslcuts/params", run.params.dump()}});
-    writePngPreview(p.outDir + "/runs/" + name + ".png", out.color);
-    writePngPreview(p.outDir + "/runs/" + name + "_error.png", errorMap(out.color, ref));
-    log.info("study: " + name + ": " + fmt(secs) + " s, relMSE " + fmt(run.metrics.relMse));
-    result.runs.push_back(run);
-  };
+// One cell of the grid, in the order the grid is listed (which fixes the outputs' order).
+struct RunSpec {
+  std::string name;
+  MethodParams mp;
+  RenderParams rp;
+};
+struct Plan {
+  std::vector<RunSpec> runs;
+  std::vector<std::string> skipped;
+};
+
+Plan planStudy(const StudyParams& p, int width, int height) {
+  Plan plan;
   for (const std::string& m : p.methods) {
     const MethodInfo& info = methodInfo(m);
     if (!info.kind) {
       for (double t : p.ptTimes) {
-        RenderParams rp;
-        rp.timeBudget = t;
-        rp.seed = p.seed;
-        MethodParams mp;
-        mp.method = m;
-        runOne(m + "_" + fmt(t) + "s", mp, rp);
+        RunSpec r{m + "_" + fmt(t) + "s", {}, {}};
+        r.rp.timeBudget = t;
+        r.rp.seed = p.seed;
+        r.mp.method = m;
+        plan.runs.push_back(r);
       }
       continue;
     }
@@ -208,26 +160,106 @@ StudyResult runStudy(const StudyParams& p, Log& log) {
     for (size_t n : p.lights)
       for (const Cell& cell : cells)
         for (int spp : p.spps) {
-          double pairs = double(ref.width) * ref.height * spp * double(n);
+          double pairs = double(width) * height * spp * double(n);
           std::string name = m + "_" + std::to_string(n) + cell.suffix +
                              (p.spps.size() > 1 ? "_" + std::to_string(spp) + "spp" : "");
           if (g == "brute" && pairs > p.maxPairs) {
-            result.skipped.push_back(name + ": " + fmt(pairs) + " light-pixel pairs is over the brute-force limit " + fmt(p.maxPairs));
+            plan.skipped.push_back(name + ": " + fmt(pairs) + " light-pixel pairs is over the brute-force limit " + fmt(p.maxPairs));
             continue;
           }
-          MethodParams mp = cell.mp;
-          mp.method = m;
-          mp.trace.count = n;
-          mp.trace.seed = p.seed;
-          mp.trace.threads = p.threads;
-          RenderParams rp;
-          rp.spp = spp;
-          rp.seed = p.seed;
-          runOne(name, mp, rp);
+          RunSpec r{name, cell.mp, {}};
+          r.mp.method = m;
+          r.mp.trace.count = n;
+          r.mp.trace.seed = p.seed;
+          r.rp.spp = spp;
+          r.rp.seed = p.seed;
+          plan.runs.push_back(r);
         }
   }
+  return plan;
+}
 
-  // Curves: one per method, points sorted by time.
+// Renders one run (timed from the preparation on, in this process alone) and scores it.
+StudyRun executeRun(const StudyParams& p, const Scene& scene, const Image& ref, RunSpec spec, Log& log, Image* color) {
+  MethodParams& mp = spec.mp;
+  RenderParams& rp = spec.rp;
+  rp.width = ref.width, rp.height = ref.height, rp.threads = p.threads, rp.quiet = p.quiet;
+  mp.width = ref.width, mp.height = ref.height, mp.quiet = p.quiet;
+  mp.trace.threads = p.threads;
+  auto t0 = std::chrono::steady_clock::now();
+  nlohmann::json prep;
+  auto integ = makeIntegrator(scene, mp, &prep);
+  double prepSecs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  RenderOutput out = render(scene, *integ, rp);
+  double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  StudyRun run;
+  run.name = spec.name;
+  run.method = mp.method;
+  // A curve per method over the light counts; stochastic cuts, and each MRCS cluster count
+  // when there are several, are curves of their own.
+  const GathererInfo* gi = methodInfo(mp.method).gatherer;
+  run.curve = mp.method;
+  if (gi && gi->name == "cut" && mp.many.cut.stochastic) run.curve += " stochastic";
+  if (gi && gi->name == "mrcs" && p.mrcsClusters.size() > 1) run.curve += " c" + std::to_string(mp.many.mrcs.clusters);
+  if (gi && gi->name == "mrcs" && p.mrcsRows.size() > 1) run.curve += " r" + std::to_string(mp.many.mrcs.rows);
+  run.params = toJson(mp);
+  run.params["spp"] = out.stats.spp;
+  run.params["time_budget"] = rp.timeBudget;
+  run.params["seed"] = rp.seed;
+  run.seconds = secs;
+  run.metrics = compareImages(out.color, ref);
+  for (const std::string& w : prepareWarnings(prep)) {
+    run.warnings.push_back(w);
+    log.warn("study: " + spec.name + ": " + w);
+  }
+  if (out.stats.nonFinite > 0)
+    run.warnings.push_back(std::to_string(out.stats.nonFinite) + " non-finite samples rejected");
+  RunRecord rec;
+  rec.scene = &scene;
+  rec.integrator = integ.get();
+  rec.params = run.params;
+  rec.prepare = prep;
+  rec.output = &out;
+  rec.prepareSeconds = prepSecs;
+  rec.warnings = run.warnings;
+  run.stats = runJson(rec);
+  log.info("study: " + spec.name + ": " + fmt(secs) + " s, relMSE " + fmt(run.metrics.relMse));
+  *color = std::move(out.color);
+  return run;
+}
+
+void writeRunImages(const StudyParams& p, const StudyRun& run, const Image& color, const Image& ref) {
+  writeExr(p.outDir + "/runs/" + run.name + ".exr", {{"", {"R", "G", "B"}, &color}}, {{"vslcuts/params", run.params.dump()}});
+  writePngPreview(p.outDir + "/runs/" + run.name + ".png", color);
+  writePngPreview(p.outDir + "/runs/" + run.name + "_error.png", errorMap(color, ref));
+}
+
+nlohmann::json runToJson(const StudyRun& r) {
+  return {{"name", r.name}, {"method", r.method}, {"curve", r.curve}, {"seconds", r.seconds},
+          {"params", r.params}, {"relmse", r.metrics.relMse}, {"rmse", r.metrics.rmse},
+          {"mare", r.metrics.mare}, {"ssim", r.metrics.ssim}, {"mean_ratio", r.metrics.meanRatio},
+          {"warnings", r.warnings}, {"stats", r.stats}};
+}
+
+StudyRun runFromJson(const nlohmann::json& j) {
+  StudyRun r;
+  r.name = j.at("name").get<std::string>();
+  r.method = j.at("method").get<std::string>();
+  r.curve = j.at("curve").get<std::string>();
+  r.seconds = j.at("seconds").get<double>();
+  r.params = j.at("params");
+  r.metrics.relMse = j.at("relmse").get<double>();
+  r.metrics.rmse = j.at("rmse").get<double>();
+  r.metrics.mare = j.at("mare").get<double>();
+  r.metrics.ssim = j.at("ssim").get<double>();
+  r.metrics.meanRatio = j.at("mean_ratio").get<double>();
+  r.warnings = j.at("warnings").get<std::vector<std::string>>();
+  r.stats = j.at("stats");
+  return r;
+}
+
+// Curves, plots, the equal-time table, CSV, JSON and the report from the finished runs.
+void finishStudy(const StudyParams& p, StudyResult& result, const Image& ref) {
   std::map<std::string, std::vector<std::pair<double, double>>> curves;
   for (const StudyRun& r : result.runs) curves[r.curve].push_back({r.seconds, std::max(r.metrics.relMse, 1e-12)});
   std::vector<PlotSeries> series;
@@ -274,14 +306,268 @@ StudyResult runStudy(const StudyParams& p, Log& log) {
     for (char c : params) quoted += c == '"' ? std::string("\"\"") : std::string(1, c);
     csv << r.name << "," << r.method << "," << r.seconds << "," << r.metrics.relMse << "," << r.metrics.rmse << ","
         << r.metrics.mare << "," << r.metrics.ssim << "," << r.metrics.meanRatio << ",\"" << quoted << "\"\n";
-    js["runs"].push_back({{"name", r.name}, {"method", r.method}, {"curve", r.curve}, {"seconds", r.seconds},
-                          {"params", r.params}, {"relmse", r.metrics.relMse}, {"rmse", r.metrics.rmse},
-                          {"mare", r.metrics.mare}, {"ssim", r.metrics.ssim}, {"mean_ratio", r.metrics.meanRatio},
-                          {"warnings", r.warnings}, {"stats", r.stats}});
+    js["runs"].push_back(runToJson(r));
   }
   for (const auto& [t, m] : result.bestAtTime) js["best_at_time"].push_back({{"seconds", t}, {"best", m}});
   std::ofstream(p.outDir + "/study.json") << js.dump(2) << "\n";
+  writePngPreview(p.outDir + "/reference.png", ref);
   writeReport(p, result, ref);
+}
+
+std::string shardFile(const std::string& dir, int k, int n) {
+  return dir + "/shard-" + std::to_string(k) + "-of-" + std::to_string(n) + ".json";
+}
+
+// Messages of a distributed study: a rank's finished run (its index, JSON and image; index -1 in
+// its first request) and rank 0's answer (the next run's index, -1 for the end).
+enum : int { kTagStudyDone = 7201, kTagStudyNext = 7202 };
+
+void putImage(Packer& out, const Image& img) {
+  out.put(int32_t(img.width)), out.put(int32_t(img.height)), out.put(int32_t(img.channels));
+  out.putBytes(img.data.data(), img.data.size() * sizeof(float));
+}
+Image getImage(Unpacker& in) {
+  int w = in.get<int32_t>(), h = in.get<int32_t>(), c = in.get<int32_t>();
+  if (w < 0 || h < 0 || c < 1 || c > 4 || size_t(w) * size_t(h) > (size_t(1) << 30)) throw Error("malformed image message");
+  Image img(w, h, c);
+  in.getBytes(img.data.data(), img.data.size() * sizeof(float));
+  return img;
+}
+void putString(Packer& out, const std::string& s) {
+  out.put(uint64_t(s.size()));
+  out.putBytes(s.data(), s.size());
+}
+std::string getString(Unpacker& in) {
+  uint64_t n = in.get<uint64_t>();
+  if (n > (uint64_t(1) << 31)) throw Error("malformed string message");
+  std::string s(size_t(n), '\0');
+  in.getBytes(&s[0], size_t(n));
+  return s;
+}
+
+}  // namespace
+
+StudyResult runStudy(const StudyParams& p, Log& log) {
+  Cluster* c = p.cluster && p.cluster->size() > 1 ? p.cluster : nullptr;
+  const bool lead = !c || c->rank() == 0;
+  if (c && p.shards > 0) throw InputError("--shard", "is for job arrays without MPI; under mpirun the ranks share the grid");
+  if (p.shards > 0 && (p.shard < 1 || p.shard > p.shards))
+    throw InputError("--shard", std::to_string(p.shard) + "/" + std::to_string(p.shards) + " is not K/N with 1 <= K <= N");
+  for (const std::string& m : p.methods) methodInfo(m);  // an unknown name fails before any run
+  std::unique_ptr<Scene> scene;
+  Image ref;
+  // Rank 0 makes the folders and reads (or renders) the reference; every rank loads the scene.
+  bool makeRef = false;
+  onEveryRank(c, [&] {
+    if (lead) {
+      makeDir(p.outDir);
+      makeDir(p.outDir + "/runs");
+      if (!exists(p.reference)) {
+        if (!(p.makeReference > 0))
+          throw InputError(p.reference, "does not exist (render one with --method pt --time, or pass --make-reference SECONDS)");
+        makeRef = true;
+      }
+    }
+    scene = loadSceneArg(p.scene, log);
+  });
+  if (c) makeRef = c->broadcast(makeRef ? "1" : "0", 0) == "1";
+  if (makeRef) {
+    log.info("study: rendering the reference for " + fmt(p.makeReference) + " s");
+    RenderParams rp;
+    rp.width = p.width, rp.height = p.height, rp.timeBudget = p.makeReference, rp.seed = p.seed + 1000003,
+    rp.threads = p.threads, rp.quiet = p.quiet, rp.cluster = c;  // every rank renders a share
+    RenderOutput out = render(*scene, PathTracer(PathParams{}), rp);
+    if (lead)
+      writeExr(p.reference, {{"", {"R", "G", "B"}, &out.color}}, {{"vslcuts/params", "reference pt " + fmt(p.makeReference) + " s"}});
+  }
+  onEveryRank(c, [&] {
+    if (lead) {
+      ref = readExr(p.reference);
+      if (size_t n = countNonFinite(ref)) throw InputError(p.reference, std::to_string(n) + " NaN/Inf pixels in the reference");
+    }
+  });
+  if (c) {  // the reference travels with the job: the other ranks need not see its file
+    Packer mine;
+    if (lead) putImage(mine, ref);
+    std::string bytes = c->broadcast(mine.bytes, 0);
+    Unpacker in(bytes);
+    if (!lead) ref = getImage(in);
+  }
+
+  Plan plan = planStudy(p, ref.width, ref.height);
+  StudyResult result;
+  result.skipped = plan.skipped;
+  std::vector<StudyRun> runs(plan.runs.size());
+  std::vector<bool> have(plan.runs.size(), false);
+  if (!c) {
+    for (size_t i = 0; i < plan.runs.size(); ++i) {
+      if (p.shards > 0 && int(i % size_t(p.shards)) != p.shard - 1) continue;
+      Image color;
+      runs[i] = executeRun(p, *scene, ref, plan.runs[i], log, &color);
+      have[i] = true;
+      writeRunImages(p, runs[i], color, ref);
+    }
+  } else {
+    // One run per rank at a time, each timed on its own rank. Rank 0 runs its share on the main
+    // thread; a serving thread hands the next index to whichever rank finishes, and keeps the
+    // runs that come back (their images are written after rank 0's last run, outside any timing).
+    std::atomic<size_t> next{0};
+    std::vector<Image> images(plan.runs.size());
+    if (lead) {
+      std::string failure;
+      std::thread server([&] {
+        try {
+          for (int ended = 0; ended < c->size() - 1;) {
+            int src = c->probe(kTagStudyDone);
+            if (src < 0) {
+              std::this_thread::sleep_for(std::chrono::microseconds(500));
+              continue;
+            }
+            std::string msg = c->recv(src, kTagStudyDone, "a rank's study run");
+            Unpacker in(msg);
+            int64_t idx = in.get<int64_t>();
+            if (idx >= int64_t(plan.runs.size())) throw Error("malformed study message from rank " + std::to_string(src));
+            if (idx >= 0) {
+              runs[size_t(idx)] = runFromJson(nlohmann::json::parse(getString(in)));
+              images[size_t(idx)] = getImage(in);
+              have[size_t(idx)] = true;
+            }
+            size_t n = next.fetch_add(1);
+            Packer answer;
+            answer.put(int64_t(n < plan.runs.size() ? int64_t(n) : -1));
+            if (n >= plan.runs.size()) ++ended;
+            c->send(src, kTagStudyNext, answer.bytes);
+          }
+        } catch (const std::exception& e) {
+          failure = e.what();
+        }
+      });
+      for (size_t i; (i = next.fetch_add(1)) < plan.runs.size();) {
+        runs[i] = executeRun(p, *scene, ref, plan.runs[i], log, &images[i]);
+        have[i] = true;
+      }
+      server.join();
+      if (!failure.empty()) c->abort("distributed study: " + failure, 1);
+      for (size_t i = 0; i < plan.runs.size(); ++i) writeRunImages(p, runs[i], images[i], ref);
+    } else {
+      Log quietLog;
+      quietLog.quiet = quietLog.silent = true;
+      StudyParams quietParams = p;  // no progress bars but rank 0's
+      quietParams.quiet = true;
+      Packer first;
+      first.put(int64_t(-1));
+      c->send(0, kTagStudyDone, first.bytes);
+      for (;;) {
+        Unpacker in(c->recv(0, kTagStudyNext, "the next study run from rank 0"));
+        int64_t idx = in.get<int64_t>();
+        if (idx < 0) break;
+        Image color;
+        StudyRun run = executeRun(quietParams, *scene, ref, plan.runs[size_t(idx)], quietLog, &color);
+        Packer done;
+        done.put(idx);
+        putString(done, runToJson(run).dump());
+        putImage(done, color);
+        c->send(0, kTagStudyDone, done.bytes);
+      }
+      return result;  // rank 0 writes everything
+    }
+  }
+  for (size_t i = 0; i < runs.size(); ++i)
+    if (have[i]) result.runs.push_back(runs[i]);
+  if (p.shards > 0) {
+    // A shard writes its runs (with their grid index) for `--merge`, not the study's summary.
+    nlohmann::json js = {{"scene", p.scene}, {"reference", p.reference}, {"shard", p.shard}, {"shards", p.shards},
+                         {"grid", plan.runs.size()}, {"skipped", plan.skipped}, {"runs", nlohmann::json::array()}};
+    for (size_t i = 0; i < runs.size(); ++i)
+      if (have[i]) {
+        nlohmann::json r = runToJson(runs[i]);
+        r["index"] = i;
+        js["runs"].push_back(r);
+      }
+    std::ofstream f(shardFile(p.outDir, p.shard, p.shards));
+    if (!(f << js.dump(2) << "\n")) throw InputError(shardFile(p.outDir, p.shard, p.shards), "cannot write");
+    return result;
+  }
+  finishStudy(p, result, ref);
+  return result;
+}
+
+StudyResult mergeStudies(const StudyParams& p, const std::vector<std::string>& dirs, Log& log) {
+  if (dirs.empty()) throw InputError("--merge", "needs the folders of the shards");
+  makeDir(p.outDir);
+  makeDir(p.outDir + "/runs");
+  std::map<int, nlohmann::json> shards;
+  std::map<int, std::string> shardDir;
+  int total = 0;
+  size_t grid = 0;
+  nlohmann::json first;
+  for (const std::string& d : dirs) {
+    DIR* dir = opendir(d.c_str());
+    if (!dir) throw InputError(d, "cannot open the folder");
+    std::vector<std::string> files;
+    while (dirent* e = readdir(dir)) {
+      std::string n = e->d_name;
+      if (n.rfind("shard-", 0) == 0 && n.size() > 5 && n.substr(n.size() - 5) == ".json") files.push_back(n);
+    }
+    closedir(dir);
+    std::sort(files.begin(), files.end());
+    for (const std::string& f : files) {
+      std::string path = d + "/" + f;
+      nlohmann::json j;
+      try {
+        j = nlohmann::json::parse(std::ifstream(path));
+        int k = j.at("shard").get<int>(), n = j.at("shards").get<int>();
+        if (first.is_null()) {
+          first = j;
+          total = n;
+          grid = j.at("grid").get<size_t>();
+        }
+        if (n != total || j.at("grid").get<size_t>() != grid || j.at("scene") != first.at("scene"))
+          throw InputError(path, "belongs to another study (scene, grid or shard count differ from " + dirs.front() + ")");
+        if (shards.count(k)) throw InputError(path, "shard " + std::to_string(k) + " is also in " + shardDir[k]);
+        shards[k] = j;
+        shardDir[k] = d;
+      } catch (const nlohmann::json::exception& e) {
+        throw InputError(path, std::string("not a study shard: ") + e.what());
+      }
+    }
+  }
+  if (shards.empty()) throw InputError(dirs.front(), "holds no shard-K-of-N.json (run `vslcuts study --shard K/N` first)");
+  std::string missing;
+  for (int k = 1; k <= total; ++k)
+    if (!shards.count(k)) missing += (missing.empty() ? "" : ", ") + std::to_string(k);
+  if (!missing.empty()) throw InputError(dirs.front(), "shards missing: " + missing + " of " + std::to_string(total));
+  std::vector<StudyRun> runs(grid);
+  std::vector<bool> have(grid, false);
+  StudyResult result;
+  for (const auto& [k, j] : shards) {
+    if (k == 1) result.skipped = j.at("skipped").get<std::vector<std::string>>();
+    for (const auto& r : j.at("runs")) {
+      size_t i = r.at("index").get<size_t>();
+      if (i >= grid || have[i]) throw InputError(shardDir[k], "shard " + std::to_string(k) + " has a run twice or out of the grid");
+      runs[i] = runFromJson(r);
+      have[i] = true;
+      // The images stay where their shard wrote them unless the merge goes elsewhere.
+      if (shardDir[k] != p.outDir)
+        for (const char* ext : {".exr", ".png", "_error.png"}) {
+          std::string from = shardDir[k] + "/runs/" + runs[i].name + ext, to = p.outDir + "/runs/" + runs[i].name + ext;
+          std::ifstream src(from, std::ios::binary);
+          if (!src) throw InputError(from, "is missing (shard " + std::to_string(k) + ")");
+          std::ofstream dst(to, std::ios::binary);
+          if (!(dst << src.rdbuf())) throw InputError(to, "cannot write");
+        }
+    }
+  }
+  for (size_t i = 0; i < grid; ++i) {
+    if (!have[i]) throw InputError(dirs.front(), "the shards lack run " + std::to_string(i) + " of the grid");
+    result.runs.push_back(runs[i]);
+  }
+  StudyParams q = p;
+  q.scene = first.at("scene").get<std::string>();
+  if (q.reference.empty()) q.reference = first.at("reference").get<std::string>();
+  Image ref = readExr(q.reference);
+  finishStudy(q, result, ref);
+  log.info("study: merged " + std::to_string(total) + " shards, " + std::to_string(grid) + " runs");
   return result;
 }
 

@@ -24,6 +24,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "core/cluster.h"
 #include "core/log.h"
 #include "image/metrics.h"
 
@@ -47,7 +48,14 @@ struct StudyParams {
   uint64_t seed = 1;
   int threads = 0;
   bool quiet = false;
+  // --shard K/N (1 <= K <= N): only the grid's runs i with i % N == K - 1, written with their
+  // index to OUT/shard-K-of-N.json (and OUT/runs/) for mergeStudies; 0: the whole grid.
+  int shard = 0, shards = 0;
+  // An MPI job: runs are handed out one at a time to whichever rank is free, each timed on its
+  // own rank; rank 0 writes every output (the other ranks return an empty result).
+  Cluster* cluster = nullptr;
 };
+
 
 struct StudyRun {
   std::string name, method;
@@ -69,5 +77,8 @@ struct StudyResult {
 };
 
 StudyResult runStudy(const StudyParams& params, Log& log);
+// The study of shards written by `--shard K/N` runs into `dirs` (all N of them, one grid): the
+// same CSV, JSON, plots and report as one run of the whole grid, in params.outDir.
+StudyResult mergeStudies(const StudyParams& params, const std::vector<std::string>& dirs, Log& log);
 
 }  // namespace vslcuts
