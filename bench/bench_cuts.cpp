@@ -133,7 +133,7 @@ int main(int argc, char** argv) {
       ImageMetrics vsBf = subsetMetrics(cut.color, bf.color, subset);
       ImageMetrics vsPt = compareImages(cut.color, ref.color);
       const RayCounters& rc = cut.stats.rays;
-      double lightsMB = double(st["lights"].get<size_t>()) * st["bytes_per_light"].get<size_t>() / 1e6;
+      double lightsMB = double(st["lights"].get<size_t>()) * st["bytes_per_light_record"].get<size_t>() / 1e6;
       double treeMB = st["tree"].contains("nodes")
                           ? double(st["tree"]["nodes"].get<size_t>()) * st["tree"]["bytes_per_node"].get<size_t>() / 1e6
                           : 0.0;

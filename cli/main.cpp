@@ -13,6 +13,7 @@
 #include "core/error.h"
 #include "image/image.h"
 #include "image/metrics.h"
+#include "integrator/memory.h"
 #include "integrator/methods.h"
 #include "integrator/render.h"
 #include "integrator/run_report.h"
@@ -36,6 +37,7 @@ struct RenderArgs {
   MethodParams m;
   float exposure = 0;
   bool noPng = false;
+  bool force = false;
   std::vector<std::string> ignored;  // options the method does not use
   LoadOptions load;
   std::string envFile;
@@ -98,6 +100,21 @@ int runRender(const RenderArgs& a) {
   mp.width = rp.width;
   mp.height = rp.height;
   mp.quiet = rp.quiet;
+  // Refuse what cannot fit before allocating any of it (every rank checks its own machine).
+  MemoryEstimate mem = estimateMemory(mp, rp.width, rp.height, rp.aovs);
+  onEveryRank(gCluster, [&] {
+    std::string source;
+    uint64_t avail = availableMemory(&source);
+    if (mem.total() > avail && !a.force) {
+      bool lights = mem.lights > mem.image;
+      throw InputError(lights ? "--lights" : "--width/--height",
+                       "the run needs about " + formatBytes(double(mem.total())) + " (image " +
+                           formatBytes(double(mem.image)) + ", " + std::to_string(mp.trace.count) + " lights at " +
+                           std::to_string(int(mem.bytesPerLight)) + " bytes each) but this process may use " +
+                           formatBytes(double(avail)) + " (" + source + "); use fewer lights or a smaller image, "
+                           "or --force to try anyway");
+    }
+  });
   json prep;
   t0 = std::chrono::steady_clock::now();
   const uint64_t bytes0 = gCluster ? gCluster->bytesSent : 0;
@@ -188,6 +205,9 @@ int runRender(const RenderArgs& a) {
     rec.full = true;
     json j = runJson(rec);
     if (!mpi.is_null()) j["mpi"] = mpi;
+    j["memory"]["estimate"] = mem.total();
+    j["memory"]["estimate_image"] = mem.image;
+    j["memory"]["estimate_bytes_per_light"] = mem.bytesPerLight;
     std::ofstream f(a.statsFile);
     if (!f) throw InputError(a.statsFile, "cannot write the stats file");
     f << j.dump(2) << "\n";
@@ -394,6 +414,8 @@ int runMain(int argc, char** argv) {
       ->check(finiteNumber)->check(CLI::Range(-100.0f, 100.0f));
   render->add_flag("--aovs", ra.render.aovs, "Add albedo, normal and depth layers to the EXR (and cutsize for the cut methods)");
   render->add_flag("--no-png", ra.noPng, "Do not write the PNG preview");
+  render->add_flag("--force", ra.force, "Render even when the memory estimate exceeds what this machine (or cgroup, "
+                                        "or ulimit -v) allows");
   render->add_flag("-q,--quiet", ra.render.quiet, "No progress bar or info lines");
   render->add_option("--checkpoint", ra.render.checkpointPath,
                      "Save the running sums here (every --checkpoint-interval s, at the end, on Ctrl-C)");
@@ -535,6 +557,13 @@ int runMain(int argc, char** argv) {
     if (gCluster && !gSettled) gCluster->abort(std::string(e.what()) + "; nothing was written", 130);
     std::fprintf(stderr, "vslcuts: %s; nothing was written\n", e.what());
     return 130;
+  } catch (const std::bad_alloc&) {
+    std::string source;
+    std::string msg = "out of memory: the run needs more than the " + formatBytes(double(availableMemory(&source))) +
+                      " this process may use (" + source + "); use fewer --lights or a smaller image";
+    if (gCluster && !gSettled) gCluster->abort(msg, 1);
+    std::fprintf(stderr, "vslcuts: error: %s\n", msg.c_str());
+    return 1;
   } catch (const std::exception& e) {
     if (gCluster && !gSettled) gCluster->abort(e.what(), 1);
     std::fprintf(stderr, "vslcuts: error: %s\n", e.what());

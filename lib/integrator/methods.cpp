@@ -120,7 +120,7 @@ std::unique_ptr<Integrator> makeIntegrator(const Scene& scene, MethodParams p, n
   nlohmann::json st = {{"lights", set.lights.size()},
                        {"light_paths", set.paths},
                        {"light_rays", set.rays},
-                       {"bytes_per_light", sizeof(VirtualLight)},
+                       {"bytes_per_light_record", sizeof(VirtualLight)},  // the light alone; see "memory"
                        {"time_generation", set.seconds},
                        {"glossy_lights", set.anyGlossy},
                        {"warnings", nlohmann::json::array()}};

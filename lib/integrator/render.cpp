@@ -242,15 +242,20 @@ class Coordinator {
       }
     });
     auto t0 = std::chrono::steady_clock::now();
-    arena.execute([&] {
-      tbb::parallel_for(0, arena.max_concurrency(), 1, [&](int) {
-        for (int t; (t = next.fetch_add(1)) < ntiles_;) {
-          renderLocal(t);
-          ++localTiles;
-          if (prog) prog->add(uint64_t(s1 - s0));
-        }
+    try {
+      arena.execute([&] {
+        tbb::parallel_for(0, arena.max_concurrency(), 1, [&](int) {
+          for (int t; (t = next.fetch_add(1)) < ntiles_;) {
+            renderLocal(t);
+            ++localTiles;
+            if (prog) prog->add(uint64_t(s1 - s0));
+          }
+        });
       });
-    });
+    } catch (const std::exception& e) {
+      // The serving thread and the other ranks would wait for tiles that never come.
+      c_.abort(std::string("distributed render: ") + e.what(), 1);
+    }
     localBusy += secondsSince(t0);
     server.join();
     if (!failure.empty()) c_.abort("distributed render: " + failure, 1);

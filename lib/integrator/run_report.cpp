@@ -1,5 +1,7 @@
 #include "integrator/run_report.h"
 
+#include <sys/resource.h>
+
 namespace vslcuts {
 
 std::vector<std::string> prepareWarnings(const nlohmann::json& prep) {
@@ -29,6 +31,11 @@ nlohmann::json lightSamplerJson(const LightSet& lights) {
                  {"build_seconds", lights.treeSeconds}, {"p_infinite", lights.pInfinite}};
   }
   return j;
+}
+
+uint64_t peakRssBytes() {
+  rusage u{};
+  return getrusage(RUSAGE_SELF, &u) == 0 ? uint64_t(u.ru_maxrss) * 1024 : 0;  // Linux: kB
 }
 
 nlohmann::json runJson(const RunRecord& r) {
@@ -69,6 +76,7 @@ nlohmann::json runJson(const RunRecord& r) {
                   }()},
                  {"punctual_lights", scene.stats.punctualLights}}},
       {"light_sampler", lightSamplerJson(scene.lights)},
+      {"memory", {{"peak_rss", peakRssBytes()}}},
       {"mean_luminance", r.output->color.meanLuminance()},
       {"warnings", r.warnings},
       {"output", r.outputPath}};

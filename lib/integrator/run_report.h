@@ -25,6 +25,8 @@ struct RunRecord {
 
 // The light sampler of next-event estimation: which, why, and the tree's size.
 nlohmann::json lightSamplerJson(const LightSet& lights);
+// The process's peak resident set so far (getrusage), bytes.
+uint64_t peakRssBytes();
 nlohmann::json runJson(const RunRecord& r);
 
 // A method's counter by its slot name (Integrator::statNames); 0 when it has none of that name.

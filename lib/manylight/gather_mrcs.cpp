@@ -247,7 +247,9 @@ class MrcsGatherer : public Gatherer {
     // Rows: one jittered pixel per cell of an nx x ny grid over the image (the first R cells).
     int nx = std::max(1, int(std::lround(std::sqrt(double(R) * w / h))));
     int ny = std::max(1, int((R + size_t(nx) - 1) / size_t(nx)));
-    std::vector<float> rowMajor(R * m, 0.0f);
+    // Column-major (a light's R values together, as the clustering reads them); each row is
+    // summed in a buffer of its own and then scattered, so the matrix is never held twice.
+    std::vector<float> columns(R * m, 0.0f);
     auto t0 = std::chrono::steady_clock::now();
     RayCounters rowCounters;
     {
@@ -257,6 +259,7 @@ class MrcsGatherer : public Gatherer {
       arena.execute([&] {
         tbb::parallel_for(tbb::blocked_range<size_t>(0, R, 1), [&](const tbb::blocked_range<size_t>& rg) {
           std::vector<ShadingPoint> pts;
+          std::vector<float> row(m);
           RayCounters& rc = counters.local();
           for (size_t r = rg.begin(); r < rg.end(); ++r) {
             if (interruptRequested()) return;
@@ -265,12 +268,13 @@ class MrcsGatherer : public Gatherer {
             float px = (cx + rng.uniform()) * float(w) / float(nx), py = (cy + rng.uniform()) * float(h) / float(ny);
             pts.clear();
             ctx.cameraPoints(scene.camera.generateRay(std::min(px, w - 1e-3f), std::min(py, h - 1e-3f), w, h), rc, pts);
-            float* row = &rowMajor[r * m];
+            std::fill(row.begin(), row.end(), 0.0f);
             for (const ShadingPoint& x : pts)
               for (size_t j = 0; j < m; ++j) {
                 float v = luminance(x.beta * ctx.pair(uint32_t(j), x, rng, rc));
                 row[j] += std::isfinite(v) ? v : 0.0f;
               }
+            for (size_t j = 0; j < m; ++j) columns[j * R + r] = row[j];
             prog.add(1);
           }
         });
@@ -280,12 +284,6 @@ class MrcsGatherer : public Gatherer {
     checkInterrupt("the MRCS rows");
     double tRows = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     t0 = std::chrono::steady_clock::now();
-    std::vector<float> columns(R * m);
-    tbb::parallel_for(tbb::blocked_range<size_t>(0, m, 1024), [&](const tbb::blocked_range<size_t>& rg) {
-      for (size_t j = rg.begin(); j < rg.end(); ++j)
-        for (size_t r = 0; r < R; ++r) columns[j * R + r] = rowMajor[r * m + j];
-    });
-    rowMajor = {};
     MrcsClustering cl = mrcsCluster(columns, R, size_t(std::max(1, p_.clusters)), seed);
     double tCluster = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     // The share of the lights' flux that the rows never saw (not rendered unless alone).

@@ -106,6 +106,9 @@ VirtualLightSet traceVirtualLights(const Scene& scene, const LightTraceParams& p
   if (scene.lights.empty()) throw Error("no emitters to trace virtual lights from");
   tbb::task_arena arena(p.threads > 0 ? p.threads : tbb::task_arena::automatic);
   const size_t batch = 4096;
+  // Reserved once (a path rarely stores more than a few lights past the count): growing by
+  // doubling would hold the old and the new array at once, 2x the set at its peak.
+  set.lights.reserve(p.count + 64);
   uint64_t next = 0;
   bool done = false;
   // A scene whose paths store nothing (e.g. all mirrors) must not loop forever.

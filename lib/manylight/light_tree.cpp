@@ -1,5 +1,7 @@
 #include "manylight/light_tree.h"
 
+#include <stdexcept>
+
 #include <algorithm>
 #include <chrono>
 #include <functional>
@@ -67,6 +69,11 @@ LightTree::LightTree(const std::vector<VirtualLight>& lights, float diag, uint64
     buildAgglomerative();
   else
     build(idx, 0, idx.size(), 1);
+  // What only the build needs goes before the layout pass (memory per light at the peak).
+  std::vector<uint32_t>().swap(idx);
+  std::vector<LobeBound>().swap(emit_);
+  std::vector<Vec3>().swap(lobeAxis_);
+  std::vector<Vec3>().swap(inDir_);
   relayout();
   stats_.nodes = nodes_.size();
   stats_.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -75,25 +82,35 @@ LightTree::LightTree(const std::vector<VirtualLight>& lights, float diag, uint64
 // Puts the two children of every node next to each other (one cache line fetch brings the
 // sibling the cut is about to bound too), parents still before their children: the root, then
 // for each node in depth-first order its two children side by side.
+// In place: the new position of every node first (4 bytes per node), then the permutation
+// applied cycle by cycle, so the nodes are never held twice.
 void LightTree::relayout() {
-  if (nodes_.size() < 3) return;
-  std::vector<LightTreeNode> out;
-  out.reserve(nodes_.size());
-  out.push_back(nodes_[0]);
-  std::vector<int32_t> stack{0};  // indices into `out` whose children are still to be placed
+  const size_t n = nodes_.size();
+  if (n < 3) return;
+  std::vector<int32_t> pos(n, -1);  // old index -> new index
+  pos[0] = 0;
+  int32_t next = 1;
+  std::vector<int32_t> stack{0};  // old indices whose children are still to be placed
   while (!stack.empty()) {
     int32_t i = stack.back();
     stack.pop_back();
-    if (out[i].leaf()) continue;
-    int32_t first = int32_t(out.size());
-    for (int c = 0; c < 2; ++c) {
-      out.push_back(nodes_[out[i].child[c]]);
-      out[i].child[c] = first + c;
-    }
-    stack.push_back(first + 1);
-    stack.push_back(first);
+    if (nodes_[size_t(i)].leaf()) continue;
+    for (int c = 0; c < 2; ++c) pos[size_t(nodes_[size_t(i)].child[c])] = next++;
+    stack.push_back(nodes_[size_t(i)].child[1]);
+    stack.push_back(nodes_[size_t(i)].child[0]);
   }
-  nodes_.swap(out);
+  if (size_t(next) != n) throw std::logic_error("light tree: nodes unreachable from the root");
+  for (LightTreeNode& node : nodes_)
+    if (!node.leaf())
+      for (int c = 0; c < 2; ++c) node.child[c] = pos[size_t(node.child[c])];
+  // Each cycle of the permutation: carry the node at i to pos[i] until the cycle closes.
+  for (size_t i = 0; i < n; ++i) {
+    while (pos[i] != int32_t(i)) {
+      size_t j = size_t(pos[i]);
+      std::swap(nodes_[i], nodes_[j]);
+      std::swap(pos[i], pos[j]);
+    }
+  }
 }
 
 // Direction clustered by the split cost: the lobe axis for glossy emitters (their emission is

@@ -398,7 +398,7 @@ StudyResult runStudy(const StudyParams& p, Log& log) {
   StudyResult result;
   result.skipped = plan.skipped;
   std::vector<StudyRun> runs(plan.runs.size());
-  std::vector<bool> have(plan.runs.size(), false);
+  std::vector<uint8_t> have(plan.runs.size(), 0);  // not vector<bool>: two threads write it
   if (!c) {
     for (size_t i = 0; i < plan.runs.size(); ++i) {
       if (p.shards > 0 && int(i % size_t(p.shards)) != p.shard - 1) continue;
@@ -442,9 +442,13 @@ StudyResult runStudy(const StudyParams& p, Log& log) {
           failure = e.what();
         }
       });
-      for (size_t i; (i = next.fetch_add(1)) < plan.runs.size();) {
-        runs[i] = executeRun(p, *scene, ref, plan.runs[i], log, &images[i]);
-        have[i] = true;
+      try {
+        for (size_t i; (i = next.fetch_add(1)) < plan.runs.size();) {
+          runs[i] = executeRun(p, *scene, ref, plan.runs[i], log, &images[i]);
+          have[i] = true;
+        }
+      } catch (const std::exception& e) {
+        c->abort("study: " + std::string(e.what()), 1);  // the serving thread would wait for ever
       }
       server.join();
       if (!failure.empty()) c->abort("distributed study: " + failure, 1);
