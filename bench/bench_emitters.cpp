@@ -2,7 +2,7 @@
 // run on this machine:
 //
 //   vslcuts_bench_emitters [--size S] [--hall N] [--street N] [--ref-spp R] [--budgets a,b,...]
-//                          [--threads T] [--scenes DIR] [--build-counts a,b,...]
+//                          [--threads T] [--scenes DIR] [--build-counts a,b,...] [--vsls a,b,...]
 //
 // 1. Tree build: time (best of 3) and bytes per emitter for synthetic hall-like emitters (small
 //    down-facing triangles under a 60 x 60 m ceiling, random power), 10^4 to 10^6.
@@ -11,6 +11,8 @@
 //    --ref-spp, then the path tracer with each sampler for equal wall-clock budgets (whole
 //    passes until the budget is spent); relMSE against the reference and the ratio power / tree
 //    (the time power needs for the tree's error, extrapolated by 1/t, over the tree's time).
+// 3. On the hall (every light an emissive triangle): vsl-cuts with --direct sample and --direct
+//    cut at each --vsls count, 4 spp, timed from light tracing to the end of the render.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -23,6 +25,7 @@
 #include "core/rng.h"
 #include "core/sampling.h"
 #include "image/metrics.h"
+#include "integrator/methods.h"
 #include "integrator/path_tracer.h"
 #include "integrator/render.h"
 #include "scene/emitter_tree.h"
@@ -85,7 +88,8 @@ Run renderFor(const Scene& scene, int size, int threads, double budget, int spp,
 }
 
 void benchScene(const std::string& label, const std::string& path, int size, int threads, int refSpp,
-                const std::vector<double>& budgets) {
+                const std::vector<double>& budgets, const std::vector<size_t>& manyLights) {
+  double bestPt = 1e30;
   Log log;
   log.quiet = true;
   LoadOptions lt, lp;
@@ -115,8 +119,44 @@ void benchScene(const std::string& label, const std::string& path, int size, int
     // Equal time: scale each error to the budget by 1/t (their times differ by a pass at most).
     double rp_ = p.relMse * p.seconds / b, rt = t.relMse * t.seconds / b;
     std::printf("| %.1f | %d | %.4g | %d | %.4g | %.1fx |\n", b, p.spp, rp_, t.spp, rt, rp_ / rt);
+    bestPt = std::min(bestPt, rt * b);
   }
   std::printf("\n");
+  // The cut methods' direct light: sampled per shading point against emitter point samples in
+  // the tree (only where every light is an emissive triangle).
+  if (!tree->lights.punctual.empty() || tree->lights.hasEnv()) return;
+  std::printf("vsl-cuts, %d spp, --direct sample against --direct cut (time: light tracing, k-NN, tree and "
+              "render; relMSE x time is the error of one second, smaller is better)\n\n", 4);
+  std::printf("| VSLs | direct | emitter samples | time s | average cut | relMSE | relMSE x time | sample / cut |\n");
+  std::printf("|---:|---|---:|---:|---:|---:|---:|---:|\n");
+  for (size_t n : manyLights) {
+    double work[2] = {0, 0};
+    for (DirectMode d : {DirectMode::Sample, DirectMode::Cut}) {
+      MethodParams mp;
+      mp.method = "vsl-cuts";
+      mp.trace.count = n;
+      mp.trace.threads = threads;
+      mp.width = mp.height = size;
+      mp.many.direct = d;
+      nlohmann::json st;
+      auto t1 = std::chrono::steady_clock::now();
+      auto integ = makeIntegrator(*tree, mp, &st);
+      RenderParams r4 = rp;
+      r4.spp = 4;
+      r4.seed = 7;
+      RenderOutput out = render(*tree, *integ, r4);
+      double secs = seconds(t1);
+      double e = compareImages(out.color, ref.color).relMse;
+      nlohmann::json rep = integ->report(out.stats.rays, false);
+      double avgCut = rep.contains("cut") ? rep["cut"].value("average", 0.0) : 0.0;
+      size_t samples = st.contains("direct") ? st["direct"]["emitter_samples"].get<size_t>() : 0;
+      work[d == DirectMode::Cut] = e * secs;
+      std::printf("| %zu | %s | %zu | %.2f | %.0f | %.4g | %.4g | %s |\n", n, d == DirectMode::Cut ? "cut" : "sample",
+                  samples, secs, avgCut, e, e * secs,
+                  d == DirectMode::Cut ? (std::to_string(work[0] / work[1]).substr(0, 5) + "x").c_str() : "");
+    }
+  }
+  std::printf("\npath tracer (tree), best relMSE x time above: %.4g\n\n", bestPt);
 }
 
 }  // namespace
@@ -124,7 +164,8 @@ void benchScene(const std::string& label, const std::string& path, int size, int
 int main(int argc, char** argv) {
   int size = 256, threads = 0, refSpp = 512;
   size_t hall = 100000, street = 10000;
-  std::string scenes = "bench_scenes", budgetsArg = "2,4,8", buildArg = "10000,100000,1000000";
+  std::string scenes = "bench_scenes", budgetsArg = "2,4,8", buildArg = "10000,100000,1000000",
+              manyArg = "10000,100000";
   for (int i = 1; i < argc; ++i) {
     std::string a = argv[i];
     auto next = [&] { return i + 1 < argc ? std::string(argv[++i]) : std::string(); };
@@ -136,6 +177,7 @@ int main(int argc, char** argv) {
     else if (a == "--threads") threads = std::stoi(next());
     else if (a == "--scenes") scenes = next();
     else if (a == "--build-counts") buildArg = next();
+    else if (a == "--vsls") manyArg = next();
     else {
       std::fprintf(stderr, "unknown argument %s\n", a.c_str());
       return 2;
@@ -150,7 +192,7 @@ int main(int argc, char** argv) {
       std::string cmd = "python3 '" VSLCUTS_DATA_DIR "/generate_many_lights.py' " + name + " --count " +
                         std::to_string(count) + " --out '" + scenes + "' > /dev/null";
       if (std::system(cmd.c_str()) != 0) throw Error("cannot generate " + path + " (" + cmd + ")");
-      benchScene(name, path, size, threads, refSpp, budgets);
+      benchScene(name, path, size, threads, refSpp, budgets, parseList<size_t>(manyArg));
     }
   } catch (const std::exception& e) {
     std::fprintf(stderr, "vslcuts_bench_emitters: %s\n", e.what());

@@ -380,6 +380,15 @@ int runMain(int argc, char** argv) {
   render->add_option("--cut-group", ra.m.many.cut.group,
                      "cuts: samples of a pixel that share one cut (1: a cut per sample; not with --stochastic)")
       ->capture_default_str()->check(CLI::Range(1, 16));
+  std::string direct = "auto";
+  render->add_option("--direct", direct,
+                     "cuts: direct light from sampled emitters (sample), or from emissive-triangle point samples in "
+                     "the light tree with the virtual lights (cut: one cut covers direct and indirect light); auto: "
+                     "cut when every light of the scene is an emissive triangle")
+      ->capture_default_str()->check(CLI::IsMember({"sample", "cut", "auto"}));
+  render->add_option("--direct-samples", ra.m.many.directSamples,
+                     "cuts with --direct cut: emitter point samples (0: one per emissive triangle, at least 4096)")
+      ->capture_default_str()->check(CLI::Range(size_t(0), size_t(1) << 30));
   render->add_option("--rows", ra.m.many.mrcs.rows, "mrcs: sampled pixels (rows of the reduced matrix)")
       ->capture_default_str()->check(CLI::Range(1, 1 << 20));
   render->add_option("--clusters", ra.m.many.mrcs.clusters, "mrcs: light clusters (lights evaluated per shading point)")
@@ -474,6 +483,9 @@ int runMain(int argc, char** argv) {
   study->add_option("--seed", sp.seed, "Random seed")->capture_default_str();
   study->add_option("--threads", sp.threads, "Worker threads (0 = all cores)")->capture_default_str()->check(CLI::Range(0, 4096));
   study->add_flag("-q,--quiet", sp.quiet, "No progress bars or info lines");
+  std::string studyDirect = "auto";
+  study->add_option("--direct", studyDirect, "Direct light of the cut methods: sample, cut or auto (as for render)")
+      ->capture_default_str()->check(CLI::IsMember({"sample", "cut", "auto"}));
   std::string shard;
   study->add_option("--shard", shard,
                     "K/N: run only every N-th run of the grid from the K-th (job arrays without MPI); writes "
@@ -501,6 +513,7 @@ int runMain(int argc, char** argv) {
       ra.envFile = envFile, ra.envScale = envScale, ra.envRotate = envRotate;
       if (!envFile.empty()) ra.load.envMap = EnvironmentMap::load(envFile, envScale, envRotate);
       ra.load.defaultLight = !noDefaultLight;
+      ra.m.many.direct = direct == "cut" ? DirectMode::Cut : direct == "sample" ? DirectMode::Sample : DirectMode::Auto;
       ra.load.lightSampler = lightSampler == "tree"    ? LightSamplerKind::Tree
                              : lightSampler == "power" ? LightSamplerKind::Power
                                                        : LightSamplerKind::Auto;
@@ -515,6 +528,7 @@ int runMain(int argc, char** argv) {
     if (*info) return runInfo(infoScene);
     if (*compare) return runCompare(ca);
     if (*study) {
+      sp.direct = studyDirect == "cut" ? DirectMode::Cut : studyDirect == "sample" ? DirectMode::Sample : DirectMode::Auto;
       sp.stochastic.clear();
       for (const std::string& k : cutKinds) sp.stochastic.push_back(k == "stochastic");
       Log log;

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <map>
 
+#include "core/error.h"
 #include "integrator/methods.h"
 #include "integrator/render.h"
 #include "manylight/knn.h"
@@ -222,4 +223,58 @@ TEST(ManyLight, ViewCullingDropsOnlyUselessLights) {
   }
   EXPECT_GT(dropped, 0u);
   EXPECT_EQ(images[0], images[1]);
+}
+
+// Direct light through the cut (--direct cut): the furnace's emissive walls become point samples
+// in the tree with the virtual lights; at threshold 0 the cut is every light, so the means are
+// the analytic ones (1.5 for direct only: Le + rho Le; 2 in all: Le / (1 - rho)) within t(1e-3)
+// times the standard error over independent light and emitter sample sets. Point samples on
+// adjacent walls give heavy 1/d^2 tails, hence more seeds than the other furnace tests.
+TEST(ManyLight, DirectThroughTheCutInTheFurnace) {
+  auto scene = loadTestScene("furnace.gltf");
+  for (const char* m : {"vpl-cuts", "vsl-cuts"})
+    for (int depth : {1, -1}) {
+      MethodParams mp;
+      mp.method = m;
+      mp.path.maxDepth = depth;
+      mp.trace.count = 1000;
+      mp.many.vpl.clampMode = ClampMode::None;
+      mp.many.direct = DirectMode::Cut;
+      mp.many.directSamples = 1024;
+      mp.many.cut.error = 0;
+      SeedStats s = renderSeeds(*scene, mp, 12, 1, 8);
+      double expected = depth == 1 ? 1.5 : 2.0;
+      double tol = tQuantile1e3(s.n - 1) * s.se;
+      EXPECT_NEAR(s.mean, expected, tol) << m << " max-depth " << depth;
+      EXPECT_LT(tol, 0.06 * expected) << m << " max-depth " << depth;
+    }
+}
+
+TEST(ManyLight, DirectThroughTheCutOnlyWhereEveryLightIsATriangle) {
+  auto furnace = loadTestScene("furnace.gltf");
+  MethodParams mp;
+  mp.method = "vsl-cuts";
+  mp.trace.count = 500;
+  mp.many.direct = DirectMode::Auto;
+  nlohmann::json st;
+  makeIntegrator(*furnace, mp, &st);
+  ASSERT_TRUE(st.contains("direct"));
+  EXPECT_EQ(st["direct"]["emitter_samples"].get<size_t>(), std::max<size_t>(4096, furnace->lights.emissiveTris.size()));
+  // A point light cannot become a tree light: auto samples direct light, cut is refused.
+  auto point = loadTestScene("plane_point.gltf");
+  st = nlohmann::json();
+  makeIntegrator(*point, mp, &st);
+  EXPECT_FALSE(st.contains("direct"));
+  mp.many.direct = DirectMode::Cut;
+  try {
+    makeIntegrator(*point, mp, nullptr);
+    FAIL() << "--direct cut accepted a point light";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("--direct"), std::string::npos) << e.what();
+  }
+  // Brute force and MRCS have no cut: the option does not apply.
+  mp.method = "vsl";
+  st = nlohmann::json();
+  makeIntegrator(*furnace, mp, &st);
+  EXPECT_FALSE(st.contains("direct"));
 }

@@ -82,7 +82,8 @@ Spectrum ManyLightIntegrator::tracePath(const Scene& scene, const Ray& cameraRay
     if (aovs && depth == 1) recordFirstHit(aovs, x.bsdf, x.frame, x.wo, si.t);
     if (x.wo.z <= 0) break;
     if (x.bsdf.hasNonDelta()) {
-      Spectrum direct = rng ? directLighting(scene, si, x.bsdf, x.frame, x.wo, *rng, counters) : Spectrum(0);
+      Spectrum direct = rng && !setup_.directByCut ? directLighting(scene, si, x.bsdf, x.frame, x.wo, *rng, counters)
+                                                   : Spectrum(0);
       L += beta * direct;
       // The cut's Weber threshold sees everything known at this point (its direct light and
       // emission), not only the indirect sum it estimates.

@@ -22,6 +22,7 @@ struct ManyLightSetup {
   int width = 0, height = 0;  // the image, for gatherers that sample it before rendering
   int threads = 0;
   bool quiet = true;
+  bool directByCut = false;  // the lights include emitter samples (depth 0): no sampled direct light
 };
 
 class ManyLightIntegrator : public Integrator {

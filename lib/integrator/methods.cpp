@@ -3,6 +3,7 @@
 #include <algorithm>
 
 #include "core/error.h"
+#include "manylight/emitter_samples.h"
 #include "manylight/gather_brute.h"
 #include "manylight/view_cull.h"
 
@@ -41,7 +42,7 @@ const LightKindInfo kVsl{
 const GathererInfo kBrute{"brute", {}, [](const MethodParams&) { return makeBruteGatherer(); },
                           [](const MethodParams&, nlohmann::json&) {}};
 const GathererInfo kCut{
-    "cut", {"--cut-error", "--max-cut", "--stochastic", "--cut-group"},
+    "cut", {"--cut-error", "--max-cut", "--stochastic", "--cut-group", "--direct", "--direct-samples"},
     [](const MethodParams& p) {
       return makeCutGatherer(CutGatherParams{p.many.cut, p.many.treeThreshold, p.many.treeBuild});
     },
@@ -50,6 +51,9 @@ const GathererInfo kCut{
       j["max_cut"] = p.many.cut.maxCut;
       j["stochastic"] = p.many.cut.stochastic;
       j["cut_group"] = p.many.cut.group;
+      const char* modes[] = {"sample", "cut", "auto"};
+      j["direct"] = modes[int(p.many.direct)];
+      if (p.many.direct != DirectMode::Sample) j["direct_samples"] = p.many.directSamples;
     }};
 const GathererInfo kMrcs{"mrcs", {"--rows", "--clusters"},
                          [](const MethodParams& p) { return makeMrcsGatherer(p.many.mrcs); },
@@ -126,12 +130,27 @@ std::unique_ptr<Integrator> makeIntegrator(const Scene& scene, MethodParams p, n
                        {"warnings", nlohmann::json::array()}};
   if (set.lights.empty() && p.trace.count > 0 && p.path.maxDepth != 0 && p.path.maxDepth != 1)
     st["warnings"].push_back("no light path stored a virtual light (only delta surfaces or nothing hit?)");
+  RadiusStats rs;
   if (info.kind->needsRadii) {
-    RadiusStats rs = assignVslRadii(set.lights, p.radius, scene.bounds().diagonal(), p.trace.threads);
+    rs = assignVslRadii(set.lights, p.radius, scene.bounds().diagonal(), p.trace.threads);
     st["radius"] = {{"min", rs.min}, {"median", rs.median}, {"max", rs.max},
                     {"clamp_min", rs.rMin}, {"clamp_max", rs.rMax}, {"k", p.radius.k},
                     {"scale", p.radius.scale}};
     st["time_knn"] = rs.seconds;
+  }
+  const LightSet& ls = scene.lights;
+  const bool onlyTriangles = ls.punctual.empty() && !ls.hasEnv() && !ls.emissiveTris.empty();
+  const bool directCut = info.gatherer->name == "cut" &&
+                         (p.many.direct == DirectMode::Cut || (p.many.direct == DirectMode::Auto && onlyTriangles));
+  if (directCut) {
+    // Point samples of the emissive triangles (after the k-NN: their radii come from their area).
+    if (!onlyTriangles)
+      throw InputError("--direct", "cut turns emissive triangles into tree lights; this scene also has " +
+                                       std::to_string(ls.punctual.size()) + " punctual lights" +
+                                       (ls.hasEnv() ? " and an environment" : "") + ", which it cannot (use --direct sample)");
+    size_t want = p.many.directSamples > 0 ? p.many.directSamples : defaultEmitterSamples(scene);
+    size_t got = appendEmitterSamples(scene, want, p.trace.seed, rs.rMin, info.kind->needsRadii ? rs.rMax : 0.0f, set.lights);
+    st["direct"] = {{"mode", "cut"}, {"emitter_samples", got}};
   }
   if (p.cullView && !set.lights.empty()) {
     float aspect = p.viewAspect > 0 ? p.viewAspect : (scene.camera.aspectRatio > 0 ? scene.camera.aspectRatio : 1.0f);
@@ -146,6 +165,7 @@ std::unique_ptr<Integrator> makeIntegrator(const Scene& scene, MethodParams p, n
   setup.height = p.height;
   setup.threads = p.trace.threads;
   setup.quiet = p.quiet;
+  setup.directByCut = directCut;
   auto integ = std::make_unique<ManyLightIntegrator>(scene, std::move(set.lights), info.kind->make(p),
                                                      info.gatherer->make(p), setup, st);
   if (stats) *stats = st;

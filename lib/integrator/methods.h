@@ -24,6 +24,8 @@
 
 namespace vslcuts {
 
+enum class DirectMode { Sample, Cut, Auto };
+
 // The many-light methods' parameters, by part.
 struct ManyLightParams {
   VplParams vpl;
@@ -32,6 +34,12 @@ struct ManyLightParams {
   size_t treeThreshold = 16;  // cuts: at most this many lights, no tree (every light is evaluated)
   LightTreeBuild treeBuild = LightTreeBuild::TopDown;
   MrcsParams mrcs;
+  // Cuts: direct light sampled per shading point (Sample), or the emissive triangles as point
+  // samples in the tree with the virtual lights (Cut, manylight/emitter_samples.h), or Cut when
+  // every light of the scene is an emissive triangle (Auto, the CLI's default). directSamples
+  // 0: one per emissive triangle, at least 4096.
+  DirectMode direct = DirectMode::Sample;
+  size_t directSamples = 0;
 };
 
 struct MethodParams {

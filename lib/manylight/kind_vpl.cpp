@@ -22,15 +22,19 @@ class VplKind : public LightKind {
       // Automatic clamp: what an average light gives at distance d_c on a white Lambertian
       // receiver at normal incidence, Phi_avg / (pi^2 d_c^2) (Lambert at both ends); b = 1 / d_c^2.
       double dc = std::max(1e-6, double(p_.clampDistance) * scene.bounds().diagonal());
+      // Over the indirect lights: emitter samples (depth 0, `--direct cut`) are not clamped.
       double flux = 0;
-      for (const VirtualLight& l : lights) flux += luminance(l.flux);
-      double avg = lights.empty() ? 0.0 : flux / double(lights.size());
+      size_t n = 0;
+      for (const VirtualLight& l : lights)
+        if (l.depth > 0) flux += luminance(l.flux), ++n;
+      double avg = n == 0 ? 0.0 : flux / double(n);
       clamp_ = p_.clampMode == ClampMode::Geometry ? float(1.0 / (dc * dc)) : float(avg / (kPi * kPi * dc * dc));
     }
     stats["clamp_value"] = clamp_;
   }
 
   Spectrum eval(const VirtualLight& l, const ShadingPoint& x, Rng&, RayCounters&) const override {
+    if (l.depth == 0) return vplContribution(l, x.si.p, x.frame, x.bsdf, x.wo);  // direct light: exact
     if (p_.clampMode == ClampMode::Geometry) {
       // Kollig-Keller: the geometry term G = cos_x cos_l / d^2 is clamped to b.
       Vec3 d = l.p - x.si.p;

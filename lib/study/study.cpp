@@ -144,6 +144,7 @@ Plan planStudy(const StudyParams& p, int width, int height) {
           Cell c{"_e" + fmt(e) + (st ? "_stoch" : ""), {}};
           c.mp.many.cut.error = e;
           c.mp.many.cut.stochastic = st;
+          c.mp.many.direct = p.direct;
           cells.push_back(c);
         }
     } else if (g == "mrcs") {

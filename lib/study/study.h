@@ -26,6 +26,7 @@
 
 #include "core/cluster.h"
 #include "core/log.h"
+#include "integrator/methods.h"
 #include "image/metrics.h"
 
 namespace vslcuts {
@@ -51,6 +52,7 @@ struct StudyParams {
   // --shard K/N (1 <= K <= N): only the grid's runs i with i % N == K - 1, written with their
   // index to OUT/shard-K-of-N.json (and OUT/runs/) for mergeStudies; 0: the whole grid.
   int shard = 0, shards = 0;
+  DirectMode direct = DirectMode::Auto;  // the cut methods' direct light (methods.h)
   // An MPI job: runs are handed out one at a time to whichever rank is free, each timed on its
   // own rank; rank 0 writes every output (the other ranks return an empty result).
   Cluster* cluster = nullptr;
