@@ -38,6 +38,7 @@ struct RenderArgs {
   float exposure = 0;
   bool noPng = false;
   bool force = false;
+  double maxMemory = 0;  // bytes; 0: what the machine allows
   std::vector<std::string> ignored;  // options the method does not use
   LoadOptions load;
   std::string envFile;
@@ -105,6 +106,7 @@ int runRender(const RenderArgs& a) {
   onEveryRank(gCluster, [&] {
     std::string source;
     uint64_t avail = availableMemory(&source);
+    if (a.maxMemory > 0 && a.maxMemory < double(avail)) avail = uint64_t(a.maxMemory), source = "--max-memory";
     if (mem.total() > avail && !a.force) {
       bool lights = mem.lights > mem.image;
       throw InputError(lights ? "--lights" : "--width/--height",
@@ -423,6 +425,10 @@ int runMain(int argc, char** argv) {
       ->check(finiteNumber)->check(CLI::Range(-100.0f, 100.0f));
   render->add_flag("--aovs", ra.render.aovs, "Add albedo, normal and depth layers to the EXR (and cutsize for the cut methods)");
   render->add_flag("--no-png", ra.noPng, "Do not write the PNG preview");
+  render->add_option("--max-memory", ra.maxMemory,
+                     "Refuse runs whose memory estimate exceeds this many bytes (0: the machine's memory, cgroup "
+                     "limit or ulimit -v)")
+      ->capture_default_str()->check(CLI::Range(0.0, 1e18))->check(finiteNumber);
   render->add_flag("--force", ra.force, "Render even when the memory estimate exceeds what this machine (or cgroup, "
                                         "or ulimit -v) allows");
   render->add_flag("-q,--quiet", ra.render.quiet, "No progress bar or info lines");

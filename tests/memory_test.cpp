@@ -1,7 +1,7 @@
 // Memory: impossible runs are refused before allocating, with the estimate (issue #13 item 9);
 // an allocation that fails anyway ends in a clear message, never a bare std::bad_alloc; the
-// estimate covers what the light set and the tree hold. Limits are set with `ulimit -v`, so the
-// tests do not depend on the machine's memory.
+// estimate covers what the light set and the tree hold. Limits are set with --max-memory or
+// `ulimit -v`, so the tests do not depend on the machine's memory.
 #include <gtest/gtest.h>
 
 #include <chrono>
@@ -12,11 +12,20 @@
 using namespace vslcuts;
 
 namespace {
-// The CLI under a 3 GB address-space limit (`availableMemory` reads RLIMIT_AS).
-test::RunResult limited(const std::string& args, int limitKb = 3000000) {
-  return test::runShell("sh -c 'ulimit -v " + std::to_string(limitKb) + "; " + std::string(VSLCUTS_CLI) + " " + args + "'",
-                        60);
-}
+// The CLI told it may use 3 GB (--max-memory; the machine's own limit is read the same way).
+test::RunResult limited(const std::string& args) { return test::runCli(args + " --max-memory 3e9"); }
+
+#if defined(__SANITIZE_ADDRESS__)
+constexpr bool kAsan = true;
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+constexpr bool kAsan = true;
+#else
+constexpr bool kAsan = false;
+#endif
+#else
+constexpr bool kAsan = false;
+#endif
 }  // namespace
 
 TEST(Memory, ImpossibleImageIsRefusedAtOnceWithTheEstimate) {
@@ -27,7 +36,7 @@ TEST(Memory, ImpossibleImageIsRefusedAtOnceWithTheEstimate) {
   double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   EXPECT_EQ(r.exitCode, 1) << r.output;
   EXPECT_NE(r.output.find("--width/--height: the run needs about 10.5 GB"), std::string::npos) << r.output;
-  EXPECT_NE(r.output.find("ulimit -v"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("may use 3.0 GB (--max-memory)"), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("--force"), std::string::npos) << r.output;
   EXPECT_LT(s, 20) << "refused only after starting";
 }
@@ -41,9 +50,13 @@ TEST(Memory, ImpossibleLightCountIsRefusedAtOnce) {
 }
 
 // With --force the run starts; when memory then runs out, the message says so plainly.
+// (A real address-space limit, ulimit -v 1.5 GB: AddressSanitizer reserves terabytes of shadow
+// memory and cannot start under one, so the sanitizer build skips this test.)
 TEST(Memory, ForcedRunThatRunsOutSaysSo) {
-  test::RunResult r = limited("render builtin:glossy_room --method vsl-cuts --lights 50000000 --width 16 --height 16 "
-                              "--force -q -o " + test::tempPath("forced.exr"), 1500000);
+  if (kAsan) GTEST_SKIP() << "AddressSanitizer cannot run under ulimit -v";
+  test::RunResult r = test::runShell("sh -c 'ulimit -v 1500000; " + std::string(VSLCUTS_CLI) +
+                                     " render builtin:glossy_room --method vsl-cuts --lights 50000000 --width 16 "
+                                     "--height 16 --force -q -o " + test::tempPath("forced.exr") + "'");
   EXPECT_EQ(r.exitCode, 1) << r.output;
   EXPECT_NE(r.output.find("vslcuts: error: out of memory"), std::string::npos) << r.output;
   EXPECT_EQ(r.output.find("std::bad_alloc\n"), std::string::npos) << r.output;

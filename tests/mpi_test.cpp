@@ -160,10 +160,12 @@ TEST_F(Mpi, StudyOnTwoRanksEqualsOneProcess) {
   std::remove(ref.c_str());
   std::string args = " study builtin:cornell_box --reference " + ref +
                      " --make-reference 0.3 --width 16 --height 16 --methods vpl,vsl-cuts --lights 150,300 -q ";
-  test::RunResult a = test::runCli(args + "--out " + one);
-  ASSERT_EQ(a.exitCode, 0) << a.output;
+  // The 2-rank study first: it renders the missing reference on both ranks.
   test::RunResult b = test::runShell(mpiexec(2) + cli() + args + "--threads 1 --out " + two);
   ASSERT_EQ(b.exitCode, 0) << b.output;
+  EXPECT_EQ(readExr(ref).width, 16);
+  test::RunResult a = test::runCli(args + "--out " + one);
+  ASSERT_EQ(a.exitCode, 0) << a.output;
   nlohmann::json x = nlohmann::json::parse(test::readFile(one + "/study.json"));
   nlohmann::json y = nlohmann::json::parse(test::readFile(two + "/study.json"));
   ASSERT_EQ(x["runs"].size(), 6u);
