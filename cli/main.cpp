@@ -386,7 +386,8 @@ int runMain(int argc, char** argv) {
   render->add_option("--direct", direct,
                      "cuts: direct light from sampled emitters (sample), or from emissive-triangle point samples in "
                      "the light tree with the virtual lights (cut: one cut covers direct and indirect light); auto: "
-                     "cut when every light of the scene is an emissive triangle")
+                     "cut when every light of the scene is an emissive triangle and there are more than " +
+                         std::to_string(kAutoTreeEmitters) + " of them")
       ->capture_default_str()->check(CLI::IsMember({"sample", "cut", "auto"}));
   render->add_option("--direct-samples", ra.m.many.directSamples,
                      "cuts with --direct cut: emitter point samples (0: one per emissive triangle, at least 4096)")

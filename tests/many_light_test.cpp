@@ -272,6 +272,14 @@ TEST(ManyLight, DirectThroughTheCutOnlyWhereEveryLightIsATriangle) {
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("--direct"), std::string::npos) << e.what();
   }
+  // Two emissive triangles (the Cornell box): auto keeps sampled direct light.
+  Log log;
+  log.quiet = log.silent = true;
+  auto box = loadBuiltinScene("cornell_box", log);
+  mp.many.direct = DirectMode::Auto;
+  st = nlohmann::json();
+  makeIntegrator(*box, mp, &st);
+  EXPECT_FALSE(st.contains("direct"));
   // Brute force and MRCS have no cut: the option does not apply.
   mp.method = "vsl";
   st = nlohmann::json();

@@ -140,8 +140,12 @@ std::unique_ptr<Integrator> makeIntegrator(const Scene& scene, MethodParams p, n
   }
   const LightSet& ls = scene.lights;
   const bool onlyTriangles = ls.punctual.empty() && !ls.hasEnv() && !ls.emissiveTris.empty();
+  // Auto: through the cut where there are many emitters (sampling then wastes samples on lights
+  // that hardly matter), sampled where a few emitters make light sampling with MIS cheap and
+  // exact (the same rule as the light sampler's; measured in the README).
+  const bool many = ls.emissiveTris.size() > kAutoTreeEmitters;
   const bool directCut = info.gatherer->name == "cut" &&
-                         (p.many.direct == DirectMode::Cut || (p.many.direct == DirectMode::Auto && onlyTriangles));
+                         (p.many.direct == DirectMode::Cut || (p.many.direct == DirectMode::Auto && onlyTriangles && many));
   if (directCut) {
     // Point samples of the emissive triangles (after the k-NN: their radii come from their area).
     if (!onlyTriangles)

@@ -36,8 +36,8 @@ struct ManyLightParams {
   MrcsParams mrcs;
   // Cuts: direct light sampled per shading point (Sample), or the emissive triangles as point
   // samples in the tree with the virtual lights (Cut, manylight/emitter_samples.h), or Cut when
-  // every light of the scene is an emissive triangle (Auto, the CLI's default). directSamples
-  // 0: one per emissive triangle, at least 4096.
+  // every light of the scene is an emissive triangle and there are more than kAutoTreeEmitters
+  // of them (Auto, the CLI's default). directSamples 0: one per emissive triangle, at least 4096.
   DirectMode direct = DirectMode::Sample;
   size_t directSamples = 0;
 };
