@@ -100,10 +100,12 @@ int runRender(const RenderArgs& a) {
   }
   mp.width = rp.width;
   mp.height = rp.height;
-  mp.quiet = rp.quiet;
+  mp.quiet = rp.quiet || !lead();  // preparation progress bars (MRCS rows) on rank 0 only
   // Refuse what cannot fit before allocating any of it (every rank checks its own machine).
-  MemoryEstimate mem = estimateMemory(mp, rp.width, rp.height, rp.aovs);
+  MemoryEstimate mem;
   onEveryRank(gCluster, [&] {
+    const size_t extra = directSampleCount(*scene, mp);  // emitter samples (--direct cut)
+    mem = estimateMemory(mp, rp.width, rp.height, rp.aovs, extra);
     std::string source;
     uint64_t avail = availableMemory(&source);
     if (a.maxMemory > 0 && a.maxMemory < double(avail)) avail = uint64_t(a.maxMemory), source = "--max-memory";
@@ -111,7 +113,7 @@ int runRender(const RenderArgs& a) {
       bool lights = mem.lights > mem.image;
       throw InputError(lights ? "--lights" : "--width/--height",
                        "the run needs about " + formatBytes(double(mem.total())) + " (image " +
-                           formatBytes(double(mem.image)) + ", " + std::to_string(mp.trace.count) + " lights at " +
+                           formatBytes(double(mem.image)) + ", " + std::to_string(mp.trace.count + extra) + " lights at " +
                            std::to_string(int(mem.bytesPerLight)) + " bytes each) but this process may use " +
                            formatBytes(double(avail)) + " (" + source + "); use fewer lights or a smaller image, "
                            "or --force to try anyway");

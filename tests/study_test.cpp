@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "core/error.h"
+#include "image/image.h"
 #include "study/study.h"
 #include "test_util.h"
 
@@ -132,4 +133,24 @@ TEST(Study, ShardsMergeIntoTheSameStudy) {
   EXPECT_FALSE(test::readFile(m.outDir + "/relmse_vs_time.svg").empty());
   // A shard twice (the same folder given twice) is refused.
   EXPECT_THROW(mergeStudies(m, {a, b, a}, log), InputError);
+  // Merging into a shard's own folder, spelled differently, keeps its images (no self-copy).
+  StudyParams into = fixedGrid(a + "/", ref);
+  StudyResult again = mergeStudies(into, {a, b}, log);
+  for (const StudyRun& r : again.runs) EXPECT_GT(test::readFile(a + "/runs/" + r.name + ".png").size(), 8u) << r.name;
+  // Another reference than the shards were scored against is refused.
+  Image other = readExr(ref);
+  for (float& v : other.data) v *= 2;
+  std::string otherRef = test::tempPath("shard_other_ref.exr");
+  writeExr(otherRef, {{"", {"R", "G", "B"}, &other}}, {});
+  StudyParams wrong = fixedGrid(test::tempPath("shard_wrong"), otherRef);
+  try {
+    mergeStudies(wrong, {a, b}, log);
+    FAIL() << "merged against another reference";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("is not the reference shard"), std::string::npos) << e.what();
+  }
+  // Shards never make the reference themselves (each would make its own).
+  StudyParams noRef = fixedGrid(test::tempPath("shard_noref"), test::tempPath("shard_missing_ref.exr"));
+  noRef.shard = 1, noRef.shards = 2;
+  EXPECT_THROW(runStudy(noRef, log), InputError);
 }

@@ -3,6 +3,7 @@
 #include "core/interrupt.h"
 
 #include <cstring>
+#include <new>
 #include <stdexcept>
 
 namespace vslcuts {
@@ -20,6 +21,9 @@ void onEveryRank(Cluster* cluster, const std::function<void()>& phase) {
     phase();
   } catch (const Interrupted&) {
     throw;
+  } catch (const std::bad_alloc&) {
+    if (!cluster) throw;
+    err = "out of memory (std::bad_alloc)";
   } catch (const std::exception& e) {
     if (!cluster) throw;
     err = e.what();

@@ -74,6 +74,7 @@ class Packer {
 class Unpacker {
  public:
   explicit Unpacker(const std::string& b) : bytes_(b) {}
+  explicit Unpacker(std::string&&) = delete;  // it keeps a reference: not to a temporary
   template <class T>
   T get() {
     T v;

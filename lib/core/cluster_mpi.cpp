@@ -173,6 +173,19 @@ Cluster* startCluster(int* argc, char*** argv) {
 
 void finalizeCluster() {
   if (!initialised()) return;
+  if (instance()) {
+    // A rank that is done waits here, asleep, for the others (rank 0 may still be timing a
+    // study run): Open MPI's MPI_Finalize would wait for them spinning on a core. No deadline:
+    // the others' work may take as long as it takes; a dead rank ends the job through mpirun.
+    MPI_Request req;
+    MPI_Ibarrier(MPI_COMM_WORLD, &req);
+    for (int flag = 0, us = 20;;) {
+      MPI_Test(&req, &flag, MPI_STATUS_IGNORE);
+      if (flag) break;
+      std::this_thread::sleep_for(std::chrono::microseconds(us));
+      us = std::min(2 * us, 10000);
+    }
+  }
   instance().reset();
   MPI_Finalize();
   initialised() = false;

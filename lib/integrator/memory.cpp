@@ -11,7 +11,7 @@
 
 namespace vslcuts {
 
-MemoryEstimate estimateMemory(const MethodParams& m, int width, int height, bool aovs) {
+MemoryEstimate estimateMemory(const MethodParams& m, int width, int height, bool aovs, size_t extraLights) {
   MemoryEstimate e;
   const double pixels = double(width) * double(height);
   // Per pixel: the double sums (colour 24 B; AOVs normal 24, albedo + depth 32, two extra
@@ -40,7 +40,7 @@ MemoryEstimate estimateMemory(const MethodParams& m, int width, int height, bool
     peak = std::max(peak, light + 4 * rows + 4 * std::min(rows, 32.0) + 40);
   }
   e.bytesPerLight = peak;
-  e.lights = uint64_t(peak * double(m.trace.count));
+  e.lights = uint64_t(peak * double(m.trace.count + extraLights));
   return e;
 }
 

@@ -20,7 +20,8 @@ struct MemoryEstimate {
 };
 
 // For `--lights` lights (the view cull may drop some; not counted) and a width x height image.
-MemoryEstimate estimateMemory(const MethodParams& method, int width, int height, bool aovs);
+// extraLights: lights added to the traced ones (emitter samples, directSampleCount()).
+MemoryEstimate estimateMemory(const MethodParams& method, int width, int height, bool aovs, size_t extraLights = 0);
 
 // What this process may use: the smallest of the physical memory, the cgroup's limit (v2
 // memory.max or v1 memory.limit_in_bytes) and RLIMIT_AS; `source` names which.

@@ -116,10 +116,29 @@ const MethodInfo& methodInfo(const std::string& name) {
 
 int defaultSpp(const std::string& method) { return methodInfo(method).defaultSpp; }
 
+size_t directSampleCount(const Scene& scene, const MethodParams& p) {
+  const MethodInfo& info = methodInfo(p.method);
+  if (!info.gatherer || info.gatherer->name != "cut" || p.many.direct == DirectMode::Sample) return 0;
+  const LightSet& ls = scene.lights;
+  const bool onlyTriangles = ls.punctual.empty() && !ls.hasEnv() && !ls.emissiveTris.empty();
+  if (p.many.direct == DirectMode::Cut && !onlyTriangles)
+    throw InputError("--direct", "cut turns emissive triangles into tree lights; this scene also has " +
+                                     std::to_string(ls.punctual.size()) + " punctual lights" +
+                                     (ls.hasEnv() ? " and an environment" : "") + ", which it cannot (use --direct sample)");
+  // Auto: through the cut where there are many emitters (sampling then wastes samples on lights
+  // that hardly matter), sampled where a few emitters make light sampling with MIS cheap and
+  // exact (the same rule as the light sampler's; measured in the README).
+  if (p.many.direct == DirectMode::Auto && !(onlyTriangles && ls.emissiveTris.size() > kAutoTreeEmitters)) return 0;
+  return p.many.directSamples > 0 ? p.many.directSamples : defaultEmitterSamples(scene);
+}
+
 std::unique_ptr<Integrator> makeIntegrator(const Scene& scene, MethodParams p, nlohmann::json* stats) {
   const MethodInfo& info = methodInfo(p.method);
   if (!info.kind) return std::make_unique<PathTracer>(p.path);
   p.trace.maxDepth = p.path.maxDepth;
+  // Checked (and counted, so the light set is allocated once) before any light is traced.
+  const size_t directSamples = directSampleCount(scene, p);
+  p.trace.reserveExtra = directSamples;
   VirtualLightSet set = traceVirtualLights(scene, p.trace);
   nlohmann::json st = {{"lights", set.lights.size()},
                        {"light_paths", set.paths},
@@ -138,22 +157,11 @@ std::unique_ptr<Integrator> makeIntegrator(const Scene& scene, MethodParams p, n
                     {"scale", p.radius.scale}};
     st["time_knn"] = rs.seconds;
   }
-  const LightSet& ls = scene.lights;
-  const bool onlyTriangles = ls.punctual.empty() && !ls.hasEnv() && !ls.emissiveTris.empty();
-  // Auto: through the cut where there are many emitters (sampling then wastes samples on lights
-  // that hardly matter), sampled where a few emitters make light sampling with MIS cheap and
-  // exact (the same rule as the light sampler's; measured in the README).
-  const bool many = ls.emissiveTris.size() > kAutoTreeEmitters;
-  const bool directCut = info.gatherer->name == "cut" &&
-                         (p.many.direct == DirectMode::Cut || (p.many.direct == DirectMode::Auto && onlyTriangles && many));
+  const bool directCut = directSamples > 0;
   if (directCut) {
     // Point samples of the emissive triangles (after the k-NN: their radii come from their area).
-    if (!onlyTriangles)
-      throw InputError("--direct", "cut turns emissive triangles into tree lights; this scene also has " +
-                                       std::to_string(ls.punctual.size()) + " punctual lights" +
-                                       (ls.hasEnv() ? " and an environment" : "") + ", which it cannot (use --direct sample)");
-    size_t want = p.many.directSamples > 0 ? p.many.directSamples : defaultEmitterSamples(scene);
-    size_t got = appendEmitterSamples(scene, want, p.trace.seed, rs.rMin, info.kind->needsRadii ? rs.rMax : 0.0f, set.lights);
+    size_t got = appendEmitterSamples(scene, directSamples, p.trace.seed, rs.rMin, info.kind->needsRadii ? rs.rMax : 0.0f,
+                                      set.lights);
     st["direct"] = {{"mode", "cut"}, {"emitter_samples", got}};
   }
   if (p.cullView && !set.lights.empty()) {

@@ -87,6 +87,11 @@ int defaultSpp(const std::string& method);
 // The options that some method uses and others not (for "has no effect" warnings).
 std::vector<std::string> methodSpecificOptions();
 
+// The emitter point samples makeIntegrator adds for direct light through the cut (0: none, direct
+// light is sampled). Throws InputError for `--direct cut` on a scene with lights that cannot be
+// tree lights (point, spot, directional, environment).
+size_t directSampleCount(const Scene& scene, const MethodParams& params);
+
 // Builds the integrator (tracing lights etc. as the method needs); `stats` receives the
 // preparation figures (lights, radii, tree, clustering, times) and `stats["warnings"]` the
 // warnings. Throws InputError for an unknown method.

@@ -108,7 +108,7 @@ VirtualLightSet traceVirtualLights(const Scene& scene, const LightTraceParams& p
   const size_t batch = 4096;
   // Reserved once (a path rarely stores more than a few lights past the count): growing by
   // doubling would hold the old and the new array at once, 2x the set at its peak.
-  set.lights.reserve(p.count + 64);
+  set.lights.reserve(p.count + 64 + p.reserveExtra);
   uint64_t next = 0;
   bool done = false;
   // A scene whose paths store nothing (e.g. all mirrors) must not loop forever.

@@ -35,6 +35,7 @@ struct LightTraceParams {
   // Non-null: each batch of paths is traced in shares over the ranks and all-gathered, so every
   // rank ends with the set one process would trace (same paths, same order, bit for bit).
   Cluster* cluster = nullptr;
+  size_t reserveExtra = 0;  // room for lights appended later (emitter samples), so the set moves once
 };
 
 struct VirtualLightSet {

@@ -32,6 +32,12 @@ bool exists(const std::string& p) {
   return stat(p.c_str(), &st) == 0;
 }
 
+// The same folder under any spelling (out, out/, ./out, a symlink): device and inode.
+bool sameFolder(const std::string& a, const std::string& b) {
+  struct stat sa, sb;
+  return stat(a.c_str(), &sa) == 0 && stat(b.c_str(), &sb) == 0 && sa.st_dev == sb.st_dev && sa.st_ino == sb.st_ino;
+}
+
 // relMSE of a method at time t by log-log interpolation between its runs; NaN outside its range.
 double interpolate(const std::vector<std::pair<double, double>>& pts, double t) {
   for (size_t i = 0; i + 1 < pts.size(); ++i)
@@ -364,6 +370,9 @@ StudyResult runStudy(const StudyParams& p, Log& log) {
       makeDir(p.outDir);
       makeDir(p.outDir + "/runs");
       if (!exists(p.reference)) {
+        if (p.shards > 0)
+          throw InputError(p.reference, "does not exist: make the reference once before the shards (a study without "
+                                        "--shard, or vslcuts render --method pt), so that every shard scores against it");
         if (!(p.makeReference > 0))
           throw InputError(p.reference, "does not exist (render one with --method pt --time, or pass --make-reference SECONDS)");
         makeRef = true;
@@ -463,7 +472,8 @@ StudyResult runStudy(const StudyParams& p, Log& log) {
       first.put(int64_t(-1));
       c->send(0, kTagStudyDone, first.bytes);
       for (;;) {
-        Unpacker in(c->recv(0, kTagStudyNext, "the next study run from rank 0"));
+        std::string msg = c->recv(0, kTagStudyNext, "the next study run from rank 0");
+        Unpacker in(msg);
         int64_t idx = in.get<int64_t>();
         if (idx < 0) break;
         Image color;
@@ -482,7 +492,8 @@ StudyResult runStudy(const StudyParams& p, Log& log) {
   if (p.shards > 0) {
     // A shard writes its runs (with their grid index) for `--merge`, not the study's summary.
     nlohmann::json js = {{"scene", p.scene}, {"reference", p.reference}, {"shard", p.shard}, {"shards", p.shards},
-                         {"grid", plan.runs.size()}, {"skipped", plan.skipped}, {"runs", nlohmann::json::array()}};
+                         {"grid", plan.runs.size()}, {"skipped", plan.skipped}, {"runs", nlohmann::json::array()},
+                         {"reference_size", {ref.width, ref.height}}, {"reference_mean", ref.meanLuminance()}};
     for (size_t i = 0; i < runs.size(); ++i)
       if (have[i]) {
         nlohmann::json r = runToJson(runs[i]);
@@ -553,7 +564,7 @@ StudyResult mergeStudies(const StudyParams& p, const std::vector<std::string>& d
       runs[i] = runFromJson(r);
       have[i] = true;
       // The images stay where their shard wrote them unless the merge goes elsewhere.
-      if (shardDir[k] != p.outDir)
+      if (!sameFolder(shardDir[k], p.outDir))
         for (const char* ext : {".exr", ".png", "_error.png"}) {
           std::string from = shardDir[k] + "/runs/" + runs[i].name + ext, to = p.outDir + "/runs/" + runs[i].name + ext;
           std::ifstream src(from, std::ios::binary);
@@ -571,6 +582,12 @@ StudyResult mergeStudies(const StudyParams& p, const std::vector<std::string>& d
   q.scene = first.at("scene").get<std::string>();
   if (q.reference.empty()) q.reference = first.at("reference").get<std::string>();
   Image ref = readExr(q.reference);
+  // Every shard was scored against this reference (its size and mean luminance, exactly).
+  for (const auto& [k, j] : shards)
+    if (j.value("reference_mean", -1.0) != ref.meanLuminance() ||
+        j.value("reference_size", nlohmann::json()) != nlohmann::json{ref.width, ref.height})
+      throw InputError(q.reference, "is not the reference shard " + std::to_string(k) + " was scored against (" +
+                                        shardDir[k] + ")");
   finishStudy(q, result, ref);
   log.info("study: merged " + std::to_string(total) + " shards, " + std::to_string(grid) + " runs");
   return result;
