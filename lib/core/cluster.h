@@ -8,10 +8,13 @@
 // naming the rank and what it waited for, so a hung or vanished peer never hangs the job.
 #pragma once
 
+#include <algorithm>
+#include <chrono>
 #include <cstdint>
 #include <functional>
 #include <memory>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "core/error.h"
@@ -43,6 +46,20 @@ class Cluster {
 
   double timeoutSeconds = 3600;
   uint64_t bytesSent = 0;  // by this rank, point to point and in collectives
+};
+
+// The sleeps of a polling wait: 20 us, doubling up to 1 ms (a message is seen within about a
+// millisecond, and an idle rank costs no core). reset() after each message.
+class Backoff {
+ public:
+  void pause() {
+    std::this_thread::sleep_for(std::chrono::microseconds(us_));
+    us_ = std::min(us_ * 2, 1000);
+  }
+  void reset() { us_ = 20; }
+
+ private:
+  int us_ = 20;
 };
 
 // An error every rank of a job knows of: each rank ends, rank 0 reports it.

@@ -19,10 +19,9 @@ namespace {
 class Waiter {
  public:
   Waiter(double timeout, int rank, const char* what) : timeout_(timeout), rank_(rank), what_(what) {}
-  // Sleeps a little (20 us, doubling up to 1 ms); aborts the job past the deadline.
+  // Sleeps a little (Backoff); aborts the job past the deadline.
   void pause() {
-    std::this_thread::sleep_for(std::chrono::microseconds(us_));
-    us_ = std::min(us_ * 2, 1000);
+    backoff_.pause();
     double waited = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0_).count();
     if (waited > timeout_) {
       std::fprintf(stderr, "vslcuts: error: rank %d waited %.0f s for %s; a rank has hung or died, ending the job\n",
@@ -31,13 +30,12 @@ class Waiter {
       std::abort();
     }
   }
-  void reset() { us_ = 20; }
 
  private:
   double timeout_;
   int rank_;
   const char* what_;
-  int us_ = 20;
+  Backoff backoff_;
   std::chrono::steady_clock::time_point t0_ = std::chrono::steady_clock::now();
 };
 
@@ -179,11 +177,11 @@ void finalizeCluster() {
     // the others' work may take as long as it takes; a dead rank ends the job through mpirun.
     MPI_Request req;
     MPI_Ibarrier(MPI_COMM_WORLD, &req);
-    for (int flag = 0, us = 20;;) {
+    Backoff backoff;
+    for (int flag = 0;;) {
       MPI_Test(&req, &flag, MPI_STATUS_IGNORE);
       if (flag) break;
-      std::this_thread::sleep_for(std::chrono::microseconds(us));
-      us = std::min(2 * us, 10000);
+      backoff.pause();
     }
   }
   instance().reset();

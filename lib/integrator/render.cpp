@@ -295,7 +295,7 @@ class Coordinator {
  private:
   void serve(int s0, int s1, std::atomic<int>& next, Progress* prog) {
     int outstanding = 0;
-    int sleepUs = 20;
+    Backoff backoff;
     auto lastHeard = std::chrono::steady_clock::now();
     for (;;) {
       while (!idle_.empty()) {
@@ -317,13 +317,12 @@ class Coordinator {
       if (next.load() >= ntiles_ && outstanding == 0) return;
       int src = c_.probe(kTagResult);
       if (src < 0) {
-        std::this_thread::sleep_for(std::chrono::microseconds(sleepUs));
-        sleepUs = std::min(2 * sleepUs, 1000);
+        backoff.pause();
         if (outstanding > 0 && secondsSince(lastHeard) > c_.timeoutSeconds)
           c_.abort("no tiles came back for " + std::to_string(int(c_.timeoutSeconds)) + " s; a rank has hung", 1);
         continue;
       }
-      sleepUs = 20;
+      backoff.reset();
       lastHeard = std::chrono::steady_clock::now();
       std::string msg = c_.recv(src, kTagResult, "a rank's tiles");
       Unpacker in(msg);

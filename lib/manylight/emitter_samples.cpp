@@ -4,7 +4,6 @@
 #include <cmath>
 
 #include "core/rng.h"
-#include "core/sampling.h"
 
 namespace vslcuts {
 
@@ -23,33 +22,20 @@ size_t appendEmitterSamples(const Scene& scene, size_t count, uint64_t seed, flo
     size_t i;
     float pl;
     if (!ls.choose(std::min(uLight, 0.99999994f), &i, &pl) || i >= ls.emissiveTris.size()) continue;
-    uint32_t tri = ls.emissiveTris[i];
-    const Material& m = scene.materials[scene.mesh.triMaterial[tri]];
     float u0 = rng.uniform(), u1 = rng.uniform(), us = rng.uniform();
-    TexCoords uv;
-    Vec3 p = scene.pointOnTriangle(tri, sampleUniformTriangle(Vec2(u0, u1)), &uv);
-    Vec3 n = scene.triangleNormal(tri);
-    bool front = true;
-    float sides = 1;
-    if (m.doubleSided) {  // a side with probability 1/2
-      sides = 2;
-      front = us < 0.5f;
-      if (!front) n = -n;
-    }
-    float area = scene.triangleArea(tri);
-    Spectrum Le = ls.emitted(scene, tri, uv, front);
-    if (isBlack(Le) || !(pl > 0)) continue;
+    AreaPoint a = ls.sampleAreaPoint(scene, i, Vec2(u0, u1), us);
+    if (isBlack(a.Le) || !(pl > 0)) continue;
     VirtualLight l;
-    l.p = p;
-    l.frame = Frame::fromNormal(n);
+    l.p = a.p;
+    l.frame = Frame::fromNormal(a.n);
     l.wIn = Vec3(0, 0, 1);
     l.bsdf = Bsdf::lambert(Spectrum(1));
-    l.flux = Le * float(kPi * double(area) * sides / (double(count) * pl));
-    l.ng = n;
+    l.flux = a.Le * float(kPi * double(a.area) * a.sides / (double(count) * pl));
+    l.ng = a.n;
     l.depth = 0;
     if (rMax > 0) {
       double expected = std::max(1.0, double(count) * pl);
-      l.radius = std::clamp(float(std::sqrt(double(area) / (kPi * expected))), rMin, rMax);
+      l.radius = std::clamp(float(std::sqrt(double(a.area) / (kPi * expected))), rMin, rMax);
     }
     out.push_back(l);
     ++added;

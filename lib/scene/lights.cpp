@@ -367,33 +367,36 @@ float LightSet::pdfArea(const Scene& scene, uint32_t tri, const Vec3& ref, const
   return pmfFor(ref, refN, size_t(li)) / scene.triangleArea(tri) * d2 / absCos;
 }
 
+AreaPoint LightSet::sampleAreaPoint(const Scene& scene, size_t i, const Vec2& uPos, float uSide) const {
+  uint32_t tri = emissiveTris[i];
+  const Material& m = scene.materials[scene.mesh.triMaterial[tri]];
+  AreaPoint a;
+  a.p = scene.pointOnTriangle(tri, sampleUniformTriangle(uPos), &a.uv);
+  a.n = scene.triangleNormal(tri);
+  if (m.doubleSided) {  // a side, each with probability 1/2
+    a.sides = 2;
+    if (uSide >= 0.5f) a.n = -a.n;
+  }
+  a.area = scene.triangleArea(tri);
+  a.Le = evalEmission(m, scene.textures, a.uv);
+  return a;
+}
+
 bool LightSet::sampleEmission(const Scene& scene, float uLight, const Vec2& uPos, const Vec2& uDir,
                               EmissionSample* es) const {
   size_t i;
   float pl;
   if (!choose(uLight, &i, &pl)) return false;
   if (i < emissiveTris.size()) {
-    uint32_t tri = emissiveTris[i];
-    TexCoords uv;
-    es->p = scene.pointOnTriangle(tri, sampleUniformTriangle(uPos), &uv);
-    Vec3 n = scene.triangleNormal(tri);
-    const Material& m = scene.materials[scene.mesh.triMaterial[tri]];
+    AreaPoint a = sampleAreaPoint(scene, i, uPos, uDir.x);
     Vec2 ud = uDir;
-    float sideScale = 1;
-    if (m.doubleSided) {  // pick a side, each with probability 1/2
-      sideScale = 2;
-      if (ud.x < 0.5f) {
-        ud.x *= 2;
-      } else {
-        ud.x = (ud.x - 0.5f) * 2;
-        n = -n;
-      }
-    }
+    if (a.sides > 1) ud.x = ud.x < 0.5f ? ud.x * 2 : (ud.x - 0.5f) * 2;  // reused for the direction
     Vec3 local = sampleCosineHemisphere(ud);
-    es->d = Frame::fromNormal(n).toWorld(local);
-    es->n = n;
+    es->p = a.p;
+    es->d = Frame::fromNormal(a.n).toWorld(local);
+    es->n = a.n;
     // Le cos / (pl * 1/A * cos/pi * 1/sides) = Le pi A sides / pl.
-    es->weight = evalEmission(m, scene.textures, uv) * (kPi * scene.triangleArea(tri) * sideScale / pl);
+    es->weight = a.Le * (kPi * a.area * a.sides / pl);
     return local.z > 0;
   }
   if (i == emissiveTris.size() + punctual.size()) {

@@ -51,6 +51,15 @@ struct EmissionSample {
   Spectrum weight{0};  // flux carried by this sample, W
 };
 
+// A uniform point on emissive triangle `tri`, on one of its emitting sides.
+struct AreaPoint {
+  Vec3 p, n;           // point and the emitting side's normal
+  TexCoords uv;
+  Spectrum Le{0};      // radiance leaving that side
+  float area = 0;      // of the triangle
+  float sides = 1;     // 2 for a double-sided emitter (a side was chosen with probability 1/2)
+};
+
 // How next-event estimation picks a light: by power alone, or by the emitter tree (auto: the
 // tree when the scene has more than kAutoTreeEmitters emitters that are not infinitely far).
 enum class LightSamplerKind : uint8_t { Auto, Power, Tree };
@@ -109,6 +118,9 @@ class LightSet {
   static float spotFalloff(const PunctualLight& l, float cosAngle);
   // Power-proportional choice of a light (index and probability); false when there is none.
   bool choose(float u, size_t* index, float* pmf) const;
+  // Emissive triangle i (index into emissiveTris): a uniform point (uPos) and, when double
+  // sided, a side (uSide < 1/2: the front).
+  AreaPoint sampleAreaPoint(const Scene& scene, size_t i, const Vec2& uPos, float uSide) const;
   // Power-proportional light choice, uniform position, cosine (area) or uniform (point, spot
   // cone) direction; directional lights start on a disc covering the scene.
   bool sampleEmission(const Scene& scene, float uLight, const Vec2& uPos, const Vec2& uDir,

@@ -427,12 +427,14 @@ StudyResult runStudy(const StudyParams& p, Log& log) {
       std::string failure;
       std::thread server([&] {
         try {
+          Backoff backoff;
           for (int ended = 0; ended < c->size() - 1;) {
             int src = c->probe(kTagStudyDone);
             if (src < 0) {
-              std::this_thread::sleep_for(std::chrono::microseconds(500));
+              backoff.pause();
               continue;
             }
+            backoff.reset();
             std::string msg = c->recv(src, kTagStudyDone, "a rank's study run");
             Unpacker in(msg);
             int64_t idx = in.get<int64_t>();
