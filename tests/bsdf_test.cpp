@@ -45,6 +45,12 @@ std::vector<Config> configs() {
   c.push_back({"ward_0.01", Bsdf::ward(Spectrum(0.1f), Spectrum(0.8f), 0.01f, 0.01f)});
   c.push_back({"ward_0.3", Bsdf::ward(Spectrum(0.3f), Spectrum(0.3f), 0.3f, 0.3f)});
   c.push_back({"ward_1e-3_0.05", Bsdf::ward(Spectrum(0.0f), Spectrum(0.9f), 1e-3f, 0.05f)});
+  // KHR_materials_transmission (thin-walled): lobes on both sides of the surface.
+  for (float a : {0.02f, 0.2f, 0.6f})
+    c.push_back({"transmission_a" + std::to_string(a),
+                 Bsdf::metalRough(Spectrum(0.9f, 0.8f, 0.7f), 0.0f, a, a, Spectrum(0.04f), 1.0f, 0.7f)});
+  c.push_back({"transmission_aniso_0.4_0.05",
+               Bsdf::metalRough(Spectrum(0.8f), 0.0f, 0.4f, 0.05f, Spectrum(0.04f), 1.0f, 1.0f)});
   return c;
 }
 
@@ -67,9 +73,11 @@ struct ChiSquareResult {
 };
 
 // Samples `sampler`, bins, and compares against the pdf of `model` (the same BSDF, except in
-// the test that the test can fail).
-ChiSquareResult chiSquare(const Bsdf& sampler, const Bsdf& bsdf, const Vec3& wo, uint64_t seed) {
-  Vec3 axis(-wo.x, -wo.y, wo.z);
+// the test that the test can fail). The bins are finest about the mirror direction, or about
+// the straight-through one (-wo) for `throughAxis`, where a transmission lobe lives.
+ChiSquareResult chiSquare(const Bsdf& sampler, const Bsdf& bsdf, const Vec3& wo, uint64_t seed,
+                          bool throughAxis = false) {
+  Vec3 axis = throughAxis ? -wo : Vec3(-wo.x, -wo.y, wo.z);
   Frame fr = Frame::fromNormal(axis);
   // Bin edges in theta' equidistant in G = theta/(2(theta+s)) + theta/(2 pi): fine near the lobe
   // axis (scale s), still linear at large angles where a diffuse lobe lives.
@@ -151,16 +159,18 @@ ChiSquareResult chiSquare(const Bsdf& sampler, const Bsdf& bsdf, const Vec3& wo,
 
 TEST(BsdfSampling, ChiSquareAllModels) {
   std::vector<Config> cs = configs();
-  int K = int(cs.size() * std::size(kIncidences));
+  int K = 0;
+  for (const Config& c : cs) K += int(std::size(kIncidences)) * (c.bsdf.hasTransmission() ? 2 : 1);
   double alpha = 1.0 - std::pow(0.99, 1.0 / K);
   uint64_t seed = 1;
   for (const Config& c : cs)
-    for (float inc : kIncidences) {
-      Vec3 wo = dirFromAngles(inc, 0.7f);
-      ChiSquareResult r = chiSquare(c.bsdf, c.bsdf, wo, seed++);
-      EXPECT_GT(r.pValue, alpha) << c.name << " at " << inc << " deg: chi2 " << r.stat << " dof "
-                                 << r.dof;
-    }
+    for (float inc : kIncidences)
+      for (int through = 0; through < (c.bsdf.hasTransmission() ? 2 : 1); ++through) {
+        Vec3 wo = dirFromAngles(inc, 0.7f);
+        ChiSquareResult r = chiSquare(c.bsdf, c.bsdf, wo, seed++, through == 1);
+        EXPECT_GT(r.pValue, alpha) << c.name << " at " << inc << " deg" << (through ? " (binned about -wo)" : "")
+                                   << ": chi2 " << r.stat << " dof " << r.dof;
+      }
 }
 
 // The test must be able to fail: GGX sampled with alpha 0.2 but claimed (pdf) with 0.22, and
@@ -174,6 +184,11 @@ TEST(BsdfSampling, ChiSquareDetectsAWrongPdf) {
   Bsdf wardA = Bsdf::ward(Spectrum(0.1f), Spectrum(0.6f), 0.05f, 0.2f);
   Bsdf wardB = Bsdf::ward(Spectrum(0.1f), Spectrum(0.6f), 0.2f, 0.05f);
   EXPECT_LT(chiSquare(wardA, wardB, wo, 98).pValue, 1e-6);
+  // A transmission lobe claimed with 20% less transmission than it samples.
+  Bsdf glassA = Bsdf::metalRough(Spectrum(0.8f), 0.0f, 0.2f, 0.2f, Spectrum(0.04f), 1.0f, 0.6f);
+  Bsdf glassB = Bsdf::metalRough(Spectrum(0.8f), 0.0f, 0.2f, 0.2f, Spectrum(0.04f), 1.0f, 0.48f);
+  EXPECT_GT(chiSquare(glassA, glassA, wo, 97, true).pValue, 1e-3);
+  EXPECT_LT(chiSquare(glassA, glassB, wo, 97, true).pValue, 1e-6);
 }
 
 TEST(BsdfSampling, SampleWeightMatchesEvalOverPdf) {
@@ -187,7 +202,7 @@ TEST(BsdfSampling, SampleWeightMatchesEvalOverPdf) {
         ASSERT_FALSE(bs.delta);
         float p = c.bsdf.pdf(wo, bs.wi);
         ASSERT_NEAR(bs.pdf, p, 1e-3f * p) << c.name;
-        Spectrum w = c.bsdf.eval(wo, bs.wi) * bs.wi.z / p;
+        Spectrum w = c.bsdf.eval(wo, bs.wi) * std::abs(bs.wi.z) / p;
         for (int ch = 0; ch < 3; ++ch) ASSERT_NEAR(bs.weight[ch], w[ch], 1e-3f * (w[ch] + 1e-6f)) << c.name;
         ASSERT_TRUE(isFinite(bs.weight)) << c.name;
       }
@@ -214,6 +229,7 @@ TEST(Bsdf, EnergyConservation) {
                 Bsdf::metalRough(Spectrum(1.0f), 0.0f, 0.5f, 0.5f, Spectrum(0.04f), 1.0f)});
   cs.push_back({"white_metal_rough", Bsdf::metalRough(Spectrum(1.0f), 1.0f, 1.0f, 1.0f, Spectrum(0.04f), 1.0f)});
   cs.push_back({"white_ward", Bsdf::ward(Spectrum(0.5f), Spectrum(0.5f), 0.5f, 0.5f)});
+  cs.push_back({"white_glass_rough", Bsdf::metalRough(Spectrum(1.0f), 0.0f, 0.3f, 0.3f, Spectrum(0.04f), 1.0f, 1.0f)});
   Rng rng = Rng::forKey(6, 6);
   for (const Config& c : cs)
     for (float inc : {0.0f, 30.0f, 60.0f, 80.0f, 89.0f}) {

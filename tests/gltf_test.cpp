@@ -415,14 +415,16 @@ TEST(Gltf, UnsupportedFeaturesWarnOnce) {
   json prim = {{"attributes", {{"POSITION", pos}}}, {"mode", 1}};
   b.node({{"mesh", b.mesh(prim)}});
   b.node({{"mesh", b.mesh(prim)}});
-  b.doc["extensionsUsed"] = {"KHR_materials_transmission"};
+  b.doc["extensionsUsed"] = {"KHR_materials_clearcoat", "KHR_materials_transmission"};
   Log log;
   auto s = b.load(log);
-  int lines = 0, transmission = 0;
+  int lines = 0, clearcoat = 0, transmission = 0;
   for (const std::string& w : log.warnings) {
     if (w.find("LINES") != std::string::npos) ++lines;
+    if (w.find("KHR_materials_clearcoat") != std::string::npos) ++clearcoat;
     if (w.find("KHR_materials_transmission") != std::string::npos) ++transmission;
   }
   EXPECT_EQ(lines, 1);
-  EXPECT_EQ(transmission, 1);
+  EXPECT_EQ(clearcoat, 1);
+  EXPECT_EQ(transmission, 0);  // supported
 }

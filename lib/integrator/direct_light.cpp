@@ -7,9 +7,9 @@ Spectrum sampleDirect(const Scene& scene, const SurfaceInteraction& si, const Bs
   LightSample ls;
   float ul = rng.uniform();
   Vec2 u(rng.uniform(), rng.uniform());
-  if (!scene.lights.sample(scene, si.p, si.ng, ul, u, &ls)) return Spectrum(0);
-  if (glm::dot(ls.wi, si.ng) <= 0) return Spectrum(0);  // below the geometric surface
+  if (!scene.lights.sample(scene, si.p, lightChoiceNormal(si, bsdf), ul, u, &ls)) return Spectrum(0);
   Vec3 wi = frame.toLocal(ls.wi);
+  if (!sameSide(ls.wi, si.ng, wi, bsdf)) return Spectrum(0);
   Spectrum f = bsdf.eval(wo, wi);
   if (isBlack(f)) return Spectrum(0);
   ++counters.shadowRays;
@@ -34,7 +34,7 @@ Spectrum directLighting(const Scene& scene, const SurfaceInteraction& si, const 
   Vec2 u(rng.uniform(), rng.uniform());
   if (!bsdf.sample(wo, uc, u, &bs) || bs.delta) return L;
   Vec3 wi = frame.toWorld(bs.wi);
-  if (glm::dot(wi, si.ng) <= 0) return L;
+  if (!sameSide(wi, si.ng, bs.wi, bsdf)) return L;
   SurfaceInteraction hit;
   ++counters.bounceRays;
   if (!scene.intersect(Ray{offsetRayOrigin(si.p, si.ng, wi), wi, kInf}, &hit)) {
@@ -46,7 +46,7 @@ Spectrum directLighting(const Scene& scene, const SurfaceInteraction& si, const 
   if (scene.lights.triLight[hit.tri] < 0) return L;
   Spectrum le = scene.lights.emitted(scene, hit.tri, hit.uv, hit.frontFace);
   if (isBlack(le)) return L;
-  float pl = scene.lights.pdfArea(scene, hit.tri, si.p, si.ng, hit.p, hit.ng);
+  float pl = scene.lights.pdfArea(scene, hit.tri, si.p, lightChoiceNormal(si, bsdf), hit.p, hit.ng);
   return L + bs.weight * le * powerHeuristic(bs.pdf, pl);
 }
 

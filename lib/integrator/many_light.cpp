@@ -90,17 +90,50 @@ Spectrum ManyLightIntegrator::tracePath(const Scene& scene, const Ray& cameraRay
       x.known = direct + Le;
       x.beta = beta;
       x.depth = depth;
-      if (deferred) {
-        deferred->push_back(x);
-      } else {
-        L += beta * gatherer_->gather(ctx_, x, *rng, counters, aovs && depth == 1 ? aovs->extra : nullptr);
+      // A transmitting point is two reflection-only receivers (bsdf.h): the reflection, and the
+      // transmission as the mirrored lobe in the frame turned over (flipZ(local wi) is wi in it),
+      // whose shadow rays leave from the far side. Both see the point's known light; a group
+      // counts it once.
+      ShadingPoint xt;
+      const Bsdf full = x.bsdf;
+      bool transmits = x.bsdf.hasTransmission() && x.bsdf.alphaX > 0;
+      if (transmits) {
+        xt = x;
+        xt.bsdf = x.bsdf.transmissionMirrored();
+        xt.frame = Frame(x.frame.t, x.frame.b, -x.frame.n);
+        xt.si.ng = -si.ng;
+        xt.transmitted = true;
+        x.bsdf = x.bsdf.reflection();
       }
+      for (ShadingPoint* p : {&x, transmits ? &xt : nullptr}) {
+        if (!p || !p->bsdf.hasNonDelta()) continue;
+        if (deferred) {
+          deferred->push_back(*p);
+        } else {
+          L += beta * gatherer_->gather(ctx_, *p, *rng, counters, aovs && depth == 1 && p == &x ? aovs->extra : nullptr);
+        }
+      }
+      x.bsdf = full;
     }
     if (!x.bsdf.hasDeltaLobe()) break;
-    // The mirror lobe is followed deterministically, weighted by its Fresnel term.
-    beta *= schlick(x.bsdf.specular, x.bsdf.f90, x.wo.z);
-    Vec3 wi = x.frame.toWorld(Vec3(-x.wo.x, -x.wo.y, x.wo.z));
-    if (glm::dot(wi, si.ng) <= 0 || isBlack(beta)) break;
+    // Delta lobes are followed without branching: the mirror (weighted by its Fresnel term) or,
+    // for a thin transmitting wall, straight through (T (1 - F)), one of the two picked in
+    // proportion to its weight (the larger one where there is no random number, for the
+    // gatherers' own camera points).
+    Spectrum fr = x.bsdf.deltaReflectance(x.wo.z), ft = x.bsdf.deltaTransmittance(x.wo.z);
+    bool through = false;
+    if (!isBlack(ft)) {
+      float pr = luminance(fr), pt = luminance(ft);
+      float pThrough = pr + pt > 0 ? pt / (pr + pt) : 1.0f;
+      through = rng ? rng->uniform() < pThrough : pThrough > 0.5f;
+      float prob = rng ? (through ? pThrough : 1.0f - pThrough) : 1.0f;
+      if (!(prob > 0)) break;
+      beta *= (through ? ft : fr) / prob;
+    } else {
+      beta *= fr;
+    }
+    Vec3 wi = through ? ray.d : x.frame.toWorld(Vec3(-x.wo.x, -x.wo.y, x.wo.z));
+    if ((glm::dot(wi, si.ng) > 0) == through || isBlack(beta)) break;
     ray = Ray{offsetRayOrigin(si.p, si.ng, wi), wi, kInf};
     ++counters.bounceRays;
   }
@@ -120,7 +153,8 @@ void ManyLightIntegrator::LiGroup(const Scene& scene, const Ray* rays, Rng* rngs
   for (int k = 0; k < n; ++k) out[k] = tracePath(scene, rays[k], &rngs[k], counters, aovs ? &aovs[k] : nullptr, &pts);
   if (pts.empty()) return;
   float known = 0;
-  for (const ShadingPoint& x : pts) known += luminance(x.beta * x.known);
+  for (const ShadingPoint& x : pts)
+    if (!x.transmitted) known += luminance(x.beta * x.known);
   float aov[kAovSlots] = {};
   Spectrum sum = gatherer_->gatherGroup(ctx_, pts, known, groupRng, counters, aov);
   for (int k = 0; k < n; ++k) {

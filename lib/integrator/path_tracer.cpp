@@ -50,12 +50,12 @@ Spectrum PathTracer::Li(const Scene& scene, const Ray& cameraRay, Rng& rng, RayC
     Vec2 u(rng.uniform(), rng.uniform());
     if (!bsdf.sample(wo, uc, u, &bs)) break;
     Vec3 wi = frame.toWorld(bs.wi);
-    if (glm::dot(wi, si.ng) <= 0) break;  // shading-normal leak through the surface
+    if (!sameSide(wi, si.ng, bs.wi, bsdf)) break;  // shading-normal leak through the surface
     beta *= bs.weight;
     specularBounce = bs.delta;
     prevPdf = bs.pdf;
     prevP = si.p;
-    prevN = si.ng;
+    prevN = lightChoiceNormal(si, bsdf);
     ray = Ray{offsetRayOrigin(si.p, si.ng, wi), wi, kInf};
     ++counters.bounceRays;
     if (depth >= params_.rrDepth) {

@@ -31,6 +31,7 @@ struct ShadingPoint {
   Spectrum beta;  // path throughput from the camera
   Spectrum known;  // direct light + emission there (not weighted): what a cut threshold already sees
   int depth;      // 1 at the first hit
+  bool transmitted = false;  // the transmission half of a transmitting point (frame turned over)
 };
 
 class LightKind {

@@ -47,7 +47,22 @@ uint64_t tracePath(const Scene& scene, const LightTraceParams& p, uint64_t pathI
       vl.flux = beta;
       vl.ng = si.ng;
       vl.depth = depth;
-      out.push_back(vl);
+      if (!bsdf.hasTransmission()) {
+        out.push_back(vl);
+      } else {
+        // A transmitting vertex becomes two reflection-only lights (bsdf.h): its reflection,
+        // and its transmission as the mirrored lobe in the frame turned over, which emits
+        // through the surface: f_t(wIn, w) = f'(wIn, flipZ(w)) and flipZ(local w) is w in the
+        // flipped frame. The light's side (shadow-ray offsets) turns over with it.
+        vl.bsdf = bsdf.reflection();
+        if (vl.bsdf.hasNonDelta()) out.push_back(vl);
+        if (bsdf.alphaX > 0) {
+          vl.bsdf = bsdf.transmissionMirrored();
+          vl.frame = Frame(frame.t, frame.b, -frame.n);
+          vl.ng = -si.ng;
+          out.push_back(vl);
+        }
+      }
     }
     BsdfSample bs;
     float uc = rng.uniform();
@@ -55,10 +70,12 @@ uint64_t tracePath(const Scene& scene, const LightTraceParams& p, uint64_t pathI
     if (!bsdf.sample(wIn, uc, u, &bs)) break;
     Vec3 wOut = frame.toWorld(bs.wi);
     float ngOut = glm::dot(wOut, si.ng);
-    if (ngOut <= 0) break;
+    // Leave on the side the BSDF sampled (below only through a transmitting surface), with the
+    // shading and geometric normals agreeing.
+    if (!(ngOut > 0 ? bs.wi.z > 0 : (ngOut < 0 && bs.wi.z < 0 && bsdf.hasTransmission()))) break;
     // Adjoint BSDF with shading normals: |wIn.ns| |wOut.ng| / (|wIn.ng| |wOut.ns|).
     float ngIn = std::abs(glm::dot(-ray.d, si.ng));
-    float corr = (wIn.z * ngOut) / std::max(ngIn * std::abs(bs.wi.z), 1e-12f);
+    float corr = (wIn.z * std::abs(ngOut)) / std::max(ngIn * std::abs(bs.wi.z), 1e-12f);
     beta *= bs.weight * corr;
     ray = Ray{offsetRayOrigin(si.p, si.ng, wOut), wOut, kInf};
     if (int(depth) >= p.rrDepth) {

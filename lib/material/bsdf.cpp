@@ -36,13 +36,15 @@ Bsdf Bsdf::ward(const Spectrum& rhoD, const Spectrum& rhoS, float ax, float ay) 
 }
 
 Bsdf Bsdf::metalRough(const Spectrum& base, float metallic, float ax, float ay,
-                      const Spectrum& dielectricF0, float dielectricF90) {
+                      const Spectrum& dielectricF0, float dielectricF90, float transmission) {
   Bsdf b;
   b.model = BsdfModel::MetalRough;
   metallic = clampf(metallic, 0, 1);
-  b.diffuse = (1.0f - metallic) * base;
+  transmission = clampf(transmission, 0, 1);
+  b.diffuse = (1.0f - metallic) * (1.0f - transmission) * base;
+  b.transmission = (1.0f - metallic) * transmission * base;
   b.specular = glm::mix(dielectricF0, base, metallic);
-  b.f90 = glm::mix(dielectricF90, 1.0f, metallic);
+  b.f90 = Spectrum(glm::mix(dielectricF90, 1.0f, metallic));
   b.f0Diffuse = maxComponent(dielectricF0);
   b.f90Diffuse = dielectricF90;
   // alpha == 0 on both axes is the delta mirror; a tiny non-zero alpha stays GGX but is floored
@@ -53,8 +55,30 @@ Bsdf Bsdf::metalRough(const Spectrum& base, float metallic, float ax, float ay,
     b.alphaX = std::max(ax, 1e-4f);
     b.alphaY = std::max(ay, 1e-4f);
   }
-  if (vslcuts::isBlack(b.specular) && b.f90 == 0) b.model = BsdfModel::Diffuse;
+  if (vslcuts::isBlack(b.specular) && vslcuts::isBlack(b.f90) && !b.hasTransmission()) b.model = BsdfModel::Diffuse;
   return b;
+}
+
+Bsdf Bsdf::reflection() const {
+  Bsdf b = *this;
+  b.transmission = Spectrum(0);
+  return b;
+}
+
+Bsdf Bsdf::transmissionMirrored() const {
+  Bsdf b;
+  b.model = BsdfModel::MetalRough;
+  b.specular = transmission * (1.0f - f0Diffuse);
+  b.f90 = transmission * (1.0f - f90Diffuse);
+  b.alphaX = alphaX;
+  b.alphaY = alphaY;
+  return b;
+}
+
+Spectrum Bsdf::deltaReflectance(float cosO) const { return schlick(specular, f90, cosO); }
+
+Spectrum Bsdf::deltaTransmittance(float cosO) const {
+  return transmission * (1.0f - schlick(f0Diffuse, f90Diffuse, cosO));
 }
 
 bool Bsdf::hasNonDelta() const {
@@ -68,7 +92,7 @@ bool Bsdf::hasNonDelta() const {
 
 bool Bsdf::isBlack() const {
   return vslcuts::isBlack(diffuse) && vslcuts::isBlack(specular) &&
-         (model != BsdfModel::MetalRough || f90 == 0);
+         (model != BsdfModel::MetalRough || (vslcuts::isBlack(f90) && !hasTransmission()));
 }
 
 Spectrum Bsdf::diffuseLayer(float cosO, float cosI) const {
@@ -79,18 +103,26 @@ Spectrum Bsdf::diffuseLayer(float cosO, float cosI) const {
   return diffuse * (kInvPi * tI * tO);
 }
 
-float Bsdf::specularSelectProb(float cosO) const {
-  float ws, wd;
-  if (model == BsdfModel::Diffuse) return 0.0f;
+void Bsdf::lobeProbs(float cosO, float* ps, float* pt) const {
+  *ps = *pt = 0;
+  if (model == BsdfModel::Diffuse) return;
+  float ws, wd, wt = 0;
   if (model == BsdfModel::Ward) {
     ws = luminance(specular);
     wd = luminance(diffuse);
   } else {
     ws = luminance(schlick(specular, f90, cosO));
-    wd = luminance(diffuse) * (1.0f - schlick(f0Diffuse, f90Diffuse, cosO));
+    float tO = 1.0f - schlick(f0Diffuse, f90Diffuse, cosO);
+    wd = luminance(diffuse) * tO;
+    wt = luminance(transmission) * tO;
   }
-  if (ws + wd <= 0) return 0.5f;
-  return ws / (ws + wd);
+  float sum = ws + wd + wt;
+  if (!(sum > 0)) {
+    *ps = 0.5f;
+    return;
+  }
+  *ps = ws / sum;
+  *pt = wt / sum;
 }
 
 Spectrum Bsdf::evalSpecular(const Vec3& wo, const Vec3& wi) const {
@@ -129,33 +161,47 @@ float Bsdf::pdfSpecular(const Vec3& wo, const Vec3& wi) const {
 }
 
 Spectrum Bsdf::eval(const Vec3& wo, const Vec3& wi) const {
-  if (wo.z <= 0 || wi.z <= 0) return Spectrum(0);
+  if (wo.z <= 0) return Spectrum(0);
+  if (wi.z <= 0) {
+    // Thin-walled transmission: the specular lobe's shape about the mirrored direction.
+    if (wi.z == 0 || !hasTransmission() || alphaX == 0) return Spectrum(0);
+    return transmissionMirrored().evalSpecular(wo, flipZ(wi));
+  }
   Spectrum f = diffuseLayer(wo.z, wi.z);
   if (model != BsdfModel::Diffuse) f += evalSpecular(wo, wi);
   return f;
 }
 
 float Bsdf::pdf(const Vec3& wo, const Vec3& wi) const {
-  if (wo.z <= 0 || wi.z <= 0) return 0;
-  float ps = specularSelectProb(wo.z);
-  float p = (1.0f - ps) * cosineHemispherePdf(wi.z);
+  if (wo.z <= 0 || wi.z == 0) return 0;
+  float ps, pt;
+  lobeProbs(wo.z, &ps, &pt);
+  if (wi.z < 0) return pt > 0 ? pt * pdfSpecular(wo, flipZ(wi)) : 0.0f;
+  float p = (1.0f - ps - pt) * cosineHemispherePdf(wi.z);
   if (ps > 0) p += ps * pdfSpecular(wo, wi);
   return p;
 }
 
 bool Bsdf::sample(const Vec3& wo, float uc, const Vec2& u, BsdfSample* s) const {
   if (wo.z <= 0) return false;
-  float ps = specularSelectProb(wo.z);
-  bool spec = uc < ps;
-  if (spec && hasDeltaLobe()) {
-    s->wi = Vec3(-wo.x, -wo.y, wo.z);
-    s->pdf = ps;
+  float ps, pt;
+  lobeProbs(wo.z, &ps, &pt);
+  bool spec = uc < ps, trans = !spec && uc < ps + pt;
+  if ((spec || trans) && hasDeltaLobe()) {
     s->delta = true;
-    s->weight = schlick(specular, f90, wo.z) / ps;
+    if (spec) {
+      s->wi = Vec3(-wo.x, -wo.y, wo.z);
+      s->pdf = ps;
+      s->weight = deltaReflectance(wo.z) / ps;
+    } else {
+      s->wi = -wo;  // a thin wall does not bend the ray
+      s->pdf = pt;
+      s->weight = deltaTransmittance(wo.z) / pt;
+    }
     return true;
   }
   Vec3 wi;
-  if (!spec) {
+  if (!spec && !trans) {
     wi = sampleCosineHemisphere(u);
   } else {
     Vec3 h;
@@ -171,8 +217,10 @@ bool Bsdf::sample(const Vec3& wo, float uc, const Vec2& u, BsdfSample* s) const 
       h = GgxDistribution{alphaX, alphaY}.sampleVisibleNormal(wo, u);
     }
     wi = reflect(wo, h);
+    if (wi.z <= 0) return false;
+    if (trans) wi = flipZ(wi);
   }
-  if (wi.z <= 0) return false;
+  if (wi.z == 0) return false;
   // With a delta lobe present, the density of this non-delta sample excludes the delta part:
   // pdf() already weights the continuous lobes by their selection probabilities.
   float p = pdf(wo, wi);
@@ -180,7 +228,7 @@ bool Bsdf::sample(const Vec3& wo, float uc, const Vec2& u, BsdfSample* s) const 
   s->wi = wi;
   s->pdf = p;
   s->delta = false;
-  s->weight = eval(wo, wi) * (wi.z / p);
+  s->weight = eval(wo, wi) * (std::abs(wi.z) / p);
   return true;
 }
 
@@ -190,7 +238,7 @@ Spectrum Bsdf::albedoApprox(float cosO) const {
     case BsdfModel::Ward: return diffuse + specular;
     case BsdfModel::MetalRough: {
       float tO = 1.0f - schlick(f0Diffuse, f90Diffuse, cosO);
-      return diffuse * tO + schlick(specular, f90, cosO);
+      return (diffuse + transmission) * tO + schlick(specular, f90, cosO);
     }
   }
   return Spectrum(0);

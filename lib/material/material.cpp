@@ -29,7 +29,12 @@ Bsdf evalMaterial(const Material& m, const std::vector<Texture>& textures, const
   float f0 = sqr((m.ior - 1.0f) / (m.ior + 1.0f));
   Spectrum dielF0 = glm::min(Spectrum(f0) * m.specularColor, Spectrum(1)) * m.specularFactor;
   float dielF90 = f0 > 0 ? m.specularFactor : 0.0f;
-  return Bsdf::metalRough(base, metallic, ax, ay, dielF0, dielF90);
+  float transmission = m.transmission;
+  if (transmission > 0 && m.transmissionTex.valid())
+    transmission *= textures[m.transmissionTex.index].sample(m.transmissionTex.uv(uv)).x;
+  Bsdf b = Bsdf::metalRough(base, metallic, ax, ay, dielF0, dielF90, transmission);
+  b.transmission *= m.volumeTint;
+  return b;
 }
 
 float evalAlpha(const Material& m, const std::vector<Texture>& textures, const TexCoords& uv) {

@@ -28,6 +28,12 @@ struct Material {
   float ior = 1.5f;
   float specularFactor = 1;
   Spectrum specularColor{1};
+  // KHR_materials_transmission (thin-walled; the factor times the texture's R channel) and the
+  // attenuation of KHR_materials_volume at normal incidence through its thickness,
+  // attenuationColor^(thickness / attenuationDistance), folded into the transmission tint.
+  float transmission = 0;
+  TextureRef transmissionTex;
+  Spectrum volumeTint{1};
   // KHR_materials_anisotropy
   float anisotropyStrength = 0, anisotropyRotation = 0;
   // extras.vslcuts ward model

@@ -39,6 +39,10 @@ inline Spectrum schlick(const Spectrum& f0, float f90, float cosTheta) {
   float m = pow5(clampf(1.0f - cosTheta, 0.0f, 1.0f));
   return f0 + (Spectrum(f90) - f0) * m;
 }
+inline Spectrum schlick(const Spectrum& f0, const Spectrum& f90, float cosTheta) {
+  float m = pow5(clampf(1.0f - cosTheta, 0.0f, 1.0f));
+  return f0 + (f90 - f0) * m;
+}
 inline float schlick(float f0, float f90, float cosTheta) {
   return f0 + (f90 - f0) * pow5(clampf(1.0f - cosTheta, 0.0f, 1.0f));
 }

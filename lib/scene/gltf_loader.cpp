@@ -35,7 +35,8 @@ namespace tg = tinygltf;
 
 const std::set<std::string> kSupportedExtensions = {
     "KHR_lights_punctual",         "KHR_materials_emissive_strength", "KHR_materials_ior",
-    "KHR_materials_specular",      "KHR_materials_anisotropy",        "KHR_texture_transform"};
+    "KHR_materials_specular",      "KHR_materials_anisotropy",        "KHR_texture_transform",
+    "KHR_materials_transmission",  "KHR_materials_volume"};
 
 size_t componentSize(int type) {
   switch (type) {
@@ -323,6 +324,19 @@ TextureRef Loader::loadTextureRef(const Info& info, bool srgb, const std::string
   return r;
 }
 
+// A textureInfo object inside an extension (tinygltf parses only the core slots).
+tg::TextureInfo textureInfoOf(const tg::Value& v) {
+  tg::TextureInfo t;
+  if (!v.IsObject()) return t;
+  if (v.Has("index") && v.Get("index").IsInt()) t.index = v.Get("index").GetNumberAsInt();
+  if (v.Has("texCoord") && v.Get("texCoord").IsInt()) t.texCoord = v.Get("texCoord").GetNumberAsInt();
+  if (v.Has("extensions") && v.Get("extensions").IsObject()) {
+    const tg::Value& e = v.Get("extensions");
+    for (const std::string& k : e.Keys()) t.extensions[k] = e.Get(k);
+  }
+  return t;
+}
+
 double numberOr(const tg::Value& v, const char* key, double def) {
   if (!v.IsObject() || !v.Has(key)) return def;
   const tg::Value& x = v.Get(key);
@@ -385,6 +399,28 @@ void Loader::loadMaterials() {
         m.anisotropyRotation = float(numberOr(val, "anisotropyRotation", 0.0));
         if (val.Has("anisotropyTexture"))
           warnOnce(label + ": anisotropyTexture is not supported; factors used");
+      } else if (ext == "KHR_materials_transmission") {
+        m.transmission = float(numberOr(val, "transmissionFactor", 0.0));
+        if (!(m.transmission >= 0.0f && m.transmission <= 1.0f))
+          fail(label + ": KHR_materials_transmission transmissionFactor must be in [0, 1]");
+        if (val.Has("transmissionTexture"))
+          m.transmissionTex = loadTextureRef(textureInfoOf(val.Get("transmissionTexture")), false,
+                                             label + " transmissionTexture");
+      } else if (ext == "KHR_materials_volume") {
+        // Read as a thin wall: no refraction inside, the attenuation of one normal crossing.
+        float thickness = float(numberOr(val, "thicknessFactor", 0.0));
+        float dist = float(numberOr(val, "attenuationDistance", kInf));
+        Spectrum color = vec3Or(val, "attenuationColor", Spectrum(1));
+        if (!(thickness >= 0) || !(dist > 0) || !isFinite(color) || std::min({color.x, color.y, color.z}) < 0 ||
+            !std::isfinite(thickness))
+          fail(label + ": KHR_materials_volume needs thicknessFactor >= 0, attenuationDistance > 0 and a "
+                       "non-negative finite attenuationColor");
+        if (thickness > 0 && std::isfinite(dist))
+          m.volumeTint = glm::pow(glm::min(color, Spectrum(1)), Spectrum(thickness / dist));
+        if (thickness > 0)
+          warnOnce(label + ": KHR_materials_volume is rendered thin-walled (no refraction; attenuation of "
+                           "one crossing at normal incidence)");
+        if (val.Has("thicknessTexture")) warnOnce(label + ": thicknessTexture is not supported; factor used");
       } else {
         warnOnce(label + ": material extension " + ext + " is not supported; ignored");
       }

@@ -1,0 +1,294 @@
+// KHR_materials_transmission (thin-walled). The BSDF: its two reflection-only halves give back the
+// whole (the form the many-light receivers, virtual lights and cut bounds use), it is reciprocal
+// through the wall, and the delta lobe goes straight through. Scenes: a white delta wall
+// (F + (1 - F) = 1) under a uniform environment is invisible, exactly; light that reaches a floor
+// only through a rough pane gives the path tracer's answer with every many-light method, each a
+// mean over independent seeds within t(1e-3) times the combined standard error. The glTF
+// extension (factor, texture, volume attenuation) is read as the README says.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <map>
+#include <vector>
+
+#include "core/error.h"
+#include "core/rng.h"
+#include "core/sampling.h"
+#include "integrator/methods.h"
+#include "integrator/render.h"
+#include "manylight/light_tracer.h"
+#include "material/bsdf.h"
+#include "scene/gltf_loader.h"
+#include "test_util.h"
+
+using namespace vslcuts;
+
+namespace {
+
+Bsdf glass(float alpha, float transmission, const Spectrum& base = Spectrum(0.9f, 0.8f, 0.7f)) {
+  return Bsdf::metalRough(base, 0.0f, alpha, alpha, Spectrum(0.04f), 1.0f, transmission);
+}
+
+Vec3 randomDir(Rng& rng, bool up) {
+  Vec3 w = sampleUniformSphere(Vec2(rng.uniform(), rng.uniform()));
+  w.z = up ? std::abs(w.z) : -std::abs(w.z);
+  return w;
+}
+
+struct Quad {
+  float pos[12];
+  int material;
+};
+
+// A glTF scene of quads (one mesh each) with the given materials JSON, plus extra top-level
+// entries and extra nodes (e.g. a camera).
+std::unique_ptr<Scene> quadScene(const std::vector<Quad>& quads, const std::string& materials,
+                                 const std::string& extraNodes, const std::string& extraTop, const LoadOptions& opt) {
+  std::string bin;
+  const uint32_t idx[6] = {0, 1, 2, 0, 2, 3};
+  std::string accessors, views, meshes, nodes, nodeList;
+  for (size_t q = 0; q < quads.size(); ++q) {
+    size_t off = bin.size();
+    bin.append(reinterpret_cast<const char*>(quads[q].pos), sizeof quads[q].pos);
+    bin.append(reinterpret_cast<const char*>(idx), sizeof idx);
+    float lo[3], hi[3];
+    for (int c = 0; c < 3; ++c) {
+      lo[c] = hi[c] = quads[q].pos[c];
+      for (int v = 1; v < 4; ++v) {
+        lo[c] = std::min(lo[c], quads[q].pos[3 * v + c]);
+        hi[c] = std::max(hi[c], quads[q].pos[3 * v + c]);
+      }
+    }
+    auto vec = [](const float* v) {
+      return "[" + std::to_string(v[0]) + "," + std::to_string(v[1]) + "," + std::to_string(v[2]) + "]";
+    };
+    std::string sep = q ? "," : "";
+    accessors += sep + R"({"bufferView":)" + std::to_string(2 * q) + R"(,"componentType":5126,"count":4,"type":"VEC3","min":)" +
+                 vec(lo) + R"(,"max":)" + vec(hi) + R"(},{"bufferView":)" + std::to_string(2 * q + 1) +
+                 R"(,"componentType":5125,"count":6,"type":"SCALAR"})";
+    views += sep + R"({"buffer":0,"byteOffset":)" + std::to_string(off) + R"(,"byteLength":48},{"buffer":0,"byteOffset":)" +
+             std::to_string(off + 48) + R"(,"byteLength":24})";
+    meshes += sep + R"({"primitives":[{"attributes":{"POSITION":)" + std::to_string(2 * q) + R"(},"indices":)" +
+              std::to_string(2 * q + 1) + R"(,"material":)" + std::to_string(quads[q].material) + "}]}";
+    nodes += sep + R"({"mesh":)" + std::to_string(q) + "}";
+    nodeList += sep + std::to_string(q);
+  }
+  if (!extraNodes.empty()) nodeList += "," + std::to_string(quads.size());
+  std::string json = R"({"asset":{"version":"2.0"},"scene":0,"scenes":[{"nodes":[)" + nodeList + R"(]}],"nodes":[)" +
+                     nodes + extraNodes + "]," + extraTop +
+                     R"("extensionsUsed":["KHR_materials_ior","KHR_materials_transmission","KHR_materials_emissive_strength"],
+    "materials":)" + materials + R"(,"meshes":[)" + meshes + R"(],"accessors":[)" + accessors + R"(],"bufferViews":[)" +
+                     views + R"(],"buffers":[{"byteLength":)" + std::to_string(bin.size()) +
+                     R"(,"uri":"data:application/octet-stream;base64,)" + test::base64(bin) + R"("}]})";
+  Log log;
+  log.quiet = log.silent = true;
+  return loadGltfFromString(json, "transmission_scene", "", log, opt);
+}
+
+const char* kGlassMaterial(float roughness, float base, float transmission) {
+  static std::map<std::string, std::string> cache;
+  std::string key = std::to_string(roughness) + "/" + std::to_string(base) + "/" + std::to_string(transmission);
+  std::string b = std::to_string(base);
+  cache[key] = R"({"pbrMetallicRoughness":{"baseColorFactor":[)" + b + "," + b + "," + b + R"(,1],"metallicFactor":0,"roughnessFactor":)" +
+               std::to_string(roughness) + R"(},"doubleSided":true,"extensions":{"KHR_materials_transmission":{"transmissionFactor":)" +
+               std::to_string(transmission) + "}}}";
+  return cache[key].c_str();
+}
+
+double tQuantile1e3(int df) {
+  static const std::map<int, double> t = {{3, 12.92}, {4, 8.61}, {5, 6.87}, {6, 5.96}, {7, 5.41}, {8, 5.04}, {9, 4.78}};
+  auto it = t.lower_bound(df);
+  return it == t.end() ? 4.5 : it->second;
+}
+
+struct SeedStats {
+  double mean = 0, se = 0;
+  int n = 0;
+};
+
+SeedStats renderSeeds(const Scene& scene, MethodParams mp, int size, int spp, int seeds) {
+  std::vector<double> v;
+  for (int s = 0; s < seeds; ++s) {
+    mp.trace.seed = 500 + s;
+    auto integ = makeIntegrator(scene, mp, nullptr);
+    RenderParams rp;
+    rp.width = rp.height = size;
+    rp.spp = spp;
+    rp.seed = 31 + s;
+    rp.quiet = true;
+    RenderOutput out = render(scene, *integ, rp);
+    EXPECT_EQ(out.stats.nonFinite, 0u);
+    v.push_back(out.color.meanLuminance());
+  }
+  SeedStats st;
+  st.n = seeds;
+  for (double x : v) st.mean += x / seeds;
+  double var = 0;
+  for (double x : v) var += (x - st.mean) * (x - st.mean) / (seeds - 1);
+  st.se = std::sqrt(var / seeds);
+  return st;
+}
+
+}  // namespace
+
+TEST(Transmission, TheTwoMirroredHalvesAreTheBsdf) {
+  Rng rng = Rng::forKey(41, 1);
+  for (float alpha : {0.01f, 0.2f, 0.7f})
+    for (int k = 0; k < 2000; ++k) {
+      Bsdf b = glass(alpha, 0.6f);
+      ASSERT_TRUE(b.hasTransmission());
+      Vec3 wo = randomDir(rng, true), up = randomDir(rng, true), down = randomDir(rng, false);
+      Spectrum r = b.eval(wo, up), r2 = b.reflection().eval(wo, up);
+      Spectrum t = b.eval(wo, down), t2 = b.transmissionMirrored().eval(wo, flipZ(down));
+      for (int c = 0; c < 3; ++c) {
+        ASSERT_NEAR(r[c], r2[c], 1e-5f * std::max(1.0f, r[c]));
+        ASSERT_NEAR(t[c], t2[c], 1e-4f * std::max(1e-2f, t[c])) << "alpha " << alpha;
+      }
+      EXPECT_TRUE(isBlack(b.reflection().eval(wo, down)));
+      // Reciprocity through the wall: f(wo, wi) = f(wi, wo), and a thin wall is symmetric under
+      // turning it over, so f(wi, wo) = f(flipZ(wi), flipZ(wo)) with the first argument on top.
+      Spectrum back = b.eval(flipZ(down), flipZ(wo));
+      for (int c = 0; c < 3; ++c) ASSERT_NEAR(t[c], back[c], 1e-4f * std::max(1e-2f, t[c]));
+    }
+  // Without transmission nothing is seen below; the transmission half carries T base (1 - F).
+  Rng r2 = Rng::forKey(41, 2);
+  EXPECT_TRUE(isBlack(glass(0.3f, 0.0f).eval(Vec3(0, 0, 1), Vec3(0.1f, 0, -0.99f))));
+  Bsdf t = glass(0.3f, 0.5f, Spectrum(1.0f));
+  EXPECT_NEAR(t.transmission.x, 0.5f, 1e-6f);
+  EXPECT_NEAR(t.diffuse.x, 0.5f, 1e-6f);
+  EXPECT_NEAR(t.transmissionMirrored().specular.x, 0.5f * 0.96f, 1e-6f);
+  EXPECT_NEAR(t.transmissionMirrored().f90.x, 0.0f, 1e-6f);
+}
+
+TEST(Transmission, TheDeltaLobeGoesStraightThrough) {
+  Bsdf b = glass(0.0f, 1.0f, Spectrum(1.0f));
+  EXPECT_TRUE(b.hasDeltaLobe());
+  EXPECT_FALSE(b.hasNonDelta());
+  Vec3 wo = glm::normalize(Vec3(0.3f, -0.2f, 0.8f));
+  int through = 0, mirrored = 0;
+  Rng rng = Rng::forKey(42, 1);
+  for (int k = 0; k < 4000; ++k) {
+    BsdfSample s;
+    ASSERT_TRUE(b.sample(wo, rng.uniform(), Vec2(rng.uniform(), rng.uniform()), &s));
+    ASSERT_TRUE(s.delta);
+    // White: each lobe's weight over its probability is 1 (F / F and (1 - F) / (1 - F)).
+    EXPECT_NEAR(luminance(s.weight), 1.0f, 1e-5f);
+    if (s.wi.z < 0) {
+      ++through;
+      EXPECT_NEAR(glm::length(s.wi + wo), 0.0f, 1e-6f);
+    } else {
+      ++mirrored;
+    }
+  }
+  // Picked in proportion to F (about 0.04 at this angle) and 1 - F: binomial, 5 sigma.
+  double pF = luminance(b.deltaReflectance(wo.z)) / (luminance(b.deltaReflectance(wo.z)) + luminance(b.deltaTransmittance(wo.z)));
+  EXPECT_NEAR(mirrored / 4000.0, pF, 5 * std::sqrt(pF * (1 - pF) / 4000));
+  EXPECT_GT(through, 0);
+}
+
+// A white delta wall in front of a uniform environment of radiance 1: F + (1 - F) = 1, so every
+// pixel is 1 whether it sees the wall or not (to float rounding), with every method.
+TEST(Transmission, AWhiteDeltaWallUnderAUniformSkyIsInvisible) {
+  LoadOptions opt;
+  opt.envColor = Spectrum(1);
+  std::vector<Quad> quads = {{{-1, -1, 0, 1, -1, 0, 1, 1, 0, -1, 1, 0}, 0}};
+  auto scene = quadScene(quads, std::string("[") + kGlassMaterial(0.0f, 1.0f, 1.0f) + "]", "", "", opt);
+  for (const char* method : {"pt", "vpl", "vsl-cuts"}) {
+    MethodParams mp;
+    mp.method = method;
+    mp.trace.count = 500;
+    auto integ = makeIntegrator(*scene, mp, nullptr);
+    RenderParams rp;
+    rp.width = rp.height = 12;
+    rp.spp = 4;
+    rp.quiet = true;
+    RenderOutput out = render(*scene, *integ, rp);
+    for (int y = 0; y < 12; ++y)
+      for (int x = 0; x < 12; ++x) ASSERT_NEAR(luminance(out.color.rgb(x, y)), 1.0f, 1e-4f) << method << " " << x << "," << y;
+  }
+}
+
+// A large rough white pane (roughness 0.5, transmission 1) at z = 0.5 over a Lambertian floor at
+// z = 0, a 1 m^2 emitter at z = 1: all light reaching the floor came through the pane, and every
+// shadow ray across it is blocked. A camera between pane and floor looks down at the floor with
+// the emitter facing down (the floor is lit by the pane's transmission, stored as lights of their
+// own), and up at the pane with the emitter facing up at a Lambertian ceiling (z = 2; the pane's
+// transmission half receives the ceiling's lights through it). Each many-light method agrees
+// with the path tracer; a pane with no transmission leaves the floor black.
+TEST(Transmission, LightThroughARoughPaneAgreesWithThePathTracer) {
+  auto makeScene = [](float transmission, bool lookUp) {
+    std::string materials = std::string("[") + kGlassMaterial(0.5f, 0.9f, transmission) +
+                            R"(,{"pbrMetallicRoughness":{"baseColorFactor":[0.6,0.6,0.6,1],"metallicFactor":0},
+                                  "extensions":{"KHR_materials_ior":{"ior":1.0}}},
+                                 {"emissiveFactor":[1,1,1],"extensions":{"KHR_materials_emissive_strength":{"emissiveStrength":8}},
+                                  "pbrMetallicRoughness":{"baseColorFactor":[0,0,0,1]}}])";
+    std::vector<Quad> quads = {
+        {{-20, -20, 0.5f, 20, -20, 0.5f, 20, 20, 0.5f, -20, 20, 0.5f}, 0},
+        {{-20, -20, 0, 20, -20, 0, 20, 20, 0, -20, 20, 0}, 1},
+    };
+    if (lookUp) {
+      quads.push_back({{-20, -20, 2, -20, 20, 2, 20, 20, 2, 20, -20, 2}, 1});                  // ceiling, faces -Z
+      quads.push_back({{-0.5f, -0.5f, 1, 0.5f, -0.5f, 1, 0.5f, 0.5f, 1, -0.5f, 0.5f, 1}, 2});  // emitter, faces +Z
+    } else {
+      quads.push_back({{-0.5f, -0.5f, 1, -0.5f, 0.5f, 1, 0.5f, 0.5f, 1, 0.5f, -0.5f, 1}, 2});  // emitter, faces -Z
+    }
+    std::string camera = lookUp ? R"(,{"camera":0,"translation":[0,0,0.3],"rotation":[1,0,0,0]})"
+                                : R"(,{"camera":0,"translation":[0,0,0.3]})";
+    return quadScene(quads, materials, camera,
+                     R"("cameras":[{"type":"perspective","perspective":{"yfov":1.2,"znear":0.01}}],)", LoadOptions{});
+  };
+  for (bool lookUp : {false, true}) {
+    auto scene = makeScene(1.0f, lookUp);
+    const char* view = lookUp ? "looking up at the pane" : "looking down at the floor";
+    MethodParams pt;
+    pt.method = "pt";
+    SeedStats ref = renderSeeds(*scene, pt, 12, 64, 10);
+    ASSERT_GT(ref.mean, 0.02) << view << ": no light came through the pane";
+    for (const char* method : {"vpl", "vsl", "vsl-cuts"}) {
+      MethodParams mp;
+      mp.method = method;
+      mp.trace.count = 3000;
+      mp.many.vpl.clampMode = ClampMode::None;
+      mp.many.vpl.diffuseEmission = false;  // the classic baseline drops transmission with gloss
+      mp.many.cut.error = 0;
+      SeedStats s = renderSeeds(*scene, mp, 12, 1, 10);
+      double tol = tQuantile1e3(9) * std::sqrt(s.se * s.se + ref.se * ref.se);
+      EXPECT_NEAR(s.mean, ref.mean, tol) << method << " " << view;
+      EXPECT_LT(tol, 0.15 * ref.mean) << method << " " << view << ": too noisy to tell";
+    }
+  }
+  auto opaque = makeScene(0.0f, false);
+  MethodParams pt;
+  pt.method = "pt";
+  SeedStats dark = renderSeeds(*opaque, pt, 12, 16, 3);
+  EXPECT_LT(dark.mean, 1e-6);
+}
+
+TEST(Transmission, GltfExtensionIsReadWithItsTextureAndVolume) {
+  std::vector<Quad> quads = {{{-1, -1, 0, 1, -1, 0, 1, 1, 0, -1, 1, 0}, 0}};
+  LoadOptions opt;
+  opt.envColor = Spectrum(1);
+  const std::string mat = R"([{"pbrMetallicRoughness":{"baseColorFactor":[1,1,1,1],"metallicFactor":0,"roughnessFactor":0.5},
+      "extensions":{"KHR_materials_transmission":{"transmissionFactor":0.75},
+                    "KHR_materials_volume":{"thicknessFactor":0.5,"attenuationDistance":1.0,"attenuationColor":[0.25,1,1]}}}])";
+  auto scene = quadScene(quads, mat, "", "", opt);
+  const Material& m = scene->materials[0];
+  EXPECT_FLOAT_EQ(m.transmission, 0.75f);
+  EXPECT_NEAR(m.volumeTint.x, 0.5f, 1e-5f);  // 0.25^(0.5 / 1)
+  EXPECT_NEAR(m.volumeTint.y, 1.0f, 1e-6f);
+  SurfaceInteraction si;
+  ASSERT_TRUE(scene->intersect(Ray{Vec3(0, 0, 1), Vec3(0, 0, -1), kInf}, &si));
+  Frame f;
+  Bsdf b = scene->bsdf(si, &f);
+  EXPECT_NEAR(b.transmission.x, 0.75f * 0.5f, 1e-5f);
+  EXPECT_NEAR(b.transmission.y, 0.75f, 1e-5f);
+  EXPECT_NEAR(b.diffuse.y, 0.25f, 1e-5f);
+  // Out of range: a clear error naming the field.
+  const std::string bad = R"([{"extensions":{"KHR_materials_transmission":{"transmissionFactor":1.5}}}])";
+  try {
+    quadScene(quads, bad, "", "", opt);
+    FAIL() << "transmissionFactor 1.5 accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("transmissionFactor"), std::string::npos) << e.what();
+  }
+}
