@@ -428,3 +428,38 @@ TEST(Gltf, UnsupportedFeaturesWarnOnce) {
   EXPECT_EQ(clearcoat, 1);
   EXPECT_EQ(transmission, 0);  // supported
 }
+
+// Two glTF textures of one image with different samplers (nearest + clamp, bilinear + repeat):
+// one decoded copy of the texels (bytes counted once), each its own wrap and filter; the image
+// used as sRGB colour and as linear data is two conversions.
+TEST(Gltf, TexturesOfOneImageShareItsTexels) {
+  GltfBuilder b;
+  b.addEmitter();
+  unsigned char px[8] = {0, 0, 0, 255, 255, 255, 255, 255};
+  b.doc["images"] = json::array({{{"uri", pngUri(2, 1, px, 4)}}});
+  b.doc["samplers"] = json::array({{{"magFilter", 9728}, {"minFilter", 9728}, {"wrapS", 33071}}, {{"magFilter", 9729}}});
+  b.doc["textures"] = json::array({{{"source", 0}, {"sampler", 0}}, {{"source", 0}, {"sampler", 1}}});
+  int m0 = b.material({{"pbrMetallicRoughness", {{"baseColorTexture", {{"index", 0}}}}}});
+  int m1 = b.material({{"pbrMetallicRoughness", {{"baseColorTexture", {{"index", 1}}}, {"metallicRoughnessTexture", {{"index", 1}}}}}});
+  int pos = b.floatVec3({{-1, 2, -1}, {1, 2, -1}, {1, 2, 1}});
+  int uv = b.floatVec2({{0, 0}, {1, 0}, {1, 1}});
+  int idx = b.indices<uint32_t>({0, 1, 2}, 5125);
+  for (int m : {m0, m1})
+    b.node({{"mesh", b.mesh({{"attributes", {{"POSITION", pos}, {"TEXCOORD_0", uv}}}, {"indices", idx}, {"material", m}})}});
+  Log log;
+  auto s = b.load(log);
+  ASSERT_EQ(s->textures.size(), 3u);  // sRGB nearest, sRGB bilinear, linear bilinear
+  size_t bytes = 0, shared = 0;
+  for (const Texture& t : s->textures) bytes += t.bytes(), shared += t.sharesTexels();
+  EXPECT_EQ(shared, 1u);
+  EXPECT_EQ(bytes, 2u * 2 * 4);  // two conversions of 2 texels x 4 bytes
+  const Texture& a = s->textures[size_t(s->materials[size_t(m0)].baseColorTex.index)];
+  const Texture& c = s->textures[size_t(s->materials[size_t(m1)].baseColorTex.index)];
+  EXPECT_TRUE(a.nearest);
+  EXPECT_FALSE(c.nearest);
+  EXPECT_EQ(a.wrapS, Wrap::Clamp);
+  EXPECT_EQ(c.wrapS, Wrap::Repeat);
+  // Same texels: nearest at the left texel's centre is black, bilinear halfway is grey.
+  EXPECT_NEAR(a.sample(Vec2(0.25f, 0.5f)).x, 0.0f, 1e-6f);
+  EXPECT_NEAR(c.sample(Vec2(0.5f, 0.5f)).x, 0.5f, 1e-6f);
+}

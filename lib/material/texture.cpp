@@ -32,20 +32,26 @@ const Decode8& decode8() {
 }
 
 void Texture::set8(int width, int height, std::vector<uint8_t> rgba8, bool srgb) {
-  width_ = width, height_ = height, srgb_ = srgb;
-  texels8_ = std::move(rgba8);
-  texelsF_.clear();
+  width_ = width, height_ = height, srgb_ = srgb, shared_ = false;
+  texels8_ = std::make_shared<const std::vector<uint8_t>>(std::move(rgba8));
+  texelsF_.reset();
 }
 
 void Texture::setFloat(int width, int height, std::vector<Vec4> linear) {
-  width_ = width, height_ = height, srgb_ = false;
-  texelsF_ = std::move(linear);
-  texels8_.clear();
+  width_ = width, height_ = height, srgb_ = false, shared_ = false;
+  texelsF_ = std::make_shared<const std::vector<Vec4>>(std::move(linear));
+  texels8_.reset();
+}
+
+void Texture::shareTexels(const Texture& other) {
+  width_ = other.width_, height_ = other.height_, srgb_ = other.srgb_, shared_ = true;
+  texels8_ = other.texels8_;
+  texelsF_ = other.texelsF_;
 }
 
 Vec4 Texture::at(size_t k) const {
-  if (!texelsF_.empty()) return texelsF_[k];
-  const uint8_t* p = &texels8_[4 * k];
+  if (texelsF_) return (*texelsF_)[k];
+  const uint8_t* p = &(*texels8_)[4 * k];
   const Decode8& d = decode8();
   const float* c = srgb_ ? d.srgb : d.linear;
   return Vec4(c[p[0]], c[p[1]], c[p[2]], d.linear[p[3]]);

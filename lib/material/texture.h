@@ -4,6 +4,7 @@
 #pragma once
 
 #include <cstdint>
+#include <memory>
 #include <vector>
 
 #include "core/math.h"
@@ -21,10 +22,18 @@ class Texture {
   // bytes; with `srgb` the colour channels are sRGB-encoded (alpha is always linear).
   void set8(int width, int height, std::vector<uint8_t> rgba8, bool srgb);
   void setFloat(int width, int height, std::vector<Vec4> linear);
+  // The texels of `other` (shared, not copied): glTF textures that differ only in their
+  // sampler use one decoded image. The wrap and filter settings stay this texture's own.
+  void shareTexels(const Texture& other);
+  // Whether the texels are another texture's (bytes() then counts them once, in that one).
+  bool sharesTexels() const { return shared_; }
   int width() const { return width_; }
   int height() const { return height_; }
   size_t texelCount() const { return size_t(width_) * height_; }
-  size_t bytes() const { return texels8_.size() + texelsF_.size() * sizeof(Vec4); }
+  size_t bytes() const {
+    if (shared_) return 0;
+    return (texels8_ ? texels8_->size() : 0) + (texelsF_ ? texelsF_->size() * sizeof(Vec4) : 0);
+  }
 
   // Linear RGBA of texel k (row-major), of texel (i, j) with the wrap modes applied to
   // out-of-range indices as sample() reads them, and the filtered lookup at uv.
@@ -34,9 +43,9 @@ class Texture {
 
  private:
   int width_ = 0, height_ = 0;
-  bool srgb_ = false;
-  std::vector<uint8_t> texels8_;
-  std::vector<Vec4> texelsF_;
+  bool srgb_ = false, shared_ = false;
+  std::shared_ptr<const std::vector<uint8_t>> texels8_;
+  std::shared_ptr<const std::vector<Vec4>> texelsF_;
 };
 
 // The texture coordinate sets at a surface point (glTF TEXCOORD_0 and TEXCOORD_1).

@@ -112,6 +112,7 @@ class Loader {
   LoadOptions options_;
   std::unique_ptr<Scene> scene_;
   std::map<int, int> textureIndex_;  // glTF texture -> Scene texture (per colour space)
+  std::map<int, int> imageTexture_;  // glTF image -> the Scene texture holding its texels (per colour space)
   std::set<std::string> warned_;
   size_t nodeInstances_ = 0;  // nodes visited: a DAG of nodes listing children twice grows 2^depth
 
@@ -247,6 +248,13 @@ int Loader::loadTexture(int t, bool srgb, const std::string& slot) {
     return -1;
   }
   Texture out;
+  // An image already converted for this colour space (by another glTF texture, e.g. with
+  // another sampler) is shared.
+  int imageKey = tex.source * 2 + (srgb ? 1 : 0);
+  auto decoded = imageTexture_.find(imageKey);
+  if (decoded != imageTexture_.end()) {
+    out.shareTexels(scene_->textures[size_t(decoded->second)]);
+  } else {
   int nc = img.component;
   size_t bytes = size_t(img.bits / 8);
   if (nc < 1 || nc > 4 || (bytes != 1 && bytes != 2 && bytes != 4)) fail(slot + ": unsupported image format");
@@ -277,6 +285,7 @@ int Loader::loadTexture(int t, bool srgb, const std::string& slot) {
     }
     out.setFloat(img.width, img.height, std::move(texels));
   }
+  }
   if (tex.sampler >= 0 && tex.sampler < int(m_.samplers.size())) {
     const tg::Sampler& s = m_.samplers[tex.sampler];
     auto wrap = [](int w) {
@@ -291,6 +300,7 @@ int Loader::loadTexture(int t, bool srgb, const std::string& slot) {
   int idx = int(scene_->textures.size());
   scene_->textures.push_back(std::move(out));
   textureIndex_[key] = idx;
+  imageTexture_.emplace(imageKey, idx);
   return idx;
 }
 
