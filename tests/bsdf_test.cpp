@@ -25,7 +25,7 @@ namespace {
 
 struct Config {
   std::string name;
-  Bsdf bsdf;
+  SurfaceBsdf bsdf;
 };
 
 std::vector<Config> configs() {
@@ -48,9 +48,9 @@ std::vector<Config> configs() {
   // KHR_materials_transmission (thin-walled): lobes on both sides of the surface.
   for (float a : {0.02f, 0.2f, 0.6f})
     c.push_back({"transmission_a" + std::to_string(a),
-                 Bsdf::metalRough(Spectrum(0.9f, 0.8f, 0.7f), 0.0f, a, a, Spectrum(0.04f), 1.0f, 0.7f)});
+                 SurfaceBsdf::gltf(Spectrum(0.9f, 0.8f, 0.7f), 0.0f, a, a, Spectrum(0.04f), 1.0f, 0.7f)});
   c.push_back({"transmission_aniso_0.4_0.05",
-               Bsdf::metalRough(Spectrum(0.8f), 0.0f, 0.4f, 0.05f, Spectrum(0.04f), 1.0f, 1.0f)});
+               SurfaceBsdf::gltf(Spectrum(0.8f), 0.0f, 0.4f, 0.05f, Spectrum(0.04f), 1.0f, 1.0f)});
   return c;
 }
 
@@ -75,13 +75,13 @@ struct ChiSquareResult {
 // Samples `sampler`, bins, and compares against the pdf of `model` (the same BSDF, except in
 // the test that the test can fail). The bins are finest about the mirror direction, or about
 // the straight-through one (-wo) for `throughAxis`, where a transmission lobe lives.
-ChiSquareResult chiSquare(const Bsdf& sampler, const Bsdf& bsdf, const Vec3& wo, uint64_t seed,
+ChiSquareResult chiSquare(const SurfaceBsdf& sampler, const SurfaceBsdf& bsdf, const Vec3& wo, uint64_t seed,
                           bool throughAxis = false) {
   Vec3 axis = throughAxis ? -wo : Vec3(-wo.x, -wo.y, wo.z);
   Frame fr = Frame::fromNormal(axis);
   // Bin edges in theta' equidistant in G = theta/(2(theta+s)) + theta/(2 pi): fine near the lobe
   // axis (scale s), still linear at large angles where a diffuse lobe lives.
-  double s = bsdf.model == BsdfModel::Diffuse ? 1.0 : std::sqrt(bsdf.alphaX * bsdf.alphaY);
+  double s = bsdf.r.model == BsdfModel::Diffuse && !bsdf.hasTransmission() ? 1.0 : std::sqrt(bsdf.r.alphaX * bsdf.r.alphaY);
   auto G = [&](double th) { return 0.5 * th / (th + s) + 0.5 * th / kPi; };
   std::vector<double> edges(kThetaBins + 1);
   for (int i = 0; i <= kThetaBins; ++i) {
@@ -185,8 +185,8 @@ TEST(BsdfSampling, ChiSquareDetectsAWrongPdf) {
   Bsdf wardB = Bsdf::ward(Spectrum(0.1f), Spectrum(0.6f), 0.2f, 0.05f);
   EXPECT_LT(chiSquare(wardA, wardB, wo, 98).pValue, 1e-6);
   // A transmission lobe claimed with 20% less transmission than it samples.
-  Bsdf glassA = Bsdf::metalRough(Spectrum(0.8f), 0.0f, 0.2f, 0.2f, Spectrum(0.04f), 1.0f, 0.6f);
-  Bsdf glassB = Bsdf::metalRough(Spectrum(0.8f), 0.0f, 0.2f, 0.2f, Spectrum(0.04f), 1.0f, 0.48f);
+  SurfaceBsdf glassA = SurfaceBsdf::gltf(Spectrum(0.8f), 0.0f, 0.2f, 0.2f, Spectrum(0.04f), 1.0f, 0.6f);
+  SurfaceBsdf glassB = SurfaceBsdf::gltf(Spectrum(0.8f), 0.0f, 0.2f, 0.2f, Spectrum(0.04f), 1.0f, 0.48f);
   EXPECT_GT(chiSquare(glassA, glassA, wo, 97, true).pValue, 1e-3);
   EXPECT_LT(chiSquare(glassA, glassB, wo, 97, true).pValue, 1e-6);
 }
@@ -229,7 +229,7 @@ TEST(Bsdf, EnergyConservation) {
                 Bsdf::metalRough(Spectrum(1.0f), 0.0f, 0.5f, 0.5f, Spectrum(0.04f), 1.0f)});
   cs.push_back({"white_metal_rough", Bsdf::metalRough(Spectrum(1.0f), 1.0f, 1.0f, 1.0f, Spectrum(0.04f), 1.0f)});
   cs.push_back({"white_ward", Bsdf::ward(Spectrum(0.5f), Spectrum(0.5f), 0.5f, 0.5f)});
-  cs.push_back({"white_glass_rough", Bsdf::metalRough(Spectrum(1.0f), 0.0f, 0.3f, 0.3f, Spectrum(0.04f), 1.0f, 1.0f)});
+  cs.push_back({"white_glass_rough", SurfaceBsdf::gltf(Spectrum(1.0f), 0.0f, 0.3f, 0.3f, Spectrum(0.04f), 1.0f, 1.0f)});
   Rng rng = Rng::forKey(6, 6);
   for (const Config& c : cs)
     for (float inc : {0.0f, 30.0f, 60.0f, 80.0f, 89.0f}) {

@@ -22,8 +22,14 @@ Bsdf randomBsdf(Rng& rng) {
   float u = rng.uniform();
   float a = 0.02f + 0.6f * rng.uniform(), b = 0.02f + 0.6f * rng.uniform();
   if (u < 0.3f) return Bsdf::lambert(Spectrum(rng.uniform(), rng.uniform(), rng.uniform()));
-  if (u < 0.55f) return Bsdf::metalRough(Spectrum(0.9f), 1.0f, a, a, Spectrum(0.04f), 1.0f);
-  if (u < 0.75f) return Bsdf::metalRough(Spectrum(0.5f, 0.4f, 0.3f), 0.0f, a, b, Spectrum(0.04f), 1.0f);
+  if (u < 0.5f) return Bsdf::metalRough(Spectrum(0.9f), 1.0f, a, a, Spectrum(0.04f), 1.0f);
+  if (u < 0.65f) return Bsdf::metalRough(Spectrum(0.5f, 0.4f, 0.3f), 0.0f, a, b, Spectrum(0.04f), 1.0f);
+  // A thin wall's transmission as the many-light methods see it: the mirrored half, Fresnel
+  // T (1 - F), with F90 = 1 or (KHR_materials_specular 0.5) F90 = 0.5.
+  if (u < 0.75f)
+    return SurfaceBsdf::gltf(Spectrum(0.9f, 0.7f, 0.5f), 0.0f, a, b, Spectrum(u < 0.7f ? 0.04f : 0.02f),
+                             u < 0.7f ? 1.0f : 0.5f, 1.0f)
+        .transmissionMirrored();
   return Bsdf::ward(Spectrum(0.1f), Spectrum(0.6f), a, b);
 }
 
@@ -99,7 +105,7 @@ std::vector<TestPoint> randomShadingPoints(const Scene& scene, Rng& rng, int tri
     Ray r = scene.camera.generateRay(64 * rng.uniform(), 64 * rng.uniform(), 64, 64);
     TestPoint sp;
     if (!scene.intersect(r, &sp.si)) continue;
-    sp.bsdf = scene.bsdf(sp.si, &sp.frame);
+    sp.bsdf = scene.bsdf(sp.si, &sp.frame).reflection();
     sp.wo = sp.frame.toLocal(-r.d);
     if (sp.wo.z > 0 && sp.bsdf.hasNonDelta()) out.push_back(sp);
   }
@@ -626,7 +632,7 @@ TEST(GroupCut, ZeroErrorIsBruteForceAndTheErrorIsBounded) {
           Ray r = scene->camera.generateRay(px + rng.uniform(), py + rng.uniform(), 64, 64);
           TestPoint sp;
           if (!scene->intersect(r, &sp.si)) continue;
-          sp.bsdf = scene->bsdf(sp.si, &sp.frame);
+          sp.bsdf = scene->bsdf(sp.si, &sp.frame).reflection();
           sp.wo = sp.frame.toLocal(-r.d);
           if (sp.wo.z > 0 && sp.bsdf.hasNonDelta()) sps.push_back(sp);
         }

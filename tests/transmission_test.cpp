@@ -25,8 +25,8 @@ using namespace vslcuts;
 
 namespace {
 
-Bsdf glass(float alpha, float transmission, const Spectrum& base = Spectrum(0.9f, 0.8f, 0.7f)) {
-  return Bsdf::metalRough(base, 0.0f, alpha, alpha, Spectrum(0.04f), 1.0f, transmission);
+SurfaceBsdf glass(float alpha, float transmission, const Spectrum& base = Spectrum(0.9f, 0.8f, 0.7f)) {
+  return SurfaceBsdf::gltf(base, 0.0f, alpha, alpha, Spectrum(0.04f), 1.0f, transmission);
 }
 
 Vec3 randomDir(Rng& rng, bool up) {
@@ -135,7 +135,7 @@ TEST(Transmission, TheTwoMirroredHalvesAreTheBsdf) {
   Rng rng = Rng::forKey(41, 1);
   for (float alpha : {0.01f, 0.2f, 0.7f})
     for (int k = 0; k < 2000; ++k) {
-      Bsdf b = glass(alpha, 0.6f);
+      SurfaceBsdf b = glass(alpha, 0.6f);
       ASSERT_TRUE(b.hasTransmission());
       Vec3 wo = randomDir(rng, true), up = randomDir(rng, true), down = randomDir(rng, false);
       Spectrum r = b.eval(wo, up), r2 = b.reflection().eval(wo, up);
@@ -153,15 +153,22 @@ TEST(Transmission, TheTwoMirroredHalvesAreTheBsdf) {
   // Without transmission nothing is seen below; the transmission half carries T base (1 - F).
   Rng r2 = Rng::forKey(41, 2);
   EXPECT_TRUE(isBlack(glass(0.3f, 0.0f).eval(Vec3(0, 0, 1), Vec3(0.1f, 0, -0.99f))));
-  Bsdf t = glass(0.3f, 0.5f, Spectrum(1.0f));
+  SurfaceBsdf t = glass(0.3f, 0.5f, Spectrum(1.0f));
   EXPECT_NEAR(t.transmission.x, 0.5f, 1e-6f);
-  EXPECT_NEAR(t.diffuse.x, 0.5f, 1e-6f);
-  EXPECT_NEAR(t.transmissionMirrored().specular.x, 0.5f * 0.96f, 1e-6f);
-  EXPECT_NEAR(t.transmissionMirrored().f90.x, 0.0f, 1e-6f);
+  EXPECT_NEAR(t.r.diffuse.x, 0.5f, 1e-6f);
+  // The mirrored half's Fresnel is T (1 - F): 0.5 x 0.96 at normal incidence, 0 at grazing.
+  Bsdf half = t.transmissionMirrored();
+  EXPECT_TRUE(half.complementFresnel);
+  EXPECT_NEAR(half.specularFresnel(1.0f).x, 0.5f * 0.96f, 1e-6f);
+  EXPECT_NEAR(half.specularFresnel(0.0f).x, 0.0f, 1e-6f);
+  float f0, f90;
+  half.fresnelRange(&f0, &f90);
+  EXPECT_NEAR(f0, 0.5f * 0.96f, 1e-6f);
+  EXPECT_NEAR(f90, 0.0f, 1e-6f);
 }
 
 TEST(Transmission, TheDeltaLobeGoesStraightThrough) {
-  Bsdf b = glass(0.0f, 1.0f, Spectrum(1.0f));
+  SurfaceBsdf b = glass(0.0f, 1.0f, Spectrum(1.0f));
   EXPECT_TRUE(b.hasDeltaLobe());
   EXPECT_FALSE(b.hasNonDelta());
   Vec3 wo = glm::normalize(Vec3(0.3f, -0.2f, 0.8f));
@@ -279,10 +286,10 @@ TEST(Transmission, GltfExtensionIsReadWithItsTextureAndVolume) {
   SurfaceInteraction si;
   ASSERT_TRUE(scene->intersect(Ray{Vec3(0, 0, 1), Vec3(0, 0, -1), kInf}, &si));
   Frame f;
-  Bsdf b = scene->bsdf(si, &f);
+  SurfaceBsdf b = scene->bsdf(si, &f);
   EXPECT_NEAR(b.transmission.x, 0.75f * 0.5f, 1e-5f);
   EXPECT_NEAR(b.transmission.y, 0.75f, 1e-5f);
-  EXPECT_NEAR(b.diffuse.y, 0.25f, 1e-5f);
+  EXPECT_NEAR(b.r.diffuse.y, 0.25f, 1e-5f);
   // Out of range: a clear error naming the field.
   const std::string bad = R"([{"extensions":{"KHR_materials_transmission":{"transmissionFactor":1.5}}}])";
   try {

@@ -2,7 +2,7 @@
 
 namespace vslcuts {
 
-Spectrum sampleDirect(const Scene& scene, const SurfaceInteraction& si, const Bsdf& bsdf,
+Spectrum sampleDirect(const Scene& scene, const SurfaceInteraction& si, const SurfaceBsdf& bsdf,
                       const Frame& frame, const Vec3& wo, Rng& rng, RayCounters& counters) {
   LightSample ls;
   float ul = rng.uniform();
@@ -26,7 +26,7 @@ Spectrum sampleDirect(const Scene& scene, const SurfaceInteraction& si, const Bs
   return f * ls.L * (std::abs(wi.z) * w / ls.pdf);
 }
 
-Spectrum directLighting(const Scene& scene, const SurfaceInteraction& si, const Bsdf& bsdf,
+Spectrum directLighting(const Scene& scene, const SurfaceInteraction& si, const SurfaceBsdf& bsdf,
                         const Frame& frame, const Vec3& wo, Rng& rng, RayCounters& counters) {
   Spectrum L = sampleDirect(scene, si, bsdf, frame, wo, rng, counters);
   BsdfSample bs;

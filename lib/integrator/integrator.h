@@ -62,7 +62,7 @@ struct Aovs {
 };
 
 // Fills the feature buffers from the first shading point of a camera path.
-inline void recordFirstHit(Aovs* aovs, const Bsdf& bsdf, const Frame& frame, const Vec3& woLocal, float t) {
+inline void recordFirstHit(Aovs* aovs, const SurfaceBsdf& bsdf, const Frame& frame, const Vec3& woLocal, float t) {
   aovs->albedo = bsdf.albedoApprox(std::max(woLocal.z, 0.0f));
   aovs->normal = frame.n;
   aovs->depth = t;

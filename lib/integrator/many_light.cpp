@@ -77,12 +77,12 @@ Spectrum ManyLightIntegrator::tracePath(const Scene& scene, const Ray& cameraRay
     L += beta * Le;
     if (depth == maxDepth) break;
     ++depth;
-    x.bsdf = scene.bsdf(si, &x.frame);
+    const SurfaceBsdf full = scene.bsdf(si, &x.frame);
     x.wo = x.frame.toLocal(-ray.d);
-    if (aovs && depth == 1) recordFirstHit(aovs, x.bsdf, x.frame, x.wo, si.t);
+    if (aovs && depth == 1) recordFirstHit(aovs, full, x.frame, x.wo, si.t);
     if (x.wo.z <= 0) break;
-    if (x.bsdf.hasNonDelta()) {
-      Spectrum direct = rng && !setup_.directByCut ? directLighting(scene, si, x.bsdf, x.frame, x.wo, *rng, counters)
+    if (full.hasNonDelta()) {
+      Spectrum direct = rng && !setup_.directByCut ? directLighting(scene, si, full, x.frame, x.wo, *rng, counters)
                                                    : Spectrum(0);
       L += beta * direct;
       // The cut's Weber threshold sees everything known at this point (its direct light and
@@ -94,16 +94,15 @@ Spectrum ManyLightIntegrator::tracePath(const Scene& scene, const Ray& cameraRay
       // transmission as the mirrored lobe in the frame turned over (flipZ(local wi) is wi in it),
       // whose shadow rays leave from the far side. Both see the point's known light; a group
       // counts it once.
+      x.bsdf = full.reflection();
       ShadingPoint xt;
-      const Bsdf full = x.bsdf;
-      bool transmits = x.bsdf.hasTransmission() && x.bsdf.alphaX > 0;
+      bool transmits = full.hasTransmission() && full.r.alphaX > 0;
       if (transmits) {
         xt = x;
-        xt.bsdf = x.bsdf.transmissionMirrored();
+        xt.bsdf = full.transmissionMirrored();
         xt.frame = Frame(x.frame.t, x.frame.b, -x.frame.n);
         xt.si.ng = -si.ng;
         xt.transmitted = true;
-        x.bsdf = x.bsdf.reflection();
       }
       for (ShadingPoint* p : {&x, transmits ? &xt : nullptr}) {
         if (!p || !p->bsdf.hasNonDelta()) continue;
@@ -113,14 +112,13 @@ Spectrum ManyLightIntegrator::tracePath(const Scene& scene, const Ray& cameraRay
           L += beta * gatherer_->gather(ctx_, *p, *rng, counters, aovs && depth == 1 && p == &x ? aovs->extra : nullptr);
         }
       }
-      x.bsdf = full;
     }
-    if (!x.bsdf.hasDeltaLobe()) break;
+    if (!full.hasDeltaLobe()) break;
     // Delta lobes are followed without branching: the mirror (weighted by its Fresnel term) or,
     // for a thin transmitting wall, straight through (T (1 - F)), one of the two picked in
     // proportion to its weight (the larger one where there is no random number, for the
     // gatherers' own camera points).
-    Spectrum fr = x.bsdf.deltaReflectance(x.wo.z), ft = x.bsdf.deltaTransmittance(x.wo.z);
+    Spectrum fr = full.deltaReflectance(x.wo.z), ft = full.r.alphaX == 0 ? full.deltaTransmittance(x.wo.z) : Spectrum(0);
     bool through = false;
     if (!isBlack(ft)) {
       float pr = luminance(fr), pt = luminance(ft);

@@ -38,7 +38,7 @@ Spectrum PathTracer::Li(const Scene& scene, const Ray& cameraRay, Rng& rng, RayC
     ++depth;
 
     Frame frame;
-    Bsdf bsdf = scene.bsdf(si, &frame);
+    SurfaceBsdf bsdf = scene.bsdf(si, &frame);
     Vec3 wo = frame.toLocal(-ray.d);
     if (aovs && depth == 1) recordFirstHit(aovs, bsdf, frame, wo, si.t);
     // An interpolated normal can face away from the viewer on silhouettes: no reflection there.

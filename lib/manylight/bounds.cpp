@@ -99,8 +99,7 @@ LobeBound lobeBound(const Bsdf& b, const Vec3& wo) {
     // glossyBound from the range of wo.h.
     float g1 = GgxDistribution{b.alphaX, b.alphaY}.G1(wo);
     lb.gloss.ggxNorm = g1 / (kPi * b.alphaX * b.alphaY * 4.0f * cosO);
-    lb.gloss.f0 = maxComponent(b.specular);
-    lb.gloss.f90 = maxComponent(b.f90);
+    b.fresnelRange(&lb.gloss.f0, &lb.gloss.f90);
     lb.gloss.ggxAlpha = std::max(b.alphaX, b.alphaY);
     lb.alphaX = b.alphaX, lb.alphaY = b.alphaY;
   } else if (b.model == BsdfModel::Ward) {
@@ -200,11 +199,10 @@ float albedoBound(const Bsdf& b) {
     case BsdfModel::Ward: return d + maxComponent(b.specular);
     case BsdfModel::MetalRough: {
       float layer = 1.0f - std::min(b.f0Diffuse, b.f90Diffuse);
-      float spec = b.alphaX > 0 ? std::max(maxComponent(b.specular), maxComponent(b.f90)) : 0.0f;
-      // A transmission lobe (never seen by the cuts, which get the two halves apart) adds its
-      // tint: its visible normals integrate to one as well.
-      float trans = b.alphaX > 0 ? maxComponent(b.transmission) : 0.0f;
-      return d * clampf(layer, 0.0f, 1.0f) + spec + trans;
+      float f0, f90;
+      b.fresnelRange(&f0, &f90);
+      float spec = b.alphaX > 0 ? std::max(f0, f90) : 0.0f;
+      return d * clampf(layer, 0.0f, 1.0f) + spec;
     }
   }
   return 1.0f;

@@ -112,7 +112,9 @@ class CutGatherer : public Gatherer {
                                            ctx.height);
         ShadingPoint x;
         if (!scene.intersect(ray, &x.si)) continue;
-        x.bsdf = scene.bsdf(x.si, &x.frame);
+        // The reflection half only: a probe pixel is one receiver (a transmitting point's
+        // other half is a receiver of its own in the render).
+        x.bsdf = scene.bsdf(x.si, &x.frame).reflection();
         x.wo = x.frame.toLocal(-ray.d);
         x.beta = Spectrum(1);
         x.known = Spectrum(0);

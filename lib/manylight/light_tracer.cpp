@@ -35,7 +35,7 @@ uint64_t tracePath(const Scene& scene, const LightTraceParams& p, uint64_t pathI
     ++rays;
     if (!scene.intersect(ray, &si)) break;
     Frame frame;
-    Bsdf bsdf = scene.bsdf(si, &frame);
+    SurfaceBsdf bsdf = scene.bsdf(si, &frame);
     Vec3 wIn = frame.toLocal(-ray.d);
     if (wIn.z <= 0) break;
     if (bsdf.hasNonDelta()) {
@@ -43,7 +43,7 @@ uint64_t tracePath(const Scene& scene, const LightTraceParams& p, uint64_t pathI
       vl.p = si.p;
       vl.frame = frame;
       vl.wIn = wIn;
-      vl.bsdf = bsdf;
+      vl.bsdf = bsdf.r;
       vl.flux = beta;
       vl.ng = si.ng;
       vl.depth = depth;
@@ -56,7 +56,7 @@ uint64_t tracePath(const Scene& scene, const LightTraceParams& p, uint64_t pathI
         // flipped frame. The light's side (shadow-ray offsets) turns over with it.
         vl.bsdf = bsdf.reflection();
         if (vl.bsdf.hasNonDelta()) out.push_back(vl);
-        if (bsdf.alphaX > 0) {
+        if (bsdf.r.alphaX > 0) {
           vl.bsdf = bsdf.transmissionMirrored();
           vl.frame = Frame(frame.t, frame.b, -frame.n);
           vl.ng = -si.ng;

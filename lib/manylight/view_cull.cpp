@@ -10,17 +10,25 @@ Box3 visibleBounds(const Scene& scene, float aspect, int grid, float margin) {
   int h = std::max(1, int(std::lround(grid / std::min(aspect, 1.0f))));
   for (int y = 0; y <= h; ++y)
     for (int x = 0; x <= w; ++x) {  // pixel corners, so the image border is sampled too
-      Ray ray = scene.camera.generateRay(float(x), float(y), w, h);
-      for (int bounce = 0; bounce < 8; ++bounce) {
+      // Through delta bounces: the mirror, and straight through a thin transmitting wall (both
+      // followed, up to 8 bounces a path and 64 segments a pixel corner).
+      std::vector<std::pair<Ray, int>> todo{{scene.camera.generateRay(float(x), float(y), w, h), 0}};
+      for (int segments = 0; !todo.empty() && segments < 64; ++segments) {
+        auto [ray, bounce] = todo.back();
+        todo.pop_back();
         SurfaceInteraction si;
-        if (!scene.intersect(ray, &si)) break;
+        if (!scene.intersect(ray, &si)) continue;
         box.extend(si.p);
         Frame f;
-        Bsdf b = scene.bsdf(si, &f);
-        if (!b.hasDeltaLobe()) break;
+        SurfaceBsdf b = scene.bsdf(si, &f);
+        if (!b.hasDeltaLobe() || bounce + 1 >= 8) continue;
         Vec3 wo = f.toLocal(-ray.d);
-        Vec3 wi = f.toWorld(Vec3(-wo.x, -wo.y, wo.z));
-        ray = Ray{offsetRayOrigin(si.p, si.ng, wi), wi, kInf};
+        if (!isBlack(b.deltaReflectance(wo.z))) {
+          Vec3 wi = f.toWorld(Vec3(-wo.x, -wo.y, wo.z));
+          todo.push_back({Ray{offsetRayOrigin(si.p, si.ng, wi), wi, kInf}, bounce + 1});
+        }
+        if (b.hasTransmission() && b.r.alphaX == 0)
+          todo.push_back({Ray{offsetRayOrigin(si.p, si.ng, ray.d), ray.d, kInf}, bounce + 1});
       }
     }
   if (!box.valid()) return box;

@@ -36,15 +36,13 @@ Bsdf Bsdf::ward(const Spectrum& rhoD, const Spectrum& rhoS, float ax, float ay) 
 }
 
 Bsdf Bsdf::metalRough(const Spectrum& base, float metallic, float ax, float ay,
-                      const Spectrum& dielectricF0, float dielectricF90, float transmission) {
+                      const Spectrum& dielectricF0, float dielectricF90) {
   Bsdf b;
   b.model = BsdfModel::MetalRough;
   metallic = clampf(metallic, 0, 1);
-  transmission = clampf(transmission, 0, 1);
-  b.diffuse = (1.0f - metallic) * (1.0f - transmission) * base;
-  b.transmission = (1.0f - metallic) * transmission * base;
+  b.diffuse = (1.0f - metallic) * base;
   b.specular = glm::mix(dielectricF0, base, metallic);
-  b.f90 = Spectrum(glm::mix(dielectricF90, 1.0f, metallic));
+  b.f90 = glm::mix(dielectricF90, 1.0f, metallic);
   b.f0Diffuse = maxComponent(dielectricF0);
   b.f90Diffuse = dielectricF90;
   // alpha == 0 on both axes is the delta mirror; a tiny non-zero alpha stays GGX but is floored
@@ -55,30 +53,60 @@ Bsdf Bsdf::metalRough(const Spectrum& base, float metallic, float ax, float ay,
     b.alphaX = std::max(ax, 1e-4f);
     b.alphaY = std::max(ay, 1e-4f);
   }
-  if (vslcuts::isBlack(b.specular) && vslcuts::isBlack(b.f90) && !b.hasTransmission()) b.model = BsdfModel::Diffuse;
+  if (vslcuts::isBlack(b.specular) && b.f90 == 0) b.model = BsdfModel::Diffuse;
   return b;
 }
 
-Bsdf Bsdf::reflection() const {
-  Bsdf b = *this;
-  b.transmission = Spectrum(0);
-  return b;
+SurfaceBsdf SurfaceBsdf::gltf(const Spectrum& base, float metallic, float ax, float ay,
+                              const Spectrum& dielectricF0, float dielectricF90, float transmission) {
+  transmission = clampf(transmission, 0, 1);
+  SurfaceBsdf s = Bsdf::metalRough(base, metallic, ax, ay, dielectricF0, dielectricF90);
+  if (transmission > 0) {
+    float m = clampf(metallic, 0, 1);
+    s.r.diffuse = (1.0f - m) * (1.0f - transmission) * base;
+    s.transmission = (1.0f - m) * transmission * base;
+  }
+  return s;
 }
 
-Bsdf Bsdf::transmissionMirrored() const {
+Bsdf SurfaceBsdf::transmissionMirrored() const {
   Bsdf b;
   b.model = BsdfModel::MetalRough;
-  b.specular = transmission * (1.0f - f0Diffuse);
-  b.f90 = transmission * (1.0f - f90Diffuse);
-  b.alphaX = alphaX;
-  b.alphaY = alphaY;
+  b.complementFresnel = true;
+  b.specular = transmission;
+  b.f0Diffuse = r.f0Diffuse;
+  b.f90Diffuse = r.f90Diffuse;
+  b.alphaX = r.alphaX;
+  b.alphaY = r.alphaY;
   return b;
 }
 
-Spectrum Bsdf::deltaReflectance(float cosO) const { return schlick(specular, f90, cosO); }
+Spectrum SurfaceBsdf::deltaTransmittance(float cosO) const {
+  return transmission * (1.0f - schlick(r.f0Diffuse, r.f90Diffuse, cosO));
+}
 
-Spectrum Bsdf::deltaTransmittance(float cosO) const {
-  return transmission * (1.0f - schlick(f0Diffuse, f90Diffuse, cosO));
+Spectrum SurfaceBsdf::albedoApprox(float cosO) const {
+  Spectrum a = r.albedoApprox(cosO);
+  if (hasTransmission()) a += transmission * (1.0f - schlick(r.f0Diffuse, r.f90Diffuse, cosO));
+  return a;
+}
+
+Spectrum Bsdf::specularFresnel(float c) const {
+  if (complementFresnel) return specular * (1.0f - schlick(f0Diffuse, f90Diffuse, c));
+  return schlick(specular, f90, c);
+}
+
+void Bsdf::fresnelRange(float* f0, float* f90v) const {
+  // Schlick is linear in (1 - c)^5 between its end points; the complement T (1 - F) is Schlick's
+  // with (T (1 - F0), T (1 - F90)), per channel at most the largest channel's.
+  if (complementFresnel) {
+    float t = maxComponent(specular);
+    *f0 = t * (1.0f - f0Diffuse);
+    *f90v = t * (1.0f - f90Diffuse);
+  } else {
+    *f0 = maxComponent(specular);
+    *f90v = f90;
+  }
 }
 
 bool Bsdf::hasNonDelta() const {
@@ -92,7 +120,7 @@ bool Bsdf::hasNonDelta() const {
 
 bool Bsdf::isBlack() const {
   return vslcuts::isBlack(diffuse) && vslcuts::isBlack(specular) &&
-         (model != BsdfModel::MetalRough || (vslcuts::isBlack(f90) && !hasTransmission()));
+         (model != BsdfModel::MetalRough || f90 == 0 || complementFresnel);
 }
 
 Spectrum Bsdf::diffuseLayer(float cosO, float cosI) const {
@@ -103,18 +131,19 @@ Spectrum Bsdf::diffuseLayer(float cosO, float cosI) const {
   return diffuse * (kInvPi * tI * tO);
 }
 
-void Bsdf::lobeProbs(float cosO, float* ps, float* pt) const {
+void Bsdf::lobeProbs(const Spectrum& T, float cosO, float* ps, float* pt) const {
   *ps = *pt = 0;
-  if (model == BsdfModel::Diffuse) return;
+  bool transmits = !vslcuts::isBlack(T);
+  if (model == BsdfModel::Diffuse && !transmits) return;
   float ws, wd, wt = 0;
   if (model == BsdfModel::Ward) {
     ws = luminance(specular);
     wd = luminance(diffuse);
   } else {
-    ws = luminance(schlick(specular, f90, cosO));
+    ws = model == BsdfModel::Diffuse ? 0.0f : luminance(specularFresnel(cosO));
     float tO = 1.0f - schlick(f0Diffuse, f90Diffuse, cosO);
     wd = luminance(diffuse) * tO;
-    wt = luminance(transmission) * tO;
+    if (transmits) wt = luminance(T) * tO;
   }
   float sum = ws + wd + wt;
   if (!(sum > 0)) {
@@ -142,7 +171,7 @@ Spectrum Bsdf::evalSpecular(const Vec3& wo, const Vec3& wi) const {
   GgxDistribution ggx{alphaX, alphaY};
   float d = ggx.D(h);
   if (d == 0) return Spectrum(0);
-  Spectrum f = schlick(specular, f90, std::max(0.0f, glm::dot(wo, h)));
+  Spectrum f = specularFresnel(std::max(0.0f, glm::dot(wo, h)));
   return f * (d * ggx.G2(wo, wi) / (4.0f * wo.z * wi.z));
 }
 
@@ -160,43 +189,46 @@ float Bsdf::pdfSpecular(const Vec3& wo, const Vec3& wi) const {
   return ggx.visibleD(wo, h) / (4.0f * oh);
 }
 
-Spectrum Bsdf::eval(const Vec3& wo, const Vec3& wi) const {
+Spectrum Bsdf::evalWith(const Spectrum& T, const Vec3& wo, const Vec3& wi) const {
   if (wo.z <= 0) return Spectrum(0);
   if (wi.z <= 0) {
-    // Thin-walled transmission: the specular lobe's shape about the mirrored direction.
-    if (wi.z == 0 || !hasTransmission() || alphaX == 0) return Spectrum(0);
-    return transmissionMirrored().evalSpecular(wo, flipZ(wi));
+    // Thin-walled transmission: the specular lobe's shape about the mirrored direction, with the
+    // complementary Fresnel T (1 - F).
+    if (wi.z == 0 || vslcuts::isBlack(T) || alphaX == 0) return Spectrum(0);
+    SurfaceBsdf s = *this;
+    s.transmission = T;
+    return s.transmissionMirrored().evalSpecular(wo, flipZ(wi));
   }
   Spectrum f = diffuseLayer(wo.z, wi.z);
   if (model != BsdfModel::Diffuse) f += evalSpecular(wo, wi);
   return f;
 }
 
-float Bsdf::pdf(const Vec3& wo, const Vec3& wi) const {
+float Bsdf::pdfWith(const Spectrum& T, const Vec3& wo, const Vec3& wi) const {
   if (wo.z <= 0 || wi.z == 0) return 0;
   float ps, pt;
-  lobeProbs(wo.z, &ps, &pt);
+  lobeProbs(T, wo.z, &ps, &pt);
   if (wi.z < 0) return pt > 0 ? pt * pdfSpecular(wo, flipZ(wi)) : 0.0f;
   float p = (1.0f - ps - pt) * cosineHemispherePdf(wi.z);
   if (ps > 0) p += ps * pdfSpecular(wo, wi);
   return p;
 }
 
-bool Bsdf::sample(const Vec3& wo, float uc, const Vec2& u, BsdfSample* s) const {
+bool Bsdf::sampleWith(const Spectrum& T, const Vec3& wo, float uc, const Vec2& u, BsdfSample* s) const {
   if (wo.z <= 0) return false;
   float ps, pt;
-  lobeProbs(wo.z, &ps, &pt);
+  lobeProbs(T, wo.z, &ps, &pt);
   bool spec = uc < ps, trans = !spec && uc < ps + pt;
-  if ((spec || trans) && hasDeltaLobe()) {
+  if ((spec || trans) && model != BsdfModel::Ward && alphaX == 0) {
     s->delta = true;
     if (spec) {
       s->wi = Vec3(-wo.x, -wo.y, wo.z);
       s->pdf = ps;
-      s->weight = deltaReflectance(wo.z) / ps;
+      s->weight = specularFresnel(wo.z) / ps;
     } else {
       s->wi = -wo;  // a thin wall does not bend the ray
       s->pdf = pt;
-      s->weight = deltaTransmittance(wo.z) / pt;
+      s->weight = T * (1.0f - schlick(f0Diffuse, f90Diffuse, wo.z)) / pt;
     }
     return true;
   }
@@ -223,12 +255,12 @@ bool Bsdf::sample(const Vec3& wo, float uc, const Vec2& u, BsdfSample* s) const 
   if (wi.z == 0) return false;
   // With a delta lobe present, the density of this non-delta sample excludes the delta part:
   // pdf() already weights the continuous lobes by their selection probabilities.
-  float p = pdf(wo, wi);
+  float p = pdfWith(T, wo, wi);
   if (!(p > 0)) return false;
   s->wi = wi;
   s->pdf = p;
   s->delta = false;
-  s->weight = eval(wo, wi) * (std::abs(wi.z) / p);
+  s->weight = evalWith(T, wo, wi) * (std::abs(wi.z) / p);
   return true;
 }
 
@@ -238,7 +270,7 @@ Spectrum Bsdf::albedoApprox(float cosO) const {
     case BsdfModel::Ward: return diffuse + specular;
     case BsdfModel::MetalRough: {
       float tO = 1.0f - schlick(f0Diffuse, f90Diffuse, cosO);
-      return (diffuse + transmission) * tO + schlick(specular, f90, cosO);
+      return diffuse * tO + specularFresnel(cosO);
     }
   }
   return Spectrum(0);

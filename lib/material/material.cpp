@@ -2,8 +2,8 @@
 
 namespace vslcuts {
 
-Bsdf evalMaterial(const Material& m, const std::vector<Texture>& textures, const TexCoords& uv,
-                  float* anisotropyRotation) {
+SurfaceBsdf evalMaterial(const Material& m, const std::vector<Texture>& textures, const TexCoords& uv,
+                         float* anisotropyRotation) {
   if (anisotropyRotation) *anisotropyRotation = 0;
   if (m.kind == Material::Kind::Ward)
     return Bsdf::ward(m.wardRhoD, m.wardRhoS, m.wardAlphaX, m.wardAlphaY);
@@ -32,7 +32,7 @@ Bsdf evalMaterial(const Material& m, const std::vector<Texture>& textures, const
   float transmission = m.transmission;
   if (transmission > 0 && m.transmissionTex.valid())
     transmission *= textures[m.transmissionTex.index].sample(m.transmissionTex.uv(uv)).x;
-  Bsdf b = Bsdf::metalRough(base, metallic, ax, ay, dielF0, dielF90, transmission);
+  SurfaceBsdf b = SurfaceBsdf::gltf(base, metallic, ax, ay, dielF0, dielF90, transmission);
   b.transmission *= m.volumeTint;
   return b;
 }

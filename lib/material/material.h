@@ -52,8 +52,8 @@ struct Material {
 
 // Evaluates a material's textures at uv into a Bsdf. The anisotropy rotation is returned as the
 // angle by which the caller rotates the tangent frame.
-Bsdf evalMaterial(const Material& m, const std::vector<Texture>& textures, const TexCoords& uv,
-                  float* anisotropyRotation = nullptr);
+SurfaceBsdf evalMaterial(const Material& m, const std::vector<Texture>& textures, const TexCoords& uv,
+                         float* anisotropyRotation = nullptr);
 // Zero where an alpha mask cuts the surface out.
 Spectrum evalEmission(const Material& m, const std::vector<Texture>& textures, const TexCoords& uv);
 float evalAlpha(const Material& m, const std::vector<Texture>& textures, const TexCoords& uv);

@@ -233,10 +233,10 @@ bool Scene::visibleSided(const Vec3& p0, const Vec3& n0, const Vec3& p1, const V
   return !occluded(o0, dd / len, len * (1 - 1e-4f));
 }
 
-Bsdf Scene::bsdf(const SurfaceInteraction& si, Frame* frame) const {
+SurfaceBsdf Scene::bsdf(const SurfaceInteraction& si, Frame* frame) const {
   const Material& m = materials[si.material];
   float rot = 0;
-  Bsdf b = evalMaterial(m, textures, si.uv, &rot);
+  SurfaceBsdf b = evalMaterial(m, textures, si.uv, &rot);
   Frame f = si.shading;
   if (m.normalTex.valid()) {
     Vec4 t = textures[m.normalTex.index].sample(m.normalTex.uv(si.uv));

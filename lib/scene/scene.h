@@ -90,7 +90,7 @@ class Scene {
   // sphere light next to a wall), an end offset through its surface would see through it.
   bool visibleSided(const Vec3& p0, const Vec3& n0, const Vec3& p1, const Vec3& n1) const;
 
-  Bsdf bsdf(const SurfaceInteraction& si, Frame* frame) const;
+  SurfaceBsdf bsdf(const SurfaceInteraction& si, Frame* frame) const;
   Vec3 triangleNormal(uint32_t tri) const;  // unit, counter-clockwise side
   float triangleArea(uint32_t tri) const;
   // Point and texture coordinates at barycentrics (b0, b1) of triangle tri.
