@@ -24,6 +24,8 @@ using namespace vslcuts;
 namespace {
 
 struct Config {
+  Config(std::string n, const Bsdf& b) : name(std::move(n)), bsdf(b) {}
+  Config(std::string n, const SurfaceBsdf& b) : name(std::move(n)), bsdf(b) {}
   std::string name;
   SurfaceBsdf bsdf;
 };
@@ -177,12 +179,12 @@ TEST(BsdfSampling, ChiSquareAllModels) {
 // Ward sampled with its anisotropy axes swapped.
 TEST(BsdfSampling, ChiSquareDetectsAWrongPdf) {
   Vec3 wo = dirFromAngles(30, 0.3f);
-  Bsdf sampled = Bsdf::metalRough(Spectrum(0.9f), 1.0f, 0.2f, 0.2f, Spectrum(0.04f), 1.0f);
-  Bsdf claimed = Bsdf::metalRough(Spectrum(0.9f), 1.0f, 0.22f, 0.22f, Spectrum(0.04f), 1.0f);
+  SurfaceBsdf sampled(Bsdf::metalRough(Spectrum(0.9f), 1.0f, 0.2f, 0.2f, Spectrum(0.04f), 1.0f));
+  SurfaceBsdf claimed(Bsdf::metalRough(Spectrum(0.9f), 1.0f, 0.22f, 0.22f, Spectrum(0.04f), 1.0f));
   EXPECT_GT(chiSquare(sampled, sampled, wo, 99).pValue, 1e-3);
   EXPECT_LT(chiSquare(sampled, claimed, wo, 99).pValue, 1e-6);
-  Bsdf wardA = Bsdf::ward(Spectrum(0.1f), Spectrum(0.6f), 0.05f, 0.2f);
-  Bsdf wardB = Bsdf::ward(Spectrum(0.1f), Spectrum(0.6f), 0.2f, 0.05f);
+  SurfaceBsdf wardA(Bsdf::ward(Spectrum(0.1f), Spectrum(0.6f), 0.05f, 0.2f));
+  SurfaceBsdf wardB(Bsdf::ward(Spectrum(0.1f), Spectrum(0.6f), 0.2f, 0.05f));
   EXPECT_LT(chiSquare(wardA, wardB, wo, 98).pValue, 1e-6);
   // A transmission lobe claimed with 20% less transmission than it samples.
   SurfaceBsdf glassA = SurfaceBsdf::gltf(Spectrum(0.8f), 0.0f, 0.2f, 0.2f, Spectrum(0.04f), 1.0f, 0.6f);

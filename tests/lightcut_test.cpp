@@ -389,9 +389,9 @@ TEST(LightTree, StructureForSmallAndDegenerateSets) {
       collectLights(t, 0, members);
       std::sort(members.begin(), members.end());
       for (int i = 0; i < n; ++i) ASSERT_EQ(members[i], uint32_t(i));  // every light once
-      Spectrum flux(0);
-      for (const VirtualLight& l : ls) flux += l.flux;
-      EXPECT_NEAR(t.nodes()[0].flux.x, flux.x, 1e-3f * flux.x);
+      double lum = 0;
+      for (const VirtualLight& l : ls) lum += luminance(l.flux);
+      EXPECT_NEAR(t.nodes()[0].lum, lum, 1e-3 * lum);
       for (const VirtualLight& l : ls) {
         EXPECT_EQ(t.nodes()[0].box.distance2(l.p), 0.0f);
         EXPECT_GE(glm::dot(l.frame.n, t.nodes()[0].normals.axis), t.nodes()[0].normals.cosTheta - 1e-4f);

@@ -18,6 +18,7 @@
 #include "integrator/render.h"
 #include "manylight/light_tracer.h"
 #include "material/bsdf.h"
+#include "material/microfacet.h"
 #include "scene/gltf_loader.h"
 #include "test_util.h"
 
@@ -131,18 +132,30 @@ SeedStats renderSeeds(const Scene& scene, MethodParams mp, int size, int spp, in
 
 }  // namespace
 
+// Against formulas written out here (not through the code's own mirrored half): below the
+// surface T base (1 - F(wo.h')) D(h') G2(wo, wi') / (4 cos_o |cos_i|), wi' = flipZ(wi) and h' their
+// half vector, F the dielectric's scalar Schlick; above it the opaque glTF BSDF with the diffuse
+// scaled by 1 - T; the mirrored half gives the same below; reciprocal through the wall.
 TEST(Transmission, TheTwoMirroredHalvesAreTheBsdf) {
   Rng rng = Rng::forKey(41, 1);
+  const Spectrum base(0.9f, 0.8f, 0.7f);
   for (float alpha : {0.01f, 0.2f, 0.7f})
     for (int k = 0; k < 2000; ++k) {
-      SurfaceBsdf b = glass(alpha, 0.6f);
+      SurfaceBsdf b = glass(alpha, 0.6f, base);
       ASSERT_TRUE(b.hasTransmission());
       Vec3 wo = randomDir(rng, true), up = randomDir(rng, true), down = randomDir(rng, false);
-      Spectrum r = b.eval(wo, up), r2 = b.reflection().eval(wo, up);
-      Spectrum t = b.eval(wo, down), t2 = b.transmissionMirrored().eval(wo, flipZ(down));
+      Vec3 wr = flipZ(down), h = glm::normalize(wo + wr);
+      GgxDistribution ggx{b.r.alphaX, b.r.alphaY};
+      float fresnel = 0.04f + 0.96f * std::pow(1.0f - std::max(0.0f, glm::dot(wo, h)), 5.0f);
+      Spectrum expect = 0.6f * base * (1.0f - fresnel) *
+                        (ggx.D(h) * ggx.G2(wo, wr) / (4.0f * wo.z * std::abs(down.z)));
+      Spectrum t = b.eval(wo, down), t2 = b.transmissionMirrored().eval(wo, wr);
+      Spectrum r = b.eval(wo, up);
+      Spectrum r2 = Bsdf::metalRough(base * 0.4f, 0.0f, alpha, alpha, Spectrum(0.04f), 1.0f).eval(wo, up);
       for (int c = 0; c < 3; ++c) {
-        ASSERT_NEAR(r[c], r2[c], 1e-5f * std::max(1.0f, r[c]));
-        ASSERT_NEAR(t[c], t2[c], 1e-4f * std::max(1e-2f, t[c])) << "alpha " << alpha;
+        ASSERT_NEAR(t[c], expect[c], 1e-4f * std::max(1e-2f, expect[c])) << "alpha " << alpha;
+        ASSERT_NEAR(t2[c], expect[c], 1e-4f * std::max(1e-2f, expect[c])) << "alpha " << alpha;
+        ASSERT_NEAR(r[c], r2[c], 1e-5f * std::max(1.0f, r2[c]));
       }
       EXPECT_TRUE(isBlack(b.reflection().eval(wo, down)));
       // Reciprocity through the wall: f(wo, wi) = f(wi, wo), and a thin wall is symmetric under

@@ -1,6 +1,7 @@
 #include "integrator/many_light.h"
 
 #include <algorithm>
+#include <cstring>
 
 #include "integrator/direct_light.h"
 
@@ -116,15 +117,27 @@ Spectrum ManyLightIntegrator::tracePath(const Scene& scene, const Ray& cameraRay
     if (!full.hasDeltaLobe()) break;
     // Delta lobes are followed without branching: the mirror (weighted by its Fresnel term) or,
     // for a thin transmitting wall, straight through (T (1 - F)), one of the two picked in
-    // proportion to its weight (the larger one where there is no random number, for the
-    // gatherers' own camera points).
+    // proportion to its weight. The gatherers' own camera points (no random number) pick with a
+    // generator keyed by the ray, so that surfaces seen only in the glass's reflection still
+    // become MRCS rows in proportion.
     Spectrum fr = full.deltaReflectance(x.wo.z), ft = full.r.alphaX == 0 ? full.deltaTransmittance(x.wo.z) : Spectrum(0);
     bool through = false;
     if (!isBlack(ft)) {
       float pr = luminance(fr), pt = luminance(ft);
       float pThrough = pr + pt > 0 ? pt / (pr + pt) : 1.0f;
-      through = rng ? rng->uniform() < pThrough : pThrough > 0.5f;
-      float prob = rng ? (through ? pThrough : 1.0f - pThrough) : 1.0f;
+      float u;
+      if (rng) {
+        u = rng->uniform();
+      } else {
+        uint32_t bits[6];
+        std::memcpy(bits, &ray.o, sizeof(Vec3));
+        std::memcpy(bits + 3, &ray.d, sizeof(Vec3));
+        u = Rng::forKey((uint64_t(bits[0]) << 32 | bits[1]) ^ bits[2], (uint64_t(bits[3]) << 32 | bits[4]) ^ bits[5],
+                        uint64_t(depth))
+                .uniform();
+      }
+      through = u < pThrough;
+      float prob = through ? pThrough : 1.0f - pThrough;
       if (!(prob > 0)) break;
       beta *= (through ? ft : fr) / prob;
     } else {

@@ -29,7 +29,7 @@ MemoryEstimate estimateMemory(const MethodParams& m, int width, int height, bool
   if (info.kind->needsRadii) peak = std::max(peak, light + 64);
   const std::string& g = info.gatherer->name;
   if (g == "cut") {
-    // Two nodes per light (leaves are nodes), the luminance kept, and while building the
+    // Two nodes per light (leaves are nodes), the luminance (build only), and while building the
     // per-light lobe bounds, axes and the index permutation.
     double tree = 2.0 * double(sizeof(LightTreeNode)) + 4;
     double build = double(sizeof(LobeBound)) + 2 * sizeof(Vec3) + 4;

@@ -72,7 +72,7 @@ Spectrum evaluateGroupCut(const LightTree& tree, const std::vector<GatherPoint>&
   // Entry estimate: the representative pair scaled to the light node's flux and the gather
   // node's weight (W_G / w_rep x weight_rep is weight_rep / P(rep)).
   auto estimate = [&](int32_t li, int32_t gi, const Spectrum& rv) {
-    float repLum = tree.lightLum(nodes[li].rep), wr = w[g[gi].rep];
+    float repLum = nodes[li].repLum, wr = w[g[gi].rep];
     if (!(repLum > 0) || !(wr > 0)) return Spectrum(0);
     return rv * points[g[gi].rep].weight * (nodes[li].lum / repLum * (g[gi].w / wr));
   };

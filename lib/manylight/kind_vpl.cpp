@@ -15,8 +15,13 @@ class VplKind : public LightKind {
   bool spherical() const override { return false; }
 
   void prepare(const Scene& scene, std::vector<VirtualLight>& lights, nlohmann::json& stats) override {
-    if (p_.diffuseEmission)
+    if (p_.diffuseEmission) {
+      // A thin wall's transmission half has no diffuse lobe: as a diffuse emitter it is black.
+      lights.erase(std::remove_if(lights.begin(), lights.end(),
+                                  [](const VirtualLight& l) { return l.bsdf.complementFresnel; }),
+                   lights.end());
       for (VirtualLight& l : lights) l.bsdf = Bsdf::lambert(l.bsdf.diffuse);
+    }
     clamp_ = p_.clamp;
     if (p_.clampMode != ClampMode::None && !(clamp_ > 0)) {
       // Automatic clamp: what an average light gives at distance d_c on a white Lambertian

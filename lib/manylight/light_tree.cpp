@@ -74,6 +74,7 @@ LightTree::LightTree(const std::vector<VirtualLight>& lights, float diag, uint64
   std::vector<LobeBound>().swap(emit_);
   std::vector<Vec3>().swap(lobeAxis_);
   std::vector<Vec3>().swap(inDir_);
+  std::vector<float>().swap(lum_);  // the nodes keep their representative's luminance
   relayout();
   stats_.nodes = nodes_.size();
   stats_.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -125,7 +126,6 @@ int32_t LightTree::makeLeaf(uint32_t i) {
   n.box.extend(l.p);
   n.sphereBox = n.box.grown(l.radius);
   n.normals = DirCone::of(l.frame.n);
-  n.flux = l.flux;
   n.lum = lum_[i];
   n.rMin = n.rMax = l.radius;
   n.emitDiffuse = lum_[i] * emit_[i].diffuse;
@@ -139,6 +139,7 @@ int32_t LightTree::makeLeaf(uint32_t i) {
   n.lobeAxes = DirCone::of(lobeAxis_[i]);
   n.inDirs = DirCone::of(inDir_[i]);
   n.rep = i;
+  n.repLum = lum_[i];
   nodes_.push_back(n);
   return int32_t(nodes_.size() - 1);
 }
@@ -215,7 +216,6 @@ void LightTree::makeInner(int32_t self, int32_t a, int32_t b) {
   n.sphereBox = na.sphereBox;
   n.sphereBox.extend(nb.sphereBox);
   n.normals = merge(na.normals, nb.normals);
-  n.flux = na.flux + nb.flux;
   n.lum = na.lum + nb.lum;
   n.rMin = std::min(na.rMin, nb.rMin);
   n.rMax = std::max(na.rMax, nb.rMax);
@@ -238,7 +238,9 @@ void LightTree::makeInner(int32_t self, int32_t a, int32_t b) {
   // Representative: one of the children's, with probability proportional to luminous flux.
   float u = Rng::forKey(seed_, uint64_t(self), 0x7265705fULL).uniform();
   double tot = double(na.lum) + nb.lum;
-  n.rep = (tot > 0 ? u * tot < na.lum : u < 0.5f) ? na.rep : nb.rep;
+  bool first = tot > 0 ? u * tot < na.lum : u < 0.5f;
+  n.rep = first ? na.rep : nb.rep;
+  n.repLum = first ? na.repLum : nb.repLum;
   n.child[0] = a;
   n.child[1] = b;
   nodes_[self] = n;

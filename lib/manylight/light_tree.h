@@ -22,8 +22,10 @@ struct LightTreeNode {
   Box3 box;            // light centres
   Box3 sphereBox;      // the lights' spheres (centres grown by each radius; = box for points)
   DirCone normals;     // light normals
-  Spectrum flux{0};
-  float lum = 0;       // luminance of flux
+  float lum = 0;       // luminance of the lights' flux
+  // Luminance of the representative's flux: the estimate's scale lum / repLum, kept in the node
+  // the cut has just loaded (reading it from the light array was a cache miss per evaluation).
+  float repLum = 0;
   float rMin = 0, rMax = 0;
   // Emission bounds weighted by flux: sum_i lum(Phi_i) diffuse_i and sum_i lum(Phi_i) norm_i
   // (widest alpha), so that sum_i lum(Phi_i) f_i cos_i <= emitDiffuse cos + glossy(emitGloss).
@@ -56,7 +58,6 @@ class LightTree {
   bool empty() const { return nodes_.empty(); }
   const LightTreeStats& stats() const { return stats_; }
   static constexpr size_t bytesPerNode() { return sizeof(LightTreeNode); }
-  float lightLum(uint32_t light) const { return lum_[light]; }
 
  private:
   int32_t build(std::vector<uint32_t>& idx, size_t begin, size_t end, size_t depth);
@@ -67,7 +68,7 @@ class LightTree {
   Vec3 costDir(uint32_t light) const;
   const std::vector<VirtualLight>* lights_ = nullptr;
   std::vector<LightTreeNode> nodes_;
-  std::vector<float> lum_;
+  std::vector<float> lum_;  // build only
   std::vector<LobeBound> emit_;
   std::vector<Vec3> lobeAxis_, inDir_;
   float c2_ = 1;

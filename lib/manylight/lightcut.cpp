@@ -126,14 +126,13 @@ Spectrum evaluateCut(const LightTree& tree, const CutPoint& pt, bool spherical, 
   auto estimate = [&](int32_t ni, const Spectrum& rv, float repLum) {
     return repLum > 0 ? rv * (nodes[ni].lum / repLum) : Spectrum(0);
   };
-  auto repLumOf = [&](uint32_t light) { return tree.lightLum(light); };
   Spectrum total(0);
   size_t cutSize = 1;
   {
     uint32_t r = nodes[0].rep;
     Spectrum rv = evalLight(r);
     ++stats.evaluations;
-    total = estimate(0, rv, repLumOf(r));
+    total = estimate(0, rv, nodes[0].repLum);
     if (!nodes[0].leaf()) heap.push_back({nodeBound(nodes[0], rb, spherical), 0, rv});
   }
   while (!heap.empty() && int(cutSize) < p.maxCut) {
@@ -147,7 +146,7 @@ Spectrum evaluateCut(const LightTree& tree, const CutPoint& pt, bool spherical, 
     if (refined) refined->push_back({top.node, top.bound});
     const LightTreeNode& n = nodes[top.node];
     uint32_t parentRep = n.rep;
-    total -= estimate(top.node, top.repValue, repLumOf(parentRep));
+    total -= estimate(top.node, top.repValue, n.repLum);
     for (int c = 0; c < 2; ++c) {
       int32_t ci = n.child[c];
       const LightTreeNode& cn = nodes[ci];
@@ -158,7 +157,7 @@ Spectrum evaluateCut(const LightTree& tree, const CutPoint& pt, bool spherical, 
         rv = evalLight(cn.rep);
         ++stats.evaluations;
       }
-      Spectrum est = estimate(ci, rv, repLumOf(cn.rep));
+      Spectrum est = estimate(ci, rv, cn.repLum);
       total += est;
       if (!cn.leaf()) {
         heap.push_back({nodeBound(cn, rb, spherical), ci, rv});
@@ -176,7 +175,7 @@ Spectrum evaluateCut(const LightTree& tree, const CutPoint& pt, bool spherical, 
     // Replace each interior cut node's fixed-representative estimate by one flux-proportional
     // sample of its subtree: P(light) = lum(light) / lum(node), so the estimate keeps its form.
     for (const Entry& e : heap) {
-      total -= estimate(e.node, e.repValue, repLumOf(nodes[e.node].rep));
+      total -= estimate(e.node, e.repValue, nodes[e.node].repLum);
       int32_t ni = e.node;
       while (!nodes[ni].leaf()) {
         const LightTreeNode& n = nodes[ni];
@@ -187,7 +186,7 @@ Spectrum evaluateCut(const LightTree& tree, const CutPoint& pt, bool spherical, 
       uint32_t light = nodes[ni].rep;
       Spectrum rv = light == nodes[e.node].rep ? e.repValue : evalLight(light);
       if (light != nodes[e.node].rep) ++stats.evaluations;
-      total += estimate(e.node, rv, repLumOf(light));
+      total += estimate(e.node, rv, nodes[ni].repLum);
     }
   }
   ++stats.cuts;

@@ -23,7 +23,7 @@ Box3 visibleBounds(const Scene& scene, float aspect, int grid, float margin) {
         SurfaceBsdf b = scene.bsdf(si, &f);
         if (!b.hasDeltaLobe() || bounce + 1 >= 8) continue;
         Vec3 wo = f.toLocal(-ray.d);
-        if (!isBlack(b.deltaReflectance(wo.z))) {
+        if (!b.hasTransmission() || !isBlack(b.deltaReflectance(wo.z))) {
           Vec3 wi = f.toWorld(Vec3(-wo.x, -wo.y, wo.z));
           todo.push_back({Ray{offsetRayOrigin(si.p, si.ng, wi), wi, kInf}, bounce + 1});
         }

@@ -60,7 +60,7 @@ Bsdf Bsdf::metalRough(const Spectrum& base, float metallic, float ax, float ay,
 SurfaceBsdf SurfaceBsdf::gltf(const Spectrum& base, float metallic, float ax, float ay,
                               const Spectrum& dielectricF0, float dielectricF90, float transmission) {
   transmission = clampf(transmission, 0, 1);
-  SurfaceBsdf s = Bsdf::metalRough(base, metallic, ax, ay, dielectricF0, dielectricF90);
+  SurfaceBsdf s(Bsdf::metalRough(base, metallic, ax, ay, dielectricF0, dielectricF90));
   if (transmission > 0) {
     float m = clampf(metallic, 0, 1);
     s.r.diffuse = (1.0f - m) * (1.0f - transmission) * base;
@@ -195,7 +195,7 @@ Spectrum Bsdf::evalWith(const Spectrum& T, const Vec3& wo, const Vec3& wi) const
     // Thin-walled transmission: the specular lobe's shape about the mirrored direction, with the
     // complementary Fresnel T (1 - F).
     if (wi.z == 0 || vslcuts::isBlack(T) || alphaX == 0) return Spectrum(0);
-    SurfaceBsdf s = *this;
+    SurfaceBsdf s(*this);
     s.transmission = T;
     return s.transmissionMirrored().evalSpecular(wo, flipZ(wi));
   }

@@ -100,7 +100,9 @@ struct SurfaceBsdf {
   Spectrum transmission{0};   // tint of the transmission lobe, T (1 - metallic) base
 
   SurfaceBsdf() = default;
-  SurfaceBsdf(const Bsdf& b) : r(b) {}  // NOLINT: a reflection-only surface
+  // A reflection-only surface; explicit, so that a reflection half never passes silently where
+  // a whole surface's BSDF is expected.
+  explicit SurfaceBsdf(const Bsdf& b) : r(b) {}
   // glTF with KHR_materials_transmission's factor T: that share of the dielectric's diffuse
   // moves into the transmission lobe.
   static SurfaceBsdf gltf(const Spectrum& base, float metallic, float alphaX, float alphaY,
