@@ -110,7 +110,12 @@ Spectrum ManyLightIntegrator::tracePath(const Scene& scene, const Ray& cameraRay
         if (deferred) {
           deferred->push_back(*p);
         } else {
-          L += beta * gatherer_->gather(ctx_, *p, *rng, counters, aovs && depth == 1 && p == &x ? aovs->extra : nullptr);
+          // The first hit's layers (the cut size) add over the two halves of a transmitting point.
+          float half[kAovSlots] = {};
+          float* aov = aovs && depth == 1 ? (p == &x ? aovs->extra : half) : nullptr;
+          L += beta * gatherer_->gather(ctx_, *p, *rng, counters, aov);
+          if (aov == half)
+            for (int k = 0; k < kAovSlots; ++k) aovs->extra[k] += half[k];
         }
       }
     }
