@@ -19,44 +19,12 @@ using namespace vslcuts;
 
 namespace {
 
+using test::renderSeeds;
+using test::SeedStats;
+using test::tQuantile1e3;
+
 using test::loadTestScene;
 
-// Two-sided Student t quantile at p = 1e-3 for df degrees of freedom (tabulated).
-double tQuantile1e3(int df) {
-  static const std::map<int, double> t = {{3, 12.92}, {4, 8.61}, {5, 6.87}, {6, 5.96}, {7, 5.41},
-                                          {8, 5.04},  {9, 4.78}, {11, 4.44}, {15, 4.07}};
-  auto it = t.lower_bound(df);
-  return it == t.end() ? 3.9 : it->second;
-}
-
-struct SeedStats {
-  double mean = 0, se = 0;
-  int n = 0;
-};
-
-// Mean image luminance of `seeds` renders with independent light sets.
-SeedStats renderSeeds(const Scene& scene, MethodParams mp, int size, int spp, int seeds) {
-  std::vector<double> v;
-  for (int s = 0; s < seeds; ++s) {
-    mp.trace.seed = 1000 + s;
-    auto integ = makeIntegrator(scene, mp, nullptr);
-    RenderParams rp;
-    rp.width = rp.height = size;
-    rp.spp = spp;
-    rp.seed = 77 + s;
-    rp.quiet = true;
-    RenderOutput out = render(scene, *integ, rp);
-    EXPECT_EQ(out.stats.nonFinite, 0u);
-    v.push_back(out.color.meanLuminance());
-  }
-  SeedStats st;
-  st.n = seeds;
-  for (double x : v) st.mean += x / seeds;
-  double var = 0;
-  for (double x : v) var += (x - st.mean) * (x - st.mean) / (seeds - 1);
-  st.se = std::sqrt(var / seeds);
-  return st;
-}
 
 }  // namespace
 

@@ -1,5 +1,8 @@
 #include "test_util.h"
 
+#include <gtest/gtest.h>
+
+#include "integrator/render.h"
 #include "scene/gltf_loader.h"
 
 #include <sys/wait.h>
@@ -9,6 +12,7 @@
 #include <cstdint>
 #include <cstdio>
 #include <fstream>
+#include <map>
 #include <sstream>
 #include <stdexcept>
 
@@ -125,6 +129,37 @@ double normalQuantileTwoSided(double p) {
       hi = mid;
   }
   return 0.5 * (lo + hi);
+}
+
+double tQuantile1e3(int df) {
+  static const std::map<int, double> t = {{1, 636.6}, {2, 31.60}, {3, 12.92}, {4, 8.61}, {5, 6.87}, {6, 5.96},
+                                          {7, 5.41},  {8, 5.04},  {9, 4.78},  {11, 4.44}, {15, 4.07}};
+  auto it = t.upper_bound(std::max(df, 1));
+  return std::prev(it)->second;
+}
+
+SeedStats renderSeeds(const Scene& scene, MethodParams mp, int size, int spp, int seeds, uint64_t traceSeed0,
+                      uint64_t renderSeed0) {
+  std::vector<double> v;
+  for (int s = 0; s < seeds; ++s) {
+    mp.trace.seed = traceSeed0 + uint64_t(s);
+    auto integ = makeIntegrator(scene, mp, nullptr);
+    RenderParams rp;
+    rp.width = rp.height = size;
+    rp.spp = spp;
+    rp.seed = renderSeed0 + uint64_t(s);
+    rp.quiet = true;
+    RenderOutput out = render(scene, *integ, rp);
+    EXPECT_EQ(out.stats.nonFinite, 0u);
+    v.push_back(out.color.meanLuminance());
+  }
+  SeedStats st;
+  st.n = seeds;
+  for (double x : v) st.mean += x / seeds;
+  double var = 0;
+  for (double x : v) var += (x - st.mean) * (x - st.mean) / (seeds - 1);
+  st.se = std::sqrt(var / seeds);
+  return st;
 }
 
 }  // namespace vslcuts::test

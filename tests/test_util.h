@@ -4,6 +4,7 @@
 #include <memory>
 #include <string>
 
+#include "integrator/methods.h"
 #include "scene/scene.h"
 
 namespace vslcuts::test {
@@ -27,5 +28,18 @@ std::string base64(const std::string& bytes);
 double chiSquareSurvival(double x, double k);
 // Two-sided normal quantile for a tail probability p (e.g. p = 1e-3 -> 3.29).
 double normalQuantileTwoSided(double p);
+// Two-sided Student t quantile at p = 1e-3 for df degrees of freedom, from a table; between
+// tabulated values the next smaller df (the larger, conservative quantile).
+double tQuantile1e3(int df);
+
+// Mean image luminance over `seeds` renders of size x size, each with its own light set
+// (trace seed traceSeed0 + s) and camera samples (render seed renderSeed0 + s), and its standard
+// error; every render must have no non-finite sample.
+struct SeedStats {
+  double mean = 0, se = 0;
+  int n = 0;
+};
+SeedStats renderSeeds(const Scene& scene, MethodParams mp, int size, int spp, int seeds, uint64_t traceSeed0 = 1000,
+                      uint64_t renderSeed0 = 77);
 
 }  // namespace vslcuts::test

@@ -60,6 +60,9 @@ struct Frame {
     return Frame(t, glm::cross(n, t), n);
   }
   Vec3 toLocal(const Vec3& v) const { return Vec3(glm::dot(v, t), glm::dot(v, b), glm::dot(v, n)); }
+  // The frame of the surface's other side: its local coordinates are this frame's with z negated
+  // (left-handed; nothing rebuilds b from n x t).
+  Frame turnedOver() const { return Frame(t, b, -n); }
   Vec3 toWorld(const Vec3& v) const { return t * v.x + b * v.y + n * v.z; }
 };
 

@@ -16,14 +16,6 @@ Spectrum sampleDirect(const Scene& scene, const SurfaceInteraction& si, const Su
 Spectrum directLighting(const Scene& scene, const SurfaceInteraction& si, const SurfaceBsdf& bsdf,
                         const Frame& frame, const Vec3& woLocal, Rng& rng, RayCounters& counters);
 
-// Whether world direction w (local wLocal) leaves on a side where the BSDF has a lobe: above the
-// geometric surface, or below it for a transmitting BSDF, with the shading frame agreeing (an
-// interpolated normal that disagrees would leak light through the surface).
-inline bool sameSide(const Vec3& w, const Vec3& ng, const Vec3& wLocal, const SurfaceBsdf& bsdf) {
-  float g = glm::dot(w, ng);
-  if (g > 0) return wLocal.z > 0;
-  return g < 0 && wLocal.z < 0 && bsdf.hasTransmission();
-}
 // The receiver normal for the light choice: none (a point in space) where light may also arrive
 // from below, so the emitter tree does not rule out lights behind a transmitting surface.
 inline Vec3 lightChoiceNormal(const SurfaceInteraction& si, const SurfaceBsdf& bsdf) {

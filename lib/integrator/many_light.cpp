@@ -101,7 +101,7 @@ Spectrum ManyLightIntegrator::tracePath(const Scene& scene, const Ray& cameraRay
       if (transmits) {
         xt = x;
         xt.bsdf = full.transmissionMirrored();
-        xt.frame = Frame(x.frame.t, x.frame.b, -x.frame.n);
+        xt.frame = x.frame.turnedOver();
         xt.si.ng = -si.ng;
         xt.transmitted = true;
       }

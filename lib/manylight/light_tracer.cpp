@@ -58,7 +58,7 @@ uint64_t tracePath(const Scene& scene, const LightTraceParams& p, uint64_t pathI
         if (vl.bsdf.hasNonDelta()) out.push_back(vl);
         if (bsdf.r.alphaX > 0) {
           vl.bsdf = bsdf.transmissionMirrored();
-          vl.frame = Frame(frame.t, frame.b, -frame.n);
+          vl.frame = frame.turnedOver();
           vl.ng = -si.ng;
           out.push_back(vl);
         }
@@ -70,9 +70,7 @@ uint64_t tracePath(const Scene& scene, const LightTraceParams& p, uint64_t pathI
     if (!bsdf.sample(wIn, uc, u, &bs)) break;
     Vec3 wOut = frame.toWorld(bs.wi);
     float ngOut = glm::dot(wOut, si.ng);
-    // Leave on the side the BSDF sampled (below only through a transmitting surface), with the
-    // shading and geometric normals agreeing.
-    if (!(ngOut > 0 ? bs.wi.z > 0 : (ngOut < 0 && bs.wi.z < 0 && bsdf.hasTransmission()))) break;
+    if (!sameSide(wOut, si.ng, bs.wi, bsdf)) break;  // shading-normal leak through the surface
     // Adjoint BSDF with shading normals: |wIn.ns| |wOut.ng| / (|wIn.ng| |wOut.ns|).
     float ngIn = std::abs(glm::dot(-ray.d, si.ng));
     float corr = (wIn.z * std::abs(ngOut)) / std::max(ngIn * std::abs(bs.wi.z), 1e-12f);

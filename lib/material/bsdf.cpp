@@ -69,31 +69,24 @@ SurfaceBsdf SurfaceBsdf::gltf(const Spectrum& base, float metallic, float ax, fl
   return s;
 }
 
-Bsdf SurfaceBsdf::transmissionMirrored() const {
+Bsdf Bsdf::mirroredTransmission(const Spectrum& T) const {
   Bsdf b;
   b.model = BsdfModel::MetalRough;
   b.complementFresnel = true;
-  b.specular = transmission;
-  b.f0Diffuse = r.f0Diffuse;
-  b.f90Diffuse = r.f90Diffuse;
-  b.alphaX = r.alphaX;
-  b.alphaY = r.alphaY;
+  b.specular = T;
+  b.f0Diffuse = f0Diffuse;
+  b.f90Diffuse = f90Diffuse;
+  b.alphaX = alphaX;
+  b.alphaY = alphaY;
   return b;
 }
 
-Spectrum SurfaceBsdf::deltaTransmittance(float cosO) const {
-  return transmission * (1.0f - schlick(r.f0Diffuse, r.f90Diffuse, cosO));
-}
-
 Spectrum SurfaceBsdf::albedoApprox(float cosO) const {
-  Spectrum a = r.albedoApprox(cosO);
-  if (hasTransmission()) a += transmission * (1.0f - schlick(r.f0Diffuse, r.f90Diffuse, cosO));
-  return a;
+  return r.albedoApprox(cosO) + r.transmittance(transmission, cosO);
 }
 
 Spectrum Bsdf::specularFresnel(float c) const {
-  if (complementFresnel) return specular * (1.0f - schlick(f0Diffuse, f90Diffuse, c));
-  return schlick(specular, f90, c);
+  return complementFresnel ? transmittance(specular, c) : schlick(specular, f90, c);
 }
 
 void Bsdf::fresnelRange(float* f0, float* f90v) const {
@@ -195,9 +188,7 @@ Spectrum Bsdf::evalWith(const Spectrum& T, const Vec3& wo, const Vec3& wi) const
     // Thin-walled transmission: the specular lobe's shape about the mirrored direction, with the
     // complementary Fresnel T (1 - F).
     if (wi.z == 0 || vslcuts::isBlack(T) || alphaX == 0) return Spectrum(0);
-    SurfaceBsdf s(*this);
-    s.transmission = T;
-    return s.transmissionMirrored().evalSpecular(wo, flipZ(wi));
+    return mirroredTransmission(T).evalSpecular(wo, flipZ(wi));
   }
   Spectrum f = diffuseLayer(wo.z, wi.z);
   if (model != BsdfModel::Diffuse) f += evalSpecular(wo, wi);
@@ -228,7 +219,7 @@ bool Bsdf::sampleWith(const Spectrum& T, const Vec3& wo, float uc, const Vec2& u
     } else {
       s->wi = -wo;  // a thin wall does not bend the ray
       s->pdf = pt;
-      s->weight = T * (1.0f - schlick(f0Diffuse, f90Diffuse, wo.z)) / pt;
+      s->weight = transmittance(T, wo.z) / pt;
     }
     return true;
   }

@@ -78,6 +78,13 @@ struct Bsdf {
   Spectrum specularFresnel(float c) const;
   void fresnelRange(float* f0, float* f90) const;
 
+  // A thin wall's transmission of tint T: its straight-through weight T (1 - F(c)) with the
+  // layer's scalar Fresnel, and its lobe as a reflection (the GGX lobe of these alphas with that
+  // complementary Fresnel), for wi mirrored through the surface.
+  Spectrum transmittance(const Spectrum& T, float c) const {
+    return T * (1.0f - schlick(f0Diffuse, f90Diffuse, c));
+  }
+  Bsdf mirroredTransmission(const Spectrum& T) const;
   // The same with a thin-walled transmission lobe of tint T below the surface (SurfaceBsdf).
   Spectrum evalWith(const Spectrum& T, const Vec3& wo, const Vec3& wi) const;
   float pdfWith(const Spectrum& T, const Vec3& wo, const Vec3& wi) const;
@@ -125,11 +132,20 @@ struct SurfaceBsdf {
   // f(wo, wi) = transmissionMirrored().eval(wo, flipZ(wi)) on wi.z < 0, the GGX lobe with the
   // complementary Fresnel T (1 - F).
   const Bsdf& reflection() const { return r; }
-  Bsdf transmissionMirrored() const;
+  Bsdf transmissionMirrored() const { return r.mirroredTransmission(transmission); }
   // The delta lobes' weights for wo (alpha = 0): the mirror's F and the straight-through T(1 - F).
   Spectrum deltaReflectance(float cosO) const { return r.specularFresnel(cosO); }
-  Spectrum deltaTransmittance(float cosO) const;
+  Spectrum deltaTransmittance(float cosO) const { return r.transmittance(transmission, cosO); }
 };
+
+// Whether world direction w (local wLocal) leaves on a side where the BSDF has a lobe: above the
+// geometric surface, or below it for a transmitting BSDF, with the shading frame agreeing (an
+// interpolated normal that disagrees would leak light through the surface).
+inline bool sameSide(const Vec3& w, const Vec3& ng, const Vec3& wLocal, const SurfaceBsdf& bsdf) {
+  float g = glm::dot(w, ng);
+  if (g > 0) return wLocal.z > 0;
+  return g < 0 && wLocal.z < 0 && bsdf.hasTransmission();
+}
 
 inline Vec3 flipZ(const Vec3& w) { return Vec3(w.x, w.y, -w.z); }
 
