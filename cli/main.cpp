@@ -104,7 +104,7 @@ int runRender(const RenderArgs& a) {
   // Refuse what cannot fit before allocating any of it (every rank checks its own machine).
   MemoryEstimate mem;
   onEveryRank(gCluster, [&] {
-    const size_t extra = directSampleCount(*scene, mp);  // emitter samples (--direct cut)
+    const size_t extra = directPlan(*scene, mp).lights();  // emitters in the tree (--direct cut)
     mem = estimateMemory(mp, rp.width, rp.height, rp.aovs, extra);
     std::string source;
     uint64_t avail = availableMemory(&source);
@@ -386,13 +386,15 @@ int runMain(int argc, char** argv) {
       ->capture_default_str()->check(CLI::Range(1, 16));
   std::string direct = "auto";
   render->add_option("--direct", direct,
-                     "cuts: direct light from sampled emitters (sample), or from emissive-triangle point samples in "
-                     "the light tree with the virtual lights (cut: one cut covers direct and indirect light); auto: "
-                     "cut when every light of the scene is an emissive triangle and there are more than " +
-                         std::to_string(kAutoTreeEmitters) + " of them")
+                     "cuts: direct light from sampled emitters (sample), or from the emitters as lights in the light "
+                     "tree with the virtual lights (cut: one cut covers direct and indirect light; emissive triangles "
+                     "as point samples, punctual lights as they are, the environment as directional samples); auto: "
+                     "cut when the scene has more than " +
+                         std::to_string(kAutoTreeEmitters) + " emitters and no environment")
       ->capture_default_str()->check(CLI::IsMember({"sample", "cut", "auto"}));
   render->add_option("--direct-samples", ra.m.many.directSamples,
-                     "cuts with --direct cut: emitter point samples (0: one per emissive triangle, at least 4096)")
+                     "cuts with --direct cut: point samples of the emissive triangles and directional samples of the "
+                     "environment, each (0: one per emissive triangle, at least 4096; 4096 of the environment)")
       ->capture_default_str()->check(CLI::Range(size_t(0), size_t(1) << 30));
   render->add_option("--rows", ra.m.many.mrcs.rows, "mrcs: sampled pixels (rows of the reduced matrix)")
       ->capture_default_str()->check(CLI::Range(1, 1 << 20));

@@ -15,6 +15,7 @@
 #include "core/rng.h"
 #include "integrator/methods.h"
 #include "integrator/render.h"
+#include "manylight/emitter_samples.h"
 #include "manylight/light_tracer.h"
 #include "scene/environment.h"
 #include "scene/gltf_loader.h"
@@ -112,6 +113,46 @@ TEST(Environment, LambertianQuadReflectsRhoTimesTheEnvironment) {
     ASSERT_GT(background, 0);
     double mean = s / n, var = std::max(0.0, s2 / n - mean * mean), se = std::sqrt(var / (n - 1));
     EXPECT_NEAR(mean, 0.5, 4.5 * se + 1e-4) << method << " over " << n << " pixels, standard error " << se;
+  }
+}
+
+// The environment through the cut (--direct cut): N directional lights drawn by the
+// environment's density carry L / (N pdf) each, so at cut error 0 the quad's radiance at max-depth
+// 1 is sum_k 2 L cos+_k / N (uniform sphere, rho 0.5), an unbiased estimate of 0.5 over sample
+// sets (a camera ray to the quad's centre shows it). 16 independent sets within t(15, 1e-3)
+// standard errors, and that tolerance below 2% of 0.5 (N = 4096 from a shifted Hammersley set).
+TEST(Environment, DirectionalSamplesThroughTheCut) {
+  LoadOptions opt;
+  opt.envColor = Spectrum(1);
+  auto scene = quadUnderEnvironment(opt);
+  Ray ray = scene->camera.generateRay(0.5f, 0.5f, 1, 1);
+  SurfaceInteraction si;
+  ASSERT_TRUE(scene->intersect(ray, &si));
+  for (const char* method : {"vpl-cuts", "vsl-cuts"}) {
+    std::vector<double> v;
+    for (uint64_t seed = 1; seed <= 16; ++seed) {
+      MethodParams mp;
+      mp.method = method;
+      mp.path.maxDepth = 1;
+      mp.trace.count = 0;  // direct light only: no virtual light could serve
+      mp.trace.seed = seed;
+      mp.many.direct = DirectMode::Cut;
+      mp.many.cut.error = 0;
+      mp.many.cut.maxCut = 1 << 20;
+      nlohmann::json st;
+      auto integ = makeIntegrator(*scene, mp, &st);
+      ASSERT_EQ(st["direct"]["environment_samples"].get<size_t>(), kDefaultEnvironmentSamples);
+      RayCounters c;
+      Rng rng(seed, 4);
+      v.push_back(luminance(integ->Li(*scene, ray, rng, c, nullptr)));
+    }
+    double mean = 0, var = 0;
+    for (double x : v) mean += x / double(v.size());
+    for (double x : v) var += (x - mean) * (x - mean) / double(v.size() - 1);
+    double tol = test::tQuantile1e3(int(v.size()) - 1) * std::sqrt(var / double(v.size()));
+    EXPECT_NEAR(mean, 0.5, tol) << method;
+    EXPECT_LT(tol, 0.02 * 0.5) << method;
+    EXPECT_GT(var, 0) << method << ": the sample sets do not differ";
   }
 }
 

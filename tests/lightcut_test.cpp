@@ -8,6 +8,7 @@
 #include "integrator/methods.h"
 #include "integrator/run_report.h"
 #include "integrator/render.h"
+#include "manylight/emitter_samples.h"
 #include "manylight/group_cut.h"
 #include "manylight/lightcut.h"
 #include "manylight/vsl.h"
@@ -373,6 +374,90 @@ TEST(Bounds, EveryFactorIsNeeded) {
     }
     EXPECT_GT(broken, 0) << "scaling " << names[f] << " by 0.8 never breaks the bound";
   }
+}
+
+// The scene's emitters as tree lights (--direct cut): point lights (normal cone the whole
+// sphere), spot lights (the cone of their outer angle) and directional lights (a stand-in 10^3
+// diagonals away in a box of half a diagonal, weighed by R^2) mixed with surface lights, VPL and
+// VSL trees, receivers anywhere in the scene's box: every node's bound is at least the summed
+// exact contribution of its lights (emitterContribution for the emitters). And the leaves are
+// tight where nothing is lost to a cone: a point light or a spot (inside its inner cone) at a
+// Lambertian receiver is bounded to rounding, a directional light within 1%.
+TEST(Bounds, EmitterLightBoundsAreConservativeAndLeavesTight) {
+  const Vec3 half(1.5f);  // the scene box [-1.5, 1.5]^3, centre 0
+  const float diag = 2 * glm::length(half), far = farLightDistance(diag);
+  Rng rng(2026, 11);
+  int checked = 0, withDirectional = 0, pointLeaves = 0, farLeaves = 0;
+  for (int trial = 0; trial < 600; ++trial) {
+    bool spherical = trial % 2 == 1;
+    std::vector<VirtualLight> ls;
+    if (trial % 3 != 0)
+      ls = randomCluster(rng, 4, Vec3(0.5f * rng.uniform()), 0.2f + rng.uniform(), 0.01f, spherical ? 0.3f : 0.0f);
+    for (int k = 0; k < 6; ++k) {
+      VirtualLight l;
+      float u = rng.uniform();
+      l.emitter = u < 0.35f ? EmitterKind::Point : u < 0.7f ? EmitterKind::Spot : EmitterKind::Directional;
+      Vec3 n = randomDir(rng);
+      l.frame = Frame::fromNormal(n);
+      l.wIn = Vec3(0, 0, 1);
+      l.bsdf = Bsdf::lambert(Spectrum(1));
+      l.flux = Spectrum(rng.uniform() + 0.01f, rng.uniform() + 0.01f, rng.uniform() + 0.01f) * float(kPi);
+      l.ng = Vec3(0);
+      l.p = (2.0f * Vec3(rng.uniform(), rng.uniform(), rng.uniform()) - 1.0f) * half;
+      if (l.emitter == EmitterKind::Spot) {
+        float outer = 0.1f + 1.4f * rng.uniform();
+        l.wIn = Vec3(std::cos(outer * rng.uniform()), std::cos(outer), 0);
+      } else if (l.emitter == EmitterKind::Directional) {
+        l.p = -n * far;
+      }
+      ls.push_back(l);
+    }
+    LightTree tree(ls, diag, uint64_t(trial));
+    ShadingPoint x;
+    x.si.p = (2.0f * Vec3(rng.uniform(), rng.uniform(), rng.uniform()) - 1.0f) * half;
+    x.frame = Frame::fromNormal(randomDir(rng));
+    x.wo = randomUpper(rng);
+    x.bsdf = trial % 4 == 0 ? Bsdf::lambert(Spectrum(0.8f)) : randomBsdf(rng);
+    CutPoint pt{x.si.p, x.frame, x.wo, &x.bsdf};
+    ReceiverBound rb = receiverBound(pt);
+    std::vector<double> exact(ls.size());
+    for (size_t i = 0; i < ls.size(); ++i) {
+      const VirtualLight& l = ls[i];
+      exact[i] = luminance(l.emitter != EmitterKind::Surface ? emitterContribution(l, x)
+                           : spherical ? vslQuadrature(l, x.si.p, x.frame, x.bsdf, x.wo, 64)
+                                       : vplContribution(l, x.si.p, x.frame, x.bsdf, x.wo));
+    }
+    for (size_t ni = 0; ni < tree.nodes().size(); ++ni) {
+      std::vector<uint32_t> members;
+      collectLights(tree, int32_t(ni), members);
+      double sum = 0;
+      bool far = false;
+      for (uint32_t m : members) sum += exact[m], far |= ls[m].emitter == EmitterKind::Directional;
+      float b = nodeBound(tree.nodes()[ni], rb, spherical);
+      ASSERT_TRUE(holds(b, sum)) << "trial " << trial << " node " << ni << " bound " << b << " exact " << sum;
+      ++checked;
+      withDirectional += far && sum > 0;
+      const LightTreeNode& node = tree.nodes()[ni];
+      const VirtualLight& l = ls[node.rep];
+      // Tight leaves: a Lambertian receiver facing the light (cos_x > 0.2), a spot inside its
+      // inner cone.
+      if (!node.leaf() || !(trial % 4 == 0) || l.emitter == EmitterKind::Surface || !(sum > 0)) continue;
+      Vec3 toLight = l.emitter == EmitterKind::Directional ? -l.frame.n : glm::normalize(l.p - x.si.p);
+      if (glm::dot(toLight, x.frame.n) < 0.2f) continue;
+      if (l.emitter == EmitterKind::Spot && glm::dot(-toLight, l.frame.n) < l.wIn.x) continue;
+      if (l.emitter == EmitterKind::Directional) {
+        EXPECT_LT(b, 1.01 * sum) << "directional leaf, trial " << trial;
+        ++farLeaves;
+      } else {
+        EXPECT_LT(b, 1.001 * sum) << "punctual leaf, trial " << trial;
+        ++pointLeaves;
+      }
+    }
+  }
+  EXPECT_GT(checked, 5000);
+  EXPECT_GT(withDirectional, 1000);
+  EXPECT_GT(pointLeaves, 20);
+  EXPECT_GT(farLeaves, 10);
 }
 
 TEST(LightTree, StructureForSmallAndDegenerateSets) {

@@ -218,7 +218,118 @@ TEST(ManyLight, DirectThroughTheCutInTheFurnace) {
     }
 }
 
-TEST(ManyLight, DirectThroughTheCutOnlyWhereEveryLightIsATriangle) {
+namespace {
+
+void addTriangle(Scene& s, const Vec3& a, const Vec3& b, const Vec3& c, int material) {
+  uint32_t base = uint32_t(s.mesh.positions.size());
+  s.mesh.positions.insert(s.mesh.positions.end(), {a, b, c});
+  s.mesh.indices.insert(s.mesh.indices.end(), {base, base + 1, base + 2});
+  s.mesh.triMaterial.push_back(material);
+}
+
+// A 10 x 10 m floor (y = 0, Lambertian 0.5) and a Lambertian occluder triangle at y = 1.2 under
+// `points` point and `spots` spot lights 0.3-3 m above the floor and a directional light (a sun
+// at 35 degrees), the camera at (0, 5, 7) looking at the floor's centre.
+std::unique_ptr<Scene> punctualScene(int points, int spots, uint64_t seed = 5) {
+  auto s = std::make_unique<Scene>();
+  Material m;
+  m.baseColor = Spectrum(0.5f);
+  s->materials = {m};
+  addTriangle(*s, Vec3(-5, 0, -5), Vec3(-5, 0, 5), Vec3(5, 0, 5), 0);
+  addTriangle(*s, Vec3(-5, 0, -5), Vec3(5, 0, 5), Vec3(5, 0, -5), 0);
+  addTriangle(*s, Vec3(-2, 1.2f, -2), Vec3(0, 1.2f, 2), Vec3(2, 1.2f, -2), 0);
+  Rng rng(seed, 3);
+  for (int i = 0; i < points + spots; ++i) {
+    PunctualLight l;
+    l.position = Vec3(8 * rng.uniform() - 4, 0.3f + 2.7f * rng.uniform(), 8 * rng.uniform() - 4);
+    l.intensity = Spectrum(0.5f + rng.uniform(), 1, 0.5f + rng.uniform());
+    if (i >= points) {
+      l.type = LightType::Spot;
+      l.direction = glm::normalize(Vec3(rng.uniform() - 0.5f, -1, rng.uniform() - 0.5f));
+      l.cosOuter = std::cos(0.3f + 0.8f * rng.uniform());
+      l.cosInner = std::cos(std::acos(l.cosOuter) * rng.uniform());
+    }
+    s->lights.punctual.push_back(l);
+  }
+  PunctualLight sun;
+  sun.type = LightType::Directional;
+  sun.direction = glm::normalize(Vec3(0.3f, -0.7f, 0.2f));
+  sun.intensity = Spectrum(2);
+  s->lights.punctual.push_back(sun);
+  s->commit();
+  Vec3 eye(0, 5, 7), fwd = glm::normalize(Vec3(0) - eye);
+  Vec3 right = glm::normalize(glm::cross(fwd, Vec3(0, 1, 0))), up = glm::cross(right, fwd);
+  s->camera.yfov = glm::radians(60.0f);
+  s->camera.cameraToWorld = Mat4(Vec4(right, 0), Vec4(up, 0), Vec4(-fwd, 0), Vec4(eye, 1));
+  return s;
+}
+
+}  // namespace
+
+// Punctual lights through the cut: point, spot and directional lights are tree lights as they
+// are (no sampling), so at cut error 0 and max-depth 1 the radiance along a camera ray is exactly
+// sum_i f I_i falloff_i cos_i / d_i^2 V_i + f E cos V, written out here from the scene's lights:
+// to float rounding for both kinds, at the 128 rays through a 16x16 image that hit (some in the occluder's
+// shadow). At the default 2% threshold the image mean stays within 2% of it.
+TEST(ManyLight, PunctualLightsThroughTheCutAreExact) {
+  auto scene = punctualScene(20, 20);
+  for (const char* m : {"vpl-cuts", "vsl-cuts"}) {
+    MethodParams mp;
+    mp.method = m;
+    mp.path.maxDepth = 1;
+    mp.many.direct = DirectMode::Cut;
+    mp.many.cut.error = 0;
+    nlohmann::json st;
+    auto integ = makeIntegrator(*scene, mp, &st);
+    EXPECT_EQ(st["direct"]["punctual_lights"].get<size_t>(), 41u) << m;
+    Rng rng(9, 1);
+    int shadowed = 0, checked = 0;
+    for (int k = 0; k < 128; ++k) {
+      Ray ray = scene->camera.generateRay(16 * rng.uniform(), 16 * rng.uniform(), 16, 16);
+      SurfaceInteraction si;
+      if (!scene->intersect(ray, &si)) continue;
+      Frame f;
+      Bsdf b = scene->bsdf(si, &f).reflection();
+      Vec3 wo = f.toLocal(-ray.d);
+      Spectrum expected(0);
+      for (const PunctualLight& l : scene->lights.punctual) {
+        Vec3 wi = l.type == LightType::Directional ? -l.direction : glm::normalize(l.position - si.p);
+        float d2 = l.type == LightType::Directional ? 1.0f : glm::dot(l.position - si.p, l.position - si.p);
+        Vec3 wl = f.toLocal(wi);
+        if (wl.z <= 0 || wo.z <= 0) continue;
+        Vec3 o = si.p + rayEpsilon(si.p) * si.ng;
+        bool vis = l.type == LightType::Directional ? !scene->occluded(o, wi, kInf)
+                                                      : scene->visibleSided(si.p, si.ng, l.position, Vec3(0));
+        shadowed += !vis;
+        float fall = l.type == LightType::Spot ? LightSet::spotFalloff(l, glm::dot(-wi, l.direction)) : 1.0f;
+        if (vis) expected += b.eval(wo, wl) * l.intensity * (fall * wl.z / d2);
+      }
+      RayCounters c;
+      Rng r2(k, 2);
+      Spectrum got = integ->Li(*scene, ray, r2, c, nullptr);
+      EXPECT_NEAR(luminance(got), luminance(expected), 1e-4f * luminance(expected) + 1e-7f) << m << " ray " << k;
+      ++checked;
+    }
+    EXPECT_GT(checked, 60) << m;
+    EXPECT_GT(shadowed, 10) << m << ": the occluder shadows nothing";
+    // The default threshold against error 0 on the image.
+    RenderParams rp;
+    rp.width = rp.height = 16;
+    rp.spp = 2;
+    rp.quiet = true;
+    double exact = render(*scene, *integ, rp).color.meanLuminance();
+    mp.many.cut.error = 0.02f;
+    auto approx = makeIntegrator(*scene, mp, nullptr);
+    double mean = render(*scene, *approx, rp).color.meanLuminance();
+    EXPECT_NEAR(mean, exact, 0.02 * exact) << m;
+  }
+}
+
+// Which scenes send direct light through the cut by default: more than 8 emitters and no
+// environment (the furnace's 12 emissive triangles with the default sample count; 41 punctual
+// lights), sampled with few emitters (the Cornell box's 2 triangles, one point light) or an
+// environment; `cut` takes every kind of light; brute force and MRCS have no cut.
+TEST(ManyLight, DirectThroughTheCutWhereThereAreManyEmitters) {
   auto furnace = loadTestScene("furnace.gltf");
   MethodParams mp;
   mp.method = "vsl-cuts";
@@ -228,23 +339,31 @@ TEST(ManyLight, DirectThroughTheCutOnlyWhereEveryLightIsATriangle) {
   makeIntegrator(*furnace, mp, &st);
   ASSERT_TRUE(st.contains("direct"));
   EXPECT_EQ(st["direct"]["emitter_samples"].get<size_t>(), std::max<size_t>(4096, furnace->lights.emissiveTris.size()));
-  // A point light cannot become a tree light: auto samples direct light, cut is refused.
+  auto many = punctualScene(20, 20);
+  st = nlohmann::json();
+  makeIntegrator(*many, mp, &st);
+  ASSERT_TRUE(st.contains("direct"));
+  EXPECT_EQ(st["direct"]["punctual_lights"].get<size_t>(), 41u);
+  // One point light: sampled by default, through the cut when asked.
   auto point = loadTestScene("plane_point.gltf");
   st = nlohmann::json();
   makeIntegrator(*point, mp, &st);
   EXPECT_FALSE(st.contains("direct"));
   mp.many.direct = DirectMode::Cut;
-  try {
-    makeIntegrator(*point, mp, nullptr);
-    FAIL() << "--direct cut accepted a point light";
-  } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("--direct"), std::string::npos) << e.what();
-  }
+  st = nlohmann::json();
+  makeIntegrator(*point, mp, &st);
+  ASSERT_TRUE(st.contains("direct"));
+  EXPECT_EQ(st["direct"]["punctual_lights"].get<size_t>(), point->lights.punctual.size());
+  // Many emitters and an environment: sampled by default.
+  many->lights.envL = Spectrum(0.2f);
+  mp.many.direct = DirectMode::Auto;
+  st = nlohmann::json();
+  makeIntegrator(*many, mp, &st);
+  EXPECT_FALSE(st.contains("direct"));
   // Two emissive triangles (the Cornell box): auto keeps sampled direct light.
   Log log;
   log.quiet = log.silent = true;
   auto box = loadBuiltinScene("cornell_box", log);
-  mp.many.direct = DirectMode::Auto;
   st = nlohmann::json();
   makeIntegrator(*box, mp, &st);
   EXPECT_FALSE(st.contains("direct"));

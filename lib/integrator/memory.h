@@ -20,7 +20,7 @@ struct MemoryEstimate {
 };
 
 // For `--lights` lights (the view cull may drop some; not counted) and a width x height image.
-// extraLights: lights added to the traced ones (emitter samples, directSampleCount()).
+// extraLights: lights added to the traced ones (the emitters of --direct cut, directPlan()).
 MemoryEstimate estimateMemory(const MethodParams& method, int width, int height, bool aovs, size_t extraLights = 0);
 
 // What this process may use: the smallest of the physical memory, the cgroup's limit (v2

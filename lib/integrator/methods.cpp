@@ -116,20 +116,23 @@ const MethodInfo& methodInfo(const std::string& name) {
 
 int defaultSpp(const std::string& method) { return methodInfo(method).defaultSpp; }
 
-size_t directSampleCount(const Scene& scene, const MethodParams& p) {
+DirectPlan directPlan(const Scene& scene, const MethodParams& p) {
+  DirectPlan plan;
   const MethodInfo& info = methodInfo(p.method);
-  if (!info.gatherer || info.gatherer->name != "cut" || p.many.direct == DirectMode::Sample) return 0;
+  if (!info.gatherer || info.gatherer->name != "cut" || p.many.direct == DirectMode::Sample) return plan;
   const LightSet& ls = scene.lights;
-  const bool onlyTriangles = ls.punctual.empty() && !ls.hasEnv() && !ls.emissiveTris.empty();
-  if (p.many.direct == DirectMode::Cut && !onlyTriangles)
-    throw InputError("--direct", "cut turns emissive triangles into tree lights; this scene also has " +
-                                     std::to_string(ls.punctual.size()) + " punctual lights" +
-                                     (ls.hasEnv() ? " and an environment" : "") + ", which it cannot (use --direct sample)");
   // Auto: through the cut where there are many emitters (sampling then wastes samples on lights
   // that hardly matter), sampled where a few emitters make light sampling with MIS cheap and
-  // exact (the same rule as the light sampler's; measured in the README).
-  if (p.many.direct == DirectMode::Auto && !(onlyTriangles && ls.emissiveTris.size() > kAutoTreeEmitters)) return 0;
-  return p.many.directSamples > 0 ? p.many.directSamples : defaultEmitterSamples(scene);
+  // exact (the same rule as the light sampler's), and sampled with an environment, whose glossy
+  // reflections need the BSDF-sampled half of MIS that fixed directions lack (README, #11).
+  if (p.many.direct == DirectMode::Auto &&
+      (ls.hasEnv() || ls.emissiveTris.size() + ls.punctual.size() <= kAutoTreeEmitters))
+    return plan;
+  plan.cut = true;
+  if (!ls.emissiveTris.empty()) plan.triangleSamples = p.many.directSamples > 0 ? p.many.directSamples : defaultEmitterSamples(scene);
+  plan.punctual = ls.punctual.size();
+  if (ls.hasEnv()) plan.environmentSamples = p.many.directSamples > 0 ? p.many.directSamples : kDefaultEnvironmentSamples;
+  return plan;
 }
 
 std::unique_ptr<Integrator> makeIntegrator(const Scene& scene, MethodParams p, nlohmann::json* stats) {
@@ -137,8 +140,8 @@ std::unique_ptr<Integrator> makeIntegrator(const Scene& scene, MethodParams p, n
   if (!info.kind) return std::make_unique<PathTracer>(p.path);
   p.trace.maxDepth = p.path.maxDepth;
   // Checked (and counted, so the light set is allocated once) before any light is traced.
-  const size_t directSamples = directSampleCount(scene, p);
-  p.trace.reserveExtra = directSamples;
+  const DirectPlan direct = directPlan(scene, p);
+  p.trace.reserveExtra = direct.lights();
   VirtualLightSet set = traceVirtualLights(scene, p.trace);
   nlohmann::json st = {{"lights", set.lights.size()},
                        {"light_paths", set.paths},
@@ -157,12 +160,16 @@ std::unique_ptr<Integrator> makeIntegrator(const Scene& scene, MethodParams p, n
                     {"scale", p.radius.scale}};
     st["time_knn"] = rs.seconds;
   }
-  const bool directCut = directSamples > 0;
+  const bool directCut = direct.cut;
   if (directCut) {
-    // Point samples of the emissive triangles (after the k-NN: their radii come from their area).
-    size_t got = appendEmitterSamples(scene, directSamples, p.trace.seed, rs.rMin, info.kind->needsRadii ? rs.rMax : 0.0f,
-                                      set.lights);
-    st["direct"] = {{"mode", "cut"}, {"emitter_samples", got}};
+    // The emitters as tree lights (after the k-NN: the triangle samples' radii come from their
+    // area, the others are points).
+    size_t got = appendEmitterSamples(scene, direct.triangleSamples, p.trace.seed, rs.rMin,
+                                      info.kind->needsRadii ? rs.rMax : 0.0f, set.lights);
+    size_t punctual = appendPunctualLights(scene, set.lights);
+    size_t env = appendEnvironmentSamples(scene, direct.environmentSamples, p.trace.seed, set.lights);
+    st["direct"] = {{"mode", "cut"}, {"emitter_samples", got}, {"punctual_lights", punctual},
+                    {"environment_samples", env}};
   }
   if (p.cullView && !set.lights.empty()) {
     float aspect = p.viewAspect > 0 ? p.viewAspect : (scene.camera.aspectRatio > 0 ? scene.camera.aspectRatio : 1.0f);

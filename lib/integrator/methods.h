@@ -34,10 +34,11 @@ struct ManyLightParams {
   size_t treeThreshold = 16;  // cuts: at most this many lights, no tree (every light is evaluated)
   LightTreeBuild treeBuild = LightTreeBuild::TopDown;
   MrcsParams mrcs;
-  // Cuts: direct light sampled per shading point (Sample), or the emissive triangles as point
-  // samples in the tree with the virtual lights (Cut, manylight/emitter_samples.h), or Cut when
-  // every light of the scene is an emissive triangle and there are more than kAutoTreeEmitters
-  // of them (Auto, the CLI's default). directSamples 0: one per emissive triangle, at least 4096.
+  // Cuts: direct light sampled per shading point (Sample), or the emitters as lights in the tree
+  // with the virtual lights (Cut, manylight/emitter_samples.h: emissive-triangle point samples,
+  // the punctual lights, directional samples of the environment), or Cut when the scene has more
+  // than kAutoTreeEmitters emitters and no environment (Auto, the CLI's default). directSamples
+  // 0: one per emissive triangle, at least 4096, and 4096 of the environment.
   DirectMode direct = DirectMode::Sample;
   size_t directSamples = 0;
 };
@@ -87,10 +88,15 @@ int defaultSpp(const std::string& method);
 // The options that some method uses and others not (for "has no effect" warnings).
 std::vector<std::string> methodSpecificOptions();
 
-// The emitter point samples makeIntegrator adds for direct light through the cut (0: none, direct
-// light is sampled). Throws InputError for `--direct cut` on a scene with lights that cannot be
-// tree lights (point, spot, directional, environment).
-size_t directSampleCount(const Scene& scene, const MethodParams& params);
+// Direct light through the cut: whether (the cut methods with --direct cut, or auto on a scene of
+// more than kAutoTreeEmitters emitters and no environment) and the tree lights makeIntegrator
+// adds for it (manylight/emitter_samples.h).
+struct DirectPlan {
+  bool cut = false;
+  size_t triangleSamples = 0, punctual = 0, environmentSamples = 0;
+  size_t lights() const { return triangleSamples + punctual + environmentSamples; }
+};
+DirectPlan directPlan(const Scene& scene, const MethodParams& params);
 
 // Builds the integrator (tracing lights etc. as the method needs); `stats` receives the
 // preparation figures (lights, radii, tree, clustering, times) and `stats["warnings"]` the

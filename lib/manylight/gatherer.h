@@ -29,6 +29,10 @@ struct GatherContext {
     Spectrum v = kind->eval(l, x, rng, c);
     if (isBlack(v)) return v;
     ++c.shadowRays;
+    if (l.emitter == EmitterKind::Directional) {  // a ray to infinity against the light's direction
+      Vec3 o = x.si.p + rayEpsilon(x.si.p) * x.si.ng;
+      return scene->occluded(o, -l.frame.n, kInf) ? Spectrum(0) : v;
+    }
     // Each end stays on its own side (the receiver's ng faces the ray that found it, the light's
     // the path that left it): a VSL on the inner face of a closed wall must not light its outer
     // face, which an offset towards the other end would let through (tests/leak_test.cpp).

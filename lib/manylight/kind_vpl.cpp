@@ -2,6 +2,7 @@
 
 #include <algorithm>
 
+#include "manylight/emitter_samples.h"
 #include "manylight/vsl.h"
 
 namespace vslcuts {
@@ -39,6 +40,7 @@ class VplKind : public LightKind {
   }
 
   Spectrum eval(const VirtualLight& l, const ShadingPoint& x, Rng&, RayCounters&) const override {
+    if (l.emitter != EmitterKind::Surface) return emitterContribution(l, x);  // punctual: exact
     if (l.depth == 0) return vplContribution(l, x.si.p, x.frame, x.bsdf, x.wo);  // direct light: exact
     if (p_.clampMode == ClampMode::Geometry) {
       // Kollig-Keller: the geometry term G = cos_x cos_l / d^2 is clamped to b.
@@ -60,6 +62,7 @@ class VplKind : public LightKind {
   }
 
   float exact(const VirtualLight& l, const ShadingPoint& x, Rng&) const override {
+    if (l.emitter != EmitterKind::Surface) return luminance(emitterContribution(l, x));
     return luminance(vplContribution(l, x.si.p, x.frame, x.bsdf, x.wo));
   }
 

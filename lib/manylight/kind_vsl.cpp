@@ -1,5 +1,7 @@
 #include "manylight/kind_vsl.h"
 
+#include "manylight/emitter_samples.h"
+
 namespace vslcuts {
 
 namespace {
@@ -17,6 +19,7 @@ class VslKind : public LightKind {
   }
 
   Spectrum eval(const VirtualLight& l, const ShadingPoint& x, Rng& rng, RayCounters& c) const override {
+    if (l.emitter != EmitterKind::Surface) return emitterContribution(l, x);  // punctual: a point
     VslStats vs;
     Spectrum v = vslContribution(l, x.si.p, x.frame, x.bsdf, x.wo, p_, rng, &vs);
     c.sum[rounds_] += vs.rounds;
@@ -26,6 +29,7 @@ class VslKind : public LightKind {
   }
 
   float exact(const VirtualLight& l, const ShadingPoint& x, Rng& rng) const override {
+    if (l.emitter != EmitterKind::Surface) return luminance(emitterContribution(l, x));
     // Many rounds: the estimator's noise then only blurs the slack ratios.
     VslParams vp = p_;
     vp.minRounds = vp.maxRounds = 16;

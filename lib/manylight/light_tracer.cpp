@@ -46,7 +46,7 @@ uint64_t tracePath(const Scene& scene, const LightTraceParams& p, uint64_t pathI
       vl.bsdf = bsdf.r;
       vl.flux = beta;
       vl.ng = si.ng;
-      vl.depth = depth;
+      vl.depth = uint16_t(depth);  // depth <= kMaxLightDepth
       if (!bsdf.hasTransmission()) {
         out.push_back(vl);
       } else {

@@ -51,6 +51,7 @@ LightTree::LightTree(const std::vector<VirtualLight>& lights, float diag, uint64
   auto t0 = std::chrono::steady_clock::now();
   if (lights.empty()) return;
   c2_ = std::max(diag * diag, 1e-12f);
+  far_ = farLightDistance(diag);
   lum_.resize(lights.size());
   emit_.resize(lights.size());
   lobeAxis_.resize(lights.size());
@@ -58,9 +59,17 @@ LightTree::LightTree(const std::vector<VirtualLight>& lights, float diag, uint64
   for (size_t i = 0; i < lights.size(); ++i) {
     const VirtualLight& l = lights[i];
     lum_[i] = std::max(luminance(l.flux), 0.0f);
-    emit_[i] = lobeBound(l.bsdf, l.wIn);
-    lobeAxis_[i] = l.frame.toWorld(Vec3(-l.wIn.x, -l.wIn.y, l.wIn.z));
-    inDir_[i] = l.frame.toWorld(l.wIn);
+    // A directional light's stand-in point is R away: weighed by R^2 its point-light bound
+    // covers its irradiance (virtual_light.h). The cut estimates a node as rep value x lum(node)
+    // / lum(rep) with the representative drawn in proportion to lum: any positive weights keep
+    // that unbiased, so the weights need not be the flux.
+    if (l.emitter == EmitterKind::Directional) lum_[i] *= far_ * far_;
+    // An emitter's wIn is no direction (a spot's cone): its Lambertian lobe is bounded at normal
+    // incidence, which is all its flux / pi needs.
+    const Vec3 wIn = l.emitter == EmitterKind::Surface ? l.wIn : Vec3(0, 0, 1);
+    emit_[i] = lobeBound(l.bsdf, wIn);
+    lobeAxis_[i] = l.frame.toWorld(Vec3(-wIn.x, -wIn.y, wIn.z));
+    inDir_[i] = l.frame.toWorld(wIn);
   }
   nodes_.reserve(2 * lights.size());
   std::vector<uint32_t> idx(lights.size());
@@ -124,8 +133,25 @@ int32_t LightTree::makeLeaf(uint32_t i) {
   const VirtualLight& l = (*lights_)[i];
   LightTreeNode n;
   n.box.extend(l.p);
-  n.sphereBox = n.box.grown(l.radius);
   n.normals = DirCone::of(l.frame.n);
+  switch (l.emitter) {
+    case EmitterKind::Surface:
+      break;
+    case EmitterKind::Point:  // emits every way: cos_l bounded by 1
+      n.normals = DirCone{l.frame.n, -1.0f, kPi, 0.0f};
+      break;
+    case EmitterKind::Spot: {  // within its outer cone (falloff <= 1 there, 0 outside)
+      float c = std::clamp(l.wIn.y, -1.0f, 1.0f);
+      n.normals = DirCone{l.frame.n, c, safeAcos(c), safeSqrt(1 - c * c)};
+      break;
+    }
+    case EmitterKind::Directional:
+      // Every receiver's exact direction -n meets the box around the stand-in (virtual_light.h);
+      // the margin covers float rounding at ~10^3 diagonals.
+      n.box = n.box.grown(0.5f * std::sqrt(c2_) * 1.001f);
+      break;
+  }
+  n.sphereBox = n.box.grown(l.radius);
   n.lum = lum_[i];
   n.rMin = n.rMax = l.radius;
   n.emitDiffuse = lum_[i] * emit_[i].diffuse;
@@ -183,11 +209,19 @@ int32_t LightTree::build(std::vector<uint32_t>& idx, size_t begin, size_t end, s
     }
   }
   size_t mid;
-  // The first split that can separates glossy from diffuse emitters: glossy clusters then keep
-  // narrow lobe-axis cones and their falloff bounds bite.
+  // The first split that can separates the lights at infinity from the rest (their stand-ins
+  // would make one bin of all the others), then glossy from diffuse emitters: glossy clusters
+  // then keep narrow lobe-axis cones and their falloff bounds bite.
+  auto isFar = [&](uint32_t i) { return L[i].emitter == EmitterKind::Directional; };
   auto isGlossy = [&](uint32_t i) { return emit_[i].gloss.any(); };
-  size_t nGlossy = size_t(std::count_if(idx.begin() + begin, idx.begin() + end, isGlossy));
-  if (nGlossy > 0 && nGlossy < end - begin) {
+  size_t nFar = size_t(std::count_if(idx.begin() + begin, idx.begin() + end, isFar));
+  size_t nGlossy = nFar > 0 && nFar < end - begin
+                       ? 0
+                       : size_t(std::count_if(idx.begin() + begin, idx.begin() + end, isGlossy));
+  if (nFar > 0 && nFar < end - begin) {
+    auto it = std::partition(idx.begin() + begin, idx.begin() + end, isFar);
+    mid = size_t(it - idx.begin());
+  } else if (nGlossy > 0 && nGlossy < end - begin) {
     auto it = std::partition(idx.begin() + begin, idx.begin() + end, isGlossy);
     mid = size_t(it - idx.begin());
   } else if (bestAxis < 0) {

@@ -72,6 +72,7 @@ class LightTree {
   std::vector<LobeBound> emit_;
   std::vector<Vec3> lobeAxis_, inDir_;
   float c2_ = 1;
+  float far_ = 1;  // farLightDistance of the scene: a directional light's weight is lum R^2
   uint64_t seed_ = 0;
   LightTreeStats stats_;
 };

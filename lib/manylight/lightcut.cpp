@@ -55,7 +55,10 @@ float emissionBound(float emitDiffuse, const GlossyLobe& gloss, float cosL, cons
 
 NodeBoundTerms nodeBoundTerms(const LightTreeNode& n, const ReceiverBound& rb, bool spherical) {
   NodeBoundTerms t;
-  t.spherical = spherical;
+  // A node holding a point (an emitter of `--direct cut`, radius 0) keeps m g e alone: g is the
+  // sphere bound with r_min = 0, which is at least 1 / d^2, so m g e bounds its points and its
+  // spheres alike, while the area terms know nothing of the points.
+  t.spherical = spherical && n.rMin > 0;
   // Every direction from a receiver into a light's sphere points into D = (box of the spheres)
   // - (box of the receivers); the bounds below take D with the receivers at the origin.
   const Vec3 o(0);
@@ -92,7 +95,7 @@ NodeBoundTerms nodeBoundTerms(const LightTreeNode& n, const ReceiverBound& rb, b
   EmissionGeometry eg;
   if (glossyLights) eg = emissionGeometry(n, view);
   t.e = emissionBound(n.emitDiffuse, n.emitGloss, cosL, eg);
-  if (spherical) {
+  if (t.spherical) {
     t.rhoX = rb.albedo;
     t.eArea = emissionBound(n.emitDiffuseArea, n.emitGlossArea, cosL, eg);
     t.albedoArea = n.albedoArea;

@@ -81,7 +81,7 @@ ReceiverBound merge(const ReceiverBound& a, const ReceiverBound& b);
 //   Integral_Omega f_x cos_x f_i cos_i dw <= min(|Omega| M_x M_l,i, rho_x M_l,i, rho_i M_x),
 // so for the node  sum_i lum(Phi_i) / (pi r_i^2) Integral ... <=
 //   min( m g e,  rhoX eArea,  m albedoArea )
-// (point lights: m g e alone).
+// (point lights, and a spherical tree's nodes that hold a point emitter, r_min = 0: m g e alone).
 struct NodeBoundTerms {
   float m = 0;           // M_x: receiver f cos over the directions to the node
   float g = 0;           // |Omega| / (pi r^2) (spheres) or 1 / d^2 (points), maximum
@@ -89,7 +89,7 @@ struct NodeBoundTerms {
   float rhoX = 0;        // receiver directional albedo bound
   float eArea = 0;       // sum_i lum(Phi_i) M_l,i / (pi r_i^2)
   float albedoArea = 0;  // sum_i lum(Phi_i) rho_i / (pi r_i^2)
-  bool spherical = false;
+  bool spherical = false;  // the area terms apply (spheres only, r_min > 0)
   float combine() const;
 };
 NodeBoundTerms nodeBoundTerms(const LightTreeNode& n, const ReceiverBound& rb, bool spherical);

@@ -40,6 +40,7 @@ size_t cullOutsideView(std::vector<VirtualLight>& lights, const Box3& v) {
   size_t before = lights.size();
   lights.erase(std::remove_if(lights.begin(), lights.end(),
                               [&](const VirtualLight& l) {
+                                if (l.emitter == EmitterKind::Point) return false;  // shines every way
                                 // max of the linear function n.(c - y) over the box: at a corner.
                                 float best = -kInf;
                                 for (int i = 0; i < 8; ++i) {

@@ -1,5 +1,10 @@
 // A virtual light: a vertex of a light path stored for many-light rendering. It re-emits the
 // light that reached it through its own BSDF (glossy emission is kept).
+//
+// With `--direct cut` the scene's own emitters join the same set (emitter_samples.h): point
+// samples of emissive triangles (`emitter` Surface, depth 0, a Lambertian lobe) and the punctual
+// lights, directional lights and directional samples of the environment, whose emission is not
+// a BSDF's (`emitter` Point, Spot, Directional; see the fields for what each stores).
 #pragma once
 
 #include "core/math.h"
@@ -7,15 +12,35 @@
 
 namespace vslcuts {
 
+enum class EmitterKind : uint8_t {
+  Surface,      // a light path vertex or an emissive-triangle sample: re-emits through `bsdf`
+  Point,        // isotropic: intensity I = flux / pi in every direction (W/sr)
+  Spot,         // intensity flux / pi times the glTF falloff about frame.n; wIn = (cosInner, cosOuter, 0)
+  Directional,  // at infinity, shining along frame.n with irradiance E = flux / pi (W/m^2);
+                // p is a stand-in far away (farLightDistance), only the tree bounds use it
+};
+
 struct VirtualLight {
   Vec3 p;             // position
   Frame frame;        // shading frame at the light (n = frame.n, on the side the path came from)
   Vec3 wIn;           // incident direction in the local frame, pointing back along the path
   Bsdf bsdf;          // BSDF at the light
   Spectrum flux{0};   // path throughput / number of light paths, W
-  Vec3 ng;            // geometric normal on the path's side (shadow-ray offsets)
+  Vec3 ng;            // geometric normal on the path's side (shadow-ray offsets; 0: no offset)
   float radius = 0;   // VSL radius (0 for a VPL)
-  uint32_t depth = 0; // scattering vertices on the light path up to this one (1 = first hit)
+  uint16_t depth = 0; // scattering vertices on the light path up to this one (1 = first hit)
+  EmitterKind emitter = EmitterKind::Surface;
 };
+
+// Where a directional light's stand-in point sits: this many scene diagonals from the centre of
+// the scene's box, against its direction. A receiver x in the box sees the light along -n from
+// the point x - n R, which lies within half a diagonal of the stand-in; so a tree leaf whose box
+// is the stand-in grown by half a diagonal holds that point, its direction bounds include -n,
+// and its distance bound is at most R. The tree weighs the light by R^2 (lum(flux) R^2), which
+// makes the point-light bound lum(flux) R^2 / (pi d_min^2) >= lum(E) (light_tree.cpp). At 10^3
+// diagonals the bound is loose by at most (R / (R - diag))^2 - 1 = 0.2%, and float positions
+// there keep ~10^-4 diagonal precision.
+constexpr float kFarLightDiagonals = 1000.0f;
+inline float farLightDistance(float sceneDiagonal) { return kFarLightDiagonals * sceneDiagonal; }
 
 }  // namespace vslcuts

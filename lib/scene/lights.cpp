@@ -10,12 +10,16 @@
 
 namespace vslcuts {
 
-float LightSet::spotFalloff(const PunctualLight& l, float cosAngle) {
+float spotFalloff(float cosInner, float cosOuter, float cosAngle) {
   // glTF's recommended smooth falloff: quadratic in the cosine between outer and inner cone.
-  if (cosAngle >= l.cosInner) return 1;
-  if (cosAngle <= l.cosOuter) return 0;
-  float t = (cosAngle - l.cosOuter) / std::max(l.cosInner - l.cosOuter, 1e-6f);
+  if (cosAngle >= cosInner) return 1;
+  if (cosAngle <= cosOuter) return 0;
+  float t = (cosAngle - cosOuter) / std::max(cosInner - cosOuter, 1e-6f);
   return t * t;
+}
+
+float LightSet::spotFalloff(const PunctualLight& l, float cosAngle) {
+  return vslcuts::spotFalloff(l.cosInner, l.cosOuter, cosAngle);
 }
 
 namespace {

@@ -33,6 +33,9 @@ struct PunctualLight {
   float cosInner = 1, cosOuter = 0;
 };
 
+// The spot cone's falloff at cosAngle from its axis: 1 inside the inner cone, 0 outside the outer.
+float spotFalloff(float cosInner, float cosOuter, float cosAngle);
+
 struct LightSample {
   Vec3 wi;           // from the reference point towards the light (unit)
   float dist = 0;    // distance to the light point (infinite for directional)
