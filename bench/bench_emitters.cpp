@@ -11,8 +11,8 @@
 //    --ref-spp, then the path tracer with each sampler for equal wall-clock budgets (whole
 //    passes until the budget is spent); relMSE against the reference and the ratio power / tree
 //    (the time power needs for the tree's error, extrapolated by 1/t, over the tree's time).
-// 3. On the hall (every light an emissive triangle): vsl-cuts with --direct sample and --direct
-//    cut at each --vsls count, 4 spp, timed from light tracing to the end of the render.
+// 3. On both: vsl-cuts with --direct sample and --direct cut at each --vsls count, 4 spp, timed
+//    from light tracing to the end of the render.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -122,12 +122,11 @@ void benchScene(const std::string& label, const std::string& path, int size, int
     bestPt = std::min(bestPt, rt * b);
   }
   std::printf("\n");
-  // The cut methods' direct light: sampled per shading point against emitter point samples in
-  // the tree (only where every light is an emissive triangle).
-  if (!tree->lights.punctual.empty() || tree->lights.hasEnv()) return;
+  // The cut methods' direct light: sampled per shading point against the emitters in the tree
+  // (the hall's emissive triangles as point samples, the street's spot lights as they are).
   std::printf("vsl-cuts, %d spp, --direct sample against --direct cut (time: light tracing, k-NN, tree and "
               "render; relMSE x time is the error of one second, smaller is better)\n\n", 4);
-  std::printf("| VSLs | direct | emitter samples | time s | average cut | relMSE | relMSE x time | sample / cut |\n");
+  std::printf("| VSLs | direct | emitters in the tree | time s | average cut | relMSE | relMSE x time | sample / cut |\n");
   std::printf("|---:|---|---:|---:|---:|---:|---:|---:|\n");
   for (size_t n : manyLights) {
     double work[2] = {0, 0};
@@ -149,7 +148,10 @@ void benchScene(const std::string& label, const std::string& path, int size, int
       double e = compareImages(out.color, ref.color).relMse;
       nlohmann::json rep = integ->report(out.stats.rays, false);
       double avgCut = rep.contains("cut") ? rep["cut"].value("average", 0.0) : 0.0;
-      size_t samples = st.contains("direct") ? st["direct"]["emitter_samples"].get<size_t>() : 0;
+      size_t samples = 0;
+      if (st.contains("direct"))
+        for (const char* k : {"emitter_samples", "punctual_lights", "environment_samples"})
+          samples += st["direct"][k].get<size_t>();
       work[d == DirectMode::Cut] = e * secs;
       std::printf("| %zu | %s | %zu | %.2f | %.0f | %.4g | %.4g | %s |\n", n, d == DirectMode::Cut ? "cut" : "sample",
                   samples, secs, avgCut, e, e * secs,
