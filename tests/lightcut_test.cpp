@@ -82,14 +82,24 @@ Spectrum vslQuadrature(const VirtualLight& l, const Vec3& x, const Frame& fx, co
   return l.flux * Spectrum(sum * dOmega / (kPi * double(l.radius) * l.radius));
 }
 
-void collectLights(const LightTree& t, int32_t node, std::vector<uint32_t>& out) {
-  const LightTreeNode& n = t.nodes()[node];
-  if (n.leaf()) {
-    out.push_back(n.rep);
+// The lights under a node reference (an inner node >= 0 or a light < 0).
+void collectLights(const LightTree& t, int32_t ref, std::vector<uint32_t>& out) {
+  if (LightTree::isLeaf(ref)) {
+    out.push_back(LightTree::lightOf(ref));
     return;
   }
+  const LightTreeNode& n = t.nodes()[size_t(ref)];
   collectLights(t, n.child[0], out);
   collectLights(t, n.child[1], out);
+}
+
+// Every node reference of a tree: its inner nodes and its lights (whose bounds as a node of their
+// own the group cut uses against sets of receivers).
+std::vector<int32_t> allRefs(const LightTree& t) {
+  std::vector<int32_t> r;
+  for (size_t i = 0; i < t.nodes().size(); ++i) r.push_back(int32_t(i));
+  for (size_t i = 0; i < t.lights(); ++i) r.push_back(LightTree::leafRef(uint32_t(i)));
+  return r;
 }
 
 // Shading points of random camera rays through a 64x64 image that have a non-delta lobe facing
@@ -324,13 +334,13 @@ void forEachBoundCase(int trials, uint64_t seed, const std::function<void(const 
     for (size_t i = 0; i < ls.size(); ++i)
       exact[i] = luminance(spherical ? vslQuadrature(ls[i], x, fx, bx, wo, 64)
                                      : vplContribution(ls[i], x, fx, bx, wo));
-    for (size_t ni = 0; ni < tree.nodes().size(); ++ni) {
+    for (int32_t ref : allRefs(tree)) {
       std::vector<uint32_t> members;
-      collectLights(tree, int32_t(ni), members);
+      collectLights(tree, ref, members);
       double sum = 0;
       for (uint32_t m : members) sum += exact[m];
-      visit(BoundCase{nodeBoundTerms(tree.nodes()[ni], rb, spherical), sum,
-                      tree.nodes()[ni].box.distance2(x) == 0, rb.anisotropic});
+      LightTreeNode node = tree.nodeFor(ref);
+      visit(BoundCase{nodeBoundTerms(node, rb, spherical), sum, node.box.distance2(x) == 0, rb.anisotropic});
     }
     if (insideSphere)
       for (const VirtualLight& l : ls)
@@ -427,21 +437,20 @@ TEST(Bounds, EmitterLightBoundsAreConservativeAndLeavesTight) {
                            : spherical ? vslQuadrature(l, x.si.p, x.frame, x.bsdf, x.wo, 64)
                                        : vplContribution(l, x.si.p, x.frame, x.bsdf, x.wo));
     }
-    for (size_t ni = 0; ni < tree.nodes().size(); ++ni) {
+    for (int32_t ref : allRefs(tree)) {
       std::vector<uint32_t> members;
-      collectLights(tree, int32_t(ni), members);
+      collectLights(tree, ref, members);
       double sum = 0;
       bool far = false;
       for (uint32_t m : members) sum += exact[m], far |= ls[m].emitter == EmitterKind::Directional;
-      float b = nodeBound(tree.nodes()[ni], rb, spherical);
-      ASSERT_TRUE(holds(b, sum)) << "trial " << trial << " node " << ni << " bound " << b << " exact " << sum;
+      float b = nodeBound(tree.nodeFor(ref), rb, spherical);
+      ASSERT_TRUE(holds(b, sum)) << "trial " << trial << " node " << ref << " bound " << b << " exact " << sum;
       ++checked;
       withDirectional += far && sum > 0;
-      const LightTreeNode& node = tree.nodes()[ni];
-      const VirtualLight& l = ls[node.rep];
+      const VirtualLight& l = ls[tree.rep(ref)];
       // Tight leaves: a Lambertian receiver facing the light (cos_x > 0.2), a spot inside its
       // inner cone.
-      if (!node.leaf() || !(trial % 4 == 0) || l.emitter == EmitterKind::Surface || !(sum > 0)) continue;
+      if (!LightTree::isLeaf(ref) || !(trial % 4 == 0) || l.emitter == EmitterKind::Surface || !(sum > 0)) continue;
       Vec3 toLight = l.emitter == EmitterKind::Directional ? -l.frame.n : glm::normalize(l.p - x.si.p);
       if (glm::dot(toLight, x.frame.n) < 0.2f) continue;
       if (l.emitter == EmitterKind::Spot && glm::dot(-toLight, l.frame.n) < l.wIn.x) continue;
@@ -469,17 +478,20 @@ TEST(LightTree, StructureForSmallAndDegenerateSets) {
       if (coincident)
         for (VirtualLight& l : ls) l.p = Vec3(0.5f);
       LightTree t(ls, 2.0f, 1, build);
-      ASSERT_EQ(t.nodes().size(), size_t(2 * n - 1));
+      ASSERT_EQ(t.nodes().size(), size_t(n - 1));  // the leaves are the lights
+      ASSERT_EQ(LightTree::isLeaf(t.root()), n == 1);
       std::vector<uint32_t> members;
-      collectLights(t, 0, members);
+      collectLights(t, t.root(), members);
+      ASSERT_EQ(members.size(), size_t(n));
       std::sort(members.begin(), members.end());
       for (int i = 0; i < n; ++i) ASSERT_EQ(members[i], uint32_t(i));  // every light once
       double lum = 0;
       for (const VirtualLight& l : ls) lum += luminance(l.flux);
-      EXPECT_NEAR(t.nodes()[0].lum, lum, 1e-3 * lum);
+      EXPECT_NEAR(t.lum(t.root()), lum, 1e-3 * lum);
+      LightTreeNode root = t.nodeFor(t.root());
       for (const VirtualLight& l : ls) {
-        EXPECT_EQ(t.nodes()[0].box.distance2(l.p), 0.0f);
-        EXPECT_GE(glm::dot(l.frame.n, t.nodes()[0].normals.axis), t.nodes()[0].normals.cosTheta - 1e-4f);
+        EXPECT_EQ(root.box.distance2(l.p), 0.0f);
+        EXPECT_GE(glm::dot(l.frame.n, root.normals.axis), root.normals.cosTheta - 1e-4f);
       }
       if (build == LightTreeBuild::TopDown) {
         EXPECT_LE(t.stats().depth, size_t(64 + 2 + 2 * std::log2(double(n) + 1)));
@@ -492,10 +504,10 @@ TEST(LightTree, AMillionLights) {
   Rng rng(15, 1);
   std::vector<VirtualLight> ls = randomCluster(rng, 1000000, Vec3(0), 10.0f, 0.01f, 0.1f);
   LightTree t(ls, 17.0f, 2);
-  EXPECT_EQ(t.nodes().size(), size_t(2 * ls.size() - 1));
+  EXPECT_EQ(t.nodes().size(), size_t(ls.size() - 1));
   EXPECT_LE(t.stats().depth, size_t(64 + 2 + 2 * std::log2(1e6)));
-  std::printf("[   INFO   ] 1e6 lights: build %.2f s, depth %zu, %zu bytes/node\n", t.stats().seconds,
-              t.stats().depth, LightTree::bytesPerNode());
+  std::printf("[   INFO   ] 1e6 lights: build %.2f s, depth %zu, %zu bytes/node, %.0f bytes/light\n",
+              t.stats().seconds, t.stats().depth, LightTree::bytesPerNode(), LightTree::bytesPerLight());
 }
 
 // The cut guarantee: with every unrefined node's error at most its bound and the refinement
@@ -675,16 +687,16 @@ TEST(GroupCut, MergedReceiverBoundCoversEveryPoint) {
       ReceiverBound one = receiverBound(CutPoint{xs[j], frames[j], wos[j], &bsdfs[j]});
       rb = j == 0 ? one : merge(rb, one);
     }
-    for (size_t ni = 0; ni < tree.nodes().size(); ++ni) {
+    for (int32_t ref : allRefs(tree)) {
       std::vector<uint32_t> members;
-      collectLights(tree, int32_t(ni), members);
-      float b = nodeBound(tree.nodes()[ni], rb, spherical);
+      collectLights(tree, ref, members);
+      float b = nodeBound(tree.nodeFor(ref), rb, spherical);
       for (int j = 0; j < np; ++j) {
         double sum = 0;
         for (uint32_t m : members)
           sum += luminance(spherical ? vslQuadrature(ls[m], xs[j], frames[j], bsdfs[j], wos[j], 32)
                                      : vplContribution(ls[m], xs[j], frames[j], bsdfs[j], wos[j]));
-        ASSERT_TRUE(holds(b, sum)) << "trial " << trial << " node " << ni << " point " << j;
+        ASSERT_TRUE(holds(b, sum)) << "trial " << trial << " node " << ref << " point " << j;
         ++checked;
       }
     }

@@ -75,9 +75,10 @@ TEST(Memory, EstimateGrowsWithWhatTheMethodBuilds) {
   MemoryEstimate pt = estimateMemory(m, 64, 64, true);
   EXPECT_EQ(pt.lights, 0u);
   EXPECT_EQ(pt.image, uint64_t(64 * 64 * (39 + 108)));
-  // A light record, plus the radii's k-NN, plus two tree nodes per light, plus a float per MRCS row.
+  // A light record, plus the radii's k-NN, plus a tree node and weight per light, plus a float
+  // per MRCS row.
   EXPECT_GE(vsl.bytesPerLight, double(sizeof(VirtualLight)));
-  EXPECT_GE(cuts.bytesPerLight, vsl.bytesPerLight + 2.0 * sizeof(LightTreeNode) - 64);
+  EXPECT_GE(cuts.bytesPerLight, vsl.bytesPerLight + LightTree::bytesPerLight() - 64);
   EXPECT_GE(mrcs.bytesPerLight, double(sizeof(VirtualLight)) + 4.0 * 300);
   EXPECT_EQ(cuts.lights, uint64_t(cuts.bytesPerLight * 1e6));
 }

@@ -29,10 +29,10 @@ MemoryEstimate estimateMemory(const MethodParams& m, int width, int height, bool
   if (info.kind->needsRadii) peak = std::max(peak, light + 64);
   const std::string& g = info.gatherer->name;
   if (g == "cut") {
-    // Two nodes per light (leaves are nodes), the luminance (build only), and while building the
-    // per-light lobe bounds, axes and the index permutation.
-    double tree = 2.0 * double(sizeof(LightTreeNode)) + 4;
-    double build = double(sizeof(LobeBound)) + 2 * sizeof(Vec3) + 4;
+    // A node per light (the leaves are the lights) and its weight, and while building the
+    // index permutation and a glossy flag per light.
+    double tree = LightTree::bytesPerLight();
+    double build = 4 + 1;
     peak = std::max(peak, light + tree + build);
   } else if (g == "mrcs") {
     // The reduced matrix (a float per row and light), its column norms and projections.

@@ -31,7 +31,8 @@ class CutGatherer : public Gatherer {
     if (ctx.lights->size() > p_.treeThreshold) {
       tree_ = std::make_unique<LightTree>(*ctx.lights, ctx.scene->bounds().diagonal(), ctx.seed, p_.treeBuild);
       stats["tree"] = {{"nodes", tree_->stats().nodes}, {"depth", tree_->stats().depth},
-                       {"bytes_per_node", LightTree::bytesPerNode()}, {"time_build", tree_->stats().seconds}};
+                       {"bytes_per_node", LightTree::bytesPerNode()}, {"bytes_per_light", LightTree::bytesPerLight()},
+                       {"time_build", tree_->stats().seconds}};
     } else {
       stats["tree"] = {{"skipped", "at most " + std::to_string(p_.treeThreshold) +
                                        " lights: every light is evaluated, no tree"}};

@@ -55,7 +55,7 @@ Spectrum evaluateGroupCut(const LightTree& tree, const std::vector<GatherPoint>&
                           const CutParams& p, const std::function<Spectrum(uint32_t, uint32_t)>& evalLight,
                           Rng& rng, CutStats& stats, float known) {
   const std::vector<LightTreeNode>& nodes = tree.nodes();
-  if (nodes.empty() || points.empty()) return Spectrum(0);
+  if (tree.empty() || points.empty()) return Spectrum(0);
   known = std::isfinite(known) ? std::max(known, 0.0f) : 0.0f;
   std::vector<ReceiverBound> leafBounds(points.size());
   std::vector<float> w(points.size());
@@ -71,10 +71,12 @@ Spectrum evaluateGroupCut(const LightTree& tree, const std::vector<GatherPoint>&
 
   // Entry estimate: the representative pair scaled to the light node's flux and the gather
   // node's weight (W_G / w_rep x weight_rep is weight_rep / P(rep)).
+  // Light references as LightTree's: an inner node (>= 0) or a light (< 0), whose own bound
+  // against a set of points is that of its leafNode().
   auto estimate = [&](int32_t li, int32_t gi, const Spectrum& rv) {
-    float repLum = nodes[li].repLum, wr = w[g[gi].rep];
+    float repLum = tree.repLum(li), wr = w[g[gi].rep];
     if (!(repLum > 0) || !(wr > 0)) return Spectrum(0);
-    return rv * points[g[gi].rep].weight * (nodes[li].lum / repLum * (g[gi].w / wr));
+    return rv * points[g[gi].rep].weight * (tree.lum(li) / repLum * (g[gi].w / wr));
   };
   thread_local std::vector<Entry> heap;
   heap.clear();
@@ -83,11 +85,13 @@ Spectrum evaluateGroupCut(const LightTree& tree, const std::vector<GatherPoint>&
   auto add = [&](int32_t li, int32_t gi, const Spectrum& rv) {
     total += estimate(li, gi, rv);
     ++cutSize;
-    if (nodes[li].leaf() && g[gi].leaf()) return;  // exact
-    heap.push_back({g[gi].w * nodeBound(nodes[li], g[gi].rb, spherical), li, gi, rv});
+    if (LightTree::isLeaf(li) && g[gi].leaf()) return;  // exact
+    float b = LightTree::isLeaf(li) ? nodeBound(tree.leafNode(LightTree::lightOf(li)), g[gi].rb, spherical)
+                                    : nodeBound(nodes[size_t(li)], g[gi].rb, spherical);
+    heap.push_back({g[gi].w * b, li, gi, rv});
     std::push_heap(heap.begin(), heap.end());
   };
-  add(0, 0, evalLight(nodes[0].rep, g[0].rep));
+  add(tree.root(), 0, evalLight(tree.rep(tree.root()), g[0].rep));
   ++stats.evaluations;
   auto threshold = [&] { return p.error * (known + std::max(luminance(total), 0.0f)); };
   while (!heap.empty() && int(cutSize) < p.maxCut) {
@@ -100,24 +104,28 @@ Spectrum evaluateGroupCut(const LightTree& tree, const std::vector<GatherPoint>&
     heap.pop_back();
     total -= estimate(top.light, top.gather, top.repValue);
     --cutSize;
-    const LightTreeNode& ln = nodes[top.light];
+    const bool lightLeaf = LightTree::isLeaf(top.light);
+    const uint32_t lightRep = tree.rep(top.light);
     const GatherNode& gn = g[top.gather];
     // Split the gather node when the light node cannot be split, when the points are spread
     // wider than the lights, or when their normals or mirror directions differ by more than
     // 0.1 rad (points on different surfaces: the merged receiver bound is what is loose). On the
     // glossy room at 4 spp this rule, against the spread test alone, took the average cut from
     // 1,962 to 1,624 and the largest from 36,437 to 11,319 (0.03-0.3 rad all gave the same).
-    const Box3& lightBox = spherical ? ln.sphereBox : ln.box;
     constexpr float kConeSplit = 0.1f;
-    bool splitGather = ln.leaf() ||
-                       (!gn.leaf() && (gn.rb.points.diagonal() > lightBox.diagonal() ||
-                                       gn.rb.normals.angle() > kConeSplit || gn.rb.mirrors.angle() > kConeSplit));
+    bool splitGather = lightLeaf;
+    if (!lightLeaf) {
+      const LightTreeNode& ln = nodes[size_t(top.light)];
+      const Box3& lightBox = spherical ? ln.sphereBox : ln.box;
+      splitGather = !gn.leaf() && (gn.rb.points.diagonal() > lightBox.diagonal() ||
+                                   gn.rb.normals.angle() > kConeSplit || gn.rb.mirrors.angle() > kConeSplit);
+    }
     for (int c = 0; c < 2; ++c) {
-      int32_t li = splitGather ? top.light : ln.child[c];
+      int32_t li = splitGather ? top.light : nodes[size_t(top.light)].child[c];
       int32_t gi = splitGather ? gn.child[c] : top.gather;
-      uint32_t light = nodes[li].rep, point = g[gi].rep;
+      uint32_t light = tree.rep(li), point = g[gi].rep;
       Spectrum rv = top.repValue;
-      if (light != ln.rep || point != gn.rep) {
+      if (light != lightRep || point != gn.rep) {
         rv = evalLight(light, point);
         ++stats.evaluations;
       }

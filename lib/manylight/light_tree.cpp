@@ -53,9 +53,7 @@ LightTree::LightTree(const std::vector<VirtualLight>& lights, float diag, uint64
   c2_ = std::max(diag * diag, 1e-12f);
   far_ = farLightDistance(diag);
   lum_.resize(lights.size());
-  emit_.resize(lights.size());
-  lobeAxis_.resize(lights.size());
-  inDir_.resize(lights.size());
+  glossy_.resize(lights.size());
   for (size_t i = 0; i < lights.size(); ++i) {
     const VirtualLight& l = lights[i];
     lum_[i] = std::max(luminance(l.flux), 0.0f);
@@ -64,26 +62,18 @@ LightTree::LightTree(const std::vector<VirtualLight>& lights, float diag, uint64
     // / lum(rep) with the representative drawn in proportion to lum: any positive weights keep
     // that unbiased, so the weights need not be the flux.
     if (l.emitter == EmitterKind::Directional) lum_[i] *= far_ * far_;
-    // An emitter's wIn is no direction (a spot's cone): its Lambertian lobe is bounded at normal
-    // incidence, which is all its flux / pi needs.
-    const Vec3 wIn = l.emitter == EmitterKind::Surface ? l.wIn : Vec3(0, 0, 1);
-    emit_[i] = lobeBound(l.bsdf, wIn);
-    lobeAxis_[i] = l.frame.toWorld(Vec3(-wIn.x, -wIn.y, wIn.z));
-    inDir_[i] = l.frame.toWorld(wIn);
+    glossy_[i] = l.emitter == EmitterKind::Surface && lobeBound(l.bsdf, l.wIn).gloss.any();
   }
-  nodes_.reserve(2 * lights.size());
+  nodes_.reserve(lights.size() - 1);  // the leaves are the lights themselves
   std::vector<uint32_t> idx(lights.size());
   for (size_t i = 0; i < idx.size(); ++i) idx[i] = uint32_t(i);
   if (method == LightTreeBuild::Agglomerative)
-    buildAgglomerative();
+    root_ = buildAgglomerative();
   else
-    build(idx, 0, idx.size(), 1);
+    root_ = build(idx, 0, idx.size(), 1);
   // What only the build needs goes before the layout pass (memory per light at the peak).
   std::vector<uint32_t>().swap(idx);
-  std::vector<LobeBound>().swap(emit_);
-  std::vector<Vec3>().swap(lobeAxis_);
-  std::vector<Vec3>().swap(inDir_);
-  std::vector<float>().swap(lum_);  // the nodes keep their representative's luminance
+  std::vector<uint8_t>().swap(glossy_);
   relayout();
   stats_.nodes = nodes_.size();
   stats_.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -96,7 +86,7 @@ LightTree::LightTree(const std::vector<VirtualLight>& lights, float diag, uint64
 // applied cycle by cycle, so the nodes are never held twice.
 void LightTree::relayout() {
   const size_t n = nodes_.size();
-  if (n < 3) return;
+  if (n < 3 || root_ != 0) return;
   std::vector<int32_t> pos(n, -1);  // old index -> new index
   pos[0] = 0;
   int32_t next = 1;
@@ -104,15 +94,15 @@ void LightTree::relayout() {
   while (!stack.empty()) {
     int32_t i = stack.back();
     stack.pop_back();
-    if (nodes_[size_t(i)].leaf()) continue;
-    for (int c = 0; c < 2; ++c) pos[size_t(nodes_[size_t(i)].child[c])] = next++;
-    stack.push_back(nodes_[size_t(i)].child[1]);
-    stack.push_back(nodes_[size_t(i)].child[0]);
+    for (int c = 0; c < 2; ++c)
+      if (!isLeaf(nodes_[size_t(i)].child[c])) pos[size_t(nodes_[size_t(i)].child[c])] = next++;
+    for (int c = 1; c >= 0; --c)
+      if (!isLeaf(nodes_[size_t(i)].child[c])) stack.push_back(nodes_[size_t(i)].child[c]);
   }
   if (size_t(next) != n) throw std::logic_error("light tree: nodes unreachable from the root");
   for (LightTreeNode& node : nodes_)
-    if (!node.leaf())
-      for (int c = 0; c < 2; ++c) node.child[c] = pos[size_t(node.child[c])];
+    for (int c = 0; c < 2; ++c)
+      if (!isLeaf(node.child[c])) node.child[c] = pos[size_t(node.child[c])];
   // Each cycle of the permutation: carry the node at i to pos[i] until the cycle closes.
   for (size_t i = 0; i < n; ++i) {
     while (pos[i] != int32_t(i)) {
@@ -126,11 +116,17 @@ void LightTree::relayout() {
 // Direction clustered by the split cost: the lobe axis for glossy emitters (their emission is
 // concentrated around it), the normal otherwise.
 Vec3 LightTree::costDir(uint32_t i) const {
-  return emit_[i].gloss.any() ? lobeAxis_[i] : (*lights_)[i].frame.n;
+  const VirtualLight& l = (*lights_)[i];
+  return glossy_[i] ? l.frame.toWorld(Vec3(-l.wIn.x, -l.wIn.y, l.wIn.z)) : l.frame.n;
 }
 
-int32_t LightTree::makeLeaf(uint32_t i) {
+LightTreeNode LightTree::leafNode(uint32_t i) const {
   const VirtualLight& l = (*lights_)[i];
+  const float w = lum_[i];
+  // An emitter's wIn is no direction (a spot's cone): its Lambertian lobe is bounded at normal
+  // incidence, which is all its flux / pi needs.
+  const Vec3 wIn = l.emitter == EmitterKind::Surface ? l.wIn : Vec3(0, 0, 1);
+  const LobeBound eb = lobeBound(l.bsdf, wIn);
   LightTreeNode n;
   n.box.extend(l.p);
   n.normals = DirCone::of(l.frame.n);
@@ -152,27 +148,27 @@ int32_t LightTree::makeLeaf(uint32_t i) {
       break;
   }
   n.sphereBox = n.box.grown(l.radius);
-  n.lum = lum_[i];
+  n.lum = w;
   n.rMin = n.rMax = l.radius;
-  n.emitDiffuse = lum_[i] * emit_[i].diffuse;
-  n.emitGloss.accumulate(emit_[i].gloss, lum_[i]);
+  n.emitDiffuse = w * eb.diffuse;
+  n.emitGloss.accumulate(eb.gloss, w);
   if (l.radius > 0) {
-    float area = lum_[i] / (kPi * l.radius * l.radius);
-    n.emitDiffuseArea = area * emit_[i].diffuse;
-    n.emitGlossArea.accumulate(emit_[i].gloss, area);
+    float area = w / (kPi * l.radius * l.radius);
+    n.emitDiffuseArea = area * eb.diffuse;
+    n.emitGlossArea.accumulate(eb.gloss, area);
     n.albedoArea = area * albedoBound(l.bsdf);
   }
-  n.lobeAxes = DirCone::of(lobeAxis_[i]);
-  n.inDirs = DirCone::of(inDir_[i]);
+  n.lobeAxes = DirCone::of(l.frame.toWorld(Vec3(-wIn.x, -wIn.y, wIn.z)));
+  n.inDirs = DirCone::of(l.frame.toWorld(wIn));
   n.rep = i;
-  n.repLum = lum_[i];
-  nodes_.push_back(n);
-  return int32_t(nodes_.size() - 1);
+  n.repLum = w;
+  n.child[0] = n.child[1] = leafRef(i);  // no children: the light itself
+  return n;
 }
 
 int32_t LightTree::build(std::vector<uint32_t>& idx, size_t begin, size_t end, size_t depth) {
   stats_.depth = std::max(stats_.depth, depth);
-  if (end - begin == 1) return makeLeaf(idx[begin]);
+  if (end - begin == 1) return leafRef(idx[begin]);
   const std::vector<VirtualLight>& L = *lights_;
   Box3 cb;
   for (size_t i = begin; i < end; ++i) cb.extend(L[idx[i]].p);
@@ -213,7 +209,7 @@ int32_t LightTree::build(std::vector<uint32_t>& idx, size_t begin, size_t end, s
   // would make one bin of all the others), then glossy from diffuse emitters: glossy clusters
   // then keep narrow lobe-axis cones and their falloff bounds bite.
   auto isFar = [&](uint32_t i) { return L[i].emitter == EmitterKind::Directional; };
-  auto isGlossy = [&](uint32_t i) { return emit_[i].gloss.any(); };
+  auto isGlossy = [&](uint32_t i) { return glossy_[i] != 0; };
   size_t nFar = size_t(std::count_if(idx.begin() + begin, idx.begin() + end, isFar));
   size_t nGlossy = nFar > 0 && nFar < end - begin
                        ? 0
@@ -243,7 +239,7 @@ int32_t LightTree::build(std::vector<uint32_t>& idx, size_t begin, size_t end, s
 }
 
 void LightTree::makeInner(int32_t self, int32_t a, int32_t b) {
-  const LightTreeNode &na = nodes_[a], &nb = nodes_[b];
+  const LightTreeNode na = nodeFor(a), nb = nodeFor(b);
   LightTreeNode n;
   n.box = na.box;
   n.box.extend(nb.box);
@@ -284,7 +280,7 @@ void LightTree::makeInner(int32_t self, int32_t a, int32_t b) {
 // whose union has the smallest metric I (alpha^2 + c^2 (1 - cos beta)^2), with exact cones.
 // Best partners are found by brute force and refreshed lazily, so it costs O(n^2): a reference
 // for comparison at up to ~10^4 lights, not for 10^6.
-void LightTree::buildAgglomerative() {
+int32_t LightTree::buildAgglomerative() {
   const std::vector<VirtualLight>& L = *lights_;
   size_t n = L.size();
   struct C {
@@ -351,7 +347,7 @@ void LightTree::buildAgglomerative() {
   // Emit in pre-order so the root is node 0, as in the top-down build.
   std::function<int32_t(int32_t, size_t)> emit = [&](int32_t ci, size_t depth) -> int32_t {
     stats_.depth = std::max(stats_.depth, depth);
-    if (cs[ci].left < 0) return makeLeaf(cs[ci].light);
+    if (cs[ci].left < 0) return leafRef(cs[ci].light);
     int32_t self = int32_t(nodes_.size());
     nodes_.emplace_back();
     int32_t a = emit(cs[ci].left, depth + 1);
@@ -359,7 +355,7 @@ void LightTree::buildAgglomerative() {
     makeInner(self, a, b);
     return self;
   };
-  emit(root, 1);
+  return emit(root, 1);
 }
 
 }  // namespace vslcuts

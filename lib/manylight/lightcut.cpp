@@ -119,24 +119,25 @@ struct Entry {
 Spectrum evaluateCut(const LightTree& tree, const CutPoint& pt, bool spherical, const CutParams& p,
                      const std::function<Spectrum(uint32_t)>& evalLight, Rng& rng, CutStats& stats,
                      float known, std::vector<std::pair<int32_t, float>>* refined) {
+  if (tree.empty()) return Spectrum(0);
   const std::vector<LightTreeNode>& nodes = tree.nodes();
-  if (nodes.empty()) return Spectrum(0);
   ReceiverBound rb = receiverBound(pt);
   thread_local std::vector<Entry> heap;
   heap.clear();
   known = std::isfinite(known) ? std::max(known, 0.0f) : 0.0f;
-  // Node estimate = repValue * lum(node) / lum(representative light).
-  auto estimate = [&](int32_t ni, const Spectrum& rv, float repLum) {
-    return repLum > 0 ? rv * (nodes[ni].lum / repLum) : Spectrum(0);
+  // Estimate of a subtree (an inner node or a light) = repValue * lum(subtree) / lum(rep);
+  // a light's is its value.
+  auto estimate = [&](int32_t ref, const Spectrum& rv, float repLum) {
+    return repLum > 0 ? rv * (tree.lum(ref) / repLum) : Spectrum(0);
   };
   Spectrum total(0);
   size_t cutSize = 1;
   {
-    uint32_t r = nodes[0].rep;
-    Spectrum rv = evalLight(r);
+    const int32_t root = tree.root();
+    Spectrum rv = evalLight(tree.rep(root));
     ++stats.evaluations;
-    total = estimate(0, rv, nodes[0].repLum);
-    if (!nodes[0].leaf()) heap.push_back({nodeBound(nodes[0], rb, spherical), 0, rv});
+    total = estimate(root, rv, tree.repLum(root));
+    if (!LightTree::isLeaf(root)) heap.push_back({nodeBound(nodes[size_t(root)], rb, spherical), root, rv});
   }
   while (!heap.empty() && int(cutSize) < p.maxCut) {
     std::pop_heap(heap.begin(), heap.end());
@@ -147,22 +148,25 @@ Spectrum evaluateCut(const LightTree& tree, const CutPoint& pt, bool spherical, 
     }
     heap.pop_back();
     if (refined) refined->push_back({top.node, top.bound});
-    const LightTreeNode& n = nodes[top.node];
+    const LightTreeNode& n = nodes[size_t(top.node)];
     uint32_t parentRep = n.rep;
     total -= estimate(top.node, top.repValue, n.repLum);
     for (int c = 0; c < 2; ++c) {
       int32_t ci = n.child[c];
-      const LightTreeNode& cn = nodes[ci];
+      const bool leaf = LightTree::isLeaf(ci);
+      const uint32_t crep = tree.rep(ci);
       Spectrum rv;
-      if (cn.rep == parentRep) {
+      if (crep == parentRep) {
         rv = top.repValue;
       } else {
-        rv = evalLight(cn.rep);
+        rv = evalLight(crep);
         ++stats.evaluations;
       }
-      Spectrum est = estimate(ci, rv, cn.repLum);
-      total += est;
-      if (!cn.leaf()) {
+      if (leaf) {
+        total += rv;  // exact
+      } else {
+        const LightTreeNode& cn = nodes[size_t(ci)];
+        total += estimate(ci, rv, cn.repLum);
         heap.push_back({nodeBound(cn, rb, spherical), ci, rv});
         std::push_heap(heap.begin(), heap.end());
       }
@@ -178,18 +182,19 @@ Spectrum evaluateCut(const LightTree& tree, const CutPoint& pt, bool spherical, 
     // Replace each interior cut node's fixed-representative estimate by one flux-proportional
     // sample of its subtree: P(light) = lum(light) / lum(node), so the estimate keeps its form.
     for (const Entry& e : heap) {
-      total -= estimate(e.node, e.repValue, nodes[e.node].repLum);
+      const LightTreeNode& en = nodes[size_t(e.node)];
+      total -= estimate(e.node, e.repValue, en.repLum);
       int32_t ni = e.node;
-      while (!nodes[ni].leaf()) {
-        const LightTreeNode& n = nodes[ni];
-        float la = nodes[n.child[0]].lum, lb = nodes[n.child[1]].lum;
+      while (!LightTree::isLeaf(ni)) {
+        const LightTreeNode& n = nodes[size_t(ni)];
+        float la = tree.lum(n.child[0]), lb = tree.lum(n.child[1]);
         float u = rng.uniform();
         ni = (la + lb > 0 ? u * (la + lb) < la : u < 0.5f) ? n.child[0] : n.child[1];
       }
-      uint32_t light = nodes[ni].rep;
-      Spectrum rv = light == nodes[e.node].rep ? e.repValue : evalLight(light);
-      if (light != nodes[e.node].rep) ++stats.evaluations;
-      total += estimate(e.node, rv, nodes[ni].repLum);
+      uint32_t light = LightTree::lightOf(ni);
+      Spectrum rv = light == en.rep ? e.repValue : evalLight(light);
+      if (light != en.rep) ++stats.evaluations;
+      total += estimate(e.node, rv, tree.lum(ni));
     }
   }
   ++stats.cuts;
@@ -204,8 +209,8 @@ void cutSlack(const LightTree& tree, const CutPoint& pt, bool spherical, const C
   if (nodes.empty()) return;
   // Exact subtree sums: children come after their parent in the node array.
   std::vector<double> sum(nodes.size(), 0.0);
-  for (size_t k = nodes.size(); k-- > 0;)
-    sum[k] = nodes[k].leaf() ? double(exact[nodes[k].rep]) : sum[nodes[k].child[0]] + sum[nodes[k].child[1]];
+  auto of = [&](int32_t ref) { return LightTree::isLeaf(ref) ? double(exact[LightTree::lightOf(ref)]) : sum[size_t(ref)]; };
+  for (size_t k = nodes.size(); k-- > 0;) sum[k] = of(nodes[k].child[0]) + of(nodes[k].child[1]);
   std::vector<std::pair<int32_t, float>> refined;
   CutStats cs;
   CutParams q = p;
@@ -213,7 +218,7 @@ void cutSlack(const LightTree& tree, const CutPoint& pt, bool spherical, const C
   Rng rng(0, 0);
   evaluateCut(tree, pt, spherical, q, [&](uint32_t i) { return Spectrum(exact[i]); }, rng, cs, 0.0f, &refined);
   for (const auto& [node, bound] : refined)
-    if (sum[node] > 0) ratios->push_back(float(double(bound) / sum[node]));
+    if (sum[size_t(node)] > 0) ratios->push_back(float(double(bound) / sum[size_t(node)]));
 }
 
 }  // namespace vslcuts
