@@ -40,7 +40,9 @@ size_t cullOutsideView(std::vector<VirtualLight>& lights, const Box3& v) {
   size_t before = lights.size();
   lights.erase(std::remove_if(lights.begin(), lights.end(),
                               [&](const VirtualLight& l) {
-                                if (l.emitter == EmitterKind::Point) return false;  // shines every way
+                                // A point light shines every way, a spot beyond its hemisphere past 90 degrees.
+                                if (l.emitter == EmitterKind::Point || (l.emitter == EmitterKind::Spot && l.wIn.y < 0))
+                                  return false;
                                 // max of the linear function n.(c - y) over the box: at a corner.
                                 float best = -kInf;
                                 for (int i = 0; i < 8; ++i) {
