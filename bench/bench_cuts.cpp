@@ -134,8 +134,10 @@ int main(int argc, char** argv) {
       ImageMetrics vsPt = compareImages(cut.color, ref.color);
       const RayCounters& rc = cut.stats.rays;
       double lightsMB = double(st["lights"].get<size_t>()) * st["bytes_per_light_record"].get<size_t>() / 1e6;
+      // The inner nodes and a weight per light (the leaves are the lights).
       double treeMB = st["tree"].contains("nodes")
-                          ? double(st["tree"]["nodes"].get<size_t>()) * st["tree"]["bytes_per_node"].get<size_t>() / 1e6
+                          ? (double(st["tree"]["nodes"].get<size_t>()) * st["tree"]["bytes_per_node"].get<size_t>() +
+                             4.0 * double(st["lights"].get<size_t>())) / 1e6
                           : 0.0;
       double tTree = st["tree"].contains("time_build") ? st["tree"]["time_build"].get<double>() : 0.0;
       // 4 samples per pixel sharing one cut per pixel, against this 1-sample render.

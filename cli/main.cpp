@@ -388,10 +388,16 @@ int runMain(int argc, char** argv) {
   render->add_option("--direct", direct,
                      "cuts: direct light from sampled emitters (sample), or from the emitters as lights in the light "
                      "tree with the virtual lights (cut: one cut covers direct and indirect light; emissive triangles "
-                     "as point samples, punctual lights as they are, the environment as directional samples); auto: "
+                     "as point samples, punctual lights as they are; the environment per --direct-env); auto: "
                      "cut when the scene has more than " +
-                         std::to_string(kAutoTreeEmitters) + " emitters and no environment")
+                         std::to_string(kAutoTreeEmitters) + " emitters")
       ->capture_default_str()->check(CLI::IsMember({"sample", "cut", "auto"}));
+  std::string directEnv = "sample";
+  render->add_option("--direct-env", directEnv,
+                     "cuts with direct light through the cut: the environment sampled per shading point with MIS "
+                     "(sample), or as --direct-samples directional lights in the tree (cut; glossy reflections of "
+                     "it then show the directions)")
+      ->capture_default_str()->check(CLI::IsMember({"sample", "cut"}));
   render->add_option("--direct-samples", ra.m.many.directSamples,
                      "cuts with --direct cut: point samples of the emissive triangles and directional samples of the "
                      "environment, each (0: one per emissive triangle, at least 4096; 4096 of the environment)")
@@ -525,6 +531,7 @@ int runMain(int argc, char** argv) {
       if (!envFile.empty()) ra.load.envMap = EnvironmentMap::load(envFile, envScale, envRotate);
       ra.load.defaultLight = !noDefaultLight;
       ra.m.many.direct = direct == "cut" ? DirectMode::Cut : direct == "sample" ? DirectMode::Sample : DirectMode::Auto;
+      ra.m.many.envInCut = directEnv == "cut";
       ra.load.lightSampler = lightSampler == "tree"    ? LightSamplerKind::Tree
                              : lightSampler == "power" ? LightSamplerKind::Power
                                                        : LightSamplerKind::Auto;

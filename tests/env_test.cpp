@@ -74,45 +74,65 @@ TEST(Environment, NoLightIsAnErrorUnlessADefaultLightIsAsked) {
   EXPECT_EQ(s->lights.envL, Spectrum(1));
 }
 
-// Pixels whose footprint lies wholly on the quad (all four corners hit it) against 0.5, with
-// z = 4.5 on the standard error of their mean; pixels wholly off it must be exactly 1.
+namespace {
+
+// A 24x24, 16-spp render of the quad: the mean and its standard error over the pixels whose
+// footprint lies wholly on it (all four corners hit it), and the largest deviation from 1 of
+// the pixels wholly off it.
+struct QuadPixels {
+  double mean = 0, se = 0, backgroundError = 0;
+  int n = 0, background = 0;
+};
+QuadPixels renderQuad(const Scene& scene, const Integrator& integ) {
+  const int size = 24;
+  RenderParams rp;
+  rp.width = rp.height = size;
+  rp.spp = 16;
+  rp.quiet = true;
+  RenderOutput out = render(scene, integ, rp);
+  QuadPixels q;
+  double s = 0, s2 = 0;
+  for (int y = 0; y < size; ++y)
+    for (int x = 0; x < size; ++x) {
+      int hits = 0;
+      for (int c = 0; c < 4; ++c) {
+        SurfaceInteraction si;
+        hits += scene.intersect(scene.camera.generateRay(float(x + (c & 1)), float(y + (c >> 1)), size, size), &si);
+      }
+      float v = luminance(out.color.rgb(x, y));
+      if (hits == 4) {
+        s += v, s2 += double(v) * v, ++q.n;
+      } else if (hits == 0) {
+        q.backgroundError = std::max(q.backgroundError, double(std::abs(v - 1.0f)));
+        ++q.background;
+      }
+    }
+  if (q.n > 1) {
+    q.mean = s / q.n;
+    q.se = std::sqrt(std::max(0.0, s2 / q.n - q.mean * q.mean) / (q.n - 1));
+  }
+  return q;
+}
+
+}  // namespace
+
+// Pixels whose footprint lies wholly on the quad against 0.5, with z = 4.5 on the standard error
+// of their mean; pixels wholly off it must be exactly 1.
 TEST(Environment, LambertianQuadReflectsRhoTimesTheEnvironment) {
   LoadOptions opt;
   opt.envColor = Spectrum(1);
   auto scene = quadUnderEnvironment(opt);
-  const int size = 24;
   for (const char* method : {"pt", "vpl", "vsl-cuts"}) {
     MethodParams mp;
     mp.method = method;
     mp.trace.count = 2000;
     mp.many.vpl.clampMode = ClampMode::None;
     auto integ = makeIntegrator(*scene, mp, nullptr);
-    RenderParams rp;
-    rp.width = rp.height = size;
-    rp.spp = 16;
-    rp.quiet = true;
-    RenderOutput out = render(*scene, *integ, rp);
-    double s = 0, s2 = 0;
-    int n = 0, background = 0;
-    for (int y = 0; y < size; ++y)
-      for (int x = 0; x < size; ++x) {
-        int hits = 0;
-        for (int c = 0; c < 4; ++c) {
-          SurfaceInteraction si;
-          hits += scene->intersect(scene->camera.generateRay(float(x + (c & 1)), float(y + (c >> 1)), size, size), &si);
-        }
-        float v = luminance(out.color.rgb(x, y));
-        if (hits == 4) {
-          s += v, s2 += double(v) * v, ++n;
-        } else if (hits == 0) {
-          EXPECT_NEAR(v, 1.0f, 1e-5f) << method << " background pixel " << x << "," << y;
-          ++background;
-        }
-      }
-    ASSERT_GT(n, 20) << "the quad covers too few pixels for the test";
-    ASSERT_GT(background, 0);
-    double mean = s / n, var = std::max(0.0, s2 / n - mean * mean), se = std::sqrt(var / (n - 1));
-    EXPECT_NEAR(mean, 0.5, 4.5 * se + 1e-4) << method << " over " << n << " pixels, standard error " << se;
+    QuadPixels q = renderQuad(*scene, *integ);
+    ASSERT_GT(q.n, 20) << "the quad covers too few pixels for the test";
+    ASSERT_GT(q.background, 0);
+    EXPECT_LT(q.backgroundError, 1e-5) << method << ": a background pixel is not exactly 1";
+    EXPECT_NEAR(q.mean, 0.5, 4.5 * q.se + 1e-4) << method << " over " << q.n << " pixels, standard error " << q.se;
   }
 }
 
@@ -137,6 +157,7 @@ TEST(Environment, DirectionalSamplesThroughTheCut) {
       mp.trace.count = 0;  // direct light only: no virtual light could serve
       mp.trace.seed = seed;
       mp.many.direct = DirectMode::Cut;
+      mp.many.envInCut = true;
       mp.many.cut.error = 0;
       mp.many.cut.maxCut = 1 << 20;
       nlohmann::json st;
@@ -153,6 +174,31 @@ TEST(Environment, DirectionalSamplesThroughTheCut) {
     EXPECT_NEAR(mean, 0.5, tol) << method;
     EXPECT_LT(tol, 0.02 * 0.5) << method;
     EXPECT_GT(var, 0) << method << ": the sample sets do not differ";
+  }
+}
+
+// With --direct cut and the environment sampled (--direct-env sample, the default), the cut holds
+// no light of the environment and each shading point samples it with MIS against the BSDF: the
+// quad's pixels give 0.5 (z = 4.5 on their mean over the pixels wholly on it), for both kinds.
+TEST(Environment, SampledWhileTheOtherEmittersAreInTheCut) {
+  LoadOptions opt;
+  opt.envColor = Spectrum(1);
+  auto scene = quadUnderEnvironment(opt);
+  for (const char* method : {"vpl-cuts", "vsl-cuts"}) {
+    MethodParams mp;
+    mp.method = method;
+    mp.trace.count = 2000;
+    mp.many.vpl.clampMode = ClampMode::None;
+    mp.many.direct = DirectMode::Cut;
+    nlohmann::json st;
+    auto integ = makeIntegrator(*scene, mp, &st);
+    ASSERT_TRUE(st.contains("direct"));
+    EXPECT_EQ(st["direct"]["environment_samples"].get<size_t>(), 0u);
+    EXPECT_TRUE(st["direct"]["environment_sampled"].get<bool>());
+    QuadPixels q = renderQuad(*scene, *integ);
+    ASSERT_GT(q.n, 20);
+    EXPECT_NEAR(q.mean, 0.5, 4.5 * q.se + 1e-4) << method << " over " << q.n << " pixels, standard error " << q.se;
+    EXPECT_GT(q.se, 0) << method << ": no noise at all (is the environment sampled?)";
   }
 }
 

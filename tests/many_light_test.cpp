@@ -10,6 +10,7 @@
 #include "core/error.h"
 #include "integrator/methods.h"
 #include "integrator/render.h"
+#include "manylight/emitter_samples.h"
 #include "manylight/knn.h"
 #include "scene/builtin.h"
 #include "scene/gltf_loader.h"
@@ -325,10 +326,10 @@ TEST(ManyLight, PunctualLightsThroughTheCutAreExact) {
   }
 }
 
-// Which scenes send direct light through the cut by default: more than 8 emitters and no
-// environment (the furnace's 12 emissive triangles with the default sample count; 41 punctual
-// lights), sampled with few emitters (the Cornell box's 2 triangles, one point light) or an
-// environment; `cut` takes every kind of light; brute force and MRCS have no cut.
+// Which scenes send direct light through the cut by default: more than 8 emitters (the
+// furnace's 12 emissive triangles with the default sample count; 41 punctual lights, also under
+// an environment, which stays sampled), sampled with few emitters (the Cornell box's 2
+// triangles, one point light); `cut` takes every kind of light; brute force and MRCS have no cut.
 TEST(ManyLight, DirectThroughTheCutWhereThereAreManyEmitters) {
   auto furnace = loadTestScene("furnace.gltf");
   MethodParams mp;
@@ -354,12 +355,21 @@ TEST(ManyLight, DirectThroughTheCutWhereThereAreManyEmitters) {
   makeIntegrator(*point, mp, &st);
   ASSERT_TRUE(st.contains("direct"));
   EXPECT_EQ(st["direct"]["punctual_lights"].get<size_t>(), point->lights.punctual.size());
-  // Many emitters and an environment: sampled by default.
+  // Many emitters and an environment: the emitters through the cut, the environment sampled
+  // (or in the tree as directional samples with --direct-env cut).
   many->lights.envL = Spectrum(0.2f);
   mp.many.direct = DirectMode::Auto;
   st = nlohmann::json();
   makeIntegrator(*many, mp, &st);
-  EXPECT_FALSE(st.contains("direct"));
+  ASSERT_TRUE(st.contains("direct"));
+  EXPECT_TRUE(st["direct"]["environment_sampled"].get<bool>());
+  EXPECT_EQ(st["direct"]["environment_samples"].get<size_t>(), 0u);
+  mp.many.envInCut = true;
+  st = nlohmann::json();
+  makeIntegrator(*many, mp, &st);
+  EXPECT_FALSE(st["direct"]["environment_sampled"].get<bool>());
+  EXPECT_EQ(st["direct"]["environment_samples"].get<size_t>(), kDefaultEnvironmentSamples);
+  mp.many.envInCut = false;
   // Two emissive triangles (the Cornell box): auto keeps sampled direct light.
   Log log;
   log.quiet = log.silent = true;

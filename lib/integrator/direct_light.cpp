@@ -2,12 +2,11 @@
 
 namespace vslcuts {
 
-Spectrum sampleDirect(const Scene& scene, const SurfaceInteraction& si, const SurfaceBsdf& bsdf,
-                      const Frame& frame, const Vec3& wo, Rng& rng, RayCounters& counters) {
-  LightSample ls;
-  float ul = rng.uniform();
-  Vec2 u(rng.uniform(), rng.uniform());
-  if (!scene.lights.sample(scene, si.p, lightChoiceNormal(si, bsdf), ul, u, &ls)) return Spectrum(0);
+namespace {
+// One light sample's estimate f L |cos| w / pdf with visibility; w is the power heuristic
+// against BSDF sampling (1 for delta lights).
+Spectrum lightSampleEstimate(const Scene& scene, const SurfaceInteraction& si, const SurfaceBsdf& bsdf,
+                             const Frame& frame, const Vec3& wo, const LightSample& ls, RayCounters& counters) {
   Vec3 wi = frame.toLocal(ls.wi);
   if (!sameSide(ls.wi, si.ng, wi, bsdf)) return Spectrum(0);
   Spectrum f = bsdf.eval(wo, wi);
@@ -25,16 +24,33 @@ Spectrum sampleDirect(const Scene& scene, const SurfaceInteraction& si, const Su
   float w = ls.delta ? 1.0f : powerHeuristic(ls.pdf, bsdf.pdf(wo, wi));
   return f * ls.L * (std::abs(wi.z) * w / ls.pdf);
 }
+// The BSDF half of MIS: a non-delta sample that leaves on the side light may come from, with
+// its world direction; false when there is none.
+bool bsdfSampleForMis(const SurfaceInteraction& si, const SurfaceBsdf& bsdf, const Frame& frame, const Vec3& wo,
+                      Rng& rng, BsdfSample* bs, Vec3* wi) {
+  float uc = rng.uniform();
+  Vec2 u(rng.uniform(), rng.uniform());
+  if (!bsdf.sample(wo, uc, u, bs) || bs->delta) return false;
+  *wi = frame.toWorld(bs->wi);
+  return sameSide(*wi, si.ng, bs->wi, bsdf);
+}
+}  // namespace
+
+Spectrum sampleDirect(const Scene& scene, const SurfaceInteraction& si, const SurfaceBsdf& bsdf,
+                      const Frame& frame, const Vec3& wo, Rng& rng, RayCounters& counters) {
+  LightSample ls;
+  float ul = rng.uniform();
+  Vec2 u(rng.uniform(), rng.uniform());
+  if (!scene.lights.sample(scene, si.p, lightChoiceNormal(si, bsdf), ul, u, &ls)) return Spectrum(0);
+  return lightSampleEstimate(scene, si, bsdf, frame, wo, ls, counters);
+}
 
 Spectrum directLighting(const Scene& scene, const SurfaceInteraction& si, const SurfaceBsdf& bsdf,
                         const Frame& frame, const Vec3& wo, Rng& rng, RayCounters& counters) {
   Spectrum L = sampleDirect(scene, si, bsdf, frame, wo, rng, counters);
   BsdfSample bs;
-  float uc = rng.uniform();
-  Vec2 u(rng.uniform(), rng.uniform());
-  if (!bsdf.sample(wo, uc, u, &bs) || bs.delta) return L;
-  Vec3 wi = frame.toWorld(bs.wi);
-  if (!sameSide(wi, si.ng, bs.wi, bsdf)) return L;
+  Vec3 wi;
+  if (!bsdfSampleForMis(si, bsdf, frame, wo, rng, &bs, &wi)) return L;
   SurfaceInteraction hit;
   ++counters.bounceRays;
   if (!scene.intersect(Ray{offsetRayOrigin(si.p, si.ng, wi), wi, kInf}, &hit)) {
@@ -48,6 +64,35 @@ Spectrum directLighting(const Scene& scene, const SurfaceInteraction& si, const 
   if (isBlack(le)) return L;
   float pl = scene.lights.pdfArea(scene, hit.tri, si.p, lightChoiceNormal(si, bsdf), hit.p, hit.ng);
   return L + bs.weight * le * powerHeuristic(bs.pdf, pl);
+}
+
+Spectrum environmentLighting(const Scene& scene, const SurfaceInteraction& si, const SurfaceBsdf& bsdf,
+                             const Frame& frame, const Vec3& wo, Rng& rng, RayCounters& counters) {
+  const LightSet& lights = scene.lights;
+  if (!lights.hasEnv()) return Spectrum(0);
+  // The light technique's density of a direction: the environment's own (no light choice).
+  auto envPdf = [&](const Vec3& w) { return lights.envMap ? lights.envMap->pdf(w) : float(1 / (4 * kPi)); };
+  Spectrum L(0);
+  {
+    Vec2 u(rng.uniform(), rng.uniform());
+    float pdf = float(1 / (4 * kPi));
+    Vec3 w = lights.envMap ? lights.envMap->sample(u, &pdf) : sampleUniformSphere(u);
+    if (pdf > 0) {
+      LightSample ls;
+      ls.wi = w;
+      ls.dist = kInf;
+      ls.L = lights.envRadiance(w);
+      ls.pdf = pdf;
+      ls.infinite = true;
+      if (!isBlack(ls.L)) L += lightSampleEstimate(scene, si, bsdf, frame, wo, ls, counters);
+    }
+  }
+  BsdfSample bs;
+  Vec3 wi;
+  if (!bsdfSampleForMis(si, bsdf, frame, wo, rng, &bs, &wi)) return L;
+  ++counters.bounceRays;
+  if (scene.occluded(offsetRayOrigin(si.p, si.ng, wi), wi, kInf)) return L;
+  return L + bs.weight * lights.envRadiance(wi) * powerHeuristic(bs.pdf, envPdf(wi));
 }
 
 }  // namespace vslcuts

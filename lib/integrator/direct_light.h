@@ -16,6 +16,13 @@ Spectrum sampleDirect(const Scene& scene, const SurfaceInteraction& si, const Su
 Spectrum directLighting(const Scene& scene, const SurfaceInteraction& si, const SurfaceBsdf& bsdf,
                         const Frame& frame, const Vec3& woLocal, Rng& rng, RayCounters& counters);
 
+// The environment's light alone at a non-delta surface point (the other emitters are lights of
+// the cut, `--direct cut`): one direction drawn by the environment's own density and one BSDF
+// sample, MIS-weighted between the two (power heuristic); a BSDF ray that hits anything counts
+// nothing here.
+Spectrum environmentLighting(const Scene& scene, const SurfaceInteraction& si, const SurfaceBsdf& bsdf,
+                             const Frame& frame, const Vec3& woLocal, Rng& rng, RayCounters& counters);
+
 // The receiver normal for the light choice: none (a point in space) where light may also arrive
 // from below, so the emitter tree does not rule out lights behind a transmitting surface.
 inline Vec3 lightChoiceNormal(const SurfaceInteraction& si, const SurfaceBsdf& bsdf) {

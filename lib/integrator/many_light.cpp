@@ -83,8 +83,12 @@ Spectrum ManyLightIntegrator::tracePath(const Scene& scene, const Ray& cameraRay
     if (aovs && depth == 1) recordFirstHit(aovs, full, x.frame, x.wo, si.t);
     if (x.wo.z <= 0) break;
     if (full.hasNonDelta()) {
-      Spectrum direct = rng && !setup_.directByCut ? directLighting(scene, si, full, x.frame, x.wo, *rng, counters)
-                                                   : Spectrum(0);
+      Spectrum direct(0);
+      if (rng && !setup_.directByCut) {
+        direct = directLighting(scene, si, full, x.frame, x.wo, *rng, counters);
+      } else if (rng && setup_.environmentSampled) {
+        direct = environmentLighting(scene, si, full, x.frame, x.wo, *rng, counters);  // the rest is in the cut
+      }
       L += beta * direct;
       // The cut's Weber threshold sees everything known at this point (its direct light and
       // emission), not only the indirect sum it estimates.

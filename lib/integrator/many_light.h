@@ -23,6 +23,7 @@ struct ManyLightSetup {
   int threads = 0;
   bool quiet = true;
   bool directByCut = false;  // the lights include emitter samples (depth 0): no sampled direct light
+  bool environmentSampled = false;  // with directByCut: the environment alone is sampled per point
 };
 
 class ManyLightIntegrator : public Integrator {

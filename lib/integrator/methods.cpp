@@ -42,7 +42,7 @@ const LightKindInfo kVsl{
 const GathererInfo kBrute{"brute", {}, [](const MethodParams&) { return makeBruteGatherer(); },
                           [](const MethodParams&, nlohmann::json&) {}};
 const GathererInfo kCut{
-    "cut", {"--cut-error", "--max-cut", "--stochastic", "--cut-group", "--direct", "--direct-samples"},
+    "cut", {"--cut-error", "--max-cut", "--stochastic", "--cut-group", "--direct", "--direct-samples", "--direct-env"},
     [](const MethodParams& p) {
       return makeCutGatherer(CutGatherParams{p.many.cut, p.many.treeThreshold, p.many.treeBuild});
     },
@@ -53,7 +53,10 @@ const GathererInfo kCut{
       j["cut_group"] = p.many.cut.group;
       const char* modes[] = {"sample", "cut", "auto"};
       j["direct"] = modes[int(p.many.direct)];
-      if (p.many.direct != DirectMode::Sample) j["direct_samples"] = p.many.directSamples;
+      if (p.many.direct != DirectMode::Sample) {
+        j["direct_samples"] = p.many.directSamples;
+        j["direct_env"] = p.many.envInCut ? "cut" : "sample";
+      }
     }};
 const GathererInfo kMrcs{"mrcs", {"--rows", "--clusters"},
                          [](const MethodParams& p) { return makeMrcsGatherer(p.many.mrcs); },
@@ -123,15 +126,17 @@ DirectPlan directPlan(const Scene& scene, const MethodParams& p) {
   const LightSet& ls = scene.lights;
   // Auto: through the cut where there are many emitters (sampling then wastes samples on lights
   // that hardly matter), sampled where a few emitters make light sampling with MIS cheap and
-  // exact (the same rule as the light sampler's), and sampled with an environment, whose glossy
-  // reflections need the BSDF-sampled half of MIS that fixed directions lack (README, #11).
-  if (p.many.direct == DirectMode::Auto &&
-      (ls.hasEnv() || ls.emissiveTris.size() + ls.punctual.size() <= kAutoTreeEmitters))
+  // exact (the same rule as the light sampler's). The environment stays sampled (with MIS
+  // against the BSDF) unless --direct-env cut: as fixed directions in the tree its glossy
+  // reflections become dots (README, #11).
+  if (p.many.direct == DirectMode::Auto && ls.emissiveTris.size() + ls.punctual.size() <= kAutoTreeEmitters)
     return plan;
   plan.cut = true;
   if (!ls.emissiveTris.empty()) plan.triangleSamples = p.many.directSamples > 0 ? p.many.directSamples : defaultEmitterSamples(scene);
   plan.punctual = ls.punctual.size();
-  if (ls.hasEnv()) plan.environmentSamples = p.many.directSamples > 0 ? p.many.directSamples : kDefaultEnvironmentSamples;
+  if (ls.hasEnv() && p.many.envInCut)
+    plan.environmentSamples = p.many.directSamples > 0 ? p.many.directSamples : kDefaultEnvironmentSamples;
+  plan.environmentSampled = ls.hasEnv() && !p.many.envInCut;
   return plan;
 }
 
@@ -169,7 +174,7 @@ std::unique_ptr<Integrator> makeIntegrator(const Scene& scene, MethodParams p, n
     size_t punctual = appendPunctualLights(scene, set.lights);
     size_t env = appendEnvironmentSamples(scene, direct.environmentSamples, p.trace.seed, set.lights);
     st["direct"] = {{"mode", "cut"}, {"emitter_samples", got}, {"punctual_lights", punctual},
-                    {"environment_samples", env}};
+                    {"environment_samples", env}, {"environment_sampled", direct.environmentSampled}};
   }
   if (p.cullView && !set.lights.empty()) {
     float aspect = p.viewAspect > 0 ? p.viewAspect : (scene.camera.aspectRatio > 0 ? scene.camera.aspectRatio : 1.0f);
@@ -185,6 +190,7 @@ std::unique_ptr<Integrator> makeIntegrator(const Scene& scene, MethodParams p, n
   setup.threads = p.trace.threads;
   setup.quiet = p.quiet;
   setup.directByCut = directCut;
+  setup.environmentSampled = directCut && direct.environmentSampled;
   auto integ = std::make_unique<ManyLightIntegrator>(scene, std::move(set.lights), info.kind->make(p),
                                                      info.gatherer->make(p), setup, st);
   if (stats) *stats = st;

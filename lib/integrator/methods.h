@@ -36,11 +36,14 @@ struct ManyLightParams {
   MrcsParams mrcs;
   // Cuts: direct light sampled per shading point (Sample), or the emitters as lights in the tree
   // with the virtual lights (Cut, manylight/emitter_samples.h: emissive-triangle point samples,
-  // the punctual lights, directional samples of the environment), or Cut when the scene has more
-  // than kAutoTreeEmitters emitters and no environment (Auto, the CLI's default). directSamples
+  // the punctual lights, and with envInCut directional samples of the environment), or Cut when
+  // the scene has more than kAutoTreeEmitters emitters (Auto, the CLI's default). directSamples
   // 0: one per emissive triangle, at least 4096, and 4096 of the environment.
   DirectMode direct = DirectMode::Sample;
   size_t directSamples = 0;
+  // With the cut: the environment as directional samples in the tree (true) or sampled per
+  // shading point with MIS against the BSDF (false, `--direct-env sample`, the default).
+  bool envInCut = false;
 };
 
 struct MethodParams {
@@ -89,10 +92,11 @@ int defaultSpp(const std::string& method);
 std::vector<std::string> methodSpecificOptions();
 
 // Direct light through the cut: whether (the cut methods with --direct cut, or auto on a scene of
-// more than kAutoTreeEmitters emitters and no environment) and the tree lights makeIntegrator
-// adds for it (manylight/emitter_samples.h).
+// more than kAutoTreeEmitters emitters), the tree lights makeIntegrator adds for it
+// (manylight/emitter_samples.h) and whether the environment is sampled per point instead.
 struct DirectPlan {
   bool cut = false;
+  bool environmentSampled = false;
   size_t triangleSamples = 0, punctual = 0, environmentSamples = 0;
   size_t lights() const { return triangleSamples + punctual + environmentSamples; }
 };

@@ -91,8 +91,10 @@ size_t appendEnvironmentSamples(const Scene& scene, size_t count, uint64_t seed,
   size_t added = 0;
   out.reserve(out.size() + count);
   // A shifted Hammersley set: (k + jitter) / N in one dimension, the base-2 radical inverse of k
-  // plus one random shift (mod 1) per set in the other. Each point is uniform on the square (so
-  // the estimator stays unbiased) and the set is stratified in both dimensions.
+  // plus one random shift (mod 1) per set in the other. Point k is uniform within its stratum of
+  // the first dimension and, by the shift, uniform in the second, independently: the N points
+  // together integrate the square exactly in expectation (an unbiased estimator), stratified in
+  // both dimensions.
   const double shift = Rng::forKey(seed ^ 0x656e765f73686674ULL, 0).uniform();
   for (size_t k = 0; k < count; ++k) {
     Rng rng = Rng::forKey(seed ^ 0x656e765f73616d70ULL, k);

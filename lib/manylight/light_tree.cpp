@@ -51,7 +51,7 @@ LightTree::LightTree(const std::vector<VirtualLight>& lights, float diag, uint64
   auto t0 = std::chrono::steady_clock::now();
   if (lights.empty()) return;
   c2_ = std::max(diag * diag, 1e-12f);
-  far_ = farLightDistance(diag);
+  far_ = farLightDistance(std::sqrt(c2_));  // a flat or empty scene still gets a far distance > 0
   lum_.resize(lights.size());
   glossy_.resize(lights.size());
   for (size_t i = 0; i < lights.size(); ++i) {
@@ -143,8 +143,8 @@ LightTreeNode LightTree::leafNode(uint32_t i) const {
     }
     case EmitterKind::Directional:
       // Every receiver's exact direction -n meets the box around the stand-in (virtual_light.h);
-      // the margin covers float rounding at ~10^3 diagonals.
-      n.box = n.box.grown(0.5f * std::sqrt(c2_) * 1.001f);
+      // the margin covers the float rounding of coordinates of the stand-in's magnitude.
+      n.box = n.box.grown(0.5f * std::sqrt(c2_) * 1.001f + 4e-7f * (std::abs(l.p.x) + std::abs(l.p.y) + std::abs(l.p.z)));
       break;
   }
   n.sphereBox = n.box.grown(l.radius);
@@ -206,16 +206,24 @@ int32_t LightTree::build(std::vector<uint32_t>& idx, size_t begin, size_t end, s
   }
   size_t mid;
   // The first split that can separates the lights at infinity from the rest (their stand-ins
-  // would make one bin of all the others), then glossy from diffuse emitters: glossy clusters
-  // then keep narrow lobe-axis cones and their falloff bounds bite.
+  // would make one bin of all the others), then the other emitters that are not surfaces (a
+  // point light's cone is the sphere, and in a spherical tree a node holding a point loses its
+  // area terms: keep them out of the virtual lights' subtrees), then glossy from diffuse
+  // emitters: glossy clusters then keep narrow lobe-axis cones and their falloff bounds bite.
   auto isFar = [&](uint32_t i) { return L[i].emitter == EmitterKind::Directional; };
+  auto isPunctual = [&](uint32_t i) { return L[i].emitter != EmitterKind::Surface; };
   auto isGlossy = [&](uint32_t i) { return glossy_[i] != 0; };
+  const size_t count = end - begin;
   size_t nFar = size_t(std::count_if(idx.begin() + begin, idx.begin() + end, isFar));
-  size_t nGlossy = nFar > 0 && nFar < end - begin
-                       ? 0
-                       : size_t(std::count_if(idx.begin() + begin, idx.begin() + end, isGlossy));
-  if (nFar > 0 && nFar < end - begin) {
+  bool splitFar = nFar > 0 && nFar < count;
+  size_t nPunctual = splitFar ? 0 : size_t(std::count_if(idx.begin() + begin, idx.begin() + end, isPunctual));
+  bool splitPunctual = nPunctual > 0 && nPunctual < count;
+  size_t nGlossy = splitFar || splitPunctual ? 0 : size_t(std::count_if(idx.begin() + begin, idx.begin() + end, isGlossy));
+  if (splitFar) {
     auto it = std::partition(idx.begin() + begin, idx.begin() + end, isFar);
+    mid = size_t(it - idx.begin());
+  } else if (splitPunctual) {
+    auto it = std::partition(idx.begin() + begin, idx.begin() + end, isPunctual);
     mid = size_t(it - idx.begin());
   } else if (nGlossy > 0 && nGlossy < end - begin) {
     auto it = std::partition(idx.begin() + begin, idx.begin() + end, isGlossy);

@@ -37,9 +37,10 @@ struct VirtualLight {
 // the point x - n R, which lies within half a diagonal of the stand-in; so a tree leaf whose box
 // is the stand-in grown by half a diagonal holds that point, its direction bounds include -n,
 // and its distance bound is at most R. The tree weighs the light by R^2 (lum(flux) R^2), which
-// makes the point-light bound lum(flux) R^2 / (pi d_min^2) >= lum(E) (light_tree.cpp). At 10^3
-// diagonals the bound is loose by at most (R / (R - diag))^2 - 1 = 0.2%, and float positions
-// there keep ~10^-4 diagonal precision.
+// makes the point-light bound lum(flux) R^2 / (pi d_min^2) >= lum(E) (light_tree.cpp). The box's
+// corners lie within sqrt(3) / 2 diagonals of the stand-in and the receiver within half of one of
+// the centre, so at 10^3 diagonals the bound is loose by at most (R / (R - 1.37 diag))^2 - 1,
+// about 0.3%; the box's margin covers float rounding at the stand-in's coordinates.
 constexpr float kFarLightDiagonals = 1000.0f;
 inline float farLightDistance(float sceneDiagonal) { return kFarLightDiagonals * sceneDiagonal; }
 
