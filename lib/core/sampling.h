@@ -20,6 +20,17 @@ Vec3 sampleUniformCone(const Vec2& u, float oneMinusCos);
 
 Vec2 sampleConcentricDisk(const Vec2& u);
 
+// The base-2 radical inverse of i in [0, 1): its bits mirrored about the binary point (the
+// Hammersley and Halton points' second coordinate).
+inline double radicalInverse2(uint32_t i) {
+  i = (i << 16) | (i >> 16);
+  i = ((i & 0x00ff00ffu) << 8) | ((i & 0xff00ff00u) >> 8);
+  i = ((i & 0x0f0f0f0fu) << 4) | ((i & 0xf0f0f0f0u) >> 4);
+  i = ((i & 0x33333333u) << 2) | ((i & 0xccccccccu) >> 2);
+  i = ((i & 0x55555555u) << 1) | ((i & 0xaaaaaaaau) >> 1);
+  return double(i) * 0x1p-32;
+}
+
 // Uniform barycentrics (b0, b1) on a triangle (Heitz 2019's low-distortion square-to-triangle map).
 Vec2 sampleUniformTriangle(const Vec2& u);
 

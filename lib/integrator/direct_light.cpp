@@ -70,13 +70,12 @@ Spectrum environmentLighting(const Scene& scene, const SurfaceInteraction& si, c
                              const Frame& frame, const Vec3& wo, Rng& rng, RayCounters& counters) {
   const LightSet& lights = scene.lights;
   if (!lights.hasEnv()) return Spectrum(0);
-  // The light technique's density of a direction: the environment's own (no light choice).
-  auto envPdf = [&](const Vec3& w) { return lights.envMap ? lights.envMap->pdf(w) : float(1 / (4 * kPi)); };
+  // The light technique's density of a direction is the environment's own (no light choice).
   Spectrum L(0);
   {
     Vec2 u(rng.uniform(), rng.uniform());
-    float pdf = float(1 / (4 * kPi));
-    Vec3 w = lights.envMap ? lights.envMap->sample(u, &pdf) : sampleUniformSphere(u);
+    float pdf;
+    Vec3 w = lights.sampleEnvDirection(u, &pdf);
     if (pdf > 0) {
       LightSample ls;
       ls.wi = w;
@@ -92,7 +91,7 @@ Spectrum environmentLighting(const Scene& scene, const SurfaceInteraction& si, c
   if (!bsdfSampleForMis(si, bsdf, frame, wo, rng, &bs, &wi)) return L;
   ++counters.bounceRays;
   if (scene.occluded(offsetRayOrigin(si.p, si.ng, wi), wi, kInf)) return L;
-  return L + bs.weight * lights.envRadiance(wi) * powerHeuristic(bs.pdf, envPdf(wi));
+  return L + bs.weight * lights.envRadiance(wi) * powerHeuristic(bs.pdf, lights.envDirectionPdf(wi));
 }
 
 }  // namespace vslcuts

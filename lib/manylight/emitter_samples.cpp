@@ -98,17 +98,11 @@ size_t appendEnvironmentSamples(const Scene& scene, size_t count, uint64_t seed,
   const double shift = Rng::forKey(seed ^ 0x656e765f73686674ULL, 0).uniform();
   for (size_t k = 0; k < count; ++k) {
     Rng rng = Rng::forKey(seed ^ 0x656e765f73616d70ULL, k);
-    uint32_t bits = uint32_t(k);
-    bits = (bits << 16) | (bits >> 16);
-    bits = ((bits & 0x00ff00ffu) << 8) | ((bits & 0xff00ff00u) >> 8);
-    bits = ((bits & 0x0f0f0f0fu) << 4) | ((bits & 0xf0f0f0f0u) >> 4);
-    bits = ((bits & 0x33333333u) << 2) | ((bits & 0xccccccccu) >> 2);
-    bits = ((bits & 0x55555555u) << 1) | ((bits & 0xaaaaaaaau) >> 1);
-    double r = double(bits) * 0x1p-32 + shift;
+    double r = radicalInverse2(uint32_t(k)) + shift;
     float ux = std::min(float(r - std::floor(r)), 0.99999994f);
     float uy = std::min(float((double(k) + rng.uniform()) / double(count)), 0.99999994f);
-    float pdf = 1 / (4 * kPi);
-    Vec3 w = ls.envMap ? ls.envMap->sample(Vec2(ux, uy), &pdf) : sampleUniformSphere(Vec2(ux, uy));
+    float pdf;
+    Vec3 w = ls.sampleEnvDirection(Vec2(ux, uy), &pdf);
     if (!(pdf > 0)) continue;
     Spectrum E = ls.envRadiance(w) / (float(count) * pdf);
     if (isBlack(E) || !std::isfinite(luminance(E))) continue;

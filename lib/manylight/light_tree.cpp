@@ -170,73 +170,69 @@ int32_t LightTree::build(std::vector<uint32_t>& idx, size_t begin, size_t end, s
   stats_.depth = std::max(stats_.depth, depth);
   if (end - begin == 1) return leafRef(idx[begin]);
   const std::vector<VirtualLight>& L = *lights_;
-  Box3 cb;
-  for (size_t i = begin; i < end; ++i) cb.extend(L[idx[i]].p);
-  Vec3 ext = cb.hi - cb.lo;
-  int bestAxis = -1, bestSplit = -1;
-  double bestCost = kInf;
-  // Past depth 64 (pathological clustering), split by count so the depth stays O(log n) + 64.
-  for (int axis = 0; axis < 3 && depth <= 64; ++axis) {
-    if (!(ext[axis] > 0)) continue;
-    Cluster bins[kBins];
-    float scale = kBins / ext[axis];
-    for (size_t i = begin; i < end; ++i) {
-      const VirtualLight& l = L[idx[i]];
-      int b = std::min(kBins - 1, int((l.p[axis] - cb.lo[axis]) * scale));
-      // The cost sees the spheres, so that lights of very different radii are kept apart.
-      bins[b].add(Box3{l.p, l.p}.grown(l.radius), costDir(idx[i]), lum_[idx[i]]);
-    }
-    Cluster right[kBins];
-    Cluster acc;
-    for (int b = kBins - 1; b > 0; --b) {
-      acc.add(bins[b]);
-      right[b] = acc;
-    }
-    Cluster left;
-    for (int s = 1; s < kBins; ++s) {
-      left.add(bins[s - 1]);
-      if (!left.count || !right[s].count) continue;
-      double c = left.cost(c2_) + right[s].cost(c2_);
-      if (c < bestCost) {
-        bestCost = c;
-        bestAxis = axis;
-        bestSplit = s;
-      }
-    }
-  }
-  size_t mid;
+  size_t mid = begin;
   // The first split that can separates the lights at infinity from the rest (their stand-ins
   // would make one bin of all the others), then the other emitters that are not surfaces (a
   // point light's cone is the sphere, and in a spherical tree a node holding a point loses its
   // area terms: keep them out of the virtual lights' subtrees), then glossy from diffuse
   // emitters: glossy clusters then keep narrow lobe-axis cones and their falloff bounds bite.
-  auto isFar = [&](uint32_t i) { return L[i].emitter == EmitterKind::Directional; };
-  auto isPunctual = [&](uint32_t i) { return L[i].emitter != EmitterKind::Surface; };
-  auto isGlossy = [&](uint32_t i) { return glossy_[i] != 0; };
-  const size_t count = end - begin;
-  size_t nFar = size_t(std::count_if(idx.begin() + begin, idx.begin() + end, isFar));
-  bool splitFar = nFar > 0 && nFar < count;
-  size_t nPunctual = splitFar ? 0 : size_t(std::count_if(idx.begin() + begin, idx.begin() + end, isPunctual));
-  bool splitPunctual = nPunctual > 0 && nPunctual < count;
-  size_t nGlossy = splitFar || splitPunctual ? 0 : size_t(std::count_if(idx.begin() + begin, idx.begin() + end, isGlossy));
-  if (splitFar) {
-    auto it = std::partition(idx.begin() + begin, idx.begin() + end, isFar);
-    mid = size_t(it - idx.begin());
-  } else if (splitPunctual) {
-    auto it = std::partition(idx.begin() + begin, idx.begin() + end, isPunctual);
-    mid = size_t(it - idx.begin());
-  } else if (nGlossy > 0 && nGlossy < end - begin) {
-    auto it = std::partition(idx.begin() + begin, idx.begin() + end, isGlossy);
-    mid = size_t(it - idx.begin());
-  } else if (bestAxis < 0) {
-    mid = begin + (end - begin) / 2;  // coincident centres: split by count
-  } else {
-    float scale = kBins / ext[bestAxis];
-    auto it = std::partition(idx.begin() + begin, idx.begin() + end, [&](uint32_t i) {
-      return std::min(kBins - 1, int((L[i].p[bestAxis] - cb.lo[bestAxis]) * scale)) < bestSplit;
-    });
-    mid = size_t(it - idx.begin());
-    if (mid == begin || mid == end) mid = begin + (end - begin) / 2;
+  const std::function<bool(uint32_t)> firstSplits[] = {
+      [&](uint32_t i) { return L[i].emitter == EmitterKind::Directional; },
+      [&](uint32_t i) { return L[i].emitter != EmitterKind::Surface; },
+      [&](uint32_t i) { return glossy_[i] != 0; }};
+  bool separated = false;
+  for (const auto& kind : firstSplits) {
+    size_t n = size_t(std::count_if(idx.begin() + begin, idx.begin() + end, kind));
+    if (n == 0 || n == end - begin) continue;
+    mid = size_t(std::partition(idx.begin() + begin, idx.begin() + end, kind) - idx.begin());
+    separated = true;
+    break;
+  }
+  if (!separated) {
+    Box3 cb;
+    for (size_t i = begin; i < end; ++i) cb.extend(L[idx[i]].p);
+    Vec3 ext = cb.hi - cb.lo;
+    int bestAxis = -1, bestSplit = -1;
+    double bestCost = kInf;
+    // Past depth 64 (pathological clustering), split by count so the depth stays O(log n) + 64.
+    for (int axis = 0; axis < 3 && depth <= 64; ++axis) {
+      if (!(ext[axis] > 0)) continue;
+      Cluster bins[kBins];
+      float scale = kBins / ext[axis];
+      for (size_t i = begin; i < end; ++i) {
+        const VirtualLight& l = L[idx[i]];
+        int b = std::min(kBins - 1, int((l.p[axis] - cb.lo[axis]) * scale));
+        // The cost sees the spheres, so that lights of very different radii are kept apart.
+        bins[b].add(Box3{l.p, l.p}.grown(l.radius), costDir(idx[i]), lum_[idx[i]]);
+      }
+      Cluster right[kBins];
+      Cluster acc;
+      for (int b = kBins - 1; b > 0; --b) {
+        acc.add(bins[b]);
+        right[b] = acc;
+      }
+      Cluster left;
+      for (int s = 1; s < kBins; ++s) {
+        left.add(bins[s - 1]);
+        if (!left.count || !right[s].count) continue;
+        double c = left.cost(c2_) + right[s].cost(c2_);
+        if (c < bestCost) {
+          bestCost = c;
+          bestAxis = axis;
+          bestSplit = s;
+        }
+      }
+    }
+    if (bestAxis < 0) {
+      mid = begin + (end - begin) / 2;  // coincident centres: split by count
+    } else {
+      float scale = kBins / ext[bestAxis];
+      auto it = std::partition(idx.begin() + begin, idx.begin() + end, [&](uint32_t i) {
+        return std::min(kBins - 1, int((L[i].p[bestAxis] - cb.lo[bestAxis]) * scale)) < bestSplit;
+      });
+      mid = size_t(it - idx.begin());
+      if (mid == begin || mid == end) mid = begin + (end - begin) / 2;
+    }
   }
   int32_t self = int32_t(nodes_.size());
   nodes_.emplace_back();

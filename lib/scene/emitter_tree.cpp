@@ -566,6 +566,7 @@ void EmitterTree::buildRange(Prim* prims, size_t count, uint32_t nodeIndex, int 
   } else if (depth < capDepth_ && count > 4) {
     uint8_t order[3][16];
     double bestSmall = kInf;
+    size_t bestImbalance = count;  // equal costs (collinear point lights: area 0) go to the balanced split
     for (int a = 0; a < 3; ++a) {
       if (!(cext[a] > 0)) continue;
       uint8_t* o = order[a];
@@ -585,7 +586,9 @@ void EmitterTree::buildRange(Prim* prims, size_t count, uint32_t nodeIndex, int 
       for (size_t i = 0; i + 1 < count; ++i) {  // left: o[0..i], right: o[i+1..]
         box.extend(prims[o[i]].b.box), phi += prims[o[i]].b.phi;
         double cost = (phi * surfaceArea(box) + right[i + 1]) * (maxExt / std::max(ext[a], 1e-30f));
-        if (cost < bestSmall) bestSmall = cost, bestAxis = a, bestSplit = int(i + 1);
+        size_t imbalance = size_t(std::abs(2 * int(i + 1) - int(count)));
+        if (cost < bestSmall || (cost == bestSmall && imbalance < bestImbalance))
+          bestSmall = cost, bestImbalance = imbalance, bestAxis = a, bestSplit = int(i + 1);
       }
     }
     if (bestAxis >= 0) {

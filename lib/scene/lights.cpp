@@ -286,7 +286,13 @@ float LightSet::pdfEnv(const Vec3& dir) const {
   if (!hasEnv() || distribution.empty()) return 0;
   // The environment is infinite: its choice does not depend on the receiver.
   float pmf = pmfFor(Vec3(0), Vec3(0), emissiveTris.size() + punctual.size());
-  return pmf * (envMap ? envMap->pdf(dir) : 1 / (4 * kPi));
+  return pmf * envDirectionPdf(dir);
+}
+
+Vec3 LightSet::sampleEnvDirection(const Vec2& u, float* pdf) const {
+  if (envMap) return envMap->sample(u, pdf);
+  *pdf = uniformSpherePdf();
+  return sampleUniformSphere(u);
 }
 
 bool LightSet::choose(float u, size_t* i, float* pmf) const {
@@ -325,8 +331,8 @@ bool LightSet::sample(const Scene& scene, const Vec3& ref, const Vec3& refN, flo
     return std::isfinite(ls->pdf);
   }
   if (i == emissiveTris.size() + punctual.size()) {  // the environment
-    float pdfDir = 1 / (4 * kPi);
-    Vec3 w = envMap ? envMap->sample(u, &pdfDir) : sampleUniformSphere(u);
+    float pdfDir;
+    Vec3 w = sampleEnvDirection(u, &pdfDir);
     if (!(pdfDir > 0)) return false;
     ls->wi = w;
     ls->dist = kInf;
@@ -408,8 +414,8 @@ bool LightSet::sampleEmission(const Scene& scene, float uLight, const Vec2& uPos
     // disc of the scene's bounding radius perpendicular to w: weight = L 4 pi (pi R^2) / pl.
     const Box3& b = scene.bounds();
     float radius = 0.5f * std::max(b.diagonal(), 1e-6f);
-    float pdfDir = 1 / (4 * kPi);
-    Vec3 w = envMap ? envMap->sample(uDir, &pdfDir) : sampleUniformSphere(uDir);
+    float pdfDir;
+    Vec3 w = sampleEnvDirection(uDir, &pdfDir);
     if (!(pdfDir > 0)) return false;
     Frame f = Frame::fromNormal(w);
     Vec2 d = sampleConcentricDisk(uPos) * radius;

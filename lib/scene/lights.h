@@ -95,6 +95,10 @@ class LightSet {
   std::shared_ptr<const EnvironmentMap> envMap;
   bool hasEnv() const { return envMap != nullptr || maxComponent(envL) > 0; }
   Spectrum envRadiance(const Vec3& dir) const { return envMap ? envMap->radiance(dir) : envL; }
+  // A direction of the environment for u in [0,1)^2 by its own density (the map's, or uniform
+  // on the sphere), and that solid-angle density (0 where the map is black).
+  Vec3 sampleEnvDirection(const Vec2& u, float* pdf) const;
+  float envDirectionPdf(const Vec3& dir) const { return envMap ? envMap->pdf(dir) : uniformSpherePdf(); }
   // Solid-angle density with which sample() picks direction dir of the environment (the same
   // for every receiver with either sampler).
   float pdfEnv(const Vec3& dir) const;
