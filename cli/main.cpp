@@ -379,6 +379,11 @@ int runMain(int argc, char** argv) {
       ->capture_default_str()->check(CLI::Range(0.0f, 10.0f))->check(finiteNumber);
   render->add_option("--max-cut", ra.m.many.cut.maxCut, "cuts: largest cut (nodes per shading point)")
       ->capture_default_str()->check(CLI::Range(1, 1 << 24));
+  render->add_option("--tree-leaf-lights", ra.m.many.treeLeafLights,
+                     "cuts: subtrees of the light tree with at most this many lights are rebuilt from their lights "
+                     "when a cut reaches them instead of stored (1: every node stored, about 350 B per light; 8: about "
+                     "190 B per light)")
+      ->capture_default_str()->check(CLI::Range(1, kMaxTreeLeafLights));
   render->add_flag("--stochastic", ra.m.many.cut.stochastic,
                    "cuts: sample one light per cut node instead of the fixed representative");
   render->add_option("--cut-group", ra.m.many.cut.group,

@@ -82,25 +82,20 @@ Spectrum vslQuadrature(const VirtualLight& l, const Vec3& x, const Frame& fx, co
   return l.flux * Spectrum(sum * dOmega / (kPi * double(l.radius) * l.radius));
 }
 
-// The lights under a node reference (an inner node >= 0 or a light < 0).
+// The lights under a node reference (stored, rebuilt or a light).
 void collectLights(const LightTree& t, int32_t ref, std::vector<uint32_t>& out) {
   if (LightTree::isLeaf(ref)) {
-    out.push_back(LightTree::lightOf(ref));
+    out.push_back(t.lightOf(ref));
     return;
   }
-  const LightTreeNode& n = t.nodes()[size_t(ref)];
+  LightTreeNode n = t.nodeFor(ref);
   collectLights(t, n.child[0], out);
   collectLights(t, n.child[1], out);
 }
 
-// Every node reference of a tree: its inner nodes and its lights (whose bounds as a node of their
-// own the group cut uses against sets of receivers).
-std::vector<int32_t> allRefs(const LightTree& t) {
-  std::vector<int32_t> r;
-  for (size_t i = 0; i < t.nodes().size(); ++i) r.push_back(int32_t(i));
-  for (size_t i = 0; i < t.lights(); ++i) r.push_back(LightTree::leafRef(uint32_t(i)));
-  return r;
-}
+// Every node reference of a tree: its stored and rebuilt inner nodes and its lights (whose
+// bounds as a node of their own the group cut uses against sets of receivers).
+std::vector<int32_t> allRefs(const LightTree& t) { return t.allRefs(); }
 
 // Shading points of random camera rays through a 64x64 image that have a non-delta lobe facing
 // the camera: at most `count` of `tries` rays.
@@ -327,7 +322,9 @@ void forEachBoundCase(int trials, uint64_t seed, const std::function<void(const 
       wo = randomUpper(rng);
       bx = randomBsdf(rng);
     }
-    LightTree tree(ls, 5.0f, uint64_t(trial));
+    // Every node stored, stored above rebuilt subtrees of up to 4, or all rebuilt (8 lights).
+    const int leafLights[] = {1, 4, kDefaultTreeLeafLights};
+    LightTree tree(ls, 5.0f, uint64_t(trial), LightTreeBuild::TopDown, leafLights[(trial / 2) % 3]);
     CutPoint pt{x, fx, wo, &bx};
     ReceiverBound rb = receiverBound(pt);
     std::vector<float> exact(ls.size());
@@ -422,7 +419,8 @@ TEST(Bounds, EmitterLightBoundsAreConservativeAndLeavesTight) {
       }
       ls.push_back(l);
     }
-    LightTree tree(ls, diag, uint64_t(trial));
+    const int leafLights[] = {1, 4, kDefaultTreeLeafLights};  // stored, mixed, mostly rebuilt
+    LightTree tree(ls, diag, uint64_t(trial), LightTreeBuild::TopDown, leafLights[(trial / 2) % 3]);
     ShadingPoint x;
     x.si.p = (2.0f * Vec3(rng.uniform(), rng.uniform(), rng.uniform()) - 1.0f) * half;
     x.frame = Frame::fromNormal(randomDir(rng));
@@ -477,8 +475,18 @@ TEST(LightTree, StructureForSmallAndDegenerateSets) {
       std::vector<VirtualLight> ls = randomCluster(rng, n, Vec3(0), 1.0f, 0.01f, 0.1f);
       if (coincident)
         for (VirtualLight& l : ls) l.p = Vec3(0.5f);
-      LightTree t(ls, 2.0f, 1, build);
-      ASSERT_EQ(t.nodes().size(), size_t(n - 1));  // the leaves are the lights
+      for (int leafLights : {1, 4, kDefaultTreeLeafLights, kMaxTreeLeafLights}) {
+      LightTree t(ls, 2.0f, 1, build, leafLights);
+      const int kept = build == LightTreeBuild::TopDown ? leafLights : 1;
+      ASSERT_EQ(t.leafLights(), kept);
+      if (kept == 1) {
+        ASSERT_EQ(t.nodes().size(), size_t(n - 1));  // the leaves are the lights
+      } else {
+        // Stored: only the nodes above more than leafLights lights.
+        ASSERT_EQ(t.nodes().empty(), n <= kept);
+        ASSERT_LT(t.nodes().size(), size_t(std::max(n - 1, 1)));
+      }
+      ASSERT_EQ(t.allRefs().size(), size_t(2 * n - 1));  // a full binary tree over the lights
       ASSERT_EQ(LightTree::isLeaf(t.root()), n == 1);
       std::vector<uint32_t> members;
       collectLights(t, t.root(), members);
@@ -496,6 +504,66 @@ TEST(LightTree, StructureForSmallAndDegenerateSets) {
       if (build == LightTreeBuild::TopDown) {
         EXPECT_LE(t.stats().depth, size_t(64 + 2 + 2 * std::log2(double(n) + 1)));
       }
+      // Every node, stored or rebuilt, holds its lights and its children's: boxes, weights,
+      // and a representative among its lights.
+      for (int32_t ref : t.allRefs()) {
+        if (LightTree::isLeaf(ref)) continue;
+        LightTreeNode nd = t.nodeFor(ref);
+        std::vector<uint32_t> under;
+        collectLights(t, ref, under);
+        double sum = 0;
+        for (uint32_t i : under) {
+          sum += luminance(ls[i].flux);
+          ASSERT_EQ(nd.box.distance2(ls[i].p), 0.0f);
+          ASSERT_GE(glm::dot(ls[i].frame.n, nd.normals.axis), std::cos(nd.normals.angle()) - 1e-5f);
+        }
+        ASSERT_NEAR(nd.lum, sum, 1e-4 * sum + 1e-12);
+        ASSERT_NEAR(t.lum(ref), sum, 1e-4 * sum + 1e-12);
+        ASSERT_NE(std::find(under.begin(), under.end(), nd.rep), under.end());
+        ASSERT_EQ(nd.rep, t.rep(ref));
+        // The per-thread cache of rebuilt nodes gives the node itself.
+        LightTreeNode scratch;
+        const LightTreeNode& c = t.cached(ref, scratch);
+        ASSERT_EQ(std::memcmp(&c, &nd, sizeof nd), 0);
+      }
+      }
+    }
+  }
+}
+
+// The lights put in leaf order: every node keeps its bounds and its representative's record, a
+// subtree's lights are its leaf positions, and the cache of rebuilt nodes does not serve the
+// nodes of the tree before the reordering.
+TEST(LightTree, ReorderingTheLightsKeepsEveryNode) {
+  Rng rng(16, 1);
+  for (int n : {2, 9, 300}) {
+    std::vector<VirtualLight> ls = randomCluster(rng, n, Vec3(0), 1.0f, 0.01f, 0.1f);
+    std::vector<VirtualLight> moved = ls;
+    LightTree a(ls, 2.0f, 3), b(moved, 2.0f, 3);
+    std::vector<int32_t> refs = a.allRefs();
+    std::vector<LightTreeNode> before;
+    LightTreeNode scratch;
+    for (int32_t r : refs) before.push_back(b.cached(r, scratch));  // fills b's cache
+    b.reorderLights(moved);
+    ASSERT_EQ(b.allRefs(), refs);
+    for (size_t k = 0; k < refs.size(); ++k) {
+      LightTreeNode na = a.nodeFor(refs[k]), nb = b.cached(refs[k], scratch);
+      ASSERT_EQ(na.box.lo, nb.box.lo);
+      ASSERT_EQ(na.box.hi, nb.box.hi);
+      ASSERT_EQ(na.lum, nb.lum);
+      ASSERT_EQ(before[k].lum, nb.lum);
+      ASSERT_EQ(ls[na.rep].p, moved[nb.rep].p);  // the same light, now at its leaf position
+      ASSERT_EQ(ls[na.rep].flux, moved[nb.rep].flux);
+      std::vector<uint32_t> la, lb;
+      collectLights(a, refs[k], la);
+      collectLights(b, refs[k], lb);
+      ASSERT_EQ(la.size(), lb.size());
+      for (size_t j = 0; j < la.size(); ++j) {
+        ASSERT_EQ(ls[la[j]].p, moved[lb[j]].p);
+        if (j > 0) {
+          ASSERT_EQ(lb[j], lb[j - 1] + 1);  // contiguous
+        }
+      }
     }
   }
 }
@@ -504,7 +572,7 @@ TEST(LightTree, AMillionLights) {
   Rng rng(15, 1);
   std::vector<VirtualLight> ls = randomCluster(rng, 1000000, Vec3(0), 10.0f, 0.01f, 0.1f);
   LightTree t(ls, 17.0f, 2);
-  EXPECT_EQ(t.nodes().size(), size_t(ls.size() - 1));
+  EXPECT_LE(t.nodes().size(), 2 * ls.size() / size_t(kDefaultTreeLeafLights + 1));
   EXPECT_LE(t.stats().depth, size_t(64 + 2 + 2 * std::log2(1e6)));
   std::printf("[   INFO   ] 1e6 lights: build %.2f s, depth %zu, %zu bytes/node, %.0f bytes/light\n",
               t.stats().seconds, t.stats().depth, LightTree::bytesPerNode(), LightTree::bytesPerLight());
@@ -673,7 +741,8 @@ TEST(GroupCut, MergedReceiverBoundCoversEveryPoint) {
     bool spherical = trial % 2 == 1;
     Vec3 centre = Vec3(0, 0, 0.3f + 2.0f * rng.uniform()) + 0.5f * randomDir(rng);
     std::vector<VirtualLight> ls = randomCluster(rng, 8, centre, 0.05f + rng.uniform(), 0.01f, spherical ? 0.4f : 0.0f);
-    LightTree tree(ls, 5.0f, uint64_t(trial));
+    const int leafLights[] = {1, 4, kDefaultTreeLeafLights};  // stored, mixed, all rebuilt
+    LightTree tree(ls, 5.0f, uint64_t(trial), LightTreeBuild::TopDown, leafLights[(trial / 2) % 3]);
     int np = 2 + trial % 3;
     std::vector<Frame> frames(np);
     std::vector<Vec3> xs(np), wos(np);

@@ -78,7 +78,7 @@ TEST(Memory, EstimateGrowsWithWhatTheMethodBuilds) {
   // A light record, plus the radii's k-NN, plus a tree node and weight per light, plus a float
   // per MRCS row.
   EXPECT_GE(vsl.bytesPerLight, double(sizeof(VirtualLight)));
-  EXPECT_GE(cuts.bytesPerLight, vsl.bytesPerLight + LightTree::bytesPerLight() - 64);
+  EXPECT_GE(cuts.bytesPerLight, vsl.bytesPerLight + LightTree::bytesPerLight(m.many.treeLeafLights) - 64);
   EXPECT_GE(mrcs.bytesPerLight, double(sizeof(VirtualLight)) + 4.0 * 300);
   EXPECT_EQ(cuts.lights, uint64_t(cuts.bytesPerLight * 1e6));
 }

@@ -38,7 +38,7 @@ ManyLightIntegrator::ManyLightIntegrator(const Scene& scene, std::vector<Virtual
   ctx_.cameraPoints = [this](const Ray& ray, RayCounters& c, std::vector<ShadingPoint>& out) {
     tracePath(*ctx_.scene, ray, nullptr, c, nullptr, &out);
   };
-  gatherer_->prepare(ctx_, stats);
+  gatherer_->prepare(ctx_, lights_, stats);
 }
 
 nlohmann::json ManyLightIntegrator::report(const RayCounters& c, bool full) const {

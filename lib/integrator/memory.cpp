@@ -23,16 +23,16 @@ MemoryEstimate estimateMemory(const MethodParams& m, int width, int height, bool
   if (!info.kind) return e;
   const double light = sizeof(VirtualLight);
   // Phases in order, each adding its own peak to what stays: light tracing (the set is reserved
-  // once: no doubling), the k-NN radii (positions twice, FLANN's index and the distances:
-  // 64 B measured at 10^6), then the gatherer.
+  // once: no doubling), the k-NN radii (the positions, FLANN's permutation and nodes over them
+  // without a copy, the distances: 40 B measured at 10^6), then the gatherer.
   double peak = light;
-  if (info.kind->needsRadii) peak = std::max(peak, light + 64);
+  if (info.kind->needsRadii) peak = std::max(peak, light + 40);
   const std::string& g = info.gatherer->name;
   if (g == "cut") {
-    // A node per light (the leaves are the lights) and its weight, and while building the
-    // index permutation and a glossy flag per light.
-    double tree = LightTree::bytesPerLight();
-    double build = 4 + 1;
+    // The stored nodes, the leaf order and a weight per light, and while building a glossy flag
+    // per light.
+    double tree = LightTree::bytesPerLight(m.many.treeLeafLights);
+    double build = 1;
     peak = std::max(peak, light + tree + build);
   } else if (g == "mrcs") {
     // The reduced matrix (a float per row and light), its column norms and projections.

@@ -44,7 +44,7 @@ const GathererInfo kBrute{"brute", {}, [](const MethodParams&) { return makeBrut
 const GathererInfo kCut{
     "cut", {"--cut-error", "--max-cut", "--stochastic", "--cut-group", "--direct", "--direct-samples", "--direct-env"},
     [](const MethodParams& p) {
-      return makeCutGatherer(CutGatherParams{p.many.cut, p.many.treeThreshold, p.many.treeBuild});
+      return makeCutGatherer(CutGatherParams{p.many.cut, p.many.treeThreshold, p.many.treeBuild, p.many.treeLeafLights});
     },
     [](const MethodParams& p, nlohmann::json& j) {
       j["cut_error"] = p.many.cut.error;

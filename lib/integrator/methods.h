@@ -33,6 +33,7 @@ struct ManyLightParams {
   CutParams cut;
   size_t treeThreshold = 16;  // cuts: at most this many lights, no tree (every light is evaluated)
   LightTreeBuild treeBuild = LightTreeBuild::TopDown;
+  int treeLeafLights = kDefaultTreeLeafLights;  // light_tree.h: subtrees rebuilt, not stored
   MrcsParams mrcs;
   // Cuts: direct light sampled per shading point (Sample), or the emitters as lights in the tree
   // with the virtual lights (Cut, manylight/emitter_samples.h: emissive-triangle point samples,

@@ -233,7 +233,7 @@ class MrcsGatherer : public Gatherer {
   const char* name() const override { return "mrcs"; }
   bool needsDepthFilter() const override { return true; }
 
-  void prepare(const GatherContext& ctx, nlohmann::json& stats) override {
+  void prepare(const GatherContext& ctx, std::vector<VirtualLight>& /*lights*/, nlohmann::json& stats) override {
     const Scene& scene = *ctx.scene;
     const size_t m = ctx.lights->size();
     int w = ctx.width, h = ctx.height;

@@ -53,8 +53,10 @@ class Gatherer {
   virtual bool needsDepthFilter() const { return false; }
   virtual void declareStats(StatNames& /*names*/) {}
   virtual std::vector<std::string> aovNames() const { return {}; }
-  // Once, after the kind's prepare, before rendering; figures go to `stats`.
-  virtual void prepare(const GatherContext& /*ctx*/, nlohmann::json& /*stats*/) {}
+  // Once, after the kind's prepare, before rendering; figures go to `stats`. `lights` is the
+  // set ctx.lights points to: a gatherer may reorder it (the cut puts it in its tree's leaf
+  // order), and light indices mean positions in it from then on.
+  virtual void prepare(const GatherContext& /*ctx*/, std::vector<VirtualLight>& /*lights*/, nlohmann::json& /*stats*/) {}
   // Samples of one pixel evaluated together (gatherGroup); 1: each alone.
   virtual int sampleGroup() const { return 1; }
   // Indirect light at x, not weighted by x.beta; `aov` is null or the kAovSlots layer values of

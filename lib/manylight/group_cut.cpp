@@ -46,6 +46,11 @@ int32_t buildGather(std::vector<GatherNode>& out, const std::vector<ReceiverBoun
 struct Entry {
   float bound;
   int32_t light, gather;
+  // The light node's representative, weights, children and box diagonal (a rebuilt subtree of
+  // the light tree is not rebuilt to refine it).
+  uint32_t rep;
+  float lum, repLum, diagonal;
+  int32_t child[2];
   Spectrum repValue;  // the representative pair's contribution, unweighted
   bool operator<(const Entry& o) const { return bound < o.bound; }
 };
@@ -54,7 +59,6 @@ struct Entry {
 Spectrum evaluateGroupCut(const LightTree& tree, const std::vector<GatherPoint>& points, bool spherical,
                           const CutParams& p, const std::function<Spectrum(uint32_t, uint32_t)>& evalLight,
                           Rng& rng, CutStats& stats, float known) {
-  const std::vector<LightTreeNode>& nodes = tree.nodes();
   if (tree.empty() || points.empty()) return Spectrum(0);
   known = std::isfinite(known) ? std::max(known, 0.0f) : 0.0f;
   std::vector<ReceiverBound> leafBounds(points.size());
@@ -71,27 +75,46 @@ Spectrum evaluateGroupCut(const LightTree& tree, const std::vector<GatherPoint>&
 
   // Entry estimate: the representative pair scaled to the light node's flux and the gather
   // node's weight (W_G / w_rep x weight_rep is weight_rep / P(rep)).
-  // Light references as LightTree's: an inner node (>= 0) or a light (< 0), whose own bound
-  // against a set of points is that of its leafNode().
-  auto estimate = [&](int32_t li, int32_t gi, const Spectrum& rv) {
-    float repLum = tree.repLum(li), wr = w[g[gi].rep];
+  auto estimate = [&](float lum, float repLum, int32_t gi, const Spectrum& rv) {
+    float wr = w[g[gi].rep];
     if (!(repLum > 0) || !(wr > 0)) return Spectrum(0);
-    return rv * points[g[gi].rep].weight * (tree.lum(li) / repLum * (g[gi].w / wr));
+    return rv * points[g[gi].rep].weight * (lum / repLum * (g[gi].w / wr));
+  };
+  // A light reference (LightTree's: stored, rebuilt or a light) with its node, which a light
+  // needs only for a bound against a set of points (its leafNode()).
+  LightTreeNode scratch;
+  struct LightRef {
+    int32_t ref;
+    uint32_t rep;
+    float lum, repLum;
+    const LightTreeNode* node;
+  };
+  auto describe = [&](int32_t li, bool needNode) {
+    if (LightTree::isLeaf(li) && !needNode) {
+      uint32_t l = tree.lightOf(li);
+      return LightRef{li, l, tree.lightLum(l), tree.lightLum(l), nullptr};
+    }
+    const LightTreeNode& n = tree.cached(li, scratch);
+    return LightRef{li, n.rep, n.lum, n.repLum, &n};
   };
   thread_local std::vector<Entry> heap;
   heap.clear();
   Spectrum total(0);
   size_t cutSize = 0;
-  auto add = [&](int32_t li, int32_t gi, const Spectrum& rv) {
-    total += estimate(li, gi, rv);
+  auto add = [&](const LightRef& l, int32_t gi, const Spectrum& rv) {
+    total += estimate(l.lum, l.repLum, gi, rv);
     ++cutSize;
-    if (LightTree::isLeaf(li) && g[gi].leaf()) return;  // exact
-    float b = LightTree::isLeaf(li) ? nodeBound(tree.leafNode(LightTree::lightOf(li)), g[gi].rb, spherical)
-                                    : nodeBound(nodes[size_t(li)], g[gi].rb, spherical);
-    heap.push_back({g[gi].w * b, li, gi, rv});
+    if (LightTree::isLeaf(l.ref) && g[gi].leaf()) return;  // exact
+    const LightTreeNode& n = *l.node;
+    float diag = (spherical ? n.sphereBox : n.box).diagonal();
+    heap.push_back({g[gi].w * nodeBound(n, g[gi].rb, spherical), l.ref, gi, l.rep, l.lum, l.repLum, diag,
+                    {n.child[0], n.child[1]}, rv});
     std::push_heap(heap.begin(), heap.end());
   };
-  add(tree.root(), 0, evalLight(tree.rep(tree.root()), g[0].rep));
+  {
+    LightRef r = describe(tree.root(), !g[0].leaf() || !LightTree::isLeaf(tree.root()));
+    add(r, 0, evalLight(r.rep, g[0].rep));
+  }
   ++stats.evaluations;
   auto threshold = [&] { return p.error * (known + std::max(luminance(total), 0.0f)); };
   while (!heap.empty() && int(cutSize) < p.maxCut) {
@@ -102,10 +125,9 @@ Spectrum evaluateGroupCut(const LightTree& tree, const std::vector<GatherPoint>&
       break;
     }
     heap.pop_back();
-    total -= estimate(top.light, top.gather, top.repValue);
+    total -= estimate(top.lum, top.repLum, top.gather, top.repValue);
     --cutSize;
     const bool lightLeaf = LightTree::isLeaf(top.light);
-    const uint32_t lightRep = tree.rep(top.light);
     const GatherNode& gn = g[top.gather];
     // Split the gather node when the light node cannot be split, when the points are spread
     // wider than the lights, or when their normals or mirror directions differ by more than
@@ -113,23 +135,20 @@ Spectrum evaluateGroupCut(const LightTree& tree, const std::vector<GatherPoint>&
     // glossy room at 4 spp this rule, against the spread test alone, took the average cut from
     // 1,962 to 1,624 and the largest from 36,437 to 11,319 (0.03-0.3 rad all gave the same).
     constexpr float kConeSplit = 0.1f;
-    bool splitGather = lightLeaf;
-    if (!lightLeaf) {
-      const LightTreeNode& ln = nodes[size_t(top.light)];
-      const Box3& lightBox = spherical ? ln.sphereBox : ln.box;
-      splitGather = !gn.leaf() && (gn.rb.points.diagonal() > lightBox.diagonal() ||
-                                   gn.rb.normals.angle() > kConeSplit || gn.rb.mirrors.angle() > kConeSplit);
-    }
+    bool splitGather = lightLeaf || (!gn.leaf() && (gn.rb.points.diagonal() > top.diagonal ||
+                                                    gn.rb.normals.angle() > kConeSplit ||
+                                                    gn.rb.mirrors.angle() > kConeSplit));
     for (int c = 0; c < 2; ++c) {
-      int32_t li = splitGather ? top.light : nodes[size_t(top.light)].child[c];
+      int32_t li = splitGather ? top.light : top.child[c];
       int32_t gi = splitGather ? gn.child[c] : top.gather;
-      uint32_t light = tree.rep(li), point = g[gi].rep;
+      LightRef l = describe(li, !LightTree::isLeaf(li) || !g[gi].leaf());
+      uint32_t point = g[gi].rep;
       Spectrum rv = top.repValue;
-      if (light != lightRep || point != gn.rep) {
-        rv = evalLight(light, point);
+      if (l.rep != top.rep || point != gn.rep) {
+        rv = evalLight(l.rep, point);
         ++stats.evaluations;
       }
-      add(li, gi, rv);
+      add(l, gi, rv);
     }
   }
   if (!heap.empty() && int(cutSize) >= p.maxCut && heap.front().bound > threshold()) ++stats.capped;

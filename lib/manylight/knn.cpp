@@ -14,14 +14,12 @@ std::vector<float> kthNeighbourDistances(const std::vector<Vec3>& points, int k,
   std::vector<float> out(n, kInf);
   if (n < 2 || k < 1) return out;
   int kk = int(std::min<size_t>(size_t(k), n - 1)) + 1;  // + the point itself
-  std::vector<float> data(3 * n);
-  for (size_t i = 0; i < n; ++i) {
-    data[3 * i] = points[i].x;
-    data[3 * i + 1] = points[i].y;
-    data[3 * i + 2] = points[i].z;
-  }
-  flann::Matrix<float> dataset(data.data(), n, 3);
-  flann::Index<flann::L2_Simple<float>> index(dataset, flann::KDTreeSingleIndexParams(12));
+  // FLANN reads the points where they are (three packed floats each) and, without reordering,
+  // keeps no copy of them: the index adds its permutation and nodes only (memory per light).
+  static_assert(sizeof(Vec3) == 3 * sizeof(float), "Vec3 must be three packed floats");
+  float* data = const_cast<float*>(&points[0].x);
+  flann::Matrix<float> dataset(data, n, 3);
+  flann::Index<flann::L2_Simple<float>> index(dataset, flann::KDTreeSingleIndexParams(12, false));
   index.buildIndex();
   tbb::task_arena arena(threads > 0 ? threads : tbb::task_arena::automatic);
   const size_t chunk = 4096;
@@ -31,7 +29,7 @@ std::vector<float> kthNeighbourDistances(const std::vector<Vec3>& points, int k,
       size_t m = r.size();
       std::vector<size_t> idx(m * kk);
       std::vector<float> dist(m * kk);
-      flann::Matrix<float> q(data.data() + 3 * r.begin(), m, 3);
+      flann::Matrix<float> q(data + 3 * r.begin(), m, 3);
       flann::Matrix<size_t> mi(idx.data(), m, kk);
       flann::Matrix<float> md(dist.data(), m, kk);
       flann::SearchParams sp(flann::FLANN_CHECKS_UNLIMITED);

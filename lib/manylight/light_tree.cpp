@@ -5,7 +5,9 @@
 #include <algorithm>
 #include <chrono>
 #include <functional>
+#include <atomic>
 #include <queue>
+#include <tuple>
 
 #include "core/interrupt.h"
 #include "core/rng.h"
@@ -14,6 +16,8 @@ namespace vslcuts {
 
 namespace {
 constexpr int kBins = 12;
+std::atomic<uint64_t> treeIds{0};  // a tree's id tags its entries in the rebuilt-node cache
+LightTreeNode mergeNodes(const LightTreeNode& na, const LightTreeNode& nb);
 
 // Split-cost accumulator. The normal-cone term uses 1 - |mean normal| as a cheap proxy for
 // 1 - cos(beta) (0 for parallel normals, 1 for normals that cancel); exact cones are merged
@@ -45,11 +49,17 @@ struct Cluster {
 }  // namespace
 
 LightTree::LightTree(const std::vector<VirtualLight>& lights, float diag, uint64_t seed,
-                     LightTreeBuild method)
-    : lights_(&lights), seed_(seed) {
+                     LightTreeBuild method, int leafLights)
+    : lights_(&lights), id_(++treeIds), seed_(seed) {
   checkInterrupt("the light tree build");
   auto t0 = std::chrono::steady_clock::now();
   if (lights.empty()) return;
+  if (lights.size() > kMaxLights)
+    throw std::runtime_error("light tree: " + std::to_string(lights.size()) + " lights, at most " +
+                             std::to_string(kMaxLights) + " are supported");
+  if (leafLights < 1 || leafLights > kMaxTreeLeafLights)
+    throw std::invalid_argument("light tree: leaf lights must be 1.." + std::to_string(kMaxTreeLeafLights));
+  leafLights_ = method == LightTreeBuild::Agglomerative ? 1 : leafLights;
   c2_ = std::max(diag * diag, 1e-12f);
   far_ = farLightDistance(std::sqrt(c2_));  // a flat or empty scene still gets a far distance > 0
   lum_.resize(lights.size());
@@ -62,17 +72,18 @@ LightTree::LightTree(const std::vector<VirtualLight>& lights, float diag, uint64
     // / lum(rep) with the representative drawn in proportion to lum: any positive weights keep
     // that unbiased, so the weights need not be the flux.
     if (l.emitter == EmitterKind::Directional) lum_[i] *= far_ * far_;
-    glossy_[i] = l.emitter == EmitterKind::Surface && lobeBound(l.bsdf, l.wIn).gloss.any();
+    glossy_[i] = glossyLight(uint32_t(i));
   }
-  nodes_.reserve(lights.size() - 1);  // the leaves are the lights themselves
-  std::vector<uint32_t> idx(lights.size());
-  for (size_t i = 0; i < idx.size(); ++i) idx[i] = uint32_t(i);
+  // Every stored node without a stored child holds more than leafLights lights, so there are at
+  // most n / (leafLights + 1) of them and about as many above them.
+  nodes_.reserve(std::min(lights.size() - 1, 2 * lights.size() / size_t(leafLights_ + 1) + 1));
+  order_.resize(lights.size());
+  for (size_t i = 0; i < order_.size(); ++i) order_[i] = uint32_t(i);
   if (method == LightTreeBuild::Agglomerative)
     root_ = buildAgglomerative();
   else
-    root_ = build(idx, 0, idx.size(), 1);
+    root_ = build(order_, 0, order_.size(), 1);
   // What only the build needs goes before the layout pass (memory per light at the peak).
-  std::vector<uint32_t>().swap(idx);
   std::vector<uint8_t>().swap(glossy_);
   relayout();
   stats_.nodes = nodes_.size();
@@ -95,14 +106,14 @@ void LightTree::relayout() {
     int32_t i = stack.back();
     stack.pop_back();
     for (int c = 0; c < 2; ++c)
-      if (!isLeaf(nodes_[size_t(i)].child[c])) pos[size_t(nodes_[size_t(i)].child[c])] = next++;
+      if (nodes_[size_t(i)].child[c] >= 0) pos[size_t(nodes_[size_t(i)].child[c])] = next++;
     for (int c = 1; c >= 0; --c)
-      if (!isLeaf(nodes_[size_t(i)].child[c])) stack.push_back(nodes_[size_t(i)].child[c]);
+      if (nodes_[size_t(i)].child[c] >= 0) stack.push_back(nodes_[size_t(i)].child[c]);
   }
   if (size_t(next) != n) throw std::logic_error("light tree: nodes unreachable from the root");
   for (LightTreeNode& node : nodes_)
     for (int c = 0; c < 2; ++c)
-      if (!isLeaf(node.child[c])) node.child[c] = pos[size_t(node.child[c])];
+      if (node.child[c] >= 0) node.child[c] = pos[size_t(node.child[c])];
   // Each cycle of the permutation: carry the node at i to pos[i] until the cycle closes.
   for (size_t i = 0; i < n; ++i) {
     while (pos[i] != int32_t(i)) {
@@ -120,14 +131,244 @@ Vec3 LightTree::costDir(uint32_t i) const {
   return glossy_[i] ? l.frame.toWorld(Vec3(-l.wIn.x, -l.wIn.y, l.wIn.z)) : l.frame.n;
 }
 
-LightTreeNode LightTree::leafNode(uint32_t i) const {
+bool LightTree::glossyLight(uint32_t i) const {
+  const VirtualLight& l = (*lights_)[i];
+  return l.emitter == EmitterKind::Surface && lobeBound(l.bsdf, l.wIn).gloss.any();  // as leaf()
+}
+
+float LightTree::lum(int32_t ref) const {
+  if (ref >= 0) return nodes_[size_t(ref)].lum;
+  uint32_t v = uint32_t(~ref);
+  size_t p = v >> 4, s = (v & 15) + 1;
+  float sum = 0;  // in leaf order, as rebuild() sums them
+  for (size_t k = 0; k < s; ++k) sum += lum_[lightAt(p + k)];
+  return sum;
+}
+
+const LightTreeNode& LightTree::node(int32_t ref, LightTreeNode& scratch) const {
+  if (ref >= 0) return nodes_[size_t(ref)];
+  uint32_t v = uint32_t(~ref);
+  size_t p = v >> 4, s = (v & 15) + 1;
+  if (s == 1) {
+    scratch = leafNode(lightAt(p));
+    scratch.child[0] = scratch.child[1] = ref;
+  } else {
+    rebuild(p, s, scratch);
+  }
+  return scratch;
+}
+
+void LightTree::reorderLights(std::vector<VirtualLight>& lights) {
+  if (&lights != lights_) throw std::logic_error("light tree: reorderLights on another light set");
+  if (inLeafOrder_ || lights.empty()) return;
+  // The representatives name lights: from light index to leaf position.
+  {
+    std::vector<uint32_t> position(order_.size());
+    for (size_t p = 0; p < order_.size(); ++p) position[order_[p]] = uint32_t(p);
+    for (LightTreeNode& n : nodes_) n.rep = position[n.rep];
+  }
+  // new[p] = old[order[p]], cycle by cycle with one record held aside; a visited position's
+  // order entry becomes p itself.
+  for (size_t start = 0; start < order_.size(); ++start) {
+    if (order_[start] == start) continue;
+    VirtualLight held = lights[start];
+    float heldLum = lum_[start];
+    size_t p = start;
+    for (;;) {
+      size_t from = order_[p];
+      order_[p] = uint32_t(p);
+      if (from == start) {
+        lights[p] = held;
+        lum_[p] = heldLum;
+        break;
+      }
+      lights[p] = lights[from];
+      lum_[p] = lum_[from];
+      p = from;
+    }
+  }
+  std::vector<uint32_t>().swap(order_);
+  inLeafOrder_ = true;
+  id_ = ++treeIds;  // nothing rebuilt before the reordering is valid after it
+}
+
+namespace {
+struct CacheSlot {
+  uint64_t tree = 0;  // 0: empty
+  int32_t ref = 0;
+  LightTreeNode node;
+};
+constexpr size_t kCacheSlots = 8192;  // x 224 B: about 1.8 MB per thread
+}  // namespace
+
+const LightTreeNode& LightTree::cached(int32_t ref, LightTreeNode& scratch) const {
+  if (ref >= 0 || isLeaf(ref)) return node(ref, scratch);
+  thread_local std::vector<CacheSlot> cache(kCacheSlots);
+  // Subtrees of neighbouring positions map to neighbouring slots.
+  CacheSlot& slot = cache[(uint32_t(~ref) * 0x9E3779B1u >> 19) & (kCacheSlots - 1)];
+  if (slot.tree != id_ || slot.ref != ref) {
+    uint32_t v = uint32_t(~ref);
+    rebuild(v >> 4, (v & 15) + 1, slot.node);
+    slot.tree = id_;
+    slot.ref = ref;
+  }
+  return slot.node;
+}
+
+std::vector<int32_t> LightTree::allRefs() const {
+  std::vector<int32_t> out;
+  if (empty()) return out;
+  std::vector<int32_t> stack{root_};
+  LightTreeNode scratch;
+  while (!stack.empty()) {
+    int32_t r = stack.back();
+    stack.pop_back();
+    out.push_back(r);
+    if (isLeaf(r)) continue;
+    const LightTreeNode& n = node(r, scratch);
+    stack.push_back(n.child[1]);
+    stack.push_back(n.child[0]);
+  }
+  return out;
+}
+
+namespace {
+// The build's separating splits as bits of a light: 1 directional, 2 not a surface, 4 glossy.
+// Of a set of lights ordered with each split's members first, the first split whose members
+// are some but not all of them splits it after its members; 0 when none does.
+int separatingSplit(const uint8_t* kinds, int s) {
+  for (int bit = 1; bit <= 4; bit <<= 1) {
+    int c = 0;
+    for (int k = 0; k < s; ++k) c += (kinds[k] & bit) ? 1 : 0;
+    if (c > 0 && c < s) return c;
+  }
+  return 0;
+}
+uint8_t kindBits(EmitterKind e, bool glossy) {
+  return uint8_t((e == EmitterKind::Directional ? 1 : 0) | (e != EmitterKind::Surface ? 2 : 0) | (glossy ? 4 : 0));
+}
+// A cone holding every member's cone, nearly the smallest. Cones of single directions (the
+// lights' own) as Ritter's bounding sphere: the cone spanned by the two directions farthest
+// apart, grown by merge() for each direction outside it (merge() with a direction is exact);
+// widened as merge() widens. Cones with a width go through merge() one after the other.
+DirCone mergeCones(const DirCone* const* c, int s) {
+  bool directions = true, same = true;
+  for (int k = 0; k < s; ++k) {
+    directions = directions && c[k]->cosTheta >= 1;
+    same = same && c[k]->axis == c[0]->axis;
+  }
+  if (same && directions) return DirCone::of(c[0]->axis);
+  if (!directions) {
+    DirCone m = *c[0];
+    for (int k = 1; k < s; ++k) m = merge(m, *c[k]);
+    return m;
+  }
+  int fi = 0, fj = 1;
+  float minDot = 2;
+  for (int i = 0; i < s; ++i)
+    for (int j = i + 1; j < s; ++j) {
+      float d = glm::dot(c[i]->axis, c[j]->axis);
+      if (d < minDot) minDot = d, fi = i, fj = j;
+    }
+  Vec3 sum = c[fi]->axis + c[fj]->axis;
+  float len = glm::length(sum);
+  if (!(len > 1e-3f)) return DirCone{c[0]->axis, -1, kPi, 0};  // opposed: the whole sphere
+  float t = std::min(kPi, 0.5f * angleBetween(c[fi]->axis, c[fj]->axis) * 1.0001f + 1e-6f);
+  DirCone m{sum / len, std::cos(t), t, std::sin(t)};
+  for (int k = 0; k < s; ++k)
+    if (k != fi && k != fj && angleBetween(m.axis, c[k]->axis) > t) {
+      m = merge(m, *c[k]);
+      t = m.angle();
+    }
+  return m;
+}
+
+// The build's split cost of a run of lights (Cluster) at every split position, lowest first,
+// ties to the most even split: the same function orders a small subtree (orderSmall) and finds
+// its children again (rebuild).
+template <class Get>
+int cheapestSplit(int s, double c2, Get get, double* cost = nullptr) {
+  Cluster right[kMaxTreeLeafLights];
+  Cluster acc;
+  for (int k = s - 1; k > 0; --k) {
+    Box3 b;
+    Vec3 dir;
+    double l;
+    get(k, &b, &dir, &l);
+    acc.add(b, dir, l);
+    right[k] = acc;
+  }
+  Cluster left;
+  int best = s / 2;
+  double bestCost = kInf;
+  for (int j = 1; j < s; ++j) {
+    Box3 b;
+    Vec3 dir;
+    double l;
+    get(j - 1, &b, &dir, &l);
+    left.add(b, dir, l);
+    double c = left.cost(c2) + right[j].cost(c2);
+    if (c < bestCost || (c == bestCost && std::abs(2 * j - s) < std::abs(2 * best - s))) bestCost = c, best = j;
+  }
+  if (cost) *cost = bestCost;
+  return best;
+}
+// What the split cost sees of a light.
+struct SplitItem {
+  Vec3 p, dir;
+  float radius, lum;
+};
+// The cheapest split of a small set of lights over the three axes (each sorted by position,
+// ties by everything else the cost sees, so the sorted costs depend on the set alone): the
+// size of the first part, and in `order` the set's indices sorted along the chosen axis.
+int bestSmallSplit(const SplitItem* items, int n, double c2, int* order) {
+  int best = n / 2;
+  double bestCost = kInf;
+  int o[kMaxTreeLeafLights];
+  for (int axis = 0; axis < 3; ++axis) {
+    for (int k = 0; k < n; ++k) o[k] = k;
+    std::sort(o, o + n, [&](int a, int b) {
+      const SplitItem &x = items[a], &y = items[b];
+      auto key = [&](const SplitItem& t) {
+        return std::make_tuple(t.p[axis], t.p.x, t.p.y, t.p.z, t.radius, t.lum, t.dir.x, t.dir.y, t.dir.z);
+      };
+      return key(x) < key(y);
+    });
+    double c;
+    int mid = cheapestSplit(n, c2, [&](int k, Box3* b, Vec3* dir, double* l) {
+      const SplitItem& t = items[o[k]];
+      *b = Box3{t.p, t.p}.grown(t.radius);
+      *dir = t.dir;
+      *l = t.lum;
+    }, &c);
+    if (c < bestCost) {
+      bestCost = c, best = mid;
+      if (order) std::copy(o, o + n, order);
+    }
+  }
+  return best;
+}
+}  // namespace
+
+// A light's part of a node: its bounds as a node of its own, its kind bits and its direction
+// for the split cost (the lobe axis when glossy, else the normal).
+struct LightTree::Leaf {
+  LightTreeNode node;
+  Vec3 costDir;
+  uint8_t kind = 0;
+};
+
+void LightTree::leaf(uint32_t i, Leaf& out) const {
   const VirtualLight& l = (*lights_)[i];
   const float w = lum_[i];
   // An emitter's wIn is no direction (a spot's cone): its Lambertian lobe is bounded at normal
   // incidence, which is all its flux / pi needs.
-  const Vec3 wIn = l.emitter == EmitterKind::Surface ? l.wIn : Vec3(0, 0, 1);
+  const bool surface = l.emitter == EmitterKind::Surface;
+  const Vec3 wIn = surface ? l.wIn : Vec3(0, 0, 1);
   const LobeBound eb = lobeBound(l.bsdf, wIn);
-  LightTreeNode n;
+  const bool glossy = surface && eb.gloss.any();
+  LightTreeNode& n = out.node;
+  n = LightTreeNode{};
   n.box.extend(l.p);
   n.normals = DirCone::of(l.frame.n);
   switch (l.emitter) {
@@ -158,17 +399,136 @@ LightTreeNode LightTree::leafNode(uint32_t i) const {
     n.emitGlossArea.accumulate(eb.gloss, area);
     n.albedoArea = area * albedoBound(l.bsdf);
   }
-  n.lobeAxes = DirCone::of(l.frame.toWorld(Vec3(-wIn.x, -wIn.y, wIn.z)));
+  Vec3 mirror = l.frame.toWorld(Vec3(-wIn.x, -wIn.y, wIn.z));
+  n.lobeAxes = DirCone::of(mirror);
   n.inDirs = DirCone::of(l.frame.toWorld(wIn));
   n.rep = i;
   n.repLum = w;
-  n.child[0] = n.child[1] = leafRef(i);  // no children: the light itself
-  return n;
+  out.costDir = glossy ? mirror : l.frame.n;
+  out.kind = kindBits(l.emitter, glossy);
+}
+
+LightTreeNode LightTree::leafNode(uint32_t i) const {
+  Leaf f;
+  leaf(i, f);
+  return f.node;  // children: node() sets both to the light's own reference
+}
+
+// Where members [lo, hi) of a small subtree split (orderSmall's rule): after a separating
+// split's members, else at the cheapest split of their order.
+int LightTree::smallSplit(const Leaf* m, int lo, int hi) const {
+  uint8_t kinds[kMaxTreeLeafLights];
+  for (int k = lo; k < hi; ++k) kinds[k - lo] = m[k].kind;
+  int c = separatingSplit(kinds, hi - lo);
+  if (c) return lo + c;
+  SplitItem items[kMaxTreeLeafLights] = {};
+  for (int k = lo; k < hi; ++k) {
+    const VirtualLight& v = (*lights_)[m[k].node.rep];  // as orderSmall() sees it
+    items[k - lo] = SplitItem{v.p, m[k].costDir, v.radius, lum_[m[k].node.rep]};
+  }
+  return lo + bestSmallSplit(items, hi - lo, c2_, nullptr);
+}
+
+// The representative of members [0, n) at leaf positions from p: an exponential race, each
+// light's clock -ln(u) / lum with u keyed by its leaf position, the first to stop wins. Light i
+// wins with probability lum_i / sum lum (the minimum of exponential clocks), as makeInner()'s
+// draw between children gives, and a subtree's winner is the winner of one of its halves, so a
+// child shares its parent's representative as in the stored tree. Lights of weight 0 win only
+// when all are 0 (then by the smallest u).
+int LightTree::smallRep(const Leaf* m, size_t p, int n) const {
+  int best = 0;
+  double bestClock = kInf, bestU = 2;
+  for (int k = 0; k < n; ++k) {
+    double u = 1.0 - double(Rng::forKey(seed_, uint64_t(p + size_t(k)), 0x73726570ULL).uniform());  // (0, 1]
+    double l = m[k].node.lum;
+    double clock = l > 0 ? -std::log(u) / l : kInf;
+    if (clock < bestClock || (clock == kInf && bestClock == kInf && u < bestU)) best = k, bestClock = clock, bestU = u;
+  }
+  return best;
+}
+
+// A subtree of s <= leafLights lights at leaf positions [p, p + s), from its lights: the bounds
+// are merged over all of them at once (sums, boxes, cones as in mergeCones), the children are
+// where orderSmall() split it, and the representative is smallRep()'s.
+void LightTree::rebuild(size_t p, size_t s, LightTreeNode& out) const {
+  Leaf m[kMaxTreeLeafLights];
+  const int n = int(s);
+  for (int k = 0; k < n; ++k) leaf(lightAt(p + size_t(k)), m[k]);
+  out = m[0].node;
+  const DirCone* normals[kMaxTreeLeafLights] = {};
+  const DirCone* axes[kMaxTreeLeafLights] = {};
+  const DirCone* ins[kMaxTreeLeafLights] = {};
+  int glossy = 0;
+  out.lum = 0, out.emitDiffuse = 0, out.emitDiffuseArea = 0, out.albedoArea = 0;
+  out.emitGloss = GlossyLobe{}, out.emitGlossArea = GlossyLobe{};
+  for (int k = 0; k < n; ++k) {
+    const LightTreeNode& a = m[k].node;
+    out.box.extend(a.box);
+    out.sphereBox.extend(a.sphereBox);
+    out.lum += a.lum;
+    out.rMin = std::min(out.rMin, a.rMin);
+    out.rMax = std::max(out.rMax, a.rMax);
+    out.emitDiffuse += a.emitDiffuse;
+    out.emitGloss.accumulate(a.emitGloss, 1.0f);
+    out.emitDiffuseArea += a.emitDiffuseArea;
+    out.emitGlossArea.accumulate(a.emitGlossArea, 1.0f);
+    out.albedoArea += a.albedoArea;
+    normals[k] = &a.normals;
+    // Only glossy lights constrain the lobe-axis cone (as in makeInner).
+    if (a.emitGloss.any()) axes[glossy] = &a.lobeAxes, ins[glossy++] = &a.inDirs;
+  }
+  out.normals = mergeCones(normals, n);
+  if (glossy > 0) {
+    out.lobeAxes = mergeCones(axes, glossy);
+    out.inDirs = mergeCones(ins, glossy);
+  }
+  int r = smallRep(m, p, n);
+  out.rep = m[r].node.rep;
+  out.repLum = m[r].node.repLum;
+  int mid = smallSplit(m, 0, n);
+  out.child[0] = rangeRef(p, size_t(mid));
+  out.child[1] = rangeRef(p + size_t(mid), s - size_t(mid));
+}
+
+// Orders the lights of a subtree of at most leafLights by the rule smallSplit() follows: the
+// separating splits first (their members first), else bestSmallSplit(), whose result depends
+// on the set of lights alone, so rebuild() finds it again from the lights in any order.
+void LightTree::orderSmall(std::vector<uint32_t>& idx, size_t begin, size_t end, size_t depth) {
+  stats_.depth = std::max(stats_.depth, depth);
+  if (end - begin <= 1) return;
+  const std::vector<VirtualLight>& L = *lights_;
+  const int n = int(end - begin);
+  auto kindOf = [&](uint32_t i) { return kindBits(L[i].emitter, glossy_[i] != 0); };
+  for (int bit = 1; bit <= 4; bit <<= 1) {
+    int c = 0;
+    for (int k = 0; k < n; ++k) c += (kindOf(idx[begin + size_t(k)]) & bit) ? 1 : 0;
+    if (c == 0 || c == n) continue;
+    std::stable_partition(idx.begin() + long(begin), idx.begin() + long(end),
+                          [&](uint32_t i) { return (kindOf(i) & bit) != 0; });
+    orderSmall(idx, begin, begin + size_t(c), depth + 1);
+    orderSmall(idx, begin + size_t(c), end, depth + 1);
+    return;
+  }
+  SplitItem items[kMaxTreeLeafLights] = {};
+  uint32_t ids[kMaxTreeLeafLights];
+  for (int k = 0; k < n; ++k) {
+    uint32_t i = ids[k] = idx[begin + size_t(k)];
+    items[k] = SplitItem{L[i].p, costDir(i), L[i].radius, lum_[i]};
+  }
+  int order[kMaxTreeLeafLights];
+  int mid = bestSmallSplit(items, n, c2_, order);
+  for (int k = 0; k < n; ++k) idx[begin + size_t(k)] = ids[order[k]];
+  orderSmall(idx, begin, begin + size_t(mid), depth + 1);
+  orderSmall(idx, begin + size_t(mid), end, depth + 1);
 }
 
 int32_t LightTree::build(std::vector<uint32_t>& idx, size_t begin, size_t end, size_t depth) {
   stats_.depth = std::max(stats_.depth, depth);
-  if (end - begin == 1) return leafRef(idx[begin]);
+  if (end - begin == 1) return rangeRef(begin, 1);
+  if (end - begin <= size_t(leafLights_)) {  // not stored: rebuilt from its lights when used
+    orderSmall(idx, begin, end, depth);
+    return rangeRef(begin, end - begin);
+  }
   const std::vector<VirtualLight>& L = *lights_;
   size_t mid = begin;
   // The first split that can separates the lights at infinity from the rest (their stand-ins
@@ -242,8 +602,9 @@ int32_t LightTree::build(std::vector<uint32_t>& idx, size_t begin, size_t end, s
   return self;
 }
 
-void LightTree::makeInner(int32_t self, int32_t a, int32_t b) {
-  const LightTreeNode na = nodeFor(a), nb = nodeFor(b);
+namespace {
+// The bounds of the union of two nodes (no representative, no children).
+LightTreeNode mergeNodes(const LightTreeNode& na, const LightTreeNode& nb) {
   LightTreeNode n;
   n.box = na.box;
   n.box.extend(nb.box);
@@ -269,6 +630,13 @@ void LightTree::makeInner(int32_t self, int32_t a, int32_t b) {
     n.lobeAxes = merge(na.lobeAxes, nb.lobeAxes);
     n.inDirs = merge(na.inDirs, nb.inDirs);
   }
+  return n;
+}
+}  // namespace
+
+void LightTree::makeInner(int32_t self, int32_t a, int32_t b) {
+  const LightTreeNode na = nodeFor(a), nb = nodeFor(b);
+  LightTreeNode n = mergeNodes(na, nb);
   // Representative: one of the children's, with probability proportional to luminous flux.
   float u = Rng::forKey(seed_, uint64_t(self), 0x7265705fULL).uniform();
   double tot = double(na.lum) + nb.lum;
@@ -348,10 +716,15 @@ int32_t LightTree::buildAgglomerative() {
     best(int32_t(cs.size() - 1));
   }
   int32_t root = int32_t(cs.size() - 1);
-  // Emit in pre-order so the root is node 0, as in the top-down build.
+  // Emit in pre-order so the root is node 0, as in the top-down build; the lights take their
+  // leaf positions in the same order.
+  size_t position = 0;
   std::function<int32_t(int32_t, size_t)> emit = [&](int32_t ci, size_t depth) -> int32_t {
     stats_.depth = std::max(stats_.depth, depth);
-    if (cs[ci].left < 0) return leafRef(cs[ci].light);
+    if (cs[ci].left < 0) {
+      order_[position] = cs[ci].light;
+      return rangeRef(position++, 1);
+    }
     int32_t self = int32_t(nodes_.size());
     nodes_.emplace_back();
     int32_t a = emit(cs[ci].left, depth + 1);

@@ -4,9 +4,10 @@
 // at each node the lights are binned by centroid (12 bins per axis) and split
 // where the Lightcuts cluster metric I_C (alpha_C^2 + c^2 (1 - cos beta_C)^2) summed over both
 // sides is smallest (alpha = box diagonal, beta = normal-cone half-angle, c = scene diagonal);
-// coincident centroids are split by count. The leaves are the lights themselves: the n - 1 inner
-// nodes are stored, and a child reference < 0 is the light ~ref (leafNode() gives its bounds as
-// a node, for the bounds of a single light against a set of receivers). Each node keeps the box of
+// coincident centroids are split by count. The leaves are the lights themselves, and subtrees of
+// at most leafLights lights are ordered by a fixed rule (the separating splits, then halves
+// along the widest axis) and not stored: node() rebuilds them from their lights, so only the
+// nodes above them take memory. Each node keeps the box of
 // light centres, the normal cone, the flux, r_min/r_max of its spheres, bounds of its lights'
 // flux-weighted emission bounds (diffuse and glossy), the cone of glossy lobe axes, and a representative drawn from its children's in
 // proportion to luminous flux (so a node is an unbiased estimator of its subtree over builds).
@@ -40,7 +41,7 @@ struct LightTreeNode {
   DirCone lobeAxes;       // mirror directions of the glossy lights' incident directions
   DirCone inDirs;         // the glossy lights' incident directions (for the Fresnel bound)
   uint32_t rep = 0;    // representative light
-  int32_t child[2] = {-1, -1};  // inner nodes (>= 0) or lights (~light, < 0)
+  int32_t child[2] = {-1, -1};  // node references (LightTree: stored >= 0, rebuilt or lights < 0)
 };
 
 struct LightTreeStats {
@@ -50,44 +51,102 @@ struct LightTreeStats {
 
 enum class LightTreeBuild { TopDown, Agglomerative };
 
+// Subtrees of at most this many lights are not stored (LightTree::node rebuilds them): about 1 /
+// (1 + leafLights / 2) of the nodes are kept (memory per light, issue #13), and a rebuilt node
+// costs one leaf bound per light under it. 1 stores every inner node.
+constexpr int kDefaultTreeLeafLights = 8;
+constexpr int kMaxTreeLeafLights = 16;
+
 class LightTree {
  public:
   LightTree() = default;
+  // leafLights: subtrees of at most this many lights (1..kMaxTreeLeafLights) are rebuilt when
+  // used instead of stored; the agglomerative build stores every node.
   LightTree(const std::vector<VirtualLight>& lights, float sceneDiagonal, uint64_t seed,
-            LightTreeBuild method = LightTreeBuild::TopDown);
-  // The inner nodes (none for a single light), the root first.
+            LightTreeBuild method = LightTreeBuild::TopDown, int leafLights = kDefaultTreeLeafLights);
+  // The stored inner nodes, the root first (none when the root is a rebuilt subtree or a light).
   const std::vector<LightTreeNode>& nodes() const { return nodes_; }
   bool empty() const { return lum_.empty(); }
   size_t lights() const { return lum_.size(); }
+  int leafLights() const { return leafLights_; }
   const LightTreeStats& stats() const { return stats_; }
   static constexpr size_t bytesPerNode() { return sizeof(LightTreeNode); }
-  // Bytes the tree keeps per light: n - 1 nodes and a 4-byte weight per light.
-  static constexpr double bytesPerLight() { return double(sizeof(LightTreeNode)) + sizeof(float); }
+  // Bytes the tree takes per light while it is built: its stored nodes, the leaf order and a
+  // weight per light. Stored nodes per light: (n - 1) / n with every node stored, else about
+  // 1.7 / (leafLights + 1) (measured 1.63-1.73 for leafLights 4-16 on the glossy room at 10^6
+  // lights: a stored node without stored children holds more than leafLights lights).
+  static double bytesPerLight(int leafLights = kDefaultTreeLeafLights) {
+    double nodes = leafLights <= 1 ? 1.0 : 1.7 / (leafLights + 1);
+    return nodes * double(sizeof(LightTreeNode)) + 2 * sizeof(uint32_t);
+  }
+  // Light limit of the node references below.
+  static constexpr size_t kMaxLights = size_t(1) << 28;
 
-  // Node references: an inner node (>= 0) or a light (< 0, light ~ref).
+  // Node references: a stored inner node (>= 0), or (< 0) the subtree of s <= leafLights lights
+  // at leaf positions [p, p + s) (the lights in leaf order are contiguous under every node), with
+  // ~ref = p << 4 | (s - 1); s = 1 is a single light.
   int32_t root() const { return root_; }
-  static bool isLeaf(int32_t ref) { return ref < 0; }
-  static int32_t leafRef(uint32_t light) { return ~int32_t(light); }
-  static uint32_t lightOf(int32_t ref) { return uint32_t(~ref); }
+  static bool isLeaf(int32_t ref) { return ref < 0 && (~ref & 15) == 0; }
+  uint32_t lightOf(int32_t ref) const { return lightAt(uint32_t(~ref) >> 4); }
+  // A reference < 0 as its leaf positions [first, first + count) and the light at a position.
+  static void leafRange(int32_t ref, size_t* first, size_t* count) {
+    *first = uint32_t(~ref) >> 4;
+    *count = (uint32_t(~ref) & 15) + 1;
+  }
+  uint32_t lightAt(size_t position) const { return inLeafOrder_ ? uint32_t(position) : order_[position]; }
   // The tree's weight of a subtree (luminance of the flux, x R^2 for a directional light) and
   // its representative with that light's weight: the cut's estimate is value(rep) x lum / repLum.
-  float lum(int32_t ref) const { return isLeaf(ref) ? lum_[lightOf(ref)] : nodes_[size_t(ref)].lum; }
-  uint32_t rep(int32_t ref) const { return isLeaf(ref) ? lightOf(ref) : nodes_[size_t(ref)].rep; }
-  float repLum(int32_t ref) const { return isLeaf(ref) ? lum_[lightOf(ref)] : nodes_[size_t(ref)].repLum; }
-  // A light as a node of its own (its bounds; children both leafRef(light)).
+  float lum(int32_t ref) const;
+  uint32_t rep(int32_t ref) const {
+    return ref >= 0 ? nodes_[size_t(ref)].rep : isLeaf(ref) ? lightOf(ref) : nodeFor(ref).rep;
+  }
+  float repLum(int32_t ref) const {
+    return ref >= 0 ? nodes_[size_t(ref)].repLum : isLeaf(ref) ? lum_[lightOf(ref)] : nodeFor(ref).repLum;
+  }
+  // A light's own weight.
+  float lightLum(uint32_t light) const { return lum_[light]; }
+  // The node a reference names: a stored node, or one rebuilt into `scratch` from its lights
+  // (a subtree's bounds merged from its lights' own, its representative and children as the
+  // build drew them), or a light as a node of its own (children both the light).
+  const LightTreeNode& node(int32_t ref, LightTreeNode& scratch) const;
+  // node() with the rebuilt subtrees kept in a small per-thread cache (neighbouring cuts reach
+  // the same subtrees): the reference is valid until this thread's next cached() call.
+  const LightTreeNode& cached(int32_t ref, LightTreeNode& scratch) const;
+  LightTreeNode nodeFor(int32_t ref) const {
+    LightTreeNode s;
+    return node(ref, s);
+  }
+  // A light as a node of its own (its bounds; children both the light's reference).
   LightTreeNode leafNode(uint32_t light) const;
-  LightTreeNode nodeFor(int32_t ref) const { return isLeaf(ref) ? leafNode(lightOf(ref)) : nodes_[size_t(ref)]; }
+  // Every node reference of the tree (stored, rebuilt and lights), the root first: 2n - 1.
+  std::vector<int32_t> allRefs() const;
+  // Puts the lights the tree was built on (`lights` must be that vector) in leaf order, in
+  // place: light indices are leaf positions from then on (lightOf, rep), and the leaf order's
+  // 4 bytes per light are freed.
+  void reorderLights(std::vector<VirtualLight>& lights);
 
  private:
+  static int32_t rangeRef(size_t p, size_t s) { return ~int32_t(uint32_t(p) << 4 | uint32_t(s - 1)); }
   int32_t build(std::vector<uint32_t>& idx, size_t begin, size_t end, size_t depth);
+  struct Leaf;
+  void leaf(uint32_t light, Leaf& out) const;
+  void orderSmall(std::vector<uint32_t>& idx, size_t begin, size_t end, size_t depth);
+  int smallSplit(const Leaf* m, int lo, int hi) const;
+  int smallRep(const Leaf* m, size_t p, int n) const;
+  void rebuild(size_t p, size_t s, LightTreeNode& out) const;
   void makeInner(int32_t self, int32_t a, int32_t b);
   int32_t buildAgglomerative();
   void relayout();
   Vec3 costDir(uint32_t light) const;
+  bool glossyLight(uint32_t light) const;
   const std::vector<VirtualLight>* lights_ = nullptr;
   std::vector<LightTreeNode> nodes_;
   int32_t root_ = 0;
+  int leafLights_ = 1;
   std::vector<float> lum_;  // per light: its weight (luminance of the flux, x R^2 when directional)
+  std::vector<uint32_t> order_;  // leaf position -> light (empty once the lights are in leaf order)
+  bool inLeafOrder_ = false;
+  uint64_t id_ = 0;  // tags this tree's entries in the rebuilt-node cache
   std::vector<uint8_t> glossy_;  // build only: the light's lobe has a glossy part
   float c2_ = 1;
   float far_ = 1;  // farLightDistance of the scene: a directional light's weight is lum R^2

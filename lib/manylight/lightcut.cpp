@@ -108,9 +108,13 @@ float nodeBound(const LightTreeNode& n, const ReceiverBound& rb, bool spherical)
 }
 
 namespace {
+// A cut node with what its refinement needs (a rebuilt subtree is not rebuilt again).
 struct Entry {
   float bound;
   int32_t node;
+  uint32_t rep;
+  float lum, repLum;
+  int32_t child[2];
   Spectrum repValue;  // the representative's contribution, unscaled
   bool operator<(const Entry& o) const { return bound < o.bound; }
 };
@@ -120,24 +124,33 @@ Spectrum evaluateCut(const LightTree& tree, const CutPoint& pt, bool spherical, 
                      const std::function<Spectrum(uint32_t)>& evalLight, Rng& rng, CutStats& stats,
                      float known, std::vector<std::pair<int32_t, float>>* refined) {
   if (tree.empty()) return Spectrum(0);
-  const std::vector<LightTreeNode>& nodes = tree.nodes();
   ReceiverBound rb = receiverBound(pt);
   thread_local std::vector<Entry> heap;
   heap.clear();
   known = std::isfinite(known) ? std::max(known, 0.0f) : 0.0f;
-  // Estimate of a subtree (an inner node or a light) = repValue * lum(subtree) / lum(rep);
-  // a light's is its value.
-  auto estimate = [&](int32_t ref, const Spectrum& rv, float repLum) {
-    return repLum > 0 ? rv * (tree.lum(ref) / repLum) : Spectrum(0);
+  // Estimate of a subtree (a node or a light) = repValue * lum(subtree) / lum(rep); a light's
+  // is its value.
+  auto estimate = [](float lum, float repLum, const Spectrum& rv) {
+    return repLum > 0 ? rv * (lum / repLum) : Spectrum(0);
+  };
+  LightTreeNode scratch;
+  // An inner node into the cut: its estimate joins the total and it waits on the heap.
+  auto push = [&](int32_t ref, const LightTreeNode& n, const Spectrum& rv, Spectrum& total) {
+    total += estimate(n.lum, n.repLum, rv);
+    heap.push_back({nodeBound(n, rb, spherical), ref, n.rep, n.lum, n.repLum, {n.child[0], n.child[1]}, rv});
+    std::push_heap(heap.begin(), heap.end());
   };
   Spectrum total(0);
   size_t cutSize = 1;
   {
     const int32_t root = tree.root();
-    Spectrum rv = evalLight(tree.rep(root));
     ++stats.evaluations;
-    total = estimate(root, rv, tree.repLum(root));
-    if (!LightTree::isLeaf(root)) heap.push_back({nodeBound(nodes[size_t(root)], rb, spherical), root, rv});
+    if (LightTree::isLeaf(root)) {
+      total = evalLight(tree.lightOf(root));
+    } else {
+      const LightTreeNode& n = tree.cached(root, scratch);
+      push(root, n, evalLight(n.rep), total);
+    }
   }
   while (!heap.empty() && int(cutSize) < p.maxCut) {
     std::pop_heap(heap.begin(), heap.end());
@@ -148,28 +161,28 @@ Spectrum evaluateCut(const LightTree& tree, const CutPoint& pt, bool spherical, 
     }
     heap.pop_back();
     if (refined) refined->push_back({top.node, top.bound});
-    const LightTreeNode& n = nodes[size_t(top.node)];
-    uint32_t parentRep = n.rep;
-    total -= estimate(top.node, top.repValue, n.repLum);
+    total -= estimate(top.lum, top.repLum, top.repValue);
     for (int c = 0; c < 2; ++c) {
-      int32_t ci = n.child[c];
-      const bool leaf = LightTree::isLeaf(ci);
-      const uint32_t crep = tree.rep(ci);
+      int32_t ci = top.child[c];
+      if (LightTree::isLeaf(ci)) {
+        uint32_t light = tree.lightOf(ci);
+        if (light == top.rep) {
+          total += top.repValue;  // exact
+        } else {
+          total += evalLight(light);
+          ++stats.evaluations;
+        }
+        continue;
+      }
+      const LightTreeNode& cn = tree.cached(ci, scratch);
       Spectrum rv;
-      if (crep == parentRep) {
+      if (cn.rep == top.rep) {
         rv = top.repValue;
       } else {
-        rv = evalLight(crep);
+        rv = evalLight(cn.rep);
         ++stats.evaluations;
       }
-      if (leaf) {
-        total += rv;  // exact
-      } else {
-        const LightTreeNode& cn = nodes[size_t(ci)];
-        total += estimate(ci, rv, cn.repLum);
-        heap.push_back({nodeBound(cn, rb, spherical), ci, rv});
-        std::push_heap(heap.begin(), heap.end());
-      }
+      push(ci, cn, rv, total);
     }
     ++cutSize;
   }
@@ -182,19 +195,22 @@ Spectrum evaluateCut(const LightTree& tree, const CutPoint& pt, bool spherical, 
     // Replace each interior cut node's fixed-representative estimate by one flux-proportional
     // sample of its subtree: P(light) = lum(light) / lum(node), so the estimate keeps its form.
     for (const Entry& e : heap) {
-      const LightTreeNode& en = nodes[size_t(e.node)];
-      total -= estimate(e.node, e.repValue, en.repLum);
+      total -= estimate(e.lum, e.repLum, e.repValue);
+      int32_t children[2] = {e.child[0], e.child[1]};
       int32_t ni = e.node;
       while (!LightTree::isLeaf(ni)) {
-        const LightTreeNode& n = nodes[size_t(ni)];
-        float la = tree.lum(n.child[0]), lb = tree.lum(n.child[1]);
+        float la = tree.lum(children[0]), lb = tree.lum(children[1]);
         float u = rng.uniform();
-        ni = (la + lb > 0 ? u * (la + lb) < la : u < 0.5f) ? n.child[0] : n.child[1];
+        ni = (la + lb > 0 ? u * (la + lb) < la : u < 0.5f) ? children[0] : children[1];
+        if (!LightTree::isLeaf(ni)) {
+          const LightTreeNode& n = tree.node(ni, scratch);
+          children[0] = n.child[0], children[1] = n.child[1];
+        }
       }
-      uint32_t light = LightTree::lightOf(ni);
-      Spectrum rv = light == en.rep ? e.repValue : evalLight(light);
-      if (light != en.rep) ++stats.evaluations;
-      total += estimate(e.node, rv, tree.lum(ni));
+      uint32_t light = tree.lightOf(ni);
+      Spectrum rv = light == e.rep ? e.repValue : evalLight(light);
+      if (light != e.rep) ++stats.evaluations;
+      total += estimate(e.lum, tree.lightLum(light), rv);
     }
   }
   ++stats.cuts;
@@ -205,11 +221,19 @@ Spectrum evaluateCut(const LightTree& tree, const CutPoint& pt, bool spherical, 
 
 void cutSlack(const LightTree& tree, const CutPoint& pt, bool spherical, const CutParams& p,
               const std::vector<float>& exact, std::vector<float>* ratios) {
+  if (tree.empty() || LightTree::isLeaf(tree.root())) return;
+  // Exact subtree sums: a reference < 0 sums its leaf positions; the stored nodes' children
+  // come after them in the node array.
   const std::vector<LightTreeNode>& nodes = tree.nodes();
-  if (nodes.empty()) return;
-  // Exact subtree sums: children come after their parent in the node array.
+  auto rangeSum = [&](int32_t ref) {
+    size_t first, count;
+    LightTree::leafRange(ref, &first, &count);
+    double s = 0;
+    for (size_t k = 0; k < count; ++k) s += exact[tree.lightAt(first + k)];
+    return s;
+  };
   std::vector<double> sum(nodes.size(), 0.0);
-  auto of = [&](int32_t ref) { return LightTree::isLeaf(ref) ? double(exact[LightTree::lightOf(ref)]) : sum[size_t(ref)]; };
+  auto of = [&](int32_t ref) { return ref >= 0 ? sum[size_t(ref)] : rangeSum(ref); };
   for (size_t k = nodes.size(); k-- > 0;) sum[k] = of(nodes[k].child[0]) + of(nodes[k].child[1]);
   std::vector<std::pair<int32_t, float>> refined;
   CutStats cs;
@@ -218,7 +242,7 @@ void cutSlack(const LightTree& tree, const CutPoint& pt, bool spherical, const C
   Rng rng(0, 0);
   evaluateCut(tree, pt, spherical, q, [&](uint32_t i) { return Spectrum(exact[i]); }, rng, cs, 0.0f, &refined);
   for (const auto& [node, bound] : refined)
-    if (sum[size_t(node)] > 0) ratios->push_back(float(double(bound) / sum[size_t(node)]));
+    if (of(node) > 0) ratios->push_back(float(double(bound) / of(node)));
 }
 
 }  // namespace vslcuts

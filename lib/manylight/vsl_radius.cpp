@@ -17,10 +17,10 @@ RadiusStats assignVslRadii(std::vector<VirtualLight>& lights, const VslRadiusPar
   if (lights.empty()) return st;
   std::vector<Vec3> pts(lights.size());
   for (size_t i = 0; i < lights.size(); ++i) pts[i] = lights[i].p;
-  std::vector<float> d = kthNeighbourDistances(pts, p.k, threads);
-  std::vector<float> r(lights.size());
-  for (size_t i = 0; i < lights.size(); ++i) {
-    float v = p.scale * d[i];
+  std::vector<float> r = kthNeighbourDistances(pts, p.k, threads);
+  std::vector<Vec3>().swap(pts);
+  for (size_t i = 0; i < lights.size(); ++i) {  // the distances become the radii (their median below)
+    float v = p.scale * r[i];
     r[i] = lights[i].radius = clampf(std::isfinite(v) ? v : st.rMax, st.rMin, st.rMax);
   }
   std::nth_element(r.begin(), r.begin() + r.size() / 2, r.end());
