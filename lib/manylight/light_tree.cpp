@@ -283,6 +283,40 @@ DirCone mergeCones(const DirCone* const* c, int s) {
   return m;
 }
 
+// Ritter's bounding cone of many directions, in linear time: the cone spanned by the direction
+// farthest from the first and the one farthest from that, grown by merge() for each direction
+// outside it. Inside is decided by the dot product where it is clearly inside, by the angle
+// otherwise.
+template <class Get>
+DirCone ritterCone(size_t m, Get get) {
+  size_t f1 = 0, f2 = 0;
+  float d1 = 2, d2 = 2;
+  Vec3 a0 = get(0);
+  for (size_t k = 0; k < m; ++k) {
+    float d = glm::dot(a0, get(k));
+    if (d < d1) d1 = d, f1 = k;
+  }
+  Vec3 a1 = get(f1);
+  for (size_t k = 0; k < m; ++k) {
+    float d = glm::dot(a1, get(k));
+    if (d < d2) d2 = d, f2 = k;
+  }
+  Vec3 a2 = get(f2);
+  Vec3 sum = a1 + a2;
+  float len = glm::length(sum);
+  if (!(len > 1e-3f)) return DirCone{a1, -1, kPi, 0};
+  float t = std::min(kPi, 0.5f * angleBetween(a1, a2) * 1.0001f + 1e-6f);
+  DirCone c{sum / len, std::cos(t), t, std::sin(t)};
+  for (size_t k = 0; k < m; ++k) {
+    Vec3 a = get(k);
+    if (glm::dot(c.axis, a) >= c.cosTheta + 1e-5f) continue;
+    if (angleBetween(c.axis, a) <= c.angle()) continue;
+    c = merge(c, DirCone::of(a));
+    if (c.cosTheta <= -1) break;
+  }
+  return c;
+}
+
 // The build's split cost of a run of lights (Cluster) at every split position, lowest first,
 // ties to the most even split: the same function orders a small subtree (orderSmall) and finds
 // its children again (rebuild).
@@ -599,7 +633,36 @@ int32_t LightTree::build(std::vector<uint32_t>& idx, size_t begin, size_t end, s
   int32_t a = build(idx, begin, mid, depth + 1);
   int32_t b = build(idx, mid, end, depth + 1);
   makeInner(self, a, b);
+  tightenCones(nodes_[size_t(self)], idx.data() + begin, end - begin);
   return self;
+}
+
+// The merged children's cones can be wider than the cone of the node's own directions: where
+// Ritter's cone of these is narrower it replaces the merged one (both hold every light).
+void LightTree::tightenCones(LightTreeNode& n, const uint32_t* ids, size_t count) const {
+  const std::vector<VirtualLight>& L = *lights_;
+  bool surfaces = true;
+  for (size_t k = 0; k < count && surfaces; ++k) surfaces = L[ids[k]].emitter == EmitterKind::Surface;
+  if (!surfaces) return;  // point and spot lights' cones have a width: merged ones stay
+  auto take = [](DirCone& current, const DirCone& c) {
+    if (c.angle() < current.angle()) current = c;
+  };
+  take(n.normals, ritterCone(count, [&](size_t k) { return L[ids[k]].frame.n; }));
+  if (!n.emitGloss.any()) return;
+  // The glossy lights (those of the lobe-axis cone; a glossy light of weight 0 only widens it).
+  thread_local std::vector<uint32_t> glossy;
+  glossy.clear();
+  for (size_t k = 0; k < count; ++k)
+    if (glossy_[ids[k]]) glossy.push_back(ids[k]);
+  if (glossy.empty()) return;
+  take(n.lobeAxes, ritterCone(glossy.size(), [&](size_t k) {
+         const VirtualLight& l = L[glossy[k]];
+         return l.frame.toWorld(Vec3(-l.wIn.x, -l.wIn.y, l.wIn.z));
+       }));
+  take(n.inDirs, ritterCone(glossy.size(), [&](size_t k) {
+         const VirtualLight& l = L[glossy[k]];
+         return l.frame.toWorld(l.wIn);
+       }));
 }
 
 namespace {

@@ -135,6 +135,7 @@ class LightTree {
   int smallRep(const Leaf* m, size_t p, int n) const;
   void rebuild(size_t p, size_t s, LightTreeNode& out) const;
   void makeInner(int32_t self, int32_t a, int32_t b);
+  void tightenCones(LightTreeNode& n, const uint32_t* ids, size_t count) const;
   int32_t buildAgglomerative();
   void relayout();
   Vec3 costDir(uint32_t light) const;
