@@ -134,7 +134,8 @@ int main(int argc, char** argv) {
       ImageMetrics vsPt = compareImages(cut.color, ref.color);
       const RayCounters& rc = cut.stats.rays;
       double lightsMB = double(st["lights"].get<size_t>()) * st["bytes_per_light_record"].get<size_t>() / 1e6;
-      // The inner nodes and a weight per light (the leaves are the lights).
+      // The stored inner nodes and a weight per light (the leaves are the lights, small subtrees
+      // are rebuilt from them).
       double treeMB = st["tree"].contains("nodes")
                           ? (double(st["tree"]["nodes"].get<size_t>()) * st["tree"]["bytes_per_node"].get<size_t>() +
                              4.0 * double(st["lights"].get<size_t>())) / 1e6
