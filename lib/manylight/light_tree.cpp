@@ -138,8 +138,8 @@ bool LightTree::glossyLight(uint32_t i) const {
 
 float LightTree::lum(int32_t ref) const {
   if (ref >= 0) return nodes_[size_t(ref)].lum;
-  uint32_t v = uint32_t(~ref);
-  size_t p = v >> 4, s = (v & 15) + 1;
+  size_t p, s;
+  leafRange(ref, &p, &s);
   float sum = 0;  // in leaf order, as rebuild() sums them
   for (size_t k = 0; k < s; ++k) sum += lum_[lightAt(p + k)];
   return sum;
@@ -147,8 +147,8 @@ float LightTree::lum(int32_t ref) const {
 
 const LightTreeNode& LightTree::node(int32_t ref, LightTreeNode& scratch) const {
   if (ref >= 0) return nodes_[size_t(ref)];
-  uint32_t v = uint32_t(~ref);
-  size_t p = v >> 4, s = (v & 15) + 1;
+  size_t p, s;
+  leafRange(ref, &p, &s);
   if (s == 1) {
     scratch = leafNode(lightAt(p));
     scratch.child[0] = scratch.child[1] = ref;
@@ -207,8 +207,9 @@ const LightTreeNode& LightTree::cached(int32_t ref, LightTreeNode& scratch) cons
   // Subtrees of neighbouring positions map to neighbouring slots.
   CacheSlot& slot = cache[(uint32_t(~ref) * 0x9E3779B1u >> 19) & (kCacheSlots - 1)];
   if (slot.tree != id_ || slot.ref != ref) {
-    uint32_t v = uint32_t(~ref);
-    rebuild(v >> 4, (v & 15) + 1, slot.node);
+    size_t p, s;
+    leafRange(ref, &p, &s);
+    rebuild(p, s, slot.node);
     slot.tree = id_;
     slot.ref = ref;
   }
