@@ -367,20 +367,111 @@ TEST(Bounds, NodeBoundsAreConservative) {
 // the area-weighted emission in the second sphere term; the area-weighted light albedo in the
 // third), and so does scaling m on anisotropic receivers alone (the two-alpha bound).
 TEST(Bounds, EveryFactorIsNeeded) {
-  const char* names[] = {"m", "g", "e", "rhoX", "eArea", "albedoArea", "m (anisotropic receivers)"};
+  const char* names[] = {"m", "g", "e", "rhoX", "eArea", "albedoArea", "m (anisotropic receivers)",
+                         "the normals' diffuse joint"};
   std::vector<BoundCase> cases;
   forEachBoundCase(1200, 13, [&](const BoundCase& c) { cases.push_back(c); });
-  for (int f = 0; f < 7; ++f) {
+  for (int f = 0; f < 8; ++f) {
     int broken = 0;
     for (const BoundCase& c : cases) {
       if (f == 6 && !c.anisotropicReceiver) continue;
       NodeBoundTerms t = c.terms;
-      float* factor[] = {&t.m, &t.g, &t.e, &t.rhoX, &t.eArea, &t.albedoArea, &t.m};
+      float* factor[] = {&t.mD, &t.g, &t.eD, &t.rhoX, &t.eArea, &t.albedoArea, &t.mD, &t.jointDD};
       *factor[f] *= 0.8f;
+      if (f == 0 || f == 6) t.mG *= 0.8f;  // m = mD + mG
+      if (f == 2) t.eG *= 0.8f;            // e = eD + eG
       if (!holds(t.combine(), c.exact)) ++broken;
     }
     EXPECT_GT(broken, 0) << "scaling " << names[f] << " by 0.8 never breaks the bound";
   }
+}
+
+// The bounds through the normals' gap, alone: with every other way to the bound taken out, the
+// node bound g x normalJoint (every lobe, two branches) and the product with jointDD in place of
+// mD eD still cover every node of the population, and both bind (are below the rest) on a
+// share of it. normalJoint is a sum of two branches, each a bound of the directions on its
+// side, so it is up to 2x its larger branch by construction: it must be within 2.5x of the
+// exact sum somewhere (scaling it by 0.4 breaks it), which shows it is not loose beyond that.
+TEST(Bounds, FacingBoundsHoldAloneAndBind) {
+  int withNormalJoint = 0, normalBinds = 0, ddBinds = 0, normalTight = 0;
+  forEachBoundCase(1200, 13, [&](const BoundCase& c) {
+    const NodeBoundTerms& t = c.terms;
+    float product = t.g * (t.mD + t.mG) * (t.eD + t.eG);
+    if (t.normalJoint < kInf) {
+      ++withNormalJoint;
+      ASSERT_TRUE(holds(t.g * t.normalJoint, c.exact)) << "normal joint " << t.g * t.normalJoint << " exact " << c.exact;
+      normalBinds += t.g * t.normalJoint < product;
+      normalTight += !holds(0.4f * t.g * t.normalJoint, c.exact);
+    }
+    if (t.jointDD < kInf) {
+      float dd = t.g * (t.jointDD + t.mD * t.eG + t.mG * (t.eD + t.eG));
+      ASSERT_TRUE(holds(dd, c.exact)) << "diffuse joint " << dd << " exact " << c.exact;
+      ddBinds += dd < product;
+    }
+  });
+  EXPECT_GT(withNormalJoint, 2000);
+  EXPECT_GT(normalBinds, 100);
+  EXPECT_GT(ddBinds, 1000);
+  EXPECT_GT(normalTight, 0);
+}
+
+// facingGap: for random cones and directions w, angle(w, cone a) + angle(-w, cone b) is at least
+// the gap (each angle to the nearest direction of its cone); and it is tight: for directions on
+// the great circle between the axes, the sum is within 1e-3 rad of it.
+TEST(Bounds, FacingGapIsALowerBound) {
+  Rng rng(31, 2);
+  int tight = 0, positive = 0;
+  for (int k = 0; k < 20000; ++k) {
+    float ba = k % 3 == 0 ? 0.0f : 0.8f * rng.uniform(), bb = k % 5 == 0 ? 0.0f : 0.8f * rng.uniform();
+    DirCone a{randomDir(rng), std::cos(ba), ba, std::sin(ba)}, b{randomDir(rng), std::cos(bb), bb, std::sin(bb)};
+    if (k % 4 == 0) b.axis = glm::normalize(-a.axis + 0.05f * randomDir(rng));  // nearly facing away
+    float gap = facingGap(a, b);
+    if (gap <= 0) continue;
+    ++positive;
+    auto coneAngle = [](const Vec3& w, const DirCone& c) { return std::max(0.0f, angleBetween(w, c.axis) - c.angle()); };
+    for (int s = 0; s < 16; ++s) {
+      Vec3 w = randomDir(rng);
+      ASSERT_GE(coneAngle(w, a) + coneAngle(-w, b), gap - 1e-5f) << k;
+    }
+    // On the arc from a's axis to -b's axis the sum is angle(a, -b) less both half-angles.
+    Vec3 w = glm::normalize(glm::mix(a.axis, -b.axis, rng.uniform()));
+    tight += std::abs(coneAngle(w, a) + coneAngle(-w, b) - gap) < 1e-3f;
+  }
+  EXPECT_GT(positive, 6000);
+  EXPECT_GT(tight, positive / 4);
+}
+
+// maskingFactor bounds G2(wo, wi) / G1(wo) for GGX over incident directions at least theta
+// from the normal (anisotropic alphas, any azimuth), is 0 below the horizon, and is tight: at
+// theta along the smaller alpha's axis with the largest Lambda(wo) it is the ratio itself.
+TEST(Bounds, MaskingFactorBoundsTheShadowing) {
+  Rng rng(32, 3);
+  int tight = 0;
+  for (int k = 0; k < 20000; ++k) {
+    float ax = 0.01f + 0.99f * rng.uniform(), ay = k % 2 ? ax : 0.01f + 0.99f * rng.uniform();
+    GgxDistribution d{ax, ay};
+    Vec3 wo = randomUpper(rng);
+    GlossyLobe g;
+    g.ggxNorm = 1, g.ggxAlpha = std::max(ax, ay);
+    g.ggxLambdaMax = d.lambda(wo), g.ggxAlphaMin = std::min(ax, ay);
+    float theta = 0.5f * kPi * rng.uniform();
+    float bound = maskingFactor(g, theta);
+    for (int s = 0; s < 8; ++s) {
+      float th = theta + (0.5f * kPi - theta) * rng.uniform(), ph = 2 * kPi * rng.uniform();
+      Vec3 wi(std::sin(th) * std::cos(ph), std::sin(th) * std::sin(ph), std::cos(th));
+      if (wi.z <= 0) continue;
+      ASSERT_LE(d.G2(wo, wi) / d.G1(wo), bound * (1 + 1e-4f) + 1e-7f) << k;
+    }
+    // Along the smaller alpha's axis at exactly theta: the bound's own configuration.
+    Vec3 wi = ax <= ay ? Vec3(std::sin(theta), 0, std::cos(theta)) : Vec3(0, std::sin(theta), std::cos(theta));
+    if (wi.z > 1e-3f && d.G2(wo, wi) / d.G1(wo) > 0.8f * bound + 1e-6f) ++tight;
+  }
+  EXPECT_GT(tight, 15000);
+  GlossyLobe g;
+  g.ggxNorm = 1, g.ggxAlpha = 0.3f, g.ggxLambdaMax = 0.1f, g.ggxAlphaMin = 0.3f;
+  EXPECT_EQ(maskingFactor(g, 0.5f * kPi), 0.0f);
+  EXPECT_EQ(maskingFactor(g, 2.0f), 0.0f);
+  EXPECT_EQ(maskingFactor(g, 0.0f), 1.0f);
 }
 
 // The scene's emitters as tree lights (--direct cut): point lights (normal cone the whole

@@ -6,6 +6,12 @@ float angleBetween(const Vec3& a, const Vec3& b) {
   return std::atan2(glm::length(glm::cross(a, b)), glm::dot(a, b));
 }
 
+float facingGap(const DirCone& a, const DirCone& b) {
+  if (a.cosTheta <= -1 || b.cosTheta <= -1) return 0.0f;
+  float gap = angleBetween(a.axis, -b.axis) - a.angle() - b.angle() - 1e-4f;
+  return std::max(gap, 0.0f);
+}
+
 DirCone merge(const DirCone& a, const DirCone& b) {
   if (a.cosTheta <= -1 || b.cosTheta <= -1) return DirCone{a.axis, -1, kPi, 0};
   float ta = a.angle(), tb = b.angle();
@@ -101,6 +107,8 @@ LobeBound lobeBound(const Bsdf& b, const Vec3& wo) {
     lb.gloss.ggxNorm = g1 / (kPi * b.alphaX * b.alphaY * 4.0f * cosO);
     b.fresnelRange(&lb.gloss.f0, &lb.gloss.f90);
     lb.gloss.ggxAlpha = std::max(b.alphaX, b.alphaY);
+    lb.gloss.ggxLambdaMax = GgxDistribution{b.alphaX, b.alphaY}.lambda(wo);
+    lb.gloss.ggxAlphaMin = std::min(b.alphaX, b.alphaY);
     lb.alphaX = b.alphaX, lb.alphaY = b.alphaY;
   } else if (b.model == BsdfModel::Ward) {
     // GMD Ward: f cos_i = rho_s e^{-E} cos_i / (pi ax ay 4 (wo.h)^2 h_z^4); with
@@ -134,7 +142,14 @@ HalfAngle HalfAngle::halfOf(double c, double s) {
   return h;
 }
 
-float glossyBound(const GlossyLobe& g, const HalfAngle& h, float cosD, float stretchMin) {
+float maskingFactor(const GlossyLobe& g, float theta) {
+  if (!(theta < 0.5f * kPi)) return 0.0f;
+  if (!(g.ggxAlphaMin < kInf) || theta <= 0) return 1.0f;
+  float lambda = 0.5f * (std::sqrt(1.0f + sqr(g.ggxAlphaMin * std::tan(theta))) - 1.0f);
+  return clampf((1.0f + g.ggxLambdaMax) / (1.0f + g.ggxLambdaMax + lambda), 0.0f, 1.0f);
+}
+
+float glossyBound(const GlossyLobe& g, const HalfAngle& h, float cosD, float stretchMin, float ggxScale) {
   const float c2 = h.c2, s2 = h.s2, t = h.t;
   float v = 0;
   if (g.ggxNorm > 0) {
@@ -144,7 +159,7 @@ float glossyBound(const GlossyLobe& g, const HalfAngle& h, float cosD, float str
     float p = std::max(c2 + s2 / a2, stretchMin);
     // Schlick's F is monotone between F0 (wo.h = 1) and F90 (wo.h = 0).
     float f = std::max(g.f0, schlick(g.f0, g.f90, clampf(cosD, 0.0f, 1.0f)));
-    v += f * g.ggxNorm / sqr(p);
+    v += ggxScale * f * g.ggxNorm / sqr(p);
   }
   if (g.wardNorm > 0) {
     // The exponent E = (hx^2/ax^2 + hy^2/ay^2) / hz^2 = P / hz^2 - 1 is at least t / a^2 and at

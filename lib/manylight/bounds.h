@@ -63,6 +63,9 @@ struct GlossyLobe {
   float ggxNorm = 0, ggxAlpha = 0;    // G1(wo) / (4 pi ax ay cos_o) (Fresnel apart), max alpha
   float f0 = 0, f90 = 0;              // Schlick parameters of the GGX lobes (max)
   float wardNorm = 0, wardAlpha = 0;  // max rho_s / (4 pi ax ay cos_o), max alpha
+  // For the masking bound (maskingFactor): the largest Smith Lambda of the fixed direction (wo
+  // of a receiver, w_in of a light) and the smallest alpha of the GGX lobes.
+  float ggxLambdaMax = 0, ggxAlphaMin = kInf;
   bool any() const { return ggxNorm > 0 || wardNorm > 0; }
   // Flux-weighted accumulation for clusters: sum_i Phi_i norm_i, widest alpha.
   void accumulate(const GlossyLobe& o, float weight) {
@@ -72,6 +75,8 @@ struct GlossyLobe {
       ggxAlpha = std::max(ggxAlpha, o.ggxAlpha);
       f0 = std::max(f0, o.f0);
       f90 = std::max(f90, o.f90);
+      ggxLambdaMax = std::max(ggxLambdaMax, o.ggxLambdaMax);
+      ggxAlphaMin = std::min(ggxAlphaMin, o.ggxAlphaMin);
     }
     if (o.wardNorm > 0) wardAlpha = std::max(wardAlpha, o.wardAlpha);
   }
@@ -83,6 +88,8 @@ struct GlossyLobe {
     wardAlpha = std::max(wardAlpha, o.wardAlpha);
     f0 = std::max(f0, o.f0);
     f90 = std::max(f90, o.f90);
+    ggxLambdaMax = std::max(ggxLambdaMax, o.ggxLambdaMax);
+    ggxAlphaMin = std::min(ggxAlphaMin, o.ggxAlphaMin);
   }
 };
 // Bound of f_spec cos_i over all incident directions whose half vector is at least thetaH from
@@ -98,10 +105,19 @@ struct HalfAngle {
   static HalfAngle halfOf(double c, double s);
   bool atLeast(const HalfAngle& o) const { return t >= o.t; }
 };
-float glossyBound(const GlossyLobe& g, const HalfAngle& h, float cosD = 0.0f, float stretchMin = 0.0f);
+// `ggxScale` multiplies the GGX part (a maskingFactor; the Ward part has no masking term).
+float glossyBound(const GlossyLobe& g, const HalfAngle& h, float cosD = 0.0f, float stretchMin = 0.0f,
+                  float ggxScale = 1.0f);
 inline float glossyBound(const GlossyLobe& g, float thetaH, float cosD = 0.0f, float stretchMin = 0.0f) {
   return glossyBound(g, HalfAngle::ofAngle(thetaH), cosD, stretchMin);
 }
+// Bound of G2(w_fixed, w) / G1(w_fixed) over directions w at least `theta` from the normal, for
+// the GGX lobes of g (height-correlated Smith: G2 = 1 / (1 + L_fixed + L(w)), G1 = 1 / (1 +
+// L_fixed)): (1 + L_max) / (1 + L_max + L(theta)), with L(theta) = (sqrt(1 + a^2 tan^2 theta) - 1)
+// / 2 at the smallest alpha (Lambda grows with the projected alpha and with theta, and the ratio
+// grows with L_fixed); 0 from theta = pi/2 on (below the horizon a reflection lobe is 0). The
+// glossy bounds' norm holds G1(w_fixed), so f_spec cos <= norm shape maskingFactor.
+float maskingFactor(const GlossyLobe& g, float theta);
 
 // Lower bound of P(h) = h^T diag(1/ax^2, 1/ay^2, 1) h over the unit vectors h (local frame) within
 // angle gamma of the unit axis c. P's only local minima on the sphere are +-z (value 1), so when
@@ -131,6 +147,13 @@ struct LobeBound {
   void maxWith(const LobeBound& o);
 };
 LobeBound lobeBound(const Bsdf& b, const Vec3& woLocal);
+
+// Lower bound of angle(w, a) + angle(-w, b) over every direction w, each angle measured to the
+// nearest direction of its cone: by the triangle inequality on the sphere, angle(w, a) +
+// angle(w, -b) >= angle(a, -b), less both half-angles (and 1e-4 rad of rounding slack), clamped
+// at 0. With a a receiver's normals (or mirror directions) and b a cluster's normals (or lobe
+// axes): where they point away from each other, no direction is near the peak of both factors.
+float facingGap(const DirCone& a, const DirCone& b);
 
 // The directions between x and the points of a box, through its bounding sphere of radius R at
 // distance d: computed once per node and shared by all its angle bounds. Angles are combined as

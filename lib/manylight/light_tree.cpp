@@ -353,19 +353,21 @@ struct SplitItem {
   Vec3 p, dir;
   float radius, lum;
 };
-// The cheapest split of a small set of lights over the three axes (each sorted by position,
+// The cheapest split of a small set of lights over the three axes of position, and for glossy
+// lights also the three of their lobe axes (as build() splits; each sorted by that coordinate,
 // ties by everything else the cost sees, so the sorted costs depend on the set alone): the
 // size of the first part, and in `order` the set's indices sorted along the chosen axis.
-int bestSmallSplit(const SplitItem* items, int n, double c2, int* order) {
+int bestSmallSplit(const SplitItem* items, int n, double c2, bool glossy, int* order) {
   int best = n / 2;
   double bestCost = kInf;
   int o[kMaxTreeLeafLights];
-  for (int axis = 0; axis < 3; ++axis) {
+  for (int axis = 0; axis < (glossy ? 6 : 3); ++axis) {
     for (int k = 0; k < n; ++k) o[k] = k;
     std::sort(o, o + n, [&](int a, int b) {
       const SplitItem &x = items[a], &y = items[b];
       auto key = [&](const SplitItem& t) {
-        return std::make_tuple(t.p[axis], t.p.x, t.p.y, t.p.z, t.radius, t.lum, t.dir.x, t.dir.y, t.dir.z);
+        return std::make_tuple(axis < 3 ? t.p[axis] : t.dir[axis - 3], t.p.x, t.p.y, t.p.z, t.radius, t.lum,
+                               t.dir.x, t.dir.y, t.dir.z);
       };
       return key(x) < key(y);
     });
@@ -461,7 +463,7 @@ int LightTree::smallSplit(const Leaf* m, int lo, int hi) const {
     const VirtualLight& v = (*lights_)[m[k].node.rep];  // as orderSmall() sees it
     items[k - lo] = SplitItem{v.p, m[k].costDir, v.radius, lum_[m[k].node.rep]};
   }
-  return lo + bestSmallSplit(items, hi - lo, c2_, nullptr);
+  return lo + bestSmallSplit(items, hi - lo, c2_, (m[lo].kind & 4) != 0, nullptr);
 }
 
 // The representative of members [0, n) at leaf positions from p: an exponential race, each
@@ -551,7 +553,7 @@ void LightTree::orderSmall(std::vector<uint32_t>& idx, size_t begin, size_t end,
     items[k] = SplitItem{L[i].p, costDir(i), L[i].radius, lum_[i]};
   }
   int order[kMaxTreeLeafLights];
-  int mid = bestSmallSplit(items, n, c2_, order);
+  int mid = bestSmallSplit(items, n, c2_, glossy_[ids[0]] != 0, order);
   for (int k = 0; k < n; ++k) idx[begin + size_t(k)] = ids[order[k]];
   orderSmall(idx, begin, begin + size_t(mid), depth + 1);
   orderSmall(idx, begin + size_t(mid), end, depth + 1);
@@ -590,13 +592,26 @@ int32_t LightTree::build(std::vector<uint32_t>& idx, size_t begin, size_t end, s
     int bestAxis = -1, bestSplit = -1;
     double bestCost = kInf;
     // Past depth 64 (pathological clustering), split by count so the depth stays O(log n) + 64.
-    for (int axis = 0; axis < 3 && depth <= 64; ++axis) {
-      if (!(ext[axis] > 0)) continue;
+    // Glossy lights (the glossy split came first, so all of them or none) are also split
+    // along the three coordinates of their lobe axes: lights in one place lit from different
+    // directions emit into different directions, and a node's lobe-axis cone is what its
+    // glossy emission bound falls off with (on the glossy room at 10^5 VSLs this took the
+    // average cut from 1,426 to 1,203 at 64x64).
+    const bool dirAxes = glossy_[idx[begin]] != 0;
+    Box3 db;
+    if (dirAxes)
+      for (size_t i = begin; i < end; ++i) db.extend(costDir(idx[i]));
+    Vec3 dext = db.hi - db.lo;
+    auto coord = [&](uint32_t li, int axis) { return axis < 3 ? L[li].p[axis] : costDir(li)[axis - 3]; };
+    for (int axis = 0; axis < (dirAxes ? 6 : 3) && depth <= 64; ++axis) {
+      float ea = axis < 3 ? ext[axis] : dext[axis - 3];
+      float lo = axis < 3 ? cb.lo[axis] : db.lo[axis - 3];
+      if (!(ea > 0)) continue;
       Cluster bins[kBins];
-      float scale = kBins / ext[axis];
+      float scale = kBins / ea;
       for (size_t i = begin; i < end; ++i) {
         const VirtualLight& l = L[idx[i]];
-        int b = std::min(kBins - 1, int((l.p[axis] - cb.lo[axis]) * scale));
+        int b = std::min(kBins - 1, int((coord(idx[i], axis) - lo) * scale));
         // The cost sees the spheres, so that lights of very different radii are kept apart.
         bins[b].add(Box3{l.p, l.p}.grown(l.radius), costDir(idx[i]), lum_[idx[i]]);
       }
@@ -621,9 +636,11 @@ int32_t LightTree::build(std::vector<uint32_t>& idx, size_t begin, size_t end, s
     if (bestAxis < 0) {
       mid = begin + (end - begin) / 2;  // coincident centres: split by count
     } else {
-      float scale = kBins / ext[bestAxis];
+      float ea = bestAxis < 3 ? ext[bestAxis] : dext[bestAxis - 3];
+      float lo = bestAxis < 3 ? cb.lo[bestAxis] : db.lo[bestAxis - 3];
+      float scale = kBins / ea;
       auto it = std::partition(idx.begin() + begin, idx.begin() + end, [&](uint32_t i) {
-        return std::min(kBins - 1, int((L[i].p[bestAxis] - cb.lo[bestAxis]) * scale)) < bestSplit;
+        return std::min(kBins - 1, int((coord(i, bestAxis) - lo) * scale)) < bestSplit;
       });
       mid = size_t(it - idx.begin());
       if (mid == begin || mid == end) mid = begin + (end - begin) / 2;

@@ -30,7 +30,9 @@ ReceiverBound merge(const ReceiverBound& a, const ReceiverBound& b) {
 }
 
 float NodeBoundTerms::combine() const {
-  float b = m * g * e;  // the flux is inside e
+  // The flux is inside e.
+  float m = mD + mG;
+  float b = g * std::min(std::min(mD * eD, jointDD) + mD * eG + mG * (eD + eG), normalJoint);
   if (spherical) b = std::min({b, rhoX * eArea, m * albedoArea});
   return std::isnan(b) ? kInf : b;
 }
@@ -71,13 +73,14 @@ NodeBoundTerms nodeBoundTerms(const LightTreeNode& n, const ReceiverBound& rb, b
   // Glossy lobes: the half vector is at least half the angle between the lobe axis (mirror
   // direction) and the directions to the box, since reflecting about h instead of n rotates the
   // mirror direction by at most 2 angle(h, n); a cone of mirror directions takes its half-angle off.
-  t.m = rb.lobe.diffuse * cosX;
+  t.mD = rb.lobe.diffuse * cosX;
   bool glossy = rb.lobe.gloss.any(), glossyLights = n.emitGloss.any();
   BoxView view;
   if (glossy || glossyLights) view = BoxView::of(D, o);
+  HalfAngle thetaH;
+  float stretch = 0, cosDX = 0;
   if (glossy) {
-    HalfAngle thetaH = view.halfMinAngle(rb.mirrors, false);
-    float stretch = 0;
+    thetaH = view.halfMinAngle(rb.mirrors, false);
     if (rb.anisotropic) {
       // Anisotropic lobe: the cone of half vectors bounds P(h) with both alphas.
       Vec3 hAxis;
@@ -90,11 +93,43 @@ NodeBoundTerms nodeBoundTerms(const LightTreeNode& n, const ReceiverBound& rb, b
       }
     }
     // wo.h = cos(angle(wo, wi) / 2) >= cos(largest angle from wo to the box / 2) bounds Fresnel.
-    t.m += glossyBound(rb.lobe.gloss, thetaH, view.cosHalfMaxAngle(rb.wos, false), stretch);
+    cosDX = view.cosHalfMaxAngle(rb.wos, false);
+    // The incident direction is at least acos(cosX) from the normal: GGX masking there.
+    t.mG = glossyBound(rb.lobe.gloss, thetaH, cosDX, stretch, maskingFactor(rb.lobe.gloss, safeAcos(cosX) - 1e-3f));
   }
   EmissionGeometry eg;
   if (glossyLights) eg = emissionGeometry(n, view);
-  t.e = emissionBound(n.emitDiffuse, n.emitGloss, cosL, eg);
+  t.eD = n.emitDiffuse * cosL;
+  if (glossyLights) t.eG = glossyBound(n.emitGloss, eg.thetaH, eg.cosD, 0.0f, maskingFactor(n.emitGloss, safeAcos(cosL) - 1e-3f));
+  // Factors that face away (docs/cut_bounds.md, "Receivers and lights that face away"):
+  // a(w) = angle(w, receiver normal) and b(w) = angle(-w, light normal), each to the nearest
+  // normal of its cone, sum to at least G = facingGap (the triangle inequality on the sphere).
+  // Diffuse with diffuse: cos a cos b = (cos(a - b) + cos(a + b)) / 2 <= (1 + cos G) / 2 while
+  // G < pi, and 0 from pi on (one cosine is then negative).
+  const float gap = facingGap(rb.normals, n.normals);
+  if (gap > 0 && t.mD > 0 && t.eD > 0)
+    t.jointDD = rb.lobe.diffuse * n.emitDiffuse * (gap < kPi ? 0.5f * (1 + std::cos(gap)) : 0.0f);
+  // Every lobe at once: each side's f cos falls with its angle from the normal (the diffuse
+  // cosine; GGX masking, maskingFactor; both 0 from pi/2 on). The box's own bounds give a >= A
+  // = acos(cosX) and b >= B = acos(cosL); when A + B < G, split what is left in two: with s = A
+  // + (G - A - B) / 2 every direction has a >= s or b >= G - s, so every light has
+  //   f_x cos_x f_i cos_i <= m(s) e_i(B) + m(A) e_i(G - s),
+  // m(.) and e(.) the receiver's and the node's bounds with the cosine and masking taken at that
+  // angle. It bites on coplanar and facing-away receivers and lights (G near pi), where the
+  // product m e of the box's bounds is far from 0.
+  auto cosAt = [](float angle) { return angle < 0.5f * kPi ? std::cos(angle) : 0.0f; };
+  {
+    // 1e-3 rad below the angles of the float cosines (a cosine's rounding near 1 is 3e-4 rad).
+    const float A = std::max(safeAcos(cosX) - 1e-3f, 0.0f), B = std::max(safeAcos(cosL) - 1e-3f, 0.0f);
+    if (gap > A + B) {
+      const float s = A + 0.5f * (gap - A - B);
+      float mS = rb.lobe.diffuse * cosAt(s);
+      if (glossy) mS += glossyBound(rb.lobe.gloss, thetaH, cosDX, stretch, maskingFactor(rb.lobe.gloss, s));
+      float eS = n.emitDiffuse * cosAt(gap - s);
+      if (glossyLights) eS += glossyBound(n.emitGloss, eg.thetaH, eg.cosD, 0.0f, maskingFactor(n.emitGloss, gap - s));
+      t.normalJoint = mS * (t.eD + t.eG) + (t.mD + t.mG) * eS;
+    }
+  }
   if (t.spherical) {
     t.rhoX = rb.albedo;
     t.eArea = emissionBound(n.emitDiffuseArea, n.emitGlossArea, cosL, eg);

@@ -82,10 +82,18 @@ ReceiverBound merge(const ReceiverBound& a, const ReceiverBound& b);
 // so for the node  sum_i lum(Phi_i) / (pi r_i^2) Integral ... <=
 //   min( m g e,  rhoX eArea,  m albedoArea )
 // (point lights, and a spherical tree's nodes that hold a point emitter, r_min = 0: m g e alone).
+//
+// The product m e splits into the lobes' parts, m = mD + mG (diffuse, glossy receiver) and
+// e = eD + eG (diffuse, glossy emission), and two bounds use that receivers and lights can face
+// away from each other (docs/cut_bounds.md): `jointDD` bounds mD eD through the angle between
+// the normals, `normalJoint` the whole product through the same angle, so
+//   m e <= min( min(mD eD, jointDD) + mD eG + mG e,  normalJoint ).
 struct NodeBoundTerms {
-  float m = 0;           // M_x: receiver f cos over the directions to the node
+  float mD = 0, mG = 0;  // M_x: receiver f cos over the directions to the node (diffuse, glossy)
   float g = 0;           // |Omega| / (pi r^2) (spheres) or 1 / d^2 (points), maximum
-  float e = 0;           // sum_i lum(Phi_i) M_l,i
+  float eD = 0, eG = 0;  // sum_i lum(Phi_i) M_l,i (diffuse, glossy emission)
+  float jointDD = kInf;      // bound of mD eD from the normals' gap (tight: a closed form)
+  float normalJoint = kInf;  // bound of the whole m e from the normals' gap (two branches)
   float rhoX = 0;        // receiver directional albedo bound
   float eArea = 0;       // sum_i lum(Phi_i) M_l,i / (pi r_i^2)
   float albedoArea = 0;  // sum_i lum(Phi_i) rho_i / (pi r_i^2)
