@@ -211,6 +211,52 @@ TEST(BsdfSampling, SampleWeightMatchesEvalOverPdf) {
     }
 }
 
+// The one-pass evalPdf equals eval and pdf, and sampleDirection draws the direction sample()
+// draws for the same random numbers (false exactly where sample() gives a delta lobe or no
+// direction), for every reflection configuration and random directions on both hemispheres.
+TEST(BsdfSampling, EvalPdfAndSampleDirectionMatchTheirParts) {
+  Rng rng = Rng::forKey(5, 5);
+  int compared = 0, directions = 0;
+  for (const Config& c : configs()) {
+    if (c.bsdf.hasTransmission()) continue;  // the reflection Bsdf (what the virtual lights use)
+    const Bsdf& b = c.bsdf.r;
+    for (float inc : kIncidences) {
+      Vec3 wo = dirFromAngles(inc, 1.1f);
+      for (int k = 0; k < 2000; ++k) {
+        Vec3 wi = sampleUniformSphere(Vec2(rng.uniform(), rng.uniform()));
+        float p;
+        Spectrum f = b.evalPdf(wo, wi, &p);
+        float pRef = b.pdf(wo, wi);
+        Spectrum fRef = b.eval(wo, wi);
+        ASSERT_NEAR(p, pRef, 1e-5f * pRef + 1e-12f) << c.name;
+        for (int ch = 0; ch < 3; ++ch) ASSERT_NEAR(f[ch], fRef[ch], 1e-5f * fRef[ch] + 1e-12f) << c.name;
+        ++compared;
+        float uc = rng.uniform();
+        Vec2 u(rng.uniform(), rng.uniform());
+        BsdfSample bs;
+        bool full = b.sample(wo, uc, u, &bs) && !bs.delta;
+        Vec3 w;
+        bool dir = b.sampleDirection(wo, uc, u, &w);
+        // sample() also refuses a direction of zero density (sampleDirection leaves that to
+        // the caller's density, which is then 0).
+        if (dir && !full) {
+          ASSERT_EQ(b.pdf(wo, w), 0.0f) << c.name;
+          continue;
+        }
+        ASSERT_EQ(full, dir) << c.name;
+        if (full) {
+          ASSERT_EQ(bs.wi.x, w.x) << c.name;
+          ASSERT_EQ(bs.wi.y, w.y) << c.name;
+          ASSERT_EQ(bs.wi.z, w.z) << c.name;
+          ++directions;
+        }
+      }
+    }
+  }
+  EXPECT_GT(compared, 10000);
+  EXPECT_GT(directions, 5000);
+}
+
 TEST(Bsdf, Reciprocity) {
   Rng rng = Rng::forKey(4, 4);
   for (const Config& c : configs())

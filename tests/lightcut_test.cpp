@@ -442,7 +442,7 @@ TEST(Bounds, FacingGapIsALowerBound) {
 }
 
 // maskingFactor bounds G2(wo, wi) / G1(wo) for GGX over incident directions at least theta
-// from the normal (anisotropic alphas, any azimuth), is 0 below the horizon, and is tight: at
+// from the normal (given as cos theta) (anisotropic alphas, any azimuth), is 0 below the horizon, and is tight: at
 // theta along the smaller alpha's axis with the largest Lambda(wo) it is the ratio itself.
 TEST(Bounds, MaskingFactorBoundsTheShadowing) {
   Rng rng(32, 3);
@@ -455,7 +455,7 @@ TEST(Bounds, MaskingFactorBoundsTheShadowing) {
     g.ggxNorm = 1, g.ggxAlpha = std::max(ax, ay);
     g.ggxLambdaMax = d.lambda(wo), g.ggxAlphaMin = std::min(ax, ay);
     float theta = 0.5f * kPi * rng.uniform();
-    float bound = maskingFactor(g, theta);
+    float bound = maskingFactor(g, std::cos(theta));
     for (int s = 0; s < 8; ++s) {
       float th = theta + (0.5f * kPi - theta) * rng.uniform(), ph = 2 * kPi * rng.uniform();
       Vec3 wi(std::sin(th) * std::cos(ph), std::sin(th) * std::sin(ph), std::cos(th));
@@ -469,9 +469,9 @@ TEST(Bounds, MaskingFactorBoundsTheShadowing) {
   EXPECT_GT(tight, 15000);
   GlossyLobe g;
   g.ggxNorm = 1, g.ggxAlpha = 0.3f, g.ggxLambdaMax = 0.1f, g.ggxAlphaMin = 0.3f;
-  EXPECT_EQ(maskingFactor(g, 0.5f * kPi), 0.0f);
-  EXPECT_EQ(maskingFactor(g, 2.0f), 0.0f);
-  EXPECT_EQ(maskingFactor(g, 0.0f), 1.0f);
+  EXPECT_EQ(maskingFactor(g, 0.0f), 0.0f);
+  EXPECT_EQ(maskingFactor(g, -0.4f), 0.0f);
+  EXPECT_EQ(maskingFactor(g, 1.0f), 1.0f);
 }
 
 // The scene's emitters as tree lights (--direct cut): point lights (normal cone the whole

@@ -35,14 +35,13 @@ DirCone merge(const DirCone& a, const DirCone& b) {
 namespace {
 float coneBoxBound(const Vec3& lo, const Vec3& hi, const Vec3& axis) {
   // Corners of the box [lo, hi] (already relative to x) in a frame around axis, their extents.
+  // A linear function's extremes over a box are at its centre plus or minus the half extents
+  // weighted by the function's absolute coefficients: the same as the 8 corners, fewer steps.
   Frame f = Frame::fromNormal(axis);
-  Vec3 mn(kInf), mx(-kInf);
-  for (int i = 0; i < 8; ++i) {
-    Vec3 c((i & 1) ? hi.x : lo.x, (i & 2) ? hi.y : lo.y, (i & 4) ? hi.z : lo.z);
-    Vec3 l = f.toLocal(c);
-    mn = glm::min(mn, l);
-    mx = glm::max(mx, l);
-  }
+  Vec3 c = 0.5f * (lo + hi), h = 0.5f * (hi - lo);
+  Vec3 cl(glm::dot(c, f.t), glm::dot(c, f.b), glm::dot(c, f.n));
+  Vec3 hl(glm::dot(h, glm::abs(f.t)), glm::dot(h, glm::abs(f.b)), glm::dot(h, glm::abs(f.n)));
+  Vec3 mn = cl - hl, mx = cl + hl;
   float zHi = mx.z;
   if (zHi <= 0) return 0.0f;
   float mX = (mn.x <= 0 && mx.x >= 0) ? 0.0f : std::min(std::abs(mn.x), std::abs(mx.x));
@@ -142,10 +141,12 @@ HalfAngle HalfAngle::halfOf(double c, double s) {
   return h;
 }
 
-float maskingFactor(const GlossyLobe& g, float theta) {
-  if (!(theta < 0.5f * kPi)) return 0.0f;
-  if (!(g.ggxAlphaMin < kInf) || theta <= 0) return 1.0f;
-  float lambda = 0.5f * (std::sqrt(1.0f + sqr(g.ggxAlphaMin * std::tan(theta))) - 1.0f);
+float maskingFactor(const GlossyLobe& g, float cosTheta) {
+  if (!(cosTheta > 0)) return 0.0f;
+  if (!(g.ggxAlphaMin < kInf) || cosTheta >= 1) return 1.0f;
+  // x = a^2 tan^2 theta from the cosine; Lambda = (sqrt(1 + x) - 1) / 2 = x / (2 (sqrt(1 + x) + 1)).
+  float x = sqr(g.ggxAlphaMin) * ((1 - cosTheta) * (1 + cosTheta) / sqr(cosTheta));
+  float lambda = 0.5f * x / (std::sqrt(1.0f + x) + 1.0f);
   return clampf((1.0f + g.ggxLambdaMax) / (1.0f + g.ggxLambdaMax + lambda), 0.0f, 1.0f);
 }
 

@@ -111,13 +111,14 @@ float glossyBound(const GlossyLobe& g, const HalfAngle& h, float cosD = 0.0f, fl
 inline float glossyBound(const GlossyLobe& g, float thetaH, float cosD = 0.0f, float stretchMin = 0.0f) {
   return glossyBound(g, HalfAngle::ofAngle(thetaH), cosD, stretchMin);
 }
-// Bound of G2(w_fixed, w) / G1(w_fixed) over directions w at least `theta` from the normal, for
+// Bound of G2(w_fixed, w) / G1(w_fixed) over directions w whose cosine with the normal is at
+// most `cosTheta` (at least theta = acos(cosTheta) from it), for
 // the GGX lobes of g (height-correlated Smith: G2 = 1 / (1 + L_fixed + L(w)), G1 = 1 / (1 +
 // L_fixed)): (1 + L_max) / (1 + L_max + L(theta)), with L(theta) = (sqrt(1 + a^2 tan^2 theta) - 1)
 // / 2 at the smallest alpha (Lambda grows with the projected alpha and with theta, and the ratio
-// grows with L_fixed); 0 from theta = pi/2 on (below the horizon a reflection lobe is 0). The
+// grows with L_fixed); 0 for cosTheta <= 0 (below the horizon a reflection lobe is 0). The
 // glossy bounds' norm holds G1(w_fixed), so f_spec cos <= norm shape maskingFactor.
-float maskingFactor(const GlossyLobe& g, float theta);
+float maskingFactor(const GlossyLobe& g, float cosTheta);
 
 // Lower bound of P(h) = h^T diag(1/ax^2, 1/ay^2, 1) h over the unit vectors h (local frame) within
 // angle gamma of the unit axis c. P's only local minima on the sphere are +-z (value 1), so when

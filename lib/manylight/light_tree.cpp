@@ -553,7 +553,7 @@ void LightTree::orderSmall(std::vector<uint32_t>& idx, size_t begin, size_t end,
     items[k] = SplitItem{L[i].p, costDir(i), L[i].radius, lum_[i]};
   }
   int order[kMaxTreeLeafLights];
-  int mid = bestSmallSplit(items, n, c2_, glossy_[ids[0]] != 0, order);
+  int mid = bestSmallSplit(items, n, c2_, glossy_[idx[begin]] != 0, order);
   for (int k = 0; k < n; ++k) idx[begin + size_t(k)] = ids[order[k]];
   orderSmall(idx, begin, begin + size_t(mid), depth + 1);
   orderSmall(idx, begin + size_t(mid), end, depth + 1);

@@ -94,13 +94,13 @@ NodeBoundTerms nodeBoundTerms(const LightTreeNode& n, const ReceiverBound& rb, b
     }
     // wo.h = cos(angle(wo, wi) / 2) >= cos(largest angle from wo to the box / 2) bounds Fresnel.
     cosDX = view.cosHalfMaxAngle(rb.wos, false);
-    // The incident direction is at least acos(cosX) from the normal: GGX masking there.
-    t.mG = glossyBound(rb.lobe.gloss, thetaH, cosDX, stretch, maskingFactor(rb.lobe.gloss, safeAcos(cosX) - 1e-3f));
+    // The incident direction's cosine is at most cosX: GGX masking there.
+    t.mG = glossyBound(rb.lobe.gloss, thetaH, cosDX, stretch, maskingFactor(rb.lobe.gloss, cosX));
   }
   EmissionGeometry eg;
   if (glossyLights) eg = emissionGeometry(n, view);
   t.eD = n.emitDiffuse * cosL;
-  if (glossyLights) t.eG = glossyBound(n.emitGloss, eg.thetaH, eg.cosD, 0.0f, maskingFactor(n.emitGloss, safeAcos(cosL) - 1e-3f));
+  if (glossyLights) t.eG = glossyBound(n.emitGloss, eg.thetaH, eg.cosD, 0.0f, maskingFactor(n.emitGloss, cosL));
   // Factors that face away (docs/cut_bounds.md, "Receivers and lights that face away"):
   // a(w) = angle(w, receiver normal) and b(w) = angle(-w, light normal), each to the nearest
   // normal of its cone, sum to at least G = facingGap (the triangle inequality on the sphere).
@@ -110,23 +110,30 @@ NodeBoundTerms nodeBoundTerms(const LightTreeNode& n, const ReceiverBound& rb, b
   if (gap > 0 && t.mD > 0 && t.eD > 0)
     t.jointDD = rb.lobe.diffuse * n.emitDiffuse * (gap < kPi ? 0.5f * (1 + std::cos(gap)) : 0.0f);
   // Every lobe at once: each side's f cos falls with its angle from the normal (the diffuse
-  // cosine; GGX masking, maskingFactor; both 0 from pi/2 on). The box's own bounds give a >= A
-  // = acos(cosX) and b >= B = acos(cosL); when A + B < G, split what is left in two: with s = A
-  // + (G - A - B) / 2 every direction has a >= s or b >= G - s, so every light has
+  // cosine; GGX masking, maskingFactor; both 0 from pi/2 on). For any s, every direction has
+  // a >= s or b >= G - s, so every light has
   //   f_x cos_x f_i cos_i <= m(s) e_i(B) + m(A) e_i(G - s),
-  // m(.) and e(.) the receiver's and the node's bounds with the cosine and masking taken at that
-  // angle. It bites on coplanar and facing-away receivers and lights (G near pi), where the
-  // product m e of the box's bounds is far from 0.
-  auto cosAt = [](float angle) { return angle < 0.5f * kPi ? std::cos(angle) : 0.0f; };
+  // m(A) = m and e(B) = e the bounds above (A = acos(cosX), B = acos(cosL), the box's own
+  // angles), m(s) and e(G - s) the same with the cosine and masking taken at that angle. It
+  // gains only when A + B < G; s = A + (G - A - B) / 2 splits what is left in two. It bites on
+  // coplanar and facing-away receivers and lights (G near pi), where the product m e of the
+  // box's bounds is far from 0.
   {
-    // 1e-3 rad below the angles of the float cosines (a cosine's rounding near 1 is 3e-4 rad).
-    const float A = std::max(safeAcos(cosX) - 1e-3f, 0.0f), B = std::max(safeAcos(cosL) - 1e-3f, 0.0f);
+    // Any s is a valid split (the branches hold for every s); A and B only choose a good one,
+    // so a fast acos does (Abramowitz and Stegun 4.4.45, within 7e-5 rad).
+    auto acosFast = [](float c) {
+      float a = std::abs(clampf(c, -1.0f, 1.0f));
+      float r = std::sqrt(1 - a) * (1.5707288f + a * (-0.2121144f + a * (0.0742610f - 0.0187293f * a)));
+      return c >= 0 ? r : kPi - r;
+    };
+    const float A = acosFast(cosX), B = acosFast(cosL);
     if (gap > A + B) {
       const float s = A + 0.5f * (gap - A - B);
-      float mS = rb.lobe.diffuse * cosAt(s);
-      if (glossy) mS += glossyBound(rb.lobe.gloss, thetaH, cosDX, stretch, maskingFactor(rb.lobe.gloss, s));
-      float eS = n.emitDiffuse * cosAt(gap - s);
-      if (glossyLights) eS += glossyBound(n.emitGloss, eg.thetaH, eg.cosD, 0.0f, maskingFactor(n.emitGloss, gap - s));
+      const float cs = s < 0.5f * kPi ? std::cos(s) : 0.0f, ce = gap - s < 0.5f * kPi ? std::cos(gap - s) : 0.0f;
+      float mS = rb.lobe.diffuse * cs;
+      if (glossy) mS += glossyBound(rb.lobe.gloss, thetaH, cosDX, stretch, maskingFactor(rb.lobe.gloss, cs));
+      float eS = n.emitDiffuse * ce;
+      if (glossyLights) eS += glossyBound(n.emitGloss, eg.thetaH, eg.cosD, 0.0f, maskingFactor(n.emitGloss, ce));
       t.normalJoint = mS * (t.eD + t.eG) + (t.mD + t.mG) * eS;
     }
   }

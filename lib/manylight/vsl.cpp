@@ -109,14 +109,13 @@ Spectrum vslContribution(const VirtualLight& l, const Vec3& x, const Frame& fx, 
   bool useX = cone.inside || !(thetaMax < params.coneOnlyRatio * lobeWidth(bx));
   bool useL = cone.inside || !(thetaMax < params.coneOnlyRatio * lobeWidth(l.bsdf));
   // Integrand g(w) and the sum of the densities of the techniques in use at w.
+  // (evalPdf: each BSDF's value and density in one pass.)
   auto evalTerm = [&](const Vec3& w, Spectrum* g) -> float {
     Vec3 wx = fx.toLocal(w), wl = l.frame.toLocal(-w);
-    float pSum = pCone + (useX ? bx.pdf(wo, wx) : 0.0f) + (useL ? l.bsdf.pdf(l.wIn, wl) : 0.0f);
-    if (wx.z <= 0 || wl.z <= 0) {
-      *g = Spectrum(0);
-    } else {
-      *g = bx.eval(wo, wx) * l.bsdf.eval(l.wIn, wl) * (wx.z * wl.z);
-    }
+    float px, pl;
+    Spectrum fxv = bx.evalPdf(wo, wx, &px), flv = l.bsdf.evalPdf(l.wIn, wl, &pl);
+    float pSum = pCone + (useX ? px : 0.0f) + (useL ? pl : 0.0f);
+    *g = wx.z <= 0 || wl.z <= 0 ? Spectrum(0) : fxv * flv * (wx.z * wl.z);
     return pSum;
   };
   // Both lobes much wider than the cone: the integrand is nearly constant over it, BSDF samples
@@ -138,21 +137,22 @@ Spectrum vslContribution(const VirtualLight& l, const Vec3& x, const Frame& fx, 
     // 1. uniform in the cone
     ws[0] = coneFrame.toWorld(sampleUniformCone(Vec2(rng.uniform(), rng.uniform()), float(cone.oneMinusCos)));
     ok[0] = true;
-    // 2. BSDF sampling at x
-    BsdfSample bs;
+    // 2. BSDF sampling at x (the direction only: its density and value come from evalTerm,
+    // and most samples of a small cone fall outside it)
+    Vec3 wi;
     ok[1] = ok[2] = false;
     if (useX) {
       float uc = rng.uniform();
       Vec2 u(rng.uniform(), rng.uniform());
-      ok[1] = bx.sample(wo, uc, u, &bs) && !bs.delta;
-      if (ok[1]) ws[1] = fx.toWorld(bs.wi);
+      ok[1] = bx.sampleDirection(wo, uc, u, &wi);
+      if (ok[1]) ws[1] = fx.toWorld(wi);
     }
     // 3. BSDF sampling at the light: outgoing v from the light, w = -v
     if (useL) {
       float uc = rng.uniform();
       Vec2 u(rng.uniform(), rng.uniform());
-      ok[2] = l.bsdf.sample(l.wIn, uc, u, &bs) && !bs.delta;
-      if (ok[2]) ws[2] = -l.frame.toWorld(bs.wi);
+      ok[2] = l.bsdf.sampleDirection(l.wIn, uc, u, &wi);
+      if (ok[2]) ws[2] = -l.frame.toWorld(wi);
     }
     for (int t = 0; t < 3; ++t) {
       if (!ok[t] || !inCone(ws[t])) continue;  // outside the cone: contributes 0, still counted

@@ -205,6 +205,69 @@ float Bsdf::pdfWith(const Spectrum& T, const Vec3& wo, const Vec3& wi) const {
   return p;
 }
 
+bool Bsdf::lobeDirection(bool spec, const Vec3& wo, const Vec2& u, Vec3* wi) const {
+  if (!spec) {
+    *wi = sampleCosineHemisphere(u);
+    return wi->z != 0;
+  }
+  Vec3 h;
+  if (model == BsdfModel::Ward) {
+    float phi = std::atan2(alphaY * std::sin(2 * kPi * u.y), alphaX * std::cos(2 * kPi * u.y));
+    float c = std::cos(phi), sn = std::sin(phi);
+    float t2 = -std::log(1.0f - u.x) / (sqr(c / alphaX) + sqr(sn / alphaY));
+    // sin from tan, not from 1 - cos^2: that cancels catastrophically for sharp lobes.
+    float cosH = 1.0f / std::sqrt(1.0f + t2);
+    float sinH = std::sqrt(t2) * cosH;
+    h = Vec3(sinH * c, sinH * sn, cosH);
+  } else {
+    h = GgxDistribution{alphaX, alphaY}.sampleVisibleNormal(wo, u);
+  }
+  *wi = reflect(wo, h);
+  return wi->z > 0;
+}
+
+bool Bsdf::sampleDirection(const Vec3& wo, float uc, const Vec2& u, Vec3* wi) const {
+  if (wo.z <= 0) return false;
+  float ps, pt;
+  lobeProbs(Spectrum(0), wo.z, &ps, &pt);
+  bool spec = uc < ps;
+  if (spec && model != BsdfModel::Ward && alphaX == 0) return false;  // the delta lobe
+  return lobeDirection(spec, wo, u, wi);
+}
+
+Spectrum Bsdf::evalPdf(const Vec3& wo, const Vec3& wi, float* pdf) const {
+  // evalWith and pdfWith with T = 0, sharing the half vector, D and the lobe probabilities.
+  *pdf = 0;
+  if (wo.z <= 0 || wi.z <= 0) return Spectrum(0);
+  float ps, pt;
+  lobeProbs(Spectrum(0), wo.z, &ps, &pt);
+  Spectrum f = diffuseLayer(wo.z, wi.z);
+  float p = (1.0f - ps - pt) * cosineHemispherePdf(wi.z);
+  if (model != BsdfModel::Diffuse) {
+    Vec3 h = wo + wi;
+    float hl = glm::length(h);
+    if (hl > 0) {
+      h /= hl;
+      float oh = glm::dot(wo, h);
+      if (model == BsdfModel::Ward) {
+        if (h.z > 0 && oh > 0) {
+          float e = std::exp(-wardExponent(h, alphaX, alphaY));
+          f += specular * (e / (kPi * alphaX * alphaY * 4.0f * oh * oh * sqr(sqr(h.z))));
+        }
+        if (oh > 0 && ps > 0) p += ps * (wardHalfPdf(h, alphaX, alphaY) / (4.0f * oh));
+      } else if (alphaX != 0) {
+        GgxDistribution ggx{alphaX, alphaY};
+        float d = ggx.D(h);
+        if (d != 0) f += specularFresnel(std::max(0.0f, oh)) * (d * ggx.G2(wo, wi) / (4.0f * wo.z * wi.z));
+        // visibleD(wo, h) / (4 wo.h) with the same D.
+        if (oh > 0 && ps > 0) p += ps * (ggx.G1(wo) * oh * d / wo.z / (4.0f * oh));
+      }
+    }
+  }
+  *pdf = p;
+  return f;
+}
+
 bool Bsdf::sampleWith(const Spectrum& T, const Vec3& wo, float uc, const Vec2& u, BsdfSample* s) const {
   if (wo.z <= 0) return false;
   float ps, pt;
@@ -224,26 +287,8 @@ bool Bsdf::sampleWith(const Spectrum& T, const Vec3& wo, float uc, const Vec2& u
     return true;
   }
   Vec3 wi;
-  if (!spec && !trans) {
-    wi = sampleCosineHemisphere(u);
-  } else {
-    Vec3 h;
-    if (model == BsdfModel::Ward) {
-      float phi = std::atan2(alphaY * std::sin(2 * kPi * u.y), alphaX * std::cos(2 * kPi * u.y));
-      float c = std::cos(phi), sn = std::sin(phi);
-      float t2 = -std::log(1.0f - u.x) / (sqr(c / alphaX) + sqr(sn / alphaY));
-      // sin from tan, not from 1 - cos^2: that cancels catastrophically for sharp lobes.
-      float cosH = 1.0f / std::sqrt(1.0f + t2);
-      float sinH = std::sqrt(t2) * cosH;
-      h = Vec3(sinH * c, sinH * sn, cosH);
-    } else {
-      h = GgxDistribution{alphaX, alphaY}.sampleVisibleNormal(wo, u);
-    }
-    wi = reflect(wo, h);
-    if (wi.z <= 0) return false;
-    if (trans) wi = flipZ(wi);
-  }
-  if (wi.z == 0) return false;
+  if (!lobeDirection(spec || trans, wo, u, &wi)) return false;
+  if (trans) wi = flipZ(wi);
   // With a delta lobe present, the density of this non-delta sample excludes the delta part:
   // pdf() already weights the continuous lobes by their selection probabilities.
   float p = pdfWith(T, wo, wi);

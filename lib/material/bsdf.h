@@ -71,6 +71,12 @@ struct Bsdf {
   bool sample(const Vec3& wo, float uc, const Vec2& u, BsdfSample* s) const {
     return sampleWith(Spectrum(0), wo, uc, u, s);
   }
+  // f(wo, wi) and pdf(wo, wi) in one pass (the half vector, D and the lobe probabilities once):
+  // what a caller that needs both for the same pair (MIS) calls.
+  Spectrum evalPdf(const Vec3& wo, const Vec3& wi, float* pdf) const;
+  // The direction sample() would draw from the non-delta lobes for the same (uc, u), without
+  // its density and value: false when it picks a delta lobe or produces no direction.
+  bool sampleDirection(const Vec3& wo, float uc, const Vec2& u, Vec3* wi) const;
   // Approximate directional albedo (for the albedo AOV and lobe selection).
   Spectrum albedoApprox(float cosO) const;
   // The specular lobe's Fresnel at wo.h = c, and its scalar Schlick end points (largest channel):
@@ -96,6 +102,9 @@ struct Bsdf {
 
  private:
   Spectrum diffuseLayer(float cosO, float cosI) const;
+  // A direction from the diffuse lobe (spec = false) or the specular lobe (Ward or GGX visible
+  // normals, reflected; not for a delta lobe): false below the horizon.
+  bool lobeDirection(bool spec, const Vec3& wo, const Vec2& u, Vec3* wi) const;
 };
 
 // A surface's whole BSDF: the reflection lobes and, for KHR_materials_transmission, a
