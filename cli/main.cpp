@@ -377,6 +377,11 @@ int runMain(int argc, char** argv) {
       ->capture_default_str()->check(CLI::Range(0.0f, 1e30f))->check(finiteNumber);
   render->add_option("--cut-error", ra.m.many.cut.error, "cuts: relative error threshold of the cut")
       ->capture_default_str()->check(CLI::Range(0.0f, 10.0f))->check(finiteNumber);
+  render->add_option("--cut-floor", ra.m.many.cut.floorFraction,
+                     "cuts: dark pixels: below this fraction of the image's mean luminance (probed before the render) "
+                     "the threshold is absolute, --cut-error x fraction x mean (0: pure Weber; a pixel in shadow "
+                     "then refines its whole cut)")
+      ->capture_default_str()->check(CLI::Range(0.0f, 1.0f))->check(finiteNumber);
   render->add_option("--max-cut", ra.m.many.cut.maxCut, "cuts: largest cut (nodes per shading point)")
       ->capture_default_str()->check(CLI::Range(1, 1 << 24));
   render->add_option("--tree-leaf-lights", ra.m.many.treeLeafLights,

@@ -822,6 +822,53 @@ TEST(Lightcut, KnownLightRaisesTheThresholdAndCappedCutsAreCounted) {
   EXPECT_GE(shorter, int(pts.size()) / 2);
 }
 
+// The threshold floor: a point whose every light is occluded (all evaluations 0, bounds without
+// visibility) refines every light whose bound is positive without it; with a floor F the cut ends once every bound is
+// at most error x F, i.e. every node it refined had a bound above that, and those left are below
+// it. Spherical (VSL) tree, so bounds are finite everywhere; also for a shared group cut.
+TEST(Lightcut, ThresholdFloorEndsCutsInShadow) {
+  Log log;
+  log.quiet = true;
+  auto scene = loadBuiltinScene("cornell_box", log);
+  LightTraceParams tp;
+  tp.count = 1500;
+  VirtualLightSet set = traceVirtualLights(*scene, tp);
+  for (VirtualLight& l : set.lights) l.radius = 0.02f;
+  LightTree tree(set.lights, scene->bounds().diagonal(), 5);
+  Rng rng(18, 1);
+  std::vector<TestPoint> pts = randomShadingPoints(*scene, rng, 100, 20);
+  int ended = 0;
+  for (const TestPoint& sp : pts) {
+    CutPoint pt{sp.si.p, sp.frame, sp.wo, &sp.bsdf};
+    auto dark = [&](uint32_t) { return Spectrum(0); };
+    CutParams cp;
+    cp.maxCut = 1 << 30;
+    CutStats s0, s1;
+    std::vector<std::pair<int32_t, float>> refined;
+    EXPECT_EQ(luminance(evaluateCut(tree, pt, true, cp, dark, rng, s0, 0.0f)), 0.0f);
+    // Pure Weber (threshold 0): every node with a positive bound is refined, down to the lights.
+    EXPECT_GT(s0.cutNodes, set.lights.size() / 4);
+    // A floor at the root's bound / 50: some nodes are refined, the cut ends well before the leaves.
+    LightTreeNode scratch;
+    float rootBound = nodeBound(tree.cached(tree.root(), scratch), receiverBound(pt), true);
+    cp.floorLuminance = rootBound / (cp.error * 50);
+    EXPECT_EQ(luminance(evaluateCut(tree, pt, true, cp, dark, rng, s1, 0.0f, &refined)), 0.0f);
+    for (const auto& [node, bound] : refined) ASSERT_GT(bound, cp.error * cp.floorLuminance);
+    EXPECT_LT(s1.cutNodes, s0.cutNodes);
+    ended += s1.cutNodes < s0.cutNodes / 4;
+    // A group of two points: the floor scales with their summed weight.
+    std::vector<GatherPoint> gp = {{pt, Spectrum(1)}, {pt, Spectrum(1)}};
+    CutStats g0, g1;
+    CutParams gq = cp;
+    gq.floorLuminance = 0;
+    evaluateGroupCut(tree, gp, true, gq, [&](uint32_t, uint32_t) { return Spectrum(0); }, rng, g0, 0.0f);
+    evaluateGroupCut(tree, gp, true, cp, [&](uint32_t, uint32_t) { return Spectrum(0); }, rng, g1, 0.0f);
+    EXPECT_LT(g1.cutNodes, g0.cutNodes);
+  }
+  EXPECT_GE(pts.size(), 10u);
+  EXPECT_GE(ended, int(pts.size()) / 2);
+}
+
 // A merged receiver bound covers every receiver of the set: for random clusters and sets of 2-4
 // nearby shading points (own normals, outgoing directions and materials), every node's bound
 // for the set is at least each point's exact contribution of the node.

@@ -42,7 +42,7 @@ const LightKindInfo kVsl{
 const GathererInfo kBrute{"brute", {}, [](const MethodParams&) { return makeBruteGatherer(); },
                           [](const MethodParams&, nlohmann::json&) {}};
 const GathererInfo kCut{
-    "cut", {"--cut-error", "--max-cut", "--stochastic", "--cut-group", "--direct", "--direct-samples", "--direct-env"},
+    "cut", {"--cut-error", "--cut-floor", "--max-cut", "--stochastic", "--cut-group", "--direct", "--direct-samples", "--direct-env"},
     [](const MethodParams& p) {
       return makeCutGatherer(CutGatherParams{p.many.cut, p.many.treeThreshold, p.many.treeBuild, p.many.treeLeafLights});
     },

@@ -1,5 +1,9 @@
 #include "manylight/gather_cut.h"
 
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
+
 #include <algorithm>
 #include <chrono>
 
@@ -16,7 +20,7 @@ namespace {
 
 class CutGatherer : public Gatherer {
  public:
-  explicit CutGatherer(const CutGatherParams& p) : p_(p) {}
+  explicit CutGatherer(const CutGatherParams& p) : p_(p), cut_(p.cut) {}
   const char* name() const override { return "cut"; }
   bool needsDepthFilter() const override { return true; }
   void declareStats(StatNames& n) override {
@@ -39,13 +43,21 @@ class CutGatherer : public Gatherer {
                        {"bytes_per_light", double(tree_->nodes().size() * LightTree::bytesPerNode()) /
                                                double(ctx.lights->size()) + 2 * sizeof(uint32_t)},
                        {"time_build", tree_->stats().seconds}};
+      if (p_.cut.floorFraction > 0) {
+        auto t0 = std::chrono::steady_clock::now();
+        double mean = probeMeanLuminance(ctx);
+        cut_.floorLuminance = float(p_.cut.floorFraction * mean);
+        stats["threshold_floor"] = {{"fraction", p_.cut.floorFraction}, {"probe_mean_luminance", mean},
+                                    {"luminance", cut_.floorLuminance},
+                                    {"time", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()}};
+      }
     } else {
       stats["tree"] = {{"skipped", "at most " + std::to_string(p_.treeThreshold) +
                                        " lights: every light is evaluated, no tree"}};
     }
   }
 
-  int sampleGroup() const override { return tree_ && !p_.cut.stochastic ? std::max(1, p_.cut.group) : 1; }
+  int sampleGroup() const override { return tree_ && !cut_.stochastic ? std::max(1, cut_.group) : 1; }
 
   Spectrum gather(const GatherContext& ctx, const ShadingPoint& x, Rng& rng, RayCounters& c,
                   float* aov) const override {
@@ -53,7 +65,7 @@ class CutGatherer : public Gatherer {
     CutPoint pt{x.si.p, x.frame, x.wo, &x.bsdf};
     CutStats cs;
     auto eval = [&](uint32_t i) { return ctx.pair(i, x, rng, c); };
-    Spectrum s = evaluateCut(*tree_, pt, ctx.kind->spherical(), p_.cut, eval, rng, cs, luminance(x.known));
+    Spectrum s = evaluateCut(*tree_, pt, ctx.kind->spherical(), cut_, eval, rng, cs, luminance(x.known));
     count(cs, c);
     if (aov) aov[0] = float(cs.cutNodes);
     return s;
@@ -66,7 +78,7 @@ class CutGatherer : public Gatherer {
     for (const ShadingPoint& x : pts) gp.push_back({CutPoint{x.si.p, x.frame, x.wo, &x.bsdf}, x.beta});
     CutStats cs;
     auto eval = [&](uint32_t light, uint32_t point) { return ctx.pair(light, pts[point], rng, c); };
-    Spectrum s = evaluateGroupCut(*tree_, gp, ctx.kind->spherical(), p_.cut, eval, rng, cs, known);
+    Spectrum s = evaluateGroupCut(*tree_, gp, ctx.kind->spherical(), cut_, eval, rng, cs, known);
     count(cs, c);
     if (aov) aov[0] = float(cs.cutNodes);
     return s;
@@ -102,6 +114,50 @@ class CutGatherer : public Gatherer {
     c.sum[capped_] += cs.capped;
     c.sum[nodes_] += cs.cutNodes;
     c.max[largest_] = std::max(c.max[largest_], cs.maxCutSize);
+  }
+
+  // The image's mean luminance for the threshold floor, from 16 x 16 jittered camera rays: each
+  // ray's shading points, their emission and the cut without the floor (at most 1,000 nodes),
+  // weighted by their path throughput; rays that hit nothing count as 0. Direct light sampled
+  // beside the cut (--direct sample) and the environment are not in it, which only lowers the
+  // floor. Deterministic: one random
+  // stream per probe, summed in probe order.
+  double probeMeanLuminance(const GatherContext& ctx) const {
+    if (!ctx.cameraPoints || ctx.width <= 0 || ctx.height <= 0) return 0.0;
+    constexpr int n = 16;
+    std::vector<double> value(n * n, 0.0);
+    CutParams q = p_.cut;
+    q.floorLuminance = 0;
+    q.maxCut = std::min(q.maxCut, 1000);
+    q.stochastic = false;
+    const Scene& scene = *ctx.scene;
+    tbb::task_arena arena(ctx.threads > 0 ? ctx.threads : tbb::task_arena::automatic);
+    arena.execute([&] {
+      tbb::parallel_for(tbb::blocked_range<int>(0, n * n), [&](const tbb::blocked_range<int>& r) {
+        std::vector<ShadingPoint> pts;
+        RayCounters rc;
+        for (int k = r.begin(); k < r.end(); ++k) {
+          Rng rng = Rng::forKey(ctx.seed, 0x666c6f6f72ULL, uint64_t(k));
+          float px = (float(k % n) + rng.uniform()) * float(ctx.width) / n;
+          float py = (float(k / n) + rng.uniform()) * float(ctx.height) / n;
+          pts.clear();
+          ctx.cameraPoints(scene.camera.generateRay(std::min(px, ctx.width - 1e-3f), std::min(py, ctx.height - 1e-3f),
+                                                    ctx.width, ctx.height),
+                           rc, pts);
+          for (const ShadingPoint& x : pts) {
+            CutPoint pt{x.si.p, x.frame, x.wo, &x.bsdf};
+            CutStats cs;
+            auto eval = [&](uint32_t i) { return ctx.pair(i, x, rng, rc); };
+            float v = luminance(x.beta * (x.known + evaluateCut(*tree_, pt, ctx.kind->spherical(), q, eval, rng, cs,
+                                                                 luminance(x.known))));
+            if (std::isfinite(v) && v > 0) value[size_t(k)] += v;
+          }
+        }
+      });
+    });
+    double sum = 0;
+    for (double v : value) sum += v;
+    return sum / (n * n);
   }
 
   // At up to `pixels` pixel centres (a stratified grid) the cut is run with the kind's exact
@@ -146,6 +202,7 @@ class CutGatherer : public Gatherer {
   }
 
   CutGatherParams p_;
+  CutParams cut_;  // p_.cut with the floor that prepare() probes
   std::unique_ptr<LightTree> tree_;
   int cuts_ = 0, nodes_ = 0, capped_ = 0, largest_ = 0;
 };

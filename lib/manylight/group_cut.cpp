@@ -116,7 +116,9 @@ Spectrum evaluateGroupCut(const LightTree& tree, const std::vector<GatherPoint>&
     add(r, 0, evalLight(r.rep, g[0].rep));
   }
   ++stats.evaluations;
-  auto threshold = [&] { return p.error * (known + std::max(luminance(total), 0.0f)); };
+  // The floor scales with the points' summed weight, as the estimate does.
+  const float floorLum = p.floorLuminance * g[0].w;
+  auto threshold = [&] { return p.error * std::max(known + std::max(luminance(total), 0.0f), floorLum); };
   while (!heap.empty() && int(cutSize) < p.maxCut) {
     std::pop_heap(heap.begin(), heap.end());
     Entry top = heap.back();

@@ -197,7 +197,7 @@ Spectrum evaluateCut(const LightTree& tree, const CutPoint& pt, bool spherical, 
   while (!heap.empty() && int(cutSize) < p.maxCut) {
     std::pop_heap(heap.begin(), heap.end());
     Entry top = heap.back();
-    if (!(top.bound > p.error * (known + std::max(luminance(total), 0.0f)))) {
+    if (!(top.bound > p.error * std::max(known + std::max(luminance(total), 0.0f), p.floorLuminance))) {
       std::push_heap(heap.begin(), heap.end());
       break;
     }
@@ -231,7 +231,7 @@ Spectrum evaluateCut(const LightTree& tree, const CutPoint& pt, bool spherical, 
   // Stopped by the size limit with a node still above the threshold?
   if (!heap.empty() && int(cutSize) >= p.maxCut) {
     float worst = heap.front().bound;  // still a max-heap
-    if (worst > p.error * (known + std::max(luminance(total), 0.0f))) ++stats.capped;
+    if (worst > p.error * std::max(known + std::max(luminance(total), 0.0f), p.floorLuminance)) ++stats.capped;
   }
   if (p.stochastic) {
     // Replace each interior cut node's fixed-representative estimate by one flux-proportional

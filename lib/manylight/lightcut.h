@@ -16,6 +16,7 @@
 // | maxCut     | 1000    | largest cut                               |
 // | stochastic | false   | sample a light per cut node               |
 // | group      | 4       | samples of a pixel sharing one cut        |
+// | floorFraction | 0.01 | dark pixels: threshold floor, x mean luminance |
 #pragma once
 
 #include <functional>
@@ -31,6 +32,13 @@ struct CutParams {
   int maxCut = 1000;
   bool stochastic = false;
   int group = 4;  // samples of a pixel that share one cut (group_cut.h); 1: a cut per sample
+  // Below this luminance of (known + estimate) the threshold is error x floor (absolute): Weber's
+  // law gives way where a pixel is dark, and a pixel whose light is all occluded (estimate 0,
+  // bounds without visibility) would otherwise refine every node. 0: pure Weber.
+  float floorLuminance = 0;
+  // The cut gatherer's floor as a fraction of the image's mean luminance (probed before the
+  // render); 0 disables it.
+  float floorFraction = 0.01f;
 };
 
 struct CutStats {
