@@ -779,13 +779,26 @@ TEST(Lightcut, FewLightsSkipTheTree) {
 // larger known part can only shorten the cut, a huge one stops it at the nodes whose bound is finite; a cut stopped by
 // --max-cut with a bound still above the threshold is counted as capped, one that ended by the
 // threshold is not.
-TEST(Lightcut, KnownLightRaisesTheThresholdAndCappedCutsAreCounted) {
+namespace {
+// The Cornell box and 1,500 of its virtual lights.
+struct CornellLights {
+  std::unique_ptr<Scene> scene;
+  VirtualLightSet set;
+};
+CornellLights cornellLights() {
   Log log;
   log.quiet = true;
-  auto scene = loadBuiltinScene("cornell_box", log);
+  CornellLights c;
+  c.scene = loadBuiltinScene("cornell_box", log);
   LightTraceParams tp;
   tp.count = 1500;
-  VirtualLightSet set = traceVirtualLights(*scene, tp);
+  c.set = traceVirtualLights(*c.scene, tp);
+  return c;
+}
+}  // namespace
+
+TEST(Lightcut, KnownLightRaisesTheThresholdAndCappedCutsAreCounted) {
+  auto [scene, set] = cornellLights();
   LightTree tree(set.lights, scene->bounds().diagonal(), 5);
   Rng rng(17, 1);
   std::vector<TestPoint> pts = randomShadingPoints(*scene, rng, 200, 20);
@@ -827,12 +840,7 @@ TEST(Lightcut, KnownLightRaisesTheThresholdAndCappedCutsAreCounted) {
 // at most error x F, i.e. every node it refined had a bound above that, and those left are below
 // it. Spherical (VSL) tree, so bounds are finite everywhere; also for a shared group cut.
 TEST(Lightcut, ThresholdFloorEndsCutsInShadow) {
-  Log log;
-  log.quiet = true;
-  auto scene = loadBuiltinScene("cornell_box", log);
-  LightTraceParams tp;
-  tp.count = 1500;
-  VirtualLightSet set = traceVirtualLights(*scene, tp);
+  auto [scene, set] = cornellLights();
   for (VirtualLight& l : set.lights) l.radius = 0.02f;
   LightTree tree(set.lights, scene->bounds().diagonal(), 5);
   Rng rng(18, 1);
