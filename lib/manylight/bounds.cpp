@@ -8,7 +8,9 @@ float angleBetween(const Vec3& a, const Vec3& b) {
 
 float facingGap(const DirCone& a, const DirCone& b) {
   if (a.cosTheta <= -1 || b.cosTheta <= -1) return 0.0f;
-  float gap = angleBetween(a.axis, -b.axis) - a.angle() - b.angle() - 1e-4f;
+  // 5e-4 rad of slack: a cone's angle from a float cosine (DirCone::angle without theta) is
+  // off by up to 3.5e-4 rad near 0.
+  float gap = angleBetween(a.axis, -b.axis) - a.angle() - b.angle() - 5e-4f;
   return std::max(gap, 0.0f);
 }
 
@@ -146,6 +148,7 @@ float maskingFactor(const GlossyLobe& g, float cosTheta) {
   if (!(g.ggxAlphaMin < kInf) || cosTheta >= 1) return 1.0f;
   // x = a^2 tan^2 theta from the cosine; Lambda = (sqrt(1 + x) - 1) / 2 = x / (2 (sqrt(1 + x) + 1)).
   float x = sqr(g.ggxAlphaMin) * ((1 - cosTheta) * (1 + cosTheta) / sqr(cosTheta));
+  if (!(x < 1e30f)) return 0.0f;  // grazing: Lambda -> inf (and x / sqrt(x) would be inf / inf)
   float lambda = 0.5f * x / (std::sqrt(1.0f + x) + 1.0f);
   return clampf((1.0f + g.ggxLambdaMax) / (1.0f + g.ggxLambdaMax + lambda), 0.0f, 1.0f);
 }

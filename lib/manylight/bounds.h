@@ -151,7 +151,7 @@ LobeBound lobeBound(const Bsdf& b, const Vec3& woLocal);
 
 // Lower bound of angle(w, a) + angle(-w, b) over every direction w, each angle measured to the
 // nearest direction of its cone: by the triangle inequality on the sphere, angle(w, a) +
-// angle(w, -b) >= angle(a, -b), less both half-angles (and 1e-4 rad of rounding slack), clamped
+// angle(w, -b) >= angle(a, -b), less both half-angles (and 5e-4 rad of rounding slack), clamped
 // at 0. With a a receiver's normals (or mirror directions) and b a cluster's normals (or lobe
 // axes): where they point away from each other, no direction is near the peak of both factors.
 float facingGap(const DirCone& a, const DirCone& b);

@@ -601,14 +601,18 @@ int32_t LightTree::build(std::vector<uint32_t>& idx, size_t begin, size_t end, s
     Box3 db;
     if (dirAxes)
       for (size_t i = begin; i < end; ++i) db.extend(costDir(idx[i]));
-    Vec3 dext = db.hi - db.lo;
+    // Axes 0-2 position, 3-5 lobe axis: their low ends and bin scales.
+    const float lows[6] = {cb.lo.x, cb.lo.y, cb.lo.z, db.lo.x, db.lo.y, db.lo.z};
+    float scales[6];
+    for (int a = 0; a < 6; ++a) {
+      float e = a < 3 ? ext[a] : db.hi[a - 3] - db.lo[a - 3];
+      scales[a] = e > 0 ? kBins / e : 0.0f;  // 0 (or inf for a denormal extent): not split
+    }
     auto coord = [&](uint32_t li, int axis) { return axis < 3 ? L[li].p[axis] : costDir(li)[axis - 3]; };
     for (int axis = 0; axis < (dirAxes ? 6 : 3) && depth <= 64; ++axis) {
-      float ea = axis < 3 ? ext[axis] : dext[axis - 3];
-      float lo = axis < 3 ? cb.lo[axis] : db.lo[axis - 3];
-      if (!(ea > 0)) continue;
+      const float lo = lows[axis], scale = scales[axis];
+      if (!(scale > 0 && scale < kInf)) continue;
       Cluster bins[kBins];
-      float scale = kBins / ea;
       for (size_t i = begin; i < end; ++i) {
         const VirtualLight& l = L[idx[i]];
         int b = std::min(kBins - 1, int((coord(idx[i], axis) - lo) * scale));
@@ -636,9 +640,7 @@ int32_t LightTree::build(std::vector<uint32_t>& idx, size_t begin, size_t end, s
     if (bestAxis < 0) {
       mid = begin + (end - begin) / 2;  // coincident centres: split by count
     } else {
-      float ea = bestAxis < 3 ? ext[bestAxis] : dext[bestAxis - 3];
-      float lo = bestAxis < 3 ? cb.lo[bestAxis] : db.lo[bestAxis - 3];
-      float scale = kBins / ea;
+      const float lo = lows[bestAxis], scale = scales[bestAxis];
       auto it = std::partition(idx.begin() + begin, idx.begin() + end, [&](uint32_t i) {
         return std::min(kBins - 1, int((coord(i, bestAxis) - lo) * scale)) < bestSplit;
       });

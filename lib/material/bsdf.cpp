@@ -147,39 +147,44 @@ void Bsdf::lobeProbs(const Spectrum& T, float cosO, float* ps, float* pt) const 
   *pt = wt / sum;
 }
 
-Spectrum Bsdf::evalSpecular(const Vec3& wo, const Vec3& wi) const {
+// The specular lobe's value (f) and density (p) at (wo, wi), either may be null: one half
+// vector and one D for both (evalPdf), or each alone.
+void Bsdf::specularTerms(const Vec3& wo, const Vec3& wi, Spectrum* f, float* p) const {
+  if (f) *f = Spectrum(0);
+  if (p) *p = 0;
   Vec3 h = wo + wi;
   float hl = glm::length(h);
-  if (hl == 0) return Spectrum(0);
+  if (hl == 0) return;
   h /= hl;
+  float oh = glm::dot(wo, h);
   if (model == BsdfModel::Ward) {
     // GMD 2010: rho_s/(pi ax ay) * (H.H)/(H.n)^4 * exp(-tan^2..) with the unnormalised
     // H = wi + wo; (H.H)/(H.n)^4 = 1 / (4 (wo.h)^2 h_z^4) for the unit h.
-    float oh = glm::dot(wo, h);
-    if (h.z <= 0 || oh <= 0) return Spectrum(0);
-    float e = std::exp(-wardExponent(h, alphaX, alphaY));
-    return specular * (e / (kPi * alphaX * alphaY * 4.0f * oh * oh * sqr(sqr(h.z))));
+    if (f && h.z > 0 && oh > 0) {
+      float e = std::exp(-wardExponent(h, alphaX, alphaY));
+      *f = specular * (e / (kPi * alphaX * alphaY * 4.0f * oh * oh * sqr(sqr(h.z))));
+    }
+    if (p && oh > 0) *p = wardHalfPdf(h, alphaX, alphaY) / (4.0f * oh);
+    return;
   }
-  if (alphaX == 0) return Spectrum(0);  // delta lobe: no density
+  if (alphaX == 0) return;  // delta lobe: no density
   GgxDistribution ggx{alphaX, alphaY};
   float d = ggx.D(h);
-  if (d == 0) return Spectrum(0);
-  Spectrum f = specularFresnel(std::max(0.0f, glm::dot(wo, h)));
-  return f * (d * ggx.G2(wo, wi) / (4.0f * wo.z * wi.z));
+  if (f && d != 0) *f = specularFresnel(std::max(0.0f, oh)) * (d * ggx.G2(wo, wi) / (4.0f * wo.z * wi.z));
+  // Visible-normal density times the reflection Jacobian 1/(4 wo.h): G1(wo) D / (4 wo.z).
+  if (p && oh > 0) *p = ggx.G1(wo) * d / (4.0f * wo.z);
+}
+
+Spectrum Bsdf::evalSpecular(const Vec3& wo, const Vec3& wi) const {
+  Spectrum f;
+  specularTerms(wo, wi, &f, nullptr);
+  return f;
 }
 
 float Bsdf::pdfSpecular(const Vec3& wo, const Vec3& wi) const {
-  Vec3 h = wo + wi;
-  float hl = glm::length(h);
-  if (hl == 0) return 0;
-  h /= hl;
-  float oh = glm::dot(wo, h);
-  if (oh <= 0) return 0;
-  if (model == BsdfModel::Ward) return wardHalfPdf(h, alphaX, alphaY) / (4.0f * oh);
-  if (alphaX == 0) return 0;
-  GgxDistribution ggx{alphaX, alphaY};
-  // Visible-normal density times the reflection Jacobian 1/(4 wo.h).
-  return ggx.visibleD(wo, h) / (4.0f * oh);
+  float p;
+  specularTerms(wo, wi, nullptr, &p);
+  return p;
 }
 
 Spectrum Bsdf::evalWith(const Spectrum& T, const Vec3& wo, const Vec3& wi) const {
@@ -244,25 +249,11 @@ Spectrum Bsdf::evalPdf(const Vec3& wo, const Vec3& wi, float* pdf) const {
   Spectrum f = diffuseLayer(wo.z, wi.z);
   float p = (1.0f - ps - pt) * cosineHemispherePdf(wi.z);
   if (model != BsdfModel::Diffuse) {
-    Vec3 h = wo + wi;
-    float hl = glm::length(h);
-    if (hl > 0) {
-      h /= hl;
-      float oh = glm::dot(wo, h);
-      if (model == BsdfModel::Ward) {
-        if (h.z > 0 && oh > 0) {
-          float e = std::exp(-wardExponent(h, alphaX, alphaY));
-          f += specular * (e / (kPi * alphaX * alphaY * 4.0f * oh * oh * sqr(sqr(h.z))));
-        }
-        if (oh > 0 && ps > 0) p += ps * (wardHalfPdf(h, alphaX, alphaY) / (4.0f * oh));
-      } else if (alphaX != 0) {
-        GgxDistribution ggx{alphaX, alphaY};
-        float d = ggx.D(h);
-        if (d != 0) f += specularFresnel(std::max(0.0f, oh)) * (d * ggx.G2(wo, wi) / (4.0f * wo.z * wi.z));
-        // visibleD(wo, h) / (4 wo.h) with the same D.
-        if (oh > 0 && ps > 0) p += ps * (ggx.G1(wo) * oh * d / wo.z / (4.0f * oh));
-      }
-    }
+    Spectrum fs;
+    float psp;
+    specularTerms(wo, wi, &fs, &psp);
+    f += fs;
+    if (ps > 0) p += ps * psp;
   }
   *pdf = p;
   return f;

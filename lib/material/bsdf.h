@@ -105,6 +105,7 @@ struct Bsdf {
   // A direction from the diffuse lobe (spec = false) or the specular lobe (Ward or GGX visible
   // normals, reflected; not for a delta lobe): false below the horizon.
   bool lobeDirection(bool spec, const Vec3& wo, const Vec2& u, Vec3* wi) const;
+  void specularTerms(const Vec3& wo, const Vec3& wi, Spectrum* f, float* p) const;
 };
 
 // A surface's whole BSDF: the reflection lobes and, for KHR_materials_transmission, a
