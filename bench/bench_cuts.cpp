@@ -2,7 +2,7 @@
 //
 //   vslcuts_bench_cuts [SCENE] [--size S] [--ref-spp N] [--lights a,b,...] [--subset K]
 //                      [--method vsl|vpl] [--build topdown|agglomerative] [--stochastic] [--threads T]
-//                      [--max-cut N] [--spp N] [--cut-floor F]
+//                      [--max-cut N] [--spp N] [--cut-floor F] [--vsl-hit-chance H]
 //
 // (a) per light count: light tracing, k-NN and tree build times, tree and light memory, cut
 //     render time, average and maximum cut, the % of cuts that hit --max-cut, the median and
@@ -58,7 +58,7 @@ int main(int argc, char** argv) {
   int size = 128, refSpp = 4096, subset = 8, threads = 0, maxCut = 1000, spp = 1;
   LightTreeBuild build = LightTreeBuild::TopDown;
   bool stochastic = false;
-  float cutFloor = CutParams{}.floorFraction;
+  float cutFloor = CutParams{}.floorFraction, hitChance = VslParams{}.hitChance;
   for (int i = 1; i < argc; ++i) {
     std::string a = argv[i];
     auto next = [&] { return i + 1 < argc ? std::string(argv[++i]) : std::string(); };
@@ -71,6 +71,7 @@ int main(int argc, char** argv) {
     else if (a == "--max-cut") maxCut = std::stoi(next());
     else if (a == "--spp") spp = std::stoi(next());
     else if (a == "--cut-floor") cutFloor = std::stof(next());
+    else if (a == "--vsl-hit-chance") hitChance = std::stof(next());
     else if (a == "--stochastic") stochastic = true;
     else if (a == "--build") build = next() == "agglomerative" ? LightTreeBuild::Agglomerative : LightTreeBuild::TopDown;
     else sceneArg = a;
@@ -107,6 +108,7 @@ int main(int argc, char** argv) {
       mp.many.cut.stochastic = stochastic;
       mp.many.cut.maxCut = maxCut;
       mp.many.cut.floorFraction = cutFloor;
+      mp.many.vsl.hitChance = hitChance;
       nlohmann::json st;
       auto integ = makeIntegrator(*scene, mp, &st);
       rp.spp = spp;

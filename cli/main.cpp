@@ -418,6 +418,10 @@ int runMain(int argc, char** argv) {
       ->capture_default_str()->check(CLI::Range(1, 1 << 30));
   render->add_option("--vsl-max-rounds", ra.m.many.vsl.maxRounds, "vsl: most MIS rounds per light-pixel pair")
       ->capture_default_str()->check(CLI::Range(1, 1024));
+  render->add_option("--vsl-hit-chance", ra.m.many.vsl.hitChance,
+                     "vsl: a BSDF sampling technique is left out of a pair's MIS when the chance that its sample "
+                     "lands in the light's cone is bounded below this (0: never on that ground)")
+      ->capture_default_str()->check(CLI::Range(0.0f, 1.0f));
   std::vector<float> envColor;
   render->add_option("--env-color", envColor, "A uniform environment of this radiance R,G,B around the scene")
       ->delimiter(',')->expected(3)->check(CLI::Range(0.0f, 1e30f))->check(finiteNumber);

@@ -257,6 +257,51 @@ TEST(BsdfSampling, EvalPdfAndSampleDirectionMatchTheirParts) {
   EXPECT_GT(directions, 5000);
 }
 
+// Bsdf::pdfBoundInCone bounds the sampling density over every direction of the cone (random
+// cones of 1e-3 to 1 rad around random axes, 64 directions in each, the cone's edge included),
+// and is tight where a narrow cone (below 0.05 rad) holds the lobe's peak (its axis the mirror
+// direction): there it is within 5% of the density at the axis, so a bound 5% lower fails.
+TEST(BsdfSampling, PdfBoundInConeHoldsOverTheCone) {
+  Rng rng = Rng::forKey(6, 6);
+  int cones = 0, tightCones = 0;
+  for (const Config& c : configs()) {
+    if (c.bsdf.hasTransmission()) continue;
+    const Bsdf& b = c.bsdf.r;
+    for (float inc : kIncidences) {
+      Vec3 wo = dirFromAngles(inc, 0.7f);
+      for (int k = 0; k < 300; ++k) {
+        // Half the cones around the mirror direction, half anywhere.
+        Vec3 a = k % 2 ? Vec3(-wo.x, -wo.y, wo.z) : sampleUniformSphere(Vec2(rng.uniform(), rng.uniform()));
+        float theta = std::exp(std::log(1e-3f) * rng.uniform());
+        float ct = std::cos(theta), st = std::sin(theta);
+        float bound = b.pdfBoundInCone(wo, a, ct, st);
+        if (!std::isfinite(bound)) {
+          ASSERT_EQ(b.model, BsdfModel::Ward) << c.name;
+          continue;
+        }
+        Frame f = Frame::fromNormal(a);
+        float largest = 0;
+        for (int j = 0; j < 64; ++j) {
+          Vec3 local = j < 8   ? Vec3(st * std::cos(0.785f * j), st * std::sin(0.785f * j), ct)  // the edge
+                       : j == 8 ? Vec3(0, 0, 1)                                                    // the axis
+                                : sampleUniformCone(Vec2(rng.uniform(), rng.uniform()), 1 - ct);
+          Vec3 w = f.toWorld(local);
+          float p = b.pdf(wo, w);
+          ASSERT_LE(p, bound * (1 + 1e-4f) + 1e-6f) << c.name << " inc " << inc << " theta " << theta;
+          largest = std::max(largest, p);
+        }
+        ++cones;
+        if (k % 2 && theta < 0.05f && b.model != BsdfModel::Diffuse && largest > 0) {
+          EXPECT_LE(bound, 1.05f * largest) << c.name << " inc " << inc << " theta " << theta;
+          ++tightCones;
+        }
+      }
+    }
+  }
+  EXPECT_GT(cones, 5000);
+  EXPECT_GT(tightCones, 1000);
+}
+
 TEST(Bsdf, Reciprocity) {
   Rng rng = Rng::forKey(4, 4);
   for (const Config& c : configs())

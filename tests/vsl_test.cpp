@@ -218,3 +218,40 @@ TEST(Vsl, BoundedByFluxOverProjectedArea) {
     EXPECT_LE(e.mean.x, bound + 4 * e.se.x) << ratio;
   }
 }
+
+// The hit-chance rule (VslParams::hitChance) leaves out a BSDF technique whose samples would
+// almost never land in the cone. Over cones from 0.002 to 0.3 rad, glossy highlights on and off
+// axis: the estimate keeps its mean (the two estimators' difference within z(1e-3 / K) standard
+// errors), its standard error grows by at most 10% (measured: 0.14x-1.0x, the rule never added
+// noise), and the rule does leave techniques out (fewer MIS rounds).
+TEST(Vsl, HitChanceRuleKeepsMeanAndNoise) {
+  const double ratios[] = {0.002, 0.01, 0.05, 0.3};
+  const float misses[] = {0.0f, 0.05f, 0.3f};
+  std::vector<Case> ss = cases();
+  double z = test::normalQuantileTwoSided(1e-3 / double(ss.size() * std::size(ratios) * std::size(misses)));
+  uint64_t roundsWith = 0, roundsWithout = 0;
+  for (const Case& s : ss) {
+    for (double rd : ratios) {
+      for (float miss : misses) {
+        Config c = makeConfig(s, 1.0, rd, 0.6f, 0.4f, 0.2f, miss);
+        VslParams off, on;
+        off.hitChance = 0;
+        const int n = 20000;
+        Estimate ea = estimate(c, s.bx, n, 7, off), eb = estimate(c, s.bx, n, 8, on);
+        double ma = luminance(Spectrum(ea.mean)), mb = luminance(Spectrum(eb.mean));
+        double sa = luminance(Spectrum(ea.se)), sb = luminance(Spectrum(eb.se));
+        EXPECT_LE(std::abs(ma - mb), z * std::hypot(sa, sb) + 1e-9 * ma) << s.name << " r/d " << rd << " miss " << miss;
+        EXPECT_LE(sb, 1.1 * sa + 1e-9 * ma) << s.name << " r/d " << rd << " miss " << miss;
+        for (int k = 0; k < 200; ++k) {
+          VslStats a, b;
+          Rng r1 = Rng::forKey(9, uint64_t(k)), r2 = Rng::forKey(9, uint64_t(k));
+          vslContribution(c.light, c.x, c.fx, s.bx, c.wo, off, r1, &a);
+          vslContribution(c.light, c.x, c.fx, s.bx, c.wo, on, r2, &b);
+          roundsWithout += a.rounds;
+          roundsWith += b.rounds;
+        }
+      }
+    }
+  }
+  EXPECT_LT(double(roundsWith), 0.9 * double(roundsWithout));
+}

@@ -27,7 +27,7 @@ const LightKindInfo kVpl{
       j["diffuse_emission"] = p.many.vpl.diffuseEmission;
     }};
 const LightKindInfo kVsl{
-    "vsl", true, {"--vsl-k", "--vsl-scale", "--vsl-rmin", "--vsl-rmax", "--vsl-max-rounds"},
+    "vsl", true, {"--vsl-k", "--vsl-scale", "--vsl-rmin", "--vsl-rmax", "--vsl-max-rounds", "--vsl-hit-chance"},
     [](const MethodParams& p) { return makeVslKind(p.many.vsl); },
     [](const MethodParams& p, nlohmann::json& j) {
       j["vsl_k"] = p.radius.k;
@@ -36,6 +36,7 @@ const LightKindInfo kVsl{
       j["vsl_rmax"] = p.radius.rMax;
       j["vsl_min_rounds"] = p.many.vsl.minRounds;
       j["vsl_max_rounds"] = p.many.vsl.maxRounds;
+      j["vsl_hit_chance"] = p.many.vsl.hitChance;
     }};
 
 // Gatherers.

@@ -3,7 +3,6 @@
 #include "core/sampling.h"
 
 namespace vslcuts {
-
 namespace {
 // Angular width of a BSDF's sharpest non-diffuse lobe (radians, roughly alpha); pi for diffuse.
 double lobeWidth(const Bsdf& b) {
@@ -15,20 +14,26 @@ double lobeWidth(const Bsdf& b) {
 
 VslCone vslCone(const Vec3& x, const Vec3& nx, const Vec3& y, double r) {
   VslCone c;
-  glm::dvec3 d = glm::dvec3(y) - glm::dvec3(x);
-  c.dist = glm::length(d);
-  c.axis = c.dist > 0 ? Vec3(d / c.dist) : nx;
-  if (c.dist <= r) {
+  // Float throughout: every step is a correctly rounded difference, product, quotient or square
+  // root, each within a float's relative precision, and the cancellation-free 1 - cos keeps tiny
+  // cones exact. (One reciprocal for the axis and s: the divisions' latency was 8% of a pair.)
+  Vec3 d = y - x;
+  float dist = glm::length(d);
+  c.dist = dist;
+  float inv = dist > 0 ? 1.0f / dist : 0.0f;
+  c.axis = dist > 0 ? d * inv : nx;
+  if (dist <= r) {
     c.inside = true;
     c.cosMax = 0;
     c.oneMinusCos = 1;
     c.sinMax = 1;
     return c;
   }
-  double s = r / c.dist;
+  float s = float(r) * inv;
+  float cm = std::sqrt(std::max(0.0f, (1 - s) * (1 + s)));
   c.sinMax = s;
-  c.cosMax = std::sqrt(std::max(0.0, (1 - s) * (1 + s)));
-  c.oneMinusCos = s * s / (1 + c.cosMax);
+  c.cosMax = cm;
+  c.oneMinusCos = s * s / (1 + cm);
   return c;
 }
 
@@ -105,9 +110,21 @@ Spectrum vslContribution(const VirtualLight& l, const Vec3& x, const Frame& fx, 
   // A BSDF technique whose lobe is much wider than the cone almost never lands inside it: it is
   // left out of the mixture (zero samples, and its density out of the balance heuristic), which
   // keeps the estimator unbiased and saves its sample and pdf evaluations.
-  double thetaMax = std::asin(std::min(1.0, cone.sinMax));
-  bool useX = cone.inside || !(thetaMax < params.coneOnlyRatio * lobeWidth(bx));
-  bool useL = cone.inside || !(thetaMax < params.coneOnlyRatio * lobeWidth(l.bsdf));
+  // So is one whose density is so low in the cone that its samples almost never land there:
+  // when |Omega| max_Omega p_t < hitChance, technique t has at most that share of the balance
+  // weight anywhere in the cone, and cone sampling already carries the integral (in the glossy
+  // room 97-99.9% of the BSDF samples fell outside the cone before this rule).
+  // (The width rule takes theta_max ~ s + s^3 / 6, the start of asin's series: a choice of
+  // techniques needs no exact angle, any fixed rule leaves the estimator unbiased.)
+  const double thetaApprox = cone.sinMax * (1 + cone.sinMax * cone.sinMax / 6);
+  auto lands = [&](const Bsdf& b, const Vec3& fixedDir, const Vec3& axisLocal) {
+    if (cone.inside) return true;
+    if (thetaApprox < params.coneOnlyRatio * lobeWidth(b)) return false;
+    float pMax = b.pdfBoundInCone(fixedDir, axisLocal, float(cone.cosMax), float(cone.sinMax));
+    return !(float(omega) * pMax < params.hitChance);
+  };
+  bool useX = lands(bx, wo, fx.toLocal(cone.axis));
+  bool useL = lands(l.bsdf, l.wIn, l.frame.toLocal(-cone.axis));
   // Integrand g(w) and the sum of the densities of the techniques in use at w.
   // (evalPdf: each BSDF's value and density in one pass.)
   auto evalTerm = [&](const Vec3& w, Spectrum* g) -> float {
@@ -129,7 +146,7 @@ Spectrum vslContribution(const VirtualLight& l, const Vec3& x, const Frame& fx, 
     Spectrum g = bx.eval(wo, wx) * l.bsdf.eval(l.wIn, wl) * (wx.z * wl.z);
     return l.flux * g * float(omega / (kPi * r * r));
   }
-  int rounds = vslRounds(bx, l.bsdf, thetaMax, params);
+  int rounds = vslRounds(bx, l.bsdf, std::asin(std::min(1.0, cone.sinMax)), params);
   glm::dvec3 sum(0);
   for (int k = 0; k < rounds; ++k) {
     Vec3 ws[3];

@@ -14,6 +14,8 @@
 // | vplLimit   | 1e-4    | r/d below which the exact small-cone limit (the VPL term) is used |
 // | coneOnlyRatio | 0.1  | a BSDF technique is left out when theta_max < ratio x its lobe width |
 // |               |      | (both left out: cone sampling alone)                             |
+// | hitChance     | 0.1  | a BSDF technique is left out when |Omega| x its density bound in |
+// |               |      | the cone (Bsdf::pdfBoundInCone) is below this                    |
 //
 // Decisions where the paper (Hasan et al. 2009) is silent:
 // - x inside the sphere (d <= r): the cone is the hemisphere around w_c (cos theta_max = 0), the
@@ -35,6 +37,7 @@ struct VslParams {
   int maxRounds = 8;
   double vplLimit = 1e-4;
   double coneOnlyRatio = 0.1;  // BSDF technique left out when theta_max < this x its lobe width
+  float hitChance = 0.1f;      // ... or when |Omega| x its largest density in the cone is below this
 };
 
 // Cone geometry with the cancellation-free forms: 1 - cos = s^2 / (1 + cos), s = r / d.

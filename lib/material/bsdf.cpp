@@ -240,6 +240,33 @@ bool Bsdf::sampleDirection(const Vec3& wo, float uc, const Vec2& u, Vec3* wi) co
   return lobeDirection(spec, wo, u, wi);
 }
 
+float Bsdf::pdfBoundInCone(const Vec3& wo, const Vec3& a, float cosTheta, float sinTheta) const {
+  if (wo.z <= 0) return 0.0f;
+  float ps, pt;
+  lobeProbs(Spectrum(0), wo.z, &ps, &pt);
+  // Cosine lobe: cos_i / pi, at most cos(max(0, angle(a, n) - theta)) / pi.
+  float cosN = a.z >= cosTheta ? 1.0f : std::max(0.0f, a.z * cosTheta + safeSqrt(1 - a.z * a.z) * sinTheta);
+  float p = (1.0f - ps) * cosN * kInvPi;
+  if (ps <= 0 || model == BsdfModel::Diffuse) return p;
+  if (model == BsdfModel::Ward) return kInf;
+  if (alphaX == 0) return p;  // the delta lobe is never sampled by sampleDirection
+  // Visible normals: p(wi) = G1(wo) D(h) / (4 cos_o). Reflecting about h instead of n moves the
+  // mirror direction m by at most 2 angle(h, n), so theta_h >= delta / 2 with delta the angle
+  // from m to the cone (angle(a, m) - theta), and D(h) <= 1 / (pi ax ay (cos^2 + sin^2 / a^2)^2)
+  // with the larger alpha (bounds.h, glossyBound).
+  Vec3 m(-wo.x, -wo.y, wo.z);
+  float cA = glm::dot(a, m), sA = glm::length(glm::cross(a, m));
+  float cD = cA * cosTheta + sA * sinTheta, sD = sA * cosTheta - cA * sinTheta;
+  float pShape = 1.0f;
+  if (sD > 0 && cA < cosTheta) {
+    // cos^2 and sin^2 of delta / 2 (delta in (0, pi]).
+    float c2 = 0.5f * (1 + cD), s2 = 0.5f * (1 - cD);
+    pShape = c2 + s2 / sqr(std::max(alphaX, alphaY));
+  }
+  GgxDistribution ggx{alphaX, alphaY};
+  return p + ps * ggx.G1(wo) / (kPi * alphaX * alphaY * sqr(pShape) * 4.0f * wo.z);
+}
+
 Spectrum Bsdf::evalPdf(const Vec3& wo, const Vec3& wi, float* pdf) const {
   // evalWith and pdfWith with T = 0, sharing the half vector, D and the lobe probabilities.
   *pdf = 0;

@@ -77,6 +77,10 @@ struct Bsdf {
   // The direction sample() would draw from the non-delta lobes for the same (uc, u), without
   // its density and value: false when it picks a delta lobe or produces no direction.
   bool sampleDirection(const Vec3& wo, float uc, const Vec2& u, Vec3* wi) const;
+  // Upper bound of sampleDirection's density over the directions within angle theta (cosine
+  // cosTheta, sine sinTheta) of the unit local direction a; kInf where no bound is derived
+  // (Ward's lobe). Times the cone's solid angle it bounds the chance that a sample lands in it.
+  float pdfBoundInCone(const Vec3& wo, const Vec3& a, float cosTheta, float sinTheta) const;
   // Approximate directional albedo (for the albedo AOV and lobe selection).
   Spectrum albedoApprox(float cosO) const;
   // The specular lobe's Fresnel at wo.h = c, and its scalar Schlick end points (largest channel):
