@@ -133,13 +133,16 @@ HalfAngle HalfAngle::ofAngle(float thetaH) {
   return h;
 }
 
-HalfAngle HalfAngle::halfOf(double c, double s) {
-  // tan(a/2) = s / (1 + c), cos^2(a/2) = (1 + c) / 2: no cancellation for small a.
+HalfAngle HalfAngle::halfOf(float c, float s) {
+  // tan(a/2) = s / (1 + c), cos^2(a/2) = (1 + c) / 2, sin^2(a/2) = s^2 / (2 (1 + c)): no
+  // cancellation for small a (for a past pi/2, (1 - c) / 2 has none either).
   HalfAngle h;
-  double onePlus = 1 + std::clamp(c, -1.0, 1.0);
-  h.c2 = float(0.5 * onePlus);
-  h.s2 = float(std::max(0.0, 1 - 0.5 * onePlus));
-  h.t = onePlus > 1e-12 ? float(sqr(std::max(0.0, s) / onePlus)) : kInf;
+  c = clampf(c, -1.0f, 1.0f);
+  s = std::max(0.0f, s);
+  float onePlus = 1 + c;
+  h.c2 = 0.5f * onePlus;
+  h.s2 = c >= 0 ? s * s / (2 * onePlus) : 0.5f * (1 - c);
+  h.t = onePlus > 1e-12f ? sqr(s / onePlus) : kInf;
   return h;
 }
 
@@ -230,58 +233,63 @@ float albedoBound(const Bsdf& b) {
 BoxView BoxView::of(const Box3& b, const Vec3& x) {
   BoxView v;
   Vec3 c = 0.5f * (b.lo + b.hi) - x;
-  double R = 0.5 * double(glm::length(b.hi - b.lo)), d = glm::length(c);
+  // The radius rounded up by a few ulps: the bounding sphere must hold the box's corners.
+  float R = 0.5f * glm::length(b.hi - b.lo) * (1 + 1e-6f), d = glm::length(c);
   if (d <= R || d == 0) return v;
   v.inside = false;
-  v.dir = c / float(d);
-  v.sinG = R / d;
+  float inv = 1.0f / d;
+  v.dir = c * inv;
+  v.sinG = R * inv;
   v.cosG = std::sqrt((1 - v.sinG) * (1 + v.sinG));
   return v;
 }
 
 namespace {
-// Rounding slack: angles are widened (or narrowed) by 2e-6 rad, above the float error of dot
-// and cross products of unit vectors.
-constexpr double kSlackCos = 0.999999999998, kSlackSin = 2e-6;  // cos, sin of 2e-6
+// Rounding slack: angles are widened (or narrowed) by 2e-6 rad, above the float error of the dot
+// and cross products of unit vectors (a few 1e-7 absolute) and of the pair products below.
+constexpr float kSlackCos = 1.0f, kSlackSin = 2e-6f;  // cos, sin of 2e-6 (cos is 1 in float)
 
 // Cosine and sine of the angle between unit a and b: the sine from |a x b| (accurate at small
-// angles), the cosine from it where the angle is small (a float dot product is 1 below ~3e-4
-// rad), else from the dot product; normalised as a pair.
-void cosSinBetween(const Vec3& a, const Vec3& b, double* c, double* s) {
-  glm::dvec3 da(a), db(b);
-  double sn = glm::length(glm::cross(da, db)), cs = glm::dot(da, db);
-  if (sn < 0.5) cs = std::copysign(std::sqrt(1 - sn * sn), cs);
-  double r = std::sqrt(cs * cs + sn * sn);
-  *c = r > 0 ? cs / r : 1.0;
-  *s = r > 0 ? sn / r : 0.0;
+// angles: its absolute error is a few 1e-7, below the slack), the cosine from it where the angle
+// is small (a float dot product is 1 below ~3e-4 rad), else from the dot product. For unit
+// inputs the pair is a unit vector to within 1e-6, which the slack covers too. Float: the double
+// version cost 5% of a cut.
+void cosSinBetween(const Vec3& a, const Vec3& b, float* c, float* s) {
+  float sn = std::min(glm::length(glm::cross(a, b)), 1.0f), cs = glm::dot(a, b);
+  if (sn < 0.5f) cs = std::copysign(std::sqrt(1 - sn * sn), cs);
+  *c = clampf(cs, -1.0f, 1.0f);
+  *s = sn;
 }
 }  // namespace
 
 HalfAngle BoxView::halfMinAngle(const DirCone& cone, bool toward) const {
   if (inside || cone.cosTheta <= -1) return HalfAngle{};
-  double cA, sA;
+  float cA, sA;
   cosSinBetween(toward ? -cone.axis : cone.axis, dir, &cA, &sA);
-  double cB = cone.cosTheta, sB = cone.sinAngle();
+  float cB = cone.cosTheta, sB = cone.sinAngle();
   // phi = gamma + beta + slack; the angle delta = A - phi when positive.
-  double cP = cosG * cB - sinG * sB, sP = sinG * cB + cosG * sB;
-  double cP2 = cP * kSlackCos - sP * kSlackSin, sP2 = sP * kSlackCos + cP * kSlackSin;
-  if (sP2 < 0 || cA >= cP2) return HalfAngle{};  // phi >= pi, or A <= phi
-  double cD = cA * cP2 + sA * sP2, sD = sA * cP2 - cA * sP2;
+  float cP = cosG * cB - sinG * sB, sP = sinG * cB + cosG * sB;
+  float cP2 = cP * kSlackCos - sP * kSlackSin, sP2 = sP * kSlackCos + cP * kSlackSin;
+  if (sP2 < 0) return HalfAngle{};  // phi >= pi
+  // A <= phi exactly when sin(A - phi) <= 0 (both angles in [0, pi]): compared by the sine,
+  // which float resolves at small angles where the cosines would both round to 1.
+  float cD = cA * cP2 + sA * sP2, sD = sA * cP2 - cA * sP2;
+  if (sD <= 0) return HalfAngle{};
   return HalfAngle::halfOf(cD, sD);
 }
 
 float BoxView::cosHalfMaxAngle(const DirCone& cone, bool toward) const {
   if (inside || cone.cosTheta <= -1) return 0.0f;
-  double cA, sA;
+  float cA, sA;
   cosSinBetween(toward ? -cone.axis : cone.axis, dir, &cA, &sA);
-  double cB = cone.cosTheta, sB = cone.sinAngle();
-  double cP = cosG * cB - sinG * sB, sP = sinG * cB + cosG * sB;
+  float cB = cone.cosTheta, sB = cone.sinAngle();
+  float cP = cosG * cB - sinG * sB, sP = sinG * cB + cosG * sB;
   if (sP < 0) return 0.0f;  // gamma + beta >= pi
   // M = A + phi + slack; cos(M / 2) = sqrt((1 + cos M) / 2) while M < pi.
-  double cM = cA * cP - sA * sP, sM = sA * cP + cA * sP;
-  double cM2 = cM * kSlackCos - sM * kSlackSin, sM2 = sM * kSlackCos + cM * kSlackSin;
+  float cM = cA * cP - sA * sP, sM = sA * cP + cA * sP;
+  float cM2 = cM * kSlackCos - sM * kSlackSin, sM2 = sM * kSlackCos + cM * kSlackSin;
   if (sM2 < 0) return 0.0f;  // M >= pi (M is in [0, 2 pi))
-  return float(std::sqrt(std::max(0.0, 0.5 * (1 + cM2))));
+  return std::sqrt(std::max(0.0f, 0.5f * (1 + cM2)));
 }
 
 }  // namespace vslcuts

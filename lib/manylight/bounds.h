@@ -102,7 +102,7 @@ struct HalfAngle {
   float c2 = 1, s2 = 0, t = 0;  // cos^2, sin^2, tan^2 of theta_h
   static HalfAngle ofAngle(float thetaH);
   // Half of the angle whose cosine and sine are (c, s), s >= 0.
-  static HalfAngle halfOf(double c, double s);
+  static HalfAngle halfOf(float c, float s);
   bool atLeast(const HalfAngle& o) const { return t >= o.t; }
 };
 // `ggxScale` multiplies the GGX part (a maskingFactor; the Ward part has no masking term).
@@ -162,7 +162,7 @@ float facingGap(const DirCone& a, const DirCone& b);
 // has cos = dot and sin = |cross|, accurate at small angles where float acos is not.
 struct BoxView {
   Vec3 dir{0, 0, 1};  // unit direction from x to the box centre
-  double cosG = -1, sinG = 0;  // angular radius gamma
+  float cosG = -1, sinG = 0;  // angular radius gamma
   bool inside = true;          // x within the bounding sphere: every direction possible
   static BoxView of(const Box3& b, const Vec3& x);
   float gamma() const { return inside ? kPi : float(std::atan2(sinG, cosG)); }

@@ -150,7 +150,9 @@ float nodeBound(const LightTreeNode& n, const ReceiverBound& rb, bool spherical)
 }
 
 namespace {
-// A cut node with what its refinement needs (a rebuilt subtree is not rebuilt again).
+// A cut node with what its refinement needs (a rebuilt subtree is not rebuilt again). The heap
+// orders (bound, index) pairs, 8 bytes each, not the 40-byte entries: its sifting was a quarter
+// of the cut loop's own time.
 struct Entry {
   float bound;
   int32_t node;
@@ -158,7 +160,11 @@ struct Entry {
   float lum, repLum;
   int32_t child[2];
   Spectrum repValue;  // the representative's contribution, unscaled
-  bool operator<(const Entry& o) const { return bound < o.bound; }
+};
+struct HeapItem {
+  float bound;
+  uint32_t entry;
+  bool operator<(const HeapItem& o) const { return bound < o.bound; }
 };
 }  // namespace
 
@@ -167,7 +173,9 @@ Spectrum evaluateCut(const LightTree& tree, const CutPoint& pt, bool spherical, 
                      float known, std::vector<std::pair<int32_t, float>>* refined) {
   if (tree.empty()) return Spectrum(0);
   ReceiverBound rb = receiverBound(pt);
-  thread_local std::vector<Entry> heap;
+  thread_local std::vector<Entry> entries;
+  thread_local std::vector<HeapItem> heap;
+  entries.clear();
   heap.clear();
   known = std::isfinite(known) ? std::max(known, 0.0f) : 0.0f;
   // Estimate of a subtree (a node or a light) = repValue * lum(subtree) / lum(rep); a light's
@@ -179,7 +187,9 @@ Spectrum evaluateCut(const LightTree& tree, const CutPoint& pt, bool spherical, 
   // An inner node into the cut: its estimate joins the total and it waits on the heap.
   auto push = [&](int32_t ref, const LightTreeNode& n, const Spectrum& rv, Spectrum& total) {
     total += estimate(n.lum, n.repLum, rv);
-    heap.push_back({nodeBound(n, rb, spherical), ref, n.rep, n.lum, n.repLum, {n.child[0], n.child[1]}, rv});
+    float b = nodeBound(n, rb, spherical);
+    heap.push_back({b, uint32_t(entries.size())});
+    entries.push_back({b, ref, n.rep, n.lum, n.repLum, {n.child[0], n.child[1]}, rv});
     std::push_heap(heap.begin(), heap.end());
   };
   Spectrum total(0);
@@ -195,12 +205,10 @@ Spectrum evaluateCut(const LightTree& tree, const CutPoint& pt, bool spherical, 
     }
   }
   while (!heap.empty() && int(cutSize) < p.maxCut) {
-    std::pop_heap(heap.begin(), heap.end());
-    Entry top = heap.back();
-    if (!(top.bound > p.error * std::max(known + std::max(luminance(total), 0.0f), p.floorLuminance))) {
-      std::push_heap(heap.begin(), heap.end());
+    if (!(heap.front().bound > p.error * std::max(known + std::max(luminance(total), 0.0f), p.floorLuminance)))
       break;
-    }
+    std::pop_heap(heap.begin(), heap.end());
+    const Entry top = entries[heap.back().entry];
     heap.pop_back();
     if (refined) refined->push_back({top.node, top.bound});
     total -= estimate(top.lum, top.repLum, top.repValue);
@@ -236,7 +244,8 @@ Spectrum evaluateCut(const LightTree& tree, const CutPoint& pt, bool spherical, 
   if (p.stochastic) {
     // Replace each interior cut node's fixed-representative estimate by one flux-proportional
     // sample of its subtree: P(light) = lum(light) / lum(node), so the estimate keeps its form.
-    for (const Entry& e : heap) {
+    for (const HeapItem& h : heap) {
+      const Entry& e = entries[h.entry];
       total -= estimate(e.lum, e.repLum, e.repValue);
       int32_t children[2] = {e.child[0], e.child[1]};
       int32_t ni = e.node;
