@@ -55,7 +55,7 @@ double rawOcclusionRate(const Scene& scene, tbb::task_arena& arena) {
 
 int main(int argc, char** argv) {
   std::string sceneArg = "builtin:glossy_room", lightsArg = "1000,10000,100000,1000000", method = "vsl";
-  int size = 128, refSpp = 4096, subset = 8, threads = 0, maxCut = 1000, spp = 1;
+  int size = 128, refSpp = 4096, subset = 8, threads = 0, maxCut = CutParams{}.maxCut, spp = 1;
   LightTreeBuild build = LightTreeBuild::TopDown;
   bool stochastic = false;
   float cutFloor = CutParams{}.floorFraction, hitChance = VslParams{}.hitChance;

@@ -13,7 +13,7 @@
 // | parameter  | default | meaning                                   |
 // |------------|---------|-------------------------------------------|
 // | error      | 0.02    | relative error threshold (Weber's law)    |
-// | maxCut     | 1000    | largest cut                               |
+// | maxCut     | 10000   | largest cut (a guard; the bound ends cuts)  |
 // | stochastic | false   | sample a light per cut node               |
 // | group      | 4       | samples of a pixel sharing one cut        |
 // | floorFraction | 0.01 | dark pixels: threshold floor, x mean luminance |
@@ -29,7 +29,10 @@ namespace vslcuts {
 
 struct CutParams {
   float error = 0.02f;
-  int maxCut = 1000;
+  // A guard against runaway cuts, not a budget: glossy cuts end by their bound at 1,000-1,700
+  // nodes on average (largest 3,000-11,000 at 10^4-10^6 VSLs); at 1,000 the cap ended half of
+  // the glossy room's cuts, whose error the threshold then no longer bounded.
+  int maxCut = 10000;
   bool stochastic = false;
   int group = 4;  // samples of a pixel that share one cut (group_cut.h); 1: a cut per sample
   // Below this luminance of (known + estimate) the threshold is error x floor (absolute): Weber's
