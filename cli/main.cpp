@@ -382,7 +382,7 @@ int runMain(int argc, char** argv) {
                      "the threshold is absolute, --cut-error x fraction x mean (0: pure Weber; a pixel in shadow "
                      "then refines its whole cut)")
       ->capture_default_str()->check(CLI::Range(0.0f, 1.0f))->check(finiteNumber);
-  render->add_option("--max-cut", ra.m.many.cut.maxCut, "cuts: largest cut in nodes per shading point, a guard against runaway cuts (the error bound ends them)")
+  render->add_option("--max-cut", ra.m.many.cut.maxCut, "cuts: largest cut in nodes per shading point (a budget: raise it, e.g. 100000, for cuts that end by their error bound alone)")
       ->capture_default_str()->check(CLI::Range(1, 1 << 24));
   render->add_option("--tree-leaf-lights", ra.m.many.treeLeafLights,
                      "cuts: subtrees of the light tree with at most this many lights are rebuilt from their lights "

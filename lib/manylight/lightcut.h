@@ -13,7 +13,7 @@
 // | parameter  | default | meaning                                   |
 // |------------|---------|-------------------------------------------|
 // | error      | 0.02    | relative error threshold (Weber's law)    |
-// | maxCut     | 10000   | largest cut (a guard; the bound ends cuts)  |
+// | maxCut     | 1000    | largest cut (a budget, see below)         |
 // | stochastic | false   | sample a light per cut node               |
 // | group      | 4       | samples of a pixel sharing one cut        |
 // | floorFraction | 0.01 | dark pixels: threshold floor, x mean luminance |
@@ -29,10 +29,12 @@ namespace vslcuts {
 
 struct CutParams {
   float error = 0.02f;
-  // A guard against runaway cuts, not a budget: glossy cuts end by their bound at 1,000-1,700
-  // nodes on average (largest 3,000-11,000 at 10^4-10^6 VSLs); at 1,000 the cap ended half of
-  // the glossy room's cuts, whose error the threshold then no longer bounded.
-  int maxCut = 10000;
+  // A budget as much as a guard: glossy cuts end by their bound at 1,000-1,700 nodes on average
+  // (1 spp; 1,600 for the 4-sample groups of a 256x256 render), but the bounds' slack (median
+  // bound / exact 200-400) makes most of that refinement buy little: on the glossy room at
+  // 256x256, 10^5 VSLs, --max-cut 10000 took 64 s for relMSE 0.0262 where 1000 takes 37 s for
+  // 0.0273 (README, issue #8). --max-cut 100000 leaves every cut to its bound.
+  int maxCut = 1000;
   bool stochastic = false;
   int group = 4;  // samples of a pixel that share one cut (group_cut.h); 1: a cut per sample
   // Below this luminance of (known + estimate) the threshold is error x floor (absolute): Weber's
