@@ -91,9 +91,11 @@ int main(int argc, char** argv) {
     std::printf("scene %s, %dx%d, %d threads, %s tree; reference: pt %d spp (%.1f s); raw rtcOccluded1 %.2f M/s\n",
                 scene->name.c_str(), size, size, arena.max_concurrency(),
                 build == LightTreeBuild::TopDown ? (stochastic ? "top-down, stochastic" : "top-down") : "agglomerative", refSpp, ref.stats.seconds, raw * 1e-6);
-    std::printf("%9s %7s %7s %7s %8s %9s %8s %6s %7s %7s %7s %9s %10s %8s %8s %7s %8s %8s %8s %8s\n", "lights", "trace", "knn",
-                "tree", "mem MB", "cut s", "avg cut", "max", "capped%", "slack50", "slack90", "brute s*", "Meval/s",
+    std::printf("%9s %7s %7s %7s %8s %9s %8s %6s %7s %8s %7s %7s %9s %10s %8s %8s %7s %8s %8s %8s %8s\n", "lights", "trace", "knn",
+                "tree", "mem MB", "cut s", "avg cut", "max", "capped%", "overDef%", "slack50", "slack90", "brute s*", "Meval/s",
                 "eval/raw", "pair/VPL", "4spp/1", "vsBF", "relBF", "vsPT", "relPT");
+    double firstCutSeconds = 0, firstAverage = 0;
+    size_t firstLights = 0;
     std::stringstream ls(lightsArg);
     std::string tok;
     while (std::getline(ls, tok, ',')) {
@@ -159,11 +161,18 @@ int main(int argc, char** argv) {
       double slack50 = cj.contains("slack") ? cj["slack"]["median"].get<double>() : 0.0;
       double slack90 = cj.contains("slack") ? cj["slack"]["p90"].get<double>() : 0.0;
       double evalRate = double(counterByName(*integ, rc, "light_pixel_pairs")) / cut.stats.seconds;
-      std::printf("%9zu %7.2f %7.2f %7.2f %8.1f %9.2f %8.1f %6llu %7.2f %7.2f %7.2f %9.1f %10.2f %7.0f%% %8.2f %7.2f %8.4f %8.4f %8.4f %8.4f\n", n,
+      std::printf("%9zu %7.2f %7.2f %7.2f %8.1f %9.2f %8.1f %6llu %7.2f %8.2f %7.2f %7.2f %9.1f %10.2f %7.0f%% %8.2f %7.2f %8.4f %8.4f %8.4f %8.4f\n", n,
                   st["time_generation"].get<double>(), st.value("time_knn", 0.0), tTree, lightsMB + treeMB,
                   cut.stats.seconds, cj.value("average", 0.0),
-                  (unsigned long long)cj.value("max", uint64_t(0)), cj.value("capped_percent", 0.0), slack50, slack90, bruteFull, evalRate * 1e-6, 100.0 * evalRate / raw, pairRatio, spp4Ratio,
+                  (unsigned long long)cj.value("max", uint64_t(0)), cj.value("capped_percent", 0.0),
+                  cj.value("over_default_cap_percent", 0.0), slack50, slack90, bruteFull, evalRate * 1e-6, 100.0 * evalRate / raw, pairRatio, spp4Ratio,
                   vsBf.meanRatio, vsBf.relMse, vsPt.meanRatio, vsPt.relMse);
+      if (firstLights == 0) {
+        firstLights = n, firstCutSeconds = cut.stats.seconds, firstAverage = cj.value("average", 0.0);
+      } else if (firstCutSeconds > 0 && firstAverage > 0) {
+        std::printf("%9s %zu -> %zu lights: cut render time %.2fx, average cut %.2fx\n", "", firstLights, n,
+                    cut.stats.seconds / firstCutSeconds, cj.value("average", 0.0) / firstAverage);
+      }
       std::fflush(stdout);
       writePngPreview("bench_cuts_" + method + "_" + tok + ".png", cut.color);
     }
@@ -172,7 +181,8 @@ int main(int argc, char** argv) {
                 subset, subset * subset);
     std::printf("  eval/raw: light-pixel evaluations per second in the cut against raw rtcOccluded1; pair/VPL: brute-force "
                 "time per VSL pair over time per VPL pair (unclamped, glossy emission) on the subset; 4spp/1: render time at "
-                "4 spp (one cut per pixel, --cut-group 4) over 1 spp; slack50/90: median and "
+                "4 spp (one cut per pixel, --cut-group 4) over 1 spp; overDef%%: cuts larger than the default --max-cut (those "
+                "it would have stopped); slack50/90: median and "
                 "90th percentile of bound / exact over refined nodes at probe pixels; capped%%: cuts that hit --max-cut.\n");
   } catch (const std::exception& e) {
     std::fprintf(stderr, "vslcuts_bench_cuts: error: %s\n", e.what());

@@ -594,6 +594,11 @@ int runMain(int argc, char** argv) {
       std::fprintf(stderr, "vslcuts: study of %zu runs written to %s (study.csv, study.json, relmse_vs_time.svg/.png, index.html)\n",
                    r.runs.size(), sp.outDir.c_str());
       for (const auto& [t, m] : r.bestAtTime) std::fprintf(stderr, "  at %8.3g s lowest relMSE: %s\n", t, m.c_str());
+      for (const StudyRun& run : r.runs)
+        if (std::isfinite(run.ptSecondsAtEqualError))
+          std::fprintf(stderr, "  %s: relMSE %.4g in %.3g s; the path tracer needs %.4g s for it%s: %.3gx\n",
+                       run.name.c_str(), run.metrics.relMse, run.seconds, run.ptSecondsAtEqualError,
+                       run.ptExtrapolated ? " (1/t extrapolated)" : "", run.ptSecondsAtEqualError / run.seconds);
       return 0;
     }
   } catch (const AgreedError& e) {

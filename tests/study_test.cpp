@@ -64,6 +64,38 @@ TEST(Study, TinyStudyWritesEveryArtefact) {
   EXPECT_NE(html.find("relMSE at equal time"), std::string::npos);
   EXPECT_NE(html.find("<th>vsl-mrcs c100</th>"), std::string::npos);
   EXPECT_EQ(html.find("http"), std::string::npos);  // opens with no network
+  // Every other run against the path tracer at equal error, in the JSON and the report.
+  for (const auto& run : j["runs"]) {
+    if (run["method"] == "pt") {
+      EXPECT_FALSE(run.contains("speedup_vs_pt"));
+      continue;
+    }
+    ASSERT_TRUE(run.contains("pt_seconds_at_equal_error")) << run["name"];
+    EXPECT_GT(run["pt_seconds_at_equal_error"].get<double>(), 0.0);
+    EXPECT_NEAR(run["speedup_vs_pt"].get<double>(),
+                run["pt_seconds_at_equal_error"].get<double>() / run["seconds"].get<double>(), 1e-9);
+  }
+  EXPECT_NE(html.find("Against the path tracer at equal error"), std::string::npos);
+}
+
+// The path tracer's time at equal error: exact on a 1/t curve inside and outside its runs, log-log
+// between runs of another rate, extrapolation flagged, NaN without runs.
+TEST(Study, TimeForErrorInterpolatesAndExtrapolatesByOneOverT) {
+  std::vector<std::pair<double, double>> oneOverT = {{4, 2.0}, {16, 0.5}, {64, 0.125}};  // relMSE x t = 8
+  bool ext = true;
+  EXPECT_NEAR(timeForError(oneOverT, 1.0, &ext), 8.0, 1e-9);
+  EXPECT_FALSE(ext);
+  EXPECT_NEAR(timeForError(oneOverT, 0.01, &ext), 800.0, 1e-6);  // past the grid
+  EXPECT_TRUE(ext);
+  EXPECT_NEAR(timeForError(oneOverT, 4.0, &ext), 2.0, 1e-9);  // before it
+  EXPECT_TRUE(ext);
+  EXPECT_NEAR(timeForError(oneOverT, 0.125, &ext), 64.0, 1e-9);
+  EXPECT_FALSE(ext);
+  // relMSE ~ 1/t^2 between the runs: log-log interpolation follows it exactly.
+  std::vector<std::pair<double, double>> square = {{64, 1.0 / 4096}, {1, 1.0}};  // unsorted on purpose
+  EXPECT_NEAR(timeForError(square, 1.0 / 64, &ext), 8.0, 1e-9);
+  EXPECT_TRUE(std::isnan(timeForError({}, 0.1)));
+  EXPECT_TRUE(std::isnan(timeForError(oneOverT, 0.0)));
 }
 
 TEST(Study, MissingReferenceIsAClearError) {

@@ -28,6 +28,7 @@ class CutGatherer : public Gatherer {
     nodes_ = n.addSum("cut_nodes");
     capped_ = n.addSum("cuts_capped");
     largest_ = n.addMax("largest_cut");
+    overDefault_ = n.addSum("cuts_over_default_cap");
   }
   std::vector<std::string> aovNames() const override { return {"cutsize"}; }
 
@@ -93,6 +94,7 @@ class CutGatherer : public Gatherer {
                         {"cuts", c.sum[cuts_]},
                         {"capped", capped},
                         {"capped_percent", cuts > 0 ? 100.0 * double(capped) / cuts : 0.0},
+                        {"over_default_cap_percent", cuts > 0 ? 100.0 * double(c.sum[overDefault_]) / cuts : 0.0},
                         {"ended_by_threshold_percent", cuts > 0 ? 100.0 * (1.0 - double(capped) / cuts) : 0.0}};
     if (full && ctx.width > 0 && ctx.height > 0) {
       auto t0 = std::chrono::steady_clock::now();
@@ -113,6 +115,9 @@ class CutGatherer : public Gatherer {
     c.sum[cuts_] += cs.cuts;
     c.sum[capped_] += cs.capped;
     c.sum[nodes_] += cs.cutNodes;
+    // Cuts that the default cap would have stopped (this run's cap may be larger): cs holds one
+    // cut (or one shared cut of a pixel's samples) per call.
+    if (cs.cutNodes > uint64_t(CutParams{}.maxCut)) c.sum[overDefault_] += cs.cuts;
     c.max[largest_] = std::max(c.max[largest_], cs.maxCutSize);
   }
 
@@ -204,7 +209,7 @@ class CutGatherer : public Gatherer {
   CutGatherParams p_;
   CutParams cut_;  // p_.cut with the floor that prepare() probes
   std::unique_ptr<LightTree> tree_;
-  int cuts_ = 0, nodes_ = 0, capped_ = 0, largest_ = 0;
+  int cuts_ = 0, nodes_ = 0, capped_ = 0, largest_ = 0, overDefault_ = 0;
 };
 
 }  // namespace

@@ -49,6 +49,29 @@ double interpolate(const std::vector<std::pair<double, double>>& pts, double t) 
   return NAN;
 }
 
+}  // namespace
+
+double timeForError(std::vector<std::pair<double, double>> curve, double e, bool* extrapolated) {
+  if (extrapolated) *extrapolated = false;
+  if (curve.empty() || !(e > 0)) return NAN;
+  std::sort(curve.begin(), curve.end());
+  for (size_t i = 0; i + 1 < curve.size(); ++i) {
+    double e0 = curve[i].second, e1 = curve[i + 1].second;
+    if (std::min(e0, e1) <= e && e <= std::max(e0, e1) && e0 != e1) {
+      double u = (std::log(e) - std::log(e0)) / (std::log(e1) - std::log(e0));
+      return std::exp((1 - u) * std::log(curve[i].first) + u * std::log(curve[i + 1].first));
+    }
+  }
+  // Outside (or a flat curve): 1/t from the run whose error is nearest e in log.
+  size_t best = 0;
+  for (size_t i = 1; i < curve.size(); ++i)
+    if (std::abs(std::log(curve[i].second / e)) < std::abs(std::log(curve[best].second / e))) best = i;
+  if (extrapolated) *extrapolated = curve[best].second != e;
+  return curve[best].first * curve[best].second / e;
+}
+
+namespace {
+
 std::string fmt(double v) {
   char b[64];
   std::snprintf(b, sizeof b, "%.4g", v);
@@ -81,6 +104,21 @@ void writeReport(const StudyParams& p, const StudyResult& r, const Image& ref) {
       for (const auto& [m, e] : row)
         h << "<td>" << (!std::isfinite(e) ? std::string() : e == best ? "<b>" + fmt(e) + "</b>" : fmt(e)) << "</td>";
       h << "<td style='text-align:left'>" << r.bestAtTime[k].second << "</td></tr>\n";
+    }
+    h << "</table>\n";
+  }
+  bool anyEqual = false;
+  for (const StudyRun& run : r.runs) anyEqual = anyEqual || std::isfinite(run.ptSecondsAtEqualError);
+  if (anyEqual) {
+    h << "<h2>Against the path tracer at equal error</h2><p>The path tracer's time for each run's relMSE: "
+         "log-log interpolation between its runs, or (*) extrapolated by 1/t from its run of the nearest error "
+         "(the line <i>pt, 1/t extrapolated</i> in the plot).</p><table><tr><th>run</th><th>relMSE</th>"
+         "<th>time s</th><th>path tracer s</th><th>x faster</th></tr>\n";
+    for (const StudyRun& run : r.runs) {
+      if (!std::isfinite(run.ptSecondsAtEqualError)) continue;
+      h << "<tr><td style='text-align:left'>" << run.name << "</td><td>" << fmt(run.metrics.relMse) << "</td><td>"
+        << fmt(run.seconds) << "</td><td>" << fmt(run.ptSecondsAtEqualError) << (run.ptExtrapolated ? " *" : "")
+        << "</td><td>" << fmt(run.seconds > 0 ? run.ptSecondsAtEqualError / run.seconds : 0.0) << "</td></tr>\n";
     }
     h << "</table>\n";
   }
@@ -242,10 +280,16 @@ void writeRunImages(const StudyParams& p, const StudyRun& run, const Image& colo
 }
 
 nlohmann::json runToJson(const StudyRun& r) {
-  return {{"name", r.name}, {"method", r.method}, {"curve", r.curve}, {"seconds", r.seconds},
-          {"params", r.params}, {"relmse", r.metrics.relMse}, {"rmse", r.metrics.rmse},
-          {"mare", r.metrics.mare}, {"ssim", r.metrics.ssim}, {"mean_ratio", r.metrics.meanRatio},
-          {"warnings", r.warnings}, {"stats", r.stats}};
+  nlohmann::json j = {{"name", r.name}, {"method", r.method}, {"curve", r.curve}, {"seconds", r.seconds},
+                      {"params", r.params}, {"relmse", r.metrics.relMse}, {"rmse", r.metrics.rmse},
+                      {"mare", r.metrics.mare}, {"ssim", r.metrics.ssim}, {"mean_ratio", r.metrics.meanRatio},
+                      {"warnings", r.warnings}, {"stats", r.stats}};
+  if (std::isfinite(r.ptSecondsAtEqualError)) {
+    j["pt_seconds_at_equal_error"] = r.ptSecondsAtEqualError;
+    j["pt_equal_error_extrapolated"] = r.ptExtrapolated;
+    j["speedup_vs_pt"] = r.seconds > 0 ? r.ptSecondsAtEqualError / r.seconds : 0.0;
+  }
+  return j;
 }
 
 StudyRun runFromJson(const nlohmann::json& j) {
@@ -277,6 +321,26 @@ void finishStudy(const StudyParams& p, StudyResult& result, const Image& ref) {
     s.label = m;
     for (auto& [t, e] : pts) s.x.push_back(t), s.y.push_back(e), tMin = std::min(tMin, t), tMax = std::max(tMax, t);
     series.push_back(s);
+  }
+  // Against the path tracer at equal error (the study's headline ratio): its time for each other
+  // run's relMSE, and in the plot the path tracer's 1/t line out to the runs past its grid.
+  auto pt = curves.find("pt");
+  if (pt != curves.end()) {
+    PlotSeries ext;
+    ext.label = "pt, 1/t extrapolated";
+    const auto& [tLast, eLast] = *std::min_element(pt->second.begin(), pt->second.end(),
+                                                   [](const auto& a, const auto& b) { return a.second < b.second; });
+    double eMin = eLast;
+    for (StudyRun& r : result.runs) {
+      if (r.curve == "pt") continue;
+      r.ptSecondsAtEqualError = timeForError(pt->second, std::max(r.metrics.relMse, 1e-12), &r.ptExtrapolated);
+      eMin = std::min(eMin, r.metrics.relMse);
+    }
+    if (eMin < eLast && eMin > 0) {
+      ext.x = {tLast, tLast * eLast / eMin};
+      ext.y = {eLast, eMin};
+      series.push_back(ext);
+    }
   }
   PlotSpec spec{"relMSE against time: " + p.scene, "wall time (s)", "relMSE", 720, 480};
   writeLogLogSvg(p.outDir + "/relmse_vs_time.svg", spec, series);

@@ -18,6 +18,8 @@
 // |               |                            | pairs are skipped (and listed as skipped)      |
 #pragma once
 
+#include <cmath>
+
 #include <map>
 #include <string>
 #include <vector>
@@ -67,7 +69,17 @@ struct StudyRun {
   nlohmann::json params;
   double seconds = 0;
   ImageMetrics metrics;
+  // The path tracer's time for this run's relMSE (timeForError over the study's pt runs; NaN for
+  // pt runs or without them) and whether that lay past its runs.
+  double ptSecondsAtEqualError = NAN;
+  bool ptExtrapolated = false;
 };
+
+// The time a curve of (seconds, relMSE) runs needs for relMSE e: log-log interpolation between
+// the two runs whose errors bracket e, else extrapolated by 1/t (relMSE x t constant, the Monte
+// Carlo rate) from the run of the nearest error; NaN for an empty curve or e <= 0. `extrapolated`
+// (may be null) says whether e lay outside the curve's errors.
+double timeForError(std::vector<std::pair<double, double>> curve, double e, bool* extrapolated = nullptr);
 
 struct StudyResult {
   std::vector<StudyRun> runs;
