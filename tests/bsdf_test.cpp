@@ -270,10 +270,24 @@ TEST(BsdfSampling, PdfBoundInConeHoldsOverTheCone) {
     for (float inc : kIncidences) {
       Vec3 wo = dirFromAngles(inc, 0.7f);
       for (int k = 0; k < 300; ++k) {
-        // Half the cones around the mirror direction, half anywhere.
-        Vec3 a = k % 2 ? Vec3(-wo.x, -wo.y, wo.z) : sampleUniformSphere(Vec2(rng.uniform(), rng.uniform()));
-        float theta = std::exp(std::log(1e-3f) * rng.uniform());
+        // A third of the cones around the mirror direction, a third anywhere, a third just off
+        // the mirror direction (its nearest point delta = 0.1-1.5 theta away: the small-angle
+        // arithmetic of sharp lobes).
+        Vec3 m(-wo.x, -wo.y, wo.z);
+        float theta = std::exp(std::log(1e-4f) * rng.uniform());
+        Vec3 a = k % 3 == 1 ? m : sampleUniformSphere(Vec2(rng.uniform(), rng.uniform()));
+        Vec3 nearest(0);
+        if (k % 3 == 2) {
+          float off = theta * (1.1f + 1.4f * rng.uniform());
+          Frame mf = Frame::fromNormal(m);
+          float phi = 6.2831853f * rng.uniform();
+          a = mf.toWorld(Vec3(std::sin(off) * std::cos(phi), std::sin(off) * std::sin(phi), std::cos(off)));
+          // The cone's point nearest m: theta from a towards m.
+          Vec3 t = glm::normalize(m - a * glm::dot(m, a));
+          nearest = glm::normalize(a * std::cos(theta) + t * std::sin(theta));
+        }
         float ct = std::cos(theta), st = std::sin(theta);
+        float omc = 2 * sqr(std::sin(0.5f * theta));  // 1 - cos without cancellation (1 - ct is 2x off at 1e-4)
         float bound = b.pdfBoundInCone(wo, a, ct, st);
         if (!std::isfinite(bound)) {
           ASSERT_EQ(b.model, BsdfModel::Ward) << c.name;
@@ -284,14 +298,14 @@ TEST(BsdfSampling, PdfBoundInConeHoldsOverTheCone) {
         for (int j = 0; j < 64; ++j) {
           Vec3 local = j < 8   ? Vec3(st * std::cos(0.785f * j), st * std::sin(0.785f * j), ct)  // the edge
                        : j == 8 ? Vec3(0, 0, 1)                                                    // the axis
-                                : sampleUniformCone(Vec2(rng.uniform(), rng.uniform()), 1 - ct);
-          Vec3 w = f.toWorld(local);
+                                : sampleUniformCone(Vec2(rng.uniform(), rng.uniform()), omc);
+          Vec3 w = j == 9 && k % 3 == 2 ? nearest : f.toWorld(local);
           float p = b.pdf(wo, w);
           ASSERT_LE(p, bound * (1 + 1e-4f) + 1e-6f) << c.name << " inc " << inc << " theta " << theta;
           largest = std::max(largest, p);
         }
         ++cones;
-        if (k % 2 && theta < 0.05f && b.model != BsdfModel::Diffuse && largest > 0) {
+        if (k % 3 == 1 && theta < 0.05f && b.model != BsdfModel::Diffuse && largest > 0) {
           EXPECT_LE(bound, 1.05f * largest) << c.name << " inc " << inc << " theta " << theta;
           ++tightCones;
         }
@@ -299,7 +313,7 @@ TEST(BsdfSampling, PdfBoundInConeHoldsOverTheCone) {
     }
   }
   EXPECT_GT(cones, 5000);
-  EXPECT_GT(tightCones, 1000);
+  EXPECT_GT(tightCones, 800);
 }
 
 TEST(Bsdf, Reciprocity) {

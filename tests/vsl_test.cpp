@@ -237,7 +237,8 @@ TEST(Vsl, HitChanceRuleKeepsMeanAndNoise) {
         VslParams off, on;
         off.hitChance = 0;
         const int n = 20000;
-        Estimate ea = estimate(c, s.bx, n, 7, off), eb = estimate(c, s.bx, n, 8, on);
+        // The same random streams: where nothing is left out the two estimates are identical.
+        Estimate ea = estimate(c, s.bx, n, 7, off), eb = estimate(c, s.bx, n, 7, on);
         double ma = luminance(Spectrum(ea.mean)), mb = luminance(Spectrum(eb.mean));
         double sa = luminance(Spectrum(ea.se)), sb = luminance(Spectrum(eb.se));
         EXPECT_LE(std::abs(ma - mb), z * std::hypot(sa, sb) + 1e-9 * ma) << s.name << " r/d " << rd << " miss " << miss;

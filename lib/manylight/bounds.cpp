@@ -233,8 +233,13 @@ float albedoBound(const Bsdf& b) {
 BoxView BoxView::of(const Box3& b, const Vec3& x) {
   BoxView v;
   Vec3 c = 0.5f * (b.lo + b.hi) - x;
-  // The radius rounded up by a few ulps: the bounding sphere must hold the box's corners.
-  float R = 0.5f * glm::length(b.hi - b.lo) * (1 + 1e-6f), d = glm::length(c);
+  // The radius rounded up: the bounding sphere about the rounded centre must hold the box's
+  // corners, so it also takes the rounding of the centre and of c - x (half an ulp of each
+  // coordinate, 6e-8 x its magnitude; twice that here).
+  float R = 0.5f * glm::length(b.hi - b.lo) * (1 + 1e-6f) +
+            1.2e-7f * (std::abs(c.x) + std::abs(c.y) + std::abs(c.z) + std::abs(x.x) + std::abs(x.y) + std::abs(x.z) +
+                       std::abs(b.lo.x + b.hi.x) + std::abs(b.lo.y + b.hi.y) + std::abs(b.lo.z + b.hi.z)),
+        d = glm::length(c);
   if (d <= R || d == 0) return v;
   v.inside = false;
   float inv = 1.0f / d;
@@ -289,7 +294,9 @@ float BoxView::cosHalfMaxAngle(const DirCone& cone, bool toward) const {
   float cM = cA * cP - sA * sP, sM = sA * cP + cA * sP;
   float cM2 = cM * kSlackCos - sM * kSlackSin, sM2 = sM * kSlackCos + cM * kSlackSin;
   if (sM2 < 0) return 0.0f;  // M >= pi (M is in [0, 2 pi))
-  return std::sqrt(std::max(0.0f, 0.5f * (1 + cM2)));
+  // cos^2(M / 2) = (1 + cos M) / 2, which cancels near M = pi; there sin^2 M / (2 (1 - cos M)).
+  float c2 = cM2 >= 0 ? 0.5f * (1 + cM2) : sM2 * sM2 / (2 * (1 - cM2));
+  return std::sqrt(std::max(0.0f, c2));
 }
 
 }  // namespace vslcuts

@@ -258,10 +258,15 @@ float Bsdf::pdfBoundInCone(const Vec3& wo, const Vec3& a, float cosTheta, float 
   float cA = glm::dot(a, m), sA = glm::length(glm::cross(a, m));
   float cD = cA * cosTheta + sA * sinTheta, sD = sA * cosTheta - cA * sinTheta;
   float pShape = 1.0f;
-  if (sD > 0 && cA < cosTheta) {
-    // cos^2 and sin^2 of delta / 2 (delta in (0, pi]).
-    float c2 = 0.5f * (1 + cD), s2 = 0.5f * (1 - cD);
-    pShape = c2 + s2 / sqr(std::max(alphaX, alphaY));
+  const float aMax = std::max(alphaX, alphaY);
+  if (aMax > 1) return kInf;  // D no longer falls with theta_h: no bound derived
+  // delta > 0 exactly when sin(A - theta) > 0 (A in [0, pi], theta in [0, pi / 2]): decided by
+  // the sine, which float resolves where both cosines round to 1.
+  if (sD > 0) {
+    // cos^2 and sin^2 of delta / 2 (delta in (0, pi]); sin^2 = s^2 / (2 (1 + c)) has no
+    // cancellation at small delta, where sharp lobes need it ((1 - c) / 2 does past pi / 2).
+    float c2 = 0.5f * (1 + cD), s2 = cD >= 0 ? sD * sD / (2 * (1 + cD)) : 0.5f * (1 - cD);
+    pShape = c2 + s2 / sqr(aMax);
   }
   GgxDistribution ggx{alphaX, alphaY};
   return p + ps * ggx.G1(wo) / (kPi * alphaX * alphaY * sqr(pShape) * 4.0f * wo.z);
