@@ -421,7 +421,7 @@ int runMain(int argc, char** argv) {
   render->add_option("--vsl-hit-chance", ra.m.many.vsl.hitChance,
                      "vsl: a BSDF sampling technique is left out of a pair's MIS when the chance that its sample "
                      "lands in the light's cone is bounded below this (0: never on that ground)")
-      ->capture_default_str()->check(CLI::Range(0.0f, 1.0f));
+      ->capture_default_str()->check(CLI::Range(0.0f, 1.0f))->check(finiteNumber);
   std::vector<float> envColor;
   render->add_option("--env-color", envColor, "A uniform environment of this radiance R,G,B around the scene")
       ->delimiter(',')->expected(3)->check(CLI::Range(0.0f, 1e30f))->check(finiteNumber);
@@ -598,7 +598,7 @@ int runMain(int argc, char** argv) {
         if (std::isfinite(run.ptSecondsAtEqualError))
           std::fprintf(stderr, "  %s: relMSE %.4g in %.3g s; the path tracer needs %.4g s for it%s: %.3gx\n",
                        run.name.c_str(), run.metrics.relMse, run.seconds, run.ptSecondsAtEqualError,
-                       run.ptExtrapolated ? " (1/t extrapolated)" : "", run.ptSecondsAtEqualError / run.seconds);
+                       run.ptExtrapolated ? " (1/t extrapolated)" : "", run.speedupVsPt());
       return 0;
     }
   } catch (const AgreedError& e) {

@@ -3,6 +3,7 @@
 #include "core/sampling.h"
 
 namespace vslcuts {
+
 namespace {
 // Angular width of a BSDF's sharpest non-diffuse lobe (radians, roughly alpha); pi for diffuse.
 double lobeWidth(const Bsdf& b) {

@@ -250,6 +250,8 @@ float Bsdf::pdfBoundInCone(const Vec3& wo, const Vec3& a, float cosTheta, float 
   if (ps <= 0 || model == BsdfModel::Diffuse) return p;
   if (model == BsdfModel::Ward) return kInf;
   if (alphaX == 0) return p;  // the delta lobe is never sampled by sampleDirection
+  const float aMax = std::max(alphaX, alphaY);
+  if (aMax > 1) return kInf;  // D no longer falls with theta_h: no bound derived
   // Visible normals: p(wi) = G1(wo) D(h) / (4 cos_o). Reflecting about h instead of n moves the
   // mirror direction m by at most 2 angle(h, n), so theta_h >= delta / 2 with delta the angle
   // from m to the cone (angle(a, m) - theta), and D(h) <= 1 / (pi ax ay (cos^2 + sin^2 / a^2)^2)
@@ -258,8 +260,6 @@ float Bsdf::pdfBoundInCone(const Vec3& wo, const Vec3& a, float cosTheta, float 
   float cA = glm::dot(a, m), sA = glm::length(glm::cross(a, m));
   float cD = cA * cosTheta + sA * sinTheta, sD = sA * cosTheta - cA * sinTheta;
   float pShape = 1.0f;
-  const float aMax = std::max(alphaX, alphaY);
-  if (aMax > 1) return kInf;  // D no longer falls with theta_h: no bound derived
   // delta > 0 exactly when sin(A - theta) > 0 (A in [0, pi], theta in [0, pi / 2]): decided by
   // the sine, which float resolves where both cosines round to 1.
   if (sD > 0) {

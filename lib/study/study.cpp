@@ -118,7 +118,7 @@ void writeReport(const StudyParams& p, const StudyResult& r, const Image& ref) {
       if (!std::isfinite(run.ptSecondsAtEqualError)) continue;
       h << "<tr><td style='text-align:left'>" << run.name << "</td><td>" << fmt(run.metrics.relMse) << "</td><td>"
         << fmt(run.seconds) << "</td><td>" << fmt(run.ptSecondsAtEqualError) << (run.ptExtrapolated ? " *" : "")
-        << "</td><td>" << fmt(run.seconds > 0 ? run.ptSecondsAtEqualError / run.seconds : 0.0) << "</td></tr>\n";
+        << "</td><td>" << fmt(run.speedupVsPt()) << "</td></tr>\n";
     }
     h << "</table>\n";
   }
@@ -287,7 +287,7 @@ nlohmann::json runToJson(const StudyRun& r) {
   if (std::isfinite(r.ptSecondsAtEqualError)) {
     j["pt_seconds_at_equal_error"] = r.ptSecondsAtEqualError;
     j["pt_equal_error_extrapolated"] = r.ptExtrapolated;
-    j["speedup_vs_pt"] = r.seconds > 0 ? r.ptSecondsAtEqualError / r.seconds : 0.0;
+    if (std::isfinite(r.speedupVsPt())) j["speedup_vs_pt"] = r.speedupVsPt();
   }
   return j;
 }
@@ -334,7 +334,7 @@ void finishStudy(const StudyParams& p, StudyResult& result, const Image& ref) {
     for (StudyRun& r : result.runs) {
       if (r.curve == "pt") continue;
       r.ptSecondsAtEqualError = timeForError(pt->second, std::max(r.metrics.relMse, 1e-12), &r.ptExtrapolated);
-      eMin = std::min(eMin, r.metrics.relMse);
+      eMin = std::min(eMin, std::max(r.metrics.relMse, 1e-12));
     }
     if (eMin < eLast && eMin > 0) {
       ext.x = {tLast, tLast * eLast / eMin};

@@ -73,6 +73,8 @@ struct StudyRun {
   // pt runs or without them) and whether that lay past its runs.
   double ptSecondsAtEqualError = NAN;
   bool ptExtrapolated = false;
+  // ptSecondsAtEqualError / seconds (NaN without it or without a time).
+  double speedupVsPt() const { return seconds > 0 ? ptSecondsAtEqualError / seconds : NAN; }
 };
 
 // The time a curve of (seconds, relMSE) runs needs for relMSE e: log-log interpolation between
