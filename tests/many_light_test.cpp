@@ -219,6 +219,40 @@ TEST(ManyLight, DirectThroughTheCutInTheFurnace) {
     }
 }
 
+// A point light that carries nearly all the power beside many emissive triangles (Khronos'
+// LightsPunctualLamp's kind): here it stands outside the closed furnace, so the image is still the
+// furnace's analytic 1.5 at max-depth 1. The triangles' samples are drawn from their own power, so
+// every one of the --direct-samples is kept (stratified over the CDF of all lights, nearly every
+// one landed on the point light and was dropped: unbiased, with a variance no render could
+// average away), and the mean is 1.5 within t(1e-3) times its standard error over 8 seeds.
+TEST(ManyLight, EmitterSamplesBesideAPowerfulPointLight) {
+  auto scene = loadTestScene("furnace.gltf");
+  PunctualLight outside;
+  outside.position = scene->bounds().hi + Vec3(1);
+  outside.intensity = Spectrum(1e5f);
+  scene->lights.punctual.push_back(outside);
+  scene->commit();
+  double triPower = 0;
+  for (size_t i = 0; i < scene->lights.emissiveTris.size(); ++i) triPower += scene->lights.power[i];
+  ASSERT_LT(triPower, 1e-3 * scene->lights.totalPower());
+  for (const char* m : {"vpl-cuts", "vsl-cuts"}) {
+    MethodParams mp;
+    mp.method = m;
+    mp.path.maxDepth = 1;
+    mp.many.direct = DirectMode::Cut;
+    mp.many.directSamples = 1024;
+    mp.many.cut.error = 0;
+    nlohmann::json st;
+    makeIntegrator(*scene, mp, &st);
+    EXPECT_EQ(st["direct"]["emitter_samples"].get<size_t>(), 1024u) << m;
+    EXPECT_EQ(st["direct"]["punctual_lights"].get<size_t>(), 1u) << m;
+    SeedStats s = renderSeeds(*scene, mp, 12, 1, 8);
+    double tol = tQuantile1e3(s.n - 1) * s.se;
+    EXPECT_NEAR(s.mean, 1.5, tol) << m;
+    EXPECT_LT(tol, 0.06 * 1.5) << m;
+  }
+}
+
 namespace {
 
 void addTriangle(Scene& s, const Vec3& a, const Vec3& b, const Vec3& c, int material) {

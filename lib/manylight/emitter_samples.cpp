@@ -14,15 +14,19 @@ size_t defaultEmitterSamples(const Scene& scene) {
 size_t appendEmitterSamples(const Scene& scene, size_t count, uint64_t seed, float rMin, float rMax,
                             std::vector<VirtualLight>& out) {
   const LightSet& ls = scene.lights;
-  if (ls.emissiveTris.empty()) return 0;
+  if (ls.emissiveTris.empty() || count == 0) return 0;
+  // The triangles' own power distribution: stratifying over the CDF of every light would spend
+  // the samples that land on punctual lights (which enter the tree as themselves), so a scene
+  // whose point lights carry most of the power kept almost none of its triangle samples.
+  const Distribution1D tris(std::vector<double>(ls.power.begin(), ls.power.begin() + ptrdiff_t(ls.emissiveTris.size())));
+  if (tris.empty()) return 0;
   size_t added = 0;
   out.reserve(out.size() + count);
   for (size_t k = 0; k < count; ++k) {
     Rng rng = Rng::forKey(seed ^ 0x6469726563745f73ULL, k);
     float uLight = float((double(k) + rng.uniform()) / double(count));
-    size_t i;
-    float pl;
-    if (!ls.choose(std::min(uLight, 0.99999994f), &i, &pl) || i >= ls.emissiveTris.size()) continue;
+    const size_t i = tris.sample(std::min(uLight, 0.99999994f));
+    const float pl = tris.pmf(i);
     float u0 = rng.uniform(), u1 = rng.uniform(), us = rng.uniform();
     AreaPoint a = ls.sampleAreaPoint(scene, i, Vec2(u0, u1), us);
     if (isBlack(a.Le) || !(pl > 0)) continue;

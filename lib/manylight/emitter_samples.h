@@ -2,9 +2,10 @@
 // lights of the same set as the virtual lights, in one tree, so one cut and one Weber threshold
 // cover the pixel's direct and indirect light.
 //
-// Emissive triangles: `count` samples drawn by power, stratified over the power CDF, a uniform
+// Emissive triangles: `count` samples drawn by the triangles' own power (punctual lights and the
+// environment are not in that distribution), stratified over its CDF, a uniform
 // point on the chosen triangle (and a side of a double-sided one). Sample k from triangle t
-// (probability p_t, area A_t, radiance Le at the point, s sides) has a Lambertian emission lobe
+// (probability p_t among the triangles, area A_t, radiance Le at the point, s sides) has a Lambertian emission lobe
 // of albedo 1 and flux Phi = pi Le A_t s / (count p_t): its VPL contribution Phi (1/pi) cos_l G
 // f_x cos_x is then the area estimator of direct light, Le A_t s cos_l G f_x cos_x / (count p_t),
 // unbiased over the sample set. Each sample has depth 0 (a light of depth j serves x at depth k
