@@ -15,6 +15,7 @@
 #include "image/metrics.h"
 #include "integrator/memory.h"
 #include "integrator/methods.h"
+#include "integrator/progressive.h"
 #include "integrator/render.h"
 #include "integrator/run_report.h"
 #include "scene/builtin.h"
@@ -43,6 +44,11 @@ struct RenderArgs {
   LoadOptions load;
   std::string envFile;
   float envScale = 1, envRotate = 0;
+  // Progressive many-light renders: iterations in all (0: one with --spp, as many as --time
+  // allows with it), the radius schedule's alpha, a reference for the per-iteration error.
+  int iterations = 0;
+  double radiusAlpha = kDefaultRadiusAlpha;
+  std::string reference;
 };
 
 std::string replaceExtension(const std::string& path, const std::string& ext) {
@@ -88,8 +94,22 @@ int runRender(const RenderArgs& a) {
   rp.cluster = gCluster;
   if (rp.spp <= 0) rp.spp = defaultSpp(mp.method);
   resolveResolution(*scene, rp);
+  // Many-light methods render iterations of a new light set each when asked for more than one,
+  // and by default under --time (more time then means more light sets, not only more samples).
+  const bool progressive =
+      methodInfo(mp.method).kind && (a.iterations > 1 || (a.iterations == 0 && rp.timeBudget > 0));
+  rp.iterations = a.iterations;
+  Image reference;
+  if (!a.reference.empty()) {
+    reference = readExr(a.reference);
+    if (reference.width != rp.width || reference.height != rp.height)
+      throw InputError(a.reference, "is " + std::to_string(reference.width) + "x" + std::to_string(reference.height) +
+                                        " but the render is " + std::to_string(rp.width) + "x" + std::to_string(rp.height));
+    if (size_t n = countNonFinite(reference)) throw InputError(a.reference, std::to_string(n) + " NaN/Inf pixels");
+  }
   if (!rp.checkpointPath.empty()) {
     json id = toJson(mp);
+    if (progressive) id["progressive"] = {{"spp_per_iteration", rp.spp}, {"radius_alpha", a.radiusAlpha}};
     id["env_color"] = {a.load.envColor.x, a.load.envColor.y, a.load.envColor.z};
     id["env"] = a.envFile;
     id["env_scale"] = a.envScale;
@@ -122,7 +142,12 @@ int runRender(const RenderArgs& a) {
   json prep;
   t0 = std::chrono::steady_clock::now();
   const uint64_t bytes0 = gCluster ? gCluster->bytesSent : 0;
-  std::unique_ptr<Integrator> integ = makeIntegrator(*scene, mp, &prep);
+  std::unique_ptr<Integrator> integ;
+  std::unique_ptr<ProgressiveSource> source;
+  if (progressive)
+    source = std::make_unique<ProgressiveSource>(*scene, mp, a.radiusAlpha);
+  else
+    integ = makeIntegrator(*scene, mp, &prep);
   double prepSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   const uint64_t prepBytes = gCluster ? gCluster->bytesSent - bytes0 : 0;
   for (const std::string& w : prepareWarnings(prep)) log.warn(scene->name + ": " + w);
@@ -130,8 +155,24 @@ int runRender(const RenderArgs& a) {
            std::to_string(scene->lights.count()) + " lights; " + std::to_string(rp.width) + "x" +
            std::to_string(rp.height) + ", method " + mp.method +
            (prep.contains("lights") ? ", " + std::to_string(prep["lights"].get<size_t>()) + " virtual lights" : "") +
+           (progressive ? ", progressive: " +
+                              (rp.iterations > 0 ? std::to_string(rp.iterations) + " iterations" : std::string("iterations")) +
+                              " of " + std::to_string(mp.trace.count) + " new lights and " + std::to_string(rp.spp) + " spp" +
+                              (rp.timeBudget > 0 ? " for " + std::to_string(int(std::lround(rp.timeBudget))) + " s" : "")
+                        : "") +
            (gCluster ? ", " + std::to_string(gCluster->size()) + " MPI ranks" : ""));
-  RenderOutput out = render(*scene, *integ, rp);
+  if (reference.width > 0)
+    rp.onIteration = [&](const Image& mean, IterationRecord& rec) {
+      ImageMetrics m = compareImages(mean, reference);
+      rec.relMse = m.relMse;
+      rec.meanRatio = m.meanRatio;
+    };
+  RenderOutput out = progressive ? renderIterations(*scene, *source, rp) : render(*scene, *integ, rp);
+  if (progressive) {
+    prep = source->lastPrepare();
+    for (const std::string& w : prepareWarnings(prep)) log.warn(scene->name + ": " + w);
+  }
+  const Integrator& used = progressive ? *source->current() : *integ;
   // Every rank's preparation figures to rank 0 (the last collective: afterwards only rank 0
   // works, and an error there ends it alone).
   json mpi;
@@ -162,8 +203,8 @@ int runRender(const RenderArgs& a) {
     log.info("vslcuts: resumed from " + rp.checkpointPath + " at " + std::to_string(out.stats.resumedSpp) + " spp");
     // Samples are evaluated in aligned groups (one cut per group): a first part that ended inside
     // a group split it, so the sum differs (in rounding, not in expectation) from one render.
-    if (out.stats.resumedSpp % integ->sampleGroup() != 0 && lead())
-      log.warn("vslcuts: the checkpoint ended inside a sample group of " + std::to_string(integ->sampleGroup()) +
+    if (out.stats.resumedSpp % used.sampleGroup() != 0 && lead())
+      log.warn("vslcuts: the checkpoint ended inside a sample group of " + std::to_string(used.sampleGroup()) +
                " (--cut-group); the result is not bit-identical to one uninterrupted render");
   }
 
@@ -176,6 +217,12 @@ int runRender(const RenderArgs& a) {
   params["interrupted"] = out.stats.interrupted;
   params["resumed_spp"] = out.stats.resumedSpp;
   params["seed"] = rp.seed;
+  if (progressive) {
+    params["progressive"] = true;
+    params["iterations"] = out.stats.resumedIterations + int(out.stats.iterations.size());
+    params["spp_per_iteration"] = rp.spp;
+    params["radius_alpha"] = a.radiusAlpha;
+  }
   if (scene->lights.envMap) {
     params["env"] = a.envFile;
     params["env_scale"] = a.envScale;
@@ -198,7 +245,7 @@ int runRender(const RenderArgs& a) {
   if (!a.statsFile.empty()) {
     RunRecord rec;
     rec.scene = scene.get();
-    rec.integrator = integ.get();
+    rec.integrator = &used;
     rec.params = params;
     rec.prepare = prep;
     rec.output = &out;
@@ -212,6 +259,11 @@ int runRender(const RenderArgs& a) {
     j["memory"]["estimate"] = mem.total();
     j["memory"]["estimate_image"] = mem.image;
     j["memory"]["estimate_bytes_per_light"] = mem.bytesPerLight;
+    if (reference.width > 0) {
+      ImageMetrics m = compareImages(out.color, reference);
+      j["error"] = {{"reference", a.reference}, {"relmse", m.relMse}, {"rmse", m.rmse}, {"mare", m.mare},
+                    {"ssim", m.ssim}, {"mean_luminance_ratio", m.meanRatio}};
+    }
     std::ofstream f(a.statsFile);
     if (!f) throw InputError(a.statsFile, "cannot write the stats file");
     f << j.dump(2) << "\n";
@@ -333,9 +385,10 @@ int runMain(int argc, char** argv) {
   for (const MethodInfo& m : methods()) methodHelp += "\n  " + m.name + ": " + m.help;
   render->add_option("--method", ra.m.method, methodHelp)
       ->capture_default_str()->check(CLI::IsMember(methodNames()));
-  render->add_option("--spp", ra.render.spp, "Samples per pixel (default: 16 for pt, 4 for vpl/vsl)")
+  render->add_option("--spp", ra.render.spp, "Samples per pixel, of each iteration when progressive (default: 16 for pt, 4 for vpl/vsl)")
       ->check(CLI::Range(1, 1 << 24));
-  render->add_option("--time", ra.render.timeBudget, "Time budget in seconds (overrides --spp; renders 1-spp passes)")
+  render->add_option("--time", ra.render.timeBudget, "Time budget in seconds: the path tracer (and --iterations 1) renders 1-spp passes until it is spent; the "
+                     "many-light methods render progressive iterations of --spp samples, each with new lights")
       ->check(CLI::Range(0.0, 1e7))->check(finiteNumber);
   render->add_option("--width", ra.render.width, "Image width (default: 512 on the long side, camera aspect)")
       ->check(CLI::Range(1, 1 << 15));
@@ -355,6 +408,19 @@ int runMain(int argc, char** argv) {
   render->add_option("--stats", ra.statsFile, "Write the run's figures as JSON");
   render->add_option("--lights", ra.m.trace.count, "vpl/vsl: virtual lights to store (light paths are traced until at least this many)")
       ->capture_default_str()->check(CLI::Range(size_t(1), size_t(1) << 30));
+  render->add_option("--iterations", ra.iterations,
+                     "vpl/vsl: progressive rendering: this many iterations of --spp samples, each with a new set of "
+                     "--lights lights, radii shrunk and the clamp raised by the --radius-alpha schedule; the image "
+                     "is their mean (0: 1 with --spp, as many as --time allows with --time; 1: one light set)")
+      ->capture_default_str()->check(CLI::Range(0, 1 << 20));
+  render->add_option("--radius-alpha", ra.radiusAlpha,
+                     "vpl/vsl progressive: iteration j's VSL radii times s_j and VPL clamp over s_j^2, with s_j^2 = "
+                     "prod_{k=2..j} (k - 1 + alpha) / k (progressive photon mapping's schedule)")
+      ->capture_default_str()->check(CLI::Range(1e-3, 0.999))->check(finiteNumber);
+  render->add_option("--reference", ra.reference,
+                     "A reference EXR of the same size: --stats records the error of the result and, when "
+                     "progressive, of the mean after each iteration (one run, a whole error-against-time curve)")
+      ->check(CLI::ExistingFile);
   render->add_option("--cull-view", ra.m.cullView,
                      "vpl/vsl: drop virtual lights that cannot reach what the camera sees (true/false)")
       ->capture_default_str();

@@ -66,7 +66,7 @@ const GathererInfo kMrcs{"mrcs", {"--rows", "--clusters"},
                            j["clusters"] = p.many.mrcs.clusters;
                          }};
 
-const std::vector<std::string> kLightOptions = {"--lights", "--cull-view"};
+const std::vector<std::string> kLightOptions = {"--lights", "--cull-view", "--iterations", "--radius-alpha"};
 
 }  // namespace
 
@@ -171,7 +171,7 @@ std::unique_ptr<Integrator> makeIntegrator(const Scene& scene, MethodParams p, n
     // The emitters as tree lights (after the k-NN: the triangle samples' radii come from their
     // area, the others are points).
     size_t got = appendEmitterSamples(scene, direct.triangleSamples, p.trace.seed, rs.rMin,
-                                      info.kind->needsRadii ? rs.rMax : 0.0f, set.lights);
+                                      info.kind->needsRadii ? rs.rMax : 0.0f, set.lights, p.radius.shrink);
     size_t punctual = appendPunctualLights(scene, set.lights);
     size_t env = appendEnvironmentSamples(scene, direct.environmentSamples, p.trace.seed, set.lights);
     st["direct"] = {{"mode", "cut"}, {"emitter_samples", got}, {"punctual_lights", punctual},

@@ -413,6 +413,32 @@ RenderOutput renderWorker(const Scene& scene, const Integrator& integ, const Ren
   return out;
 }
 
+// The mean images of `done` samples per pixel from the sums (only the colour when colourOnly).
+void writeImages(const Accumulators& acc, const RenderParams& p, int done, std::vector<std::string> names,
+                 RenderOutput& out, bool colourOnly = false) {
+  const size_t npix = size_t(p.width) * p.height;
+  out.color = Image(p.width, p.height, 3);
+  double inv = done > 0 ? 1.0 / done : 0.0;
+  for (size_t i = 0; i < npix; ++i)
+    for (int c = 0; c < 3; ++c) out.color.data[3 * i + c] = float(acc.color[i][c] * inv);
+  if (p.aovs && !colourOnly) {
+    out.albedo = Image(p.width, p.height, 3);
+    out.normal = Image(p.width, p.height, 3);
+    out.depth = Image(p.width, p.height, 1);
+    out.extraNames = std::move(names);
+    out.extraNames.resize(acc.extra.size());
+    out.extra.assign(acc.extra.size(), Image(p.width, p.height, 1));
+    for (size_t i = 0; i < npix; ++i) {
+      for (int c = 0; c < 3; ++c) {
+        out.albedo.data[3 * i + c] = float(acc.albedoDepth[i][c] * inv);
+        out.normal.data[3 * i + c] = float(acc.normal[i][c] * inv);
+      }
+      out.depth.data[i] = float(acc.albedoDepth[i][3] * inv);
+      for (size_t e = 0; e < acc.extra.size(); ++e) out.extra[e].data[i] = float(acc.extra[e][i] * inv);
+    }
+  }
+}
+
 }  // namespace
 
 
@@ -545,26 +571,156 @@ RenderOutput render(const Scene& scene, const Integrator& integ, const RenderPar
     out.stats.rays += c.rays;
     out.stats.nonFinite += c.nonFinite;
   }
-  out.color = Image(p.width, p.height, 3);
-  double inv = done > 0 ? 1.0 / done : 0.0;
-  for (size_t i = 0; i < npix; ++i)
-    for (int c = 0; c < 3; ++c) out.color.data[3 * i + c] = float(acc.color[i][c] * inv);
-  if (p.aovs) {
-    out.albedo = Image(p.width, p.height, 3);
-    out.normal = Image(p.width, p.height, 3);
-    out.depth = Image(p.width, p.height, 1);
-    out.extraNames = integ.aovNames();
-    out.extraNames.resize(acc.extra.size());
-    out.extra.assign(acc.extra.size(), Image(p.width, p.height, 1));
-    for (size_t i = 0; i < npix; ++i) {
-      for (int c = 0; c < 3; ++c) {
-        out.albedo.data[3 * i + c] = float(acc.albedoDepth[i][c] * inv);
-        out.normal.data[3 * i + c] = float(acc.normal[i][c] * inv);
+  writeImages(acc, p, done, integ.aovNames(), out);
+  return out;
+}
+
+RenderOutput renderIterations(const Scene& scene, IterationSource& source, const RenderParams& pIn) {
+  RenderParams p = pIn;
+  resolveResolution(scene, p);
+  if (p.spp < 1) throw InputError("--spp", "an iteration needs at least one sample per pixel");
+  if (p.iterations <= 0 && !(p.timeBudget > 0)) p.iterations = 1;
+  const size_t npix = size_t(p.width) * p.height;
+  const size_t extraLayers = std::min(source.aovNames().size(), size_t(kAovSlots));
+  Cluster* cluster = p.cluster && p.cluster->size() > 1 ? p.cluster : nullptr;
+  const bool lead = !cluster || cluster->rank() == 0;
+  Accumulators acc;
+  int done = 0;
+  uint64_t resumedNonFinite = 0;
+  if (lead) {
+    acc.allocate(npix, p.aovs, extraLayers);
+    acc.stride = p.width;
+    if (p.resume && !p.checkpointPath.empty()) done = readCheckpoint(p, acc, &resumedNonFinite);
+    if (done % p.spp != 0)
+      throw InputError(p.checkpointPath, "holds " + std::to_string(done) + " samples per pixel, not whole iterations of " +
+                                             std::to_string(p.spp) + " (--spp is the samples of one iteration)");
+  }
+  const int tilesX = (p.width + kTile - 1) / kTile, tilesY = (p.height + kTile - 1) / kTile;
+  const int ntiles = tilesX * tilesY;
+  const int startIteration = done / p.spp;
+  tbb::enumerable_thread_specific<ThreadCounters> counters;
+  tbb::task_arena arena(p.threads > 0 ? p.threads : tbb::task_arena::automatic);
+  const auto t0 = std::chrono::steady_clock::now();
+  auto elapsed = [&] { return secondsSince(t0); };
+  RenderOutput out;
+  if (cluster) out.stats.ranks.resize(size_t(cluster->size()));
+  std::unique_ptr<Progress> prog;
+  if (lead)
+    prog = std::make_unique<Progress>(
+        "render " + std::string(source.progressive() ? "progressive" : "iterations"),
+        p.timeBudget > 0 ? uint64_t(std::ceil(p.timeBudget * 10)) : uint64_t(std::max(0, p.iterations - startIteration)),
+        p.quiet);
+  uint64_t shown = 0;
+  bool interrupted = false;
+  double lastIteration = 0;
+  const Integrator* integ = nullptr;
+  for (int iteration = startIteration;; ++iteration) {
+    // Rank 0 decides whether another iteration runs (and tells the others: they prepare it too).
+    int32_t next = -1;
+    if (lead) {
+      bool more = !interrupted && !interruptRequested() && (p.iterations <= 0 || iteration < p.iterations);
+      if (more && p.timeBudget > 0 && iteration > startIteration) more = elapsed() + lastIteration <= p.timeBudget;
+      next = more ? iteration : -1;
+    }
+    if (cluster) {
+      Packer m;
+      m.put(next);
+      const std::string bytes = cluster->broadcast(m.bytes, 0);
+      Unpacker in(bytes);
+      next = in.get<int32_t>();
+    }
+    if (next < 0) break;
+    const double start = elapsed();
+    try {
+      integ = &source.integrator(next);
+    } catch (const Interrupted&) {
+      // Ctrl-C while an iteration is prepared: the iterations done so far are the image (in one
+      // process; a distributed job ends as when preparing its first light set).
+      if (cluster || done == 0) throw;
+      interrupted = true;
+      break;
+    }
+    const double prepared = elapsed();
+    if (!lead) {
+      renderWorker(scene, *integ, p, extraLayers);
+      continue;
+    }
+    std::unique_ptr<Coordinator> coord;
+    if (cluster) coord = std::make_unique<Coordinator>(*cluster, p, tilesX, ntiles, acc);
+    const int s0 = next * p.spp, s1 = s0 + p.spp;
+    // Passes of a few samples: Ctrl-C stops within one of them.
+    const int step = std::max(1, std::min(p.spp, 8));
+    for (int a = s0; a < s1 && !interrupted;) {
+      const int b = std::min(s1, a + step);
+      if (coord) {
+        coord->pass(a, b, nullptr, [&](int t) {
+          renderTile(scene, *integ, p, t % tilesX, t / tilesX, a, b, acc, counters.local());
+        }, arena);
+      } else {
+        arena.execute([&] {
+          tbb::parallel_for(tbb::blocked_range<int>(0, ntiles, 1), [&](const tbb::blocked_range<int>& r) {
+            for (int t = r.begin(); t < r.end(); ++t)
+              renderTile(scene, *integ, p, t % tilesX, t / tilesX, a, b, acc, counters.local());
+          });
+        });
       }
-      out.depth.data[i] = float(acc.albedoDepth[i][3] * inv);
-      for (size_t e = 0; e < acc.extra.size(); ++e) out.extra[e].data[i] = float(acc.extra[e][i] * inv);
+      done = a = b;
+      interrupted = interruptRequested();
+    }
+    if (coord) {
+      const double busy = coord->localBusy;
+      const uint64_t localTiles = coord->localTiles.load();
+      std::vector<RankStats> ranks = coord->finish(out.stats.rays, out.stats.nonFinite);
+      ranks[0].threads = arena.max_concurrency();
+      ranks[0].tiles = localTiles;
+      ranks[0].busySeconds = busy;
+      for (size_t r = 0; r < ranks.size(); ++r) {
+        RankStats& s = out.stats.ranks[r];
+        s.threads = ranks[r].threads;
+        s.tiles += ranks[r].tiles;
+        s.busySeconds += ranks[r].busySeconds;
+        s.bytesSent += ranks[r].bytesSent;
+      }
+    }
+    lastIteration = elapsed() - start;
+    if (done < s1) break;  // interrupted inside the iteration: its samples count, not in the checkpoint
+    uint64_t nonFinite = resumedNonFinite + out.stats.nonFinite;
+    for (const ThreadCounters& c : counters) nonFinite += c.nonFinite;
+    if (!p.checkpointPath.empty()) writeCheckpoint(p, acc, done, nonFinite);
+    IterationRecord rec;
+    rec.iteration = next;
+    rec.spp = done;
+    rec.prepareSeconds = prepared - start;
+    rec.renderSeconds = elapsed() - prepared;
+    rec.elapsed = elapsed();
+    if (p.onIteration) {
+      RenderOutput mean;
+      writeImages(acc, p, done, {}, mean, /*colourOnly=*/true);
+      p.onIteration(mean.color, rec);
+    }
+    out.stats.iterations.push_back(rec);
+    if (p.timeBudget > 0) {
+      const uint64_t ticks = uint64_t(std::min(p.timeBudget, elapsed()) * 10);
+      prog->add(ticks - std::min(ticks, shown));
+      shown = std::max(shown, ticks);
+    } else {
+      prog->add(1);
     }
   }
+  if (!lead) return out;
+  prog.reset();
+  out.stats.interrupted = interrupted;
+  out.stats.resumedSpp = startIteration * p.spp;
+  out.stats.resumedIterations = startIteration;
+  out.stats.nonFinite += resumedNonFinite;
+  out.stats.seconds = elapsed();
+  out.stats.spp = done;
+  out.stats.samples = uint64_t(npix) * uint64_t(done - startIteration * p.spp);
+  for (const ThreadCounters& c : counters) {
+    out.stats.rays += c.rays;
+    out.stats.nonFinite += c.nonFinite;
+  }
+  writeImages(acc, p, done, source.aovNames(), out);
   return out;
 }
 

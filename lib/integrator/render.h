@@ -2,6 +2,8 @@
 // bit-identical for any thread count, fixed sample counts or a time budget, NaN/Inf rejection.
 #pragma once
 
+#include <functional>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -11,6 +13,8 @@
 #include "integrator/integrator.h"
 
 namespace vslcuts {
+
+struct IterationRecord;
 
 struct RenderParams {
   int width = 0, height = 0;  // 0: from the camera's aspect ratio, 512 on the long side
@@ -36,6 +40,36 @@ struct RenderParams {
   // (sent along) and send the new sums back; so every pixel's sum is formed in sample order,
   // bit for bit as in one process. The other ranks return an empty RenderOutput.
   Cluster* cluster = nullptr;
+  // renderIterations: the iterations in all (0: as many as timeBudget allows), each of `spp`
+  // samples per pixel; a checkpoint is written after every iteration (and holds whole
+  // iterations only), `resume` continues the iteration count.
+  int iterations = 1;
+  // Called on rank 0 after each iteration with the mean image so far (e.g. its error against a
+  // reference, written into the record).
+  std::function<void(const Image& meanSoFar, IterationRecord& record)> onIteration;
+};
+
+// One iteration of renderIterations.
+struct IterationRecord {
+  int iteration = 0;           // 0-based
+  int spp = 0;                 // samples per pixel of the mean so far
+  double prepareSeconds = 0;   // building the iteration's integrator (light tracing, k-NN, tree, ...)
+  double renderSeconds = 0;
+  double elapsed = 0;          // since the render began, every preparation included
+  double relMse = std::numeric_limits<double>::quiet_NaN();     // set by onIteration
+  double meanRatio = std::numeric_limits<double>::quiet_NaN();
+};
+
+// The integrators of the iterations of a render: one for all (a single light set), or a new one
+// per iteration (progressive many-light methods, integrator/progressive.h).
+class IterationSource {
+ public:
+  virtual ~IterationSource() = default;
+  // The integrator of 0-based iteration i, valid until the next call. In a distributed render
+  // every rank calls it for the same i in the same order.
+  virtual const Integrator& integrator(int iteration) = 0;
+  virtual bool progressive() const = 0;
+  virtual std::vector<std::string> aovNames() const = 0;
 };
 
 // One rank's share of a distributed render.
@@ -54,6 +88,8 @@ struct RenderStats {
   uint64_t samples = 0, nonFinite = 0;
   RayCounters rays;
   std::vector<RankStats> ranks;  // distributed: per rank, rank 0 first (empty in one process)
+  std::vector<IterationRecord> iterations;  // renderIterations: those of this run (after any resumed)
+  int resumedIterations = 0;
 };
 
 struct RenderOutput {
@@ -64,6 +100,13 @@ struct RenderOutput {
 };
 
 RenderOutput render(const Scene& scene, const Integrator& integrator, const RenderParams& params);
+// Iterations 0, 1, ... of `spp` samples each, iteration i taking the camera samples [i spp,
+// (i + 1) spp) of every pixel with source.integrator(i); the image is the mean of all samples.
+// For a fixed seed and count the image is bit-identical for any thread or rank count, and a
+// resumed render equals an uninterrupted one. Stops after params.iterations, or when the next
+// iteration (predicted from the last) would pass params.timeBudget (at least one iteration), or
+// on interruption (the partial iteration's samples stay in the image, not in the checkpoint).
+RenderOutput renderIterations(const Scene& scene, IterationSource& source, const RenderParams& params);
 // Resolves 0 width/height from the camera.
 void resolveResolution(const Scene& scene, RenderParams& params);
 

@@ -2,6 +2,8 @@
 
 #include <sys/resource.h>
 
+#include <cmath>
+
 namespace vslcuts {
 
 std::vector<std::string> prepareWarnings(const nlohmann::json& prep) {
@@ -36,6 +38,22 @@ nlohmann::json lightSamplerJson(const LightSet& lights) {
 uint64_t peakRssBytes() {
   rusage u{};
   return getrusage(RUSAGE_SELF, &u) == 0 ? uint64_t(u.ru_maxrss) * 1024 : 0;  // Linux: kB
+}
+
+nlohmann::json iterationsJson(const RenderStats& st) {
+  nlohmann::json list = nlohmann::json::array();
+  double prepare = 0, total = 0;
+  for (const IterationRecord& it : st.iterations) {
+    nlohmann::json e = {{"iteration", it.iteration}, {"spp", it.spp}, {"time_prepare", it.prepareSeconds},
+                        {"time_render", it.renderSeconds}, {"elapsed", it.elapsed}};
+    if (std::isfinite(it.relMse)) e["relmse"] = it.relMse;
+    if (std::isfinite(it.meanRatio)) e["mean_ratio"] = it.meanRatio;
+    list.push_back(e);
+    prepare += it.prepareSeconds;
+    total += it.prepareSeconds + it.renderSeconds;
+  }
+  return {{"count", st.iterations.size()}, {"resumed", st.resumedIterations},
+          {"prepare_share", total > 0 ? prepare / total : 0.0}, {"per_iteration", list}};
 }
 
 nlohmann::json runJson(const RunRecord& r) {
@@ -85,6 +103,7 @@ nlohmann::json runJson(const RunRecord& r) {
   for (auto it = own.begin(); it != own.end(); ++it) j[it.key()] = it.value();
   if (own.contains("light_pixel_pairs") && st.samples > 0)
     j["pairs_per_pixel"] = double(own["light_pixel_pairs"].get<uint64_t>()) / double(std::max(1, w * h));
+  if (!st.iterations.empty()) j["iterations"] = iterationsJson(st);
   return j;
 }
 

@@ -28,6 +28,9 @@ nlohmann::json lightSamplerJson(const LightSet& lights);
 // The process's peak resident set so far (getrusage), bytes.
 uint64_t peakRssBytes();
 nlohmann::json runJson(const RunRecord& r);
+// A progressive render's iterations: count, resumed, the preparation's share of their time, and
+// per iteration its time, samples and (given a reference) error.
+nlohmann::json iterationsJson(const RenderStats& st);
 
 // A method's counter by its slot name (Integrator::statNames); 0 when it has none of that name.
 uint64_t counterByName(const Integrator& integ, const RayCounters& c, const std::string& name);

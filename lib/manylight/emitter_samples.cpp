@@ -12,7 +12,7 @@ size_t defaultEmitterSamples(const Scene& scene) {
 }
 
 size_t appendEmitterSamples(const Scene& scene, size_t count, uint64_t seed, float rMin, float rMax,
-                            std::vector<VirtualLight>& out) {
+                            std::vector<VirtualLight>& out, float shrink) {
   const LightSet& ls = scene.lights;
   if (ls.emissiveTris.empty() || count == 0) return 0;
   // The triangles' own power distribution: stratifying over the CDF of every light would spend
@@ -40,7 +40,7 @@ size_t appendEmitterSamples(const Scene& scene, size_t count, uint64_t seed, flo
     l.depth = 0;
     if (rMax > 0) {
       double expected = std::max(1.0, double(count) * pl);
-      l.radius = std::clamp(float(std::sqrt(double(a.area) / (kPi * expected))), rMin, rMax);
+      l.radius = std::clamp(shrink * float(std::sqrt(double(a.area) / (kPi * expected))), rMin, rMax);
     }
     out.push_back(l);
     ++added;

@@ -36,9 +36,11 @@ size_t defaultEmitterSamples(const Scene& scene);
 // The environment's directional lights with `--direct-samples 0`.
 constexpr size_t kDefaultEnvironmentSamples = 4096;
 
-// Appends the triangle samples to `out`; returns how many. rMax = 0 gives point samples.
+// Appends the triangle samples to `out`; returns how many. rMax = 0 gives point samples; the
+// area-derived radius is multiplied by `shrink` (a progressive iteration's radius schedule)
+// before the clamp to [rMin, rMax].
 size_t appendEmitterSamples(const Scene& scene, size_t count, uint64_t seed, float rMin, float rMax,
-                            std::vector<VirtualLight>& out);
+                            std::vector<VirtualLight>& out, float shrink = 1.0f);
 // Appends the punctual lights (point, spot, directional); returns how many.
 size_t appendPunctualLights(const Scene& scene, std::vector<VirtualLight>& out);
 // Appends `count` directional samples of the environment (none without one); returns how many.

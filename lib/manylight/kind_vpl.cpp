@@ -36,6 +36,7 @@ class VplKind : public LightKind {
       double avg = n == 0 ? 0.0 : flux / double(n);
       clamp_ = p_.clampMode == ClampMode::Geometry ? float(1.0 / (dc * dc)) : float(avg / (kPi * kPi * dc * dc));
     }
+    clamp_ *= p_.clampScale;
     stats["clamp_value"] = clamp_;
   }
 

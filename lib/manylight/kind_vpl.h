@@ -20,6 +20,9 @@ struct VplParams {
   float clamp = 0;              // 0: automatic
   float clampDistance = 0.05f;  // in scene diagonals
   bool diffuseEmission = true;
+  // A progressive iteration's clamp schedule 1 / s_i^2 (integrator/progressive.h): the clamp, given
+  // or automatic, times this; 1 for a single light set.
+  float clampScale = 1.0f;
 };
 
 std::unique_ptr<LightKind> makeVplKind(const VplParams& p);

@@ -11,8 +11,8 @@ RadiusStats assignVslRadii(std::vector<VirtualLight>& lights, const VslRadiusPar
                            float diag, int threads) {
   auto t0 = std::chrono::steady_clock::now();
   RadiusStats st;
-  st.rMin = p.rMin > 0 ? p.rMin : 1e-4f * diag;
-  st.rMax = p.rMax > 0 ? p.rMax : 0.05f * diag;
+  st.rMin = (p.rMin > 0 ? p.rMin : 1e-4f * diag) * p.shrink;
+  st.rMax = (p.rMax > 0 ? p.rMax : 0.05f * diag) * p.shrink;
   if (st.rMax < st.rMin) st.rMax = st.rMin;
   if (lights.empty()) return st;
   std::vector<Vec3> pts(lights.size());
@@ -20,7 +20,7 @@ RadiusStats assignVslRadii(std::vector<VirtualLight>& lights, const VslRadiusPar
   std::vector<float> r = kthNeighbourDistances(pts, p.k, threads);
   std::vector<Vec3>().swap(pts);
   for (size_t i = 0; i < lights.size(); ++i) {  // the distances become the radii (their median below)
-    float v = p.scale * r[i];
+    float v = p.scale * p.shrink * r[i];
     r[i] = lights[i].radius = clampf(std::isfinite(v) ? v : st.rMax, st.rMin, st.rMax);
   }
   std::nth_element(r.begin(), r.begin() + r.size() / 2, r.end());
