@@ -57,11 +57,16 @@ TEST_F(Mpi, RenderEqualsOneProcessBitForBit) {
       {"vsl", "builtin:glossy_room --width 24 --height 24 --spp 2 --lights 1500", 2 * 2 * 1},
       // AOVs (the cut-size layer too), grouped samples and three passes (8 + 8 + 4).
       {"vsl-cuts", "builtin:glossy_room --width 36 --height 20 --spp 20 --lights 3000 --aovs", 3 * 2 * 3},
+      // Progressive: three iterations, each with its own light set traced in shares by the ranks.
+      {"vsl-cuts", "builtin:glossy_room --width 24 --height 24 --spp 2 --lights 1000 --iterations 3", 2 * 2 * 1 * 3},
+      {"vpl-mrcs", "builtin:cornell_glossy --width 24 --height 24 --spp 1 --lights 800 --iterations 3 --rows 32 --clusters 60",
+       2 * 2 * 1 * 3},
   };
   for (const Case& c : cases) {
-    std::string one = test::tempPath("mpi_one_" + c.method + ".exr");
-    std::string many = test::tempPath("mpi_many_" + c.method + ".exr");
-    std::string stats = test::tempPath("mpi_many_" + c.method + ".json");
+    const std::string tag = c.method + (c.args.find("--iterations") != std::string::npos ? "_progressive" : "");
+    std::string one = test::tempPath("mpi_one_" + tag + ".exr");
+    std::string many = test::tempPath("mpi_many_" + tag + ".exr");
+    std::string stats = test::tempPath("mpi_many_" + tag + ".json");
     std::string args = " render " + c.args + " --method " + c.method + " --seed 3 -q --no-png ";
     test::RunResult r1 = test::runCli(args + "--threads 2 -o " + one);
     ASSERT_EQ(r1.exitCode, 0) << r1.output;
@@ -78,7 +83,7 @@ TEST_F(Mpi, RenderEqualsOneProcessBitForBit) {
     for (const auto& r : j["mpi"]["per_rank"]) tiles += r["tiles"].get<int>();
     EXPECT_EQ(tiles, c.tiles) << c.method << ": every tile pass is rendered exactly once";
     EXPECT_EQ(j["mpi"]["tiles"], c.tiles);
-    if (c.method != "pt") {
+    if (c.method != "pt" && tag == c.method) {  // (progressive: the light sets are traced during the render)
       EXPECT_GT(j["mpi"]["per_rank"][1]["bytes_sent_prepare"].get<double>(), 0) << "light shares";
     }
   }

@@ -5,6 +5,8 @@
 #include <cmath>
 #include <cstdio>
 
+#include <nlohmann/json.hpp>
+
 #include "core/error.h"
 #include "integrator/progressive.h"
 #include "integrator/render.h"
@@ -264,4 +266,47 @@ TEST(Progressive, ClampRisesAndItsBiasFalls) {
   EXPECT_GT(early, 0.1);  // the clamp bites
   EXPECT_LT(late, 0.7 * early);
   EXPECT_GT(blockBias(fixed, 192, 256), 0.9 * blockBias(fixed, 0, 64));
+}
+
+// The command: --iterations N renders N light sets, --time is progressive for a many-light
+// method (and --iterations 1 keeps one light set), --reference gives each iteration's error in
+// --stats, the last equal to the result's; a reference of another size is refused by name.
+TEST(Progressive, CommandLine) {
+  const std::string ref = test::tempPath("progressive_ref.exr"), out = test::tempPath("progressive_out.exr");
+  const std::string stats = test::tempPath("progressive_stats.json");
+  const std::string base = " render builtin:cornell_glossy --width 16 --height 16 -q --no-png ";
+  ASSERT_EQ(test::runCli(base + "--method pt --spp 16 -o " + ref).exitCode, 0);
+  test::RunResult r = test::runCli(base + "--method vsl-cuts --lights 400 --spp 1 --iterations 3 --reference " + ref +
+                                   " --stats " + stats + " -o " + out);
+  ASSERT_EQ(r.exitCode, 0) << r.output;
+  nlohmann::json j = nlohmann::json::parse(test::readFile(stats));
+  EXPECT_TRUE(j["params"]["progressive"].get<bool>());
+  EXPECT_EQ(j["params"]["iterations"], 3);
+  EXPECT_EQ(j["spp"], 3);
+  ASSERT_EQ(j["iterations"]["per_iteration"].size(), 3u);
+  const auto& last = j["iterations"]["per_iteration"][2];
+  EXPECT_EQ(last["spp"], 3);
+  EXPECT_DOUBLE_EQ(last["relmse"].get<double>(), j["error"]["relmse"].get<double>());
+  EXPECT_GE(j["iterations"]["prepare_share"].get<double>(), 0.0);
+  EXPECT_LT(j["iterations"]["prepare_share"].get<double>(), 1.0);
+
+  r = test::runCli(base + "--method vpl-cuts --lights 400 --spp 1 --time 0.5 --stats " + stats + " -o " + out);
+  ASSERT_EQ(r.exitCode, 0) << r.output;
+  j = nlohmann::json::parse(test::readFile(stats));
+  EXPECT_TRUE(j["params"]["progressive"].get<bool>());
+  EXPECT_GE(j["iterations"]["count"].get<int>(), 1);
+  r = test::runCli(base + "--method vpl-cuts --lights 400 --spp 1 --time 0.3 --iterations 1 --stats " + stats + " -o " + out);
+  ASSERT_EQ(r.exitCode, 0) << r.output;
+  j = nlohmann::json::parse(test::readFile(stats));
+  EXPECT_FALSE(j["params"].contains("progressive"));
+  EXPECT_FALSE(j.contains("iterations"));
+
+  r = test::runCli(" render builtin:cornell_glossy --width 8 --height 8 -q --no-png --method vsl --lights 100 "
+                   "--iterations 2 --reference " + ref + " -o " + out);
+  EXPECT_NE(r.exitCode, 0);
+  EXPECT_NE(r.output.find(ref), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("is 16x16 but the render is 8x8"), std::string::npos) << r.output;
+  r = test::runCli(base + "--method pt --spp 1 --iterations 2 -o " + out);
+  EXPECT_EQ(r.exitCode, 0) << r.output;
+  EXPECT_NE(r.output.find("--iterations has no effect with --method pt"), std::string::npos) << r.output;
 }
