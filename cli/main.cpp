@@ -51,6 +51,64 @@ struct RenderArgs {
   std::string reference;
 };
 
+// NaN compares false with both ends of CLI::Range and would pass it: refuse it everywhere.
+CLI::Validator finiteValidator() {
+  return CLI::Validator(
+      [](std::string& v) {
+        std::string l;
+        for (char c : v) l += char(std::tolower(static_cast<unsigned char>(c)));
+        return l.find("nan") != std::string::npos || l.find("inf") != std::string::npos
+                   ? std::string("must be a finite number")
+                   : std::string();
+      },
+      "FINITE");
+}
+
+// How a scene is loaded (the environment, the default light, file access, the light sampler):
+// the same options, and the same meaning, for `render` and `study`.
+struct SceneArgs {
+  std::vector<float> envColor;
+  std::string envFile;
+  float envScale = 1, envRotate = 0;
+  std::string lightSampler = "auto";
+  bool noDefaultLight = false;
+  LoadOptions load;
+  // The load options these say (reads the environment map).
+  LoadOptions resolve() {
+    LoadOptions o = load;
+    if (envColor.size() == 3) o.envColor = Spectrum(envColor[0], envColor[1], envColor[2]);
+    if (!envFile.empty()) o.envMap = EnvironmentMap::load(envFile, envScale, envRotate);
+    o.defaultLight = !noDefaultLight;
+    o.lightSampler = lightSampler == "tree"    ? LightSamplerKind::Tree
+                     : lightSampler == "power" ? LightSamplerKind::Power
+                                               : LightSamplerKind::Auto;
+    return o;
+  }
+};
+
+void addSceneOptions(CLI::App* app, SceneArgs& a) {
+  const CLI::Validator finiteNumber = finiteValidator();
+  app->add_option("--env-color", a.envColor, "A uniform environment of this radiance R,G,B around the scene")
+      ->delimiter(',')->expected(3)->check(CLI::Range(0.0f, 1e30f))->check(finiteNumber);
+  app->add_option("--env", a.envFile, "An equirectangular environment map (.exr or .hdr), +Y up, -Z at its centre")
+      ->check(CLI::ExistingFile);
+  app->add_option("--env-scale", a.envScale, "Scale of the --env radiance")->capture_default_str()
+      ->check(CLI::Range(0.0f, 1e30f))->check(finiteNumber);
+  app->add_option("--env-rotate", a.envRotate, "Rotation of --env about +Y, degrees")->capture_default_str()
+      ->check(CLI::Range(-1e6f, 1e6f))->check(finiteNumber);
+  app->add_option("--light-sampler", a.lightSampler,
+                  "Next-event estimation's light choice: power, tree (a light tree weighing each emitter by its "
+                  "bound at the receiver), auto (tree above " + std::to_string(kAutoTreeEmitters) + " emitters)")
+      ->capture_default_str()->check(CLI::IsMember({"auto", "power", "tree"}));
+  app->add_option("--max-texture-pixels", a.load.maxTexturePixels,
+                  "Refuse scene images with more pixels than this (their headers are read before decoding)")
+      ->capture_default_str()->check(CLI::Range(uint64_t(1), uint64_t(1) << 40));
+  app->add_flag("--allow-outside-paths", a.load.allowOutsidePaths,
+                "Let a scene's buffers and images lie outside its folder (refused by default)");
+  app->add_flag("--no-default-light", a.noDefaultLight,
+                "A scene with no light is an error (default: lit by a uniform white environment, with a warning)");
+}
+
 std::string replaceExtension(const std::string& path, const std::string& ext) {
   size_t slash = path.find_last_of('/');
   size_t dot = path.find_last_of('.');
@@ -365,16 +423,7 @@ int runMain(int argc, char** argv) {
   app.require_subcommand(1);
   app.set_version_flag("--version", "vslcuts 0.1.0");
 
-  // NaN compares false with both ends of CLI::Range and would pass it: refuse it everywhere.
-  CLI::Validator finiteNumber(
-      [](std::string& v) {
-        std::string l;
-        for (char c : v) l += char(std::tolower(static_cast<unsigned char>(c)));
-        return l.find("nan") != std::string::npos || l.find("inf") != std::string::npos
-                   ? std::string("must be a finite number")
-                   : std::string();
-      },
-      "FINITE");
+  const CLI::Validator finiteNumber = finiteValidator();
   RenderArgs ra;
   double mpiTimeout = 600;
   CLI::App* render = app.add_subcommand("render", "Render a glTF scene to EXR (+ PNG preview)");
@@ -488,30 +537,8 @@ int runMain(int argc, char** argv) {
                      "vsl: a BSDF sampling technique is left out of a pair's MIS when the chance that its sample "
                      "lands in the light's cone is bounded below this (0: never on that ground)")
       ->capture_default_str()->check(CLI::Range(0.0f, 1.0f))->check(finiteNumber);
-  std::vector<float> envColor;
-  render->add_option("--env-color", envColor, "A uniform environment of this radiance R,G,B around the scene")
-      ->delimiter(',')->expected(3)->check(CLI::Range(0.0f, 1e30f))->check(finiteNumber);
-  std::string envFile;
-  float envScale = 1, envRotate = 0;
-  render->add_option("--env", envFile, "An equirectangular environment map (.exr or .hdr), +Y up, -Z at its centre")
-      ->check(CLI::ExistingFile);
-  render->add_option("--env-scale", envScale, "Scale of the --env radiance")->capture_default_str()
-      ->check(CLI::Range(0.0f, 1e30f))->check(finiteNumber);
-  render->add_option("--env-rotate", envRotate, "Rotation of --env about +Y, degrees")->capture_default_str()
-      ->check(CLI::Range(-1e6f, 1e6f))->check(finiteNumber);
-  std::string lightSampler = "auto";
-  render->add_option("--light-sampler", lightSampler,
-                     "Next-event estimation's light choice: power, tree (a light tree weighing each emitter by its "
-                     "bound at the receiver), auto (tree above " + std::to_string(kAutoTreeEmitters) + " emitters)")
-      ->capture_default_str()->check(CLI::IsMember({"auto", "power", "tree"}));
-  render->add_option("--max-texture-pixels", ra.load.maxTexturePixels,
-                     "Refuse scene images with more pixels than this (their headers are read before decoding)")
-      ->capture_default_str()->check(CLI::Range(uint64_t(1), uint64_t(1) << 40));
-  render->add_flag("--allow-outside-paths", ra.load.allowOutsidePaths,
-                   "Let a scene's buffers and images lie outside its folder (refused by default)");
-  bool noDefaultLight = false;
-  render->add_flag("--no-default-light", noDefaultLight,
-                   "A scene with no light is an error (default: lit by a uniform white environment, with a warning)");
+  SceneArgs renderScene;
+  addSceneOptions(render, renderScene);
   render->add_option("--exposure", ra.exposure, "PNG preview exposure in stops")->capture_default_str()
       ->check(finiteNumber)->check(CLI::Range(-100.0f, 100.0f));
   render->add_flag("--aovs", ra.render.aovs, "Add albedo, normal and depth layers to the EXR (and cutsize for the cut methods)");
@@ -580,6 +607,14 @@ int runMain(int argc, char** argv) {
   study->add_option("--seed", sp.seed, "Random seed")->capture_default_str();
   study->add_option("--threads", sp.threads, "Worker threads (0 = all cores)")->capture_default_str()->check(CLI::Range(0, 4096));
   study->add_flag("-q,--quiet", sp.quiet, "No progress bars or info lines");
+  study->add_option("--progressive-time", sp.progressiveTime,
+                    "Also render every many-light configuration progressively for this many seconds (new lights "
+                    "each iteration; one run gives a curve of error against time; 0: none)")
+      ->capture_default_str()->check(CLI::Range(0.0, 1e7))->check(finiteNumber);
+  study->add_option("--radius-alpha", sp.radiusAlpha, "Progressive runs: the radius schedule's alpha (as for render)")
+      ->capture_default_str()->check(CLI::Range(1e-3, 0.999))->check(finiteNumber);
+  SceneArgs studyScene;
+  addSceneOptions(study, studyScene);
   std::string studyDirect = "auto";
   study->add_option("--direct", studyDirect, "Direct light of the cut methods: sample, cut or auto (as for render)")
       ->capture_default_str()->check(CLI::IsMember({"sample", "cut", "auto"}));
@@ -606,15 +641,10 @@ int runMain(int argc, char** argv) {
   if (gCluster) gCluster->timeoutSeconds = mpiTimeout;
   try {
     if (*render) {
-      if (envColor.size() == 3) ra.load.envColor = Spectrum(envColor[0], envColor[1], envColor[2]);
-      ra.envFile = envFile, ra.envScale = envScale, ra.envRotate = envRotate;
-      if (!envFile.empty()) ra.load.envMap = EnvironmentMap::load(envFile, envScale, envRotate);
-      ra.load.defaultLight = !noDefaultLight;
+      ra.load = renderScene.resolve();
+      ra.envFile = renderScene.envFile, ra.envScale = renderScene.envScale, ra.envRotate = renderScene.envRotate;
       ra.m.many.direct = direct == "cut" ? DirectMode::Cut : direct == "sample" ? DirectMode::Sample : DirectMode::Auto;
       ra.m.many.envInCut = directEnv == "cut";
-      ra.load.lightSampler = lightSampler == "tree"    ? LightSamplerKind::Tree
-                             : lightSampler == "power" ? LightSamplerKind::Power
-                                                       : LightSamplerKind::Auto;
       // Options that the chosen method does not use: say so rather than ignore them silently.
       const MethodInfo& info = methodInfo(ra.m.method);
       for (const std::string& o : methodSpecificOptions())
@@ -626,6 +656,7 @@ int runMain(int argc, char** argv) {
     if (*info) return runInfo(infoScene);
     if (*compare) return runCompare(ca);
     if (*study) {
+      sp.load = studyScene.resolve();
       sp.direct = studyDirect == "cut" ? DirectMode::Cut : studyDirect == "sample" ? DirectMode::Sample : DirectMode::Auto;
       sp.stochastic.clear();
       for (const std::string& k : cutKinds) sp.stochastic.push_back(k == "stochastic");

@@ -541,6 +541,16 @@ TEST(BadInputGeometry, SceneWithNoLights) {
   json st = json::parse(readFile(stats));
   EXPECT_GT(st["mean_luminance"].get<double>(), 0.0);
   EXPECT_EQ(st["warnings"].size(), 1u) << st["warnings"].dump();
+  // `study` loads the scene as `render` does, with the same flag.
+  const std::string study = " study '" + path + "' --reference '" + tempPath("no_lights_ref.exr") +
+                            "' --make-reference 0.2 --width 8 --height 8 --methods pt,vpl --pt-times 0.05 --lights 100 "
+                            "--out '" + tempPath("no_lights_study") + "' -q";
+  r = vslcuts::test::runCli(study);
+  ASSERT_EQ(r.exitCode, 0) << r.output;
+  EXPECT_NE(r.output.find("uniform white environment"), std::string::npos) << r.output;
+  r = vslcuts::test::runCli(study + " --no-default-light");
+  EXPECT_NE(r.exitCode, 0) << r.output;
+  EXPECT_NE(r.output.find("no light sources"), std::string::npos) << r.output;
 }
 
 TEST(BadInputGeometry, NoLightsLeftAfterSkippingNaNEmitter) {

@@ -96,6 +96,65 @@ TEST(Study, TimeForErrorInterpolatesAndExtrapolatesByOneOverT) {
   EXPECT_NEAR(timeForError(square, 1.0 / 64, &ext), 8.0, 1e-9);
   EXPECT_TRUE(std::isnan(timeForError({}, 0.1)));
   EXPECT_TRUE(std::isnan(timeForError(oneOverT, 0.0)));
+  EXPECT_TRUE(errorFallsWithTime(oneOverT));
+  EXPECT_TRUE(errorFallsWithTime(square));
+}
+
+// A path tracer whose later run has fireflies (the Sponza study: 0.0009 at 2 s, 0.0004 at 8 s,
+// 0.0028 at 32 s): the time for an error is when the curve first reaches it, never taken from the
+// noisier later run, and the curve is flagged as not falling.
+TEST(Study, TimeForErrorTakesTheEarliestRunAtOrBelow) {
+  std::vector<std::pair<double, double>> fireflies = {{2, 0.0009}, {8, 0.0004}, {32, 0.0028}};
+  bool ext = false;
+  EXPECT_NEAR(timeForError(fireflies, 0.0152, &ext), 2 * 0.0009 / 0.0152, 1e-12);  // before the first run
+  EXPECT_TRUE(ext);
+  EXPECT_NEAR(timeForError(fireflies, 0.0009, &ext), 2.0, 1e-12);
+  EXPECT_FALSE(ext);
+  // Between 2 s and 8 s (log-log), not between 8 s and 32 s.
+  const double t = timeForError(fireflies, 0.0006, &ext);
+  EXPECT_FALSE(ext);
+  EXPECT_NEAR(std::log(t / 2) / std::log(8.0 / 2), std::log(0.0006 / 0.0009) / std::log(0.0004 / 0.0009), 1e-9);
+  // Never reached: 1/t on from the lowest error (8 s), not from the last run.
+  EXPECT_NEAR(timeForError(fireflies, 0.0001, &ext), 8 * 0.0004 / 0.0001, 1e-9);
+  EXPECT_TRUE(ext);
+  EXPECT_FALSE(errorFallsWithTime(fireflies));
+}
+
+// Progressive runs in a study: one run per configuration with a curve of its iterations, marked
+// in the JSON and named in the plot.
+TEST(Study, ProgressiveRunsGiveCurves) {
+  StudyParams p;
+  p.scene = "builtin:cornell_glossy";
+  p.outDir = test::tempPath("study_progressive");
+  p.reference = test::tempPath("study_progressive_ref.exr");
+  p.makeReference = 0.3;
+  p.width = p.height = 16;
+  p.methods = {"pt", "vsl-cuts"};
+  p.stochastic = {false};
+  p.ptTimes = {0.05, 0.2};
+  p.lights = {300};
+  p.spps = {1};
+  p.progressiveTime = 0.6;
+  p.quiet = true;
+  Log log;
+  log.quiet = true;
+  StudyResult r = runStudy(p, log);
+  ASSERT_EQ(r.runs.size(), 4u);
+  const StudyRun& prog = r.runs[3];
+  EXPECT_TRUE(prog.progressive);
+  EXPECT_FALSE(r.runs[2].progressive);
+  ASSERT_GE(prog.iterationCurve.size(), 2u);
+  for (size_t i = 1; i < prog.iterationCurve.size(); ++i)
+    EXPECT_GT(prog.iterationCurve[i].first, prog.iterationCurve[i - 1].first);
+  EXPECT_NEAR(prog.iterationCurve.back().second, std::max(prog.metrics.relMse, 1e-12), 1e-9 * prog.metrics.relMse);
+  EXPECT_EQ(prog.params["iterations"].get<size_t>(), prog.iterationCurve.size());
+  nlohmann::json j = nlohmann::json::parse(test::readFile(p.outDir + "/study.json"));
+  EXPECT_TRUE(j["runs"][3]["progressive"].get<bool>());
+  EXPECT_EQ(j["runs"][3]["iteration_curve"].size(), prog.iterationCurve.size());
+  EXPECT_FALSE(j["runs"][2]["progressive"].get<bool>());
+  EXPECT_TRUE(j.contains("pt_error_falls_with_time"));
+  std::string svg = test::readFile(p.outDir + "/relmse_vs_time.svg");
+  EXPECT_NE(svg.find("vsl-cuts progressive 300 lights"), std::string::npos);
 }
 
 TEST(Study, MissingReferenceIsAClearError) {

@@ -14,6 +14,7 @@
 
 #include "core/error.h"
 #include "integrator/methods.h"
+#include "integrator/progressive.h"
 #include "integrator/render.h"
 #include "integrator/run_report.h"
 #include "scene/builtin.h"
@@ -55,19 +56,32 @@ double timeForError(std::vector<std::pair<double, double>> curve, double e, bool
   if (extrapolated) *extrapolated = false;
   if (curve.empty() || !(e > 0)) return NAN;
   std::sort(curve.begin(), curve.end());
-  for (size_t i = 0; i + 1 < curve.size(); ++i) {
-    double e0 = curve[i].second, e1 = curve[i + 1].second;
-    if (std::min(e0, e1) <= e && e <= std::max(e0, e1) && e0 != e1) {
-      double u = (std::log(e) - std::log(e0)) / (std::log(e1) - std::log(e0));
-      return std::exp((1 - u) * std::log(curve[i].first) + u * std::log(curve[i + 1].first));
+  // The earliest run at or below e: the curve first reaches e there (a later, noisier run must
+  // not make it look slower), between it and the run before it, which lies above e.
+  for (size_t k = 0; k < curve.size(); ++k) {
+    const double ek = curve[k].second;
+    if (ek > e) continue;
+    if (k == 0) {  // already below e at its first run: 1/t back from it
+      if (extrapolated) *extrapolated = ek != e;
+      return curve[0].first * ek / e;
     }
+    const double e0 = curve[k - 1].second;  // > e >= ek
+    const double u = (std::log(e) - std::log(e0)) / (std::log(ek) - std::log(e0));
+    return std::exp((1 - u) * std::log(curve[k - 1].first) + u * std::log(curve[k].first));
   }
-  // Outside (or a flat curve): 1/t from the run whose error is nearest e in log.
+  // Never reached: 1/t on from its lowest error.
   size_t best = 0;
   for (size_t i = 1; i < curve.size(); ++i)
-    if (std::abs(std::log(curve[i].second / e)) < std::abs(std::log(curve[best].second / e))) best = i;
-  if (extrapolated) *extrapolated = curve[best].second != e;
+    if (curve[i].second < curve[best].second) best = i;
+  if (extrapolated) *extrapolated = true;
   return curve[best].first * curve[best].second / e;
+}
+
+bool errorFallsWithTime(std::vector<std::pair<double, double>> curve) {
+  std::sort(curve.begin(), curve.end());
+  for (size_t i = 1; i < curve.size(); ++i)
+    if (curve[i].second > curve[i - 1].second) return false;
+  return true;
 }
 
 namespace {
@@ -110,9 +124,14 @@ void writeReport(const StudyParams& p, const StudyResult& r, const Image& ref) {
   bool anyEqual = false;
   for (const StudyRun& run : r.runs) anyEqual = anyEqual || std::isfinite(run.ptSecondsAtEqualError);
   if (anyEqual) {
-    h << "<h2>Against the path tracer at equal error</h2><p>The path tracer's time for each run's relMSE: "
-         "log-log interpolation between its runs, or (*) extrapolated by 1/t from its run of the nearest error "
-         "(the line <i>pt, 1/t extrapolated</i> in the plot).</p><table><tr><th>run</th><th>relMSE</th>"
+    h << "<h2>Against the path tracer at equal error</h2><p>The time at which the path tracer first reaches each "
+         "run's relMSE: from its earliest run at or below it, log-log interpolated with the run before, or (*) "
+         "extrapolated by 1/t (the line <i>pt, 1/t extrapolated</i> in the plot). Progressive runs are scored by "
+         "their final image; their curves are in the plot.</p>";
+    if (!r.ptErrorFalls)
+      h << "<p><b>The path tracer's relMSE rises again with time</b> (fireflies in a later run): its earliest "
+           "run at an error counts.</p>";
+    h << "<table><tr><th>run</th><th>relMSE</th>"
          "<th>time s</th><th>path tracer s</th><th>x faster</th></tr>\n";
     for (const StudyRun& run : r.runs) {
       if (!std::isfinite(run.ptSecondsAtEqualError)) continue;
@@ -154,6 +173,7 @@ struct RunSpec {
   std::string name;
   MethodParams mp;
   RenderParams rp;
+  bool progressive = false;  // iterations of new light sets for rp.timeBudget (a curve)
 };
 struct Plan {
   std::vector<RunSpec> runs;
@@ -219,6 +239,13 @@ Plan planStudy(const StudyParams& p, int width, int height) {
           r.rp.spp = spp;
           r.rp.seed = p.seed;
           plan.runs.push_back(r);
+          if (p.progressiveTime > 0) {
+            r.name = name + "_progressive_" + fmt(p.progressiveTime) + "s";
+            r.progressive = true;
+            r.rp.timeBudget = p.progressiveTime;
+            r.rp.iterations = 0;
+            plan.runs.push_back(r);
+          }
         }
   }
   return plan;
@@ -233,13 +260,30 @@ StudyRun executeRun(const StudyParams& p, const Scene& scene, const Image& ref, 
   mp.trace.threads = p.threads;
   auto t0 = std::chrono::steady_clock::now();
   nlohmann::json prep;
-  auto integ = makeIntegrator(scene, mp, &prep);
+  std::unique_ptr<Integrator> integ;
+  std::unique_ptr<ProgressiveSource> source;
+  std::vector<std::pair<double, double>> iterationCurve;
+  if (spec.progressive) {
+    source = std::make_unique<ProgressiveSource>(scene, mp, p.radiusAlpha);
+    rp.onIteration = [&](const Image& mean, IterationRecord& rec) {
+      ImageMetrics m = compareImages(mean, ref);
+      rec.relMse = m.relMse;
+      rec.meanRatio = m.meanRatio;
+      iterationCurve.push_back({rec.elapsed, std::max(m.relMse, 1e-12)});
+    };
+  } else {
+    integ = makeIntegrator(scene, mp, &prep);
+  }
   double prepSecs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  RenderOutput out = render(scene, *integ, rp);
+  RenderOutput out = spec.progressive ? renderIterations(scene, *source, rp) : render(scene, *integ, rp);
   double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  if (spec.progressive) prep = source->lastPrepare();
+  const Integrator& used = spec.progressive ? *source->current() : *integ;
   StudyRun run;
   run.name = spec.name;
   run.method = mp.method;
+  run.progressive = spec.progressive;
+  run.iterationCurve = iterationCurve;
   // A curve per method over the light counts; stochastic cuts, and each MRCS cluster count
   // when there are several, are curves of their own.
   const GathererInfo* gi = methodInfo(mp.method).gatherer;
@@ -247,7 +291,15 @@ StudyRun executeRun(const StudyParams& p, const Scene& scene, const Image& ref, 
   if (gi && gi->name == "cut" && mp.many.cut.stochastic) run.curve += " stochastic";
   if (gi && gi->name == "mrcs" && p.mrcsClusters.size() > 1) run.curve += " c" + std::to_string(mp.many.mrcs.clusters);
   if (gi && gi->name == "mrcs" && p.mrcsRows.size() > 1) run.curve += " r" + std::to_string(mp.many.mrcs.rows);
+  // A progressive run is a curve of its own (its iterations).
+  if (spec.progressive) run.curve += " progressive " + std::to_string(mp.trace.count) + " lights";
   run.params = toJson(mp);
+  if (spec.progressive) {
+    run.params["progressive"] = true;
+    run.params["radius_alpha"] = p.radiusAlpha;
+    run.params["iterations"] = out.stats.iterations.size();
+    run.params["spp_per_iteration"] = rp.spp;
+  }
   run.params["spp"] = out.stats.spp;
   run.params["time_budget"] = rp.timeBudget;
   run.params["seed"] = rp.seed;
@@ -261,7 +313,7 @@ StudyRun executeRun(const StudyParams& p, const Scene& scene, const Image& ref, 
     run.warnings.push_back(std::to_string(out.stats.nonFinite) + " non-finite samples rejected");
   RunRecord rec;
   rec.scene = &scene;
-  rec.integrator = integ.get();
+  rec.integrator = &used;
   rec.params = run.params;
   rec.prepare = prep;
   rec.output = &out;
@@ -283,7 +335,8 @@ nlohmann::json runToJson(const StudyRun& r) {
   nlohmann::json j = {{"name", r.name}, {"method", r.method}, {"curve", r.curve}, {"seconds", r.seconds},
                       {"params", r.params}, {"relmse", r.metrics.relMse}, {"rmse", r.metrics.rmse},
                       {"mare", r.metrics.mare}, {"ssim", r.metrics.ssim}, {"mean_ratio", r.metrics.meanRatio},
-                      {"warnings", r.warnings}, {"stats", r.stats}};
+                      {"warnings", r.warnings}, {"stats", r.stats}, {"progressive", r.progressive}};
+  if (r.progressive) j["iteration_curve"] = r.iterationCurve;
   if (std::isfinite(r.ptSecondsAtEqualError)) {
     j["pt_seconds_at_equal_error"] = r.ptSecondsAtEqualError;
     j["pt_equal_error_extrapolated"] = r.ptExtrapolated;
@@ -306,13 +359,20 @@ StudyRun runFromJson(const nlohmann::json& j) {
   r.metrics.meanRatio = j.at("mean_ratio").get<double>();
   r.warnings = j.at("warnings").get<std::vector<std::string>>();
   r.stats = j.at("stats");
+  r.progressive = j.value("progressive", false);
+  if (r.progressive) r.iterationCurve = j.at("iteration_curve").get<std::vector<std::pair<double, double>>>();
   return r;
 }
 
 // Curves, plots, the equal-time table, CSV, JSON and the report from the finished runs.
 void finishStudy(const StudyParams& p, StudyResult& result, const Image& ref) {
   std::map<std::string, std::vector<std::pair<double, double>>> curves;
-  for (const StudyRun& r : result.runs) curves[r.curve].push_back({r.seconds, std::max(r.metrics.relMse, 1e-12)});
+  for (const StudyRun& r : result.runs) {
+    if (r.progressive && !r.iterationCurve.empty())
+      curves[r.curve] = r.iterationCurve;
+    else
+      curves[r.curve].push_back({r.seconds, std::max(r.metrics.relMse, 1e-12)});
+  }
   std::vector<PlotSeries> series;
   double tMin = INFINITY, tMax = 0;
   for (auto& [m, pts] : curves) {
@@ -325,6 +385,7 @@ void finishStudy(const StudyParams& p, StudyResult& result, const Image& ref) {
   // Against the path tracer at equal error (the study's headline ratio): its time for each other
   // run's relMSE, and in the plot the path tracer's 1/t line out to the runs past its grid.
   auto pt = curves.find("pt");
+  if (pt != curves.end()) result.ptErrorFalls = errorFallsWithTime(pt->second);
   if (pt != curves.end()) {
     PlotSeries ext;
     ext.label = "pt, 1/t extrapolated";
@@ -380,6 +441,7 @@ void finishStudy(const StudyParams& p, StudyResult& result, const Image& ref) {
     js["runs"].push_back(runToJson(r));
   }
   for (const auto& [t, m] : result.bestAtTime) js["best_at_time"].push_back({{"seconds", t}, {"best", m}});
+  js["pt_error_falls_with_time"] = result.ptErrorFalls;
   std::ofstream(p.outDir + "/study.json") << js.dump(2) << "\n";
   writePngPreview(p.outDir + "/reference.png", ref);
   writeReport(p, result, ref);
@@ -442,7 +504,7 @@ StudyResult runStudy(const StudyParams& p, Log& log) {
         makeRef = true;
       }
     }
-    scene = loadSceneArg(p.scene, log);
+    scene = loadSceneArg(p.scene, log, p.load);
   });
   if (c) makeRef = c->broadcast(makeRef ? "1" : "0", 0) == "1";
   if (makeRef) {

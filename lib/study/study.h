@@ -30,11 +30,19 @@
 #include "core/log.h"
 #include "integrator/methods.h"
 #include "image/metrics.h"
+#include "scene/scene.h"
 
 namespace vslcuts {
 
 struct StudyParams {
   std::string scene;        // path or builtin:NAME
+  // How the scene is loaded: as `render` loads it (a scene with no light lit by the default
+  // environment, with a warning, unless defaultLight is false).
+  LoadOptions load = [] {
+    LoadOptions o;
+    o.defaultLight = true;
+    return o;
+  }();
   std::string reference;    // EXR
   double makeReference = 0; // > 0: render the reference for this many seconds if it is missing
   int width = 256, height = 256;  // of a reference made here
@@ -55,6 +63,11 @@ struct StudyParams {
   // index to OUT/shard-K-of-N.json (and OUT/runs/) for mergeStudies; 0: the whole grid.
   int shard = 0, shards = 0;
   DirectMode direct = DirectMode::Auto;  // the cut methods' direct light (methods.h)
+  // > 0: every many-light configuration (light count, cell, spp) also renders progressively
+  // (integrator/progressive.h) for this many seconds: one run whose iterations give a whole
+  // curve of error against time.
+  double progressiveTime = 0;
+  double radiusAlpha = 2.0 / 3.0;
   // An MPI job: runs are handed out one at a time to whichever rank is free, each timed on its
   // own rank; rank 0 writes every output (the other ranks return an empty result).
   Cluster* cluster = nullptr;
@@ -73,15 +86,22 @@ struct StudyRun {
   // pt runs or without them) and whether that lay past its runs.
   double ptSecondsAtEqualError = NAN;
   bool ptExtrapolated = false;
+  // A progressive run: (elapsed seconds, relMSE) after each of its iterations.
+  bool progressive = false;
+  std::vector<std::pair<double, double>> iterationCurve;
   // ptSecondsAtEqualError / seconds (NaN without it or without a time).
   double speedupVsPt() const { return seconds > 0 ? ptSecondsAtEqualError / seconds : NAN; }
 };
 
-// The time a curve of (seconds, relMSE) runs needs for relMSE e: log-log interpolation between
-// the two runs whose errors bracket e, else extrapolated by 1/t (relMSE x t constant, the Monte
-// Carlo rate) from the run of the nearest error; NaN for an empty curve or e <= 0. `extrapolated`
-// (may be null) says whether e lay outside the curve's errors.
+// The time at which a curve of (seconds, relMSE) runs first reaches relMSE e: from the earliest
+// run at or below e, log-log interpolated with the run before it (which lies above e); before
+// the first run, 1/t back from it; never reached, 1/t on from its lowest error (relMSE x t
+// constant, the Monte Carlo rate). A later, noisier run (fireflies) never makes the curve look
+// slower. NaN for an empty curve or e <= 0. `extrapolated` (may be null) says whether e lay
+// outside the runs.
 double timeForError(std::vector<std::pair<double, double>> curve, double e, bool* extrapolated = nullptr);
+// Whether the curve's relMSE never rises with time (a path tracer's that does has fireflies).
+bool errorFallsWithTime(std::vector<std::pair<double, double>> curve);
 
 struct StudyResult {
   std::vector<StudyRun> runs;
@@ -90,6 +110,8 @@ struct StudyResult {
   std::vector<std::pair<double, std::string>> bestAtTime;
   // The same times: every curve's interpolated relMSE (NaN outside its runs).
   std::vector<std::pair<double, std::map<std::string, double>>> atTime;
+  // Whether the path tracer's relMSE falls with time (a curve that rises again has fireflies).
+  bool ptErrorFalls = true;
 };
 
 StudyResult runStudy(const StudyParams& params, Log& log);
