@@ -2,7 +2,8 @@
 // walls floating over a floor, and the camera sees the box and the floor from outside: every
 // method must give a black image (the path tracer does so exactly). Opening the box's front lets
 // the light out: the same methods then give a lit image, against which the sealed one is
-// measured (it must be below 1e-4 of it).
+// measured; the sealed one must be exactly black. The same with the box standing on the floor
+// and a point light in it.
 #include <gtest/gtest.h>
 
 #include "integrator/methods.h"
@@ -24,7 +25,7 @@ void quad(Scene& s, Vec3 a, Vec3 b, Vec3 c, Vec3 d, int material) {
 // Floor y = 0 (10 x 10 m); box [-0.5, 0.5] x [0.2, 1.2] x [-0.5, 0.5] with walls facing in; a
 // 0.3 x 0.3 m emitter under the box's top facing down; the front wall (towards the camera) is
 // left out when `open`.
-std::unique_ptr<Scene> boxScene(bool open) {
+std::unique_ptr<Scene> boxScene(bool open, bool onFloor = false, bool pointLight = false) {
   auto s = std::make_unique<Scene>();
   Material grey;
   grey.baseColor = Spectrum(0.6f);
@@ -32,7 +33,7 @@ std::unique_ptr<Scene> boxScene(bool open) {
   lamp.emission = Spectrum(20);
   s->materials = {grey, lamp};
   quad(*s, Vec3(-5, 0, -5), Vec3(-5, 0, 5), Vec3(5, 0, 5), Vec3(5, 0, -5), 0);
-  const float x0 = -0.5f, x1 = 0.5f, y0 = 0.2f, y1 = 1.2f, z0 = -0.5f, z1 = 0.5f;
+  const float x0 = -0.5f, x1 = 0.5f, y0 = onFloor ? 0.0f : 0.2f, y1 = y0 + 1.0f, z0 = -0.5f, z1 = 0.5f;
   quad(*s, Vec3(x0, y0, z0), Vec3(x0, y0, z1), Vec3(x1, y0, z1), Vec3(x1, y0, z0), 0);  // bottom, +y
   quad(*s, Vec3(x0, y1, z0), Vec3(x1, y1, z0), Vec3(x1, y1, z1), Vec3(x0, y1, z1), 0);  // top, -y
   quad(*s, Vec3(x0, y0, z0), Vec3(x1, y0, z0), Vec3(x1, y1, z0), Vec3(x0, y1, z0), 0);  // back, +z
@@ -40,7 +41,14 @@ std::unique_ptr<Scene> boxScene(bool open) {
   quad(*s, Vec3(x0, y0, z1), Vec3(x0, y0, z0), Vec3(x0, y1, z0), Vec3(x0, y1, z1), 0);  // left, +x
   quad(*s, Vec3(x1, y0, z0), Vec3(x1, y0, z1), Vec3(x1, y1, z1), Vec3(x1, y1, z0), 0);  // right, -x
   const float h = 0.15f, y = y1 - 0.02f;
-  quad(*s, Vec3(-h, y, -h), Vec3(h, y, -h), Vec3(h, y, h), Vec3(-h, y, h), 1);  // faces -y
+  if (pointLight) {
+    PunctualLight l;
+    l.position = Vec3(0.1f, y0 + 0.5f, -0.1f);
+    l.intensity = Spectrum(10);
+    s->lights.punctual.push_back(l);
+  } else {
+    quad(*s, Vec3(-h, y, -h), Vec3(h, y, -h), Vec3(h, y, h), Vec3(-h, y, h), 1);  // faces -y
+  }
   s->commit();
   // Camera at (0, 2.5, 4) looking at (0, 0.4, 0).
   Vec3 eye(0, 2.5f, 4), fwd = glm::normalize(Vec3(0, 0.4f, 0) - eye);
@@ -68,14 +76,30 @@ double meanLuminance(const Scene& scene, const std::string& method, size_t* nonF
 
 TEST(Leak, SealedBoxIsBlackWithEveryMethod) {
   auto sealed = boxScene(false), open = boxScene(true);
-  for (const char* m : {"pt", "vpl", "vsl", "vpl-cuts", "vsl-cuts"}) {
+  for (const MethodInfo& info : methods()) {
+    const std::string m = info.name;
     size_t bad = 0;
     double lit = meanLuminance(*open, m, &bad);
     EXPECT_EQ(bad, 0u) << m;
     double dark = meanLuminance(*sealed, m, &bad);
     EXPECT_EQ(bad, 0u) << m;
     EXPECT_GT(lit, 0.01) << m;
-    EXPECT_LE(dark, 1e-4 * lit) << m << ": sealed " << dark << " against open " << lit;
+    EXPECT_EQ(dark, 0.0) << m << ": sealed " << dark << " against open " << lit;
+  }
+}
+
+// The box standing on the floor (its bottom face on the floor's plane) with a point light in
+// it: no light may reach the floor outside, exactly (the path tracer gives exactly 0 there).
+TEST(Leak, BoxOnTheFloorIsExactlyDark) {
+  auto sealed = boxScene(false, true, true), open = boxScene(true, true, true);
+  for (const MethodInfo& info : methods()) {
+    const std::string m = info.name;
+    size_t bad = 0;
+    double lit = meanLuminance(*open, m, &bad);
+    EXPECT_GT(lit, 0.01) << m;
+    double dark = meanLuminance(*sealed, m, &bad);
+    EXPECT_EQ(bad, 0u) << m;
+    EXPECT_EQ(dark, 0.0) << m << ": sealed " << dark << " against open " << lit;
   }
 }
 

@@ -15,7 +15,7 @@ Spectrum lightSampleEstimate(const Scene& scene, const SurfaceInteraction& si, c
   bool vis;
   if (ls.delta || ls.infinite) {
     Vec3 o = offsetRayOrigin(si.p, si.ng, ls.wi);
-    float tMax = std::isfinite(ls.dist) ? ls.dist * (1 - 1e-4f) : kInf;
+    float tMax = std::isfinite(ls.dist) ? segmentEnd(ls.dist, ls.p) : kInf;
     vis = !scene.occluded(o, ls.wi, tMax);
   } else {
     vis = scene.visible(si.p, si.ng, ls.p, ls.n);

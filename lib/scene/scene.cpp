@@ -215,6 +215,13 @@ bool Scene::occluded(const Vec3& o, const Vec3& d, float tMax) const {
   return r.tfar == -kInf;
 }
 
+float segmentEnd(float len, const Vec3& end) {
+  // The end point is already off its surface (or a point in space): stop a small absolute margin
+  // short of it. A relative margin (len x 1e-4) let a long ray stop short of a wall that lies
+  // closer than that to the end, e.g. a light in the corner of a closed box (tests/leak_test.cpp).
+  return std::max(0.0f, len - 0.5f * rayEpsilon(end));
+}
+
 bool Scene::visible(const Vec3& p0, const Vec3& n0, const Vec3& p1, const Vec3& n1) const {
   Vec3 d = p1 - p0;
   Vec3 o0 = offsetRayOrigin(p0, n0, d);
@@ -222,7 +229,7 @@ bool Scene::visible(const Vec3& p0, const Vec3& n0, const Vec3& p1, const Vec3& 
   Vec3 dd = o1 - o0;
   float len = glm::length(dd);
   if (!(len > 0)) return true;
-  return !occluded(o0, dd / len, len * (1 - 1e-4f));
+  return !occluded(o0, dd / len, segmentEnd(len, p1));
 }
 
 bool Scene::visibleSided(const Vec3& p0, const Vec3& n0, const Vec3& p1, const Vec3& n1) const {
@@ -230,7 +237,7 @@ bool Scene::visibleSided(const Vec3& p0, const Vec3& n0, const Vec3& p1, const V
   Vec3 dd = o1 - o0;
   float len = glm::length(dd);
   if (!(len > 0)) return true;
-  return !occluded(o0, dd / len, len * (1 - 1e-4f));
+  return !occluded(o0, dd / len, segmentEnd(len, p1));
 }
 
 SurfaceBsdf Scene::bsdf(const SurfaceInteraction& si, Frame* frame) const {

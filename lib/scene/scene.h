@@ -59,6 +59,10 @@ struct LoadOptions {
   LightSamplerKind lightSampler = LightSamplerKind::Auto;  // next-event estimation's light choice
 };
 
+// Where a shadow ray of length len towards `end` stops: a margin of half end's ray offset short
+// of it, absolute (a relative margin skips walls close to the end of long rays).
+float segmentEnd(float len, const Vec3& end);
+
 class Scene {
  public:
   Scene();
