@@ -10,6 +10,7 @@
 #include "core/rng.h"
 #include "integrator/methods.h"
 #include "integrator/render.h"
+#include "image/metrics.h"
 #include "integrator/run_report.h"
 #include "manylight/gather_mrcs.h"
 #include "scene/builtin.h"
@@ -195,4 +196,47 @@ TEST(Mrcs, StatsReportRowsClustersAndPhasesForAnyThreadCount) {
   size_t differ = 0;
   for (size_t i = 0; i < one.color.data.size(); ++i) differ += one.color.data[i] != two.color.data[i];
   EXPECT_EQ(differ, 0u) << "the clustering depends on the thread count";
+}
+
+// VSL representatives with the cluster's sphere: at a fixed cluster count, the error against brute
+// force on the same lights grows with the light count when each representative keeps its own
+// (ever smaller) sphere; with the cluster's spread it grows less (it still grows: the issue's
+// target of no growth is not met). Three seeds averaged, 100 clusters, 16x16 glossy room.
+TEST(Mrcs, ClusterSpheresKeepTheErrorAsLightsGrow) {
+  Log log;
+  log.quiet = true;
+  auto scene = loadBuiltinScene("glossy_room", log);
+  auto renderSet = [&](MethodParams mp, uint64_t seed) {
+    mp.width = mp.height = 16;
+    mp.trace.seed = seed;
+    auto integ = makeIntegrator(*scene, mp, nullptr);
+    RenderParams rp;
+    rp.width = rp.height = 16;
+    rp.spp = 2;
+    rp.seed = seed;
+    rp.quiet = true;
+    return render(*scene, *integ, rp).color;
+  };
+  double with[2] = {0, 0}, without[2] = {0, 0};
+  for (int k = 0; k < 2; ++k) {
+    const size_t n = k == 0 ? 2000 : 20000;
+    for (uint64_t seed : {1, 2, 3}) {
+      MethodParams bf;
+      bf.method = "vsl";
+      bf.trace.count = n;
+      Image ref = renderSet(bf, seed);
+      for (bool spheres : {true, false}) {
+        MethodParams mr = bf;
+        mr.method = "vsl-mrcs";
+        mr.many.mrcs.rows = 100;
+        mr.many.mrcs.clusters = 100;
+        mr.many.mrcs.clusterSpheres = spheres;
+        (spheres ? with[k] : without[k]) += compareImages(renderSet(mr, seed), ref).relMse / 3;
+      }
+    }
+  }
+  // Measured: with 0.099 -> 0.130, without 0.098 -> 0.246 (the seeds are fixed: deterministic).
+  EXPECT_LT(with[1], 0.7 * without[1]);
+  EXPECT_LT(with[1] / with[0], 0.6 * without[1] / without[0]);
+  EXPECT_LT(with[0], 1.2 * without[0]);  // no worse where the representatives' own spheres suffice
 }

@@ -295,7 +295,38 @@ class MrcsGatherer : public Gatherer {
       if (std::all_of(v, v + R, [](float x) { return x == 0.0f; })) zeroFlux += f;
     }
     reps_.clear();
-    for (const auto& c : cl.clusters) reps_.push_back({c.representative, c.weight});
+    repLights_.clear();
+    const std::vector<VirtualLight>& L = *ctx.lights;
+    // A VSL representative stands for its whole cluster: its sphere, sized by the k-NN for its own
+    // neighbourhood, would put the cluster's flux into a highlight of one light's size (the
+    // splotches of few clusters over many lights). It gets the cluster's spread instead:
+    // r^2 = r_own^2 + sum_j n_j |y_j - y_rep|^2 / sum_j n_j over the members j (n_j their reduced
+    // column norms, the weights of the representative's choice), at most the set's largest radius.
+    float rCap = 0;
+    if (ctx.kind->spherical() && p_.clusterSpheres)
+      for (const VirtualLight& l : L) rCap = std::max(rCap, l.radius);
+    double grown = 0;
+    for (const auto& c : cl.clusters) {
+      reps_.push_back({c.representative, c.weight, -1});
+      if (!(rCap > 0) || c.members.size() < 2) continue;
+      const VirtualLight& rep = L[c.representative];
+      double wsum = 0, spread = 0;
+      for (uint32_t j : c.members) {
+        double n = 0;
+        for (size_t r = 0; r < R; ++r) n += double(columns[size_t(j) * R + r]) * columns[size_t(j) * R + r];
+        n = std::sqrt(n);
+        glm::dvec3 d = glm::dvec3(L[j].p) - glm::dvec3(rep.p);
+        wsum += n, spread += n * glm::dot(d, d);
+      }
+      if (!(wsum > 0)) continue;
+      float r = std::min(rCap, float(std::sqrt(double(rep.radius) * rep.radius + spread / wsum)));
+      if (!(r > rep.radius)) continue;
+      VirtualLight v = rep;
+      v.radius = r;
+      reps_.back().own = int32_t(repLights_.size());
+      repLights_.push_back(v);
+      grown += r / std::max(rep.radius, 1e-30f);
+    }
     stats["mrcs"] = {{"rows", R},
                      {"clusters_requested", p_.clusters},
                      {"clusters", reps_.size()},
@@ -304,7 +335,9 @@ class MrcsGatherer : public Gatherer {
                      {"row_pairs", rowCounters.sum[ctx.pairSlot]},
                      {"time_rows", tRows},
                      {"time_clustering", tCluster},
-                     {"matrix_bytes", R * m * sizeof(float)}};
+                     {"matrix_bytes", R * m * sizeof(float)},
+                     {"representatives_with_cluster_sphere", repLights_.size()},
+                     {"cluster_sphere_growth_mean", repLights_.empty() ? 1.0 : grown / double(repLights_.size())}};
     if (m > 0 && reps_.empty())
       stats["warnings"].push_back("mrcs: all " + std::to_string(m) + " reduced columns are zero (no virtual light reaches the " +
                                   std::to_string(R) + " sampled pixels): the image has no indirect light");
@@ -314,7 +347,9 @@ class MrcsGatherer : public Gatherer {
 
   Spectrum gather(const GatherContext& ctx, const ShadingPoint& x, Rng& rng, RayCounters& c, float*) const override {
     glm::dvec3 sum(0);
-    for (const Rep& r : reps_) sum += glm::dvec3(ctx.pair(r.light, x, rng, c)) * r.weight;
+    for (const Rep& r : reps_)
+      sum += glm::dvec3(r.own >= 0 ? ctx.pairWith(repLights_[size_t(r.own)], x, rng, c) : ctx.pair(r.light, x, rng, c)) *
+             r.weight;
     return Spectrum(sum);
   }
 
@@ -322,9 +357,11 @@ class MrcsGatherer : public Gatherer {
   struct Rep {
     uint32_t light;
     double weight;
+    int32_t own;  // >= 0: its light with the cluster's sphere, repLights_[own]
   };
   MrcsParams p_;
   std::vector<Rep> reps_;
+  std::vector<VirtualLight> repLights_;
 };
 
 }  // namespace

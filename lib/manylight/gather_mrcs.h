@@ -34,6 +34,9 @@ struct MrcsParams {
   int rows = 300;
   int clusters = 1000;
   uint64_t seed = 0;
+  // VSLs: a cluster's representative gets a sphere of the cluster's spread (gather_mrcs.cpp);
+  // false keeps its own k-NN sphere.
+  bool clusterSpheres = true;
 };
 
 // A clustering of the columns of a reduced matrix and one representative per cluster.

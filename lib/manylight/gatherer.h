@@ -24,8 +24,11 @@ struct GatherContext {
 
   // One light-point pair with visibility: the kind's value, or zero when occluded.
   Spectrum pair(uint32_t light, const ShadingPoint& x, Rng& rng, RayCounters& c) const {
+    return pairWith((*lights)[light], x, rng, c);
+  }
+  // The same for a light that stands for others (a cluster's representative with its own sphere).
+  Spectrum pairWith(const VirtualLight& l, const ShadingPoint& x, Rng& rng, RayCounters& c) const {
     ++c.sum[pairSlot];
-    const VirtualLight& l = (*lights)[light];
     Spectrum v = kind->eval(l, x, rng, c);
     if (isBlack(v)) return v;
     ++c.shadowRays;
