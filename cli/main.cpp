@@ -48,6 +48,7 @@ struct RenderArgs {
   // allows with it), the radius schedule's alpha, a reference for the per-iteration error.
   int iterations = 0;
   double radiusAlpha = kDefaultRadiusAlpha;
+  std::string diffuseEmission = "auto";
   std::string reference;
 };
 
@@ -157,6 +158,7 @@ int runRender(const RenderArgs& a) {
   const bool progressive =
       methodInfo(mp.method).kind && (a.iterations > 1 || (a.iterations == 0 && rp.timeBudget > 0));
   rp.iterations = a.iterations;
+  mp.many.vpl.diffuseEmission = a.diffuseEmission == "true" || (a.diffuseEmission == "auto" && !progressive);
   Image reference;
   if (!a.reference.empty()) {
     reference = readExr(a.reference);
@@ -480,8 +482,11 @@ int runMain(int argc, char** argv) {
   render->add_option("--clamp-distance", ra.m.many.vpl.clampDistance,
                      "vpl: automatic clamp = an average light's value at this distance (scene diagonals)")
       ->capture_default_str()->check(CLI::Range(1e-6f, 10.0f))->check(finiteNumber);
-  render->add_option("--diffuse-emission", ra.m.many.vpl.diffuseEmission, "vpl: lights emit only their diffuse part (true/false)")
-      ->capture_default_str();
+  render->add_option("--diffuse-emission", ra.diffuseEmission,
+                     "vpl: lights emit only their diffuse part (true: the classic clamped baseline), or their whole "
+                     "BSDF (false); auto: true for one light set, false when progressive (the dropped glossy "
+                     "emission is a bias that no number of iterations removes)")
+      ->capture_default_str()->check(CLI::IsMember({"auto", "true", "false"}));
   render->add_option("--vsl-k", ra.m.radius.k, "vsl: radius from the distance to the k-th nearest light")
       ->capture_default_str()->check(CLI::Range(1, 1024));
   render->add_option("--vsl-scale", ra.m.radius.scale, "vsl: radius scale s")->capture_default_str()
