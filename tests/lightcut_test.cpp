@@ -1,6 +1,9 @@
 // Light tree structure, conservative cut bounds (randomized, against the exact contribution of
 // every light of random clusters) and the cut's error guarantee against brute force.
 #include <gtest/gtest.h>
+#include <tbb/task_arena.h>
+
+#include <memory>
 
 #include <functional>
 
@@ -667,6 +670,32 @@ TEST(LightTree, AMillionLights) {
   EXPECT_LE(t.stats().depth, size_t(64 + 2 + 2 * std::log2(1e6)));
   std::printf("[   INFO   ] 1e6 lights: build %.2f s, depth %zu, %zu bytes/node, %.0f bytes/light\n",
               t.stats().seconds, t.stats().depth, LightTree::bytesPerNode(), LightTree::bytesPerLight());
+}
+
+// The top-down build splits large subtrees across threads: the tree (every stored node's bounds,
+// children and representative, the leaf order) is the same with one thread and with two.
+TEST(LightTree, SameTreeForAnyThreadCount) {
+  Rng rng(21, 1);
+  std::vector<VirtualLight> ls = randomCluster(rng, 200000, Vec3(0), 10.0f, 0.01f, 0.1f);
+  auto buildWith = [&](int threads) {
+    tbb::task_arena arena(threads);
+    std::unique_ptr<LightTree> t;
+    arena.execute([&] { t = std::make_unique<LightTree>(ls, 17.0f, 2); });
+    return t;
+  };
+  auto one = buildWith(1), two = buildWith(2);
+  ASSERT_EQ(one->nodes().size(), two->nodes().size());
+  ASSERT_GT(one->nodes().size(), 1000u);
+  EXPECT_EQ(one->root(), two->root());
+  EXPECT_EQ(one->stats().depth, two->stats().depth);
+  size_t differ = 0;
+  for (size_t i = 0; i < one->nodes().size(); ++i) {
+    const LightTreeNode &a = one->nodes()[i], &b = two->nodes()[i];
+    differ += a.child[0] != b.child[0] || a.child[1] != b.child[1] || a.rep != b.rep || a.repLum != b.repLum ||
+              a.lum != b.lum || a.box.lo != b.box.lo || a.box.hi != b.box.hi || a.rMin != b.rMin || a.rMax != b.rMax;
+  }
+  EXPECT_EQ(differ, 0u);
+  for (size_t p = 0; p < ls.size(); ++p) ASSERT_EQ(one->lightAt(p), two->lightAt(p)) << p;
 }
 
 // The cut guarantee: with every unrefined node's error at most its bound and the refinement

@@ -1,5 +1,7 @@
 #include "manylight/light_tree.h"
 
+#include <tbb/parallel_invoke.h>
+
 #include <stdexcept>
 
 #include <algorithm>
@@ -16,6 +18,8 @@ namespace vslcuts {
 
 namespace {
 constexpr int kBins = 12;
+// Subtrees of at least this many lights build their two halves in parallel.
+constexpr size_t kParallelBuildLights = size_t(1) << 14;
 std::atomic<uint64_t> treeIds{0};  // a tree's id tags its entries in the rebuilt-node cache
 LightTreeNode mergeNodes(const LightTreeNode& na, const LightTreeNode& nb);
 
@@ -76,13 +80,22 @@ LightTree::LightTree(const std::vector<VirtualLight>& lights, float diag, uint64
   }
   // Every stored node without a stored child holds more than leafLights lights, so there are at
   // most n / (leafLights + 1) of them and about as many above them.
-  nodes_.reserve(std::min(lights.size() - 1, 2 * lights.size() / size_t(leafLights_ + 1) + 1));
+  if (method == LightTreeBuild::Agglomerative) nodes_.reserve(lights.size() - 1);
   order_.resize(lights.size());
   for (size_t i = 0; i < order_.size(); ++i) order_[i] = uint32_t(i);
-  if (method == LightTreeBuild::Agglomerative)
+  if (method == LightTreeBuild::Agglomerative) {
     root_ = buildAgglomerative();
-  else
-    root_ = build(order_, 0, order_.size(), 1);
+  } else {
+    std::vector<uint32_t> shape;
+    shape.reserve(2 * lights.size() / size_t(leafLights_ + 1) + 1);
+    partition(order_, 0, order_.size(), 1, shape, stats_.depth);
+    std::vector<uint32_t> sizes(shape.size());
+    subtreeSizes(shape, 0, 0, order_.size(), sizes);
+    nodes_.resize(shape.size());
+    std::vector<Pending> pending(shape.size());
+    root_ = fill(shape, sizes, 0, 0, order_.size(), pending);
+    chooseRepresentatives(pending);
+  }
   // What only the build needs goes before the layout pass (memory per light at the peak).
   std::vector<uint8_t>().swap(glossy_);
   relayout();
@@ -530,8 +543,8 @@ void LightTree::rebuild(size_t p, size_t s, LightTreeNode& out) const {
 // Orders the lights of a subtree of at most leafLights by the rule smallSplit() follows: the
 // separating splits first (their members first), else bestSmallSplit(), whose result depends
 // on the set of lights alone, so rebuild() finds it again from the lights in any order.
-void LightTree::orderSmall(std::vector<uint32_t>& idx, size_t begin, size_t end, size_t depth) {
-  stats_.depth = std::max(stats_.depth, depth);
+void LightTree::orderSmall(std::vector<uint32_t>& idx, size_t begin, size_t end, size_t depth, size_t& maxDepth) {
+  maxDepth = std::max(maxDepth, depth);
   if (end - begin <= 1) return;
   const std::vector<VirtualLight>& L = *lights_;
   const int n = int(end - begin);
@@ -542,8 +555,8 @@ void LightTree::orderSmall(std::vector<uint32_t>& idx, size_t begin, size_t end,
     if (c == 0 || c == n) continue;
     std::stable_partition(idx.begin() + long(begin), idx.begin() + long(end),
                           [&](uint32_t i) { return (kindOf(i) & bit) != 0; });
-    orderSmall(idx, begin, begin + size_t(c), depth + 1);
-    orderSmall(idx, begin + size_t(c), end, depth + 1);
+    orderSmall(idx, begin, begin + size_t(c), depth + 1, maxDepth);
+    orderSmall(idx, begin + size_t(c), end, depth + 1, maxDepth);
     return;
   }
   SplitItem items[kMaxTreeLeafLights] = {};
@@ -555,17 +568,11 @@ void LightTree::orderSmall(std::vector<uint32_t>& idx, size_t begin, size_t end,
   int order[kMaxTreeLeafLights];
   int mid = bestSmallSplit(items, n, c2_, glossy_[idx[begin]] != 0, order);
   for (int k = 0; k < n; ++k) idx[begin + size_t(k)] = ids[order[k]];
-  orderSmall(idx, begin, begin + size_t(mid), depth + 1);
-  orderSmall(idx, begin + size_t(mid), end, depth + 1);
+  orderSmall(idx, begin, begin + size_t(mid), depth + 1, maxDepth);
+  orderSmall(idx, begin + size_t(mid), end, depth + 1, maxDepth);
 }
 
-int32_t LightTree::build(std::vector<uint32_t>& idx, size_t begin, size_t end, size_t depth) {
-  stats_.depth = std::max(stats_.depth, depth);
-  if (end - begin == 1) return rangeRef(begin, 1);
-  if (end - begin <= size_t(leafLights_)) {  // not stored: rebuilt from its lights when used
-    orderSmall(idx, begin, end, depth);
-    return rangeRef(begin, end - begin);
-  }
+size_t LightTree::splitRange(std::vector<uint32_t>& idx, size_t begin, size_t end, size_t depth) {
   const std::vector<VirtualLight>& L = *lights_;
   size_t mid = begin;
   // The first split that can separates the lights at infinity from the rest (their stand-ins
@@ -648,13 +655,98 @@ int32_t LightTree::build(std::vector<uint32_t>& idx, size_t begin, size_t end, s
       if (mid == begin || mid == end) mid = begin + (end - begin) / 2;
     }
   }
-  int32_t self = int32_t(nodes_.size());
-  nodes_.emplace_back();
-  int32_t a = build(idx, begin, mid, depth + 1);
-  int32_t b = build(idx, mid, end, depth + 1);
-  makeInner(self, a, b);
-  tightenCones(nodes_[size_t(self)], idx.data() + begin, end - begin);
-  return self;
+  return mid;
+}
+
+// Pass 1 of the top-down build: partitions idx (the leaf order) and appends the split position of
+// every stored node to `shape` in pre-order (self, left subtree, right subtree). The two halves
+// of a large range are partitioned in parallel (disjoint ranges of idx; the right half's shape
+// is appended after the left's), so the result does not depend on the thread count.
+void LightTree::partition(std::vector<uint32_t>& idx, size_t begin, size_t end, size_t depth,
+                          std::vector<uint32_t>& shape, size_t& maxDepth) {
+  maxDepth = std::max(maxDepth, depth);
+  if (end - begin == 1) return;
+  if (end - begin <= size_t(leafLights_)) {  // not stored: rebuilt from its lights when used
+    orderSmall(idx, begin, end, depth, maxDepth);
+    return;
+  }
+  const size_t mid = splitRange(idx, begin, end, depth);
+  shape.push_back(uint32_t(mid));
+  if (end - begin >= kParallelBuildLights) {
+    checkInterrupt("the light tree build");  // Ctrl-C: within a fraction of a second
+    std::vector<uint32_t> right;
+    size_t rightDepth = 0;
+    tbb::parallel_invoke([&] { partition(idx, begin, mid, depth + 1, shape, maxDepth); },
+                         [&] { partition(idx, mid, end, depth + 1, right, rightDepth); });
+    shape.insert(shape.end(), right.begin(), right.end());
+    maxDepth = std::max(maxDepth, rightDepth);
+  } else {
+    partition(idx, begin, mid, depth + 1, shape, maxDepth);
+    partition(idx, mid, end, depth + 1, shape, maxDepth);
+  }
+}
+
+// The stored nodes of the subtree of range [begin, end) whose node is shape[index]; each one's
+// count into sizes (what the fill needs to place a right subtree).
+size_t LightTree::subtreeSizes(const std::vector<uint32_t>& shape, size_t index, size_t begin, size_t end,
+                               std::vector<uint32_t>& sizes) const {
+  if (end - begin <= size_t(leafLights_)) return 0;
+  const size_t mid = shape[index];
+  const size_t left = subtreeSizes(shape, index + 1, begin, mid, sizes);
+  const size_t right = subtreeSizes(shape, index + 1 + left, mid, end, sizes);
+  sizes[index] = uint32_t(1 + left + right);
+  return 1 + left + right;
+}
+
+// Pass 2: node `index` (the pre-order index one thread would have given it) of range [begin,
+// end) from its children, bounds merged and cones tightened; the representative comes later.
+int32_t LightTree::fill(const std::vector<uint32_t>& shape, const std::vector<uint32_t>& sizes, size_t index,
+                        size_t begin, size_t end, std::vector<Pending>& pending) {
+  if (end - begin == 1) return rangeRef(begin, 1);
+  if (end - begin <= size_t(leafLights_)) return rangeRef(begin, end - begin);
+  const size_t mid = shape[index];
+  const size_t leftNodes = mid - begin > size_t(leafLights_) ? sizes[index + 1] : 0;
+  int32_t a = 0, b = 0;
+  auto left = [&] { a = fill(shape, sizes, index + 1, begin, mid, pending); };
+  auto right = [&] { b = fill(shape, sizes, index + 1 + leftNodes, mid, end, pending); };
+  if (end - begin >= kParallelBuildLights)
+    tbb::parallel_invoke(left, right);
+  else
+    left(), right();
+  const LightTreeNode na = a >= 0 ? nodes_[size_t(a)] : nodeFor(a), nb = b >= 0 ? nodes_[size_t(b)] : nodeFor(b);
+  LightTreeNode n = mergeNodes(na, nb);
+  n.child[0] = a;
+  n.child[1] = b;
+  Pending& pd = pending[index];
+  const LightTreeNode* kids[2] = {&na, &nb};
+  for (int k = 0; k < 2; ++k) pd.rep[k] = kids[k]->rep, pd.repLum[k] = kids[k]->repLum, pd.lum[k] = kids[k]->lum;
+  tightenCones(n, order_.data() + begin, end - begin);
+  nodes_[index] = n;
+  return int32_t(index);
+}
+
+// Each stored node's representative: one of its children's, with probability proportional to
+// their weights, drawn with the node's own random number (as makeInner does). Children come
+// after their parent, so in reverse order every child's representative is final first.
+void LightTree::chooseRepresentatives(const std::vector<Pending>& pending) {
+  for (size_t i = nodes_.size(); i-- > 0;) {
+    LightTreeNode& n = nodes_[i];
+    uint32_t rep[2];
+    float repLum[2], lum[2];
+    for (int k = 0; k < 2; ++k) {
+      const int32_t c = n.child[k];
+      if (c >= 0) {
+        rep[k] = nodes_[size_t(c)].rep, repLum[k] = nodes_[size_t(c)].repLum, lum[k] = nodes_[size_t(c)].lum;
+      } else {
+        rep[k] = pending[i].rep[k], repLum[k] = pending[i].repLum[k], lum[k] = pending[i].lum[k];
+      }
+    }
+    float u = Rng::forKey(seed_, uint64_t(i), 0x7265705fULL).uniform();
+    double tot = double(lum[0]) + lum[1];
+    bool first = tot > 0 ? u * tot < lum[0] : u < 0.5f;
+    n.rep = first ? rep[0] : rep[1];
+    n.repLum = first ? repLum[0] : repLum[1];
+  }
 }
 
 // The merged children's cones can be wider than the cone of the node's own directions: where

@@ -127,10 +127,27 @@ class LightTree {
 
  private:
   static int32_t rangeRef(size_t p, size_t s) { return ~int32_t(uint32_t(p) << 4 | uint32_t(s - 1)); }
-  int32_t build(std::vector<uint32_t>& idx, size_t begin, size_t end, size_t depth);
+  // The top-down build in two passes: partition() splits the leaf order (large ranges' halves
+  // in parallel) and records the split of every stored node in pre-order; fill() then makes the
+  // nodes at those pre-order indices (again in parallel), the numbering one thread would have
+  // given them, so the tree is the same for any thread count and no part is ever copied.
+  // Representatives are drawn afterwards, bottom-up, keyed by the node index
+  // (chooseRepresentatives); `Pending` holds a node's children's until then.
+  struct Pending {
+    uint32_t rep[2] = {0, 0};
+    float repLum[2] = {0, 0}, lum[2] = {0, 0};
+  };
+  size_t splitRange(std::vector<uint32_t>& idx, size_t begin, size_t end, size_t depth);
+  void partition(std::vector<uint32_t>& idx, size_t begin, size_t end, size_t depth, std::vector<uint32_t>& shape,
+                 size_t& maxDepth);
+  size_t subtreeSizes(const std::vector<uint32_t>& shape, size_t index, size_t begin, size_t end,
+                      std::vector<uint32_t>& sizes) const;
+  int32_t fill(const std::vector<uint32_t>& shape, const std::vector<uint32_t>& sizes, size_t index, size_t begin,
+               size_t end, std::vector<Pending>& pending);
+  void chooseRepresentatives(const std::vector<Pending>& pending);
   struct Leaf;
   void leaf(uint32_t light, Leaf& out) const;
-  void orderSmall(std::vector<uint32_t>& idx, size_t begin, size_t end, size_t depth);
+  void orderSmall(std::vector<uint32_t>& idx, size_t begin, size_t end, size_t depth, size_t& maxDepth);
   int smallSplit(const Leaf* m, int lo, int hi) const;
   int smallRep(const Leaf* m, size_t p, int n) const;
   void rebuild(size_t p, size_t s, LightTreeNode& out) const;
