@@ -239,10 +239,10 @@ TEST(Progressive, ConvergesWhereOneLightSetCannot) {
 }
 
 // The clamp schedule: a clamp tight enough to lose a seventh of the furnace's light
-// (--clamp-distance 3) rises as c_j = c_1 / s_j^2 ~ j^(1/3), so the later iterations lose less:
-// the mean of iterations 192-255 is at most 0.7x as far from 2 as that of iterations 0-63 (0.48x
-// measured; each block mean's standard error is about 0.003, against a bias of 0.28), while one
-// light set with the same clamp stays where it began.
+// (--clamp-distance 3) rises as c_j = c_1 / s_j^2 ~ j^(1 - alpha), so the later iterations lose
+// less: the mean of iterations 192-255 is at most 0.7x as far from 2 as that of iterations 0-63
+// (each block mean's standard error is about 0.003, against losses of 0.03-0.3), while one light
+// set with the same clamp stays where it began.
 TEST(Progressive, ClampRisesAndItsBiasFalls) {
   auto scene = test::loadTestScene("furnace.gltf");
   MethodParams mp;
@@ -263,9 +263,12 @@ TEST(Progressive, ClampRisesAndItsBiasFalls) {
   FixedSource fsrc(*integ);
   renderIterations(*scene, fsrc, recording(smallParams(8, 1, n), fixed));
   const double early = blockBias(prog, 0, 64), late = blockBias(prog, 192, 256);
-  EXPECT_GT(early, 0.1);  // the clamp bites
+  const double one = blockBias(fixed, 0, 64);
+  EXPECT_GT(one, 0.2);  // the clamp bites
   EXPECT_LT(late, 0.7 * early);
-  EXPECT_GT(blockBias(fixed, 192, 256), 0.9 * blockBias(fixed, 0, 64));
+  EXPECT_LT(early, one);
+  EXPECT_GT(blockBias(fixed, 192, 256), 0.9 * one);
+  std::printf("clamp loss: one set %.3f; progressive iterations 0-63 %.3f, 192-255 %.3f\n", one, early, late);
 }
 
 // The command: --iterations N renders N light sets, --time is progressive for a many-light

@@ -67,7 +67,7 @@ struct StudyParams {
   // (integrator/progressive.h) for this many seconds: one run whose iterations give a whole
   // curve of error against time.
   double progressiveTime = 0;
-  double radiusAlpha = 2.0 / 3.0;
+  double radiusAlpha = 0.3;  // integrator/progressive.h kDefaultRadiusAlpha
   // An MPI job: runs are handed out one at a time to whichever rank is free, each timed on its
   // own rank; rank 0 writes every output (the other ranks return an empty result).
   Cluster* cluster = nullptr;
