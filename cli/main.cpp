@@ -159,8 +159,8 @@ int runRender(const RenderArgs& a) {
       methodInfo(mp.method).kind && (a.iterations > 1 || (a.iterations == 0 && rp.timeBudget > 0));
   rp.iterations = a.iterations;
   mp.many.vpl.diffuseEmission = a.diffuseEmission == "true" || (a.diffuseEmission == "auto" && !progressive);
-  Image reference;
-  if (!a.reference.empty()) {
+  Image reference;  // rank 0 alone scores the image
+  if (!a.reference.empty() && lead()) {
     reference = readExr(a.reference);
     if (reference.width != rp.width || reference.height != rp.height)
       throw InputError(a.reference, "is " + std::to_string(reference.width) + "x" + std::to_string(reference.height) +
@@ -272,7 +272,7 @@ int runRender(const RenderArgs& a) {
   params["scene"] = scene->name;
   params["width"] = rp.width;
   params["height"] = rp.height;
-  params["spp"] = rp.timeBudget > 0 ? out.stats.spp : rp.spp;
+  params["spp"] = rp.timeBudget > 0 || progressive ? out.stats.spp : rp.spp;
   params["time_budget"] = rp.timeBudget;
   params["interrupted"] = out.stats.interrupted;
   params["resumed_spp"] = out.stats.resumedSpp;

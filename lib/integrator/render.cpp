@@ -683,7 +683,9 @@ RenderOutput renderIterations(const Scene& scene, IterationSource& source, const
       }
     }
     lastIteration = elapsed() - start;
-    if (done < s1) break;  // interrupted inside the iteration: its samples count, not in the checkpoint
+    // Interrupted inside the iteration: its samples count, not in the checkpoint; the loop's top
+    // then tells the other ranks to stop.
+    if (done < s1) continue;
     uint64_t nonFinite = resumedNonFinite + out.stats.nonFinite;
     for (const ThreadCounters& c : counters) nonFinite += c.nonFinite;
     if (!p.checkpointPath.empty()) writeCheckpoint(p, acc, done, nonFinite);

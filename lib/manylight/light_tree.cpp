@@ -725,8 +725,7 @@ int32_t LightTree::fill(const std::vector<uint32_t>& shape, const std::vector<ui
   return int32_t(index);
 }
 
-// Each stored node's representative: one of its children's, with probability proportional to
-// their weights, drawn with the node's own random number (as makeInner does). Children come
+// Each stored node's representative, drawn as makeInner draws it (firstChildRepresents). Children come
 // after their parent, so in reverse order every child's representative is final first.
 void LightTree::chooseRepresentatives(const std::vector<Pending>& pending) {
   for (size_t i = nodes_.size(); i-- > 0;) {
@@ -741,9 +740,7 @@ void LightTree::chooseRepresentatives(const std::vector<Pending>& pending) {
         rep[k] = pending[i].rep[k], repLum[k] = pending[i].repLum[k], lum[k] = pending[i].lum[k];
       }
     }
-    float u = Rng::forKey(seed_, uint64_t(i), 0x7265705fULL).uniform();
-    double tot = double(lum[0]) + lum[1];
-    bool first = tot > 0 ? u * tot < lum[0] : u < 0.5f;
+    const bool first = firstChildRepresents(i, lum[0], lum[1]);
     n.rep = first ? rep[0] : rep[1];
     n.repLum = first ? repLum[0] : repLum[1];
   }
@@ -809,13 +806,17 @@ LightTreeNode mergeNodes(const LightTreeNode& na, const LightTreeNode& nb) {
 }
 }  // namespace
 
+bool LightTree::firstChildRepresents(size_t self, float lumA, float lumB) const {
+  // One of the children's representatives, with probability proportional to their weights.
+  float u = Rng::forKey(seed_, uint64_t(self), 0x7265705fULL).uniform();
+  double tot = double(lumA) + lumB;
+  return tot > 0 ? u * tot < lumA : u < 0.5f;
+}
+
 void LightTree::makeInner(int32_t self, int32_t a, int32_t b) {
   const LightTreeNode na = nodeFor(a), nb = nodeFor(b);
   LightTreeNode n = mergeNodes(na, nb);
-  // Representative: one of the children's, with probability proportional to luminous flux.
-  float u = Rng::forKey(seed_, uint64_t(self), 0x7265705fULL).uniform();
-  double tot = double(na.lum) + nb.lum;
-  bool first = tot > 0 ? u * tot < na.lum : u < 0.5f;
+  const bool first = firstChildRepresents(size_t(self), na.lum, nb.lum);
   n.rep = first ? na.rep : nb.rep;
   n.repLum = first ? na.repLum : nb.repLum;
   n.child[0] = a;

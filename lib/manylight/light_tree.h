@@ -151,6 +151,9 @@ class LightTree {
   int smallSplit(const Leaf* m, int lo, int hi) const;
   int smallRep(const Leaf* m, size_t p, int n) const;
   void rebuild(size_t p, size_t s, LightTreeNode& out) const;
+  // Whether node `self` takes its first child's representative (weights lumA, lumB): its own
+  // random number, so the draw does not depend on the order nodes are made in.
+  bool firstChildRepresents(size_t self, float lumA, float lumB) const;
   void makeInner(int32_t self, int32_t a, int32_t b);
   void tightenCones(LightTreeNode& n, const uint32_t* ids, size_t count) const;
   int32_t buildAgglomerative();
