@@ -636,6 +636,8 @@ int runMain(int argc, char** argv) {
   std::string infoScene;
   CLI::App* info = app.add_subcommand("info", "Print what a scene contains");
   info->add_option("scene", infoScene, "glTF file or builtin:NAME");
+  bool infoMethods = false;
+  info->add_flag("--methods", infoMethods, "Print the methods (name, light kind, gatherer, default spp, help, options) as JSON");
 
   try {
     app.parse(argc, argv);
@@ -658,6 +660,10 @@ int runMain(int argc, char** argv) {
       return runRender(ra);
     }
     if (gCluster && !lead() && (*info || *compare)) return 0;  // one answer, from rank 0
+    if (*info && infoMethods) {
+      std::printf("%s\n", methodsJson().dump(2).c_str());
+      return 0;
+    }
     if (*info) return runInfo(infoScene);
     if (*compare) return runCompare(ca);
     if (*study) {

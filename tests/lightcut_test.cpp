@@ -39,6 +39,13 @@ Bsdf randomBsdf(Rng& rng) {
 
 Vec3 randomDir(Rng& rng) { return sampleUniformSphere(Vec2(rng.uniform(), rng.uniform())); }
 
+// One of the six axis directions, as the walls, floors and ceilings of real rooms face.
+Vec3 axisDir(Rng& rng) {
+  Vec3 w(0);
+  w[std::min(int(3 * rng.uniform()), 2)] = rng.uniform() < 0.5f ? -1.0f : 1.0f;
+  return w;
+}
+
 Vec3 randomUpper(Rng& rng) {
   Vec3 w = sampleCosineHemisphere(Vec2(rng.uniform(), rng.uniform()));
   w.z = std::max(w.z, 0.02f);
@@ -46,14 +53,18 @@ Vec3 randomUpper(Rng& rng) {
 }
 
 // A random cluster: lights in a box of size `extent` around `centre`, normals within a cone.
+// A room-like cluster has every normal an axis direction or its exact opposite (a floor and a
+// ceiling, two opposite walls): the cones' degenerate case.
 std::vector<VirtualLight> randomCluster(Rng& rng, int n, const Vec3& centre, float extent, float rMin,
-                                        float rMax) {
+                                        float rMax, bool room = false) {
   Vec3 axis = randomDir(rng);
   float spread = rng.uniform() * 2.0f;
+  Vec3 roomAxis(0, 0, 1), roomOther(0, 0, 1);
+  if (room) roomAxis = axisDir(rng), roomOther = rng.uniform() < 0.5f ? -roomAxis : axisDir(rng);
   std::vector<VirtualLight> ls(n);
   for (VirtualLight& l : ls) {
     l.p = centre + extent * (Vec3(rng.uniform(), rng.uniform(), rng.uniform()) - 0.5f);
-    Vec3 nrm = glm::normalize(axis + spread * randomDir(rng));
+    Vec3 nrm = room ? (rng.uniform() < 0.5f ? roomAxis : roomOther) : glm::normalize(axis + spread * randomDir(rng));
     l.frame = Frame::fromNormal(nrm);
     l.ng = nrm;
     l.wIn = randomUpper(rng);
@@ -83,6 +94,17 @@ Spectrum vslQuadrature(const VirtualLight& l, const Vec3& x, const Frame& fx, co
     }
   double dOmega = (thetaMax / n) * (2 * kPi / n);
   return l.flux * Spectrum(sum * dOmega / (kPi * double(l.radius) * l.radius));
+}
+
+// Quadrature points per axis for vslQuadrature to resolve the sharper of two lobes: a midpoint
+// rule of 64 x 64 steps by 5 degrees in phi, which a lobe of alpha 0.02 falls between (one Ward
+// lobe of alpha 0.07 x 0.02 came out 1.5x its converged value there).
+int quadratureSize(const Bsdf& a, const Bsdf& b) {
+  auto sharpness = [](const Bsdf& f) {
+    return f.model == BsdfModel::Diffuse ? 1.0f : std::min(f.alphaX, f.alphaY);
+  };
+  // About 6 steps across the lobe's width alpha (in radians), 64 to 256.
+  return std::clamp(16 * int(0.4f / std::min(sharpness(a), sharpness(b))), 64, 256);
 }
 
 // The lights under a node reference (stored, rebuilt or a light).
@@ -248,14 +270,38 @@ TEST(Bounds, HalfVectorConeContainsHalfVectors) {
 TEST(Bounds, MergedConesContainBoth) {
   Rng rng(12, 3);
   for (int k = 0; k < 20000; ++k) {
-    DirCone a{randomDir(rng), 1 - 2 * rng.uniform()}, b{randomDir(rng), 1 - 2 * rng.uniform()};
+    // Random axes, axis directions, and (one in four) b's axis exactly opposite a's.
+    Vec3 wa = k % 3 == 0 ? axisDir(rng) : randomDir(rng);
+    Vec3 wb = k % 4 == 0 ? -wa : (k % 3 == 0 ? axisDir(rng) : randomDir(rng));
+    DirCone a{wa, k % 5 == 0 ? 1.0f : 1 - 2 * rng.uniform()}, b{wb, k % 7 == 0 ? 1.0f : 1 - 2 * rng.uniform()};
     DirCone m = merge(a, b);
     for (const DirCone& c : {a, b}) {
       // A direction on the boundary of c must be inside m.
       Vec3 w = inCap(rng, c.axis, safeAcos(c.cosTheta), true);
-      ASSERT_GE(glm::dot(w, m.axis), m.cosTheta - 1e-4f);
+      ASSERT_GE(glm::dot(w, m.axis), m.cosTheta - 1e-4f) << k;
     }
   }
+}
+
+// The regression of opposite axes (a floor's and a ceiling's normals): the union of +y and -y
+// once came out as +y with half-angle pi/2, which excludes -y. Every pair of axis directions,
+// as single directions and as narrow cones: both inside, and no wider than the tight answer
+// (half the angle between the axes plus the half-angles).
+TEST(Bounds, AxisAlignedAndOppositeConesMerge) {
+  for (int i = 0; i < 6; ++i)
+    for (int j = 0; j < 6; ++j)
+      for (float half : {0.0f, 0.01f, 0.3f}) {
+        Vec3 wa(0), wb(0);
+        wa[i % 3] = i < 3 ? 1.0f : -1.0f;
+        wb[j % 3] = j < 3 ? 1.0f : -1.0f;
+        DirCone a = DirCone::withAngle(wa, half), b = DirCone::withAngle(wb, half);
+        DirCone m = merge(a, b);
+        for (const DirCone& c : {a, b})
+          EXPECT_LE(angleBetween(c.axis, m.axis) + c.angle(), m.angle() + 1e-5f)
+              << "axes " << i << " " << j << " half-angle " << half;
+        float tight = std::min(kPi, 0.5f * angleBetween(wa, wb) + half);
+        EXPECT_LE(m.angle(), tight + 1e-3f) << "axes " << i << " " << j << " half-angle " << half;
+      }
 }
 
 // The same for narrow cones of nearly parallel axes (1e-3 rad and below), measured by angle:
@@ -287,13 +333,14 @@ struct BoundCase {
 void forEachBoundCase(int trials, uint64_t seed, const std::function<void(const BoundCase&)>& visit,
                       int* insideSphere = nullptr) {
   Rng rng(seed, 5);
-  for (int trial = 0; trial < trials; ++trial) {
-    bool spherical = trial % 2 == 1;
+  // After the `trials` random ones, a third as many of room-like clusters.
+  for (int trial = 0; trial < trials + trials / 3; ++trial) {
+    bool spherical = trial % 2 == 1, room = trial >= trials;
     std::vector<VirtualLight> ls;
     Vec3 x(0), wo;
     Frame fx;
     Bsdf bx;
-    if (trial % 8 == 3) {
+    if (!room && trial % 8 == 3) {
       // Where the sphere's albedo terms are tight: spheres of radius h/2 at height h over x
       // (cones of 30 degrees), facing x; either a sharp mirror-like receiver under Lambertian
       // lights (rho_x M_l binds) or a Lambertian receiver under sharp lights aimed at it
@@ -318,7 +365,7 @@ void forEachBoundCase(int trials, uint64_t seed, const std::function<void(const 
     } else {
       float extent = 0.05f + rng.uniform();
       Vec3 centre = Vec3(0, 0, 0.2f + 2.0f * rng.uniform()) + 0.5f * randomDir(rng);
-      ls = randomCluster(rng, 8, centre, extent, 0.01f, spherical ? 0.4f : 0.0f);
+      ls = randomCluster(rng, 8, centre, extent, 0.01f, spherical ? 0.4f : 0.0f, room);
       if (trial % 5 == 0) x = ls[0].p + Vec3(0.3f * ls[0].radius);  // near / inside a sphere
       if (trial % 7 == 0) x = centre;                                // inside the box
       fx = Frame::fromNormal(trial % 3 == 0 ? glm::normalize(Vec3(1, 0, 0.05f)) : randomUpper(rng));
@@ -332,7 +379,7 @@ void forEachBoundCase(int trials, uint64_t seed, const std::function<void(const 
     ReceiverBound rb = receiverBound(pt);
     std::vector<float> exact(ls.size());
     for (size_t i = 0; i < ls.size(); ++i)
-      exact[i] = luminance(spherical ? vslQuadrature(ls[i], x, fx, bx, wo, 64)
+      exact[i] = luminance(spherical ? vslQuadrature(ls[i], x, fx, bx, wo, quadratureSize(ls[i].bsdf, bx))
                                      : vplContribution(ls[i], x, fx, bx, wo));
     for (int32_t ref : allRefs(tree)) {
       std::vector<uint32_t> members;
@@ -348,17 +395,33 @@ void forEachBoundCase(int trials, uint64_t seed, const std::function<void(const 
   }
 }
 
+// The population of forEachBoundCase(1200, 13) that the bound tests share, computed once.
+struct BoundPopulation {
+  std::vector<BoundCase> cases;
+  int insideSphere = 0;
+};
+const BoundPopulation& boundPopulation() {
+  static const BoundPopulation pop = [] {
+    BoundPopulation p;
+    forEachBoundCase(1200, 13, [&](const BoundCase& c) { p.cases.push_back(c); }, &p.insideSphere);
+    return p;
+  }();
+  return pop;
+}
+
 bool holds(float bound, double exact) { return double(bound) * (1 + 1e-3) + 1e-12 >= exact; }
 
 // Every node's bound is at least the summed exact luminance of its lights.
 TEST(Bounds, NodeBoundsAreConservative) {
-  int checked = 0, insideBox = 0, insideSphere = 0, aniso = 0;
-  forEachBoundCase(1200, 13, [&](const BoundCase& c) {
+  int checked = 0, insideBox = 0, aniso = 0;
+  const BoundPopulation& pop = boundPopulation();
+  for (const BoundCase& c : pop.cases) {
     ASSERT_TRUE(holds(c.terms.combine(), c.exact)) << "bound " << c.terms.combine() << " exact " << c.exact;
     insideBox += c.insideBox;
     aniso += c.anisotropicReceiver;
     ++checked;
-  }, &insideSphere);
+  }
+  const int insideSphere = pop.insideSphere;
   EXPECT_GT(checked, 12000);
   EXPECT_GT(insideBox, 10);
   EXPECT_GT(insideSphere, 3);
@@ -372,8 +435,7 @@ TEST(Bounds, NodeBoundsAreConservative) {
 TEST(Bounds, EveryFactorIsNeeded) {
   const char* names[] = {"m", "g", "e", "rhoX", "eArea", "albedoArea", "m (anisotropic receivers)",
                          "the normals' diffuse joint"};
-  std::vector<BoundCase> cases;
-  forEachBoundCase(1200, 13, [&](const BoundCase& c) { cases.push_back(c); });
+  const std::vector<BoundCase>& cases = boundPopulation().cases;
   for (int f = 0; f < 8; ++f) {
     int broken = 0;
     for (const BoundCase& c : cases) {
@@ -397,7 +459,7 @@ TEST(Bounds, EveryFactorIsNeeded) {
 // exact sum somewhere (scaling it by 0.4 breaks it), which shows it is not loose beyond that.
 TEST(Bounds, FacingBoundsHoldAloneAndBind) {
   int withNormalJoint = 0, normalBinds = 0, ddBinds = 0, normalTight = 0;
-  forEachBoundCase(1200, 13, [&](const BoundCase& c) {
+  for (const BoundCase& c : boundPopulation().cases) {
     const NodeBoundTerms& t = c.terms;
     float product = t.g * (t.mD + t.mG) * (t.eD + t.eG);
     if (t.normalJoint < kInf) {
@@ -411,7 +473,7 @@ TEST(Bounds, FacingBoundsHoldAloneAndBind) {
       ASSERT_TRUE(holds(dd, c.exact)) << "diffuse joint " << dd << " exact " << c.exact;
       ddBinds += dd < product;
     }
-  });
+  }
   EXPECT_GT(withNormalJoint, 2000);
   EXPECT_GT(normalBinds, 100);
   EXPECT_GT(ddBinds, 1000);
@@ -915,7 +977,8 @@ TEST(GroupCut, MergedReceiverBoundCoversEveryPoint) {
   for (int trial = 0; trial < 400; ++trial) {
     bool spherical = trial % 2 == 1;
     Vec3 centre = Vec3(0, 0, 0.3f + 2.0f * rng.uniform()) + 0.5f * randomDir(rng);
-    std::vector<VirtualLight> ls = randomCluster(rng, 8, centre, 0.05f + rng.uniform(), 0.01f, spherical ? 0.4f : 0.0f);
+    std::vector<VirtualLight> ls =
+        randomCluster(rng, 8, centre, 0.05f + rng.uniform(), 0.01f, spherical ? 0.4f : 0.0f, trial % 5 == 2);
     const int leafLights[] = {1, 4, kDefaultTreeLeafLights};  // stored, mixed, all rebuilt
     LightTree tree(ls, 5.0f, uint64_t(trial), LightTreeBuild::TopDown, leafLights[(trial / 2) % 3]);
     int np = 2 + trial % 3;
@@ -925,7 +988,11 @@ TEST(GroupCut, MergedReceiverBoundCoversEveryPoint) {
     ReceiverBound rb;
     for (int j = 0; j < np; ++j) {
       xs[j] = 0.05f * Vec3(rng.uniform(), rng.uniform(), rng.uniform());
-      frames[j] = Frame::fromNormal(trial % 4 == 0 ? randomUpper(rng) : glm::normalize(Vec3(0.05f * randomDir(rng)) + Vec3(0, 0, 1)));
+      // Random normals, nearly the same normal, or the two sides of a thin wall (+-z exactly).
+      Vec3 n = trial % 4 == 0   ? randomUpper(rng)
+               : trial % 4 == 1 ? Vec3(0, 0, j % 2 ? -1.0f : 1.0f)
+                                : glm::normalize(Vec3(0.05f * randomDir(rng)) + Vec3(0, 0, 1));
+      frames[j] = Frame::fromNormal(n);
       wos[j] = randomUpper(rng);
       bsdfs[j] = randomBsdf(rng);
       ReceiverBound one = receiverBound(CutPoint{xs[j], frames[j], wos[j], &bsdfs[j]});

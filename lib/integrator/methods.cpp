@@ -89,6 +89,23 @@ bool MethodInfo::usesOption(const std::string& o) const {
   return in(kLightOptions) || in(kind->options) || in(gatherer->options);
 }
 
+nlohmann::json methodsJson() {
+  nlohmann::json out = nlohmann::json::array();
+  for (const MethodInfo& m : methods()) {
+    nlohmann::json options = nlohmann::json::array();
+    if (m.kind)
+      for (const auto* list : {&kLightOptions, &m.kind->options, &m.gatherer->options})
+        for (const std::string& o : *list) options.push_back(o);
+    out.push_back({{"name", m.name},
+                   {"kind", m.kind ? nlohmann::json(m.kind->name) : nlohmann::json()},
+                   {"gatherer", m.gatherer ? nlohmann::json(m.gatherer->name) : nlohmann::json()},
+                   {"default_spp", m.defaultSpp},
+                   {"help", m.help},
+                   {"options", options}});
+  }
+  return out;
+}
+
 std::vector<std::string> methodSpecificOptions() {
   std::vector<std::string> out = kLightOptions;
   for (const MethodInfo& m : methods())

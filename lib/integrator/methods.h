@@ -89,6 +89,9 @@ const std::vector<std::string>& methodNames();
 // Throws InputError naming the known methods.
 const MethodInfo& methodInfo(const std::string& name);
 int defaultSpp(const std::string& method);
+// Every method as JSON: name, kind and gatherer (null for the path tracer), default spp, help and
+// the options it uses (`vslcuts info --methods`, what benches and scripts iterate).
+nlohmann::json methodsJson();
 // The options that some method uses and others not (for "has no effect" warnings).
 std::vector<std::string> methodSpecificOptions();
 

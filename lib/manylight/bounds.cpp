@@ -2,36 +2,12 @@
 
 namespace vslcuts {
 
-float angleBetween(const Vec3& a, const Vec3& b) {
-  return std::atan2(glm::length(glm::cross(a, b)), glm::dot(a, b));
-}
-
 float facingGap(const DirCone& a, const DirCone& b) {
   if (a.cosTheta <= -1 || b.cosTheta <= -1) return 0.0f;
   // 5e-4 rad of slack: a cone's angle from a float cosine (DirCone::angle without theta) is
   // off by up to 3.5e-4 rad near 0.
   float gap = angleBetween(a.axis, -b.axis) - a.angle() - b.angle() - 5e-4f;
   return std::max(gap, 0.0f);
-}
-
-DirCone merge(const DirCone& a, const DirCone& b) {
-  if (a.cosTheta <= -1 || b.cosTheta <= -1) return DirCone{a.axis, -1, kPi, 0};
-  float ta = a.angle(), tb = b.angle();
-  float d = angleBetween(a.axis, b.axis);
-  if (std::min(d + tb, kPi) <= ta) return a;
-  if (std::min(d + ta, kPi) <= tb) return b;
-  float t = 0.5f * (ta + d + tb);
-  if (t >= kPi) return DirCone{a.axis, -1, kPi, 0};
-  // Rotate a's axis towards b's by t - ta, in the plane of the two axes.
-  Vec3 ortho = b.axis - a.axis * glm::dot(a.axis, b.axis);
-  float ol = glm::length(ortho);
-  if (!(ol > 1e-7f)) return DirCone{a.axis, std::cos(t), t, std::sin(t)};
-  ortho /= ol;
-  float rot = t - ta;
-  Vec3 axis = glm::normalize(a.axis * std::cos(rot) + ortho * std::sin(rot));
-  // Widen by a little so rounding (of the axis rotation too) never leaves a member outside.
-  float wide = std::min(kPi, t * 1.0001f + 1e-6f);
-  return DirCone{axis, std::cos(wide), wide, std::sin(wide)};
 }
 
 namespace {

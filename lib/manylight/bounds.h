@@ -1,34 +1,17 @@
 // Conservative bounds for light-cut refinement (Walter et al. 2005, sec. 4; docs/cut_bounds.md): upper
 // bounds of each factor of a cluster's contribution to a shading point, so that
 // sum_i lum(C_i) <= lum(I_C) * M_ub * G_ub * E_ub. Each is proved by a randomized test against the
-// exact contribution of every light of random clusters (tests/bounds_test.cpp).
+// exact contribution of every light of random clusters (tests/lightcut_test.cpp).
 #pragma once
 
 #include <algorithm>
 
 #include "core/box.h"
+#include "core/cone.h"
 #include "core/math.h"
 #include "material/bsdf.h"
 
 namespace vslcuts {
-
-// A cone of directions: axis and the cosine of its half-angle (-1: all directions). The angle
-// itself is kept too where it is known (merge, of): below ~3e-4 rad its float cosine is 1.
-struct DirCone {
-  Vec3 axis{0, 0, 1};
-  float cosTheta = 1;
-  float theta = -1;     // half-angle; < 0: derive from cosTheta
-  float sinTheta = -1;  // its sine; < 0: derive from cosTheta
-  float angle() const { return cosTheta <= -1 ? kPi : (theta >= 0 ? theta : safeAcos(cosTheta)); }
-  float sinAngle() const {
-    return cosTheta <= -1 ? 0.0f : (sinTheta >= 0 ? sinTheta : safeSqrt(1 - cosTheta * cosTheta));
-  }
-  static DirCone of(const Vec3& w) { return DirCone{w, 1.0f, 0.0f, 0.0f}; }
-};
-// Angle between unit vectors, accurate at small angles (atan2 of |a x b| and a.b).
-float angleBetween(const Vec3& a, const Vec3& b);
-// Smallest cone (up to the usual approximation of Conty & Kulla 2018) containing both.
-DirCone merge(const DirCone& a, const DirCone& b);
 
 // Upper bound of cos(angle(v, axis)) over all v in the box (B - x): the box trick with the
 // corners expressed in a frame around axis (the tangential minimum is taken per axis of that

@@ -1,5 +1,6 @@
 #include "scene/emitter_tree.h"
 
+#include "core/cone.h"
 #include "core/large_array.h"
 
 #include <emmintrin.h>
@@ -50,35 +51,6 @@ uint16_t quantCos(float c, int bits) {
 inline float dequantCos(uint16_t q, int bits) {
   const float scale = 2.0f / float((1u << bits) - 1);
   return std::max(-1.0f, float(q) * scale - 1 - 1e-6f);
-}
-
-// The angle between unit vectors, accurate near 0 and pi (acos of a dot product loses ~3e-4
-// rad next to 1 in float).
-inline float angleBetween(const Vec3& u, const Vec3& v) {
-  return 2 * std::atan2(glm::length(u - v), glm::length(u + v));
-}
-
-// Cone of directions (axis, half-angle) and the smallest cone holding two of them.
-struct Cone {
-  Vec3 w{0, 0, 1};
-  float theta = 0;  // half-angle, in [0, pi]
-};
-Cone coneUnion(const Cone& a, const Cone& b) {
-  if (a.theta >= kPi || b.theta >= kPi) return Cone{a.w, kPi};
-  if (a.w == b.w) return a.theta >= b.theta ? a : b;
-  float d = angleBetween(a.w, b.w);
-  if (std::min(d + b.theta, kPi) <= a.theta) return a;
-  if (std::min(d + a.theta, kPi) <= b.theta) return b;
-  float theta = 0.5f * (a.theta + d + b.theta);
-  if (theta >= kPi) return Cone{a.w, kPi};
-  // Rotate a's axis towards b's by theta - theta_a, in the plane of the two axes.
-  Vec3 perp = b.w - a.w * glm::dot(a.w, b.w);
-  float pl = glm::length(perp);
-  if (!(pl > 1e-7f)) return Cone{a.w, kPi};  // opposite axes
-  float r = theta - a.theta;
-  Vec3 w = glm::normalize(a.w * std::cos(r) + perp / pl * std::sin(r));
-  // Float slack: widen a little so both inputs stay inside.
-  return Cone{w, std::min(kPi, theta + 1e-5f)};
 }
 
 // Conty & Kulla's orientation measure: the integral over directions of the emission weight
@@ -457,7 +429,7 @@ void EmitterTree::buildRange(Prim* prims, size_t count, uint32_t nodeIndex, int 
     float cosE = 1;
     size_t count = 0;
     float theta = 0;  // widest cone of normals of a prim in the bucket
-    Cone cone;
+    DirCone cone;
   };
   float bscale[3], blo[3];
   for (int a = 0; a < 3; ++a) bscale[a] = cext[a] > 0 ? kBuckets / cext[a] : 0, blo[a] = cbox.lo[a];
@@ -508,11 +480,11 @@ void EmitterTree::buildRange(Prim* prims, size_t count, uint32_t nodeIndex, int 
       for (Bucket& b : bk[a]) {
         if (!b.count) continue;
         float l = glm::length(b.wsum);
-        b.cone.w = l > 0 ? b.wsum / l : Vec3(0, 0, 1);
-        b.cone.theta = l > 1e-4f * float(b.count) ? std::min(kPi, safeAcos(l / float(b.count)) + b.theta) : kPi;
+        b.cone = DirCone::withAngle(l > 0 ? b.wsum / l : Vec3(0, 0, 1),
+                                    l > 1e-4f * float(b.count) ? safeAcos(l / float(b.count)) + b.theta : kPi);
       }
-    auto sideCost = [](const Box3& box, double phi, const Cone& cone, float cosE) {
-      return phi * orientationMeasure(cone.theta, safeAcos(cosE)) * surfaceArea(box);
+    auto sideCost = [](const Box3& box, double phi, const DirCone& cone, float cosE) {
+      return phi * orientationMeasure(cone.angle(), safeAcos(cosE)) * surfaceArea(box);
     };
     for (int a = 0; a < 3; ++a) {
       if (!(cext[a] > 0)) continue;
@@ -521,27 +493,28 @@ void EmitterTree::buildRange(Prim* prims, size_t count, uint32_t nodeIndex, int 
       {
         Box3 box;
         double phi = 0;
-        Cone cone{Vec3(0, 0, 1), -1};
+        DirCone cone;
         float cosE = 1;
+        bool any = false;
         for (int s = 0; s < kBuckets - 1; ++s) {
           const Bucket& b = bk[a][s];
           if (b.count) {
+            cone = any ? merge(cone, b.cone) : b.cone, any = true;
             box.extend(b.box), phi += b.phi, cosE = std::min(cosE, b.cosE);
-            cone = cone.theta < 0 ? b.cone : coneUnion(cone, b.cone);
           }
           left[s] = phi > 0 ? sideCost(box, phi, cone, cosE) : 0;
         }
       }
       Box3 box;
       double phi = 0;
-      Cone cone{Vec3(0, 0, 1), -1};
+      DirCone cone;
       float cosE = 1;
       size_t rightCount = 0;
       for (int s = kBuckets - 2; s >= 0; --s) {
         const Bucket& b = bk[a][s + 1];
         if (b.count) {
+          cone = rightCount == 0 ? b.cone : merge(cone, b.cone);
           box.extend(b.box), phi += b.phi, cosE = std::min(cosE, b.cosE), rightCount += b.count;
-          cone = cone.theta < 0 ? b.cone : coneUnion(cone, b.cone);
         }
         if (rightCount == 0 || rightCount == count) continue;
         double cost = (left[s] + (phi > 0 ? sideCost(box, phi, cone, cosE) : 0)) * (maxExt / std::max(ext[a], 1e-30f));
