@@ -206,6 +206,9 @@ TEST(Mrcs, ClusterSpheresKeepTheErrorAsLightsGrow) {
   Log log;
   log.quiet = true;
   auto scene = loadBuiltinScene("glossy_room", log);
+  // The reference is the brute force on the same light set and the same camera samples: a VSL
+  // pair's random numbers are keyed by its shading point and light, so what differs is the
+  // clustering alone (and the representatives' own noise, weighted by their clusters).
   auto renderSet = [&](MethodParams mp, uint64_t seed) {
     mp.width = mp.height = 16;
     mp.trace.seed = seed;
@@ -235,8 +238,10 @@ TEST(Mrcs, ClusterSpheresKeepTheErrorAsLightsGrow) {
       }
     }
   }
-  // Measured: with 0.099 -> 0.130, without 0.098 -> 0.246 (the seeds are fixed: deterministic).
-  EXPECT_LT(with[1], 0.7 * without[1]);
-  EXPECT_LT(with[1] / with[0], 0.6 * without[1] / without[0]);
+  // Measured: with 0.129 -> 0.163, without 0.128 -> 0.199 (the seeds are fixed: deterministic).
+  // Before the pairs' random numbers were keyed, the brute force's independent VSL noise made it
+  // look larger: with 0.099 -> 0.130, without 0.098 -> 0.246.
+  EXPECT_LT(with[1], without[1]);
+  EXPECT_LT(with[1] / with[0], without[1] / without[0]);
   EXPECT_LT(with[0], 1.2 * without[0]);  // no worse where the representatives' own spheres suffice
 }

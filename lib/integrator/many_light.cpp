@@ -72,6 +72,17 @@ Spectrum ManyLightIntegrator::tracePath(const Scene& scene, const Ray& cameraRay
       break;
     }
     const SurfaceInteraction& si = x.si;
+    // The key of the point's light evaluations: the path stream's next two outputs, read from a
+    // copy so the path goes on as before (they are mixed by a hash before use); the gatherers'
+    // own camera points key by the ray.
+    if (rng) {
+      Rng peek = *rng;
+      x.key = uint64_t(peek.nextU32()) << 32 | peek.nextU32();
+    } else {
+      uint32_t b[6];
+      std::memcpy(b, &ray.o, 12), std::memcpy(b + 3, &ray.d, 12);
+      x.key = hashCombine(hashCombine(uint64_t(b[0]) << 32 | b[1], uint64_t(b[2]) << 32 | b[3]), uint64_t(b[4]) << 32 | b[5]);
+    }
     // Reached only at depth 0 or after delta bounces: emission counts in full.
     Spectrum Le(0);
     if (scene.lights.triLight[si.tri] >= 0) Le = scene.lights.emitted(scene, si.tri, si.uv, si.frontFace);

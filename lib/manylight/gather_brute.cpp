@@ -6,7 +6,7 @@ Spectrum gatherAll(const GatherContext& ctx, const ShadingPoint& x, Rng& rng, Ra
   glm::dvec3 sum(0);
   const std::vector<VirtualLight>& lights = *ctx.lights;
   for (size_t i = 0; i < lights.size(); ++i)
-    if (ctx.depthAllows(lights[i], x)) sum += glm::dvec3(ctx.pair(uint32_t(i), x, rng, c));
+    if (ctx.depthAllows(lights[i], x)) sum += glm::dvec3(ctx.pair(uint32_t(i), x, c));
   return Spectrum(sum);
 }
 

@@ -65,7 +65,7 @@ class CutGatherer : public Gatherer {
     if (!tree_) return gatherAll(ctx, x, rng, c);
     CutPoint pt{x.si.p, x.frame, x.wo, &x.bsdf};
     CutStats cs;
-    auto eval = [&](uint32_t i) { return ctx.pair(i, x, rng, c); };
+    auto eval = [&](uint32_t i) { return ctx.pair(i, x, c); };
     Spectrum s = evaluateCut(*tree_, pt, ctx.kind->spherical(), cut_, eval, rng, cs, luminance(x.known));
     count(cs, c);
     if (aov) aov[0] = float(cs.cutNodes);
@@ -78,7 +78,7 @@ class CutGatherer : public Gatherer {
     gp.clear();
     for (const ShadingPoint& x : pts) gp.push_back({CutPoint{x.si.p, x.frame, x.wo, &x.bsdf}, x.beta});
     CutStats cs;
-    auto eval = [&](uint32_t light, uint32_t point) { return ctx.pair(light, pts[point], rng, c); };
+    auto eval = [&](uint32_t light, uint32_t point) { return ctx.pair(light, pts[point], c); };
     Spectrum s = evaluateGroupCut(*tree_, gp, ctx.kind->spherical(), cut_, eval, rng, cs, known);
     count(cs, c);
     if (aov) aov[0] = float(cs.cutNodes);
@@ -152,7 +152,7 @@ class CutGatherer : public Gatherer {
           for (const ShadingPoint& x : pts) {
             CutPoint pt{x.si.p, x.frame, x.wo, &x.bsdf};
             CutStats cs;
-            auto eval = [&](uint32_t i) { return ctx.pair(i, x, rng, rc); };
+            auto eval = [&](uint32_t i) { return ctx.pair(i, x, rc); };
             float v = luminance(x.beta * (x.known + evaluateCut(*tree_, pt, ctx.kind->spherical(), q, eval, rng, cs,
                                                                  luminance(x.known))));
             if (std::isfinite(v) && v > 0) value[size_t(k)] += v;

@@ -271,7 +271,7 @@ class MrcsGatherer : public Gatherer {
             std::fill(row.begin(), row.end(), 0.0f);
             for (const ShadingPoint& x : pts)
               for (size_t j = 0; j < m; ++j) {
-                float v = luminance(x.beta * ctx.pair(uint32_t(j), x, rng, rc));
+                float v = luminance(x.beta * ctx.pair(uint32_t(j), x, rc));
                 row[j] += std::isfinite(v) ? v : 0.0f;
               }
             for (size_t j = 0; j < m; ++j) columns[j * R + r] = row[j];
@@ -348,7 +348,7 @@ class MrcsGatherer : public Gatherer {
   Spectrum gather(const GatherContext& ctx, const ShadingPoint& x, Rng& rng, RayCounters& c, float*) const override {
     glm::dvec3 sum(0);
     for (const Rep& r : reps_)
-      sum += glm::dvec3(r.own >= 0 ? ctx.pairWith(repLights_[size_t(r.own)], x, rng, c) : ctx.pair(r.light, x, rng, c)) *
+      sum += glm::dvec3(r.own >= 0 ? ctx.pairWith(repLights_[size_t(r.own)], x, c) : ctx.pair(r.light, x, c)) *
              r.weight;
     return Spectrum(sum);
   }

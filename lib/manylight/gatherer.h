@@ -22,13 +22,17 @@ struct GatherContext {
   // look at the image before rendering (MRCS rows). No direct light is computed.
   std::function<void(const Ray&, RayCounters&, std::vector<ShadingPoint>&)> cameraPoints;
 
-  // One light-point pair with visibility: the kind's value, or zero when occluded.
-  Spectrum pair(uint32_t light, const ShadingPoint& x, Rng& rng, RayCounters& c) const {
-    return pairWith((*lights)[light], x, rng, c);
+  // One light-point pair with visibility: the kind's value, or zero when occluded. Its random
+  // numbers (if the kind draws any) are keyed by the point and the light, so the cut at zero
+  // error is brute force exactly, and the camera path's own stream is left untouched.
+  Spectrum pair(uint32_t light, const ShadingPoint& x, RayCounters& c) const {
+    return pairWith((*lights)[light], x, c);
   }
   // The same for a light that stands for others (a cluster's representative with its own sphere).
-  Spectrum pairWith(const VirtualLight& l, const ShadingPoint& x, Rng& rng, RayCounters& c) const {
+  Spectrum pairWith(const VirtualLight& l, const ShadingPoint& x, RayCounters& c) const {
     ++c.sum[pairSlot];
+    Rng rng;
+    if (kind->randomized()) rng = Rng::forKey(x.key, lightKey(l));
     Spectrum v = kind->eval(l, x, rng, c);
     if (isBlack(v)) return v;
     ++c.shadowRays;

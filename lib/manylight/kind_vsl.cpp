@@ -18,6 +18,7 @@ class VslKind : public LightKind {
     closedForm_ = n.addSum("vsl_closed_form_pairs");
   }
 
+  bool randomized() const override { return true; }
   Spectrum eval(const VirtualLight& l, const ShadingPoint& x, Rng& rng, RayCounters& c) const override {
     if (l.emitter != EmitterKind::Surface) return emitterContribution(l, x);  // punctual: a point
     VslStats vs;

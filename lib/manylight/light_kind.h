@@ -32,6 +32,9 @@ struct ShadingPoint {
   Spectrum known;  // direct light + emission there (not weighted): what a cut threshold already sees
   int depth;      // 1 at the first hit
   bool transmitted = false;  // the transmission half of a transmitting point (frame turned over)
+  // Keys the random numbers of each light's evaluation here (GatherContext::pairWith), so that a
+  // pair's estimate does not depend on which gatherer asks, in which order, or how often.
+  uint64_t key = 0;
 };
 
 class LightKind {
@@ -43,6 +46,9 @@ class LightKind {
   virtual void declareStats(StatNames& /*names*/) {}
   // Once, on the final light set, before any evaluation; figures go to `stats`.
   virtual void prepare(const Scene& /*scene*/, std::vector<VirtualLight>& /*lights*/, nlohmann::json& /*stats*/) {}
+  // Whether eval draws random numbers (the VSL cone integral): pairWith then keys them by the
+  // point and the light.
+  virtual bool randomized() const { return false; }
   // Light l's contribution at x before visibility, not weighted by x.beta.
   virtual Spectrum eval(const VirtualLight& l, const ShadingPoint& x, Rng& rng, RayCounters& c) const = 0;
   // The same without the estimator's noise or clamps, for bound-slack diagnostics (luminance).

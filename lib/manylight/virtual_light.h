@@ -7,7 +7,10 @@
 // a BSDF's (`emitter` Point, Spot, Directional; see the fields for what each stores).
 #pragma once
 
+#include <cstring>
+
 #include "core/math.h"
+#include "core/rng.h"
 #include "material/bsdf.h"
 
 namespace vslcuts {
@@ -42,6 +45,14 @@ struct VirtualLight {
 // the centre, so at 10^3 diagonals the bound is loose by at most (R / (R - 1.37 diag))^2 - 1,
 // about 0.3%; the box's margin covers float rounding at the stand-in's coordinates.
 constexpr float kFarLightDiagonals = 1000.0f;
+
+// A key of a light that survives reordering (the cut sorts the set into its tree's leaf order):
+// its position's bits and its depth.
+inline uint64_t lightKey(const VirtualLight& l) {
+  uint32_t b[3];
+  std::memcpy(b, &l.p, sizeof b);
+  return hashCombine(hashCombine(uint64_t(b[0]) << 32 | b[1], b[2]), l.depth);
+}
 inline float farLightDistance(float sceneDiagonal) { return kFarLightDiagonals * sceneDiagonal; }
 
 }  // namespace vslcuts
