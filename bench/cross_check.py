@@ -34,7 +34,7 @@ check's own noise (t sigma).
 
 Prints one table; exits 1 when any check leaves its envelope.
 
-    python3 bench/cross_check.py                         # every data/ scene, 48^2, 10^4 lights
+    python3 bench/cross_check.py                         # every data/ scene, 32^2, 10^4 lights
     python3 bench/cross_check.py --size 128 --lights 100000 --ref-spp 4096 lamp.glb helmet.glb
     python3 bench/cross_check.py --tiny                  # what CI runs: 16^2, 1,000 lights
 """
@@ -59,8 +59,8 @@ def t999(dof):
 
 
 class Runner:
-    def __init__(self, cli, out, size, threads):
-        self.cli, self.out, self.size, self.threads = cli, out, size, threads
+    def __init__(self, cli, out, size, threads, reuse):
+        self.cli, self.out, self.size, self.threads, self.reuse = cli, out, size, threads, reuse
         self.methods = json.loads(self.run([cli, "info", "--methods"]))
         self.options = {m["name"]: set(m["options"]) for m in self.methods}
 
@@ -72,10 +72,10 @@ class Runner:
         return r.stdout
 
     def render(self, scene, tag, method, spp, seed, opts):
-        """Renders (or reuses) one image; options the method does not use are left out."""
+        """Renders (or with --reuse reuses) one image; options the method does not use are left out."""
         name = "%s-%s" % (tag, seed)
         exr, st = os.path.join(self.out, name + ".exr"), os.path.join(self.out, name + ".json")
-        if not (os.path.exists(exr) and os.path.exists(st)):
+        if not (self.reuse and os.path.exists(exr) and os.path.exists(st)):
             cmd = [self.cli, "render", scene, "--method", method, "--width", str(self.size), "--height",
                    str(self.size), "--spp", str(spp), "--seed", str(seed), "--threads", str(self.threads),
                    "-q", "--no-png", "-o", exr, "--stats", st]
@@ -203,21 +203,22 @@ def main():
     p.add_argument("scenes", nargs="*", help="glTF files or builtin:NAME (default: every scene of data/)")
     p.add_argument("--vslcuts", default=os.path.join(ROOT, "build", "cli", "vslcuts"))
     p.add_argument("--out", default=os.path.join(ROOT, "build", "cross_check"))
-    p.add_argument("--size", type=int, default=48)
+    p.add_argument("--size", type=int, default=32)
     p.add_argument("--lights", type=int, default=10000)
-    p.add_argument("--spp", type=int, default=4)
+    p.add_argument("--spp", type=int, default=2)
     p.add_argument("--seeds", type=int, default=4)
     p.add_argument("--ref-spp", type=int, default=8192)
     p.add_argument("--jobs", type=int, default=os.cpu_count() or 1, help="renders at once (each on one thread)")
     p.add_argument("--tiny", action="store_true", help="CI: 16^2, 1,000 lights, 2 spp, 6 seeds, 2048 spp references")
     p.add_argument("--json", help="write the rows here")
+    p.add_argument("--reuse", action="store_true", help="reuse the images of an earlier run in --out")
     a = p.parse_args()
     if a.tiny:
         a.size, a.lights, a.spp, a.seeds, a.ref_spp = 16, 1000, 2, 6, 2048
     scenes = a.scenes or sorted(glob.glob(os.path.join(ROOT, "data", "*.gltf")) +
                                 glob.glob(os.path.join(ROOT, "data", "stiff", "*.gltf")))
     os.makedirs(a.out, exist_ok=True)
-    r = Runner(a.vslcuts, a.out, a.size, 1 if a.jobs > 1 else 0)
+    r = Runner(a.vslcuts, a.out, a.size, 1 if a.jobs > 1 else 0, a.reuse)
     envs = load_envelopes()
     rows = []
     with concurrent.futures.ThreadPoolExecutor(max_workers=a.jobs) as pool:

@@ -344,7 +344,7 @@ int runRender(const RenderArgs& a) {
 }
 
 struct CompareArgs {
-  std::string test, ref, errorMap;
+  std::string test, ref, errorMap, signedMap;
   bool json = false;
   double maxError = 1.0;
 };
@@ -358,6 +358,7 @@ int runCompare(const CompareArgs& a) {
   size_t badTest = countNonFinite(t);
   ImageMetrics m = compareImages(t, r);
   if (!a.errorMap.empty()) writePngPreview(a.errorMap, errorMap(t, r, a.maxError));
+  if (!a.signedMap.empty()) writePngPreview(a.signedMap, signedErrorMap(t, r, a.maxError));
   if (a.json) {
     json j = {{"test", a.test}, {"reference", a.ref}, {"width", t.width}, {"height", t.height},
               {"rmse", m.rmse}, {"relmse", m.relMse}, {"mare", m.mare}, {"ssim", m.ssim},
@@ -579,7 +580,9 @@ int runMain(int argc, char** argv) {
   compare->add_option("reference", ca.ref, "Reference image (EXR)")->required();
   compare->add_flag("--json", ca.json, "Print the metrics as JSON");
   compare->add_option("--error-map", ca.errorMap, "Write a false-colour map of |t - r| / (r + 0.01) (PNG)");
-  compare->add_option("--max-error", ca.maxError, "Relative error at the top of the error map's colour scale")
+  compare->add_option("--signed-map", ca.signedMap,
+                      "Write a map of (t - r) / (r + 0.01): red where the test is brighter, blue where darker, white where equal (PNG)");
+  compare->add_option("--max-error", ca.maxError, "Relative error at the top of the error maps' colour scales")
       ->capture_default_str()->check(CLI::Range(1e-6, 1e6))->check(finiteNumber);
 
   StudyParams sp;

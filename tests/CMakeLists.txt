@@ -13,3 +13,15 @@ if(VSLCUTS_MPI)
 endif()
 include(GoogleTest)
 gtest_discover_tests(vslcuts_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+
+# Every registered method against its brute force and the path tracer on every data/ scene, at
+# 16x16 with 1,000 lights (bench/cross_check.py --tiny). The release build only: the sanitizer
+# build runs the same code paths in the tests above.
+find_package(Python3 COMPONENTS Interpreter)
+if(Python3_Interpreter_FOUND AND NOT VSLCUTS_SANITIZE)
+  add_test(NAME CrossCheck.EveryMethodOnEveryDataScene
+           COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/bench/cross_check.py --tiny
+                   --vslcuts $<TARGET_FILE:vslcuts_cli> --out ${CMAKE_CURRENT_BINARY_DIR}/cross_check)
+  # Serial: it runs two renders at once itself, and the MPI tests time their ranks.
+  set_tests_properties(CrossCheck.EveryMethodOnEveryDataScene PROPERTIES TIMEOUT 900 RUN_SERIAL TRUE)
+endif()

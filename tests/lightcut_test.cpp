@@ -853,6 +853,47 @@ TEST(Lightcut, ImagesMatchBruteForceOnTheMean) {
   }
 }
 
+// Capped cuts keep the mean: on the lamp (a point light and an emissive bulb in a shade, where
+// 4-sample groups leave nodes unresolved at --max-cut), one light set's cut capped at 30 nodes is
+// set against its uncapped cut, for 6 seeds of camera samples. With the unresolved nodes' lights
+// drawn per point (CutParams::sampleCapped) the ratio's mean is 1 within Student's t (99.9%, 5
+// degrees of freedom) x its standard error + 3% (measured 1.068, sd 0.074); with the fixed
+// representatives the error is the tree's and stays whatever the samples (1.084, sd 0.009).
+TEST(Lightcut, CappedCutsKeepTheMean) {
+  Log log;
+  log.quiet = true;
+  auto scene = loadBuiltinScene("lamp_shade", log);
+  auto meanOf = [&](int maxCut, bool draw, uint64_t seed) {
+    MethodParams mp;
+    mp.method = "vsl-cuts";
+    mp.trace.count = 20000;
+    mp.trace.seed = 1;  // one light set (one tree): its fixed representatives' error stays
+    mp.many.direct = DirectMode::Cut;
+    mp.many.cut.maxCut = maxCut;
+    mp.many.cut.sampleCapped = draw;
+    auto integ = makeIntegrator(*scene, mp, nullptr);
+    RenderParams rp;
+    rp.width = rp.height = 24;
+    rp.spp = 4;
+    rp.seed = seed;  // the camera samples
+    rp.quiet = true;
+    return render(*scene, *integ, rp).color.meanLuminance();
+  };
+  for (bool draw : {true, false}) {
+    std::vector<double> ratios;
+    for (uint64_t seed = 1; seed <= 6; ++seed) ratios.push_back(meanOf(30, draw, seed) / meanOf(1 << 24, draw, seed));
+    double m = 0, v = 0;
+    for (double r : ratios) m += r / 6;
+    for (double r : ratios) v += (r - m) * (r - m) / 5;
+    double tol = 6.87 * std::sqrt(v / 6) + 0.03;
+    if (draw) {
+      EXPECT_NEAR(m, 1.0, tol) << "sd " << std::sqrt(v);
+    } else {
+      EXPECT_GT(std::abs(m - 1.0), tol) << "fixed representatives: mean ratio " << m << " sd " << std::sqrt(v);
+    }
+  }
+}
+
 TEST(Lightcut, FewLightsSkipTheTree) {
   Log log;
   log.quiet = true;

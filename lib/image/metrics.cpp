@@ -100,6 +100,21 @@ Image errorMap(const Image& t, const Image& r, double maxError) {
   return out;
 }
 
+Image signedErrorMap(const Image& t, const Image& r, double maxError) {
+  if (t.width != r.width || t.height != r.height) throw Error("image sizes differ");
+  Image out(t.width, t.height, 3);
+  for (int y = 0; y < t.height; ++y)
+    for (int x = 0; x < t.width; ++x) {
+      double lt = luminance(t.rgb(x, y)), lr = luminance(r.rgb(x, y));
+      double e = (lt - lr) / (std::abs(lr) + 0.01);
+      float u = std::isfinite(e) ? float(std::clamp(e / maxError, -1.0, 1.0)) : 1.0f;
+      const Spectrum hot(0.80f, 0.10f, 0.10f), cold(0.10f, 0.25f, 0.85f);
+      Spectrum c = glm::mix(Spectrum(1.0f), u >= 0 ? hot : cold, std::abs(u));
+      for (int k = 0; k < 3; ++k) out.at(x, y)[k] = srgbToLinear(c[k]);
+    }
+  return out;
+}
+
 size_t countNonFinite(const Image& img) {
   size_t n = 0;
   for (int y = 0; y < img.height; ++y)

@@ -23,6 +23,9 @@ double ssim(const Image& test, const Image& ref);
 // False-colour map of the per-pixel relative error |t - r| / (r + 0.01) on luminance, 0 (dark
 // blue) to `maxError` and beyond (yellow), as an RGB image in [0, 1].
 Image errorMap(const Image& test, const Image& ref, double maxError = 1.0);
+// Where the test is too bright (red) or too dark (blue): (t - r) / (r + 0.01) on luminance,
+// white at 0, full colour at +-maxError.
+Image signedErrorMap(const Image& test, const Image& ref, double maxError = 0.2);
 
 // Pixels that are NaN or Inf in any channel.
 size_t countNonFinite(const Image& img);

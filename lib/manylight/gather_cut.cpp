@@ -27,6 +27,7 @@ class CutGatherer : public Gatherer {
     cuts_ = n.addSum("cuts");
     nodes_ = n.addSum("cut_nodes");
     capped_ = n.addSum("cuts_capped");
+    cappedDraws_ = n.addSum("capped_draws");
     largest_ = n.addMax("largest_cut");
     overDefault_ = n.addSum("cuts_over_default_cap");
   }
@@ -94,6 +95,7 @@ class CutGatherer : public Gatherer {
                         {"cuts", c.sum[cuts_]},
                         {"capped", capped},
                         {"capped_percent", cuts > 0 ? 100.0 * double(capped) / cuts : 0.0},
+                        {"capped_draws_per_capped_cut", capped > 0 ? double(c.sum[cappedDraws_]) / double(capped) : 0.0},
                         {"over_default_cap_percent", cuts > 0 ? 100.0 * double(c.sum[overDefault_]) / cuts : 0.0},
                         {"ended_by_threshold_percent", cuts > 0 ? 100.0 * (1.0 - double(capped) / cuts) : 0.0}};
     if (full && ctx.width > 0 && ctx.height > 0) {
@@ -114,6 +116,7 @@ class CutGatherer : public Gatherer {
   void count(const CutStats& cs, RayCounters& c) const {
     c.sum[cuts_] += cs.cuts;
     c.sum[capped_] += cs.capped;
+    c.sum[cappedDraws_] += cs.cappedDraws;
     c.sum[nodes_] += cs.cutNodes;
     // Cuts that the default cap would have stopped (this run's cap may be larger): cs holds one
     // cut (or one shared cut of a pixel's samples) per call.
@@ -209,7 +212,7 @@ class CutGatherer : public Gatherer {
   CutGatherParams p_;
   CutParams cut_;  // p_.cut with the floor that prepare() probes
   std::unique_ptr<LightTree> tree_;
-  int cuts_ = 0, nodes_ = 0, capped_ = 0, largest_ = 0, overDefault_ = 0;
+  int cuts_ = 0, nodes_ = 0, capped_ = 0, cappedDraws_ = 0, largest_ = 0, overDefault_ = 0;
 };
 
 }  // namespace

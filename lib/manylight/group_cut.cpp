@@ -153,7 +153,25 @@ Spectrum evaluateGroupCut(const LightTree& tree, const std::vector<GatherPoint>&
       add(l, gi, rv);
     }
   }
-  if (!heap.empty() && int(cutSize) >= p.maxCut && heap.front().bound > threshold()) ++stats.capped;
+  if (!heap.empty() && int(cutSize) >= p.maxCut && heap.front().bound > threshold()) {
+    ++stats.capped;
+    // The light nodes whose bound is above all the group has get a light drawn for this group
+    // in proportion to flux (lightcut.h, CutParams::sampleCapped); the gather nodes'
+    // representative points are drawn per group already.
+    if (p.sampleCapped) {
+      const float t = threshold() / p.error;  // all the group has
+      for (const Entry& e : heap) {
+        if (!(e.bound > t) || LightTree::isLeaf(e.light)) continue;
+        total -= estimate(e.lum, e.repLum, e.gather, e.repValue);
+        uint32_t light = tree.drawLight(e.child, rng, scratch);
+        uint32_t point = g[e.gather].rep;
+        Spectrum rv = light == e.rep ? e.repValue : evalLight(light, point);
+        if (light != e.rep) ++stats.evaluations;
+        ++stats.cappedDraws;
+        total += estimate(e.lum, tree.lightLum(light), e.gather, rv);
+      }
+    }
+  }
   ++stats.cuts;
   stats.cutNodes += cutSize;
   stats.maxCutSize = std::max<uint64_t>(stats.maxCutSize, cutSize);

@@ -149,6 +149,18 @@ bool LightTree::glossyLight(uint32_t i) const {
   return l.emitter == EmitterKind::Surface && lobeBound(l.bsdf, l.wIn).gloss.any();  // as leaf()
 }
 
+uint32_t LightTree::drawLight(const int32_t child[2], Rng& rng, LightTreeNode& scratch) const {
+  int32_t children[2] = {child[0], child[1]};
+  for (;;) {
+    float la = lum(children[0]), lb = lum(children[1]);
+    float u = rng.uniform();
+    int32_t ni = (la + lb > 0 ? u * (la + lb) < la : u < 0.5f) ? children[0] : children[1];
+    if (isLeaf(ni)) return lightOf(ni);
+    const LightTreeNode& n = node(ni, scratch);
+    children[0] = n.child[0], children[1] = n.child[1];
+  }
+}
+
 float LightTree::lum(int32_t ref) const {
   if (ref >= 0) return nodes_[size_t(ref)].lum;
   size_t p, s;

@@ -105,6 +105,9 @@ class LightTree {
   }
   // A light's own weight.
   float lightLum(uint32_t light) const { return lum_[light]; }
+  // A light of the subtree with these children, drawn with probability lum(light) / lum(subtree)
+  // by descending the tree (stochastic cuts, the unresolved nodes of capped cuts).
+  uint32_t drawLight(const int32_t child[2], Rng& rng, LightTreeNode& scratch) const;
   // The node a reference names: a stored node, or one rebuilt into `scratch` from its lights
   // (a subtree's bounds merged from its lights' own, its representative and children as the
   // build drew them), or a light as a node of its own (children both the light).

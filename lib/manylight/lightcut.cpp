@@ -241,26 +241,20 @@ Spectrum evaluateCut(const LightTree& tree, const CutPoint& pt, bool spherical, 
     float worst = heap.front().bound;  // still a max-heap
     if (worst > p.error * std::max(known + std::max(luminance(total), 0.0f), p.floorLuminance)) ++stats.capped;
   }
-  if (p.stochastic) {
-    // Replace each interior cut node's fixed-representative estimate by one flux-proportional
-    // sample of its subtree: P(light) = lum(light) / lum(node), so the estimate keeps its form.
+  // Stochastic cuts draw a light for every interior cut node; a capped cut for the nodes whose
+  // bound is above all the pixel has (sampleCapped). P(light) = lum(light) / lum(node), so the
+  // estimate keeps its form.
+  const bool capped = !heap.empty() && int(cutSize) >= p.maxCut;
+  if (p.stochastic || (capped && p.sampleCapped)) {
+    const float whole = std::max(known + std::max(luminance(total), 0.0f), p.floorLuminance);
     for (const HeapItem& h : heap) {
+      if (!p.stochastic && !(h.bound > whole)) continue;
       const Entry& e = entries[h.entry];
       total -= estimate(e.lum, e.repLum, e.repValue);
-      int32_t children[2] = {e.child[0], e.child[1]};
-      int32_t ni = e.node;
-      while (!LightTree::isLeaf(ni)) {
-        float la = tree.lum(children[0]), lb = tree.lum(children[1]);
-        float u = rng.uniform();
-        ni = (la + lb > 0 ? u * (la + lb) < la : u < 0.5f) ? children[0] : children[1];
-        if (!LightTree::isLeaf(ni)) {
-          const LightTreeNode& n = tree.node(ni, scratch);
-          children[0] = n.child[0], children[1] = n.child[1];
-        }
-      }
-      uint32_t light = tree.lightOf(ni);
+      uint32_t light = tree.drawLight(e.child, rng, scratch);
       Spectrum rv = light == e.rep ? e.repValue : evalLight(light);
       if (light != e.rep) ++stats.evaluations;
+      if (!p.stochastic) ++stats.cappedDraws;
       total += estimate(e.lum, tree.lightLum(light), rv);
     }
   }

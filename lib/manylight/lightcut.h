@@ -36,6 +36,15 @@ struct CutParams {
   // 0.0273 (README, issue #8). --max-cut 100000 leaves every cut to its bound.
   int maxCut = 1000;
   bool stochastic = false;
+  // A cut stopped by maxCut: each node whose bound is above the whole of the point's light
+  // (known + estimate, or the floor) gets a light drawn for this point (in proportion to flux,
+  // as --stochastic does) instead of its fixed representative. A fixed representative serves
+  // every pixel, so where capped cuts leave such a node unresolved the whole image shares its
+  // one draw: on a lamp with 10^5 VSLs that made the image 0.37 of the path tracer's mean;
+  // drawn per point, its error is noise that samples average away. Nodes below that (but above
+  // the threshold) keep their representative: drawing them too cost 2x the render time on the
+  // glossy room for no lower error (data/lamp_shade.gltf, README).
+  bool sampleCapped = true;
   int group = 4;  // samples of a pixel that share one cut (group_cut.h); 1: a cut per sample
   // Below this luminance of (known + estimate) the threshold is error x floor (absolute): Weber's
   // law gives way where a pixel is dark, and a pixel whose light is all occluded (estimate 0,
@@ -49,6 +58,7 @@ struct CutParams {
 struct CutStats {
   uint64_t cuts = 0, cutNodes = 0, maxCutSize = 0, evaluations = 0;
   uint64_t capped = 0;  // cuts that stopped at maxCut with a bound still above the threshold
+  uint64_t cappedDraws = 0;  // lights drawn for the unresolved nodes of capped cuts (sampleCapped)
 };
 
 struct CutPoint {
