@@ -20,7 +20,6 @@ import subprocess
 import sys
 import tempfile
 
-METHODS = ["pt", "vpl", "vsl", "vpl-cuts", "vsl-cuts", "vpl-mrcs", "vsl-mrcs"]
 
 
 def run(cli, scene, method, a, tmp):
@@ -47,6 +46,9 @@ def main():
     ap.add_argument("--lights", type=int, default=10000, help="virtual lights of the many-light methods")
     ap.add_argument("--scenes", default=os.path.join(tempfile.gettempdir(), "vslcuts_bench_scenes"))
     a = ap.parse_args()
+    # Every registered method (the registry's rows, `vslcuts info --methods`).
+    METHODS = [m["name"] for m in json.loads(subprocess.run([a.cli, "info", "--methods"], check=True,
+                                                            stdout=subprocess.PIPE, text=True).stdout)]
     here = os.path.dirname(os.path.abspath(__file__))
     counts = [int(c) for c in a.counts.split(",")]
     tmp = tempfile.mkdtemp(prefix="bench_emitter_scaling_")

@@ -12,7 +12,8 @@ For each scene, at SIZE^2 (long side), with --lights lights:
    of its light kind on the same lights (same seed). Float summation order aside they are the
    same sum: |mean ratio - 1| <= 1e-4 and relMSE <= 1e-6.
 3. light sets: the brute force of each kind on --seeds independent light sets, at its defaults,
-   and unclamped VPLs (--clamp-mode none), which are unbiased for the light set. Their mean over
+   and unclamped VPLs emitting their whole BSDF (--clamp-mode none --diffuse-emission false),
+   which are unbiased for the light set. Their mean over
    the seeds is known to sigma_M = the seeds' standard deviation / sqrt(seeds).
    - unbiased: unclamped VPL brute force against A: |mean ratio - 1| <= t sigma + 1e-3, where
      sigma combines sigma_M and sigma_A (relative) and t is Student's 99.9% two-sided quantile
@@ -28,7 +29,8 @@ mean (cuts: each cut's error bound is 2% of its pixel's estimate, plus the cappe
 difference of sampled and cut direct light; MRCS: its clustering); the VSL blur within 5% of
 the unclamped VPLs (VSLs move light from sharp highlights to their neighbourhood, which the mean
 keeps but a sphere near a surface's edge or horizon can lose or add); clamped VPLs at most the
-unclamped mean (a clamp only removes light), and above 1/4 of it. Per-scene envelopes where a
+unclamped mean (a clamp and the diffuse-only emission of one light set only remove light), and
+above 1/4 of it. Per-scene envelopes where a
 scene documents a larger bias (bench/cross_check_envelopes.json). Every tolerance adds the
 check's own noise (t sigma).
 
@@ -140,7 +142,8 @@ def check_scene(r, scene, a, envs, pool):
         submit(("exact", b), b + "-exact", b, a.spp, 1, zero)
         if k == "vpl":
             for s in seeds:
-                submit(("none", s), b + "-none", b, a.spp, s, {"--clamp-mode": "none", **L})
+                submit(("none", s), b + "-none", b, a.spp, s,
+                       {"--clamp-mode": "none", "--diffuse-emission": "false", **L})
     done = {k: f.result() for k, f in jobs.items()}
 
     cmp = lambda t, ref: rr.compare(done[t][0], done[ref][0])
@@ -171,7 +174,7 @@ def check_scene(r, scene, a, envs, pool):
     mn, sn = mean_sd(none)
     rel_n = sn / math.sqrt(len(seeds)) / mn
     t = t999(dof)
-    row("vpl --clamp-mode none", "unbiased vs pt", mn / ma, 1, 1, t * math.hypot(rel_n, sig_a) + 1e-3,
+    row("vpl unclamped", "unbiased vs pt", mn / ma, 1, 1, t * math.hypot(rel_n, sig_a) + 1e-3,
         "floor %.2g" % floor)
     for k, b in brute.items():
         ratios = [mean(("default", b, s)) / mean(("none", s)) for s in seeds]

@@ -108,24 +108,12 @@ TEST(Checkpoint, TamperedCheckpointsAreRefused) {
   EXPECT_NO_THROW(render(*scene, pt, params(4, ck, true)));
 }
 
-// Runs a shell command and returns what it printed (stdout and, redirected by the command, stderr).
-std::string shellOutput(const std::string& cmd) {
-  std::string output;
-  FILE* p = popen(cmd.c_str(), "r");
-  if (!p) return output;
-  char buf[512];
-  size_t n;
-  while ((n = fread(buf, 1, sizeof buf, p)) > 0) output.append(buf, n);
-  pclose(p);
-  return output;
-}
-
 TEST(Checkpoint, InterruptWritesTheImageSoFar) {
   std::string out = test::tempPath("interrupted.exr"), ck = test::tempPath("interrupted.ckpt");
   std::string cmd = "sh -c '" + std::string(VSLCUTS_CLI) +
                     " render builtin:cornell_box --time 60 --width 32 --height 32 -q --no-png -o " + out +
                     " --checkpoint " + ck + " & pid=$!; sleep 1.5; kill -INT $pid; wait $pid; echo exit=$?' 2>&1";
-  std::string output = shellOutput(cmd);
+  std::string output = test::runShell(cmd, 90).output;
   EXPECT_NE(output.find("exit=130"), std::string::npos) << output;
   EXPECT_NE(output.find("interrupted"), std::string::npos) << output;
   Image img = readExr(out);
@@ -141,7 +129,7 @@ TEST(Checkpoint, InterruptDuringPreparationStopsSoon) {
   std::string cmd = "sh -c 'start=$(date +%s); " + std::string(VSLCUTS_CLI) +
                     " render builtin:glossy_room --method vsl-cuts --lights 10000000 --width 16 --height 16 -q -o " +
                     out + " & pid=$!; sleep 1; kill -INT $pid; wait $pid; echo exit=$? seconds=$(( $(date +%s) - start ))' 2>&1";
-  std::string output = shellOutput(cmd);
+  std::string output = test::runShell(cmd, 90).output;
   EXPECT_NE(output.find("exit=130"), std::string::npos) << output;
   EXPECT_NE(output.find("interrupted during light tracing"), std::string::npos) << output;
   size_t s = output.find("seconds=");

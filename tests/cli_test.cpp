@@ -47,8 +47,14 @@ TEST(CliHelp, TopLevelHelpListsRenderOptions) { expectListsRenderOptions("--help
 TEST(CliHelp, RenderHelpListsOptions) {
   expectListsRenderOptions("render --help");
   RunResult r = vslcuts::test::runCli("render --help");
-  // The method's known values are shown, so a user can discover them.
-  EXPECT_NE(r.output.find("pt"), std::string::npos) << r.output;
+  // The method's known values are shown, so a user can discover them: every registered name in
+  // the option's set of values.
+  size_t at = r.output.find("--method TEXT:{");
+  ASSERT_NE(at, std::string::npos) << r.output;
+  at += std::string("--method TEXT:{").size();
+  std::string set = "," + r.output.substr(at, r.output.find('}', at) - at) + ",";
+  for (const std::string& name : vslcuts::methodNames())
+    EXPECT_NE(set.find("," + name + ","), std::string::npos) << "--method does not list " << name << ": " << set;
 }
 
 TEST(CliHelp, NoSubcommandIsAnError) {

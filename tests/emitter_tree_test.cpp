@@ -30,12 +30,7 @@ namespace {
 
 void aimCamera(Scene& s);
 
-void addTriangle(Scene& s, const Vec3& a, const Vec3& b, const Vec3& c, int material) {
-  uint32_t base = uint32_t(s.mesh.positions.size());
-  s.mesh.positions.insert(s.mesh.positions.end(), {a, b, c});
-  s.mesh.indices.insert(s.mesh.indices.end(), {base, base + 1, base + 2});
-  s.mesh.triMaterial.push_back(material);
-}
+using test::addTriangle;
 
 // A 10 x 10 m Lambertian floor (y = 0, facing up) under `tris` small emissive triangles facing
 // random ways (a third of them two-sided), `points` point lights and `spots` spot lights at
@@ -258,14 +253,7 @@ TEST(EmitterTree, DirectEstimateAgreesWithPowerSampling) {
   }
 }
 
-RenderOutput renderPt(const Scene& scene, int spp, uint64_t seed) {
-  RenderParams rp;
-  rp.width = rp.height = 24;
-  rp.spp = spp;
-  rp.seed = seed;
-  rp.quiet = true;
-  return render(scene, PathTracer(PathParams{}), rp);
-}
+RenderOutput renderPt(const Scene& scene, int spp, uint64_t seed) { return test::renderPt(scene, 24, spp, -1, seed); }
 
 TEST(EmitterTree, PathTracedImageAgreesWithPowerSampling) {
   auto tree = mixedScene(LightSamplerKind::Tree, 150, 15, 15, true);

@@ -255,12 +255,7 @@ TEST(ManyLight, EmitterSamplesBesideAPowerfulPointLight) {
 
 namespace {
 
-void addTriangle(Scene& s, const Vec3& a, const Vec3& b, const Vec3& c, int material) {
-  uint32_t base = uint32_t(s.mesh.positions.size());
-  s.mesh.positions.insert(s.mesh.positions.end(), {a, b, c});
-  s.mesh.indices.insert(s.mesh.indices.end(), {base, base + 1, base + 2});
-  s.mesh.triMaterial.push_back(material);
-}
+using test::addTriangle;
 
 // A 10 x 10 m floor (y = 0, Lambertian 0.5) and a Lambertian occluder triangle at y = 1.2 under
 // `points` point and `spots` spot lights 0.3-3 m above the floor and a directional light (a sun

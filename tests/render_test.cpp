@@ -18,16 +18,7 @@ namespace {
 
 using test::loadTestScene;
 
-RenderOutput renderPt(const Scene& scene, int size, int spp, int maxDepth, uint64_t seed = 1) {
-  RenderParams rp;
-  rp.width = rp.height = size;
-  rp.spp = spp;
-  rp.seed = seed;
-  rp.quiet = true;
-  PathParams pp;
-  pp.maxDepth = maxDepth;
-  return render(scene, PathTracer(pp), rp);
-}
+using test::renderPt;
 
 struct PixelStats {
   double mean = 0, sd = 0;

@@ -138,18 +138,36 @@ double tQuantile1e3(int df) {
   return std::prev(it)->second;
 }
 
+void addTriangle(Scene& s, const Vec3& a, const Vec3& b, const Vec3& c, int material) {
+  uint32_t base = uint32_t(s.mesh.positions.size());
+  s.mesh.positions.insert(s.mesh.positions.end(), {a, b, c});
+  s.mesh.indices.insert(s.mesh.indices.end(), {base, base + 1, base + 2});
+  s.mesh.triMaterial.push_back(material);
+}
+
+RenderOutput renderMethod(const Scene& scene, const MethodParams& mp, int size, int spp, uint64_t seed) {
+  auto integ = makeIntegrator(scene, mp, nullptr);
+  RenderParams rp;
+  rp.width = rp.height = size;
+  rp.spp = spp;
+  rp.seed = seed;
+  rp.quiet = true;
+  return render(scene, *integ, rp);
+}
+
+RenderOutput renderPt(const Scene& scene, int size, int spp, int maxDepth, uint64_t seed) {
+  MethodParams mp;
+  mp.method = "pt";
+  mp.path.maxDepth = maxDepth;
+  return renderMethod(scene, mp, size, spp, seed);
+}
+
 SeedStats renderSeeds(const Scene& scene, MethodParams mp, int size, int spp, int seeds, uint64_t traceSeed0,
                       uint64_t renderSeed0) {
   std::vector<double> v;
   for (int s = 0; s < seeds; ++s) {
     mp.trace.seed = traceSeed0 + uint64_t(s);
-    auto integ = makeIntegrator(scene, mp, nullptr);
-    RenderParams rp;
-    rp.width = rp.height = size;
-    rp.spp = spp;
-    rp.seed = renderSeed0 + uint64_t(s);
-    rp.quiet = true;
-    RenderOutput out = render(scene, *integ, rp);
+    RenderOutput out = renderMethod(scene, mp, size, spp, renderSeed0 + uint64_t(s));
     EXPECT_EQ(out.stats.nonFinite, 0u);
     v.push_back(out.color.meanLuminance());
   }

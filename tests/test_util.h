@@ -5,6 +5,7 @@
 #include <string>
 
 #include "integrator/methods.h"
+#include "integrator/render.h"
 #include "scene/scene.h"
 
 namespace vslcuts::test {
@@ -31,6 +32,14 @@ double normalQuantileTwoSided(double p);
 // Two-sided Student t quantile at p = 1e-3 for df degrees of freedom, from a table; between
 // tabulated values the next smaller df (the larger, conservative quantile).
 double tQuantile1e3(int df);
+
+// A triangle (a, b, c) of `material` appended to a hand-built scene's mesh.
+void addTriangle(Scene& s, const Vec3& a, const Vec3& b, const Vec3& c, int material);
+// Renders a method on a scene for a test: size x size, spp samples, the render seed; the light
+// set's seed is mp.trace.seed. The path tracer when mp.method is "pt".
+RenderOutput renderMethod(const Scene& scene, const MethodParams& mp, int size, int spp, uint64_t seed);
+// The path tracer at --max-depth maxDepth (-1: unlimited).
+RenderOutput renderPt(const Scene& scene, int size, int spp, int maxDepth = -1, uint64_t seed = 1);
 
 // Mean image luminance over `seeds` renders of size x size, each with its own light set
 // (trace seed traceSeed0 + s) and camera samples (render seed renderSeed0 + s), and its standard

@@ -40,10 +40,11 @@ const LightKindInfo kVsl{
     }};
 
 // Gatherers.
-const GathererInfo kBrute{"brute", {}, [](const MethodParams&) { return makeBruteGatherer(); },
+const GathererInfo kBrute{"brute", {}, false, [](const MethodParams&) { return makeBruteGatherer(); },
                           [](const MethodParams&, nlohmann::json&) {}};
 const GathererInfo kCut{
     "cut", {"--cut-error", "--cut-floor", "--max-cut", "--stochastic", "--cut-group", "--direct", "--direct-samples", "--direct-env"},
+    true,
     [](const MethodParams& p) {
       return makeCutGatherer(CutGatherParams{p.many.cut, p.many.treeThreshold, p.many.treeBuild, p.many.treeLeafLights});
     },
@@ -59,7 +60,7 @@ const GathererInfo kCut{
         j["direct_env"] = p.many.envInCut ? "cut" : "sample";
       }
     }};
-const GathererInfo kMrcs{"mrcs", {"--rows", "--clusters"},
+const GathererInfo kMrcs{"mrcs", {"--rows", "--clusters"}, false,
                          [](const MethodParams& p) { return makeMrcsGatherer(p.many.mrcs); },
                          [](const MethodParams& p, nlohmann::json& j) {
                            j["rows"] = p.many.mrcs.rows;
@@ -140,7 +141,7 @@ int defaultSpp(const std::string& method) { return methodInfo(method).defaultSpp
 DirectPlan directPlan(const Scene& scene, const MethodParams& p) {
   DirectPlan plan;
   const MethodInfo& info = methodInfo(p.method);
-  if (!info.gatherer || info.gatherer->name != "cut" || p.many.direct == DirectMode::Sample) return plan;
+  if (!info.gatherer || !info.gatherer->directInTree || p.many.direct == DirectMode::Sample) return plan;
   const LightSet& ls = scene.lights;
   // Auto: through the cut where there are many emitters (sampling then wastes samples on lights
   // that hardly matter), sampled where a few emitters make light sampling with MIS cheap and

@@ -3,8 +3,8 @@
 // cli/, study/ and the stability suite read these tables; makeIntegrator builds what a row names
 // (pt: nothing; vpl: light tracing; vsl: + k-NN radii; then the kind and the gatherer).
 //
-// Adding a gatherer: one file in manylight/ (gather_NAME.{h,cpp}, a Gatherer), one row in
-// gatherers() and a row per light kind in methods() (methods.cpp); its options in cli/main.cpp.
+// Adding a gatherer: one file in manylight/ (gather_NAME.{h,cpp}, a Gatherer), one GathererInfo
+// row and a row per light kind in the methods table (methods.cpp); its options in cli/main.cpp.
 #pragma once
 
 #include <memory>
@@ -70,6 +70,7 @@ struct LightKindInfo {
 struct GathererInfo {
   std::string name;
   std::vector<std::string> options;
+  bool directInTree = false;  // can take the scene's emitters as lights (--direct cut, DirectPlan)
   std::unique_ptr<Gatherer> (*make)(const MethodParams&);
   void (*toJson)(const MethodParams&, nlohmann::json&);
 };
