@@ -130,15 +130,17 @@ def check_scene(r, scene, a, envs, pool):
     submit("refB", "pt-B", "pt", a.ref_spp, 1002, {})
     many = [m for m in r.methods if m["kind"]]
     brute = {m["kind"]: m["name"] for m in many if m["gatherer"] == "brute"}
+    if a.skip_brute:  # defaults against the path tracer only (brute force at 10^5 lights is hours)
+        many = [m for m in many if m["gatherer"] != "brute"]
     zero = {"--cut-error": 0, "--max-cut": 16777216, "--cut-floor": 0, "--clusters": a.lights,
             "--direct": "sample", **L}
     for m in many:
         n = m["name"]
-        if m["gatherer"] != "brute":
+        if m["gatherer"] != "brute" and not a.skip_brute:
             submit(("exact", n), n + "-exact", n, a.spp, 1, zero)
         for s in seeds:
             submit(("default", n, s), n + "-default", n, a.spp, s, L)
-    for k, b in brute.items():
+    for k, b in ({} if a.skip_brute else brute).items():
         submit(("exact", b), b + "-exact", b, a.spp, 1, zero)
         if k == "vpl":
             for s in seeds:
@@ -158,6 +160,17 @@ def check_scene(r, scene, a, envs, pool):
         rows.append({"scene": tag, "method": method, "check": check, "value": value, "lo": lo, "hi": hi,
                      "noise": noise, "ok": ok, "extra": extra})
 
+    if a.skip_brute:
+        for m in many:
+            n = m["name"]
+            mm, sm = mean_sd([mean(("default", n, s)) for s in seeds])
+            c0 = cmp(("default", n, 1), "refA")
+            capped = done[("default", n, 1)][1].get("cut", {}).get("capped_percent")
+            rows.append({"scene": tag, "method": n, "check": "mean vs pt", "value": mm / ma, "lo": 0,
+                         "hi": float("inf"), "noise": 0.0, "ok": True,
+                         "extra": "relMSE %.3g, seeds' sd %.3g%s" % (c0["relmse"], sm / ma, "" if capped is None else
+                                                                    ", capped %.0f%%" % capped)})
+        return rows
     # exact
     for m in many:
         n = m["name"]
@@ -215,6 +228,8 @@ def main():
     p.add_argument("--tiny", action="store_true", help="CI: 16^2, 1,000 lights, 2 spp, 6 seeds, 2048 spp references")
     p.add_argument("--json", help="write the rows here")
     p.add_argument("--reuse", action="store_true", help="reuse the images of an earlier run in --out")
+    p.add_argument("--skip-brute", action="store_true",
+                   help="only the methods other than brute force, at their defaults, against the path tracer")
     a = p.parse_args()
     if a.tiny:
         a.size, a.lights, a.spp, a.seeds, a.ref_spp = 16, 1000, 2, 6, 2048

@@ -8,6 +8,7 @@
 #include <functional>
 
 #include "core/sampling.h"
+#include "image/metrics.h"
 #include "integrator/methods.h"
 #include "integrator/run_report.h"
 #include "integrator/render.h"
@@ -850,6 +851,36 @@ TEST(Lightcut, ImagesMatchBruteForceOnTheMean) {
       }
     }
     EXPECT_NEAR(means[1], means[0], CutParams{}.error * means[0]) << m;
+  }
+}
+
+// Zero-error cuts and MRCS with a cluster per light are brute force exactly, for VSLs too: a
+// pair's random numbers are keyed by its shading point and light (GatherContext::pair), so the
+// order in which a gatherer evaluates the pairs and the camera paths do not change them.
+TEST(Lightcut, ZeroErrorImagesAreBruteForceExactly) {
+  Log log;
+  log.quiet = true;
+  auto scene = loadBuiltinScene("cornell_glossy", log);
+  for (const char* kind : {"vpl", "vsl"}) {
+    MethodParams bf;
+    bf.method = kind;
+    bf.trace.count = 3000;
+    bf.trace.seed = 5;
+    bf.many.direct = DirectMode::Sample;
+    Image ref = test::renderMethod(*scene, bf, 16, 2, 9).color;
+    MethodParams cut = bf, mrcs = bf;
+    cut.method = std::string(kind) + "-cuts";
+    cut.many.cut.error = 0;
+    cut.many.cut.maxCut = 1 << 24;
+    cut.many.cut.floorFraction = 0;
+    mrcs.method = std::string(kind) + "-mrcs";
+    mrcs.many.mrcs.clusters = 1 << 20;  // at least one per light
+    for (const MethodParams& mp : {cut, mrcs}) {
+      Image img = test::renderMethod(*scene, mp, 16, 2, 9).color;
+      ImageMetrics m = compareImages(img, ref);
+      EXPECT_LT(m.relMse, 1e-9) << mp.method;
+      EXPECT_NEAR(m.meanRatio, 1.0, 1e-5) << mp.method;
+    }
   }
 }
 
