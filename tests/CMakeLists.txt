@@ -25,3 +25,9 @@ if(Python3_Interpreter_FOUND AND NOT VSLCUTS_SANITIZE)
   # Serial: it runs two renders at once itself, and the MPI tests time their ranks.
   set_tests_properties(CrossCheck.EveryMethodOnEveryDataScene PROPERTIES TIMEOUT 900 RUN_SERIAL TRUE)
 endif()
+
+# No file of lib/ includes a layer above its own (scripts/check_layers.py).
+if(Python3_Interpreter_FOUND)
+  add_test(NAME Layers.IncludesGoDown COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/scripts/check_layers.py
+           ${PROJECT_SOURCE_DIR}/lib)
+endif()

@@ -9,6 +9,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "core/counters.h"
 #include "core/rng.h"
 #include "scene/scene.h"
 
@@ -18,42 +19,8 @@ namespace vslcuts {
 // pathological albedo of 1 where Russian roulette would not end a path.
 constexpr int kMaxBounces = 1024;
 
-// Per-thread counters, summed over threads at the end of a render. The rays are common to every
-// integrator; the slots belong to the method, which names them (Integrator::statNames): `sum`
-// slots add up, `max` slots keep the largest value.
-constexpr int kStatSlots = 12;
-struct RayCounters {
-  uint64_t cameraRays = 0, bounceRays = 0, shadowRays = 0;
-  uint64_t sum[kStatSlots] = {};
-  uint64_t max[kStatSlots] = {};
-  void operator+=(const RayCounters& o) {
-    cameraRays += o.cameraRays;
-    bounceRays += o.bounceRays;
-    shadowRays += o.shadowRays;
-    for (int i = 0; i < kStatSlots; ++i) {
-      sum[i] += o.sum[i];
-      max[i] = std::max(max[i], o.max[i]);
-    }
-  }
-};
-
-// The names of a method's counter slots (index i names sum[i] or max[i]).
-struct StatNames {
-  std::vector<std::string> sums, maxima;
-  int addSum(const std::string& name) { return add(sums, name); }
-  int addMax(const std::string& name) { return add(maxima, name); }
-
- private:
-  static int add(std::vector<std::string>& v, const std::string& name) {
-    if (v.size() >= size_t(kStatSlots)) throw std::logic_error("more than kStatSlots counters: " + name);
-    v.push_back(name);
-    return int(v.size()) - 1;
-  }
-};
-
 // First-hit feature buffers, averaged over a pixel's samples; `extra` are the method's own
-// layers (Integrator::aovNames, e.g. the cut size).
-constexpr int kAovSlots = 2;
+// layers (Integrator::aovNames, e.g. the cut size; kAovSlots, core/counters.h).
 struct Aovs {
   Spectrum albedo{0};
   Vec3 normal{0};

@@ -159,9 +159,13 @@ Spectrum evaluateGroupCut(const LightTree& tree, const std::vector<GatherPoint>&
     // in proportion to flux (lightcut.h, CutParams::sampleCapped); the gather nodes'
     // representative points are drawn per group already.
     if (p.sampleCapped) {
-      const float t = threshold() / p.error;  // all the group has
+      // All the group has but the node's own estimate, so that the choice does not depend on
+      // it (lightcut.cpp, evaluateCut).
+      const float all = known + std::max(luminance(total), 0.0f);
       for (const Entry& e : heap) {
-        if (!(e.bound > t) || LightTree::isLeaf(e.light)) continue;
+        if (LightTree::isLeaf(e.light)) continue;
+        float own = luminance(estimate(e.lum, e.repLum, e.gather, e.repValue));
+        if (!(e.bound > kCappedDrawShare * std::max(all - own, floorLum))) continue;
         total -= estimate(e.lum, e.repLum, e.gather, e.repValue);
         uint32_t light = tree.drawLight(e.child, rng, scratch);
         uint32_t point = g[e.gather].rep;

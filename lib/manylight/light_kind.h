@@ -17,8 +17,10 @@
 
 #include <nlohmann/json.hpp>
 
-#include "integrator/integrator.h"
+#include "core/counters.h"
+#include "core/rng.h"
 #include "manylight/virtual_light.h"
+#include "scene/scene.h"
 
 namespace vslcuts {
 

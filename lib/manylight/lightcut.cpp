@@ -246,10 +246,17 @@ Spectrum evaluateCut(const LightTree& tree, const CutPoint& pt, bool spherical, 
   // estimate keeps its form.
   const bool capped = !heap.empty() && int(cutSize) >= p.maxCut;
   if (p.stochastic || (capped && p.sampleCapped)) {
-    const float whole = std::max(known + std::max(luminance(total), 0.0f), p.floorLuminance);
+    // Whether a node is drawn must not depend on its own estimate (keeping the large fixed
+    // estimates and redrawing the small ones would bias the mean up): the whole light it is
+    // compared with leaves the node's own estimate out. The other nodes' representatives are
+    // drawn independently of it (disjoint subtrees).
+    const float all = known + std::max(luminance(total), 0.0f);
     for (const HeapItem& h : heap) {
-      if (!p.stochastic && !(h.bound > whole)) continue;
       const Entry& e = entries[h.entry];
+      if (!p.stochastic) {
+        float own = luminance(estimate(e.lum, e.repLum, e.repValue));
+        if (!(h.bound > kCappedDrawShare * std::max(all - own, p.floorLuminance))) continue;
+      }
       total -= estimate(e.lum, e.repLum, e.repValue);
       uint32_t light = tree.drawLight(e.child, rng, scratch);
       Spectrum rv = light == e.rep ? e.repValue : evalLight(light);

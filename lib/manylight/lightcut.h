@@ -27,6 +27,13 @@
 
 namespace vslcuts {
 
+// A capped cut draws a light per point for its nodes whose bound is above this share of the rest
+// of the point's light (CutParams::sampleCapped). Measured on data/lamp_shade at 10^5 VSLs (32x32,
+// 16 spp, 4 seeds; mean against the path tracer): 1 (the whole light) left 1.06-1.09, 0.3 gave
+// 1.006-1.036, 0.1 1.03-1.05 with more noise; on the glossy and spot rooms (64x64, 4 spp) 0.3
+// costs 4-9% of the render time against 1 and 0.1 28%, at equal relMSE.
+constexpr float kCappedDrawShare = 0.3f;
+
 struct CutParams {
   float error = 0.02f;
   // A budget as much as a guard: glossy cuts end by their bound at 1,000-1,700 nodes on average
@@ -36,14 +43,14 @@ struct CutParams {
   // 0.0273 (README, issue #8). --max-cut 100000 leaves every cut to its bound.
   int maxCut = 1000;
   bool stochastic = false;
-  // A cut stopped by maxCut: each node whose bound is above the whole of the point's light
-  // (known + estimate, or the floor) gets a light drawn for this point (in proportion to flux,
-  // as --stochastic does) instead of its fixed representative. A fixed representative serves
-  // every pixel, so where capped cuts leave such a node unresolved the whole image shares its
-  // one draw: on a lamp with 10^5 VSLs that made the image 0.37 of the path tracer's mean;
-  // drawn per point, its error is noise that samples average away. Nodes below that (but above
-  // the threshold) keep their representative: drawing them too cost 2x the render time on the
-  // glossy room for no lower error (data/lamp_shade.gltf, README).
+  // A cut stopped by maxCut: each node whose bound is above kCappedDrawShare of the point's
+  // light (known + estimate, the node's own estimate left out so that the choice does not
+  // depend on it; or the floor) gets a light drawn for this point in proportion to flux, as
+  // --stochastic does, instead of its fixed representative. A fixed representative serves every
+  // pixel, so where capped cuts leave such a node unresolved the whole image shares its one
+  // draw: on a lamp with 10^5 VSLs that made the image 0.37 of the path tracer's mean; drawn
+  // per point, its error is noise that samples average away. Drawing every node above the
+  // threshold cost 2x the render time on the glossy room for no lower error.
   bool sampleCapped = true;
   int group = 4;  // samples of a pixel that share one cut (group_cut.h); 1: a cut per sample
   // Below this luminance of (known + estimate) the threshold is error x floor (absolute): Weber's
