@@ -155,9 +155,9 @@ Spectrum evaluateGroupCut(const LightTree& tree, const std::vector<GatherPoint>&
   }
   if (!heap.empty() && int(cutSize) >= p.maxCut && heap.front().bound > threshold()) {
     ++stats.capped;
-    // The light nodes whose bound is above all the group has get a light drawn for this group
-    // in proportion to flux (lightcut.h, CutParams::sampleCapped); the gather nodes'
-    // representative points are drawn per group already.
+    // The light nodes whose bound is above kCappedDrawShare of the rest of the group's light get
+    // a light drawn for this group in proportion to flux (lightcut.h, CutParams::sampleCapped);
+    // the gather nodes' representative points are drawn per group already.
     if (p.sampleCapped) {
       // All the group has but the node's own estimate, so that the choice does not depend on
       // it (lightcut.cpp, evaluateCut).
