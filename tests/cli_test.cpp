@@ -57,6 +57,35 @@ TEST(CliHelp, RenderHelpListsOptions) {
     EXPECT_NE(set.find("," + name + ","), std::string::npos) << "--method does not list " << name << ": " << set;
 }
 
+// Every method warns about an option that it does not use and keeps quiet about one it uses (the
+// registry decides which, MethodInfo::usesOption).
+TEST(CliWarnings, OptionsAMethodDoesNotUseAreNamed) {
+  const std::vector<std::pair<std::string, std::string>> candidates = {
+      {"--lights", "50"}, {"--max-cut", "10"}, {"--rows", "10"}, {"--vsl-k", "5"}, {"--clamp", "1"}};
+  std::string out = tempPath("cli_warn.exr");
+  for (const vslcuts::MethodInfo& m : vslcuts::methods()) {
+    int unused = 0, used = 0;
+    for (const auto& [opt, value] : candidates) {
+      bool uses = m.usesOption(opt);
+      if ((uses && used) || (!uses && unused)) continue;
+      (uses ? used : unused) = 1;
+      RunResult r = vslcuts::test::runCli("render builtin:cornell_box --method " + m.name + " " + opt + " " + value +
+                                          " --width 4 --height 4 --spp 1 --no-png -o " + out);
+      EXPECT_EQ(r.exitCode, 0) << r.output;
+      std::string warning = opt + " has no effect with --method " + m.name;
+      if (uses) {
+        EXPECT_EQ(r.output.find(warning), std::string::npos) << r.output;
+      } else {
+        EXPECT_NE(r.output.find(warning), std::string::npos) << r.output;
+      }
+    }
+    EXPECT_EQ(unused, 1) << m.name << ": every candidate option is used";
+    if (m.kind) {
+      EXPECT_EQ(used, 1) << m.name << ": no candidate option is used";
+    }
+  }
+}
+
 TEST(CliHelp, NoSubcommandIsAnError) {
   RunResult r = vslcuts::test::runCli("");
   EXPECT_NE(r.exitCode, 0) << r.output;

@@ -28,29 +28,23 @@
 namespace vslcuts {
 
 // A capped cut draws a light per point for its nodes whose bound is above this share of the rest
-// of the point's light (CutParams::sampleCapped). Measured on data/lamp_shade at 10^5 VSLs (32x32,
-// 16 spp, 4 seeds; mean against the path tracer): 1 (the whole light) left 1.06-1.09, 0.3 gave
-// 1.006-1.036, 0.1 1.03-1.05 with more noise; on the glossy and spot rooms (64x64, 4 spp) 0.3
-// costs 4-9% of the render time against 1 and 0.1 28%, at equal relMSE.
+// of the point's light (CutParams::sampleCapped). Lower shares draw more nodes: less of the
+// shared representatives' error, more render time and noise (the measurements that chose 0.3
+// are in docs/cross_check.md).
 constexpr float kCappedDrawShare = 0.3f;
 
 struct CutParams {
   float error = 0.02f;
-  // A budget as much as a guard: glossy cuts end by their bound at 1,000-1,700 nodes on average
-  // (1 spp; 1,600 for the 4-sample groups of a 256x256 render), but the bounds' slack (median
-  // bound / exact 200-400) makes most of that refinement buy little: on the glossy room at
-  // 256x256, 10^5 VSLs, --max-cut 10000 took 64 s for relMSE 0.0262 where 1000 takes 37 s for
-  // 0.0273 (README, issue #8). --max-cut 100000 leaves every cut to its bound.
+  // A budget as much as a guard: the bounds' slack makes most refinement past about a thousand
+  // nodes buy little (README, "Glossy cuts without the cap"); 100000 leaves every cut to its bound.
   int maxCut = 1000;
   bool stochastic = false;
   // A cut stopped by maxCut: each node whose bound is above kCappedDrawShare of the point's
   // light (known + estimate, the node's own estimate left out so that the choice does not
   // depend on it; or the floor) gets a light drawn for this point in proportion to flux, as
   // --stochastic does, instead of its fixed representative. A fixed representative serves every
-  // pixel, so where capped cuts leave such a node unresolved the whole image shares its one
-  // draw: on a lamp with 10^5 VSLs that made the image 0.37 of the path tracer's mean; drawn
-  // per point, its error is noise that samples average away. Drawing every node above the
-  // threshold cost 2x the render time on the glossy room for no lower error.
+  // pixel, so an unresolved node's one draw would be shared by the whole image; drawn per point,
+  // its error is noise that samples average away.
   bool sampleCapped = true;
   int group = 4;  // samples of a pixel that share one cut (group_cut.h); 1: a cut per sample
   // Below this luminance of (known + estimate) the threshold is error x floor (absolute): Weber's
