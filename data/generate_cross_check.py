@@ -39,29 +39,6 @@ def png_rgb(width, height, pixel):
             chunk(b"IDAT", zlib.compress(rows, 9)) + chunk(b"IEND", b""))
 
 
-def uv_sphere_uv(md, uvs, centre, radius, nu, nv):
-    """gs.uv_sphere with TEXCOORD_0 (u around, v from the top): flat outward triangles."""
-    def point(i, j):
-        th, ph = math.pi * j / nv, 2.0 * math.pi * i / nu
-        n = (math.sin(th) * math.cos(ph), math.cos(th), math.sin(th) * math.sin(ph))
-        return gs.add(centre, gs.mul(n, radius)), (i / nu, j / nv)
-    for j in range(nv):
-        for i in range(nu):
-            q = [point(i, j), point(i + 1, j), point(i + 1, j + 1), point(i, j + 1)]
-            for tri in ((0, 2, 1), (0, 3, 2)):
-                pts = [q[k] for k in tri]
-                a, b, c = (p[0] for p in pts)
-                fn = gs.cross(gs.sub(b, a), gs.sub(c, a))
-                if gs.length(fn) < 1e-12:
-                    continue  # degenerate at the poles
-                if gs.dot(fn, gs.sub(a, centre)) < 0.0:
-                    pts, fn = [pts[0], pts[2], pts[1]], gs.mul(fn, -1.0)
-                n = gs.normalize(fn)
-                for p, uv in pts:
-                    md.indices.append(md.add_vertex(p, n))
-                    uvs.append(uv)
-
-
 def room(b, lo, hi, wall_rgb=(0.6, 0.6, 0.6)):
     mats = {"floor": b.material(gs.lambert("floor_" + b.scene_name, (0.45, 0.42, 0.38))),
             "wall": b.material(gs.lambert("wall_" + b.scene_name, wall_rgb)),
@@ -162,7 +139,7 @@ def build_emissive_orb():
     orb = len(b.materials) - 1
     b.material_by_name["orb_metal_glow"] = orb
     md, uvs = gs.MeshData(), []
-    uv_sphere_uv(md, uvs, (0.0, 0.75, 0.0), 0.6, 48, 24)
+    gs.uv_sphere(md, (0.0, 0.75, 0.0), 0.6, nu=48, nv=24, uvs=uvs)
     node = b.add_mesh_node("orb", [(md, orb)])
     prim = b.meshes[b.nodes[node]["mesh"]]["primitives"][0]
     prim["attributes"]["TEXCOORD_0"] = b._vec_accessor(uvs, 2, False)

@@ -820,12 +820,13 @@ def box_inward(md, lo, hi):
             quad(md, pts, sub(inside, centroid(pts)))
 
 
-def uv_sphere(md, centre, radius, nu=32, nv=16):
-    """Sphere of flat outward-facing triangles (counter-clockwise seen from outside)."""
+def uv_sphere(md, centre, radius, nu=32, nv=16, uvs=None):
+    """Sphere of flat outward-facing triangles (counter-clockwise seen from outside); with a list
+    `uvs`, each vertex's TEXCOORD_0 (u around, v from the top) is appended to it."""
     def point(i, j):
         th, ph = math.pi * j / nv, 2.0 * math.pi * i / nu
         n = (math.sin(th) * math.cos(ph), math.cos(th), math.sin(th) * math.sin(ph))
-        return add(centre, mul(n, radius)), None
+        return add(centre, mul(n, radius)), (i / nu, j / nv)
     for j in range(nv):
         for i in range(nu):
             quad_pts = [point(i, j), point(i + 1, j), point(i + 1, j + 1), point(i, j + 1)]
@@ -839,6 +840,8 @@ def uv_sphere(md, centre, radius, nu=32, nv=16):
                     pts, fn = [pts[0], pts[2], pts[1]], mul(fn, -1.0)
                 n = normalize(fn)  # flat: the data/ convention
                 md.indices.extend(md.add_vertex(q[0], n) for q in pts)
+                if uvs is not None:
+                    uvs.extend(q[1] for q in pts)
 
 
 # Veach's multiple-importance scene (Veach 1997, fig. 9.2), rebuilt: four metal plates of

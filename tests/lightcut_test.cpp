@@ -854,9 +854,9 @@ TEST(Lightcut, ImagesMatchBruteForceOnTheMean) {
   }
 }
 
-// Zero-error cuts and MRCS with a cluster per light are brute force exactly, for VSLs too: a
-// pair's random numbers are keyed by its shading point and light (GatherContext::pair), so the
-// order in which a gatherer evaluates the pairs and the camera paths do not change them.
+// Zero-error cuts are brute force exactly, for VSLs too: a pair's random numbers are keyed by its
+// shading point and light (GatherContext::pair), so the order in which the cut evaluates the
+// pairs and the camera paths do not change them (MRCS: mrcs_test.cpp, AsManyClustersAsLights).
 TEST(Lightcut, ZeroErrorImagesAreBruteForceExactly) {
   Log log;
   log.quiet = true;
@@ -868,19 +868,14 @@ TEST(Lightcut, ZeroErrorImagesAreBruteForceExactly) {
     bf.trace.seed = 5;
     bf.many.direct = DirectMode::Sample;
     Image ref = test::renderMethod(*scene, bf, 16, 2, 9).color;
-    MethodParams cut = bf, mrcs = bf;
+    MethodParams cut = bf;
     cut.method = std::string(kind) + "-cuts";
     cut.many.cut.error = 0;
     cut.many.cut.maxCut = 1 << 24;
     cut.many.cut.floorFraction = 0;
-    mrcs.method = std::string(kind) + "-mrcs";
-    mrcs.many.mrcs.clusters = 1 << 20;  // at least one per light
-    for (const MethodParams& mp : {cut, mrcs}) {
-      Image img = test::renderMethod(*scene, mp, 16, 2, 9).color;
-      ImageMetrics m = compareImages(img, ref);
-      EXPECT_LT(m.relMse, 1e-9) << mp.method;
-      EXPECT_NEAR(m.meanRatio, 1.0, 1e-5) << mp.method;
-    }
+    ImageMetrics m = compareImages(test::renderMethod(*scene, cut, 16, 2, 9).color, ref);
+    EXPECT_LT(m.relMse, 1e-9) << cut.method;
+    EXPECT_NEAR(m.meanRatio, 1.0, 1e-5) << cut.method;
   }
 }
 

@@ -29,6 +29,7 @@ ManyLightIntegrator::ManyLightIntegrator(const Scene& scene, std::vector<Virtual
   ctx_.scene = &scene;
   ctx_.lights = &lights_;
   ctx_.kind = kind_.get();
+  ctx_.randomizedKind = kind_->randomized();
   ctx_.maxDepth = setup.maxDepth;
   ctx_.width = setup.width;
   ctx_.height = setup.height;

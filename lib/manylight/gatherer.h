@@ -12,6 +12,7 @@ struct GatherContext {
   const Scene* scene = nullptr;
   const std::vector<VirtualLight>* lights = nullptr;
   const LightKind* kind = nullptr;
+  bool randomizedKind = false;  // kind->randomized(), asked once
   int maxDepth = -1;       // a light of depth j serves a point of depth k when j + k <= maxDepth
   int pairSlot = 0;        // counter of light-pixel pairs (sum slot)
   int width = 0, height = 0;  // the image (0 when not known)
@@ -31,9 +32,15 @@ struct GatherContext {
   // The same for a light that stands for others (a cluster's representative with its own sphere).
   Spectrum pairWith(const VirtualLight& l, const ShadingPoint& x, RayCounters& c) const {
     ++c.sum[pairSlot];
-    Rng rng;
-    if (kind->randomized()) rng = Rng::forKey(x.key, lightKey(l));
-    Spectrum v = kind->eval(l, x, rng, c);
+    // Kinds that draw no random numbers get an unused stream (not seeded per pair).
+    static thread_local Rng unused;
+    Spectrum v;
+    if (randomizedKind) {
+      Rng keyed = Rng::forKey(x.key, lightKey(l));
+      v = kind->eval(l, x, keyed, c);
+    } else {
+      v = kind->eval(l, x, unused, c);
+    }
     if (isBlack(v)) return v;
     ++c.shadowRays;
     if (l.emitter == EmitterKind::Directional) {  // a ray to infinity against the light's direction
