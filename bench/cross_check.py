@@ -64,7 +64,7 @@ class Runner:
     def __init__(self, cli, out, size, threads, reuse):
         self.cli, self.out, self.size, self.threads, self.reuse = cli, out, size, threads, reuse
         self.methods = json.loads(self.run([cli, "info", "--methods"]))
-        self.options = {m["name"]: set(m["options"]) for m in self.methods}
+        self.options = {m["name"]: {o["name"] for o in m["options"]} for m in self.methods}
 
     @staticmethod
     def run(cmd):

@@ -7,6 +7,7 @@
 #include <csignal>
 #include <cstdio>
 #include <fstream>
+#include <map>
 #include <iostream>
 
 #include "core/cluster.h"
@@ -33,7 +34,7 @@ bool gSettled = false;
 bool lead() { return !gCluster || gCluster->rank() == 0; }
 
 struct RenderArgs {
-  std::string scene, output = "render.exr", statsFile, clampMode = "term";
+  std::string scene, output = "render.exr", statsFile;
   RenderParams render;
   MethodParams m;
   float exposure = 0;
@@ -48,7 +49,6 @@ struct RenderArgs {
   // allows with it), the radius schedule's alpha, a reference for the per-iteration error.
   int iterations = 0;
   double radiusAlpha = kDefaultRadiusAlpha;
-  std::string diffuseEmission = "auto";
   std::string reference;
 };
 
@@ -145,9 +145,6 @@ int runRender(const RenderArgs& a) {
   mp.trace.seed = a.render.seed;
   if (a.render.width > 0 && a.render.height > 0) mp.viewAspect = float(a.render.width) / float(a.render.height);
   mp.trace.threads = a.render.threads;
-  mp.many.vpl.clampMode = a.clampMode == "none" ? ClampMode::None
-                          : a.clampMode == "geometry" ? ClampMode::Geometry
-                                                      : ClampMode::Term;
   mp.trace.cluster = gCluster;
   RenderParams rp = a.render;
   rp.cluster = gCluster;
@@ -158,7 +155,7 @@ int runRender(const RenderArgs& a) {
   const bool progressive =
       methodInfo(mp.method).kind && (a.iterations > 1 || (a.iterations == 0 && rp.timeBudget > 0));
   rp.iterations = a.iterations;
-  mp.many.vpl.diffuseEmission = a.diffuseEmission == "true" || (a.diffuseEmission == "auto" && !progressive);
+  mp.many.vpl.progressive = progressive;
   Image reference;  // rank 0 alone scores the image
   if (!a.reference.empty() && lead()) {
     reference = readExr(a.reference);
@@ -458,8 +455,6 @@ int runMain(int argc, char** argv) {
   render->add_option("--threads", ra.render.threads, "Worker threads (0 = all cores)")->capture_default_str()
       ->check(CLI::Range(0, 4096));
   render->add_option("--stats", ra.statsFile, "Write the run's figures as JSON");
-  render->add_option("--lights", ra.m.trace.count, "vpl/vsl: virtual lights to store (light paths are traced until at least this many)")
-      ->capture_default_str()->check(CLI::Range(size_t(1), size_t(1) << 30));
   render->add_option("--iterations", ra.iterations,
                      "vpl/vsl: progressive rendering: this many iterations of --spp samples, each with a new set of "
                      "--lights lights, radii shrunk and the clamp raised by the --radius-alpha schedule; the image "
@@ -473,76 +468,19 @@ int runMain(int argc, char** argv) {
                      "A reference EXR of the same size: --stats records the error of the result and, when "
                      "progressive, of the mean after each iteration (one run, a whole error-against-time curve)")
       ->check(CLI::ExistingFile);
-  render->add_option("--cull-view", ra.m.cullView,
-                     "vpl/vsl: drop virtual lights that cannot reach what the camera sees (true/false)")
-      ->capture_default_str();
-  render->add_option("--clamp-mode", ra.clampMode, "vpl: term (min(C_i, c) on luminance), geometry (cos cos / d^2 <= b) or none")
-      ->capture_default_str()->check(CLI::IsMember({"term", "geometry", "none"}));
-  render->add_option("--clamp", ra.m.many.vpl.clamp, "vpl: the clamp c or b; 0 = automatic from --clamp-distance")
-      ->capture_default_str()->check(CLI::Range(0.0f, 1e30f))->check(finiteNumber);
-  render->add_option("--clamp-distance", ra.m.many.vpl.clampDistance,
-                     "vpl: automatic clamp = an average light's value at this distance (scene diagonals)")
-      ->capture_default_str()->check(CLI::Range(1e-6f, 10.0f))->check(finiteNumber);
-  render->add_option("--diffuse-emission", ra.diffuseEmission,
-                     "vpl: lights emit only their diffuse part (true: the classic clamped baseline), or their whole "
-                     "BSDF (false); auto: true for one light set, false when progressive (the dropped glossy "
-                     "emission is a bias that no number of iterations removes)")
-      ->capture_default_str()->check(CLI::IsMember({"auto", "true", "false"}));
-  render->add_option("--vsl-k", ra.m.radius.k, "vsl: radius from the distance to the k-th nearest light")
-      ->capture_default_str()->check(CLI::Range(1, 1024));
-  render->add_option("--vsl-scale", ra.m.radius.scale, "vsl: radius scale s")->capture_default_str()
-      ->check(CLI::Range(1e-6f, 1e6f))->check(finiteNumber);
-  render->add_option("--vsl-rmin", ra.m.radius.rMin, "vsl: smallest radius in scene units (0: 1e-4 x diagonal)")
-      ->capture_default_str()->check(CLI::Range(0.0f, 1e30f))->check(finiteNumber);
-  render->add_option("--vsl-rmax", ra.m.radius.rMax, "vsl: largest radius in scene units (0: 0.05 x diagonal)")
-      ->capture_default_str()->check(CLI::Range(0.0f, 1e30f))->check(finiteNumber);
-  render->add_option("--cut-error", ra.m.many.cut.error, "cuts: relative error threshold of the cut")
-      ->capture_default_str()->check(CLI::Range(0.0f, 10.0f))->check(finiteNumber);
-  render->add_option("--cut-floor", ra.m.many.cut.floorFraction,
-                     "cuts: dark pixels: below this fraction of the image's mean luminance (probed before the render) "
-                     "the threshold is absolute, --cut-error x fraction x mean (0: pure Weber; a pixel in shadow "
-                     "then refines its whole cut)")
-      ->capture_default_str()->check(CLI::Range(0.0f, 1.0f))->check(finiteNumber);
-  render->add_option("--max-cut", ra.m.many.cut.maxCut, "cuts: largest cut in nodes per shading point (a budget: raise it, e.g. 100000, for cuts that end by their error bound alone)")
-      ->capture_default_str()->check(CLI::Range(1, 1 << 24));
-  render->add_option("--tree-leaf-lights", ra.m.many.treeLeafLights,
-                     "cuts: subtrees of the light tree with at most this many lights are rebuilt from their lights "
-                     "when a cut reaches them instead of stored (1: every node stored, about 350 B per light; 8: about "
-                     "190 B per light)")
-      ->capture_default_str()->check(CLI::Range(1, kMaxTreeLeafLights));
-  render->add_flag("--stochastic", ra.m.many.cut.stochastic,
-                   "cuts: sample one light per cut node instead of the fixed representative");
-  render->add_option("--cut-group", ra.m.many.cut.group,
-                     "cuts: samples of a pixel that share one cut (1: a cut per sample; not with --stochastic)")
-      ->capture_default_str()->check(CLI::Range(1, 16));
-  std::string direct = "auto";
-  render->add_option("--direct", direct,
-                     "cuts: direct light from sampled emitters (sample), or from the emitters as lights in the light "
-                     "tree with the virtual lights (cut: one cut covers direct and indirect light; emissive triangles "
-                     "as point samples, punctual lights as they are; the environment per --direct-env); auto: "
-                     "cut when the scene has more than " +
-                         std::to_string(kAutoTreeEmitters) + " emitters")
-      ->capture_default_str()->check(CLI::IsMember({"sample", "cut", "auto"}));
-  std::string directEnv = "sample";
-  render->add_option("--direct-env", directEnv,
-                     "cuts with direct light through the cut: the environment sampled per shading point with MIS "
-                     "(sample), or as --direct-samples directional lights in the tree (cut; glossy reflections of "
-                     "it then show the directions)")
-      ->capture_default_str()->check(CLI::IsMember({"sample", "cut"}));
-  render->add_option("--direct-samples", ra.m.many.directSamples,
-                     "cuts with --direct cut: point samples of the emissive triangles and directional samples of the "
-                     "environment, each (0: one per emissive triangle, at least 4096; 4096 of the environment)")
-      ->capture_default_str()->check(CLI::Range(size_t(0), size_t(1) << 30));
-  render->add_option("--rows", ra.m.many.mrcs.rows, "mrcs: sampled pixels (rows of the reduced matrix)")
-      ->capture_default_str()->check(CLI::Range(1, 1 << 20));
-  render->add_option("--clusters", ra.m.many.mrcs.clusters, "mrcs: light clusters (lights evaluated per shading point)")
-      ->capture_default_str()->check(CLI::Range(1, 1 << 30));
-  render->add_option("--vsl-max-rounds", ra.m.many.vsl.maxRounds, "vsl: most MIS rounds per light-pixel pair")
-      ->capture_default_str()->check(CLI::Range(1, 1024));
-  render->add_option("--vsl-hit-chance", ra.m.many.vsl.hitChance,
-                     "vsl: a BSDF sampling technique is left out of a pair's MIS when the chance that its sample "
-                     "lands in the light's cone is bounded below this (0: never on that ground)")
-      ->capture_default_str()->check(CLI::Range(0.0f, 1.0f))->check(finiteNumber);
+  // The methods' own options, from the registry rows that declare them (integrator/method_option.h).
+  std::map<std::string, std::string> methodValues;
+  std::map<std::string, bool> methodFlags;
+  for (const MethodOption* o : methodOptions()) {
+    if (o->type == OptionType::Flag) {
+      render->add_flag(o->name, methodFlags[o->name], o->help);
+      continue;
+    }
+    render->add_option(o->name, methodValues[o->name], o->help)
+        ->default_str(o->get(ra.m))
+        ->type_name(o->typeText())
+        ->check(CLI::Validator([o](std::string& v) { return o->check(v); }, ""));
+  }
   SceneArgs renderScene;
   addSceneOptions(render, renderScene);
   render->add_option("--exposure", ra.exposure, "PNG preview exposure in stops")->capture_default_str()
@@ -653,13 +591,16 @@ int runMain(int argc, char** argv) {
     if (*render) {
       ra.load = renderScene.resolve();
       ra.envFile = renderScene.envFile, ra.envScale = renderScene.envScale, ra.envRotate = renderScene.envRotate;
-      ra.m.many.direct = direct == "cut" ? DirectMode::Cut : direct == "sample" ? DirectMode::Sample : DirectMode::Auto;
-      ra.m.many.envInCut = directEnv == "cut";
-      // Options that the chosen method does not use: say so rather than ignore them silently.
+      // The methods' options given, set through their rows; those the chosen method does not use
+      // are named rather than ignored silently.
       const MethodInfo& info = methodInfo(ra.m.method);
-      for (const std::string& o : methodSpecificOptions())
-        if (render->count(o) > 0 && !info.usesOption(o))
-          ra.ignored.push_back(o + " has no effect with --method " + ra.m.method);
+      for (const MethodOption* o : methodOptions()) {
+        if (render->count(o->name) == 0) continue;
+        o->parse(ra.m, o->type == OptionType::Flag ? (methodFlags[o->name] ? "true" : "false") : methodValues[o->name]);
+        if (!info.usesOption(o->name)) ra.ignored.push_back(o->name + " has no effect with --method " + ra.m.method);
+      }
+      for (const char* o : {"--iterations", "--radius-alpha"})
+        if (render->count(o) > 0 && !info.kind) ra.ignored.push_back(std::string(o) + " has no effect with --method " + ra.m.method);
       return runRender(ra);
     }
     if (gCluster && !lead() && (*info || *compare)) return 0;  // one answer, from rank 0

@@ -274,7 +274,8 @@ TEST(Progressive, ClampRisesAndItsBiasFalls) {
 // The command: --iterations N renders N light sets, --time is progressive for a many-light
 // method (and --iterations 1 keeps one light set), --reference gives each iteration's error in
 // --stats, the last equal to the result's; a reference of another size is refused by name;
-// --diffuse-emission auto is false when progressive.
+// --diffuse-emission auto is false and the automatic clamp's distance 0.01 (not 0.05) when
+// progressive, and given values are kept.
 TEST(Progressive, CommandLine) {
   const std::string ref = test::tempPath("progressive_ref.exr"), out = test::tempPath("progressive_out.exr");
   const std::string stats = test::tempPath("progressive_stats.json");
@@ -300,12 +301,20 @@ TEST(Progressive, CommandLine) {
   EXPECT_TRUE(j["params"]["progressive"].get<bool>());
   EXPECT_GE(j["iterations"]["count"].get<int>(), 1);
   EXPECT_FALSE(j["params"]["diffuse_emission"].get<bool>());  // auto: the whole BSDF when progressive
+  EXPECT_FLOAT_EQ(j["params"]["clamp_distance"].get<float>(), kProgressiveClampDistance);
+  r = test::runCli(base + "--method vpl-cuts --lights 400 --spp 1 --iterations 2 --diffuse-emission true "
+                   "--clamp-distance 0.2 --stats " + stats + " -o " + out);
+  ASSERT_EQ(r.exitCode, 0) << r.output;
+  j = nlohmann::json::parse(test::readFile(stats));
+  EXPECT_TRUE(j["params"]["diffuse_emission"].get<bool>());
+  EXPECT_FLOAT_EQ(j["params"]["clamp_distance"].get<float>(), 0.2f);
   r = test::runCli(base + "--method vpl-cuts --lights 400 --spp 1 --time 0.3 --iterations 1 --stats " + stats + " -o " + out);
   ASSERT_EQ(r.exitCode, 0) << r.output;
   j = nlohmann::json::parse(test::readFile(stats));
   EXPECT_FALSE(j["params"].contains("progressive"));
   EXPECT_FALSE(j.contains("iterations"));
   EXPECT_TRUE(j["params"]["diffuse_emission"].get<bool>());  // auto: the classic baseline for one set
+  EXPECT_FLOAT_EQ(j["params"]["clamp_distance"].get<float>(), kClampDistance);
 
   r = test::runCli(" render builtin:cornell_glossy --width 8 --height 8 -q --no-png --method vsl --lights 100 "
                    "--iterations 2 --reference " + ref + " -o " + out);

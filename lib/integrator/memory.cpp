@@ -7,7 +7,6 @@
 #include <cstdio>
 #include <fstream>
 
-#include "manylight/light_tree.h"
 
 namespace vslcuts {
 
@@ -24,21 +23,10 @@ MemoryEstimate estimateMemory(const MethodParams& m, int width, int height, bool
   const double light = sizeof(VirtualLight);
   // Phases in order, each adding its own peak to what stays: light tracing (the set is reserved
   // once: no doubling), the k-NN radii (the positions, FLANN's permutation and nodes over them
-  // without a copy, the distances: 40 B measured at 10^6), then the gatherer.
+  // without a copy, the distances: 40 B measured at 10^6), then the gatherer (its row's figure).
   double peak = light;
   if (info.kind->needsRadii) peak = std::max(peak, light + 40);
-  const std::string& g = info.gatherer->name;
-  if (g == "cut") {
-    // The stored nodes, the leaf order and a weight per light, and while building a glossy flag
-    // per light.
-    double tree = LightTree::bytesPerLight(m.many.treeLeafLights);
-    double build = 1;
-    peak = std::max(peak, light + tree + build);
-  } else if (g == "mrcs") {
-    // The reduced matrix (a float per row and light), its column norms and projections.
-    double rows = std::max(1, m.many.mrcs.rows);
-    peak = std::max(peak, light + 4 * rows + 4 * std::min(rows, 32.0) + 40);
-  }
+  peak = std::max(peak, light + info.gatherer->bytesPerLight(m));
   e.bytesPerLight = peak;
   e.lights = uint64_t(peak * double(m.trace.count + extraLights));
   return e;

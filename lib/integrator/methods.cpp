@@ -5,69 +5,148 @@
 #include "core/error.h"
 #include "manylight/emitter_samples.h"
 #include "manylight/gather_brute.h"
+#include "manylight/light_tree.h"
 #include "manylight/view_cull.h"
 
 namespace vslcuts {
 
 namespace {
 
-const char* clampModeName(ClampMode m) {
-  const char* names[] = {"none", "term", "geometry"};
-  return names[int(m)];
+// Light kinds.
+MethodOption diffuseEmissionOption() {
+  MethodOption o;
+  o.name = "--diffuse-emission";
+  o.type = OptionType::Choice;
+  o.choices = {"auto", "true", "false"};
+  o.help = "vpl: lights emit only their diffuse part (true: the classic clamped baseline), or their whole BSDF "
+           "(false); auto: true for one light set, false when progressive (the dropped glossy emission is a bias "
+           "that no number of iterations removes)";
+  o.get = [](const MethodParams& p) {
+    const auto& d = p.many.vpl.diffuseEmission;
+    return std::string(!d ? "auto" : *d ? "true" : "false");
+  };
+  o.set = [](MethodParams& p, const std::string& v) {
+    if (v == "auto")
+      p.many.vpl.diffuseEmission.reset();
+    else
+      p.many.vpl.diffuseEmission = v == "true";
+  };
+  o.json = [](const MethodParams& p) { return nlohmann::json(p.many.vpl.emitsDiffuseOnly()); };
+  return o;
 }
 
-// Light kinds.
 const LightKindInfo kVpl{
-    "vpl", false, {"--clamp-mode", "--clamp", "--clamp-distance", "--diffuse-emission"},
-    [](const MethodParams& p) { return makeVplKind(p.many.vpl); },
-    [](const MethodParams& p, nlohmann::json& j) {
-      j["clamp_mode"] = clampModeName(p.many.vpl.clampMode);
-      j["clamp"] = p.many.vpl.clamp;
-      j["clamp_distance"] = p.many.vpl.clampDistance;
-      j["diffuse_emission"] = p.many.vpl.diffuseEmission;
-    }};
+    "vpl", false,
+    {choiceOption<ClampMode>("--clamp-mode", [](MethodParams& p) -> ClampMode& { return p.many.vpl.clampMode; },
+                             {"none", "term", "geometry"},
+                             "vpl: term (min(C_i, c) on luminance), geometry (cos cos / d^2 <= b) or none"),
+     realOption("--clamp", [](MethodParams& p) -> float& { return p.many.vpl.clamp; }, 0, 1e30,
+                "vpl: the clamp c or b; 0 = automatic from --clamp-distance"),
+     [] {
+       MethodOption o = realOption("--clamp-distance", [](MethodParams& p) -> float& { return p.many.vpl.clampDistance; },
+                                   0, 10,
+                                   "vpl: automatic clamp = an average light's value at this distance (scene "
+                                   "diagonals); 0: 0.05 for one light set, 0.01 when progressive (the lights then "
+                                   "emit their glossy peaks)");
+       o.json = [](const MethodParams& p) { return nlohmann::json(p.many.vpl.autoClampDistance()); };
+       return o;
+     }(),
+     diffuseEmissionOption()},
+    [](const MethodParams& p) { return makeVplKind(p.many.vpl); }};
 const LightKindInfo kVsl{
-    "vsl", true, {"--vsl-k", "--vsl-scale", "--vsl-rmin", "--vsl-rmax", "--vsl-max-rounds", "--vsl-hit-chance"},
-    [](const MethodParams& p) { return makeVslKind(p.many.vsl); },
-    [](const MethodParams& p, nlohmann::json& j) {
-      j["vsl_k"] = p.radius.k;
-      j["vsl_scale"] = p.radius.scale;
-      j["vsl_rmin"] = p.radius.rMin;
-      j["vsl_rmax"] = p.radius.rMax;
-      j["vsl_min_rounds"] = p.many.vsl.minRounds;
-      j["vsl_max_rounds"] = p.many.vsl.maxRounds;
-      j["vsl_hit_chance"] = p.many.vsl.hitChance;
-    }};
+    "vsl", true,
+    {integerOption("--vsl-k", [](MethodParams& p) -> int& { return p.radius.k; }, 1, 1024,
+                   "vsl: radius from the distance to the k-th nearest light"),
+     realOption("--vsl-scale", [](MethodParams& p) -> float& { return p.radius.scale; }, 1e-6, 1e6,
+                "vsl: radius scale s"),
+     realOption("--vsl-rmin", [](MethodParams& p) -> float& { return p.radius.rMin; }, 0, 1e30,
+                "vsl: smallest radius in scene units (0: 1e-4 x diagonal)"),
+     realOption("--vsl-rmax", [](MethodParams& p) -> float& { return p.radius.rMax; }, 0, 1e30,
+                "vsl: largest radius in scene units (0: 0.05 x diagonal)"),
+     integerOption("--vsl-max-rounds", [](MethodParams& p) -> int& { return p.many.vsl.maxRounds; }, 1, 1024,
+                   "vsl: most MIS rounds per light-pixel pair"),
+     realOption("--vsl-hit-chance", [](MethodParams& p) -> float& { return p.many.vsl.hitChance; }, 0, 1,
+                "vsl: a BSDF sampling technique is left out of a pair's MIS when the chance that its sample lands "
+                "in the light's cone is bounded below this (0: never on that ground)")},
+    [](const MethodParams& p) { return makeVslKind(p.many.vsl); }};
 
 // Gatherers.
 const GathererInfo kBrute{"brute", {}, false, [](const MethodParams&) { return makeBruteGatherer(); },
-                          [](const MethodParams&, nlohmann::json&) {}};
+                          [](const MethodParams&) { return 0.0; }};
 const GathererInfo kCut{
-    "cut", {"--cut-error", "--cut-floor", "--max-cut", "--stochastic", "--cut-group", "--direct", "--direct-samples", "--direct-env"},
+    "cut",
+    {realOption("--cut-error", [](MethodParams& p) -> float& { return p.many.cut.error; }, 0, 10,
+                "cuts: relative error threshold of the cut"),
+     realOption("--cut-floor", [](MethodParams& p) -> float& { return p.many.cut.floorFraction; }, 0, 1,
+                "cuts: dark pixels: below this fraction of the image's mean luminance (probed before the render) "
+                "the threshold is absolute, --cut-error x fraction x mean (0: pure Weber; a pixel in shadow then "
+                "refines its whole cut)"),
+     integerOption("--max-cut", [](MethodParams& p) -> int& { return p.many.cut.maxCut; }, 1, 1 << 24,
+                   "cuts: largest cut in nodes per shading point (a budget: raise it, e.g. 100000, for cuts that "
+                   "end by their error bound alone)"),
+     integerOption("--tree-leaf-lights", [](MethodParams& p) -> int& { return p.many.treeLeafLights; }, 1,
+                   kMaxTreeLeafLights,
+                   "cuts: subtrees of the light tree with at most this many lights are rebuilt from their lights "
+                   "when a cut reaches them instead of stored (1: every node stored, about 350 B per light; 8: "
+                   "about 190 B per light)"),
+     flagOption("--stochastic", [](MethodParams& p) -> bool& { return p.many.cut.stochastic; },
+                "cuts: sample one light per cut node instead of the fixed representative"),
+     integerOption("--cut-group", [](MethodParams& p) -> int& { return p.many.cut.group; }, 1, 16,
+                   "cuts: samples of a pixel that share one cut (1: a cut per sample; not with --stochastic)"),
+     choiceOption<DirectMode>("--direct", [](MethodParams& p) -> DirectMode& { return p.many.direct; },
+                              {"sample", "cut", "auto"},
+                              "cuts: direct light from sampled emitters (sample), or from the emitters as lights in "
+                              "the light tree with the virtual lights (cut: one cut covers direct and indirect "
+                              "light; emissive triangles as point samples, punctual lights as they are; the "
+                              "environment per --direct-env); auto: cut when the scene has more than " +
+                                  std::to_string(kAutoTreeEmitters) + " emitters"),
+     [] {
+       MethodOption o = flagOption("--direct-env", [](MethodParams& p) -> bool& { return p.many.envInCut; },
+                                   "cuts with direct light through the cut: the environment sampled per shading "
+                                   "point with MIS (sample), or as --direct-samples directional lights in the tree "
+                                   "(cut; glossy reflections of it then show the directions)");
+       o.type = OptionType::Choice;
+       o.choices = {"sample", "cut"};
+       o.get = [](const MethodParams& p) { return std::string(p.many.envInCut ? "cut" : "sample"); };
+       o.set = [](MethodParams& p, const std::string& v) { p.many.envInCut = v == "cut"; };
+       return o;
+     }(),
+     countOption("--direct-samples", [](MethodParams& p) -> size_t& { return p.many.directSamples; }, 0,
+                 double(size_t(1) << 30),
+                 "cuts with --direct cut: point samples of the emissive triangles and directional samples of the "
+                 "environment, each (0: one per emissive triangle, at least 4096; 4096 of the environment)")},
     true,
     [](const MethodParams& p) {
       return makeCutGatherer(CutGatherParams{p.many.cut, p.many.treeThreshold, p.many.treeBuild, p.many.treeLeafLights});
     },
-    [](const MethodParams& p, nlohmann::json& j) {
-      j["cut_error"] = p.many.cut.error;
-      j["max_cut"] = p.many.cut.maxCut;
-      j["stochastic"] = p.many.cut.stochastic;
-      j["cut_group"] = p.many.cut.group;
-      const char* modes[] = {"sample", "cut", "auto"};
-      j["direct"] = modes[int(p.many.direct)];
-      if (p.many.direct != DirectMode::Sample) {
-        j["direct_samples"] = p.many.directSamples;
-        j["direct_env"] = p.many.envInCut ? "cut" : "sample";
-      }
+    // The stored nodes, the leaf order and a weight per light, and while building a glossy flag
+    // per light.
+    [](const MethodParams& p) { return LightTree::bytesPerLight(p.many.treeLeafLights) + 1.0; }};
+const GathererInfo kMrcs{
+    "mrcs",
+    {integerOption("--rows", [](MethodParams& p) -> int& { return p.many.mrcs.rows; }, 1, 1 << 20,
+                   "mrcs: sampled pixels (rows of the reduced matrix)"),
+     integerOption("--clusters", [](MethodParams& p) -> int& { return p.many.mrcs.clusters; }, 1, 1 << 30,
+                   "mrcs: light clusters (lights evaluated per shading point)"),
+     booleanOption("--cluster-spheres", [](MethodParams& p) -> bool& { return p.many.mrcs.clusterSpheres; },
+                   "vsl-mrcs: a cluster's representative gets a sphere of the cluster's spread (true), or keeps "
+                   "its own k-NN sphere (false)")},
+    false, [](const MethodParams& p) { return makeMrcsGatherer(p.many.mrcs); },
+    // The reduced matrix (a float per row and light), its column norms and projections.
+    [](const MethodParams& p) {
+      double rows = std::max(1, p.many.mrcs.rows);
+      return 4 * rows + 4 * std::min(rows, 32.0) + 40;
     }};
-const GathererInfo kMrcs{"mrcs", {"--rows", "--clusters"}, false,
-                         [](const MethodParams& p) { return makeMrcsGatherer(p.many.mrcs); },
-                         [](const MethodParams& p, nlohmann::json& j) {
-                           j["rows"] = p.many.mrcs.rows;
-                           j["clusters"] = p.many.mrcs.clusters;
-                         }};
 
-const std::vector<std::string> kLightOptions = {"--lights", "--cull-view", "--iterations", "--radius-alpha"};
+// Every many-light method's.
+const std::vector<MethodOption>& manyLightOptions() {
+  static const std::vector<MethodOption> options = {
+      countOption("--lights", [](MethodParams& p) -> size_t& { return p.trace.count; }, 1, double(size_t(1) << 30),
+                  "vpl/vsl: virtual lights to store (light paths are traced until at least this many)"),
+      booleanOption("--cull-view", [](MethodParams& p) -> bool& { return p.cullView; },
+                    "vpl/vsl: drop virtual lights that cannot reach what the camera sees (true/false)")};
+  return options;
+}
 
 }  // namespace
 
@@ -84,19 +163,25 @@ const std::vector<MethodInfo>& methods() {
   return table;
 }
 
-bool MethodInfo::usesOption(const std::string& o) const {
-  auto in = [&](const std::vector<std::string>& v) { return std::find(v.begin(), v.end(), o) != v.end(); };
-  if (!kind) return false;
-  return in(kLightOptions) || in(kind->options) || in(gatherer->options);
+std::vector<const MethodOption*> MethodInfo::options() const {
+  std::vector<const MethodOption*> out;
+  if (!kind) return out;
+  for (const auto* list : {&manyLightOptions(), &kind->options, &gatherer->options})
+    for (const MethodOption& o : *list) out.push_back(&o);
+  return out;
+}
+
+bool MethodInfo::usesOption(const std::string& name) const {
+  for (const MethodOption* o : options())
+    if (o->name == name) return true;
+  return false;
 }
 
 nlohmann::json methodsJson() {
   nlohmann::json out = nlohmann::json::array();
   for (const MethodInfo& m : methods()) {
     nlohmann::json options = nlohmann::json::array();
-    if (m.kind)
-      for (const auto* list : {&kLightOptions, &m.kind->options, &m.gatherer->options})
-        for (const std::string& o : *list) options.push_back(o);
+    for (const MethodOption* o : m.options()) options.push_back(o->describe());
     out.push_back({{"name", m.name},
                    {"kind", m.kind ? nlohmann::json(m.kind->name) : nlohmann::json()},
                    {"gatherer", m.gatherer ? nlohmann::json(m.gatherer->name) : nlohmann::json()},
@@ -107,15 +192,12 @@ nlohmann::json methodsJson() {
   return out;
 }
 
-std::vector<std::string> methodSpecificOptions() {
-  std::vector<std::string> out = kLightOptions;
+std::vector<const MethodOption*> methodOptions() {
+  std::vector<const MethodOption*> out;
   for (const MethodInfo& m : methods())
-    if (m.kind) {
-      out.insert(out.end(), m.kind->options.begin(), m.kind->options.end());
-      out.insert(out.end(), m.gatherer->options.begin(), m.gatherer->options.end());
-    }
-  std::sort(out.begin(), out.end());
-  out.erase(std::unique(out.begin(), out.end()), out.end());
+    for (const MethodOption* o : m.options())
+      if (std::none_of(out.begin(), out.end(), [&](const MethodOption* x) { return x->name == o->name; }))
+        out.push_back(o);
   return out;
 }
 
@@ -219,11 +301,7 @@ std::unique_ptr<Integrator> makeIntegrator(const Scene& scene, MethodParams p, n
 nlohmann::json toJson(const MethodParams& p) {
   const MethodInfo& info = methodInfo(p.method);
   nlohmann::json j = {{"method", p.method}, {"max_depth", p.path.maxDepth}, {"rr_depth", p.path.rrDepth}};
-  if (!info.kind) return j;
-  j["lights"] = p.trace.count;
-  j["cull_view"] = p.cullView;
-  info.kind->toJson(p, j);
-  info.gatherer->toJson(p, j);
+  for (const MethodOption* o : info.options()) j[o->key()] = o->value(p);
   return j;
 }
 

@@ -4,7 +4,8 @@
 // (pt: nothing; vpl: light tracing; vsl: + k-NN radii; then the kind and the gatherer).
 //
 // Adding a gatherer: one file in manylight/ (gather_NAME.{h,cpp}, a Gatherer), one GathererInfo
-// row and a row per light kind in the methods table (methods.cpp); its options in cli/main.cpp.
+// row with its options (method_option.h) and a row per light kind in the methods table
+// (methods.cpp). The CLI, the run JSON and `info --methods` read the options from the row.
 #pragma once
 
 #include <memory>
@@ -14,6 +15,7 @@
 #include <nlohmann/json.hpp>
 
 #include "integrator/many_light.h"
+#include "integrator/method_option.h"
 #include "integrator/path_tracer.h"
 #include "manylight/gather_cut.h"
 #include "manylight/gather_mrcs.h"
@@ -38,9 +40,9 @@ struct ManyLightParams {
   // Cuts: direct light sampled per shading point (Sample), or the emitters as lights in the tree
   // with the virtual lights (Cut, manylight/emitter_samples.h: emissive-triangle point samples,
   // the punctual lights, and with envInCut directional samples of the environment), or Cut when
-  // the scene has more than kAutoTreeEmitters emitters (Auto, the CLI's default). directSamples
+  // the scene has more than kAutoTreeEmitters emitters (Auto, the default). directSamples
   // 0: one per emissive triangle, at least 4096, and 4096 of the environment.
-  DirectMode direct = DirectMode::Sample;
+  DirectMode direct = DirectMode::Auto;
   size_t directSamples = 0;
   // With the cut: the environment as directional samples in the tree (true) or sampled per
   // shading point with MIS against the BSDF (false, `--direct-env sample`, the default).
@@ -62,17 +64,17 @@ struct MethodParams {
 struct LightKindInfo {
   std::string name;
   bool needsRadii;
-  std::vector<std::string> options;  // the CLI options that apply to it
+  std::vector<MethodOption> options;  // its own options (method_option.h)
   std::unique_ptr<LightKind> (*make)(const MethodParams&);
-  void (*toJson)(const MethodParams&, nlohmann::json&);
 };
 
 struct GathererInfo {
   std::string name;
-  std::vector<std::string> options;
+  std::vector<MethodOption> options;
   bool directInTree = false;  // can take the scene's emitters as lights (--direct cut, DirectPlan)
   std::unique_ptr<Gatherer> (*make)(const MethodParams&);
-  void (*toJson)(const MethodParams&, nlohmann::json&);
+  // Its peak memory per light beyond the light records (the memory estimate, memory.h).
+  double (*bytesPerLight)(const MethodParams&);
 };
 
 struct MethodInfo {
@@ -81,6 +83,9 @@ struct MethodInfo {
   const GathererInfo* gatherer = nullptr;
   int defaultSpp = 4;
   std::string help;
+  // Its options: every many-light method's (--lights, --cull-view), its kind's, its gatherer's;
+  // none for the path tracer.
+  std::vector<const MethodOption*> options() const;
   // Whether a CLI option (e.g. "--max-cut") means something for this method.
   bool usesOption(const std::string& option) const;
 };
@@ -93,8 +98,8 @@ int defaultSpp(const std::string& method);
 // Every method as JSON: name, kind and gatherer (null for the path tracer), default spp, help and
 // the options it uses (`vslcuts info --methods`, what benches and scripts iterate).
 nlohmann::json methodsJson();
-// The options that some method uses and others not (for "has no effect" warnings).
-std::vector<std::string> methodSpecificOptions();
+// Every method's options, each once (the CLI's render options and "has no effect" warnings).
+std::vector<const MethodOption*> methodOptions();
 
 // Direct light through the cut: whether (the cut methods with --direct cut, or auto on a scene of
 // more than kAutoTreeEmitters emitters), the tree lights makeIntegrator adds for it
@@ -112,6 +117,7 @@ DirectPlan directPlan(const Scene& scene, const MethodParams& params);
 // warnings. Throws InputError for an unknown method.
 std::unique_ptr<Integrator> makeIntegrator(const Scene& scene, MethodParams params, nlohmann::json* stats);
 
+// The method and every option it uses, resolved (the run JSON and the checkpoint identity).
 nlohmann::json toJson(const MethodParams& p);
 
 }  // namespace vslcuts

@@ -16,7 +16,7 @@ class VplKind : public LightKind {
   bool spherical() const override { return false; }
 
   void prepare(const Scene& scene, std::vector<VirtualLight>& lights, nlohmann::json& stats) override {
-    if (p_.diffuseEmission) {
+    if (p_.emitsDiffuseOnly()) {
       // A thin wall's transmission half has no diffuse lobe: as a diffuse emitter it is black.
       lights.erase(std::remove_if(lights.begin(), lights.end(),
                                   [](const VirtualLight& l) { return l.bsdf.complementFresnel; }),
@@ -27,7 +27,7 @@ class VplKind : public LightKind {
     if (p_.clampMode != ClampMode::None && !(clamp_ > 0)) {
       // Automatic clamp: what an average light gives at distance d_c on a white Lambertian
       // receiver at normal incidence, Phi_avg / (pi^2 d_c^2) (Lambert at both ends); b = 1 / d_c^2.
-      double dc = std::max(1e-6, double(p_.clampDistance) * scene.bounds().diagonal());
+      double dc = std::max(1e-6, double(p_.autoClampDistance()) * scene.bounds().diagonal());
       // Over the indirect lights: emitter samples (depth 0, `--direct cut`) are not clamped.
       double flux = 0;
       size_t n = 0;

@@ -1,0 +1,77 @@
+// A method option, declared once by the registry row that uses it (methods.cpp): a light kind's,
+// a gatherer's or every many-light method's. The CLI's `render` options, their help and the "has
+// no effect" warnings, the run JSON, the checkpoint identity and `vslcuts info --methods` (what
+// scripts and the Python module read) are generated from these declarations.
+#pragma once
+
+#include <functional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+namespace vslcuts {
+
+struct MethodParams;
+
+enum class OptionType {
+  Integer,  // a whole number in [lo, hi]
+  Real,     // a finite number in [lo, hi]
+  Boolean,  // true or false
+  Flag,     // present or not (the CLI takes no value; the value is true or false)
+  Choice,   // one of `choices`
+};
+
+struct MethodOption {
+  std::string name;  // the CLI spelling, "--clamp-distance"
+  OptionType type = OptionType::Real;
+  double lo = 0, hi = 0;             // Integer and Real
+  std::vector<std::string> choices;  // Choice
+  std::string help;
+  // The value as the CLI spells it, and the setter of a value parse() has checked.
+  std::function<std::string(const MethodParams&)> get;
+  std::function<void(MethodParams&, const std::string&)> set;
+  // The run JSON's value, resolved (what an "auto" became); unset: get() as a JSON value.
+  std::function<nlohmann::json(const MethodParams&)> json;
+
+  // "clamp_distance": the run JSON's key and the Python keyword.
+  std::string key() const;
+  // What is wrong with `text` for this option ("" if nothing): type, range, finiteness, choice.
+  std::string check(const std::string& text) const;
+  // Checks and sets; throws InputError naming the option.
+  void parse(MethodParams& p, const std::string& text) const;
+  nlohmann::json value(const MethodParams& p) const;
+  // "INT in [1 - 1024]", "FLOAT in [0 - 10]", "TEXT:{a,b}", "BOOLEAN", "" for a flag (the help's).
+  std::string typeText() const;
+  // name, key, type, range or choices, default (of MethodParams{}), help.
+  nlohmann::json describe() const;
+};
+
+// Builders for options stored in a field of MethodParams, reached by `field` (a captureless
+// lambda returning a reference into the parameters).
+template <class T>
+using FieldOf = T& (*)(MethodParams&);
+
+MethodOption integerOption(std::string name, FieldOf<int> field, double lo, double hi, std::string help);
+MethodOption countOption(std::string name, FieldOf<size_t> field, double lo, double hi, std::string help);
+MethodOption realOption(std::string name, FieldOf<float> field, double lo, double hi, std::string help);
+MethodOption booleanOption(std::string name, FieldOf<bool> field, std::string help);
+MethodOption flagOption(std::string name, FieldOf<bool> field, std::string help);
+// An enumeration: `choices[k]` is the value k of the field's enum.
+template <class E>
+MethodOption choiceOption(std::string name, FieldOf<E> field, std::vector<std::string> choices, std::string help) {
+  MethodOption o;
+  o.name = std::move(name);
+  o.type = OptionType::Choice;
+  o.choices = std::move(choices);
+  o.help = std::move(help);
+  std::vector<std::string> c = o.choices;
+  o.get = [field, c](const MethodParams& p) { return c[size_t(field(const_cast<MethodParams&>(p)))]; };
+  o.set = [field, c](MethodParams& p, const std::string& v) {
+    for (size_t k = 0; k < c.size(); ++k)
+      if (c[k] == v) field(p) = E(k);
+  };
+  return o;
+}
+
+}  // namespace vslcuts
