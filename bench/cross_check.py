@@ -10,7 +10,8 @@ For each scene, at SIZE^2 (long side), with --lights lights:
 2. exact: each gatherer other than brute force, at zero error (cuts: --cut-error 0, no cap and
    no dark-pixel floor; MRCS: --clusters = --lights) and --direct sample, against the brute force
    of its light kind on the same lights (same seed). Float summation order aside they are the
-   same sum: |mean ratio - 1| <= 1e-4 and relMSE <= 1e-6.
+   same sum: |mean ratio - 1| <= 1e-4 and relMSE <= 1e-6. Samplers without such a setting
+   (`exact_setting` false in `info --methods`: tree sampling) are checked in 4 instead.
 3. light sets: the brute force of each kind on --seeds independent light sets, at its defaults,
    and unclamped VPLs emitting their whole BSDF (--clamp-mode none --diffuse-emission false),
    which are unbiased for the light set. Their mean over
@@ -22,7 +23,8 @@ For each scene, at SIZE^2 (long side), with --lights lights:
      same lights: the method's own bias, within its envelope (below).
 4. defaults: every method at its defaults on the same light sets, against its brute force
    (same seed): the gatherer's own error, and against A: the mean ratio, relMSE and the share of
-   cuts that stopped at --max-cut.
+   cuts that stopped at --max-cut. A sampler (no exact setting) is unbiased for its light set:
+   its ratio to brute force is 1 within t sigma + 1e-3 over the seeds.
 
 Envelopes (docs/cross_check.md): the gatherers at defaults within 5% of their brute force on the
 mean (cuts: each cut's error bound is 2% of its pixel's estimate, plus the capped cuts and the
@@ -136,7 +138,7 @@ def check_scene(r, scene, a, envs, pool):
             "--direct": "sample", **L}
     for m in many:
         n = m["name"]
-        if m["gatherer"] != "brute" and not a.skip_brute:
+        if m["gatherer"] != "brute" and m["exact_setting"] and not a.skip_brute:
             submit(("exact", n), n + "-exact", n, a.spp, 1, zero)
         for s in seeds:
             submit(("default", n, s), n + "-default", n, a.spp, s, L)
@@ -174,7 +176,7 @@ def check_scene(r, scene, a, envs, pool):
     # exact
     for m in many:
         n = m["name"]
-        if m["gatherer"] == "brute":
+        if m["gatherer"] == "brute" or not m["exact_setting"]:
             continue
         c = cmp(("exact", n), ("exact", brute[m["kind"]]))
         row(n, "exact mean", c["mean_luminance_ratio"], 1 - 1e-4, 1 + 1e-4, 0.0,
@@ -211,6 +213,9 @@ def check_scene(r, scene, a, envs, pool):
             mr, sr = mean_sd(ratios)
             lo, hi = envelope(envs, scene, "gatherer", n, [0.95, 1.05])
             row(n, "defaults vs brute", mr, lo, hi, t * sr / math.sqrt(len(seeds)))
+            if not m["exact_setting"]:  # a sampler: unbiased for the light set, so 1 within its noise
+                lo, hi = envelope(envs, scene, "sampler", n, [1, 1])
+                row(n, "unbiased vs brute", mr, lo, hi, t * sr / math.sqrt(len(seeds)) + 1e-3)
     return rows
 
 

@@ -538,15 +538,32 @@ int runMain(int argc, char** argv) {
       ->check(finiteNumber)->check(CLI::Range(1e-3, 1e7));
   study->add_option("--lights", sp.lights, "Light counts of the many-light methods")->delimiter(',')->capture_default_str()
       ->check(CLI::Range(size_t(1), size_t(1) << 30));
-  study->add_option("--cut-errors", sp.cutErrors, "Cut thresholds of the cut methods")->delimiter(',')->capture_default_str()
-      ->check(finiteNumber)->check(CLI::Range(0.0f, 10.0f));
-  std::vector<std::string> cutKinds = {"deterministic", "stochastic"};
-  study->add_option("--cut-kinds", cutKinds, "Cut methods: deterministic and/or stochastic cuts")->delimiter(',')
-      ->capture_default_str()->check(CLI::IsMember({"deterministic", "stochastic"}));
-  study->add_option("--mrcs-rows", sp.mrcsRows, "Rows of the MRCS methods (a list)")->delimiter(',')->capture_default_str()
-      ->check(CLI::Range(1, 1 << 20));
-  study->add_option("--mrcs-clusters", sp.mrcsClusters, "Clusters of the MRCS methods (a list)")->delimiter(',')
-      ->capture_default_str()->check(CLI::Range(1, 1 << 30));
+  // The methods' options, from their registry rows: a swept one takes a list (a run per value),
+  // any other one value for every run whose method uses it. --cut-errors, --mrcs-rows and
+  // --mrcs-clusters are the sweeps' older names.
+  const std::map<std::string, std::string> olderNames = {
+      {"--cut-error", "--cut-errors"}, {"--rows", "--mrcs-rows"}, {"--clusters", "--mrcs-clusters"}};
+  std::map<std::string, std::vector<std::string>> studySweeps;
+  std::map<std::string, std::string> studyValues;
+  std::map<std::string, bool> studyFlags;
+  for (const MethodOption* o : methodOptions()) {
+    if (o->name == "--lights") continue;  // the study's own list, below
+    auto older = olderNames.find(o->name);
+    const std::string names = o->name + (older != olderNames.end() ? "," + older->second : "");
+    auto valid = CLI::Validator([o](std::string& v) { return o->check(v); }, "");
+    if (!o->sweep.empty()) {
+      std::string values;
+      for (const std::string& v : o->sweep) values += (values.empty() ? "" : ",") + v;
+      study->add_option(names, studySweeps[o->name], o->help + " (a list: a run for each)")
+          ->delimiter(',')->default_str(values)->type_name(o->typeText().empty() ? "BOOLEAN" : o->typeText())
+          ->check(valid);
+    } else if (o->type == OptionType::Flag) {
+      study->add_flag(names, studyFlags[o->name], o->help);
+    } else {
+      study->add_option(names, studyValues[o->name], o->help)->default_str(o->get(MethodParams{}))
+          ->type_name(o->typeText())->check(valid);
+    }
+  }
   study->add_option("--spp", sp.spps, "Samples per pixel of the many-light methods (a list)")->delimiter(',')
       ->capture_default_str()->check(CLI::Range(1, 1 << 20));
   study->add_option("--max-pairs", sp.maxPairs, "Skip brute-force runs above this many light-pixel pairs")->capture_default_str();
@@ -561,9 +578,6 @@ int runMain(int argc, char** argv) {
       ->capture_default_str()->check(CLI::Range(1e-3, 0.999))->check(finiteNumber);
   SceneArgs studyScene;
   addSceneOptions(study, studyScene);
-  std::string studyDirect = "auto";
-  study->add_option("--direct", studyDirect, "Direct light of the cut methods: sample, cut or auto (as for render)")
-      ->capture_default_str()->check(CLI::IsMember({"sample", "cut", "auto"}));
   std::string shard;
   study->add_option("--shard", shard,
                     "K/N: run only every N-th run of the grid from the K-th (job arrays without MPI); writes "
@@ -612,9 +626,13 @@ int runMain(int argc, char** argv) {
     if (*compare) return runCompare(ca);
     if (*study) {
       sp.load = studyScene.resolve();
-      sp.direct = studyDirect == "cut" ? DirectMode::Cut : studyDirect == "sample" ? DirectMode::Sample : DirectMode::Auto;
-      sp.stochastic.clear();
-      for (const std::string& k : cutKinds) sp.stochastic.push_back(k == "stochastic");
+      for (const MethodOption* o : methodOptions()) {
+        if (o->name == "--lights" || study->count(o->name) == 0) continue;
+        if (!o->sweep.empty())
+          sp.sweeps[o->name] = studySweeps[o->name];
+        else
+          sp.options[o->name] = o->type == OptionType::Flag ? (studyFlags[o->name] ? "true" : "false") : studyValues[o->name];
+      }
       Log log;
       log.quiet = sp.quiet || !lead();
       log.silent = !lead();

@@ -601,7 +601,7 @@ TEST(BadInputOptions, NaNAndInfAreRefused) {
 }
 
 TEST(BadInputOptions, StudyRefusesEmptyOrNegativeGrids) {
-  for (const char* args : {"--lights 0", "--pt-times -1", "--pt-times nan", "--cut-errors nan"}) {
+  for (const char* args : {"--lights 0", "--pt-times -1", "--pt-times nan", "--cut-error nan", "--max-cut 0"}) {
     RunResult r = vslcuts::test::runCli(std::string("study builtin:cornell_box --reference none.exr ") + args);
     EXPECT_LT(r.exitCode, 128) << args << r.output;
     EXPECT_NE(r.exitCode, 0) << args << r.output;

@@ -20,9 +20,9 @@ TEST(Study, TinyStudyWritesEveryArtefact) {
   p.makeReference = 0.5;
   p.width = p.height = 16;
   p.methods = {"pt", "vpl", "vsl-cuts", "vsl-mrcs"};
-  p.stochastic = {false, true};
-  p.mrcsRows = {50};
-  p.mrcsClusters = {20, 100};
+  p.sweeps["--stochastic"] = {"false", "true"};
+  p.sweeps["--rows"] = {"50"};
+  p.sweeps["--clusters"] = {"20", "100"};
   p.ptTimes = {0.05, 0.2};
   p.lights = {200, 800};
   p.spps = {1, 2};
@@ -130,7 +130,7 @@ TEST(Study, ProgressiveRunsGiveCurves) {
   p.makeReference = 0.3;
   p.width = p.height = 16;
   p.methods = {"pt", "vsl-cuts"};
-  p.stochastic = {false};
+  p.sweeps["--stochastic"] = {"false"};
   p.ptTimes = {0.05, 0.2};
   p.lights = {300};
   p.spps = {1};
@@ -155,6 +155,56 @@ TEST(Study, ProgressiveRunsGiveCurves) {
   EXPECT_TRUE(j.contains("pt_error_falls_with_time"));
   std::string svg = test::readFile(p.outDir + "/relmse_vs_time.svg");
   EXPECT_NE(svg.find("vsl-cuts progressive 300 lights"), std::string::npos);
+}
+
+// The grid comes from the registry rows: a sweep given (tree samples) replaces the row's, the
+// rows' own sweeps apply otherwise (deterministic and stochastic cuts), options given once reach
+// the runs whose methods use them and no others, and a name no method has is refused.
+TEST(Study, SweepsAndOptionsComeFromTheRows) {
+  StudyParams p;
+  p.scene = "builtin:cornell_glossy";
+  p.outDir = test::tempPath("study_rows");
+  p.reference = test::tempPath("study_rows_ref.exr");
+  p.makeReference = 0.2;
+  p.width = p.height = 12;
+  p.methods = {"vsl-tree", "vpl-cuts"};
+  p.sweeps["--tree-samples"] = {"1", "4"};
+  p.options["--max-cut"] = "50";
+  p.options["--clamp-distance"] = "0.02";
+  p.lights = {200};
+  p.spps = {1};
+  p.quiet = true;
+  Log log;
+  log.quiet = true;
+  StudyResult r = runStudy(p, log);
+  ASSERT_EQ(r.runs.size(), 4u);
+  const char* names[] = {"vsl-tree_200_k1", "vsl-tree_200_k4", "vpl-cuts_200_e0.02", "vpl-cuts_200_e0.02_stoch"};
+  const char* curves[] = {"vsl-tree k1", "vsl-tree k4", "vpl-cuts", "vpl-cuts stochastic"};
+  for (size_t k = 0; k < 4; ++k) {
+    EXPECT_EQ(r.runs[k].name, names[k]);
+    EXPECT_EQ(r.runs[k].curve, curves[k]);
+  }
+  EXPECT_EQ(r.runs[0].params["tree_samples"], 1);
+  EXPECT_EQ(r.runs[1].params["tree_samples"], 4);
+  EXPECT_FALSE(r.runs[0].params.contains("clamp_distance"));  // a VSL method: not its option
+  EXPECT_FALSE(r.runs[0].params.contains("max_cut"));
+  for (size_t k : {2u, 3u}) {
+    EXPECT_EQ(r.runs[k].params["max_cut"], 50);
+    EXPECT_FLOAT_EQ(r.runs[k].params["clamp_distance"].get<float>(), 0.02f);
+  }
+  EXPECT_EQ(r.runs[3].params["stochastic"], true);
+
+  for (auto bad : {std::make_pair(std::string("--no-such-option"), std::string("1")),
+                   std::make_pair(std::string("--max-cut"), std::string("1.5"))}) {
+    StudyParams q = p;
+    q.options = {{bad.first, bad.second}};
+    try {
+      runStudy(q, log);
+      ADD_FAILURE() << bad.first << " accepted";
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find(bad.first), std::string::npos) << e.what();
+    }
+  }
 }
 
 TEST(Study, MissingReferenceIsAClearError) {

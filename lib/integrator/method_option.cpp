@@ -126,32 +126,37 @@ nlohmann::json MethodOption::describe() const {
   if (type == OptionType::Choice) j["choices"] = choices;
   MethodParams defaults;
   j["default"] = get(defaults);
+  if (!sweep.empty()) j["study_sweep"] = sweep;
   return j;
 }
 
 MethodOption integerOption(std::string name, FieldOf<int> field, double lo, double hi, std::string help) {
-  MethodOption o{std::move(name), OptionType::Integer, lo, hi, {}, std::move(help), {}, {}, {}};
+  MethodOption o;
+  o.name = std::move(name), o.type = OptionType::Integer, o.lo = lo, o.hi = hi, o.help = std::move(help);
   o.get = [field](const MethodParams& p) { return std::to_string(field(const_cast<MethodParams&>(p))); };
   o.set = [field](MethodParams& p, const std::string& v) { field(p) = int(std::stoll(v)); };
   return o;
 }
 
 MethodOption countOption(std::string name, FieldOf<size_t> field, double lo, double hi, std::string help) {
-  MethodOption o{std::move(name), OptionType::Integer, lo, hi, {}, std::move(help), {}, {}, {}};
+  MethodOption o;
+  o.name = std::move(name), o.type = OptionType::Integer, o.lo = lo, o.hi = hi, o.help = std::move(help);
   o.get = [field](const MethodParams& p) { return std::to_string(field(const_cast<MethodParams&>(p))); };
   o.set = [field](MethodParams& p, const std::string& v) { field(p) = size_t(std::stoull(v)); };
   return o;
 }
 
 MethodOption realOption(std::string name, FieldOf<float> field, double lo, double hi, std::string help) {
-  MethodOption o{std::move(name), OptionType::Real, lo, hi, {}, std::move(help), {}, {}, {}};
+  MethodOption o;
+  o.name = std::move(name), o.type = OptionType::Real, o.lo = lo, o.hi = hi, o.help = std::move(help);
   o.get = [field](const MethodParams& p) { return realText(field(const_cast<MethodParams&>(p))); };
   o.set = [field](MethodParams& p, const std::string& v) { field(p) = float(std::strtod(v.c_str(), nullptr)); };
   return o;
 }
 
 MethodOption booleanOption(std::string name, FieldOf<bool> field, std::string help) {
-  MethodOption o{std::move(name), OptionType::Boolean, 0, 0, {}, std::move(help), {}, {}, {}};
+  MethodOption o;
+  o.name = std::move(name), o.type = OptionType::Boolean, o.help = std::move(help);
   o.get = [field](const MethodParams& p) { return field(const_cast<MethodParams&>(p)) ? "true" : "false"; };
   o.set = [field](MethodParams& p, const std::string& v) { field(p) = v == "true"; };
   return o;

@@ -33,6 +33,11 @@ struct MethodOption {
   std::function<void(MethodParams&, const std::string&)> set;
   // The run JSON's value, resolved (what an "auto" became); unset: get() as a JSON value.
   std::function<nlohmann::json(const MethodParams&)> json;
+  // The study's default sweep of this option (`vslcuts study`: a run per value, crossed with the
+  // method's other sweeps); empty: not swept. `tag` names a value in the run's name ("_e0.02";
+  // a true flag adds "_" + tag) and, when several are swept, in its curve.
+  std::vector<std::string> sweep;
+  std::string tag;
 
   // "clamp_distance": the run JSON's key and the Python keyword.
   std::string key() const;
@@ -43,8 +48,15 @@ struct MethodOption {
   nlohmann::json value(const MethodParams& p) const;
   // "INT in [1 - 1024]", "FLOAT in [0 - 10]", "TEXT:{a,b}", "BOOLEAN", "" for a flag (the help's).
   std::string typeText() const;
-  // name, key, type, range or choices, default (of MethodParams{}), help.
+  // name, key, type, range or choices, default (of MethodParams{}), help, the study's sweep.
   nlohmann::json describe() const;
+  // The option with a study sweep: `values` (the default) and the run-name tag.
+  MethodOption swept(std::vector<std::string> values, std::string runTag) const {
+    MethodOption o = *this;
+    o.sweep = std::move(values);
+    o.tag = std::move(runTag);
+    return o;
+  }
 };
 
 // Builders for options stored in a field of MethodParams, reached by `field` (a captureless

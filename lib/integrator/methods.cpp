@@ -5,6 +5,7 @@
 #include "core/error.h"
 #include "manylight/emitter_samples.h"
 #include "manylight/gather_brute.h"
+#include "manylight/gather_tree.h"
 #include "manylight/light_tree.h"
 #include "manylight/view_cull.h"
 
@@ -71,12 +72,26 @@ const LightKindInfo kVsl{
     [](const MethodParams& p) { return makeVslKind(p.many.vsl); }};
 
 // Gatherers.
+MethodOption treeLeafLightsOption() {
+  return integerOption("--tree-leaf-lights", [](MethodParams& p) -> int& { return p.many.treeLeafLights; }, 1,
+                       kMaxTreeLeafLights,
+                       "cuts, tree sampling: subtrees of the light tree with at most this many lights are rebuilt "
+                       "from their lights when reached instead of stored (1: every node stored, about 350 B per "
+                       "light; 8: about 190 B per light)");
+}
+double treeBytesPerLight(const MethodParams& p) {
+  // The stored nodes, the leaf order and a weight per light, and while building a glossy flag
+  // per light.
+  return LightTree::bytesPerLight(p.many.treeLeafLights) + 1.0;
+}
+
 const GathererInfo kBrute{"brute", {}, false, [](const MethodParams&) { return makeBruteGatherer(); },
                           [](const MethodParams&) { return 0.0; }};
 const GathererInfo kCut{
     "cut",
     {realOption("--cut-error", [](MethodParams& p) -> float& { return p.many.cut.error; }, 0, 10,
-                "cuts: relative error threshold of the cut"),
+                "cuts: relative error threshold of the cut")
+         .swept({"0.02"}, "e"),
      realOption("--cut-floor", [](MethodParams& p) -> float& { return p.many.cut.floorFraction; }, 0, 1,
                 "cuts: dark pixels: below this fraction of the image's mean luminance (probed before the render) "
                 "the threshold is absolute, --cut-error x fraction x mean (0: pure Weber; a pixel in shadow then "
@@ -84,13 +99,10 @@ const GathererInfo kCut{
      integerOption("--max-cut", [](MethodParams& p) -> int& { return p.many.cut.maxCut; }, 1, 1 << 24,
                    "cuts: largest cut in nodes per shading point (a budget: raise it, e.g. 100000, for cuts that "
                    "end by their error bound alone)"),
-     integerOption("--tree-leaf-lights", [](MethodParams& p) -> int& { return p.many.treeLeafLights; }, 1,
-                   kMaxTreeLeafLights,
-                   "cuts: subtrees of the light tree with at most this many lights are rebuilt from their lights "
-                   "when a cut reaches them instead of stored (1: every node stored, about 350 B per light; 8: "
-                   "about 190 B per light)"),
+     treeLeafLightsOption(),
      flagOption("--stochastic", [](MethodParams& p) -> bool& { return p.many.cut.stochastic; },
-                "cuts: sample one light per cut node instead of the fixed representative"),
+                "cuts: sample one light per cut node instead of the fixed representative")
+         .swept({"false", "true"}, "stoch"),
      integerOption("--cut-group", [](MethodParams& p) -> int& { return p.many.cut.group; }, 1, 16,
                    "cuts: samples of a pixel that share one cut (1: a cut per sample; not with --stochastic)"),
      choiceOption<DirectMode>("--direct", [](MethodParams& p) -> DirectMode& { return p.many.direct; },
@@ -119,15 +131,15 @@ const GathererInfo kCut{
     [](const MethodParams& p) {
       return makeCutGatherer(CutGatherParams{p.many.cut, p.many.treeThreshold, p.many.treeBuild, p.many.treeLeafLights});
     },
-    // The stored nodes, the leaf order and a weight per light, and while building a glossy flag
-    // per light.
-    [](const MethodParams& p) { return LightTree::bytesPerLight(p.many.treeLeafLights) + 1.0; }};
+    treeBytesPerLight};
 const GathererInfo kMrcs{
     "mrcs",
     {integerOption("--rows", [](MethodParams& p) -> int& { return p.many.mrcs.rows; }, 1, 1 << 20,
-                   "mrcs: sampled pixels (rows of the reduced matrix)"),
+                   "mrcs: sampled pixels (rows of the reduced matrix)")
+         .swept({"300"}, "r"),
      integerOption("--clusters", [](MethodParams& p) -> int& { return p.many.mrcs.clusters; }, 1, 1 << 30,
-                   "mrcs: light clusters (lights evaluated per shading point)"),
+                   "mrcs: light clusters (lights evaluated per shading point)")
+         .swept({"300", "1000"}, "c"),
      booleanOption("--cluster-spheres", [](MethodParams& p) -> bool& { return p.many.mrcs.clusterSpheres; },
                    "vsl-mrcs: a cluster's representative gets a sphere of the cluster's spread (true), or keeps "
                    "its own k-NN sphere (false)")},
@@ -137,6 +149,18 @@ const GathererInfo kMrcs{
       double rows = std::max(1, p.many.mrcs.rows);
       return 4 * rows + 4 * std::min(rows, 32.0) + 40;
     }};
+const GathererInfo kTreeSampling{
+    "tree",
+    {integerOption("--tree-samples", [](MethodParams& p) -> int& { return p.many.treeSamples; }, 1, 1 << 16,
+                   "tree sampling: lights drawn per shading point by descending the light tree in proportion to "
+                   "the children's bounds (one shadow ray each)")
+         .swept({"8"}, "k"),
+     treeLeafLightsOption()},
+    false,
+    [](const MethodParams& p) {
+      return makeTreeSamplingGatherer(TreeSamplingParams{p.many.treeSamples, p.many.treeThreshold, p.many.treeLeafLights});
+    },
+    treeBytesPerLight, false};
 
 // Every many-light method's.
 const std::vector<MethodOption>& manyLightOptions() {
@@ -159,6 +183,8 @@ const std::vector<MethodInfo>& methods() {
       {"vsl-cuts", &kVsl, &kCut, 4, "VSLs with a light tree and per-pixel cuts"},
       {"vpl-mrcs", &kVpl, &kMrcs, 4, "VPLs with matrix row-column sampling (one clustering for the image)"},
       {"vsl-mrcs", &kVsl, &kMrcs, 4, "VSLs with matrix row-column sampling (Hasan et al. 2009)"},
+      {"vpl-tree", &kVpl, &kTreeSampling, 4, "VPLs sampled per shading point by descending the light tree"},
+      {"vsl-tree", &kVsl, &kTreeSampling, 4, "VSLs sampled per shading point by descending the light tree"},
   };
   return table;
 }
@@ -185,6 +211,7 @@ nlohmann::json methodsJson() {
     out.push_back({{"name", m.name},
                    {"kind", m.kind ? nlohmann::json(m.kind->name) : nlohmann::json()},
                    {"gatherer", m.gatherer ? nlohmann::json(m.gatherer->name) : nlohmann::json()},
+                   {"exact_setting", m.gatherer ? m.gatherer->exactSetting : true},
                    {"default_spp", m.defaultSpp},
                    {"help", m.help},
                    {"options", options}});

@@ -36,6 +36,7 @@ struct ManyLightParams {
   size_t treeThreshold = 16;  // cuts: at most this many lights, no tree (every light is evaluated)
   LightTreeBuild treeBuild = LightTreeBuild::TopDown;
   int treeLeafLights = kDefaultTreeLeafLights;  // light_tree.h: subtrees rebuilt, not stored
+  int treeSamples = 8;  // tree sampling (gather_tree.h): lights drawn per shading point
   MrcsParams mrcs;
   // Cuts: direct light sampled per shading point (Sample), or the emitters as lights in the tree
   // with the virtual lights (Cut, manylight/emitter_samples.h: emissive-triangle point samples,
@@ -75,6 +76,9 @@ struct GathererInfo {
   std::unique_ptr<Gatherer> (*make)(const MethodParams&);
   // Its peak memory per light beyond the light records (the memory estimate, memory.h).
   double (*bytesPerLight)(const MethodParams&);
+  // Whether a setting makes it brute force exactly (cuts at zero error, a cluster per light),
+  // or it is a sampler, unbiased for the light set only in expectation (bench/cross_check.py).
+  bool exactSetting = true;
 };
 
 struct MethodInfo {

@@ -174,6 +174,9 @@ struct RunSpec {
   MethodParams mp;
   RenderParams rp;
   bool progressive = false;  // iterations of new light sets for rp.timeBudget (a curve)
+  // The plot's series: the method, and each swept option with more than one value ("vsl-cuts
+  // stochastic", "vsl-mrcs c300").
+  std::string curve;
 };
 struct Plan {
   std::vector<RunSpec> runs;
@@ -182,11 +185,23 @@ struct Plan {
 
 Plan planStudy(const StudyParams& p, int width, int height) {
   Plan plan;
+  auto known = [](const std::string& name) {
+    for (const MethodOption* o : methodOptions())
+      if (o->name == name) return true;
+    return false;
+  };
+  for (const auto& [name, values] : p.sweeps) {
+    if (!known(name)) throw InputError(name, "is not an option of any method");
+    if (values.empty()) throw InputError(name, "sweeps no value");
+  }
+  for (const auto& kv : p.options)
+    if (!known(kv.first)) throw InputError(kv.first, "is not an option of any method");
   for (const std::string& m : p.methods) {
     const MethodInfo& info = methodInfo(m);
     if (!info.kind) {
       for (double t : p.ptTimes) {
-        RunSpec r{m + "_" + fmt(t) + "s", {}, {}};
+        RunSpec r;
+        r.name = m + "_" + fmt(t) + "s";
         r.rp.timeBudget = t;
         r.rp.seed = p.seed;
         r.mp.method = m;
@@ -194,33 +209,32 @@ Plan planStudy(const StudyParams& p, int width, int height) {
       }
       continue;
     }
-    const std::string& g = info.gatherer->name;
-    // The gatherer's own grid: thresholds (and stochastic or not) for cuts, rows x clusters for
-    // MRCS, nothing for brute force.
+    // The method's grid: every combination of its options' sweeps (the study's, else the rows'),
+    // on the options given once.
     struct Cell {
-      std::string suffix;
+      std::string suffix, curve;
       MethodParams mp;
     };
-    std::vector<Cell> cells;
-    if (g == "cut") {
-      for (float e : p.cutErrors)
-        for (bool st : p.stochastic) {
-          Cell c{"_e" + fmt(e) + (st ? "_stoch" : ""), {}};
-          c.mp.many.cut.error = e;
-          c.mp.many.cut.stochastic = st;
-          c.mp.many.direct = p.direct;
-          cells.push_back(c);
+    Cell base{"", m, {}};
+    base.mp.method = m;
+    for (const MethodOption* o : info.options())
+      if (auto it = p.options.find(o->name); it != p.options.end()) o->parse(base.mp, it->second);
+    std::vector<Cell> cells = {base};
+    for (const MethodOption* o : info.options()) {
+      auto it = p.sweeps.find(o->name);
+      const std::vector<std::string>& values = it != p.sweeps.end() ? it->second : o->sweep;
+      if (values.empty()) continue;
+      const bool flag = o->type == OptionType::Flag || o->type == OptionType::Boolean;
+      std::vector<Cell> next;
+      for (const Cell& c : cells)
+        for (const std::string& v : values) {
+          Cell d = c;
+          o->parse(d.mp, v);
+          d.suffix += flag ? (v == "true" ? "_" + o->tag : "") : "_" + o->tag + v;
+          if (values.size() > 1) d.curve += flag ? (v == "true" ? " " + o->key() : "") : " " + o->tag + v;
+          next.push_back(d);
         }
-    } else if (g == "mrcs") {
-      for (int rows : p.mrcsRows)
-        for (int cl : p.mrcsClusters) {
-          Cell c{"_r" + std::to_string(rows) + "_c" + std::to_string(cl), {}};
-          c.mp.many.mrcs.rows = rows;
-          c.mp.many.mrcs.clusters = cl;
-          cells.push_back(c);
-        }
-    } else {
-      cells.push_back({"", {}});
+      cells = std::move(next);
     }
     for (size_t n : p.lights)
       for (const Cell& cell : cells)
@@ -228,11 +242,14 @@ Plan planStudy(const StudyParams& p, int width, int height) {
           double pairs = double(width) * height * spp * double(n);
           std::string name = m + "_" + std::to_string(n) + cell.suffix +
                              (p.spps.size() > 1 ? "_" + std::to_string(spp) + "spp" : "");
-          if (g == "brute" && pairs > p.maxPairs) {
+          if (info.gatherer->name == "brute" && pairs > p.maxPairs) {
             plan.skipped.push_back(name + ": " + fmt(pairs) + " light-pixel pairs is over the brute-force limit " + fmt(p.maxPairs));
             continue;
           }
-          RunSpec r{name, cell.mp, {}};
+          RunSpec r;
+          r.name = name;
+          r.mp = cell.mp;
+          r.curve = cell.curve;
           r.mp.method = m;
           r.mp.trace.count = n;
           r.mp.trace.seed = p.seed;
@@ -285,13 +302,9 @@ StudyRun executeRun(const StudyParams& p, const Scene& scene, const Image& ref, 
   run.method = mp.method;
   run.progressive = spec.progressive;
   run.iterationCurve = iterationCurve;
-  // A curve per method over the light counts; stochastic cuts, and each MRCS cluster count
-  // when there are several, are curves of their own.
-  const GathererInfo* gi = methodInfo(mp.method).gatherer;
-  run.curve = mp.method;
-  if (gi && gi->name == "cut" && mp.many.cut.stochastic) run.curve += " stochastic";
-  if (gi && gi->name == "mrcs" && p.mrcsClusters.size() > 1) run.curve += " c" + std::to_string(mp.many.mrcs.clusters);
-  if (gi && gi->name == "mrcs" && p.mrcsRows.size() > 1) run.curve += " r" + std::to_string(mp.many.mrcs.rows);
+  // A curve per method over the light counts, and one per value of an option swept over
+  // several (planStudy).
+  run.curve = spec.curve.empty() ? mp.method : spec.curve;
   // A progressive run is a curve of its own (its iterations).
   if (spec.progressive) run.curve += " progressive " + std::to_string(mp.trace.count) + " lights";
   run.params = toJson(mp);

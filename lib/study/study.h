@@ -6,13 +6,15 @@
 // | parameter     | default                    | meaning                                        |
 // |---------------|----------------------------|------------------------------------------------|
 // | methods       | pt, vpl, vsl, vsl-cuts,    | methods to run (vpl is the clamped baseline)   |
-// |               | vsl-mrcs                   |                                                |
+// |               | vsl-mrcs, vsl-tree         |                                                |
 // | ptTimes       | 1, 2, 4, 8, 16 s           | time budgets of the path tracer                |
 // | lights        | 1e3, 1e4, 1e5              | light counts of the many-light methods         |
-// | cutErrors     | 0.02                       | cut thresholds of the cut methods              |
-// | stochastic    | false, true                | cut methods: deterministic and stochastic cuts |
-// | mrcsRows      | 300                        | rows of the MRCS methods                       |
-// | mrcsClusters  | 300, 1000                  | clusters of the MRCS methods                   |
+// | sweeps        | the rows' (methods.cpp):   | the method options swept: a run per value,     |
+// |               | --cut-error 0.02,          | crossed with the method's other sweeps         |
+// |               | --stochastic false,true,   |                                                |
+// |               | --rows 300, --clusters     |                                                |
+// |               | 300,1000, --tree-samples 8 |                                                |
+// | options       | none                       | method options given once, for every run       |
 // | spps          | 4                          | samples per pixel of the many-light methods    |
 // | maxPairs      | 4e9                        | brute-force runs above this many light-pixel   |
 // |               |                            | pairs are skipped (and listed as skipped)      |
@@ -47,13 +49,14 @@ struct StudyParams {
   double makeReference = 0; // > 0: render the reference for this many seconds if it is missing
   int width = 256, height = 256;  // of a reference made here
   std::string outDir = "study";
-  std::vector<std::string> methods = {"pt", "vpl", "vsl", "vsl-cuts", "vsl-mrcs"};
+  std::vector<std::string> methods = {"pt", "vpl", "vsl", "vsl-cuts", "vsl-mrcs", "vsl-tree"};
   std::vector<double> ptTimes = {1, 2, 4, 8, 16};
   std::vector<size_t> lights = {1000, 10000, 100000};
-  std::vector<float> cutErrors = {0.02f};
-  std::vector<bool> stochastic = {false, true};
-  std::vector<int> mrcsRows = {300};
-  std::vector<int> mrcsClusters = {300, 1000};
+  // The method options' sweeps by option name ("--cut-error": {"0.01", "0.02"}); an option whose
+  // registry row declares a sweep (method_option.h) and that is not here takes the row's.
+  std::map<std::string, std::vector<std::string>> sweeps;
+  // Method options given once ("--direct": "cut"), for every run whose method uses them.
+  std::map<std::string, std::string> options;
   std::vector<int> spps = {4};  // anti-aliasing: at 1 spp visible emitter edges dominate relMSE
   double maxPairs = 4e9;
   uint64_t seed = 1;
@@ -62,7 +65,6 @@ struct StudyParams {
   // --shard K/N (1 <= K <= N): only the grid's runs i with i % N == K - 1, written with their
   // index to OUT/shard-K-of-N.json (and OUT/runs/) for mergeStudies; 0: the whole grid.
   int shard = 0, shards = 0;
-  DirectMode direct = DirectMode::Auto;  // the cut methods' direct light (methods.h)
   // > 0: every many-light configuration (light count, cell, spp) also renders progressively
   // (integrator/progressive.h) for this many seconds: one run whose iterations give a whole
   // curve of error against time.
