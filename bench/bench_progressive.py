@@ -116,13 +116,17 @@ def svg(path, title, series, floor):
 
 
 def reference(a, scene, d, tag, seed, secs):
+    """A reference: rendered when missing; with --ref-extend T, one kept is resumed for T more seconds
+    from its checkpoint (references can grow over several sessions)."""
     exr = os.path.join(d, "ref_%s.exr" % tag)
-    if not os.path.exists(exr):
-        ck = os.path.join(d, "ref_%s.ckpt" % tag)
-        print("  reference %s: path tracer for %g s" % (tag, secs), flush=True)
+    ck = os.path.join(d, "ref_%s.ckpt" % tag)
+    extend = os.path.exists(exr) and os.path.exists(ck) and a.ref_extend > 0
+    if not os.path.exists(exr) or extend:
+        t = a.ref_extend if extend else secs
+        print("  reference %s: path tracer for %g s%s" % (tag, t, " more" if extend else ""), flush=True)
         run([a.cli, "render", scene, "--method", "pt", "--width", str(a.size), "--height", str(a.size),
-             "--time", str(secs), "--seed", str(seed), "--checkpoint", ck, "--checkpoint-interval", "60",
-             "-o", exr, "--no-png", "-q"])
+             "--time", str(t), "--seed", str(seed), "--checkpoint", ck, "--checkpoint-interval", "60",
+             "-o", exr, "--no-png", "-q"] + (["--resume"] if extend else []))
     return exr
 
 
@@ -230,6 +234,8 @@ def main():
     ap.add_argument("--size", type=int, default=128)
     ap.add_argument("--time", type=float, default=300)
     ap.add_argument("--ref-time", type=float, default=1800)
+    ap.add_argument("--ref-extend", type=float, default=0,
+                    help="resume each kept reference from its checkpoint for this many more seconds")
     ap.add_argument("--pt-start", type=float, default=1.0)
     ap.add_argument("--lights", type=int, default=10000)
     ap.add_argument("--spp", type=int, default=1, help="samples per iteration")

@@ -5,7 +5,7 @@
 set -euo pipefail
 pkgs=(build-essential cmake pkg-config libembree-dev libflann-dev liblz4-dev libopenexr-dev libglm-dev
       libtinygltf-dev nlohmann-json3-dev libstb-dev libtbb-dev libcli11-dev libgtest-dev
-      libbenchmark-dev "$@")
+      libbenchmark-dev pybind11-dev python3-dev python3-numpy python3-pytest python3-matplotlib "$@")
 missing=()
 for p in "${pkgs[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

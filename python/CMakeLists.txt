@@ -1,0 +1,22 @@
+# The Python package `vslcuts`: the compiled core _vslcuts (src/module.cpp, pybind11) and the thin
+# layer vslcuts/__init__.py, laid out in build/python/vslcuts so that PYTHONPATH=build/python
+# imports it from a build tree.
+pybind11_add_module(_vslcuts MODULE NO_EXTRAS src/module.cpp)  # no LTO: the link stays seconds
+target_link_libraries(_vslcuts PRIVATE vslcuts)
+set(VSLCUTS_PY_DIR ${CMAKE_BINARY_DIR}/python/vslcuts)
+set_target_properties(_vslcuts PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${VSLCUTS_PY_DIR})
+configure_file(vslcuts/__init__.py ${VSLCUTS_PY_DIR}/__init__.py COPYONLY)
+
+if(VSLCUTS_BUILD_TESTS)
+  execute_process(COMMAND ${Python3_EXECUTABLE} -c "import numpy, pytest" RESULT_VARIABLE VSLCUTS_PY_TEST_DEPS
+                  OUTPUT_QUIET ERROR_QUIET)
+  if(VSLCUTS_PY_TEST_DEPS EQUAL 0)
+    add_test(NAME Python.Pytest
+             COMMAND ${Python3_EXECUTABLE} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/tests)
+    set_tests_properties(Python.Pytest PROPERTIES
+      ENVIRONMENT "PYTHONPATH=${CMAKE_BINARY_DIR}/python;VSLCUTS_CLI=$<TARGET_FILE:vslcuts_cli>"
+      TIMEOUT 600)
+  else()
+    message(STATUS "vslcuts: the Python tests need python3-numpy and python3-pytest (not found)")
+  endif()
+endif()

@@ -1,0 +1,345 @@
+// _vslcuts: the library bound for Python (the package `vslcuts`, python/vslcuts/__init__.py, is
+// the thin layer users import). Method options are the registry rows' (integrator/method_option.h):
+// a keyword is an option's key, so nothing here lists them a second time.
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+
+#include <atomic>
+#include <chrono>
+#include <csignal>
+#include <cstring>
+#include <fstream>
+#include <mutex>
+
+#include "core/error.h"
+#include "core/interrupt.h"
+#include "core/log.h"
+#include "image/image.h"
+#include "image/metrics.h"
+#include "integrator/memory.h"
+#include "integrator/methods.h"
+#include "integrator/progressive.h"
+#include "integrator/render.h"
+#include "integrator/run_report.h"
+#include "scene/builtin.h"
+
+namespace py = pybind11;
+using namespace vslcuts;
+
+namespace {
+
+py::object fromJson(const nlohmann::json& j) { return py::module_::import("json").attr("loads")(j.dump()); }
+
+py::array_t<float> toArray(const Image& img) {
+  py::array_t<float> a({size_t(img.height), size_t(img.width), size_t(img.channels)});
+  std::memcpy(a.mutable_data(), img.data.data(), img.data.size() * sizeof(float));
+  return a;
+}
+
+Image fromArray(const py::array_t<float, py::array::c_style | py::array::forcecast>& a) {
+  if (a.ndim() != 3 || (a.shape(2) != 3 && a.shape(2) != 1))
+    throw py::value_error("an image is an (H, W, 3) or (H, W, 1) array");
+  Image img(int(a.shape(1)), int(a.shape(0)), int(a.shape(2)));
+  std::memcpy(img.data.data(), a.data(), img.data.size() * sizeof(float));
+  return img;
+}
+
+struct PyScene {
+  std::shared_ptr<Scene> scene;
+  std::vector<std::string> warnings;
+  double loadSeconds = 0;
+};
+
+nlohmann::json sceneInfo(const PyScene& s) {
+  const Scene& sc = *s.scene;
+  const Box3& b = sc.bounds();
+  size_t texBytes = 0;
+  for (const Texture& t : sc.textures) texBytes += t.bytes();
+  return {{"name", sc.name},
+          {"triangles", sc.stats.triangles},
+          {"skipped_degenerate", sc.stats.skippedDegenerate},
+          {"skipped_non_finite", sc.stats.skippedNonFinite},
+          {"materials", sc.materials.size()},
+          {"textures", sc.textures.size()},
+          {"texture_bytes", texBytes},
+          {"lights", {{"emissive_triangles", sc.stats.emissiveTriangles},
+                      {"punctual", sc.stats.punctualLights},
+                      {"environment", sc.lights.hasEnv()},
+                      {"total_power", sc.lights.totalPower()}}},
+          {"bounds", {{b.lo.x, b.lo.y, b.lo.z}, {b.hi.x, b.hi.y, b.hi.z}}},
+          {"camera", {{"from_file", sc.hasCamera}, {"yfov_degrees", sc.camera.yfov * 180.0 / kPi}}},
+          {"load_seconds", s.loadSeconds},
+          {"warnings", s.warnings}};
+}
+
+// Load errors as Python expects them: a missing file is FileNotFoundError, any other bad scene
+// a SceneError (a ValueError), both with the CLI's message.
+py::object gSceneError;
+
+PyScene loadScene(const std::string& arg, std::optional<std::vector<float>> envColor, bool defaultLight,
+                  bool allowOutsidePaths) {
+  LoadOptions o;
+  o.defaultLight = defaultLight;
+  o.allowOutsidePaths = allowOutsidePaths;
+  if (envColor) {
+    if (envColor->size() != 3) throw py::value_error("env_color: three numbers (R, G, B)");
+    o.envColor = Spectrum((*envColor)[0], (*envColor)[1], (*envColor)[2]);
+  }
+  if (arg.rfind("builtin:", 0) != 0 && !std::ifstream(arg).good()) {
+    PyErr_SetString(PyExc_FileNotFoundError, (arg + ": no such file").c_str());
+    throw py::error_already_set();
+  }
+  Log log;
+  log.quiet = true;
+  PyScene s;
+  auto t0 = std::chrono::steady_clock::now();
+  try {
+    py::gil_scoped_release release;
+    s.scene = loadSceneArg(arg, log, o);
+  } catch (const Error& e) {
+    PyErr_SetString(gSceneError.ptr(), e.what());
+    throw py::error_already_set();
+  }
+  s.loadSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  s.warnings = log.warnings;
+  return s;
+}
+
+// Ctrl-C while a render runs without the GIL: Python runs its signal handlers only on the main
+// thread between bytecodes, so for the render's time SIGINT gets a handler of ours that asks the
+// renderer to stop (it does within a tile); the render then raises KeyboardInterrupt. Nested
+// and concurrent renders share one installation (the first installs, the last restores).
+class SigintScope {
+ public:
+  SigintScope() {
+    std::lock_guard<std::mutex> lock(mutex());
+    if (depth()++ == 0) {
+      hit().store(false);
+      previous() = std::signal(SIGINT, &SigintScope::onSigint);
+    }
+  }
+  ~SigintScope() {
+    std::lock_guard<std::mutex> lock(mutex());
+    if (--depth() == 0) std::signal(SIGINT, previous());
+  }
+  static bool hitSince() { return hit().load(); }
+
+ private:
+  static void onSigint(int) {
+    hit().store(true);
+    requestInterrupt();
+  }
+  static std::mutex& mutex() {
+    static std::mutex m;
+    return m;
+  }
+  static int& depth() {
+    static int d = 0;
+    return d;
+  }
+  static std::atomic<bool>& hit() {
+    static std::atomic<bool> h{false};
+    return h;
+  }
+  using Handler = void (*)(int);
+  static Handler& previous() {
+    static Handler h = SIG_DFL;
+    return h;
+  }
+};
+
+std::string optionText(const MethodOption& o, const py::handle& v) {
+  if (py::isinstance<py::bool_>(v)) return v.cast<bool>() ? "true" : "false";
+  if (py::isinstance<py::float_>(v)) {
+    char s[64];
+    std::snprintf(s, sizeof s, "%.17g", v.cast<double>());
+    return s;
+  }
+  return py::str(v).cast<std::string>();
+}
+
+py::dict renderScene(const PyScene& s, const std::string& method, int width, int height, int spp, double time,
+                int iterations, double radiusAlpha, uint64_t seed, int threads, bool aovs, bool quiet,
+                const py::kwargs& options) {
+  MethodParams mp;
+  try {
+    mp.method = method;
+    methodInfo(method);
+  } catch (const Error& e) {
+    throw py::value_error(e.what());
+  }
+  const MethodInfo& info = methodInfo(method);
+  py::list warnings;
+  for (auto item : options) {
+    const std::string key = py::str(item.first);
+    const MethodOption* found = nullptr;
+    for (const MethodOption* o : methodOptions())
+      if (o->key() == key) found = o;
+    if (!found) {
+      std::string known;
+      for (const MethodOption* o : methodOptions()) known += (known.empty() ? "" : ", ") + o->key();
+      throw py::type_error("render() got an unexpected keyword argument '" + key + "' (method options: " + known + ")");
+    }
+    try {
+      found->parse(mp, optionText(*found, item.second));
+    } catch (const Error& e) {
+      throw py::value_error(e.what());
+    }
+    if (!info.usesOption(found->name)) warnings.append(key + " has no effect with method " + method);
+  }
+  for (const auto& w : warnings) py::module_::import("warnings").attr("warn")(w);
+  RenderParams rp;
+  rp.width = width;
+  rp.height = height;
+  resolveResolution(*s.scene, rp);  // the CLI's default: 512 on the long side, the camera's aspect
+  rp.spp = spp > 0 ? spp : info.defaultSpp;
+  rp.timeBudget = time;
+  rp.iterations = iterations;
+  rp.seed = seed;
+  rp.threads = threads;
+  rp.aovs = aovs;
+  rp.quiet = quiet;
+  mp.trace.seed = seed;
+  mp.trace.threads = threads;
+  mp.width = rp.width;
+  mp.height = rp.height;
+  mp.viewAspect = float(rp.width) / float(rp.height);
+  mp.quiet = quiet;
+  const bool progressive = info.kind && (iterations > 1 || (iterations == 0 && time > 0));
+  mp.many.vpl.progressive = progressive;
+  const MemoryEstimate mem = estimateMemory(mp, rp.width, rp.height, aovs, directPlan(*s.scene, mp).lights());
+  if (mem.total() > availableMemory(nullptr)) {
+    PyErr_SetString(PyExc_MemoryError, ("the run needs about " + formatBytes(double(mem.total())) +
+                                        "; use fewer lights or a smaller image").c_str());
+    throw py::error_already_set();
+  }
+
+  nlohmann::json prep;
+  std::unique_ptr<Integrator> integ;
+  std::unique_ptr<ProgressiveSource> source;
+  RenderOutput out;
+  double prepSeconds = 0;
+  bool interrupted = false;
+  {
+    SigintScope sigint;
+    try {
+      py::gil_scoped_release release;
+      auto t0 = std::chrono::steady_clock::now();
+      if (progressive)
+        source = std::make_unique<ProgressiveSource>(*s.scene, mp, radiusAlpha);
+      else
+        integ = makeIntegrator(*s.scene, mp, &prep);
+      prepSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      out = progressive ? renderIterations(*s.scene, *source, rp) : render(*s.scene, *integ, rp);
+    } catch (const Interrupted&) {
+      interrupted = true;
+    } catch (const Error& e) {
+      interruptFlag().store(false);
+      throw py::value_error(e.what());
+    }
+    interrupted = interrupted || SigintScope::hitSince() || out.stats.interrupted;
+    interruptFlag().store(false);
+  }
+  if (interrupted) {
+    PyErr_SetNone(PyExc_KeyboardInterrupt);
+    throw py::error_already_set();
+  }
+  if (progressive) prep = source->lastPrepare();
+  const Integrator& used = progressive ? *source->current() : *integ;
+
+  nlohmann::json params = toJson(mp);
+  params["scene"] = s.scene->name;
+  params["width"] = rp.width;
+  params["height"] = rp.height;
+  params["spp"] = out.stats.spp;
+  params["time_budget"] = rp.timeBudget;
+  params["seed"] = rp.seed;
+  if (progressive) {
+    params["progressive"] = true;
+    params["iterations"] = int(out.stats.iterations.size());
+    params["spp_per_iteration"] = rp.spp;
+    params["radius_alpha"] = radiusAlpha;
+  }
+  RunRecord rec;
+  rec.scene = s.scene.get();
+  rec.integrator = &used;
+  rec.params = params;
+  rec.prepare = prep;
+  rec.output = &out;
+  rec.loadSeconds = s.loadSeconds;
+  rec.prepareSeconds = prepSeconds;
+  rec.warnings = s.warnings;
+  for (const auto& w : prepareWarnings(prep)) rec.warnings.push_back(w);
+  nlohmann::json stats = runJson(rec);
+  stats["memory"]["estimate"] = mem.total();
+
+  py::dict r;
+  r["rgb"] = toArray(out.color);
+  py::dict a;
+  if (aovs) {
+    a["albedo"] = toArray(out.albedo);
+    a["normal"] = toArray(out.normal);
+    a["depth"] = toArray(out.depth);
+    for (size_t e = 0; e < out.extra.size(); ++e) a[py::str(out.extraNames[e])] = toArray(out.extra[e]);
+  }
+  r["aovs"] = a;
+  r["stats"] = fromJson(stats);
+  r["params"] = fromJson(params);
+  return r;
+}
+
+}  // namespace
+
+PYBIND11_MODULE(_vslcuts, m) {
+  m.doc() = "vslcuts: many-light rendering for glossy global illumination (the compiled core)";
+  gSceneError = py::reinterpret_borrow<py::object>(PyErr_NewException("vslcuts.SceneError", PyExc_ValueError, nullptr));
+  m.attr("SceneError") = gSceneError;
+
+  py::class_<PyScene>(m, "Scene")
+      .def_property_readonly("info", [](const PyScene& s) { return fromJson(sceneInfo(s)); })
+      .def("__repr__", [](const PyScene& s) {
+        return "<vslcuts.Scene " + s.scene->name + ": " + std::to_string(s.scene->stats.triangles) + " triangles>";
+      });
+  m.def("load_scene", &loadScene, py::arg("scene"), py::arg("env_color") = py::none(), py::arg("default_light") = true,
+        py::arg("allow_outside_paths") = false,
+        "Loads a glTF file or builtin:NAME. A scene with no light is lit by a white environment "
+        "(with a warning in .info) unless default_light=False.");
+  m.def("_render", &renderScene, py::arg("scene"), py::arg("method"), py::arg("width"), py::arg("height"),
+        py::arg("spp"), py::arg("time"), py::arg("iterations"), py::arg("radius_alpha"), py::arg("seed"),
+        py::arg("threads"), py::arg("aovs"), py::arg("quiet"));
+  m.def("methods", [] { return fromJson(methodsJson()); },
+        "Every method: name, light kind, gatherer, default spp, help and its options (key, type, range or "
+        "choices, default, help).");
+  m.def("builtin_scenes", &builtinSceneNames);
+  m.def("read_exr", [](const std::string& path) {
+    try {
+      return toArray(readExr(path));
+    } catch (const Error& e) {
+      throw py::value_error(e.what());
+    }
+  });
+  m.def("write_exr", [](const std::string& path, const py::array_t<float, py::array::c_style | py::array::forcecast>& a) {
+    Image img = fromArray(a);
+    std::vector<std::string> ch = img.channels == 3 ? std::vector<std::string>{"R", "G", "B"} : std::vector<std::string>{"Y"};
+    try {
+      writeExr(path, {{"", ch, &img}}, {{"software", "vslcuts 0.1"}});
+    } catch (const Error& e) {
+      throw py::value_error(e.what());
+    }
+  });
+  m.def("write_png", [](const std::string& path, const py::array_t<float, py::array::c_style | py::array::forcecast>& a,
+                        float exposure) { writePngPreview(path, fromArray(a), exposure); },
+        py::arg("path"), py::arg("rgb"), py::arg("exposure") = 0.0f);
+  m.def("_compare", [](const py::array_t<float, py::array::c_style | py::array::forcecast>& t,
+                       const py::array_t<float, py::array::c_style | py::array::forcecast>& r) {
+    Image a = fromArray(t), b = fromArray(r);
+    if (a.width != b.width || a.height != b.height || a.channels != b.channels)
+      throw py::value_error("the test and the reference differ in size");
+    ImageMetrics m = compareImages(a, b);
+    py::dict d;
+    d["relmse"] = m.relMse, d["rmse"] = m.rmse, d["mare"] = m.mare, d["ssim"] = m.ssim;
+    d["mean_luminance_ratio"] = m.meanRatio;
+    return d;
+  });
+}
