@@ -155,7 +155,7 @@ int runRender(const RenderArgs& a) {
   const bool progressive =
       methodInfo(mp.method).kind && (a.iterations > 1 || (a.iterations == 0 && rp.timeBudget > 0));
   rp.iterations = a.iterations;
-  mp.many.vpl.progressive = progressive;
+  setProgressive(mp, progressive);
   Image reference;  // rank 0 alone scores the image
   if (!a.reference.empty() && lead()) {
     reference = readExr(a.reference);

@@ -271,6 +271,24 @@ TEST(Progressive, ClampRisesAndItsBiasFalls) {
   std::printf("clamp loss: one set %.3f; progressive iterations 0-63 %.3f, 192-255 %.3f\n", one, early, late);
 }
 
+// The progressive defaults, resolved in the run JSON: the VSL radius scale, the VPL clamp's
+// distance and emission; values given are kept.
+TEST(Progressive, DefaultsOfTheMode) {
+  MethodParams v;
+  v.method = "vsl-cuts";
+  EXPECT_FLOAT_EQ(toJson(v)["vsl_scale"].get<float>(), 1.0f);
+  setProgressive(v, true);
+  EXPECT_FLOAT_EQ(toJson(v)["vsl_scale"].get<float>(), kProgressiveRadiusScale);
+  v.radius.scale = 2;
+  EXPECT_FLOAT_EQ(toJson(v)["vsl_scale"].get<float>(), 2.0f);
+  MethodParams c;
+  c.method = "vpl-cuts";
+  EXPECT_TRUE(toJson(c)["diffuse_emission"].get<bool>());
+  setProgressive(c, true);
+  EXPECT_FALSE(toJson(c)["diffuse_emission"].get<bool>());
+  EXPECT_FLOAT_EQ(toJson(c)["clamp_distance"].get<float>(), kProgressiveClampDistance);
+}
+
 // The command: --iterations N renders N light sets, --time is progressive for a many-light
 // method (and --iterations 1 keeps one light set), --reference gives each iteration's error in
 // --stats, the last equal to the result's; a reference of another size is refused by name;
@@ -286,6 +304,7 @@ TEST(Progressive, CommandLine) {
   ASSERT_EQ(r.exitCode, 0) << r.output;
   nlohmann::json j = nlohmann::json::parse(test::readFile(stats));
   EXPECT_TRUE(j["params"]["progressive"].get<bool>());
+  EXPECT_FLOAT_EQ(j["params"]["vsl_scale"].get<float>(), kProgressiveRadiusScale);  // auto when progressive
   EXPECT_EQ(j["params"]["iterations"], 3);
   EXPECT_EQ(j["spp"], 3);
   ASSERT_EQ(j["iterations"]["per_iteration"].size(), 3u);

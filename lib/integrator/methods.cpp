@@ -58,8 +58,12 @@ const LightKindInfo kVsl{
     "vsl", true,
     {integerOption("--vsl-k", [](MethodParams& p) -> int& { return p.radius.k; }, 1, 1024,
                    "vsl: radius from the distance to the k-th nearest light"),
-     realOption("--vsl-scale", [](MethodParams& p) -> float& { return p.radius.scale; }, 1e-6, 1e6,
-                "vsl: radius scale s"),
+     [] {
+       MethodOption o = realOption("--vsl-scale", [](MethodParams& p) -> float& { return p.radius.scale; }, 0, 1e6,
+                                   "vsl: radius scale s (0: 1 for one light set, 0.5 when progressive)");
+       o.json = [](const MethodParams& p) { return nlohmann::json(p.radius.resolvedScale()); };
+       return o;
+     }(),
      realOption("--vsl-rmin", [](MethodParams& p) -> float& { return p.radius.rMin; }, 0, 1e30,
                 "vsl: smallest radius in scene units (0: 1e-4 x diagonal)"),
      realOption("--vsl-rmax", [](MethodParams& p) -> float& { return p.radius.rMax; }, 0, 1e30,
@@ -290,7 +294,7 @@ std::unique_ptr<Integrator> makeIntegrator(const Scene& scene, MethodParams p, n
     rs = assignVslRadii(set.lights, p.radius, scene.bounds().diagonal(), p.trace.threads);
     st["radius"] = {{"min", rs.min}, {"median", rs.median}, {"max", rs.max},
                     {"clamp_min", rs.rMin}, {"clamp_max", rs.rMax}, {"k", p.radius.k},
-                    {"scale", p.radius.scale}};
+                    {"scale", p.radius.resolvedScale()}};
     st["time_knn"] = rs.seconds;
   }
   const bool directCut = direct.cut;
@@ -323,6 +327,11 @@ std::unique_ptr<Integrator> makeIntegrator(const Scene& scene, MethodParams p, n
                                                      info.gatherer->make(p), setup, st);
   if (stats) *stats = st;
   return integ;
+}
+
+void setProgressive(MethodParams& p, bool progressive) {
+  p.many.vpl.progressive = progressive;
+  p.radius.progressive = progressive;
 }
 
 nlohmann::json toJson(const MethodParams& p) {

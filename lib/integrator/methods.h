@@ -121,6 +121,10 @@ DirectPlan directPlan(const Scene& scene, const MethodParams& params);
 // warnings. Throws InputError for an unknown method.
 std::unique_ptr<Integrator> makeIntegrator(const Scene& scene, MethodParams params, nlohmann::json* stats);
 
+// Marks the parameters as those of a progressive render (new light sets per iteration), which
+// changes the defaults of the VPL clamp, the VPL emission and the VSL radius scale.
+void setProgressive(MethodParams& p, bool progressive);
+
 // The method and every option it uses, resolved (the run JSON and the checkpoint identity).
 nlohmann::json toJson(const MethodParams& p);
 

@@ -20,7 +20,7 @@ RadiusStats assignVslRadii(std::vector<VirtualLight>& lights, const VslRadiusPar
   std::vector<float> r = kthNeighbourDistances(pts, p.k, threads);
   std::vector<Vec3>().swap(pts);
   for (size_t i = 0; i < lights.size(); ++i) {  // the distances become the radii (their median below)
-    float v = p.scale * p.shrink * r[i];
+    float v = p.resolvedScale() * p.shrink * r[i];
     r[i] = lights[i].radius = clampf(std::isfinite(v) ? v : st.rMax, st.rMin, st.rMax);
   }
   std::nth_element(r.begin(), r.begin() + r.size() / 2, r.end());

@@ -10,9 +10,18 @@
 
 namespace vslcuts {
 
+// The k-NN radius's scale when a render is progressive: its iterations average the noise of
+// smaller spheres away, and their blur's bias falls more slowly than r^2 where a glossy lobe is
+// narrower than the sphere. At 60 s (64x64, 30,000 VSLs and 1 spp an iteration) 0.5 took
+// vsl-cuts' mean from 0.983 / 0.996 / 0.993 to 0.991 / 1.000 / 0.997 on the glossy room and the
+// two spot rooms, at 0.97 / 1.01 / 1.12x the relMSE (docs/progressive.md).
+constexpr float kProgressiveRadiusScale = 0.5f;
+
 struct VslRadiusParams {
   int k = 10;
-  float scale = 1.0f;
+  float scale = 0;  // 0: the mode's default, 1 for one light set, kProgressiveRadiusScale when progressive
+  bool progressive = false;  // the light set is one iteration of a progressive render
+  float resolvedScale() const { return scale > 0 ? scale : progressive ? kProgressiveRadiusScale : 1.0f; }
   float rMin = 0;  // 0: 1e-4 x scene diagonal
   float rMax = 0;  // 0: 0.05 x scene diagonal
   // A progressive iteration's radius schedule s_i (integrator/progressive.h): every radius, and

@@ -259,7 +259,7 @@ Plan planStudy(const StudyParams& p, int width, int height) {
           if (p.progressiveTime > 0) {
             r.name = name + "_progressive_" + fmt(p.progressiveTime) + "s";
             r.progressive = true;
-            r.mp.many.vpl.progressive = true;  // its defaults, as `render --time` on a many-light method
+            setProgressive(r.mp, true);  // its defaults, as `render --time` on a many-light method
             r.rp.timeBudget = p.progressiveTime;
             r.rp.iterations = 0;
             plan.runs.push_back(r);

@@ -207,7 +207,7 @@ py::dict renderScene(const PyScene& s, const std::string& method, int width, int
   mp.viewAspect = float(rp.width) / float(rp.height);
   mp.quiet = quiet;
   const bool progressive = info.kind && (iterations > 1 || (iterations == 0 && time > 0));
-  mp.many.vpl.progressive = progressive;
+  setProgressive(mp, progressive);
   const MemoryEstimate mem = estimateMemory(mp, rp.width, rp.height, aovs, directPlan(*s.scene, mp).lights());
   if (mem.total() > availableMemory(nullptr)) {
     PyErr_SetString(PyExc_MemoryError, ("the run needs about " + formatBytes(double(mem.total())) +
