@@ -75,7 +75,9 @@ nlohmann::json sceneInfo(const PyScene& s) {
 
 // Load errors as Python expects them: a missing file is FileNotFoundError, any other bad scene
 // a SceneError (a ValueError), both with the CLI's message.
-py::object gSceneError;
+// A plain reference, kept for the process's life: a py::object global would be released after
+// the interpreter has finalized.
+PyObject* gSceneError = nullptr;
 
 PyScene loadScene(const std::string& arg, std::optional<std::vector<float>> envColor, bool defaultLight,
                   bool allowOutsidePaths) {
@@ -98,7 +100,7 @@ PyScene loadScene(const std::string& arg, std::optional<std::vector<float>> envC
     py::gil_scoped_release release;
     s.scene = loadSceneArg(arg, log, o);
   } catch (const Error& e) {
-    PyErr_SetString(gSceneError.ptr(), e.what());
+    PyErr_SetString(gSceneError, e.what());
     throw py::error_already_set();
   }
   s.loadSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -149,7 +151,7 @@ class SigintScope {
   }
 };
 
-std::string optionText(const MethodOption& o, const py::handle& v) {
+std::string optionText(const py::handle& v) {
   if (py::isinstance<py::bool_>(v)) return v.cast<bool>() ? "true" : "false";
   if (py::isinstance<py::float_>(v)) {
     char s[64];
@@ -182,7 +184,7 @@ py::dict renderScene(const PyScene& s, const std::string& method, int width, int
       throw py::type_error("render() got an unexpected keyword argument '" + key + "' (method options: " + known + ")");
     }
     try {
-      found->parse(mp, optionText(*found, item.second));
+      found->parse(mp, optionText(item.second));
     } catch (const Error& e) {
       throw py::value_error(e.what());
     }
@@ -293,8 +295,8 @@ py::dict renderScene(const PyScene& s, const std::string& method, int width, int
 
 PYBIND11_MODULE(_vslcuts, m) {
   m.doc() = "vslcuts: many-light rendering for glossy global illumination (the compiled core)";
-  gSceneError = py::reinterpret_borrow<py::object>(PyErr_NewException("vslcuts.SceneError", PyExc_ValueError, nullptr));
-  m.attr("SceneError") = gSceneError;
+  gSceneError = PyErr_NewException("vslcuts.SceneError", PyExc_ValueError, nullptr);  // a new reference, never released
+  m.attr("SceneError") = py::handle(gSceneError);
 
   py::class_<PyScene>(m, "Scene")
       .def_property_readonly("info", [](const PyScene& s) { return fromJson(sceneInfo(s)); })
