@@ -56,6 +56,18 @@ Spectrum ManyLightIntegrator::Li(const Scene& scene, const Ray& cameraRay, Rng& 
   return tracePath(scene, cameraRay, &rng, counters, aovs, nullptr);
 }
 
+namespace {
+// A generator keyed by a ray, for the gatherers' own camera points (no path stream): the same
+// ray always makes the same choice.
+Rng keyedByRay(const Ray& ray, int depth) {
+  uint32_t bits[6];
+  std::memcpy(bits, &ray.o, sizeof(Vec3));
+  std::memcpy(bits + 3, &ray.d, sizeof(Vec3));
+  return Rng::forKey((uint64_t(bits[0]) << 32 | bits[1]) ^ bits[2], (uint64_t(bits[3]) << 32 | bits[4]) ^ bits[5],
+                     uint64_t(depth));
+}
+}  // namespace
+
 Spectrum ManyLightIntegrator::tracePath(const Scene& scene, const Ray& cameraRay, Rng* rng,
                                         RayCounters& counters, Aovs* aovs,
                                         std::vector<ShadingPoint>* deferred) const {
@@ -63,13 +75,24 @@ Spectrum ManyLightIntegrator::tracePath(const Scene& scene, const Ray& cameraRay
   Ray ray = cameraRay;
   int depth = 0;
   const int maxDepth = setup_.maxDepth < 0 ? kMaxBounces : setup_.maxDepth;
+  // How a vertex was reached (the header's split): from the camera or through a delta lobe (its
+  // emission counts and it reflects all its light); through a sharp lobe (all its reflected
+  // light; its emission was the last vertex's direct light); or through a smooth lobe, onto a
+  // sharp one (`sharpOnly`: only what its sharp lobes reflect, the virtual lights carry the rest).
+  bool countEmission = true, sharpOnly = false;
+  bool pending = false;  // the vertex is already found: `pendingHit`
+  SurfaceInteraction pendingHit;
   ++counters.cameraRays;
   for (;;) {
     ShadingPoint x;
-    if (!scene.intersect(ray, &x.si)) {
-      // Reached only at depth 0 or after delta bounces: the environment counts in full (not for
-      // the gatherers' own camera points, rng == null, which collect shading points only).
-      if (scene.lights.hasEnv() && rng) L += beta * scene.lights.envRadiance(ray.d);
+    if (pending) {
+      x.si = pendingHit;
+      pending = false;
+    } else if (!scene.intersect(ray, &x.si)) {
+      // The environment counts in full at depth 0 or after delta bounces (not for the
+      // gatherers' own camera points, rng == null, which collect shading points only); after
+      // any other bounce it was that vertex's direct light.
+      if (countEmission && scene.lights.hasEnv() && rng) L += beta * scene.lights.envRadiance(ray.d);
       break;
     }
     const SurfaceInteraction& si = x.si;
@@ -84,9 +107,8 @@ Spectrum ManyLightIntegrator::tracePath(const Scene& scene, const Ray& cameraRay
       std::memcpy(b, &ray.o, 12), std::memcpy(b + 3, &ray.d, 12);
       x.key = hashCombine(hashCombine(uint64_t(b[0]) << 32 | b[1], uint64_t(b[2]) << 32 | b[3]), uint64_t(b[4]) << 32 | b[5]);
     }
-    // Reached only at depth 0 or after delta bounces: emission counts in full.
     Spectrum Le(0);
-    if (scene.lights.triLight[si.tri] >= 0) Le = scene.lights.emitted(scene, si.tri, si.uv, si.frontFace);
+    if (countEmission && scene.lights.triLight[si.tri] >= 0) Le = scene.lights.emitted(scene, si.tri, si.uv, si.frontFace);
     L += beta * Le;
     if (depth == maxDepth) break;
     ++depth;
@@ -94,29 +116,41 @@ Spectrum ManyLightIntegrator::tracePath(const Scene& scene, const Ray& cameraRay
     x.wo = x.frame.toLocal(-ray.d);
     if (aovs && depth == 1) recordFirstHit(aovs, full, x.frame, x.wo, si.t);
     if (x.wo.z <= 0) break;
-    if (full.hasNonDelta()) {
+    // The smooth part meets the virtual lights, the sharp part is traced on (SurfaceBsdf::sharpPart).
+    const bool sharp = full.hasSharpLobe(setup_.sharpAlpha);
+    const SurfaceBsdf smooth = sharp ? full.smoothPart() : full;
+    const SurfaceBsdf sharpLobes = sharp ? full.sharpPart() : SurfaceBsdf();
+    const bool gathers = !sharpOnly && smooth.hasNonDelta() && !(sharp && smooth.isBlack());
+    const SurfaceBsdf& lit = sharpOnly ? sharpLobes : full;  // the lobes whose direct light is wanted here
+    if (lit.hasNonDelta()) {
       Spectrum direct(0);
       if (rng && !setup_.directByCut) {
-        direct = directLighting(scene, si, full, x.frame, x.wo, *rng, counters);
-      } else if (rng && setup_.environmentSampled) {
-        direct = environmentLighting(scene, si, full, x.frame, x.wo, *rng, counters);  // the rest is in the cut
+        direct = directLighting(scene, si, lit, x.frame, x.wo, *rng, counters);
+      } else if (rng) {
+        // The emitters are lights of the cut, which the smooth part meets; the environment is
+        // sampled beside it, and a sharp part samples its direct light as the path tracer does.
+        if (gathers && setup_.environmentSampled)
+          direct = environmentLighting(scene, si, smooth, x.frame, x.wo, *rng, counters);
+        if (sharp) direct += directLighting(scene, si, sharpLobes, x.frame, x.wo, *rng, counters);
       }
       L += beta * direct;
       // The cut's Weber threshold sees everything known at this point (its direct light and
       // emission), not only the indirect sum it estimates.
       x.known = direct + Le;
+    }
+    if (gathers) {
       x.beta = beta;
       x.depth = depth;
       // A transmitting point is two reflection-only receivers (bsdf.h): the reflection, and the
       // transmission as the mirrored lobe in the frame turned over (flipZ(local wi) is wi in it),
       // whose shadow rays leave from the far side. Both see the point's known light; a group
       // counts it once.
-      x.bsdf = full.reflection();
+      x.bsdf = smooth.reflection();
       ShadingPoint xt;
-      bool transmits = full.hasTransmission() && full.r.alphaX > 0;
+      bool transmits = smooth.hasTransmission() && smooth.r.alphaX > 0;
       if (transmits) {
         xt = x;
-        xt.bsdf = full.transmissionMirrored();
+        xt.bsdf = smooth.transmissionMirrored();
         xt.frame = x.frame.turnedOver();
         xt.si.ng = -si.ng;
         xt.transmitted = true;
@@ -135,7 +169,46 @@ Spectrum ManyLightIntegrator::tracePath(const Scene& scene, const Ray& cameraRay
         }
       }
     }
-    if (!full.hasDeltaLobe()) break;
+    if (!full.hasDeltaLobe()) {
+      // A scene without sharp lobes ends every camera path here, as instant radiosity does.
+      if (setup_.sharpAlpha <= 0) break;
+      // One path on: through the sharp part (all the light it reflects), or through the smooth
+      // part onto a sharp lobe (the light that lobe reflects, which no virtual light carries),
+      // picked in proportion to the lobes' weights so that the path never branches.
+      Rng keyed;
+      Rng& r = rng ? *rng : (keyed = keyedByRay(ray, depth));
+      if (!sharp && !setup_.sharpCaustics) break;
+      float pSharp = !sharp                                                         ? 0.0f
+                     : (sharpOnly || smooth.isBlack() || !setup_.sharpCaustics) ? 1.0f
+                                                                                 : full.sharpProbability(x.wo.z);
+      bool viaSharp = pSharp >= 1 || (pSharp > 0 && r.uniform() < pSharp);
+      float prob = viaSharp ? pSharp : 1.0f - pSharp;
+      const SurfaceBsdf& part = viaSharp ? sharpLobes : smooth;
+      BsdfSample bs;
+      float uc = r.uniform();
+      Vec2 u(r.uniform(), r.uniform());
+      if (!(prob > 0) || !part.sample(x.wo, uc, u, &bs) || bs.delta) break;
+      Vec3 wi = x.frame.toWorld(bs.wi);
+      if (!sameSide(wi, si.ng, bs.wi, part)) break;
+      beta *= bs.weight / prob;
+      if (depth >= setup_.rrDepth) {
+        float q = std::max(0.0f, 1.0f - maxComponent(beta));
+        if (r.uniform() < q) break;
+        beta /= 1.0f - q;
+      }
+      if (isBlack(beta) || !isFinite(beta)) break;
+      ray = Ray{offsetRayOrigin(si.p, si.ng, wi), wi, kInf};
+      ++counters.bounceRays;
+      if (!viaSharp) {
+        // The smooth lobe's ray counts only where it lands on a sharp lobe.
+        Frame hf;
+        if (!scene.intersect(ray, &pendingHit) || !scene.bsdf(pendingHit, &hf).hasSharpLobe(setup_.sharpAlpha)) break;
+        pending = true;
+      }
+      countEmission = false;
+      sharpOnly = !viaSharp;
+      continue;
+    }
     // Delta lobes are followed without branching: the mirror (weighted by its Fresnel term) or,
     // for a thin transmitting wall, straight through (T (1 - F)), one of the two picked in
     // proportion to its weight. The gatherers' own camera points (no random number) pick with a
@@ -146,17 +219,7 @@ Spectrum ManyLightIntegrator::tracePath(const Scene& scene, const Ray& cameraRay
     if (!isBlack(ft)) {
       float pr = luminance(fr), pt = luminance(ft);
       float pThrough = pr + pt > 0 ? pt / (pr + pt) : 1.0f;
-      float u;
-      if (rng) {
-        u = rng->uniform();
-      } else {
-        uint32_t bits[6];
-        std::memcpy(bits, &ray.o, sizeof(Vec3));
-        std::memcpy(bits + 3, &ray.d, sizeof(Vec3));
-        u = Rng::forKey((uint64_t(bits[0]) << 32 | bits[1]) ^ bits[2], (uint64_t(bits[3]) << 32 | bits[4]) ^ bits[5],
-                        uint64_t(depth))
-                .uniform();
-      }
+      float u = rng ? rng->uniform() : keyedByRay(ray, depth).uniform();
       through = u < pThrough;
       float prob = through ? pThrough : 1.0f - pThrough;
       if (!(prob > 0)) break;
@@ -168,6 +231,8 @@ Spectrum ManyLightIntegrator::tracePath(const Scene& scene, const Ray& cameraRay
     if ((glm::dot(wi, si.ng) > 0) == through || isBlack(beta)) break;
     ray = Ray{offsetRayOrigin(si.p, si.ng, wi), wi, kInf};
     ++counters.bounceRays;
+    countEmission = true;
+    sharpOnly = false;
   }
   return L;
 }

@@ -4,6 +4,24 @@
 // BSDF sampling with MIS) and the gatherer adds the virtual lights' indirect light. A light of
 // light-path depth j serves x at depth k when j + k <= maxDepth, so --max-depth means what it
 // means for the path tracer.
+//
+// Sharp lobes (--sharp-alpha: a specular lobe narrower than that GGX/Ward alpha) are traced as a
+// path, since a virtual light's connection through them is a spike that a clamp cuts off and a
+// sphere blurs. A surface's BSDF f = f_smooth + f_sharp (SurfaceBsdf::sharpPart). Virtual lights
+// are stored with f_smooth and gathered with it, so they carry the paths on which both ends of
+// every connection are smooth. The missing light at x is
+//   int [f_sharp(x) L_r(h) + f_smooth(x) L_r,sharp(h)] cos dw,
+// for h the point seen in direction w and L_r the light h reflects (its emission is x's direct
+// light): one BSDF sample of x continues the path, picked between the two terms in proportion to
+// the lobes' weights. Through f_sharp, h is a vertex like x (direct light, virtual lights for its
+// smooth part, one path on); through f_smooth, only a hit on a sharp lobe goes on, and there
+// only that lobe's direct light and its own continuation count. Each term is an unbiased
+// estimate, so the sum is the virtual lights' answer for their light set plus the path tracer's
+// for the sharp paths. With --sharp-caustics lights (the VSLs' default) the second term stays
+// with the virtual lights instead: they keep their whole BSDF, so a smooth receiver's gather
+// carries the light that sharp lobes reflect onto it, and only f_sharp(x) is traced. A scene
+// without sharp lobes never continues (bit for bit the plain method). Caustics through delta
+// lobes (perfect mirrors) are still left out, as before.
 #pragma once
 
 #include <memory>
@@ -24,6 +42,11 @@ struct ManyLightSetup {
   bool quiet = true;
   bool directByCut = false;  // the lights include emitter samples (depth 0): no sampled direct light
   bool environmentSampled = false;  // with directByCut: the environment alone is sampled per point
+  // Specular lobes narrower than this alpha are path-traced (the header; 0: none, every camera
+  // path ends at its first non-delta vertex), with Russian roulette from depth rrDepth.
+  float sharpAlpha = 0;
+  bool sharpCaustics = true;  // the smooth lobes' paths onto sharp ones (false: the lights carry them)
+  int rrDepth = 3;
 };
 
 class ManyLightIntegrator : public Integrator {

@@ -172,8 +172,32 @@ const std::vector<MethodOption>& manyLightOptions() {
       countOption("--lights", [](MethodParams& p) -> size_t& { return p.trace.count; }, 1, double(size_t(1) << 30),
                   "vpl/vsl: virtual lights to store (light paths are traced until at least this many)"),
       booleanOption("--cull-view", [](MethodParams& p) -> bool& { return p.cullView; },
-                    "vpl/vsl: drop virtual lights that cannot reach what the camera sees (true/false)")};
+                    "vpl/vsl: drop virtual lights that cannot reach what the camera sees (true/false)"),
+      realOption("--sharp-alpha", [](MethodParams& p) -> float& { return p.trace.sharpAlpha; }, 0, 1,
+                 "vpl/vsl: specular lobes narrower than this GGX/Ward alpha (roughness^2) are path-traced, "
+                 "not lit by virtual lights (0: none)"),
+      choiceOption<SharpCaustics>("--sharp-caustics", [](MethodParams& p) -> SharpCaustics& { return p.many.sharpCaustics; },
+                                  {"auto", "path", "lights"},
+                                  "vpl/vsl: the light a sharp lobe reflects onto a smooth surface: traced from the camera "
+                                  "(path) or carried by virtual lights on the sharp surfaces (lights); auto: lights for "
+                                  "VSLs, path for VPLs")};
   return options;
+}
+
+// Whether some surface may have a sharp lobe (Bsdf::hasSharpLobe): a rough bound from the
+// materials' factors (a roughness texture may make any point sharp).
+bool mayHaveSharpLobes(const Scene& scene, float sharpAlpha) {
+  if (!(sharpAlpha > 0)) return false;
+  for (const Material& m : scene.materials) {
+    if (m.kind == Material::Kind::Ward) {
+      if (std::max(m.wardAlphaX, m.wardAlphaY) < sharpAlpha && maxComponent(m.wardRhoS) > 0) return true;
+      continue;
+    }
+    float alpha = m.roughness * m.roughness;
+    float ax = m.anisotropyStrength > 0 ? alpha + (1 - alpha) * m.anisotropyStrength * m.anisotropyStrength : alpha;
+    if (m.metallicRoughnessTex.valid() ? m.roughness > 0 : (alpha > 0 && std::max(ax, alpha) < sharpAlpha)) return true;
+  }
+  return false;
 }
 
 }  // namespace
@@ -276,10 +300,18 @@ std::unique_ptr<Integrator> makeIntegrator(const Scene& scene, MethodParams p, n
   const MethodInfo& info = methodInfo(p.method);
   if (!info.kind) return std::make_unique<PathTracer>(p.path);
   p.trace.maxDepth = p.path.maxDepth;
+  // The sharp lobes' paths only where a material may have one: other scenes render the plain method.
+  const bool sharp = mayHaveSharpLobes(scene, p.trace.sharpAlpha);
+  if (!sharp) p.trace.sharpAlpha = 0;
   // Checked (and counted, so the light set is allocated once) before any light is traced.
   const DirectPlan direct = directPlan(scene, p);
   p.trace.reserveExtra = direct.lights();
-  VirtualLightSet set = traceVirtualLights(scene, p.trace);
+  // With caustics carried by lights, the lights keep their sharp lobes (only receivers split).
+  SharpCaustics caustics = p.many.sharpCaustics;
+  if (caustics == SharpCaustics::Auto) caustics = info.kind->needsRadii ? SharpCaustics::Lights : SharpCaustics::Path;
+  LightTraceParams trace = p.trace;
+  if (caustics == SharpCaustics::Lights) trace.sharpAlpha = 0;
+  VirtualLightSet set = traceVirtualLights(scene, trace);
   nlohmann::json st = {{"lights", set.lights.size()},
                        {"light_paths", set.paths},
                        {"light_rays", set.rays},
@@ -308,7 +340,11 @@ std::unique_ptr<Integrator> makeIntegrator(const Scene& scene, MethodParams p, n
     st["direct"] = {{"mode", "cut"}, {"emitter_samples", got}, {"punctual_lights", punctual},
                     {"environment_samples", env}, {"environment_sampled", direct.environmentSampled}};
   }
-  if (p.cullView && !set.lights.empty()) {
+  st["sharp_alpha"] = p.trace.sharpAlpha;
+  if (sharp) st["sharp_caustics"] = caustics == SharpCaustics::Path ? "path" : "lights";
+  // The paths through sharp lobes reach points anywhere, which the camera's box does not hold.
+  if (sharp && p.cullView) st["view_cull"] = "off: sharp lobes";
+  if (p.cullView && !sharp && !set.lights.empty()) {
     float aspect = p.viewAspect > 0 ? p.viewAspect : (scene.camera.aspectRatio > 0 ? scene.camera.aspectRatio : 1.0f);
     size_t dropped = cullOutsideView(set.lights, visibleBounds(scene, aspect));
     st["dropped_outside_view"] = dropped;
@@ -323,6 +359,9 @@ std::unique_ptr<Integrator> makeIntegrator(const Scene& scene, MethodParams p, n
   setup.quiet = p.quiet;
   setup.directByCut = directCut;
   setup.environmentSampled = directCut && direct.environmentSampled;
+  setup.sharpAlpha = p.trace.sharpAlpha;
+  setup.sharpCaustics = caustics == SharpCaustics::Path;
+  setup.rrDepth = p.path.rrDepth;
   auto integ = std::make_unique<ManyLightIntegrator>(scene, std::move(set.lights), info.kind->make(p),
                                                      info.gatherer->make(p), setup, st);
   if (stats) *stats = st;

@@ -27,6 +27,11 @@
 namespace vslcuts {
 
 enum class DirectMode { Sample, Cut, Auto };
+// The light that a sharp lobe reflects onto a smooth one (a caustic, many_light.h): traced from
+// the camera side (Path), or carried by virtual lights stored with their whole BSDF (Lights);
+// Auto: Lights for spheres, which bound a sharp lobe's spike, Path for points, whose clamp
+// would drop it (measured: README, Sharp lobes).
+enum class SharpCaustics { Auto, Path, Lights };
 
 // The many-light methods' parameters, by part.
 struct ManyLightParams {
@@ -48,6 +53,7 @@ struct ManyLightParams {
   // With the cut: the environment as directional samples in the tree (true) or sampled per
   // shading point with MIS against the BSDF (false, `--direct-env sample`, the default).
   bool envInCut = false;
+  SharpCaustics sharpCaustics = SharpCaustics::Auto;
 };
 
 struct MethodParams {

@@ -38,26 +38,30 @@ uint64_t tracePath(const Scene& scene, const LightTraceParams& p, uint64_t pathI
     SurfaceBsdf bsdf = scene.bsdf(si, &frame);
     Vec3 wIn = frame.toLocal(-ray.d);
     if (wIn.z <= 0) break;
-    if (bsdf.hasNonDelta()) {
+    // A sharp lobe emits nothing as a light: the camera paths trace it (many_light.h); the
+    // light path goes on through the whole BSDF below.
+    const bool sharp = bsdf.hasSharpLobe(p.sharpAlpha);
+    const SurfaceBsdf emits = sharp ? bsdf.smoothPart() : bsdf;
+    if (emits.hasNonDelta() && !(sharp && emits.isBlack())) {
       VirtualLight vl;
       vl.p = si.p;
       vl.frame = frame;
       vl.wIn = wIn;
-      vl.bsdf = bsdf.r;
+      vl.bsdf = emits.r;
       vl.flux = beta;
       vl.ng = si.ng;
       vl.depth = uint16_t(depth);  // depth <= kMaxLightDepth
-      if (!bsdf.hasTransmission()) {
+      if (!emits.hasTransmission()) {
         out.push_back(vl);
       } else {
         // A transmitting vertex becomes two reflection-only lights (bsdf.h): its reflection,
         // and its transmission as the mirrored lobe in the frame turned over, which emits
         // through the surface: f_t(wIn, w) = f'(wIn, flipZ(w)) and flipZ(local w) is w in the
         // flipped frame. The light's side (shadow-ray offsets) turns over with it.
-        vl.bsdf = bsdf.reflection();
+        vl.bsdf = emits.reflection();
         if (vl.bsdf.hasNonDelta()) out.push_back(vl);
-        if (bsdf.r.alphaX > 0) {
-          vl.bsdf = bsdf.transmissionMirrored();
+        if (emits.r.alphaX > 0) {
+          vl.bsdf = emits.transmissionMirrored();
           vl.frame = frame.turnedOver();
           vl.ng = -si.ng;
           out.push_back(vl);

@@ -3,7 +3,8 @@
 // Paths start on an emitter chosen by power (cosine emission from area lights), scatter with the
 // same BSDFs as the path tracer (adjoint shading-normal correction, Veach 1997 sec. 5.3) and end
 // by Russian roulette. Every vertex with a non-delta lobe stores one virtual light carrying the
-// light that arrived there; delta surfaces store nothing and the path goes on. The emitter
+// light that arrived there; delta surfaces store nothing and the path goes on, and so do the
+// sharp lobes (LightTraceParams::sharpAlpha). The emitter
 // vertex itself stores nothing: direct light is computed exactly, virtual lights carry indirect
 // light only. Paths are traced in batches with one RNG stream per path index and merged in path
 // order until `count` lights are stored; the last path is kept whole, so a set can hold a few
@@ -36,6 +37,11 @@ struct LightTraceParams {
   // rank ends with the set one process would trace (same paths, same order, bit for bit).
   Cluster* cluster = nullptr;
   size_t reserveExtra = 0;  // room for lights appended later (emitter samples), so the set moves once
+  // Specular lobes narrower than this GGX/Ward alpha are path-traced by the many-light methods
+  // (SurfaceBsdf::sharpPart): a light stored there carries the smooth part alone, and none is
+  // stored where there is no smooth part. 0: none. The default, roughness 0.1, by measurement
+  // (README, Sharp lobes).
+  float sharpAlpha = 0.01f;
 };
 
 struct VirtualLightSet {

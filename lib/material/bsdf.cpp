@@ -81,6 +81,29 @@ Bsdf Bsdf::mirroredTransmission(const Spectrum& T) const {
   return b;
 }
 
+SurfaceBsdf SurfaceBsdf::smoothPart() const {
+  SurfaceBsdf s(r);
+  if (r.model == BsdfModel::Ward) return SurfaceBsdf(Bsdf::lambert(r.diffuse));  // rho_d / pi
+  // No specular layer: Schlick(0, 0) = 0 (the diffuse layer keeps its own F0/F90 coupling). The
+  // alphas are those of a rough lobe so that no cut bound reads the sharp one; it has no weight.
+  s.r.specular = Spectrum(0);
+  s.r.f90 = 0;
+  s.r.alphaX = s.r.alphaY = 1;
+  return s;
+}
+
+SurfaceBsdf SurfaceBsdf::sharpPart() const {
+  SurfaceBsdf s = *this;
+  s.r.diffuse = Spectrum(0);
+  return s;
+}
+
+float SurfaceBsdf::sharpProbability(float cosO) const {
+  float ps, pt;
+  r.lobeProbs(transmission, cosO, &ps, &pt);
+  return ps + pt;
+}
+
 Spectrum SurfaceBsdf::albedoApprox(float cosO) const {
   return r.albedoApprox(cosO) + r.transmittance(transmission, cosO);
 }

@@ -21,6 +21,7 @@
 // Fresnel maxima are all directly readable.
 #pragma once
 
+#include <algorithm>
 #include <cstdint>
 
 #include "core/math.h"
@@ -59,6 +60,12 @@ struct Bsdf {
                          const Spectrum& dielectricF0, float dielectricF90);
 
   bool hasDeltaLobe() const { return model == BsdfModel::MetalRough && alphaX == 0; }
+  // A specular lobe (Ward's or GGX's, not a delta) narrower than alpha `sharpAlpha` along both
+  // axes, with some weight: the many-light methods trace it as a path (SurfaceBsdf::sharpPart).
+  bool hasSharpLobe(float sharpAlpha) const {
+    return model != BsdfModel::Diffuse && alphaX > 0 && std::max(alphaX, alphaY) < sharpAlpha &&
+           (!vslcuts::isBlack(specular) || (model == BsdfModel::MetalRough && f90 > 0));
+  }
   // True when some lobe has a density over directions (a virtual light may be stored there).
   bool hasNonDelta() const;
   bool isBlack() const;
@@ -140,6 +147,16 @@ struct SurfaceBsdf {
     return r.sampleWith(transmission, wo, uc, u, s);
   }
   Spectrum albedoApprox(float cosO) const;
+
+  // The many-light methods split a surface with a sharp specular lobe (Bsdf::hasSharpLobe) in
+  // two: its smooth part (the diffuse layer) takes and gives virtual light, and its sharp part
+  // (the specular lobe, and the transmission of the same alphas) is path-traced (many_light.h).
+  // The two parts sum to the whole BSDF. A surface without a sharp lobe is all smooth.
+  bool hasSharpLobe(float sharpAlpha) const { return r.hasSharpLobe(sharpAlpha); }
+  SurfaceBsdf smoothPart() const;
+  SurfaceBsdf sharpPart() const;
+  // The chance that a sample of the whole BSDF for wo picks the sharp part's lobes.
+  float sharpProbability(float cosO) const;
 
   // The two reflection-only halves, for code that works on one hemisphere (the many-light
   // receivers and virtual lights, their cut bounds): f = reflection() on wi.z > 0, and

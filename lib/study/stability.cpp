@@ -25,7 +25,9 @@ struct Variant {
 // VPLs and tiny spheres are unbiased but heavy-tailed at low light counts; VSLs at the default
 // radius blur (at a few hundred lights the radii reach the r_max clamp, larger than the 0.2 m
 // grazing corridor, which then loses about a third of its light); huge spheres (x inside most of them, light leaking past horizons)
-// may move energy either way but must stay bounded.
+// may move energy either way but must stay bounded. Each envelope is widened by the 99.9% band
+// of the image mean's pixel noise (two renders over the light set), since the paths through
+// sharp lobes are traced at a few samples per pixel.
 std::vector<Variant> variants(size_t lights, float diag) {
   std::vector<Variant> v;
   auto mk = [&](const std::string& name, const std::string& method, double lo, double hi) {
@@ -115,9 +117,20 @@ std::vector<StabilityRow> runStability(const StabilityParams& p, Log& log) {
       mp.trace.seed = 7;
       mp.trace.threads = p.threads;
       auto integ = makeIntegrator(*scene, mp, nullptr);
-      rp.spp = methodInfo(v.mp.method).kind ? p.spp : p.spp * 4;
+      const bool manyLight = methodInfo(v.mp.method).kind != nullptr;
+      rp.spp = manyLight ? p.spp : p.spp * 4;
       rp.seed = 5;
       RenderOutput out = render(*scene, *integ, rp);
+      // A many-light image renders twice over its light set: the pixel noise of the mean (the
+      // paths through sharp lobes are path-traced, at few samples) widens the bias envelope.
+      double noiseBand = 0;
+      if (manyLight) {
+        rp.seed = 6;
+        RenderOutput second = render(*scene, *integ, rp);
+        if (refMean > 0) noiseBand = 3.29 * diffSe(out.color, second.color) / 2 / refMean;  // 99.9%, mean of two
+        for (size_t i = 0; i < out.color.data.size(); ++i) out.color.data[i] = 0.5f * (out.color.data[i] + second.color.data[i]);
+        out.stats.nonFinite += second.stats.nonFinite;
+      }
       row.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       row.nonFinite = out.stats.nonFinite;
       bool finite = true;
@@ -132,7 +145,7 @@ std::vector<StabilityRow> runStability(const StabilityParams& p, Log& log) {
         row.lo = refMean > 0 ? (refMean - z * se) / refMean : 0;
         row.hi = refMean > 0 ? (refMean + z * se) / refMean : 0;
       } else {
-        row.lo = v.lo, row.hi = v.hi;
+        row.lo = v.lo - noiseBand, row.hi = v.hi + noiseBand;
       }
       if (row.nonFinite > 0 || !finite) row.why = std::to_string(row.nonFinite) + " non-finite samples";
       else if (row.maxPixel > bound) row.why = "max pixel above the blow-up bound";
