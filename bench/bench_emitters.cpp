@@ -149,7 +149,7 @@ void benchScene(const std::string& label, const std::string& path, int size, int
       nlohmann::json rep = integ->report(out.stats.rays, false);
       double avgCut = rep.contains("cut") ? rep["cut"].value("average", 0.0) : 0.0;
       size_t samples = 0;
-      if (st.contains("direct"))
+      if (st.contains("direct") && st["direct"]["mode"] == "cut")
         for (const char* k : {"emitter_samples", "punctual_lights", "environment_samples"})
           samples += st["direct"][k].get<size_t>();
       work[d == DirectMode::Cut] = e * secs;

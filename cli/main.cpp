@@ -18,6 +18,7 @@
 #include "integrator/methods.h"
 #include "integrator/progressive.h"
 #include "integrator/render.h"
+#include "integrator/run.h"
 #include "integrator/run_report.h"
 #include "scene/builtin.h"
 #include "study/study.h"
@@ -143,19 +144,11 @@ int runRender(const RenderArgs& a) {
 
   MethodParams mp = a.m;
   mp.trace.seed = a.render.seed;
-  if (a.render.width > 0 && a.render.height > 0) mp.viewAspect = float(a.render.width) / float(a.render.height);
   mp.trace.threads = a.render.threads;
   mp.trace.cluster = gCluster;
   RenderParams rp = a.render;
   rp.cluster = gCluster;
-  if (rp.spp <= 0) rp.spp = defaultSpp(mp.method);
-  resolveResolution(*scene, rp);
-  // Many-light methods render iterations of a new light set each when asked for more than one,
-  // and by default under --time (more time then means more light sets, not only more samples).
-  const bool progressive =
-      methodInfo(mp.method).kind && (a.iterations > 1 || (a.iterations == 0 && rp.timeBudget > 0));
-  rp.iterations = a.iterations;
-  setProgressive(mp, progressive);
+  const bool progressive = resolveRun(*scene, mp, rp, a.iterations);  // integrator/run.h
   Image reference;  // rank 0 alone scores the image
   if (!a.reference.empty() && lead()) {
     reference = readExr(a.reference);
@@ -175,27 +168,10 @@ int runRender(const RenderArgs& a) {
     id["seed"] = rp.seed;
     rp.identity = id.dump();
   }
-  mp.width = rp.width;
-  mp.height = rp.height;
   mp.quiet = rp.quiet || !lead();  // preparation progress bars (MRCS rows) on rank 0 only
   // Refuse what cannot fit before allocating any of it (every rank checks its own machine).
   MemoryEstimate mem;
-  onEveryRank(gCluster, [&] {
-    const size_t extra = directPlan(*scene, mp).lights();  // emitters in the tree (--direct cut)
-    mem = estimateMemory(mp, rp.width, rp.height, rp.aovs, extra);
-    std::string source;
-    uint64_t avail = availableMemory(&source);
-    if (a.maxMemory > 0 && a.maxMemory < double(avail)) avail = uint64_t(a.maxMemory), source = "--max-memory";
-    if (mem.total() > avail && !a.force) {
-      bool lights = mem.lights > mem.image;
-      throw InputError(lights ? "--lights" : "--width/--height",
-                       "the run needs about " + formatBytes(double(mem.total())) + " (image " +
-                           formatBytes(double(mem.image)) + ", " + std::to_string(mp.trace.count + extra) + " lights at " +
-                           std::to_string(int(mem.bytesPerLight)) + " bytes each) but this process may use " +
-                           formatBytes(double(avail)) + " (" + source + "); use fewer lights or a smaller image, "
-                           "or --force to try anyway");
-    }
-  });
+  onEveryRank(gCluster, [&] { mem = checkRunMemory(*scene, mp, rp, a.maxMemory, "--max-memory", a.force); });
   json prep;
   t0 = std::chrono::steady_clock::now();
   const uint64_t bytes0 = gCluster ? gCluster->bytesSent : 0;
@@ -230,6 +206,7 @@ int runRender(const RenderArgs& a) {
     for (const std::string& w : prepareWarnings(prep)) log.warn(scene->name + ": " + w);
   }
   const Integrator& used = progressive ? *source->current() : *integ;
+  log.info("vslcuts: " + planLine(planJson(*scene, prep)));
   // Every rank's preparation figures to rank 0 (the last collective: afterwards only rank 0
   // works, and an error there ends it alone).
   json mpi;
@@ -265,21 +242,7 @@ int runRender(const RenderArgs& a) {
                " (--cut-group); the result is not bit-identical to one uninterrupted render");
   }
 
-  json params = toJson(mp);
-  params["scene"] = scene->name;
-  params["width"] = rp.width;
-  params["height"] = rp.height;
-  params["spp"] = rp.timeBudget > 0 || progressive ? out.stats.spp : rp.spp;
-  params["time_budget"] = rp.timeBudget;
-  params["interrupted"] = out.stats.interrupted;
-  params["resumed_spp"] = out.stats.resumedSpp;
-  params["seed"] = rp.seed;
-  if (progressive) {
-    params["progressive"] = true;
-    params["iterations"] = out.stats.resumedIterations + int(out.stats.iterations.size());
-    params["spp_per_iteration"] = rp.spp;
-    params["radius_alpha"] = a.radiusAlpha;
-  }
+  json params = runParams(*scene, mp, rp, out, progressive, a.radiusAlpha);
   if (scene->lights.envMap) {
     params["env"] = a.envFile;
     params["env_scale"] = a.envScale;

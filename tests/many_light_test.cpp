@@ -378,7 +378,7 @@ TEST(ManyLight, DirectThroughTheCutWhereThereAreManyEmitters) {
   auto point = loadTestScene("plane_point.gltf");
   st = nlohmann::json();
   makeIntegrator(*point, mp, &st);
-  EXPECT_FALSE(st.contains("direct"));
+  EXPECT_EQ(st["direct"]["mode"], "sample");
   mp.many.direct = DirectMode::Cut;
   st = nlohmann::json();
   makeIntegrator(*point, mp, &st);
@@ -405,10 +405,12 @@ TEST(ManyLight, DirectThroughTheCutWhereThereAreManyEmitters) {
   auto box = loadBuiltinScene("cornell_box", log);
   st = nlohmann::json();
   makeIntegrator(*box, mp, &st);
-  EXPECT_FALSE(st.contains("direct"));
+  EXPECT_EQ(st["direct"]["mode"], "sample");
+  EXPECT_NE(st["direct"]["reason"].get<std::string>().find("2 emitters"), std::string::npos) << st["direct"];
   // Brute force and MRCS have no cut: the option does not apply.
   mp.method = "vsl";
   st = nlohmann::json();
   makeIntegrator(*furnace, mp, &st);
-  EXPECT_FALSE(st.contains("direct"));
+  EXPECT_EQ(st["direct"]["mode"], "sample");
+  EXPECT_NE(st["direct"]["reason"].get<std::string>().find("takes no emitters"), std::string::npos);
 }

@@ -5,6 +5,8 @@
 // renders bit for bit as before.
 #include <gtest/gtest.h>
 
+#include <nlohmann/json.hpp>
+
 #include <cmath>
 #include <string>
 #include <vector>
@@ -13,6 +15,7 @@
 #include "core/rng.h"
 #include "core/sampling.h"
 #include "integrator/methods.h"
+#include "integrator/run_report.h"
 #include "manylight/light_tracer.h"
 #include "material/bsdf.h"
 #include "scene/builtin.h"
@@ -148,4 +151,45 @@ TEST(SharpLobes, ASceneWithoutThemIsUnchanged) {
     ASSERT_EQ(a.color.data.size(), b.color.data.size());
     for (size_t i = 0; i < a.color.data.size(); ++i) ASSERT_EQ(a.color.data[i], b.color.data[i]) << i;
   }
+}
+
+// The run plan (--stats "plan") says which stages run and why: the sharp lobes and the view cull
+// they turn off on sharp_lobes, neither on the Cornell box; the k-NN for VSLs only; the tree.
+TEST(SharpLobes, ThePlanSaysWhatRuns) {
+  Log log;
+  log.quiet = true;
+  auto stageOf = [](const nlohmann::json& plan, const std::string& name) {
+    for (const auto& s : plan)
+      if (s["stage"] == name) return s;
+    ADD_FAILURE() << "no stage " << name << " in " << plan.dump();
+    return nlohmann::json();
+  };
+  auto sharp = loadGltf(std::string(VSLCUTS_SCENE_DATA) + "/stiff/sharp_lobes.gltf", log);
+  auto box = loadBuiltinScene("cornell_box", log);
+  for (const char* method : {"vsl-cuts", "vpl-cuts"}) {
+    SCOPED_TRACE(method);
+    MethodParams mp;
+    mp.method = method;
+    mp.trace.count = 300;
+    nlohmann::json prep;
+    makeIntegrator(*sharp, mp, &prep);
+    nlohmann::json plan = planJson(*sharp, prep);
+    EXPECT_TRUE(stageOf(plan, "sharp_lobes")["on"].get<bool>());
+    EXPECT_NE(stageOf(plan, "sharp_lobes")["why"].get<std::string>().find(std::string(method) == "vsl-cuts" ? "lights" : "path"),
+              std::string::npos);
+    EXPECT_FALSE(stageOf(plan, "view_cull")["on"].get<bool>());
+    EXPECT_EQ(stageOf(plan, "knn")["on"].get<bool>(), std::string(method) == "vsl-cuts");
+    EXPECT_TRUE(stageOf(plan, "light_tree")["on"].get<bool>());
+    EXPECT_TRUE(stageOf(plan, "light_tree").contains("seconds"));
+    makeIntegrator(*box, mp, &prep);
+    plan = planJson(*box, prep);
+    EXPECT_FALSE(stageOf(plan, "sharp_lobes")["on"].get<bool>());
+    EXPECT_FALSE(stageOf(plan, "direct_in_cut")["on"].get<bool>());
+    EXPECT_FALSE(stageOf(plan, "environment")["on"].get<bool>());
+    EXPECT_NE(planLine(plan).find("light_tree"), std::string::npos);
+  }
+  // The path tracer's plan is the scene's stages alone.
+  nlohmann::json plan = planJson(*box, nlohmann::json());
+  EXPECT_FALSE(plan.empty());
+  for (const auto& s : plan) EXPECT_NE(s["stage"], "light_tree");
 }

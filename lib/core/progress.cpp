@@ -6,20 +6,24 @@
 
 namespace vslcuts {
 
-Progress::Progress(std::string label, uint64_t total, bool quiet)
-    : label_(std::move(label)), total_(total ? total : 1), quiet_(quiet), tty_(isatty(2)) {
-  start_ = lastDraw_ = std::chrono::steady_clock::now();
+Progress::Progress(std::string label, uint64_t total, bool quiet, ProgressCallback callback)
+    : label_(std::move(label)), total_(total ? total : 1), quiet_(quiet), tty_(isatty(2)), callback_(std::move(callback)) {
+  start_ = lastDraw_ = lastCall_ = std::chrono::steady_clock::now();
 }
 
 Progress::~Progress() { done(); }
 
 void Progress::add(uint64_t n) {
   uint64_t cur = count_.fetch_add(n) + n;
-  if (quiet_) return;
+  if (quiet_ && !callback_) return;
   auto now = std::chrono::steady_clock::now();
   std::unique_lock<std::mutex> lock(mu_, std::try_to_lock);
   if (!lock.owns_lock()) return;
-  if (tty_ && now - lastDraw_ < std::chrono::milliseconds(200)) return;
+  if (callback_ && now - lastCall_ >= std::chrono::milliseconds(200)) {
+    lastCall_ = now;
+    callback_(std::min(cur, total_), total_);
+  }
+  if (quiet_ || (tty_ && now - lastDraw_ < std::chrono::milliseconds(200))) return;
   lastDraw_ = now;
   draw(cur, false);
 }
@@ -27,6 +31,7 @@ void Progress::add(uint64_t n) {
 void Progress::done() {
   if (finished_) return;
   finished_ = true;
+  if (callback_) callback_(std::min(count_.load(), total_), total_);
   if (!quiet_) draw(count_.load(), true);
 }
 

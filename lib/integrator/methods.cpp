@@ -278,15 +278,25 @@ int defaultSpp(const std::string& method) { return methodInfo(method).defaultSpp
 DirectPlan directPlan(const Scene& scene, const MethodParams& p) {
   DirectPlan plan;
   const MethodInfo& info = methodInfo(p.method);
-  if (!info.gatherer || !info.gatherer->directInTree || p.many.direct == DirectMode::Sample) return plan;
+  if (!info.gatherer || !info.gatherer->directInTree) {
+    plan.reason = "the gatherer takes no emitters: sampled per point";
+    return plan;
+  }
+  if (p.many.direct == DirectMode::Sample) {
+    plan.reason = "--direct sample";
+    return plan;
+  }
   const LightSet& ls = scene.lights;
   // Auto: through the cut where there are many emitters (sampling then wastes samples on lights
   // that hardly matter), sampled where a few emitters make light sampling with MIS cheap and
   // exact (the same rule as the light sampler's). The environment stays sampled (with MIS
   // against the BSDF) unless --direct-env cut: as fixed directions in the tree its glossy
   // reflections become dots (README, #11).
-  if (p.many.direct == DirectMode::Auto && ls.emissiveTris.size() + ls.punctual.size() <= kAutoTreeEmitters)
+  if (p.many.direct == DirectMode::Auto && ls.emissiveTris.size() + ls.punctual.size() <= kAutoTreeEmitters) {
+    plan.reason = std::to_string(ls.emissiveTris.size() + ls.punctual.size()) + " emitters, at most " +
+                  std::to_string(kAutoTreeEmitters) + ": light sampling with MIS";
     return plan;
+  }
   plan.cut = true;
   if (!ls.emissiveTris.empty()) plan.triangleSamples = p.many.directSamples > 0 ? p.many.directSamples : defaultEmitterSamples(scene);
   plan.punctual = ls.punctual.size();
@@ -301,6 +311,7 @@ std::unique_ptr<Integrator> makeIntegrator(const Scene& scene, MethodParams p, n
   if (!info.kind) return std::make_unique<PathTracer>(p.path);
   p.trace.maxDepth = p.path.maxDepth;
   // The sharp lobes' paths only where a material may have one: other scenes render the plain method.
+  const float sharpOption = p.trace.sharpAlpha;
   const bool sharp = mayHaveSharpLobes(scene, p.trace.sharpAlpha);
   if (!sharp) p.trace.sharpAlpha = 0;
   // Checked (and counted, so the light set is allocated once) before any light is traced.
@@ -339,11 +350,14 @@ std::unique_ptr<Integrator> makeIntegrator(const Scene& scene, MethodParams p, n
     size_t env = appendEnvironmentSamples(scene, direct.environmentSamples, p.trace.seed, set.lights);
     st["direct"] = {{"mode", "cut"}, {"emitter_samples", got}, {"punctual_lights", punctual},
                     {"environment_samples", env}, {"environment_sampled", direct.environmentSampled}};
+  } else {
+    st["direct"] = {{"mode", "sample"}, {"reason", direct.reason}};
   }
-  st["sharp_alpha"] = p.trace.sharpAlpha;
-  if (sharp) st["sharp_caustics"] = caustics == SharpCaustics::Path ? "path" : "lights";
+  st["sharp_lobes"] = {{"alpha", sharpOption}, {"on", sharp}};
+  if (sharp) st["sharp_lobes"]["caustics"] = caustics == SharpCaustics::Path ? "path" : "lights";
   // The paths through sharp lobes reach points anywhere, which the camera's box does not hold.
-  if (sharp && p.cullView) st["view_cull"] = "off: sharp lobes";
+  if (sharp && p.cullView) st["view_cull"] = "off: the paths through sharp lobes reach points the camera's box does not hold";
+  if (!p.cullView) st["view_cull"] = "off: --cull-view false";
   if (p.cullView && !sharp && !set.lights.empty()) {
     float aspect = p.viewAspect > 0 ? p.viewAspect : (scene.camera.aspectRatio > 0 ? scene.camera.aspectRatio : 1.0f);
     size_t dropped = cullOutsideView(set.lights, visibleBounds(scene, aspect));

@@ -118,6 +118,7 @@ struct DirectPlan {
   bool cut = false;
   bool environmentSampled = false;
   size_t triangleSamples = 0, punctual = 0, environmentSamples = 0;
+  std::string reason;  // why direct light is sampled, when it is
   size_t lights() const { return triangleSamples + punctual + environmentSamples; }
 };
 DirectPlan directPlan(const Scene& scene, const MethodParams& params);

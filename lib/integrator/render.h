@@ -10,6 +10,7 @@
 #include "core/cluster.h"
 #include "image/image.h"
 #include "core/interrupt.h"  // requestInterrupt(): running renders stop after their current pass
+#include "core/progress.h"
 #include "integrator/integrator.h"
 
 namespace vslcuts {
@@ -47,6 +48,9 @@ struct RenderParams {
   // Called on rank 0 after each iteration with the mean image so far (e.g. its error against a
   // reference, written into the record).
   std::function<void(const Image& meanSoFar, IterationRecord& record)> onIteration;
+  // Called with the render's progress (samples x tiles, tenths of a second of a time budget, or
+  // iterations), besides or instead of the bar (quiet); core/progress.h.
+  ProgressCallback progress;
 };
 
 // One iteration of renderIterations.

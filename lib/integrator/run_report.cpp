@@ -3,8 +3,18 @@
 #include <sys/resource.h>
 
 #include <cmath>
+#include <cstdio>
 
 namespace vslcuts {
+
+namespace {
+// A number in a message: up to 3 significant digits.
+std::string fmtNumber(double v) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%.3g", v);
+  return b;
+}
+}  // namespace
 
 std::vector<std::string> prepareWarnings(const nlohmann::json& prep) {
   std::vector<std::string> out;
@@ -33,6 +43,86 @@ nlohmann::json lightSamplerJson(const LightSet& lights) {
                  {"build_seconds", lights.treeSeconds}, {"p_infinite", lights.pInfinite}};
   }
   return j;
+}
+
+nlohmann::json planJson(const Scene& scene, const nlohmann::json& prep) {
+  nlohmann::json plan = nlohmann::json::array();
+  auto stage = [&](const std::string& name, bool on, const std::string& why, double seconds = NAN) {
+    nlohmann::json s = {{"stage", name}, {"on", on}, {"why", why}};
+    if (std::isfinite(seconds)) s["seconds"] = seconds;
+    plan.push_back(s);
+  };
+  const LightSet& ls = scene.lights;
+  stage("emitter_tree", ls.useTree, ls.samplerReason, ls.useTree ? ls.treeSeconds : NAN);
+  stage("environment", ls.hasEnv(),
+        ls.envMap ? "an environment map, importance-sampled" : ls.hasEnv() ? "a uniform environment" : "none");
+  size_t alpha = 0, transmitting = 0;
+  for (const Material& m : scene.materials) {
+    alpha += m.alphaMode != Material::Alpha::Opaque;
+    transmitting += m.transmission > 0;
+  }
+  stage("alpha_filter", alpha > 0,
+        alpha > 0 ? std::to_string(alpha) + " MASK or BLEND materials (the filter runs on every candidate hit)"
+                  : "every material is opaque");
+  size_t texBytes = 0;
+  for (const Texture& t : scene.textures) texBytes += t.bytes();
+  stage("textures", !scene.textures.empty(),
+        scene.textures.empty() ? "none" : std::to_string(scene.textures.size()) + " images, " + std::to_string(texBytes) + " bytes",
+        scene.textures.empty() ? NAN : scene.stats.timeImages);
+  stage("transmission", transmitting > 0,
+        transmitting > 0 ? std::to_string(transmitting) + " transmitting materials (two receivers per point)" : "none");
+  if (!prep.is_object() || !prep.contains("lights")) return plan;
+  auto num = [&](const nlohmann::json& j, const char* k) { return j.contains(k) && j[k].is_number() ? j[k].get<double>() : NAN; };
+  stage("virtual_lights", true, std::to_string(prep["lights"].get<size_t>()) + " lights", num(prep, "time_generation"));
+  stage("knn", prep.contains("radius"), prep.contains("radius") ? "the spheres' radii" : "points have no radius",
+        num(prep, "time_knn"));
+  bool glossy = prep.value("glossy_lights", false);
+  stage("glossy_lobes", glossy, glossy ? "some light has a glossy lobe" : "every light is Lambertian");
+  if (prep.contains("sharp_lobes")) {
+    const auto& sl = prep["sharp_lobes"];
+    bool on = sl.value("on", false);
+    double a = num(sl, "alpha");
+    stage("sharp_lobes", on,
+          on ? "a material may have a lobe narrower than alpha " + fmtNumber(a) + "; caustics by " +
+                   sl.value("caustics", std::string("?"))
+             : a > 0 ? "no material has a lobe narrower than alpha " + fmtNumber(a) : "--sharp-alpha 0");
+  }
+  if (prep.contains("dropped_outside_view"))
+    stage("view_cull", true, std::to_string(prep["dropped_outside_view"].get<size_t>()) + " lights dropped");
+  else
+    stage("view_cull", false, prep.value("view_cull", std::string("no lights")));
+  if (prep.contains("tree")) {
+    const auto& t = prep["tree"];
+    if (t.contains("skipped"))
+      stage("light_tree", false, t["skipped"].get<std::string>());
+    else
+      stage("light_tree", true, std::to_string(t.value("nodes", size_t(0))) + " nodes", num(t, "time_build"));
+  } else {
+    stage("light_tree", false, "the gatherer uses none");
+  }
+  if (prep.contains("direct")) {
+    const auto& d = prep["direct"];
+    bool cut = d.value("mode", std::string()) == "cut";
+    stage("direct_in_cut", cut,
+          cut ? std::to_string(d.value("emitter_samples", size_t(0))) + " emitter samples and " +
+                    std::to_string(d.value("punctual_lights", size_t(0))) + " punctual lights in the tree"
+              : d.value("reason", std::string("sampled")));
+  }
+  return plan;
+}
+
+std::string planLine(const nlohmann::json& plan) {
+  std::string on, off;
+  for (const auto& s : plan) {
+    std::string name = s["stage"].get<std::string>();
+    if (s["on"].get<bool>()) {
+      if (s.contains("seconds")) name += " " + fmtNumber(s["seconds"].get<double>()) + " s";
+      on += (on.empty() ? "" : ", ") + name;
+    } else {
+      off += (off.empty() ? "" : ", ") + name;
+    }
+  }
+  return "plan: " + (on.empty() ? std::string("-") : on) + "; off: " + (off.empty() ? std::string("-") : off);
 }
 
 uint64_t peakRssBytes() {
@@ -94,6 +184,7 @@ nlohmann::json runJson(const RunRecord& r) {
                   }()},
                  {"punctual_lights", scene.stats.punctualLights}}},
       {"light_sampler", lightSamplerJson(scene.lights)},
+      {"plan", planJson(scene, r.prepare)},
       {"memory", {{"peak_rss", peakRssBytes()}}},
       {"mean_luminance", r.output->color.meanLuminance()},
       {"warnings", r.warnings},

@@ -31,6 +31,14 @@ nlohmann::json runJson(const RunRecord& r);
 // A progressive render's iterations: count, resumed, the preparation's share of their time, and
 // per iteration its time, samples and (given a reference) error.
 nlohmann::json iterationsJson(const RenderStats& st);
+// The run plan (`plan` in --stats): each optional stage of the scene and of the method's
+// preparation `prep` (null for the path tracer), whether it runs, why, and its measured seconds
+// where it has any: the emitter tree, the environment, the alpha filter, textures,
+// transmission; virtual lights, the k-NN, glossy lobes, sharp lobes, view culling, the light
+// tree and direct light through the cut.
+nlohmann::json planJson(const Scene& scene, const nlohmann::json& prep);
+// The plan on one line: the stages that run (with their seconds) and those that do not.
+std::string planLine(const nlohmann::json& plan);
 
 // A method's counter by its slot name (Integrator::statNames); 0 when it has none of that name.
 uint64_t counterByName(const Integrator& integ, const RayCounters& c, const std::string& name);

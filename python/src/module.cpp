@@ -11,6 +11,7 @@
 #include <cstring>
 #include <fstream>
 #include <mutex>
+#include <optional>
 
 #include "core/error.h"
 #include "core/interrupt.h"
@@ -21,8 +22,10 @@
 #include "integrator/methods.h"
 #include "integrator/progressive.h"
 #include "integrator/render.h"
+#include "integrator/run.h"
 #include "integrator/run_report.h"
 #include "scene/builtin.h"
+#include "study/study.h"
 
 namespace py = pybind11;
 using namespace vslcuts;
@@ -47,6 +50,8 @@ Image fromArray(const py::array_t<float, py::array::c_style | py::array::forceca
 
 struct PyScene {
   std::shared_ptr<Scene> scene;
+  std::string source;  // the path or builtin:NAME it was loaded from, and how (for study())
+  LoadOptions load;
   std::vector<std::string> warnings;
   double loadSeconds = 0;
 };
@@ -105,6 +110,8 @@ PyScene loadScene(const std::string& arg, std::optional<std::vector<float>> envC
   }
   s.loadSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   s.warnings = log.warnings;
+  s.source = arg;
+  s.load = o;
   return s;
 }
 
@@ -151,19 +158,64 @@ class SigintScope {
   }
 };
 
+// A render's progress for a Python callable fn(done, total): called with the GIL from whichever
+// thread advanced the bar (the render runs without it). The first exception it raises is kept,
+// the callable is not called again, and the exception is raised when the render has returned.
+class ProgressToPython {
+ public:
+  explicit ProgressToPython(py::object fn) : fn_(std::move(fn)) {}
+  ~ProgressToPython() {
+    py::gil_scoped_acquire gil;
+    fn_ = py::object();
+    error_.reset();
+  }
+  ProgressCallback callback() {
+    if (fn_.is_none()) return {};
+    return [this](uint64_t done, uint64_t total) {
+      py::gil_scoped_acquire gil;
+      if (error_) return;
+      try {
+        fn_(done, total);
+      } catch (py::error_already_set& e) {
+        error_.emplace(std::move(e));
+      }
+    };
+  }
+  // With the GIL held.
+  void raiseIfFailed() {
+    if (error_) {
+      py::error_already_set e = std::move(*error_);
+      error_.reset();
+      throw e;
+    }
+  }
+
+ private:
+  py::object fn_;
+  std::optional<py::error_already_set> error_;
+};
+
+// The registry row's option of a keyword, or a TypeError naming the valid ones.
+const MethodOption& optionForKeyword(const std::string& key, const char* function) {
+  for (const MethodOption* o : methodOptions())
+    if (o->key() == key) return *o;
+  std::string known;
+  for (const MethodOption* o : methodOptions()) known += (known.empty() ? "" : ", ") + o->key();
+  throw py::type_error(std::string(function) + "() got an unexpected keyword argument '" + key + "' (method options: " +
+                       known + ")");
+}
+
 std::string optionText(const py::handle& v) {
   if (py::isinstance<py::bool_>(v)) return v.cast<bool>() ? "true" : "false";
-  if (py::isinstance<py::float_>(v)) {
-    char s[64];
-    std::snprintf(s, sizeof s, "%.17g", v.cast<double>());
-    return s;
-  }
+  // A float as Python prints it: the shortest text that reads back as the same number (the
+  // study's run names carry it, "_e0.1" as the CLI's).
+  if (py::isinstance<py::float_>(v)) return py::repr(v).cast<std::string>();
   return py::str(v).cast<std::string>();
 }
 
 py::dict renderScene(const PyScene& s, const std::string& method, int width, int height, int spp, double time,
                 int iterations, double radiusAlpha, uint64_t seed, int threads, bool aovs, bool quiet,
-                const py::kwargs& options) {
+                const py::object& progress, const py::kwargs& options) {
   MethodParams mp;
   try {
     mp.method = method;
@@ -175,14 +227,7 @@ py::dict renderScene(const PyScene& s, const std::string& method, int width, int
   py::list warnings;
   for (auto item : options) {
     const std::string key = py::str(item.first);
-    const MethodOption* found = nullptr;
-    for (const MethodOption* o : methodOptions())
-      if (o->key() == key) found = o;
-    if (!found) {
-      std::string known;
-      for (const MethodOption* o : methodOptions()) known += (known.empty() ? "" : ", ") + o->key();
-      throw py::type_error("render() got an unexpected keyword argument '" + key + "' (method options: " + known + ")");
-    }
+    const MethodOption* found = &optionForKeyword(key, "render");
     try {
       found->parse(mp, optionText(item.second));
     } catch (const Error& e) {
@@ -194,26 +239,25 @@ py::dict renderScene(const PyScene& s, const std::string& method, int width, int
   RenderParams rp;
   rp.width = width;
   rp.height = height;
-  resolveResolution(*s.scene, rp);  // the CLI's default: 512 on the long side, the camera's aspect
-  rp.spp = spp > 0 ? spp : info.defaultSpp;
+  rp.spp = spp;
   rp.timeBudget = time;
-  rp.iterations = iterations;
   rp.seed = seed;
   rp.threads = threads;
   rp.aovs = aovs;
   rp.quiet = quiet;
+  ProgressToPython reporter(progress);
+  rp.progress = reporter.callback();
   mp.trace.seed = seed;
   mp.trace.threads = threads;
-  mp.width = rp.width;
-  mp.height = rp.height;
-  mp.viewAspect = float(rp.width) / float(rp.height);
   mp.quiet = quiet;
-  const bool progressive = info.kind && (iterations > 1 || (iterations == 0 && time > 0));
-  setProgressive(mp, progressive);
-  const MemoryEstimate mem = estimateMemory(mp, rp.width, rp.height, aovs, directPlan(*s.scene, mp).lights());
-  if (mem.total() > availableMemory(nullptr)) {
-    PyErr_SetString(PyExc_MemoryError, ("the run needs about " + formatBytes(double(mem.total())) +
-                                        "; use fewer lights or a smaller image").c_str());
+  // The CLI's defaults and rules (integrator/run.h): 512 on the long side at the camera's
+  // aspect, the method's spp, progressive under a time budget.
+  const bool progressive = resolveRun(*s.scene, mp, rp, iterations);
+  MemoryEstimate mem;
+  try {
+    mem = checkRunMemory(*s.scene, mp, rp);
+  } catch (const InputError& e) {
+    PyErr_SetString(PyExc_MemoryError, e.what());
     throw py::error_already_set();
   }
 
@@ -247,22 +291,11 @@ py::dict renderScene(const PyScene& s, const std::string& method, int width, int
     PyErr_SetNone(PyExc_KeyboardInterrupt);
     throw py::error_already_set();
   }
+  reporter.raiseIfFailed();
   if (progressive) prep = source->lastPrepare();
   const Integrator& used = progressive ? *source->current() : *integ;
 
-  nlohmann::json params = toJson(mp);
-  params["scene"] = s.scene->name;
-  params["width"] = rp.width;
-  params["height"] = rp.height;
-  params["spp"] = out.stats.spp;
-  params["time_budget"] = rp.timeBudget;
-  params["seed"] = rp.seed;
-  if (progressive) {
-    params["progressive"] = true;
-    params["iterations"] = int(out.stats.iterations.size());
-    params["spp_per_iteration"] = rp.spp;
-    params["radius_alpha"] = radiusAlpha;
-  }
+  nlohmann::json params = runParams(*s.scene, mp, rp, out, progressive, radiusAlpha);
   RunRecord rec;
   rec.scene = s.scene.get();
   rec.integrator = &used;
@@ -291,6 +324,89 @@ py::dict renderScene(const PyScene& s, const std::string& method, int width, int
   return r;
 }
 
+// vslcuts study: the CLI's grid, written to `out` (the Python layer reads study.json back).
+// Method options are keywords as for render(): a swept one (the row declares a sweep) takes a
+// value or a list, a run for each; any other one value, for every run whose method uses it.
+void runStudyPy(const py::object& sceneArg, const std::string& reference, double makeReference, int width, int height,
+                const std::optional<std::vector<std::string>>& methodsList,
+                const std::optional<std::vector<double>>& ptTimes, const std::optional<std::vector<size_t>>& lights,
+                const std::optional<std::vector<int>>& spps, double progressiveTime, double radiusAlpha,
+                uint64_t seed, int threads, bool quiet, const std::string& out, const py::kwargs& options) {
+  StudyParams sp;
+  if (py::isinstance<PyScene>(sceneArg)) {
+    const PyScene& s = sceneArg.cast<const PyScene&>();
+    sp.scene = s.source;
+    sp.load = s.load;
+  } else {
+    sp.scene = py::str(sceneArg).cast<std::string>();
+  }
+  sp.reference = reference;
+  sp.makeReference = makeReference;
+  if (width > 0) sp.width = width;
+  if (height > 0) sp.height = height;
+  if (methodsList) {
+    for (const std::string& m : *methodsList) {
+      try {
+        methodInfo(m);
+      } catch (const Error& e) {
+        throw py::value_error(e.what());
+      }
+    }
+    sp.methods = *methodsList;
+  }
+  if (ptTimes) sp.ptTimes = *ptTimes;
+  if (lights) sp.lights = *lights;
+  if (spps) sp.spps = *spps;
+  sp.progressiveTime = progressiveTime;
+  sp.radiusAlpha = radiusAlpha;
+  sp.seed = seed;
+  sp.threads = threads;
+  sp.quiet = quiet;
+  sp.outDir = out;
+  for (auto item : options) {
+    const std::string key = py::str(item.first);
+    const MethodOption& o = optionForKeyword(key, "study");
+    if (o.name == "--lights") throw py::type_error("study(): the light counts are lights=[...]");
+    std::vector<std::string> values;
+    if (py::isinstance<py::list>(item.second) || py::isinstance<py::tuple>(item.second)) {
+      if (o.sweep.empty()) throw py::value_error(key + " is not swept by a study: give one value");
+      for (auto v : item.second) values.push_back(optionText(v));
+      if (values.empty()) throw py::value_error(key + ": an empty list");
+    } else {
+      values.push_back(optionText(item.second));
+    }
+    for (const std::string& v : values) {
+      std::string why = o.check(v);
+      if (!why.empty()) throw py::value_error(o.name + ": " + why);
+    }
+    if (!o.sweep.empty())
+      sp.sweeps[o.name] = values;
+    else
+      sp.options[o.name] = values[0];
+  }
+  Log log;
+  log.quiet = quiet;
+  bool interrupted = false;
+  {
+    SigintScope sigint;
+    try {
+      py::gil_scoped_release release;
+      runStudy(sp, log);
+    } catch (const Interrupted&) {
+      interrupted = true;
+    } catch (const Error& e) {
+      interruptFlag().store(false);
+      throw py::value_error(e.what());
+    }
+    interrupted = interrupted || SigintScope::hitSince();
+    interruptFlag().store(false);
+  }
+  if (interrupted) {
+    PyErr_SetNone(PyExc_KeyboardInterrupt);
+    throw py::error_already_set();
+  }
+}
+
 }  // namespace
 
 PYBIND11_MODULE(_vslcuts, m) {
@@ -309,7 +425,11 @@ PYBIND11_MODULE(_vslcuts, m) {
         "(with a warning in .info) unless default_light=False.");
   m.def("_render", &renderScene, py::arg("scene"), py::arg("method"), py::arg("width"), py::arg("height"),
         py::arg("spp"), py::arg("time"), py::arg("iterations"), py::arg("radius_alpha"), py::arg("seed"),
-        py::arg("threads"), py::arg("aovs"), py::arg("quiet"));
+        py::arg("threads"), py::arg("aovs"), py::arg("quiet"), py::arg("progress"));
+  m.def("_study", &runStudyPy, py::arg("scene"), py::arg("reference"), py::arg("make_reference"), py::arg("width"),
+        py::arg("height"), py::arg("methods"), py::arg("pt_times"), py::arg("lights"), py::arg("spps"),
+        py::arg("progressive_time"), py::arg("radius_alpha"), py::arg("seed"), py::arg("threads"), py::arg("quiet"),
+        py::arg("out"));
   m.def("methods", [] { return fromJson(methodsJson()); },
         "Every method: name, light kind, gatherer, default spp, help and its options (key, type, range or "
         "choices, default, help).");

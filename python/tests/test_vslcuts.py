@@ -115,3 +115,73 @@ def test_ctrl_c_stops_a_render():
     # And the next render is not interrupted.
     r = vslcuts.render(scene, "pt", width=8, height=8, spp=1)
     assert r.rgb.shape == (8, 8, 3)
+
+
+def test_progress_goes_to_a_callback():
+    calls = []
+    r = vslcuts.render("builtin:cornell_box", "vsl-cuts", width=16, height=16, spp=8, lights=200,
+                       progress=lambda done, total: calls.append((done, total)))
+    assert r.rgb.shape == (16, 16, 3)
+    assert calls, "the callback was never called"
+    assert all(b[0] >= a[0] for a, b in zip(calls, calls[1:])), calls
+    assert calls[-1][0] == calls[-1][1] > 0, "the last call is the whole render"
+
+    def fails(done, total):
+        raise RuntimeError("stop here")
+    with pytest.raises(RuntimeError, match="stop here"):
+        vslcuts.render("builtin:cornell_box", "pt", width=8, height=8, spp=4, progress=fails)
+
+
+def test_two_renders_at_once_give_the_serial_images():
+    scene = vslcuts.load_scene("builtin:cornell_glossy")
+    args = [dict(method="vsl-cuts", lights=400, seed=3), dict(method="vpl", lights=300, seed=4)]
+    serial = [vslcuts.render(scene, width=16, height=16, spp=2, **a).rgb for a in args]
+    out = [None, None]
+
+    def run(k):
+        out[k] = vslcuts.render(scene, width=16, height=16, spp=2, threads=1, **args[k]).rgb
+    ts = [threading.Thread(target=run, args=(k,)) for k in range(2)]
+    for t in ts:
+        t.start()
+    for t in ts:
+        t.join()
+    for k in range(2):
+        assert np.array_equal(out[k], serial[k]), args[k]
+
+
+def test_study_runs_the_clis_grid(tmp_path):
+    ref = str(tmp_path / "ref.exr")
+    vslcuts.render("builtin:cornell_box", "pt", width=16, height=16, spp=64, seed=9).save(ref, png=False)
+    grid = dict(methods=["pt", "vsl-cuts"], pt_times=[0.1, 0.2], lights=[200], spps=[1])
+    runs = vslcuts.study("builtin:cornell_box", ref, out=str(tmp_path / "py"), cut_error=[0.05, 0.1],
+                         stochastic=False, quiet=True, **grid)
+    subprocess.run([CLI, "study", "builtin:cornell_box", "--reference", ref, "--methods", "pt,vsl-cuts",
+                    "--pt-times", "0.1,0.2", "--lights", "200", "--spp", "1", "--cut-error", "0.05,0.1",
+                    "--stochastic", "false", "-q", "--out", str(tmp_path / "cli")], check=True, capture_output=True)
+    with open(tmp_path / "cli" / "study.json") as f:
+        cli = json.load(f)["runs"]
+    assert [r["name"] for r in runs] == [r["name"] for r in cli]
+    assert len(runs) == 4 and {r["method"] for r in runs} == {"pt", "vsl-cuts"}
+    # The same parameters, but for what a time budget decides (the samples it had time for).
+    timed = lambda r: {k: v for k, v in r["params"].items() if not (r["params"].get("time_budget") and k == "spp")}
+    for a, b in zip(runs, cli):
+        assert timed(a) == timed(b), a["name"]
+        assert a["relmse"] > 0 and "stats" in a and "seconds" in a
+    cuts = [r for r in runs if r["method"] == "vsl-cuts"]
+    assert sorted(r["params"]["cut_error"] for r in cuts) == [0.05, 0.1]
+    assert os.path.exists(tmp_path / "py" / "index.html")
+    # Without out= nothing is kept; bad keywords as for render().
+    again = vslcuts.study("builtin:cornell_box", ref, methods=["pt"], pt_times=[0.1], quiet=True)
+    assert len(again) == 1 and again[0]["method"] == "pt"
+    with pytest.raises(TypeError, match="cut_error"):
+        vslcuts.study("builtin:cornell_box", ref, methods=["pt"], cut_eror=0.1)
+    with pytest.raises(ValueError, match="not swept"):
+        vslcuts.study("builtin:cornell_box", ref, methods=["vsl-cuts"], max_cut=[100, 200])
+    with pytest.raises(FileNotFoundError):
+        vslcuts.study("builtin:cornell_box", str(tmp_path / "missing.exr"), methods=["pt"])
+
+
+def test_a_run_that_cannot_fit_is_a_memory_error():
+    # 10^9 lights need hundreds of GB by the CLI's estimate: refused before anything is allocated.
+    with pytest.raises(MemoryError, match="--lights"):
+        vslcuts.render("builtin:cornell_box", "vsl-cuts", width=8, height=8, spp=1, lights=1_000_000_000)

@@ -11,10 +11,15 @@ Method options are keywords named as the CLI's options with underscores (`cut_er
 `--cut-error`); `vslcuts.methods()` lists them per method, from the same registry rows the CLI
 reads. An unknown keyword is a TypeError; one the method does not use is a warning.
 """
+import json
+import os
+import sys
+import tempfile
+
 from ._vslcuts import SceneError, Scene, load_scene, methods, builtin_scenes, read_exr, write_exr, write_png
 from . import _vslcuts
 
-__all__ = ["SceneError", "Scene", "Render", "load_scene", "render", "methods", "builtin_scenes", "compare",
+__all__ = ["SceneError", "Scene", "Render", "load_scene", "render", "study", "methods", "builtin_scenes", "compare",
            "read_exr", "write_exr", "write_png"]
 
 
@@ -40,18 +45,60 @@ class Render:
         return "<vslcuts.Render %s %dx%d, %d spp>" % (self.params.get("method"), w, h, self.params.get("spp", 0))
 
 
+def _quiet(quiet, progress):
+    # A bar on stderr only when asked for or interactive, and never beside a callback.
+    if progress is not None:
+        return True
+    if quiet is None:
+        return not (hasattr(sys.stderr, "isatty") and sys.stderr.isatty())
+    return bool(quiet)
+
+
 def render(scene, method="vsl-cuts", *, width=0, height=0, spp=0, time=0.0, iterations=0, radius_alpha=0.3,
-           seed=1, threads=0, aovs=False, quiet=True, **options):
+           seed=1, threads=0, aovs=False, quiet=None, progress=None, **options):
     """Renders `scene` (a Scene or a path / builtin:NAME) with `method`; returns a Render.
 
     width/height 0: the CLI's default (512 on the long side); spp 0: the method's default;
     time > 0: a time budget (progressive for a many-light method, as `render --time`);
-    iterations > 1: that many light sets (progressive). The GIL is released while rendering,
-    and Ctrl-C stops it (KeyboardInterrupt)."""
+    iterations > 1: that many light sets (progressive). progress=fn(done, total) is called
+    at most every 0.2 s and at the end (an exception it raises is raised when the render
+    returns); otherwise a bar goes to stderr when it is a terminal, and nothing with quiet=True.
+    The GIL is released while rendering, and Ctrl-C stops it (KeyboardInterrupt)."""
     if not isinstance(scene, Scene):
         scene = load_scene(str(scene))
     return Render(_vslcuts._render(scene, method, width, height, spp, float(time), iterations, float(radius_alpha),
-                                   seed, threads, aovs, quiet, **options))
+                                   seed, threads, aovs, _quiet(quiet, progress), progress, **options))
+
+
+def study(scene, reference, *, methods=None, out=None, pt_times=None, lights=None, spps=None, progressive_time=0.0,
+          make_reference=0.0, width=0, height=0, radius_alpha=0.3, seed=1, threads=0, quiet=None, **options):
+    """Runs the grid of `vslcuts study` against `reference` (an EXR path) and returns its runs, a
+    list of dicts with every field of study.json (name, method, seconds, metrics, params, stats,
+    the path tracer's time at equal error, and for progressive runs `iteration_curve`).
+
+    scene: a Scene or a path / builtin:NAME. Method options are keywords as for render(): a
+    swept one (cut_error, stochastic, rows, clusters, tree_samples) takes a value or a list (a
+    run for each), any other one value for every run whose method uses it. out: the folder for
+    study.csv, study.json, the plots and index.html (the CLI's); None keeps them nowhere.
+    progressive_time > 0 adds a progressive run per many-light configuration. make_reference > 0
+    renders a missing reference for that many seconds at width x height. Ctrl-C stops it."""
+    if not make_reference and not os.path.exists(reference):
+        raise FileNotFoundError(reference + ": no such file")
+    if out is None:
+        with tempfile.TemporaryDirectory(prefix="vslcuts-study-") as tmp:
+            return study(scene, reference, methods=methods, out=tmp, pt_times=pt_times, lights=lights, spps=spps,
+                         progressive_time=progressive_time, make_reference=make_reference, width=width,
+                         height=height, radius_alpha=radius_alpha, seed=seed, threads=threads, quiet=quiet, **options)
+    if isinstance(methods, str):
+        methods = [methods]
+    _vslcuts._study(scene, str(reference), float(make_reference), width, height,
+                    None if methods is None else list(methods),
+                    None if pt_times is None else [float(t) for t in pt_times],
+                    None if lights is None else [int(n) for n in lights],
+                    None if spps is None else [int(n) for n in spps],
+                    float(progressive_time), float(radius_alpha), seed, threads, _quiet(quiet, None), str(out), **options)
+    with open(os.path.join(str(out), "study.json")) as f:
+        return json.load(f)["runs"]
 
 
 def compare(test, reference):

@@ -1,0 +1,38 @@
+// What `vslcuts render` and the Python module's render() share between a loaded scene and the
+// image: the defaults a request leaves open, the progressive rule, the memory check and the
+// run's parameters as recorded (the EXR header, --stats, Python's .params). One place, so the
+// two front ends cannot drift apart.
+#pragma once
+
+#include <nlohmann/json.hpp>
+
+#include "integrator/memory.h"
+#include "integrator/methods.h"
+#include "integrator/render.h"
+
+namespace vslcuts {
+
+// A many-light method renders iterations of a new light set each when asked for more than one,
+// and by default under a time budget (more time then means more light sets, not only more
+// samples); `iterations` 1 is one light set, 0 the default.
+bool isProgressiveRun(const std::string& method, int iterations, double timeBudget);
+
+// Fills in what the request leaves open and puts the run's mode into both parameter sets: spp 0
+// is the method's default, the resolution the camera's (render.h), the iterations `iterations`,
+// the progressive defaults (setProgressive), the image size in mp and, when the request gave a
+// size, the aspect of the view-culling test. Returns whether the run is progressive.
+bool resolveRun(const Scene& scene, MethodParams& mp, RenderParams& rp, int iterations);
+
+// The run's memory estimate (with the emitters that --direct cut adds). Unless `force`, a run
+// that exceeds what this process may use (limitBytes > 0 lowers it, named `limitName`) is an
+// InputError that names --lights or --width/--height, with the estimate and the limit.
+MemoryEstimate checkRunMemory(const Scene& scene, const MethodParams& mp, const RenderParams& rp, double limitBytes = 0,
+                              const std::string& limitName = "--max-memory", bool force = false);
+
+// The run's parameters as recorded: the method's options (the registry rows), the scene, size,
+// samples, budget, seed, interruption and resumption, and for a progressive run its iterations,
+// samples per iteration and radius schedule.
+nlohmann::json runParams(const Scene& scene, const MethodParams& mp, const RenderParams& rp, const RenderOutput& out,
+                         bool progressive, double radiusAlpha);
+
+}  // namespace vslcuts
