@@ -6,6 +6,10 @@ target_link_libraries(_vslcuts PRIVATE vslcuts)
 set(VSLCUTS_PY_DIR ${CMAKE_BINARY_DIR}/python/vslcuts)
 set_target_properties(_vslcuts PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${VSLCUTS_PY_DIR})
 configure_file(vslcuts/__init__.py ${VSLCUTS_PY_DIR}/__init__.py COPYONLY)
+# The type stub, generated from the registry once the module links (make_stub.py never fails).
+add_custom_command(TARGET _vslcuts POST_BUILD
+                   COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/make_stub.py ${VSLCUTS_PY_DIR}
+                   COMMENT "vslcuts: the Python type stub" VERBATIM)
 
 if(VSLCUTS_BUILD_TESTS)
   execute_process(COMMAND ${Python3_EXECUTABLE} -c "import numpy, pytest" RESULT_VARIABLE VSLCUTS_PY_TEST_DEPS

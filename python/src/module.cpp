@@ -34,10 +34,12 @@ namespace {
 
 py::object fromJson(const nlohmann::json& j) { return py::module_::import("json").attr("loads")(j.dump()); }
 
-py::array_t<float> toArray(const Image& img) {
-  py::array_t<float> a({size_t(img.height), size_t(img.width), size_t(img.channels)});
-  std::memcpy(a.mutable_data(), img.data.data(), img.data.size() * sizeof(float));
-  return a;
+// An image handed to NumPy without a copy: its pixel buffer moves into a capsule that the array
+// keeps as its base, freed with the array.
+py::array_t<float> toArray(Image&& img) {
+  auto* pixels = new std::vector<float>(std::move(img.data));
+  py::capsule owner(pixels, [](void* p) { delete static_cast<std::vector<float>*>(p); });
+  return py::array_t<float>({size_t(img.height), size_t(img.width), size_t(img.channels)}, pixels->data(), owner);
 }
 
 Image fromArray(const py::array_t<float, py::array::c_style | py::array::forcecast>& a) {
@@ -215,7 +217,7 @@ std::string optionText(const py::handle& v) {
 
 py::dict renderScene(const PyScene& s, const std::string& method, int width, int height, int spp, double time,
                 int iterations, double radiusAlpha, uint64_t seed, int threads, bool aovs, bool quiet,
-                const py::object& progress, const py::kwargs& options) {
+                const py::object& progress, double maxMemory, const py::kwargs& options) {
   MethodParams mp;
   try {
     mp.method = method;
@@ -255,7 +257,7 @@ py::dict renderScene(const PyScene& s, const std::string& method, int width, int
   const bool progressive = resolveRun(*s.scene, mp, rp, iterations);
   MemoryEstimate mem;
   try {
-    mem = checkRunMemory(*s.scene, mp, rp);
+    mem = checkRunMemory(*s.scene, mp, rp, maxMemory, "max_memory");
   } catch (const InputError& e) {
     PyErr_SetString(PyExc_MemoryError, e.what());
     throw py::error_already_set();
@@ -310,13 +312,13 @@ py::dict renderScene(const PyScene& s, const std::string& method, int width, int
   stats["memory"]["estimate"] = mem.total();
 
   py::dict r;
-  r["rgb"] = toArray(out.color);
+  r["rgb"] = toArray(std::move(out.color));
   py::dict a;
   if (aovs) {
-    a["albedo"] = toArray(out.albedo);
-    a["normal"] = toArray(out.normal);
-    a["depth"] = toArray(out.depth);
-    for (size_t e = 0; e < out.extra.size(); ++e) a[py::str(out.extraNames[e])] = toArray(out.extra[e]);
+    a["albedo"] = toArray(std::move(out.albedo));
+    a["normal"] = toArray(std::move(out.normal));
+    a["depth"] = toArray(std::move(out.depth));
+    for (size_t e = 0; e < out.extra.size(); ++e) a[py::str(out.extraNames[e])] = toArray(std::move(out.extra[e]));
   }
   r["aovs"] = a;
   r["stats"] = fromJson(stats);
@@ -425,7 +427,7 @@ PYBIND11_MODULE(_vslcuts, m) {
         "(with a warning in .info) unless default_light=False.");
   m.def("_render", &renderScene, py::arg("scene"), py::arg("method"), py::arg("width"), py::arg("height"),
         py::arg("spp"), py::arg("time"), py::arg("iterations"), py::arg("radius_alpha"), py::arg("seed"),
-        py::arg("threads"), py::arg("aovs"), py::arg("quiet"), py::arg("progress"));
+        py::arg("threads"), py::arg("aovs"), py::arg("quiet"), py::arg("progress"), py::arg("max_memory"));
   m.def("_study", &runStudyPy, py::arg("scene"), py::arg("reference"), py::arg("make_reference"), py::arg("width"),
         py::arg("height"), py::arg("methods"), py::arg("pt_times"), py::arg("lights"), py::arg("spps"),
         py::arg("progressive_time"), py::arg("radius_alpha"), py::arg("seed"), py::arg("threads"), py::arg("quiet"),
@@ -436,7 +438,7 @@ PYBIND11_MODULE(_vslcuts, m) {
   m.def("builtin_scenes", &builtinSceneNames);
   m.def("read_exr", [](const std::string& path) {
     try {
-      return toArray(readExr(path));
+      return toArray(readExr(path));  // a temporary: moved, not copied
     } catch (const Error& e) {
       throw py::value_error(e.what());
     }

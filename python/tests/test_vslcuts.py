@@ -2,6 +2,7 @@
 import json
 import os
 import subprocess
+import sys
 import threading
 import warnings
 
@@ -182,6 +183,71 @@ def test_study_runs_the_clis_grid(tmp_path):
 
 
 def test_a_run_that_cannot_fit_is_a_memory_error():
-    # 10^9 lights need hundreds of GB by the CLI's estimate: refused before anything is allocated.
+    # 10^9 lights need hundreds of GB by the CLI's estimate: refused before anything is allocated;
+    # and a small run refused under a limit of 1 MB.
     with pytest.raises(MemoryError, match="--lights"):
         vslcuts.render("builtin:cornell_box", "vsl-cuts", width=8, height=8, spp=1, lights=1_000_000_000)
+    with pytest.raises(MemoryError, match="max_memory"):
+        vslcuts.render("builtin:cornell_box", "vsl-cuts", width=64, height=64, spp=1, lights=20_000, max_memory=1e6)
+
+
+def test_two_renders_are_in_the_renderer_at_once():
+    # Without timing: each render's progress callback sees the other render started and not yet
+    # finished (one thread each, 1.5 s of path tracing; calls come every 0.2 s).
+    scene = vslcuts.load_scene("builtin:cornell_box")
+    started, finished, saw_other = [False, False], [False, False], [False, False]
+
+    def run(k):
+        def progress(done, total):
+            started[k] = True
+            if started[1 - k] and not finished[1 - k]:
+                saw_other[k] = True
+        vslcuts.render(scene, "pt", width=32, height=32, time=1.5, threads=1, progress=progress)
+        finished[k] = True
+    ts = [threading.Thread(target=run, args=(k,)) for k in range(2)]
+    for t in ts:
+        t.start()
+    for t in ts:
+        t.join()
+    assert saw_other == [True, True]
+
+
+def test_arrays_are_not_copies():
+    r = vslcuts.render("builtin:cornell_box", "pt", width=16, height=16, spp=1, aovs=True)
+    # The renderer's buffer, owned through the array's base, not a fresh NumPy allocation.
+    assert not r.rgb.flags.owndata and r.rgb.base is not None
+    assert all(not a.flags.owndata for a in r.aovs.values())
+
+
+def test_compare_is_the_clis(tmp_path):
+    a = vslcuts.render("builtin:cornell_box", "pt", width=16, height=16, spp=4, seed=1)
+    b = vslcuts.render("builtin:cornell_box", "pt", width=16, height=16, spp=64, seed=2)
+    pa, pb = str(tmp_path / "a.exr"), str(tmp_path / "b.exr")
+    a.save(pa, png=False)
+    b.save(pb, png=False)
+    cli = json.loads(subprocess.run([CLI, "compare", "--json", pa, pb], capture_output=True, text=True,
+                                    check=True).stdout)
+    py = vslcuts.compare(a.rgb, b.rgb)
+    for k, v in py.items():
+        key = k if k in cli else {"mean_luminance_ratio": "mean_ratio"}.get(k, k)
+        assert key in cli, (k, cli)
+        assert v == pytest.approx(cli[key], rel=1e-6), k
+
+
+def test_the_stub_lists_the_registry_keywords():
+    stub = os.path.join(os.path.dirname(vslcuts.__file__), "__init__.pyi")
+    with open(stub) as f:
+        text = f.read()
+    for m in vslcuts.methods():
+        for o in m["options"]:
+            assert o["key"] + ":" in text, o["key"]
+    assert "cut_error" in vslcuts.render.__doc__ and "Method options" in vslcuts.study.__doc__
+
+
+@pytest.mark.parametrize("example", ["quick_start.py", "light_sweep.py", "study_plot.py"])
+def test_the_examples_run_headless(example, tmp_path):
+    pytest.importorskip("matplotlib")
+    path = os.path.join(os.path.dirname(__file__), "..", "examples", example)
+    env = dict(os.environ, VSLCUTS_EXAMPLE_TINY="1", MPLBACKEND="Agg")
+    subprocess.run([sys.executable, path], cwd=str(tmp_path), env=env, check=True, capture_output=True, timeout=300)
+    assert any(n.endswith(".png") for n in os.listdir(tmp_path))

@@ -55,7 +55,7 @@ def _quiet(quiet, progress):
 
 
 def render(scene, method="vsl-cuts", *, width=0, height=0, spp=0, time=0.0, iterations=0, radius_alpha=0.3,
-           seed=1, threads=0, aovs=False, quiet=None, progress=None, **options):
+           seed=1, threads=0, aovs=False, quiet=None, progress=None, max_memory=0, **options):
     """Renders `scene` (a Scene or a path / builtin:NAME) with `method`; returns a Render.
 
     width/height 0: the CLI's default (512 on the long side); spp 0: the method's default;
@@ -63,11 +63,14 @@ def render(scene, method="vsl-cuts", *, width=0, height=0, spp=0, time=0.0, iter
     iterations > 1: that many light sets (progressive). progress=fn(done, total) is called
     at most every 0.2 s and at the end (an exception it raises is raised when the render
     returns); otherwise a bar goes to stderr when it is a terminal, and nothing with quiet=True.
-    The GIL is released while rendering, and Ctrl-C stops it (KeyboardInterrupt)."""
+    max_memory > 0 (bytes) lowers the limit of the memory estimate (MemoryError above it). The
+    GIL is released while rendering, and Ctrl-C stops it (KeyboardInterrupt). The arrays are the
+    renderer's own buffers, handed over without a copy."""
     if not isinstance(scene, Scene):
         scene = load_scene(str(scene))
     return Render(_vslcuts._render(scene, method, width, height, spp, float(time), iterations, float(radius_alpha),
-                                   seed, threads, aovs, _quiet(quiet, progress), progress, **options))
+                                   seed, threads, aovs, _quiet(quiet, progress), progress, float(max_memory),
+                                   **options))
 
 
 def study(scene, reference, *, methods=None, out=None, pt_times=None, lights=None, spps=None, progressive_time=0.0,
@@ -106,3 +109,20 @@ def compare(test, reference):
     t = read_exr(test) if isinstance(test, str) else test
     r = read_exr(reference) if isinstance(reference, str) else reference
     return _vslcuts._compare(t, r)
+
+
+def _options_doc():
+    # The method options' keywords with their help, from the registry rows (as `render --help`).
+    seen, lines = set(), []
+    for m in methods():
+        for o in m["options"]:
+            if o["key"] in seen:
+                continue
+            seen.add(o["key"])
+            kind = o["type"] + (" " + "|".join(o["choices"]) if o.get("choices") else "")
+            lines.append("    %s (%s, default %s): %s" % (o["key"], kind, o["default"], o["help"]))
+    return "\n\nMethod options (keywords; vslcuts.methods() says which method uses which):\n" + "\n".join(lines)
+
+
+render.__doc__ += _options_doc()
+study.__doc__ += _options_doc()
