@@ -7,6 +7,7 @@
 
 #include <atomic>
 #include <chrono>
+#include <cmath>
 #include <csignal>
 #include <cstring>
 #include <fstream>
@@ -25,6 +26,7 @@
 #include "integrator/run.h"
 #include "integrator/run_report.h"
 #include "scene/builtin.h"
+#include "scene/environment.h"
 #include "study/study.h"
 
 namespace py = pybind11;
@@ -86,19 +88,44 @@ nlohmann::json sceneInfo(const PyScene& s) {
 // the interpreter has finalized.
 PyObject* gSceneError = nullptr;
 
-PyScene loadScene(const std::string& arg, std::optional<std::vector<float>> envColor, bool defaultLight,
-                  bool allowOutsidePaths) {
+[[noreturn]] void fileNotFound(const std::string& path) {
+  PyErr_SetString(PyExc_FileNotFoundError, (path + ": no such file").c_str());
+  throw py::error_already_set();
+}
+
+// The CLI's scene options (`--env-color`, `--env`, `--env-scale`, `--env-rotate`,
+// `--light-sampler`, `--max-texture-pixels`, `--no-default-light`, `--allow-outside-paths`).
+PyScene loadScene(const std::string& arg, std::optional<std::vector<float>> envColor, std::optional<std::string> env,
+                  float envScale, float envRotate, const std::string& lightSampler,
+                  std::optional<uint64_t> maxTexturePixels, bool defaultLight, bool allowOutsidePaths) {
   LoadOptions o;
   o.defaultLight = defaultLight;
   o.allowOutsidePaths = allowOutsidePaths;
   if (envColor) {
     if (envColor->size() != 3) throw py::value_error("env_color: three numbers (R, G, B)");
+    for (float c : *envColor)
+      if (!(c >= 0 && std::isfinite(c))) throw py::value_error("env_color: finite numbers >= 0");
     o.envColor = Spectrum((*envColor)[0], (*envColor)[1], (*envColor)[2]);
   }
-  if (arg.rfind("builtin:", 0) != 0 && !std::ifstream(arg).good()) {
-    PyErr_SetString(PyExc_FileNotFoundError, (arg + ": no such file").c_str());
-    throw py::error_already_set();
+  if (!(envScale >= 0 && std::isfinite(envScale))) throw py::value_error("env_scale: a finite number >= 0");
+  if (!std::isfinite(envRotate)) throw py::value_error("env_rotate: a finite number of degrees");
+  if (lightSampler == "tree") o.lightSampler = LightSamplerKind::Tree;
+  else if (lightSampler == "power") o.lightSampler = LightSamplerKind::Power;
+  else if (lightSampler != "auto") throw py::value_error("light_sampler: auto, power or tree, not '" + lightSampler + "'");
+  if (maxTexturePixels) {
+    if (*maxTexturePixels < 1) throw py::value_error("max_texture_pixels: at least 1");
+    o.maxTexturePixels = *maxTexturePixels;
   }
+  if (env) {
+    if (!std::ifstream(*env).good()) fileNotFound(*env);
+    try {
+      o.envMap = EnvironmentMap::load(*env, envScale, envRotate);
+    } catch (const Error& e) {
+      PyErr_SetString(gSceneError, e.what());
+      throw py::error_already_set();
+    }
+  }
+  if (arg.rfind("builtin:", 0) != 0 && !std::ifstream(arg).good()) fileNotFound(arg);
   Log log;
   log.quiet = true;
   PyScene s;
@@ -421,10 +448,15 @@ PYBIND11_MODULE(_vslcuts, m) {
       .def("__repr__", [](const PyScene& s) {
         return "<vslcuts.Scene " + s.scene->name + ": " + std::to_string(s.scene->stats.triangles) + " triangles>";
       });
-  m.def("load_scene", &loadScene, py::arg("scene"), py::arg("env_color") = py::none(), py::arg("default_light") = true,
-        py::arg("allow_outside_paths") = false,
-        "Loads a glTF file or builtin:NAME. A scene with no light is lit by a white environment "
-        "(with a warning in .info) unless default_light=False.");
+  m.def("load_scene", &loadScene, py::arg("scene"), py::kw_only(), py::arg("env_color") = py::none(),
+        py::arg("env") = py::none(), py::arg("env_scale") = 1.0f, py::arg("env_rotate") = 0.0f,
+        py::arg("light_sampler") = "auto", py::arg("max_texture_pixels") = py::none(),
+        py::arg("default_light") = true, py::arg("allow_outside_paths") = false,
+        "Loads a glTF file or builtin:NAME, with the CLI's scene options: env_color (R, G, B: a uniform "
+        "environment), env (an equirectangular .exr or .hdr map, +Y up) with env_scale and env_rotate "
+        "(degrees about +Y), light_sampler (auto, power or tree: next-event estimation's light choice), "
+        "max_texture_pixels (larger images are refused), allow_outside_paths. A scene with no light is lit "
+        "by a white environment (with a warning in .info) unless default_light=False.");
   m.def("_render", &renderScene, py::arg("scene"), py::arg("method"), py::arg("width"), py::arg("height"),
         py::arg("spp"), py::arg("time"), py::arg("iterations"), py::arg("radius_alpha"), py::arg("seed"),
         py::arg("threads"), py::arg("aovs"), py::arg("quiet"), py::arg("progress"), py::arg("max_memory"));

@@ -251,3 +251,26 @@ def test_the_examples_run_headless(example, tmp_path):
     env = dict(os.environ, VSLCUTS_EXAMPLE_TINY="1", MPLBACKEND="Agg")
     subprocess.run([sys.executable, path], cwd=str(tmp_path), env=env, check=True, capture_output=True, timeout=300)
     assert any(n.endswith(".png") for n in os.listdir(tmp_path))
+
+
+def test_scene_options_are_the_clis(tmp_path):
+    # An environment map, the light sampler, the texture limit: the same image as the CLI's flags.
+    env = np.zeros((8, 16, 3), dtype=np.float32)
+    env[:4] = (0.5, 0.6, 0.9)  # a blue upper half
+    envp = str(tmp_path / "env.exr")
+    vslcuts.write_exr(envp, env)
+    out = str(tmp_path / "cli.exr")
+    subprocess.run([CLI, "render", "builtin:cornell_glossy", "--method", "pt", "--width", "12", "--height", "12",
+                    "--spp", "2", "--seed", "1", "--env", envp, "--env-scale", "2", "--env-rotate", "30", "--light-sampler", "tree",
+                    "-q", "--no-png", "-o", out], check=True, capture_output=True)
+    scene = vslcuts.load_scene("builtin:cornell_glossy", env=envp, env_scale=2, env_rotate=30, light_sampler="tree")
+    assert scene.info["lights"]["environment"]
+    r = vslcuts.render(scene, "pt", width=12, height=12, spp=2, seed=1)
+    assert np.array_equal(r.rgb, vslcuts.read_exr(out))
+    assert r.stats["light_sampler"]["kind"] == "tree"
+    with pytest.raises(FileNotFoundError):
+        vslcuts.load_scene("builtin:cornell_box", env=str(tmp_path / "none.exr"))
+    with pytest.raises(ValueError, match="light_sampler"):
+        vslcuts.load_scene("builtin:cornell_box", light_sampler="best")
+    with pytest.raises(ValueError, match="env_scale"):
+        vslcuts.load_scene("builtin:cornell_box", env_scale=float("nan"))

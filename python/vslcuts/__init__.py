@@ -55,10 +55,10 @@ def _quiet(quiet, progress):
 
 
 def render(scene, method="vsl-cuts", *, width=0, height=0, spp=0, time=0.0, iterations=0, radius_alpha=0.3,
-           seed=1, threads=0, aovs=False, quiet=None, progress=None, max_memory=0, **options):
+           seed=0, threads=0, aovs=False, quiet=None, progress=None, max_memory=0, **options):
     """Renders `scene` (a Scene or a path / builtin:NAME) with `method`; returns a Render.
 
-    width/height 0: the CLI's default (512 on the long side); spp 0: the method's default;
+    The defaults are the CLI's: width/height 0 (512 on the long side), spp 0 (the method's), seed 0;
     time > 0: a time budget (progressive for a many-light method, as `render --time`);
     iterations > 1: that many light sets (progressive). progress=fn(done, total) is called
     at most every 0.2 s and at the end (an exception it raises is raised when the render
