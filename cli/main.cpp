@@ -355,6 +355,31 @@ int runInfo(const std::string& sceneArg) {
   std::printf("bounds     [%g %g %g] - [%g %g %g]\ncamera     %s, yfov %.2f deg\n", b.lo.x, b.lo.y, b.lo.z,
               b.hi.x, b.hi.y, b.hi.z, scene->hasCamera ? "from file" : "default framing",
               glm::degrees(scene->camera.yfov));
+  // The run plan (run_report.h): the scene's stages once, then each method's own, prepared with a
+  // small light set (the k-NN, tree and clustering decisions do not depend on the count).
+  const json scenePlan = planJson(*scene, json());
+  std::printf("plan       %s\n", planLine(scenePlan).substr(6).c_str());
+  for (const MethodInfo& m : methods()) {
+    if (!m.kind) continue;
+    MethodParams mp;
+    mp.method = m.name;
+    mp.trace.count = 1000;
+    json prep;
+    try {
+      makeIntegrator(*scene, mp, &prep);
+    } catch (const Error& e) {
+      std::printf("  %-9s cannot prepare: %s\n", m.name.c_str(), e.what());
+      continue;
+    }
+    json own = json::array();
+    for (const json& st : planJson(*scene, prep)) {
+      bool sceneStage = false;
+      for (const json& s0 : scenePlan) sceneStage = sceneStage || s0["stage"] == st["stage"];
+      if (!sceneStage) own.push_back(st);
+    }
+    std::printf("  %-9s %s\n", m.name.c_str(), planLine(own).substr(6).c_str());
+  }
+  std::printf("           (the methods' stages with 1,000 lights; --stats of a render holds its own plan with reasons)\n");
   std::printf("built-in   ");
   for (const auto& n : builtinSceneNames()) std::printf("%s ", n.c_str());
   std::printf("\n");

@@ -149,6 +149,17 @@ TEST(CliInfo, BuiltinCornellBoxListsTriangles) {
   ASSERT_TRUE(std::regex_search(r.output, m, std::regex("triangles\\s+(\\d+)"))) << r.output;
   EXPECT_GT(std::stoi(m[1]), 10) << r.output;  // a box with a light: at least a dozen triangles
   EXPECT_NE(r.output.find("emissive"), std::string::npos) << r.output;
+  // The run plan: the scene's stages once, then a line per many-light method (the cuts build a
+  // tree, brute force does not; VSLs need the k-NN, VPLs do not).
+  ASSERT_TRUE(std::regex_search(r.output, m, std::regex("\\n  vsl-cuts +([^\\n]*)"))) << r.output;
+  const std::string cuts = m[1];
+  EXPECT_NE(cuts.find("light_tree"), std::string::npos) << cuts;
+  EXPECT_LT(cuts.find("knn"), cuts.find("; off:")) << cuts;
+  ASSERT_TRUE(std::regex_search(r.output, m, std::regex("\\n  vpl +([^\\n]*)"))) << r.output;
+  const std::string brute = m[1];
+  EXPECT_GT(brute.find("light_tree"), brute.find("; off:")) << brute;
+  EXPECT_GT(brute.find("knn"), brute.find("; off:")) << brute;
+  EXPECT_NE(r.output.find("plan       "), std::string::npos) << r.output;
 }
 
 // Renders the built-in Cornell box at 32x32, 4 spp and returns the EXR's RGB.
