@@ -1,11 +1,13 @@
 # The Python package `vslcuts`: the compiled core _vslcuts (src/module.cpp, pybind11) and the thin
-# layer vslcuts/__init__.py, laid out in build/python/vslcuts so that PYTHONPATH=build/python
+# layer vslcuts/*.py (__init__, plot), laid out in build/python/vslcuts so that PYTHONPATH=build/python
 # imports it from a build tree.
 pybind11_add_module(_vslcuts MODULE NO_EXTRAS src/module.cpp)  # no LTO: the link stays seconds
 target_link_libraries(_vslcuts PRIVATE vslcuts)
 set(VSLCUTS_PY_DIR ${CMAKE_BINARY_DIR}/python/vslcuts)
 set_target_properties(_vslcuts PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${VSLCUTS_PY_DIR})
-configure_file(vslcuts/__init__.py ${VSLCUTS_PY_DIR}/__init__.py COPYONLY)
+foreach(py __init__.py plot.py)
+  configure_file(vslcuts/${py} ${VSLCUTS_PY_DIR}/${py} COPYONLY)
+endforeach()
 # The type stub, generated from the registry once the module links (make_stub.py never fails).
 add_custom_command(TARGET _vslcuts POST_BUILD
                    COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/make_stub.py ${VSLCUTS_PY_DIR}

@@ -72,7 +72,10 @@ def study(scene: Union[Scene, str], reference: str, *, methods: Optional[Sequenc
           pt_times: Optional[Sequence[float]] = ..., lights: Optional[Sequence[int]] = ...,
           spps: Optional[Sequence[int]] = ..., progressive_time: float = ..., make_reference: float = ...,
           width: int = ..., height: int = ..., radius_alpha: float = ..., seed: int = ..., threads: int = ...,
-          quiet: Optional[bool] = ...%s) -> List[Dict[str, Any]]: ...
+          quiet: Optional[bool] = ..., plot: bool = ...%s) -> List[Dict[str, Any]]: ...
+
+def plot_study(study: Union[str, Dict[str, Any], Sequence[Dict[str, Any]]], path: Optional[str] = ...,
+               ax: Any = ..., title: Optional[str] = ...) -> Any: ...
 ''' % (render_kw, study_kw)
     with open(os.path.join(out_dir, "__init__.pyi"), "w") as f:
         f.write(text)

@@ -4,14 +4,9 @@ progressive and single-light-set VSL and VPL cuts on the glossy room.
     PYTHONPATH=build/python python3 python/examples/study_plot.py
 
 Renders a path-traced reference (kept as study_reference.exr), runs vslcuts.study (the CLI's grid,
-its folder in study/) and writes study.png. VSLCUTS_EXAMPLE_TINY=1 runs a tiny version (CI)."""
-import collections
+its folder in study/, whose relmse_vs_time.png matplotlib draws) and writes study.png with
+vslcuts.plot_study. VSLCUTS_EXAMPLE_TINY=1 runs a tiny version (CI)."""
 import os
-
-import matplotlib
-if not os.environ.get("DISPLAY") and not os.environ.get("MPLBACKEND"):
-    matplotlib.use("Agg")
-import matplotlib.pyplot as plt
 
 import vslcuts
 
@@ -26,23 +21,5 @@ runs = vslcuts.study(scene, ref, methods=["pt", "vsl-cuts", "vpl-cuts"], out="st
                      lights=[300] if tiny else [10_000, 100_000], stochastic=False,
                      progressive_time=0.3 if tiny else 16, quiet=True)
 
-curves = collections.defaultdict(list)
-for r in runs:
-    if not r["progressive"]:
-        curves[r["curve"]].append((r["seconds"], r["relmse"]))
-fig, ax = plt.subplots(figsize=(6, 4))
-for name, pts in sorted(curves.items()):
-    pts.sort()
-    ax.loglog([p[0] for p in pts], [p[1] for p in pts], "o-" if name == "pt" else "s--", label=name + " (one light set)"
-              if name != "pt" else "path tracer")
-for r in runs:
-    if r["progressive"] and r["iteration_curve"]:
-        t, e = zip(*r["iteration_curve"])
-        ax.loglog(t, e, "-", label="%s progressive, %d lights" % (r["method"], r["params"]["lights"]))
-ax.set_xlabel("seconds")
-ax.set_ylabel("relMSE")
-ax.set_title("glossy room, %dx%d" % (size, size))
-ax.legend(fontsize=7)
-fig.tight_layout()
-fig.savefig("study.png", dpi=100)
+vslcuts.plot_study(runs, "study.png", title="glossy room, %dx%d" % (size, size))
 print("%d runs; study.png and study/index.html written" % len(runs))

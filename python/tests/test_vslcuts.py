@@ -171,6 +171,16 @@ def test_study_runs_the_clis_grid(tmp_path):
     cuts = [r for r in runs if r["method"] == "vsl-cuts"]
     assert sorted(r["params"]["cut_error"] for r in cuts) == [0.05, 0.1]
     assert os.path.exists(tmp_path / "py" / "index.html")
+    # The Python study's figure is matplotlib's (its PNG says so), the CLI's the renderer's own;
+    # both keep the renderer's SVG, and `python3 -m vslcuts.plot` redraws the CLI's.
+    software = lambda d: b"Matplotlib" in (tmp_path / d / "relmse_vs_time.png").read_bytes()[:200]
+    assert software("py") and not software("cli")
+    assert os.path.exists(tmp_path / "py" / "relmse_vs_time.svg")
+    subprocess.run([sys.executable, "-m", "vslcuts.plot", str(tmp_path / "cli")], check=True, capture_output=True)
+    assert software("cli")
+    from vslcuts import plot
+    names = [c[0] for c in plot.curves(cli)]
+    assert names[0] == "pt" and sorted(names) == sorted({r["curve"] for r in cli})
     # Without out= nothing is kept; bad keywords as for render().
     again = vslcuts.study("builtin:cornell_box", ref, methods=["pt"], pt_times=[0.1], quiet=True)
     assert len(again) == 1 and again[0]["method"] == "pt"
@@ -274,3 +284,35 @@ def test_scene_options_are_the_clis(tmp_path):
         vslcuts.load_scene("builtin:cornell_box", light_sampler="best")
     with pytest.raises(ValueError, match="env_scale"):
         vslcuts.load_scene("builtin:cornell_box", env_scale=float("nan"))
+
+
+def _cli_peak_rss(tmp_path, size):
+    # The CLI's peak RSS, from a fresh parent whose only child it is (ru_maxrss is a high-water mark).
+    code = ("import resource, subprocess, sys; subprocess.run(sys.argv[1:], check=True, stdout=subprocess.DEVNULL, "
+            "stderr=subprocess.DEVNULL); print(resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss)")
+    args = [CLI, "render", "builtin:cornell_box", "--method", "pt", "--width", str(size), "--height", str(size),
+            "--spp", "1", "-q", "-o", str(tmp_path / ("rss%d.exr" % size))]
+    return 1024 * int(subprocess.run([sys.executable, "-c", code] + args, capture_output=True, text=True,
+                                     check=True).stdout)
+
+
+def test_a_large_render_costs_what_the_clis_costs(tmp_path):
+    # No copy: a 2048x2048 render raises the Python process's peak RSS (measured in it with
+    # resource, a fresh process so that the high-water mark starts low) by about what it raises the
+    # CLI's. The issue's bound is 1.2x the image's bytes above the CLI's; the renderer's own
+    # buffers outlive the hand-over, so a copy made by the binding would add a whole image
+    # (1.0x), and the bound tested is 0.5x so that such a copy fails. (Measured: 0.03x.)
+    image_bytes = 2048 * 2048 * 3 * 4
+    cli = _cli_peak_rss(tmp_path, 2048) - _cli_peak_rss(tmp_path, 16)
+    code = """
+import resource, vslcuts
+s = vslcuts.load_scene('builtin:cornell_box')
+vslcuts.render(s, 'pt', width=16, height=16, spp=1, quiet=True)
+before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+r = vslcuts.render(s, 'pt', width=2048, height=2048, spp=1, quiet=True)
+assert r.rgb.shape == (2048, 2048, 3)
+print(1024 * (resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - before))
+"""
+    py = int(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout)
+    assert cli > image_bytes  # the CLI's render itself holds at least the image
+    assert py - cli <= 0.5 * image_bytes, (py, cli, image_bytes)

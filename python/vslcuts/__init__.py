@@ -19,8 +19,8 @@ import tempfile
 from ._vslcuts import SceneError, Scene, load_scene, methods, builtin_scenes, read_exr, write_exr, write_png
 from . import _vslcuts
 
-__all__ = ["SceneError", "Scene", "Render", "load_scene", "render", "study", "methods", "builtin_scenes", "compare",
-           "read_exr", "write_exr", "write_png"]
+__all__ = ["SceneError", "Scene", "Render", "load_scene", "render", "study", "plot_study", "methods",
+           "builtin_scenes", "compare", "read_exr", "write_exr", "write_png"]
 
 
 class Render:
@@ -74,7 +74,8 @@ def render(scene, method="vsl-cuts", *, width=0, height=0, spp=0, time=0.0, iter
 
 
 def study(scene, reference, *, methods=None, out=None, pt_times=None, lights=None, spps=None, progressive_time=0.0,
-          make_reference=0.0, width=0, height=0, radius_alpha=0.3, seed=1, threads=0, quiet=None, **options):
+          make_reference=0.0, width=0, height=0, radius_alpha=0.3, seed=1, threads=0, quiet=None, plot=True,
+          **options):
     """Runs the grid of `vslcuts study` against `reference` (an EXR path) and returns its runs, a
     list of dicts with every field of study.json (name, method, seconds, metrics, params, stats,
     the path tracer's time at equal error, and for progressive runs `iteration_curve`).
@@ -82,7 +83,8 @@ def study(scene, reference, *, methods=None, out=None, pt_times=None, lights=Non
     scene: a Scene or a path / builtin:NAME. Method options are keywords as for render(): a
     swept one (cut_error, stochastic, rows, clusters, tree_samples) takes a value or a list (a
     run for each), any other one value for every run whose method uses it. out: the folder for
-    study.csv, study.json, the plots and index.html (the CLI's); None keeps them nowhere.
+    study.csv, study.json, the plots and index.html (the CLI's; with plot=True and matplotlib
+    installed, relmse_vs_time.png is drawn by vslcuts.plot); None keeps them nowhere.
     progressive_time > 0 adds a progressive run per many-light configuration. make_reference > 0
     renders a missing reference for that many seconds at width x height. Ctrl-C stops it."""
     if not make_reference and not os.path.exists(reference):
@@ -91,7 +93,8 @@ def study(scene, reference, *, methods=None, out=None, pt_times=None, lights=Non
         with tempfile.TemporaryDirectory(prefix="vslcuts-study-") as tmp:
             return study(scene, reference, methods=methods, out=tmp, pt_times=pt_times, lights=lights, spps=spps,
                          progressive_time=progressive_time, make_reference=make_reference, width=width,
-                         height=height, radius_alpha=radius_alpha, seed=seed, threads=threads, quiet=quiet, **options)
+                         height=height, radius_alpha=radius_alpha, seed=seed, threads=threads, quiet=quiet,
+                         plot=False, **options)
     if isinstance(methods, str):
         methods = [methods]
     _vslcuts._study(scene, str(reference), float(make_reference), width, height,
@@ -101,7 +104,29 @@ def study(scene, reference, *, methods=None, out=None, pt_times=None, lights=Non
                     None if spps is None else [int(n) for n in spps],
                     float(progressive_time), float(radius_alpha), seed, threads, _quiet(quiet, None), str(out), **options)
     with open(os.path.join(str(out), "study.json")) as f:
-        return json.load(f)["runs"]
+        result = json.load(f)
+    if plot:
+        _plot_report(result, str(out))
+    return result["runs"]
+
+
+def plot_study(study, path=None, ax=None, title=None):
+    """Draws a study's relMSE against time with matplotlib and returns the Figure (writes `path`
+    when given): `study` is a folder, a study.json, or the runs study() returns. See vslcuts.plot."""
+    # Imported on first use: matplotlib is optional, and `python3 -m vslcuts.plot` runs the module.
+    from .plot import plot_study as draw
+    return draw(study, path, ax, title)
+
+
+def _plot_report(result, out):
+    # The report's PNG drawn by matplotlib where it is installed (it reads better than the
+    # renderer's own rasterised PNG: anti-aliased lines, a legend); the SVG stays the renderer's.
+    try:
+        import matplotlib  # noqa: F401
+    except ImportError:
+        return
+    from .plot import plot_study
+    plot_study(result, os.path.join(out, "relmse_vs_time.png"))
 
 
 def compare(test, reference):
