@@ -250,6 +250,7 @@ class MrcsGatherer : public Gatherer {
     // Column-major (a light's R values together, as the clustering reads them); each row is
     // summed in a buffer of its own and then scattered, so the matrix is never held twice.
     std::vector<float> columns(R * m, 0.0f);
+    std::vector<std::vector<ShadingPoint>> rowPoints(R);  // kept for the cluster spheres' calibration
     auto t0 = std::chrono::steady_clock::now();
     RayCounters rowCounters;
     {
@@ -275,6 +276,7 @@ class MrcsGatherer : public Gatherer {
                 row[j] += std::isfinite(v) ? v : 0.0f;
               }
             for (size_t j = 0; j < m; ++j) columns[j * R + r] = row[j];
+            rowPoints[r] = pts;
             prog.add(1);
           }
         });
@@ -301,10 +303,14 @@ class MrcsGatherer : public Gatherer {
     // neighbourhood, would put the cluster's flux into a highlight of one light's size (the
     // splotches of few clusters over many lights). It gets the cluster's spread instead:
     // r^2 = r_own^2 + sum_j n_j |y_j - y_rep|^2 / sum_j n_j over the members j (n_j their reduced
-    // column norms, the weights of the representative's choice), at most the set's largest radius.
+    // column norms, the weights of the representative's choice), at most kCapScale times the set's
+    // largest radius: the cap shrinks with the set's radii, so that progressive iterations (whose
+    // radii shrink) keep MRCS consistent, and 3 lets a cluster's sphere reach its spread at 10^5
+    // lights where 1 did not (chosen by the error against brute force, README: MRCS).
+    constexpr float kCapScale = 3.0f;
     float rCap = 0;
     if (ctx.kind->spherical() && p_.clusterSpheres)
-      for (const VirtualLight& l : L) rCap = std::max(rCap, l.radius);
+      for (const VirtualLight& l : L) rCap = std::max(rCap, kCapScale * l.radius);
     double grown = 0;
     for (const auto& c : cl.clusters) {
       reps_.push_back({c.representative, c.weight, -1});
@@ -327,6 +333,38 @@ class MrcsGatherer : public Gatherer {
       repLights_.push_back(v);
       grown += r / std::max(rep.radius, 1e-30f);
     }
+    // A grown sphere loses light where it reaches behind its own surface or into a receiver's
+    // (the cone's part below either horizon): at the rows, where both are known, the cluster's
+    // weight is rescaled by the representative's light with its own sphere over that with the
+    // grown one, so that the blur moves the cluster's light rather than dropping it. The ratio
+    // is an estimate from the rows: without light at them it stays 1, and it is bounded by 16
+    // (grown spheres lose up to about half their light at the rows of a room).
+    double calibrationSum = 0;
+    size_t calibrated = 0;
+    if (!repLights_.empty()) {
+      std::vector<double> ratio(reps_.size(), 1.0);
+      tbb::task_arena arena(ctx.threads > 0 ? ctx.threads : tbb::task_arena::automatic);
+      tbb::enumerable_thread_specific<RayCounters> counters;
+      arena.execute([&] {
+        tbb::parallel_for(size_t(0), reps_.size(), [&](size_t i) {
+          const Rep& rp = reps_[i];
+          if (rp.own < 0) return;
+          RayCounters& rc = counters.local();
+          double own = 0, wide = 0;
+          for (size_t r = 0; r < R; ++r) {
+            own += columns[size_t(rp.light) * R + r];
+            for (const ShadingPoint& x : rowPoints[r]) {
+              float v = luminance(x.beta * ctx.pairWith(repLights_[size_t(rp.own)], x, rc));
+              wide += std::isfinite(v) ? v : 0.0f;
+            }
+          }
+          if (own > 0 && wide > 0) ratio[i] = std::clamp(own / wide, 1.0 / 16, 16.0);
+        });
+      });
+      for (const RayCounters& c : counters) rowCounters += c;
+      for (size_t i = 0; i < reps_.size(); ++i)
+        if (reps_[i].own >= 0) reps_[i].weight *= ratio[i], calibrationSum += ratio[i], ++calibrated;
+    }
     stats["mrcs"] = {{"rows", R},
                      {"clusters_requested", p_.clusters},
                      {"clusters", reps_.size()},
@@ -337,7 +375,8 @@ class MrcsGatherer : public Gatherer {
                      {"time_clustering", tCluster},
                      {"matrix_bytes", R * m * sizeof(float)},
                      {"representatives_with_cluster_sphere", repLights_.size()},
-                     {"cluster_sphere_growth_mean", repLights_.empty() ? 1.0 : grown / double(repLights_.size())}};
+                     {"cluster_sphere_growth_mean", repLights_.empty() ? 1.0 : grown / double(repLights_.size())},
+                     {"cluster_sphere_calibration_mean", calibrated ? calibrationSum / double(calibrated) : 1.0}};
     if (m > 0 && reps_.empty())
       stats["warnings"].push_back("mrcs: all " + std::to_string(m) + " reduced columns are zero (no virtual light reaches the " +
                                   std::to_string(R) + " sampled pixels): the image has no indirect light");
