@@ -3,6 +3,8 @@ if(NOT VSLCUTS_MPI)
   list(FILTER VSLCUTS_SOURCES EXCLUDE REGEX "cluster_mpi\\.cpp$")
 endif()
 file(GLOB_RECURSE VSLCUTS_HEADERS CONFIGURE_DEPENDS RELATIVE ${CMAKE_CURRENT_SOURCE_DIR} *.h)
+# A layer's *_internal.h is shared by the .cpp files of one component only: not installed.
+list(FILTER VSLCUTS_HEADERS EXCLUDE REGEX "_internal\\.h$")
 file(GLOB VSLCUTS_BUILTIN_SCENES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/data/*.gltf)
 
 set(BUILTIN_CPP ${CMAKE_CURRENT_BINARY_DIR}/builtin_data.cpp)
