@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-#include "core/cluster.h"
+#include "core/process_group.h"
 #include "integrator/methods.h"
 #include "integrator/progressive.h"
 #include "integrator/render.h"
@@ -19,9 +19,9 @@ namespace vslcuts::cli {
 
 // The MPI job this process is a rank of (null: one process). Until `settled`, an error on one
 // rank would leave the others waiting in a collective, so it ends the whole job at once.
-extern Cluster* gCluster;
+extern ProcessGroup* gProcesses;
 extern bool gSettled;
-inline bool lead() { return !gCluster || gCluster->rank() == 0; }
+inline bool lead() { return !gProcesses || gProcesses->rank() == 0; }
 
 struct RenderArgs {
   std::string scene, output = "render.exr", statsFile;

@@ -39,7 +39,7 @@ int runRender(const RenderArgs& a) {
   std::string png = replaceExtension(a.output, ".png");
   // Every rank loads the scene; rank 0 alone writes, and checks its outputs before the render,
   // not after it.
-  onEveryRank(gCluster, [&] {
+  onEveryRank(gProcesses, [&] {
     if (lead()) {
       if (!a.noPng && png == a.output)
         throw InputError(a.output, "the output must be the EXR (the PNG preview is written beside it as " +
@@ -56,9 +56,9 @@ int runRender(const RenderArgs& a) {
   MethodParams mp = a.m;
   mp.trace.seed = a.render.seed;
   mp.trace.threads = a.render.threads;
-  mp.trace.cluster = gCluster;
+  mp.trace.processes = gProcesses;
   RenderParams rp = a.render;
-  rp.cluster = gCluster;
+  rp.processes = gProcesses;
   const bool progressive = resolveRun(*scene, mp, rp, a.iterations);  // integrator/run.h
   Image reference;  // rank 0 alone scores the image
   if (!a.reference.empty() && lead()) {
@@ -82,10 +82,10 @@ int runRender(const RenderArgs& a) {
   mp.quiet = rp.quiet || !lead();  // preparation progress bars (MRCS rows) on rank 0 only
   // Refuse what cannot fit before allocating any of it (every rank checks its own machine).
   MemoryEstimate mem;
-  onEveryRank(gCluster, [&] { mem = checkRunMemory(*scene, mp, rp, a.maxMemory, "--max-memory", a.force); });
+  onEveryRank(gProcesses, [&] { mem = checkRunMemory(*scene, mp, rp, a.maxMemory, "--max-memory", a.force); });
   json prep;
   t0 = std::chrono::steady_clock::now();
-  const uint64_t bytes0 = gCluster ? gCluster->bytesSent : 0;
+  const uint64_t bytes0 = gProcesses ? gProcesses->bytesSent : 0;
   std::unique_ptr<Integrator> integ;
   std::unique_ptr<ProgressiveSource> source;
   if (progressive)
@@ -93,7 +93,7 @@ int runRender(const RenderArgs& a) {
   else
     integ = makeIntegrator(*scene, mp, &prep);
   double prepSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  const uint64_t prepBytes = gCluster ? gCluster->bytesSent - bytes0 : 0;
+  const uint64_t prepBytes = gProcesses ? gProcesses->bytesSent - bytes0 : 0;
   for (const std::string& w : prepareWarnings(prep)) log.warn(scene->name + ": " + w);
   log.info("vslcuts: " + scene->name + ": " + std::to_string(scene->stats.triangles) + " triangles, " +
            std::to_string(scene->lights.count()) + " lights; " + std::to_string(rp.width) + "x" +
@@ -104,7 +104,7 @@ int runRender(const RenderArgs& a) {
                               " of " + std::to_string(mp.trace.count) + " new lights and " + std::to_string(rp.spp) + " spp" +
                               (rp.timeBudget > 0 ? " for " + std::to_string(int(std::lround(rp.timeBudget))) + " s" : "")
                         : "") +
-           (gCluster ? ", " + std::to_string(gCluster->size()) + " MPI ranks" : ""));
+           (gProcesses ? ", " + std::to_string(gProcesses->size()) + " MPI ranks" : ""));
   if (reference.width > 0)
     rp.onIteration = [&](const Image& mean, IterationRecord& rec) {
       ImageMetrics m = compareImages(mean, reference);
@@ -121,15 +121,15 @@ int runRender(const RenderArgs& a) {
   // Every rank's preparation figures to rank 0 (the last collective: afterwards only rank 0
   // works, and an error there ends it alone).
   json mpi;
-  if (gCluster) {
+  if (gProcesses) {
     Packer mine;
     mine.put(loadSeconds), mine.put(prepSeconds), mine.put(prepBytes);
-    std::vector<std::string> all = gCluster->allgather(mine.bytes);
+    std::vector<std::string> all = gProcesses->allgather(mine.bytes);
     gSettled = true;
     if (!lead()) return 0;
-    mpi = {{"ranks", gCluster->size()}, {"per_rank", json::array()}};
+    mpi = {{"ranks", gProcesses->size()}, {"per_rank", json::array()}};
     uint64_t tiles = 0, bytes = 0;
-    for (int r = 0; r < gCluster->size(); ++r) {
+    for (int r = 0; r < gProcesses->size(); ++r) {
       Unpacker in(all[size_t(r)]);
       double load = in.get<double>(), prepare = in.get<double>();
       uint64_t pb = in.get<uint64_t>();
@@ -142,7 +142,7 @@ int runRender(const RenderArgs& a) {
     }
     mpi["tiles"] = tiles;
     mpi["bytes_sent"] = bytes;
-    mpi["bytes_sent_per_rank"] = double(bytes) / gCluster->size();
+    mpi["bytes_sent_per_rank"] = double(bytes) / gProcesses->size();
   }
   if (out.stats.resumedSpp > 0) {
     log.info("vslcuts: resumed from " + rp.checkpointPath + " at " + std::to_string(out.stats.resumedSpp) + " spp");

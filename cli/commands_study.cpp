@@ -14,14 +14,14 @@ int runStudyCommand(StudyCommand& c) {
   log.silent = !lead();
   if (!c.mergeDirs.empty()) {
     if (!c.shard.empty()) throw InputError("--merge", "merges shards; it runs none itself (drop --shard)");
-    if (gCluster && !lead()) return 0;
+    if (gProcesses && !lead()) return 0;
     StudyResult r = mergeStudies(sp, c.mergeDirs, log);
     std::fprintf(stderr, "vslcuts: %zu runs merged into %s\n", r.runs.size(), sp.outDir.c_str());
     return 0;
   }
   if (sp.scene.empty()) throw InputError("study", "needs a scene (or --merge DIR...)");
   if (sp.reference.empty()) throw InputError("study", "needs --reference EXR");
-  sp.cluster = gCluster;
+  sp.processes = gProcesses;
   StudyResult r = runStudy(sp, log);
   gSettled = true;
   if (!lead()) return 0;

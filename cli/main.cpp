@@ -13,7 +13,7 @@ using namespace vslcuts;
 using namespace vslcuts::cli;
 
 namespace vslcuts::cli {
-Cluster* gCluster = nullptr;
+ProcessGroup* gProcesses = nullptr;
 bool gSettled = false;
 }  // namespace vslcuts::cli
 
@@ -27,11 +27,11 @@ int runMain(int argc, char** argv);
 int main(int argc, char** argv) {
   interruptFlag();  // the flag exists before the handler can touch it (a static initialised in a handler is not signal-safe)
   std::signal(SIGINT, onInterrupt);
-  gCluster = startCluster(&argc, &argv);
+  gProcesses = startProcessGroup(&argc, &argv);
   // mpirun passes Ctrl-C on to the ranks as SIGTERM: the same as Ctrl-C.
-  if (gCluster) std::signal(SIGTERM, onInterrupt);
+  if (gProcesses) std::signal(SIGTERM, onInterrupt);
   int code = runMain(argc, argv);
-  finalizeCluster();
+  finalizeProcessGroup();
   return code;
 }
 
@@ -55,13 +55,13 @@ int runMain(int argc, char** argv) {
     if (!lead()) return e.get_exit_code();  // every rank parses alike: rank 0 alone says so
     return app.exit(e);
   }
-  if (gCluster) gCluster->timeoutSeconds = mpiTimeout;
+  if (gProcesses) gProcesses->timeoutSeconds = mpiTimeout;
   try {
     if (*render) {
       resolveRenderCommand(render, rc);
       return runRender(rc.args);
     }
-    if (gCluster && !lead() && (*info || *compare)) return 0;  // one answer, from rank 0
+    if (gProcesses && !lead() && (*info || *compare)) return 0;  // one answer, from rank 0
     if (*info) return runInfo(ia);
     if (*compare) return runCompare(ca);
     if (*study) {
@@ -72,18 +72,18 @@ int runMain(int argc, char** argv) {
     if (lead()) std::fprintf(stderr, "vslcuts: error: %s\n", e.what());
     return 1;
   } catch (const Interrupted& e) {
-    if (gCluster && !gSettled) gCluster->abort(std::string(e.what()) + "; nothing was written", 130);
+    if (gProcesses && !gSettled) gProcesses->abort(std::string(e.what()) + "; nothing was written", 130);
     std::fprintf(stderr, "vslcuts: %s; nothing was written\n", e.what());
     return 130;
   } catch (const std::bad_alloc&) {
     std::string source;
     std::string msg = "out of memory: the run needs more than the " + formatBytes(double(availableMemory(&source))) +
                       " this process may use (" + source + "); use fewer --lights or a smaller image";
-    if (gCluster && !gSettled) gCluster->abort(msg, 1);
+    if (gProcesses && !gSettled) gProcesses->abort(msg, 1);
     std::fprintf(stderr, "vslcuts: error: %s\n", msg.c_str());
     return 1;
   } catch (const std::exception& e) {
-    if (gCluster && !gSettled) gCluster->abort(e.what(), 1);
+    if (gProcesses && !gSettled) gProcesses->abort(e.what(), 1);
     std::fprintf(stderr, "vslcuts: error: %s\n", e.what());
     return 1;
   }

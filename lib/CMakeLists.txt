@@ -1,6 +1,6 @@
 file(GLOB_RECURSE VSLCUTS_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 if(NOT VSLCUTS_MPI)
-  list(FILTER VSLCUTS_SOURCES EXCLUDE REGEX "cluster_mpi\\.cpp$")
+  list(FILTER VSLCUTS_SOURCES EXCLUDE REGEX "process_group_mpi\\.cpp$")
 endif()
 file(GLOB_RECURSE VSLCUTS_HEADERS CONFIGURE_DEPENDS RELATIVE ${CMAKE_CURRENT_SOURCE_DIR} *.h)
 # A layer's *_internal.h is shared by the .cpp files of one component only: not installed.

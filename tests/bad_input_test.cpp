@@ -823,8 +823,8 @@ TEST(BadInputJson, NodeDagExpansionIsCapped) {
   expectRejected(s.writeEmbedded("node_dag.gltf"), {"node instances"});
 }
 
-// An image header claiming 16384 x 16384 pixels is refused before decoding (a 261 KB PNG
-// used to take 5 GB), naming the limit's option.
+// An image header claiming 16384 x 16384 pixels is refused before decoding (a small PNG can
+// claim that many), naming the limit's option.
 TEST(BadInputBuffer, HugeImagesAreRefusedBeforeDecoding) {
   auto be32 = [](uint32_t v) {
     std::string s(4, '\0');

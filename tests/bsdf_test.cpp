@@ -24,7 +24,7 @@ using namespace vslcuts;
 namespace {
 
 struct Config {
-  Config(std::string n, const Bsdf& b) : name(std::move(n)), bsdf(b) {}
+  Config(std::string n, const ReflectionBsdf& b) : name(std::move(n)), bsdf(b) {}
   Config(std::string n, const SurfaceBsdf& b) : name(std::move(n)), bsdf(b) {}
   std::string name;
   SurfaceBsdf bsdf;
@@ -32,21 +32,21 @@ struct Config {
 
 std::vector<Config> configs() {
   std::vector<Config> c;
-  c.push_back({"lambert", Bsdf::lambert(Spectrum(0.5f))});
+  c.push_back({"lambert", ReflectionBsdf::lambert(Spectrum(0.5f))});
   for (float a : {1e-3f, 0.01f, 0.1f, 0.5f, 1.0f}) {
     c.push_back({"dielectric_a" + std::to_string(a),
-                 Bsdf::metalRough(Spectrum(0.6f, 0.5f, 0.4f), 0.0f, a, a, Spectrum(0.04f), 1.0f)});
+                 ReflectionBsdf::metalRough(Spectrum(0.6f, 0.5f, 0.4f), 0.0f, a, a, Spectrum(0.04f), 1.0f)});
     c.push_back({"metal_a" + std::to_string(a),
-                 Bsdf::metalRough(Spectrum(0.9f, 0.8f, 0.6f), 1.0f, a, a, Spectrum(0.04f), 1.0f)});
+                 ReflectionBsdf::metalRough(Spectrum(0.9f, 0.8f, 0.6f), 1.0f, a, a, Spectrum(0.04f), 1.0f)});
   }
   c.push_back({"metal_aniso_0.05_0.5",
-               Bsdf::metalRough(Spectrum(0.9f), 1.0f, 0.05f, 0.5f, Spectrum(0.04f), 1.0f)});
+               ReflectionBsdf::metalRough(Spectrum(0.9f), 1.0f, 0.05f, 0.5f, Spectrum(0.04f), 1.0f)});
   c.push_back({"dielectric_aniso_0.3_0.02",
-               Bsdf::metalRough(Spectrum(0.5f), 0.0f, 0.3f, 0.02f, Spectrum(0.04f), 1.0f)});
-  c.push_back({"ward_0.05_0.2", Bsdf::ward(Spectrum(0.2f), Spectrum(0.5f), 0.05f, 0.2f)});
-  c.push_back({"ward_0.01", Bsdf::ward(Spectrum(0.1f), Spectrum(0.8f), 0.01f, 0.01f)});
-  c.push_back({"ward_0.3", Bsdf::ward(Spectrum(0.3f), Spectrum(0.3f), 0.3f, 0.3f)});
-  c.push_back({"ward_1e-3_0.05", Bsdf::ward(Spectrum(0.0f), Spectrum(0.9f), 1e-3f, 0.05f)});
+               ReflectionBsdf::metalRough(Spectrum(0.5f), 0.0f, 0.3f, 0.02f, Spectrum(0.04f), 1.0f)});
+  c.push_back({"ward_0.05_0.2", ReflectionBsdf::ward(Spectrum(0.2f), Spectrum(0.5f), 0.05f, 0.2f)});
+  c.push_back({"ward_0.01", ReflectionBsdf::ward(Spectrum(0.1f), Spectrum(0.8f), 0.01f, 0.01f)});
+  c.push_back({"ward_0.3", ReflectionBsdf::ward(Spectrum(0.3f), Spectrum(0.3f), 0.3f, 0.3f)});
+  c.push_back({"ward_1e-3_0.05", ReflectionBsdf::ward(Spectrum(0.0f), Spectrum(0.9f), 1e-3f, 0.05f)});
   // KHR_materials_transmission (thin-walled): lobes on both sides of the surface.
   for (float a : {0.02f, 0.2f, 0.6f})
     c.push_back({"transmission_a" + std::to_string(a),
@@ -179,12 +179,12 @@ TEST(BsdfSampling, ChiSquareAllModels) {
 // Ward sampled with its anisotropy axes swapped.
 TEST(BsdfSampling, ChiSquareDetectsAWrongPdf) {
   Vec3 wo = dirFromAngles(30, 0.3f);
-  SurfaceBsdf sampled(Bsdf::metalRough(Spectrum(0.9f), 1.0f, 0.2f, 0.2f, Spectrum(0.04f), 1.0f));
-  SurfaceBsdf claimed(Bsdf::metalRough(Spectrum(0.9f), 1.0f, 0.22f, 0.22f, Spectrum(0.04f), 1.0f));
+  SurfaceBsdf sampled(ReflectionBsdf::metalRough(Spectrum(0.9f), 1.0f, 0.2f, 0.2f, Spectrum(0.04f), 1.0f));
+  SurfaceBsdf claimed(ReflectionBsdf::metalRough(Spectrum(0.9f), 1.0f, 0.22f, 0.22f, Spectrum(0.04f), 1.0f));
   EXPECT_GT(chiSquare(sampled, sampled, wo, 99).pValue, 1e-3);
   EXPECT_LT(chiSquare(sampled, claimed, wo, 99).pValue, 1e-6);
-  SurfaceBsdf wardA(Bsdf::ward(Spectrum(0.1f), Spectrum(0.6f), 0.05f, 0.2f));
-  SurfaceBsdf wardB(Bsdf::ward(Spectrum(0.1f), Spectrum(0.6f), 0.2f, 0.05f));
+  SurfaceBsdf wardA(ReflectionBsdf::ward(Spectrum(0.1f), Spectrum(0.6f), 0.05f, 0.2f));
+  SurfaceBsdf wardB(ReflectionBsdf::ward(Spectrum(0.1f), Spectrum(0.6f), 0.2f, 0.05f));
   EXPECT_LT(chiSquare(wardA, wardB, wo, 98).pValue, 1e-6);
   // A transmission lobe claimed with 20% less transmission than it samples.
   SurfaceBsdf glassA = SurfaceBsdf::gltf(Spectrum(0.8f), 0.0f, 0.2f, 0.2f, Spectrum(0.04f), 1.0f, 0.6f);
@@ -218,8 +218,8 @@ TEST(BsdfSampling, EvalPdfAndSampleDirectionMatchTheirParts) {
   Rng rng = Rng::forKey(5, 5);
   int compared = 0, directions = 0;
   for (const Config& c : configs()) {
-    if (c.bsdf.hasTransmission()) continue;  // the reflection Bsdf (what the virtual lights use)
-    const Bsdf& b = c.bsdf.r;
+    if (c.bsdf.hasTransmission()) continue;  // the reflection ReflectionBsdf (what the virtual lights use)
+    const ReflectionBsdf& b = c.bsdf.r;
     for (float inc : kIncidences) {
       Vec3 wo = dirFromAngles(inc, 1.1f);
       for (int k = 0; k < 2000; ++k) {
@@ -257,7 +257,7 @@ TEST(BsdfSampling, EvalPdfAndSampleDirectionMatchTheirParts) {
   EXPECT_GT(directions, 5000);
 }
 
-// Bsdf::pdfBoundInCone bounds the sampling density over every direction of the cone (random
+// ReflectionBsdf::pdfBoundInCone bounds the sampling density over every direction of the cone (random
 // cones of 1e-3 to 1 rad around random axes, 64 directions in each, the cone's edge included),
 // and is tight where a narrow cone (below 0.05 rad) holds the lobe's peak (its axis the mirror
 // direction): there it is within 5% of the density at the axis, so a bound 5% lower fails.
@@ -266,7 +266,7 @@ TEST(BsdfSampling, PdfBoundInConeHoldsOverTheCone) {
   int cones = 0, tightCones = 0;
   for (const Config& c : configs()) {
     if (c.bsdf.hasTransmission()) continue;
-    const Bsdf& b = c.bsdf.r;
+    const ReflectionBsdf& b = c.bsdf.r;
     for (float inc : kIncidences) {
       Vec3 wo = dirFromAngles(inc, 0.7f);
       for (int k = 0; k < 300; ++k) {
@@ -316,7 +316,7 @@ TEST(BsdfSampling, PdfBoundInConeHoldsOverTheCone) {
   EXPECT_GT(tightCones, 800);
 }
 
-TEST(Bsdf, Reciprocity) {
+TEST(ReflectionBsdf, Reciprocity) {
   Rng rng = Rng::forKey(4, 4);
   for (const Config& c : configs())
     for (int k = 0; k < 5000; ++k) {
@@ -330,12 +330,12 @@ TEST(Bsdf, Reciprocity) {
 
 // Directional albedo by importance sampling: mean of the sample weights (failures count 0).
 // It must not exceed 1 by more than 4 standard errors (one-sided, p ~ 3e-5 per case).
-TEST(Bsdf, EnergyConservation) {
+TEST(ReflectionBsdf, EnergyConservation) {
   std::vector<Config> cs = configs();
   cs.push_back({"white_dielectric_rough",
-                Bsdf::metalRough(Spectrum(1.0f), 0.0f, 0.5f, 0.5f, Spectrum(0.04f), 1.0f)});
-  cs.push_back({"white_metal_rough", Bsdf::metalRough(Spectrum(1.0f), 1.0f, 1.0f, 1.0f, Spectrum(0.04f), 1.0f)});
-  cs.push_back({"white_ward", Bsdf::ward(Spectrum(0.5f), Spectrum(0.5f), 0.5f, 0.5f)});
+                ReflectionBsdf::metalRough(Spectrum(1.0f), 0.0f, 0.5f, 0.5f, Spectrum(0.04f), 1.0f)});
+  cs.push_back({"white_metal_rough", ReflectionBsdf::metalRough(Spectrum(1.0f), 1.0f, 1.0f, 1.0f, Spectrum(0.04f), 1.0f)});
+  cs.push_back({"white_ward", ReflectionBsdf::ward(Spectrum(0.5f), Spectrum(0.5f), 0.5f, 0.5f)});
   cs.push_back({"white_glass_rough", SurfaceBsdf::gltf(Spectrum(1.0f), 0.0f, 0.3f, 0.3f, Spectrum(0.04f), 1.0f, 1.0f)});
   Rng rng = Rng::forKey(6, 6);
   for (const Config& c : cs)
@@ -357,8 +357,8 @@ TEST(Bsdf, EnergyConservation) {
     }
 }
 
-TEST(Bsdf, LambertAlbedoIsExact) {
-  Bsdf b = Bsdf::lambert(Spectrum(0.3f, 0.5f, 0.7f));
+TEST(ReflectionBsdf, LambertAlbedoIsExact) {
+  ReflectionBsdf b = ReflectionBsdf::lambert(Spectrum(0.3f, 0.5f, 0.7f));
   Rng rng = Rng::forKey(7, 7);
   for (int k = 0; k < 1000; ++k) {
     BsdfSample bs;
@@ -368,16 +368,16 @@ TEST(Bsdf, LambertAlbedoIsExact) {
   }
 }
 
-TEST(Bsdf, IorOneIsPureLambert) {
+TEST(ReflectionBsdf, IorOneIsPureLambert) {
   // KHR_materials_ior ior = 1: F0 = F90 = 0, the specular layer vanishes.
-  Bsdf b = Bsdf::metalRough(Spectrum(0.5f), 0.0f, 0.25f, 0.25f, Spectrum(0.0f), 0.0f);
+  ReflectionBsdf b = ReflectionBsdf::metalRough(Spectrum(0.5f), 0.0f, 0.25f, 0.25f, Spectrum(0.0f), 0.0f);
   EXPECT_EQ(b.model, BsdfModel::Diffuse);
   Spectrum f = b.eval(dirFromAngles(10, 0), dirFromAngles(70, 2));
   EXPECT_NEAR(f.x, 0.5f / kPi, 1e-6f);
 }
 
-TEST(Bsdf, RoughnessZeroIsADeltaMirror) {
-  Bsdf b = Bsdf::metalRough(Spectrum(0.9f, 0.5f, 0.2f), 1.0f, 0.0f, 0.0f, Spectrum(0.04f), 1.0f);
+TEST(ReflectionBsdf, RoughnessZeroIsADeltaMirror) {
+  ReflectionBsdf b = ReflectionBsdf::metalRough(Spectrum(0.9f, 0.5f, 0.2f), 1.0f, 0.0f, 0.0f, Spectrum(0.04f), 1.0f);
   EXPECT_TRUE(b.hasDeltaLobe());
   EXPECT_FALSE(b.hasNonDelta());
   Vec3 wo = dirFromAngles(30, 0.5f);

@@ -23,19 +23,19 @@ using namespace vslcuts;
 
 namespace {
 
-Bsdf randomBsdf(Rng& rng) {
+ReflectionBsdf randomBsdf(Rng& rng) {
   float u = rng.uniform();
   float a = 0.02f + 0.6f * rng.uniform(), b = 0.02f + 0.6f * rng.uniform();
-  if (u < 0.3f) return Bsdf::lambert(Spectrum(rng.uniform(), rng.uniform(), rng.uniform()));
-  if (u < 0.5f) return Bsdf::metalRough(Spectrum(0.9f), 1.0f, a, a, Spectrum(0.04f), 1.0f);
-  if (u < 0.65f) return Bsdf::metalRough(Spectrum(0.5f, 0.4f, 0.3f), 0.0f, a, b, Spectrum(0.04f), 1.0f);
+  if (u < 0.3f) return ReflectionBsdf::lambert(Spectrum(rng.uniform(), rng.uniform(), rng.uniform()));
+  if (u < 0.5f) return ReflectionBsdf::metalRough(Spectrum(0.9f), 1.0f, a, a, Spectrum(0.04f), 1.0f);
+  if (u < 0.65f) return ReflectionBsdf::metalRough(Spectrum(0.5f, 0.4f, 0.3f), 0.0f, a, b, Spectrum(0.04f), 1.0f);
   // A thin wall's transmission as the many-light methods see it: the mirrored half, Fresnel
   // T (1 - F), with F90 = 1 or (KHR_materials_specular 0.5) F90 = 0.5.
   if (u < 0.75f)
     return SurfaceBsdf::gltf(Spectrum(0.9f, 0.7f, 0.5f), 0.0f, a, b, Spectrum(u < 0.7f ? 0.04f : 0.02f),
                              u < 0.7f ? 1.0f : 0.5f, 1.0f)
         .transmissionMirrored();
-  return Bsdf::ward(Spectrum(0.1f), Spectrum(0.6f), a, b);
+  return ReflectionBsdf::ward(Spectrum(0.1f), Spectrum(0.6f), a, b);
 }
 
 Vec3 randomDir(Rng& rng) { return sampleUniformSphere(Vec2(rng.uniform(), rng.uniform())); }
@@ -78,7 +78,7 @@ std::vector<VirtualLight> randomCluster(Rng& rng, int n, const Vec3& centre, flo
 }
 
 // The exact VSL contribution by dense quadrature of the cone integral (no visibility).
-Spectrum vslQuadrature(const VirtualLight& l, const Vec3& x, const Frame& fx, const Bsdf& bx,
+Spectrum vslQuadrature(const VirtualLight& l, const Vec3& x, const Frame& fx, const ReflectionBsdf& bx,
                        const Vec3& wo, int n) {
   VslCone cone = vslCone(x, fx.n, l.p, l.radius);
   Frame cf = Frame::fromNormal(cone.axis);
@@ -100,8 +100,8 @@ Spectrum vslQuadrature(const VirtualLight& l, const Vec3& x, const Frame& fx, co
 // Quadrature points per axis for vslQuadrature to resolve the sharper of two lobes: a midpoint
 // rule of 64 x 64 steps by 5 degrees in phi, which a lobe of alpha 0.02 falls between (one Ward
 // lobe of alpha 0.07 x 0.02 came out 1.5x its converged value there).
-int quadratureSize(const Bsdf& a, const Bsdf& b) {
-  auto sharpness = [](const Bsdf& f) {
+int quadratureSize(const ReflectionBsdf& a, const ReflectionBsdf& b) {
+  auto sharpness = [](const ReflectionBsdf& f) {
     return f.model == BsdfModel::Diffuse ? 1.0f : std::min(f.alphaX, f.alphaY);
   };
   // About 6 steps across the lobe's width alpha (in radians), 64 to 256.
@@ -128,7 +128,7 @@ std::vector<int32_t> allRefs(const LightTree& t) { return t.allRefs(); }
 struct TestPoint {
   SurfaceInteraction si;
   Frame frame;
-  Bsdf bsdf;
+  ReflectionBsdf bsdf;
   Vec3 wo;
 };
 std::vector<TestPoint> randomShadingPoints(const Scene& scene, Rng& rng, int tries, int count) {
@@ -340,7 +340,7 @@ void forEachBoundCase(int trials, uint64_t seed, const std::function<void(const 
     std::vector<VirtualLight> ls;
     Vec3 x(0), wo;
     Frame fx;
-    Bsdf bx;
+    ReflectionBsdf bx;
     if (!room && trial % 8 == 3) {
       // Where the sphere's albedo terms are tight: spheres of radius h/2 at height h over x
       // (cones of 30 degrees), facing x; either a sharp mirror-like receiver under Lambertian
@@ -350,15 +350,15 @@ void forEachBoundCase(int trials, uint64_t seed, const std::function<void(const 
       float h = 0.5f + 1.5f * rng.uniform();
       fx = Frame::fromNormal(Vec3(0, 0, 1));
       wo = Vec3(0, 0, 1);
-      Bsdf sharp = Bsdf::metalRough(Spectrum(1.0f), 1.0f, 0.05f, 0.05f, Spectrum(0.04f), 1.0f);
-      bx = sharpReceiver ? sharp : Bsdf::lambert(Spectrum(0.7f));
+      ReflectionBsdf sharp = ReflectionBsdf::metalRough(Spectrum(1.0f), 1.0f, 0.05f, 0.05f, Spectrum(0.04f), 1.0f);
+      bx = sharpReceiver ? sharp : ReflectionBsdf::lambert(Spectrum(0.7f));
       ls.resize(8);
       for (VirtualLight& l : ls) {
         l.p = Vec3(0.01f * h * (rng.uniform() - 0.5f), 0.01f * h * (rng.uniform() - 0.5f), h);
         l.frame = Frame::fromNormal(Vec3(0, 0, -1));
         l.ng = l.frame.n;
         l.wIn = Vec3(0, 0, 1);
-        l.bsdf = sharpReceiver ? Bsdf::lambert(Spectrum(0.8f)) : sharp;
+        l.bsdf = sharpReceiver ? ReflectionBsdf::lambert(Spectrum(0.8f)) : sharp;
         l.flux = Spectrum(0.5f + rng.uniform());
         l.radius = 0.5f * h;
         l.depth = 1;
@@ -374,8 +374,8 @@ void forEachBoundCase(int trials, uint64_t seed, const std::function<void(const 
       bx = randomBsdf(rng);
     }
     // Every node stored, stored above rebuilt subtrees of up to 4, or all rebuilt (8 lights).
-    const int leafLights[] = {1, 4, kDefaultTreeLeafLights};
-    LightTree tree(ls, 5.0f, uint64_t(trial), LightTreeBuild::TopDown, leafLights[(trial / 2) % 3]);
+    const int rebuiltSubtreeLights[] = {1, 4, kDefaultRebuiltSubtreeLights};
+    LightTree tree(ls, 5.0f, uint64_t(trial), LightTreeBuild::TopDown, rebuiltSubtreeLights[(trial / 2) % 3]);
     CutPoint pt{x, fx, wo, &bx};
     ReceiverBound rb = receiverBound(pt);
     std::vector<float> exact(ls.size());
@@ -564,7 +564,7 @@ TEST(Bounds, EmitterLightBoundsAreConservativeAndLeavesTight) {
       Vec3 n = randomDir(rng);
       l.frame = Frame::fromNormal(n);
       l.wIn = Vec3(0, 0, 1);
-      l.bsdf = Bsdf::lambert(Spectrum(1));
+      l.bsdf = ReflectionBsdf::lambert(Spectrum(1));
       l.flux = Spectrum(rng.uniform() + 0.01f, rng.uniform() + 0.01f, rng.uniform() + 0.01f) * float(kPi);
       l.ng = Vec3(0);
       l.p = (2.0f * Vec3(rng.uniform(), rng.uniform(), rng.uniform()) - 1.0f) * half;
@@ -576,13 +576,13 @@ TEST(Bounds, EmitterLightBoundsAreConservativeAndLeavesTight) {
       }
       ls.push_back(l);
     }
-    const int leafLights[] = {1, 4, kDefaultTreeLeafLights};  // stored, mixed, mostly rebuilt
-    LightTree tree(ls, diag, uint64_t(trial), LightTreeBuild::TopDown, leafLights[(trial / 2) % 3]);
+    const int rebuiltSubtreeLights[] = {1, 4, kDefaultRebuiltSubtreeLights};  // stored, mixed, mostly rebuilt
+    LightTree tree(ls, diag, uint64_t(trial), LightTreeBuild::TopDown, rebuiltSubtreeLights[(trial / 2) % 3]);
     ShadingPoint x;
     x.si.p = (2.0f * Vec3(rng.uniform(), rng.uniform(), rng.uniform()) - 1.0f) * half;
     x.frame = Frame::fromNormal(randomDir(rng));
     x.wo = randomUpper(rng);
-    x.bsdf = trial % 4 == 0 ? Bsdf::lambert(Spectrum(0.8f)) : randomBsdf(rng);
+    x.bsdf = trial % 4 == 0 ? ReflectionBsdf::lambert(Spectrum(0.8f)) : randomBsdf(rng);
     CutPoint pt{x.si.p, x.frame, x.wo, &x.bsdf};
     ReceiverBound rb = receiverBound(pt);
     std::vector<double> exact(ls.size());
@@ -632,14 +632,14 @@ TEST(LightTree, StructureForSmallAndDegenerateSets) {
       std::vector<VirtualLight> ls = randomCluster(rng, n, Vec3(0), 1.0f, 0.01f, 0.1f);
       if (coincident)
         for (VirtualLight& l : ls) l.p = Vec3(0.5f);
-      for (int leafLights : {1, 4, kDefaultTreeLeafLights, kMaxTreeLeafLights}) {
-      LightTree t(ls, 2.0f, 1, build, leafLights);
-      const int kept = build == LightTreeBuild::TopDown ? leafLights : 1;
-      ASSERT_EQ(t.leafLights(), kept);
+      for (int rebuiltSubtreeLights : {1, 4, kDefaultRebuiltSubtreeLights, kMaxRebuiltSubtreeLights}) {
+      LightTree t(ls, 2.0f, 1, build, rebuiltSubtreeLights);
+      const int kept = build == LightTreeBuild::TopDown ? rebuiltSubtreeLights : 1;
+      ASSERT_EQ(t.rebuiltSubtreeLights(), kept);
       if (kept == 1) {
         ASSERT_EQ(t.nodes().size(), size_t(n - 1));  // the leaves are the lights
       } else {
-        // Stored: only the nodes above more than leafLights lights.
+        // Stored: only the nodes above more than rebuiltSubtreeLights lights.
         ASSERT_EQ(t.nodes().empty(), n <= kept);
         ASSERT_LT(t.nodes().size(), size_t(std::max(n - 1, 1)));
       }
@@ -729,7 +729,7 @@ TEST(LightTree, AMillionLights) {
   Rng rng(15, 1);
   std::vector<VirtualLight> ls = randomCluster(rng, 1000000, Vec3(0), 10.0f, 0.01f, 0.1f);
   LightTree t(ls, 17.0f, 2);
-  EXPECT_LE(t.nodes().size(), 2 * ls.size() / size_t(kDefaultTreeLeafLights + 1));
+  EXPECT_LE(t.nodes().size(), 2 * ls.size() / size_t(kDefaultRebuiltSubtreeLights + 1));
   EXPECT_LE(t.stats().depth, size_t(64 + 2 + 2 * std::log2(1e6)));
   std::printf("[   INFO   ] 1e6 lights: build %.2f s, depth %zu, %zu bytes/node, %.0f bytes/light\n",
               t.stats().seconds, t.stats().depth, LightTree::bytesPerNode(), LightTree::bytesPerLight());
@@ -786,7 +786,7 @@ TEST(Lightcut, ErrorIsWithinTheBoundsAndZeroErrorIsBruteForce) {
       for (const TestPoint& sp : pts) {
         const SurfaceInteraction& si = sp.si;
         const Frame& fr = sp.frame;
-        const Bsdf& bsdf = sp.bsdf;
+        const ReflectionBsdf& bsdf = sp.bsdf;
         const Vec3& wo = sp.wo;
         // Deterministic per-light values (VSL: the quadrature), visibility included.
         std::vector<Spectrum> value(set.lights.size());
@@ -883,8 +883,8 @@ TEST(Lightcut, ZeroErrorImagesAreBruteForceExactly) {
 // 4-sample groups leave nodes unresolved at --max-cut), one light set's cut capped at 30 nodes is
 // set against its uncapped cut, for 6 seeds of camera samples. With the unresolved nodes' lights
 // drawn per point (CutParams::sampleCapped) the ratio's mean is 1 within Student's t (99.9%, 5
-// degrees of freedom) x its standard error + 3% (measured 1.068, sd 0.074); with the fixed
-// representatives the error is the tree's and stays whatever the samples (1.084, sd 0.009).
+// degrees of freedom) x its standard error + 3%; with the fixed
+// representatives the error is the tree's and stays whatever the samples.
 TEST(Lightcut, CappedCutsKeepTheMean) {
   Log log;
   log.quiet = true;
@@ -964,7 +964,7 @@ TEST(Lightcut, KnownLightRaisesTheThresholdAndCappedCutsAreCounted) {
   for (const TestPoint& sp : pts) {
     const SurfaceInteraction& si = sp.si;
     const Frame& fr = sp.frame;
-    const Bsdf& bsdf = sp.bsdf;
+    const ReflectionBsdf& bsdf = sp.bsdf;
     const Vec3& wo = sp.wo;
     auto eval = [&](uint32_t i) { return vplContribution(set.lights[i], si.p, fr, bsdf, wo); };
     CutPoint pt{si.p, fr, wo, &bsdf};
@@ -1046,12 +1046,12 @@ TEST(GroupCut, MergedReceiverBoundCoversEveryPoint) {
     Vec3 centre = Vec3(0, 0, 0.3f + 2.0f * rng.uniform()) + 0.5f * randomDir(rng);
     std::vector<VirtualLight> ls =
         randomCluster(rng, 8, centre, 0.05f + rng.uniform(), 0.01f, spherical ? 0.4f : 0.0f, trial % 5 == 2);
-    const int leafLights[] = {1, 4, kDefaultTreeLeafLights};  // stored, mixed, all rebuilt
-    LightTree tree(ls, 5.0f, uint64_t(trial), LightTreeBuild::TopDown, leafLights[(trial / 2) % 3]);
+    const int rebuiltSubtreeLights[] = {1, 4, kDefaultRebuiltSubtreeLights};  // stored, mixed, all rebuilt
+    LightTree tree(ls, 5.0f, uint64_t(trial), LightTreeBuild::TopDown, rebuiltSubtreeLights[(trial / 2) % 3]);
     int np = 2 + trial % 3;
     std::vector<Frame> frames(np);
     std::vector<Vec3> xs(np), wos(np);
-    std::vector<Bsdf> bsdfs(np);
+    std::vector<ReflectionBsdf> bsdfs(np);
     ReceiverBound rb;
     for (int j = 0; j < np; ++j) {
       xs[j] = 0.05f * Vec3(rng.uniform(), rng.uniform(), rng.uniform());

@@ -319,7 +319,7 @@ TEST(ManyLight, PunctualLightsThroughTheCutAreExact) {
       SurfaceInteraction si;
       if (!scene->intersect(ray, &si)) continue;
       Frame f;
-      Bsdf b = scene->bsdf(si, &f).reflection();
+      ReflectionBsdf b = scene->bsdf(si, &f).reflection();
       Vec3 wo = f.toLocal(-ray.d);
       Spectrum expected(0);
       for (const PunctualLight& l : scene->lights.punctual) {

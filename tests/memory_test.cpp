@@ -1,4 +1,4 @@
-// Memory: impossible runs are refused before allocating, with the estimate (issue #13 item 9);
+// Memory: impossible runs are refused before allocating, with the estimate;
 // an allocation that fails anyway ends in a clear message, never a bare std::bad_alloc; the
 // estimate covers what the light set and the tree hold. Limits are set with --max-memory or
 // `ulimit -v`, so the tests do not depend on the machine's memory.
@@ -78,7 +78,7 @@ TEST(Memory, EstimateGrowsWithWhatTheMethodBuilds) {
   // A light record, plus the radii's k-NN, plus a tree node and weight per light, plus a float
   // per MRCS row.
   EXPECT_GE(vsl.bytesPerLight, double(sizeof(VirtualLight)));
-  EXPECT_GE(cuts.bytesPerLight, vsl.bytesPerLight + LightTree::bytesPerLight(m.many.treeLeafLights) - 64);
+  EXPECT_GE(cuts.bytesPerLight, vsl.bytesPerLight + LightTree::bytesPerLight(m.many.rebuiltSubtreeLights) - 64);
   EXPECT_GE(mrcs.bytesPerLight, double(sizeof(VirtualLight)) + 4.0 * 300);
   EXPECT_EQ(cuts.lights, uint64_t(cuts.bytesPerLight * 1e6));
 }

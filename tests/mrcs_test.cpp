@@ -200,8 +200,8 @@ TEST(Mrcs, StatsReportRowsClustersAndPhasesForAnyThreadCount) {
 
 // VSL representatives with the cluster's sphere: at a fixed cluster count, the error against brute
 // force on the same lights grows with the light count when each representative keeps its own
-// (ever smaller) sphere; with the cluster's spread it grows less (it still grows: the issue's
-// target of no growth is not met). Three seeds averaged, 100 clusters, 16x16 glossy room.
+// (ever smaller) sphere; with the cluster's spread it grows less (it still grows). Three seeds
+// averaged, 100 clusters, 16x16 glossy room.
 TEST(Mrcs, ClusterSpheresKeepTheErrorAsLightsGrow) {
   Log log;
   log.quiet = true;

@@ -27,10 +27,10 @@ using namespace vslcuts;
 namespace {
 
 std::vector<std::pair<std::string, SurfaceBsdf>> sharpSurfaces() {
-  return {{"dielectric", SurfaceBsdf(Bsdf::metalRough(Spectrum(0.6f, 0.5f, 0.4f), 0.0f, 2e-3f, 2e-3f, Spectrum(0.04f), 1.0f))},
-          {"metal", SurfaceBsdf(Bsdf::metalRough(Spectrum(0.9f, 0.8f, 0.6f), 1.0f, 1e-3f, 4e-3f, Spectrum(0.04f), 1.0f))},
-          {"half_metal", SurfaceBsdf(Bsdf::metalRough(Spectrum(0.7f), 0.5f, 5e-3f, 5e-3f, Spectrum(0.04f), 1.0f))},
-          {"ward", SurfaceBsdf(Bsdf::ward(Spectrum(0.02f), Spectrum(0.9f), 1e-3f, 2e-3f))},
+  return {{"dielectric", SurfaceBsdf(ReflectionBsdf::metalRough(Spectrum(0.6f, 0.5f, 0.4f), 0.0f, 2e-3f, 2e-3f, Spectrum(0.04f), 1.0f))},
+          {"metal", SurfaceBsdf(ReflectionBsdf::metalRough(Spectrum(0.9f, 0.8f, 0.6f), 1.0f, 1e-3f, 4e-3f, Spectrum(0.04f), 1.0f))},
+          {"half_metal", SurfaceBsdf(ReflectionBsdf::metalRough(Spectrum(0.7f), 0.5f, 5e-3f, 5e-3f, Spectrum(0.04f), 1.0f))},
+          {"ward", SurfaceBsdf(ReflectionBsdf::ward(Spectrum(0.02f), Spectrum(0.9f), 1e-3f, 2e-3f))},
           {"transmission", SurfaceBsdf::gltf(Spectrum(0.9f, 0.8f, 0.7f), 0.0f, 3e-3f, 3e-3f, Spectrum(0.04f), 1.0f, 0.6f)}};
 }
 
@@ -46,11 +46,11 @@ TEST(SharpLobes, WhichLobesAreSharp) {
     EXPECT_FALSE(b.hasSharpLobe(0.0f));
     EXPECT_FALSE(b.smoothPart().hasSharpLobe(1.0f));
   }
-  EXPECT_FALSE(SurfaceBsdf(Bsdf::lambert(Spectrum(0.5f))).hasSharpLobe(1.0f));
+  EXPECT_FALSE(SurfaceBsdf(ReflectionBsdf::lambert(Spectrum(0.5f))).hasSharpLobe(1.0f));
   // A delta mirror is followed as a delta lobe, not sampled as a sharp one.
-  EXPECT_FALSE(SurfaceBsdf(Bsdf::metalRough(Spectrum(0.9f), 1.0f, 0, 0, Spectrum(0.04f), 1.0f)).hasSharpLobe(1.0f));
+  EXPECT_FALSE(SurfaceBsdf(ReflectionBsdf::metalRough(Spectrum(0.9f), 1.0f, 0, 0, Spectrum(0.04f), 1.0f)).hasSharpLobe(1.0f));
   // No specular layer (ior 1): nothing to trace.
-  EXPECT_FALSE(SurfaceBsdf(Bsdf::metalRough(Spectrum(0.5f), 0.0f, 1e-3f, 1e-3f, Spectrum(0), 0.0f)).hasSharpLobe(0.01f));
+  EXPECT_FALSE(SurfaceBsdf(ReflectionBsdf::metalRough(Spectrum(0.5f), 0.0f, 1e-3f, 1e-3f, Spectrum(0), 0.0f)).hasSharpLobe(0.01f));
 }
 
 // f = f_smooth + f_sharp for every pair of directions (both sides of a transmitting surface),

@@ -119,7 +119,7 @@ TEST(Transmission, TheTwoMirroredHalvesAreTheBsdf) {
                         (ggx.D(h) * ggx.G2(wo, wr) / (4.0f * wo.z * std::abs(down.z)));
       Spectrum t = b.eval(wo, down), t2 = b.transmissionMirrored().eval(wo, wr);
       Spectrum r = b.eval(wo, up);
-      Spectrum r2 = Bsdf::metalRough(base * 0.4f, 0.0f, alpha, alpha, Spectrum(0.04f), 1.0f).eval(wo, up);
+      Spectrum r2 = ReflectionBsdf::metalRough(base * 0.4f, 0.0f, alpha, alpha, Spectrum(0.04f), 1.0f).eval(wo, up);
       for (int c = 0; c < 3; ++c) {
         ASSERT_NEAR(t[c], expect[c], 1e-4f * std::max(1e-2f, expect[c])) << "alpha " << alpha;
         ASSERT_NEAR(t2[c], expect[c], 1e-4f * std::max(1e-2f, expect[c])) << "alpha " << alpha;
@@ -137,7 +137,7 @@ TEST(Transmission, TheTwoMirroredHalvesAreTheBsdf) {
   EXPECT_NEAR(t.transmission.x, 0.5f, 1e-6f);
   EXPECT_NEAR(t.r.diffuse.x, 0.5f, 1e-6f);
   // The mirrored half's Fresnel is T (1 - F): 0.5 x 0.96 at normal incidence, 0 at grazing.
-  Bsdf half = t.transmissionMirrored();
+  ReflectionBsdf half = t.transmissionMirrored();
   EXPECT_TRUE(half.complementFresnel);
   EXPECT_NEAR(half.specularFresnel(1.0f).x, 0.5f * 0.96f, 1e-6f);
   EXPECT_NEAR(half.specularFresnel(0.0f).x, 0.0f, 1e-6f);
@@ -203,8 +203,7 @@ TEST(Transmission, AWhiteDeltaWallUnderAUniformSkyIsInvisible) {
 // transmission half receives the ceiling's lights through it). Each many-light method agrees
 // with the path tracer within t(1e-3) x the combined standard error of 10 seeds each, and that
 // tolerance must stay below 20% of the mean (the power: dropping the receiver's transmission
-// half loses 92% of the pane's light; with 6,000 lights the tolerance was 8-16% of the mean
-// across two seed sets, where 3,000 lights had reached 15.5%). A pane with no transmission leaves
+// half loses 92% of the pane's light). A pane with no transmission leaves
 // the floor black.
 TEST(Transmission, LightThroughARoughPaneAgreesWithThePathTracer) {
   auto makeScene = [](float transmission, bool lookUp) {

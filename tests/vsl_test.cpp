@@ -14,15 +14,15 @@ namespace {
 
 struct Case {
   std::string name;
-  Bsdf bx, bl;
+  ReflectionBsdf bx, bl;
 };
 
 std::vector<Case> cases() {
-  Bsdf lam = Bsdf::lambert(Spectrum(0.6f));
-  Bsdf ggx = Bsdf::metalRough(Spectrum(0.9f), 1.0f, 0.2f, 0.2f, Spectrum(0.04f), 1.0f);
-  Bsdf ggxA = Bsdf::metalRough(Spectrum(0.5f), 0.0f, 0.3f, 0.08f, Spectrum(0.04f), 1.0f);
-  Bsdf ward = Bsdf::ward(Spectrum(0.1f), Spectrum(0.7f), 0.08f, 0.3f);
-  Bsdf sharp = Bsdf::metalRough(Spectrum(0.9f), 1.0f, 0.05f, 0.05f, Spectrum(0.04f), 1.0f);
+  ReflectionBsdf lam = ReflectionBsdf::lambert(Spectrum(0.6f));
+  ReflectionBsdf ggx = ReflectionBsdf::metalRough(Spectrum(0.9f), 1.0f, 0.2f, 0.2f, Spectrum(0.04f), 1.0f);
+  ReflectionBsdf ggxA = ReflectionBsdf::metalRough(Spectrum(0.5f), 0.0f, 0.3f, 0.08f, Spectrum(0.04f), 1.0f);
+  ReflectionBsdf ward = ReflectionBsdf::ward(Spectrum(0.1f), Spectrum(0.7f), 0.08f, 0.3f);
+  ReflectionBsdf sharp = ReflectionBsdf::metalRough(Spectrum(0.9f), 1.0f, 0.05f, 0.05f, Spectrum(0.04f), 1.0f);
   return {{"diffuse-diffuse", lam, lam},  {"ggx-diffuse", ggx, lam}, {"diffuse-ggx", lam, ggx},
           {"ggx-ward", ggx, ward},        {"aniso-aniso", ggxA, ward}, {"sharp-sharp", sharp, sharp}};
 }
@@ -61,7 +61,7 @@ Config makeConfig(const Case& s, double d, double r, float theta, float phi, flo
 }
 
 // Dense midpoint quadrature of the cone integral in cone coordinates (theta, phi).
-Spectrum quadrature(const Config& c, const Bsdf& bx, int nTheta, int nPhi) {
+Spectrum quadrature(const Config& c, const ReflectionBsdf& bx, int nTheta, int nPhi) {
   VslCone cone = vslCone(c.x, c.fx.n, c.light.p, c.light.radius);
   Frame cf = Frame::fromNormal(cone.axis);
   double thetaMax = cone.inside ? kPi / 2 : std::asin(std::min(1.0, cone.sinMax));
@@ -86,7 +86,7 @@ struct Estimate {
   glm::dvec3 mean{0}, se{0};
 };
 
-Estimate estimate(const Config& c, const Bsdf& bx, int n, uint64_t seed, VslParams p = {}) {
+Estimate estimate(const Config& c, const ReflectionBsdf& bx, int n, uint64_t seed, VslParams p = {}) {
   glm::dvec3 s(0), s2(0);
   for (int k = 0; k < n; ++k) {
     Rng rng = Rng::forKey(seed, uint64_t(k));
@@ -182,8 +182,8 @@ TEST(Vsl, ContinuousAtTheSphereSurface) {
 }
 
 TEST(Vsl, StiffCasesStayFinite) {
-  Bsdf sharpGgx = Bsdf::metalRough(Spectrum(0.9f), 1.0f, 1e-3f, 1e-3f, Spectrum(0.04f), 1.0f);
-  Bsdf sharpWard = Bsdf::ward(Spectrum(0.0f), Spectrum(0.9f), 1e-3f, 1e-3f);
+  ReflectionBsdf sharpGgx = ReflectionBsdf::metalRough(Spectrum(0.9f), 1.0f, 1e-3f, 1e-3f, Spectrum(0.04f), 1.0f);
+  ReflectionBsdf sharpWard = ReflectionBsdf::ward(Spectrum(0.0f), Spectrum(0.9f), 1e-3f, 1e-3f);
   std::vector<Case> ss = cases();
   ss.push_back({"sharp1e-3", sharpGgx, sharpWard});
   uint64_t evaluated = 0;
@@ -222,8 +222,7 @@ TEST(Vsl, BoundedByFluxOverProjectedArea) {
 // The hit-chance rule (VslParams::hitChance) leaves out a BSDF technique whose samples would
 // almost never land in the cone. Over cones from 0.002 to 0.3 rad, glossy highlights on and off
 // axis: the estimate keeps its mean (the two estimators' difference within z(1e-3 / K) standard
-// errors), its standard error grows by at most 10% (measured: 0.14x-1.0x, the rule never added
-// noise), and the rule does leave techniques out (fewer MIS rounds).
+// errors), its standard error grows by at most 10%, and the rule does leave techniques out (fewer MIS rounds).
 TEST(Vsl, HitChanceRuleKeepsMeanAndNoise) {
   const double ratios[] = {0.002, 0.01, 0.05, 0.3};
   const float misses[] = {0.0f, 0.05f, 0.3f};

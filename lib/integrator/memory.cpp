@@ -23,7 +23,7 @@ MemoryEstimate estimateMemory(const MethodParams& m, int width, int height, bool
   const double light = sizeof(VirtualLight);
   // Phases in order, each adding its own peak to what stays: light tracing (the set is reserved
   // once: no doubling), the k-NN radii (the positions, FLANN's permutation and nodes over them
-  // without a copy, the distances: 40 B measured at 10^6), then the gatherer (its row's figure).
+  // without a copy, the distances: about 40 B per light), then the gatherer (its row's figure).
   double peak = light;
   if (info.kind->needsRadii) peak = std::max(peak, light + 40);
   peak = std::max(peak, light + info.gatherer->bytesPerLight(m));

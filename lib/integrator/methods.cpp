@@ -76,9 +76,9 @@ const LightKindInfo kVsl{
     [](const MethodParams& p) { return makeVslKind(p.many.vsl); }};
 
 // Gatherers.
-MethodOption treeLeafLightsOption() {
-  return integerOption("--tree-leaf-lights", [](MethodParams& p) -> int& { return p.many.treeLeafLights; }, 1,
-                       kMaxTreeLeafLights,
+MethodOption rebuiltSubtreeLightsOption() {
+  return integerOption("--tree-leaf-lights", [](MethodParams& p) -> int& { return p.many.rebuiltSubtreeLights; }, 1,
+                       kMaxRebuiltSubtreeLights,
                        "cuts, tree sampling: subtrees of the light tree with at most this many lights are rebuilt "
                        "from their lights when reached instead of stored (1: every node stored, about 350 B per "
                        "light; 8: about 190 B per light)");
@@ -86,7 +86,7 @@ MethodOption treeLeafLightsOption() {
 double treeBytesPerLight(const MethodParams& p) {
   // The stored nodes, the leaf order and a weight per light, and while building a glossy flag
   // per light.
-  return LightTree::bytesPerLight(p.many.treeLeafLights) + 1.0;
+  return LightTree::bytesPerLight(p.many.rebuiltSubtreeLights) + 1.0;
 }
 
 const GathererInfo kBrute{"brute", {}, false, [](const MethodParams&) { return makeBruteGatherer(); },
@@ -103,7 +103,7 @@ const GathererInfo kCut{
      integerOption("--max-cut", [](MethodParams& p) -> int& { return p.many.cut.maxCut; }, 1, 1 << 24,
                    "cuts: largest cut in nodes per shading point (a budget: raise it, e.g. 100000, for cuts that "
                    "end by their error bound alone)"),
-     treeLeafLightsOption(),
+     rebuiltSubtreeLightsOption(),
      flagOption("--stochastic", [](MethodParams& p) -> bool& { return p.many.cut.stochastic; },
                 "cuts: sample one light per cut node instead of the fixed representative")
          .swept({"false", "true"}, "stoch"),
@@ -133,7 +133,7 @@ const GathererInfo kCut{
                  "environment, each (0: one per emissive triangle, at least 4096; 4096 of the environment)")},
     true,
     [](const MethodParams& p) {
-      return makeCutGatherer(CutGatherParams{p.many.cut, p.many.treeThreshold, p.many.treeBuild, p.many.treeLeafLights});
+      return makeCutGatherer(CutGatherParams{p.many.cut, p.many.treeThreshold, p.many.treeBuild, p.many.rebuiltSubtreeLights});
     },
     treeBytesPerLight};
 const GathererInfo kMrcs{
@@ -159,10 +159,10 @@ const GathererInfo kTreeSampling{
                    "tree sampling: lights drawn per shading point by descending the light tree in proportion to "
                    "the children's bounds (one shadow ray each)")
          .swept({"8"}, "k"),
-     treeLeafLightsOption()},
+     rebuiltSubtreeLightsOption()},
     false,
     [](const MethodParams& p) {
-      return makeTreeSamplingGatherer(TreeSamplingParams{p.many.treeSamples, p.many.treeThreshold, p.many.treeLeafLights});
+      return makeTreeSamplingGatherer(TreeSamplingParams{p.many.treeSamples, p.many.treeThreshold, p.many.rebuiltSubtreeLights});
     },
     treeBytesPerLight, false};
 
@@ -184,7 +184,7 @@ const std::vector<MethodOption>& manyLightOptions() {
   return options;
 }
 
-// Whether some surface may have a sharp lobe (Bsdf::hasSharpLobe): a rough bound from the
+// Whether some surface may have a sharp lobe (ReflectionBsdf::hasSharpLobe): a rough bound from the
 // materials' factors (a roughness texture may make any point sharp).
 bool mayHaveSharpLobes(const Scene& scene, float sharpAlpha) {
   if (!(sharpAlpha > 0)) return false;
@@ -291,7 +291,7 @@ DirectPlan directPlan(const Scene& scene, const MethodParams& p) {
   // that hardly matter), sampled where a few emitters make light sampling with MIS cheap and
   // exact (the same rule as the light sampler's). The environment stays sampled (with MIS
   // against the BSDF) unless --direct-env cut: as fixed directions in the tree its glossy
-  // reflections become dots (README, #11).
+  // reflections become dots (README).
   if (p.many.direct == DirectMode::Auto && ls.emissiveTris.size() + ls.punctual.size() <= kAutoTreeEmitters) {
     plan.reason = std::to_string(ls.emissiveTris.size() + ls.punctual.size()) + " emitters, at most " +
                   std::to_string(kAutoTreeEmitters) + ": light sampling with MIS";

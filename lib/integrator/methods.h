@@ -30,7 +30,7 @@ enum class DirectMode { Sample, Cut, Auto };
 // The light that a sharp lobe reflects onto a smooth one (a caustic, many_light.h): traced from
 // the camera side (Path), or carried by virtual lights stored with their whole BSDF (Lights);
 // Auto: Lights for spheres, which bound a sharp lobe's spike, Path for points, whose clamp
-// would drop it (measured: README, Sharp lobes).
+// would drop it (README, Sharp lobes).
 enum class SharpCaustics { Auto, Path, Lights };
 
 // The many-light methods' parameters, by part.
@@ -40,7 +40,7 @@ struct ManyLightParams {
   CutParams cut;
   size_t treeThreshold = 16;  // cuts: at most this many lights, no tree (every light is evaluated)
   LightTreeBuild treeBuild = LightTreeBuild::TopDown;
-  int treeLeafLights = kDefaultTreeLeafLights;  // light_tree.h: subtrees rebuilt, not stored
+  int rebuiltSubtreeLights = kDefaultRebuiltSubtreeLights;  // light_tree.h: subtrees rebuilt, not stored
   int treeSamples = 8;  // tree sampling (gather_tree.h): lights drawn per shading point
   MrcsParams mrcs;
   // Cuts: direct light sampled per shading point (Sample), or the emitters as lights in the tree

@@ -24,10 +24,9 @@
 
 namespace vslcuts {
 
-// 0.3, not photon mapping's 2/3: measured at equal time (100 s, 64x64, 30,000 VSLs per iteration) on the
-// glossy room and the wide spot room, 0.3 gave relMSE 0.0042 against 0.0055 and 0.00059 against
-// 0.00085 and means 0.989 / 0.997 against 0.980 / 0.996 (the variance grows far less than the
-// 1 / r^2 that 2/3 guards against); docs/progressive.md.
+// 0.3, not photon mapping's 2/3: at equal time it gives the lower relMSE on the glossy room and
+// the wide spot room (the variance grows far less than the 1 / r^2 that 2/3 guards against);
+// docs/progressive.md.
 constexpr float kDefaultRadiusAlpha = 0.3f;
 
 // s_j^2 for the 1-based iteration j (1 at j = 1), computed in double by the recurrence.

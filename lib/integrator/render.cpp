@@ -121,8 +121,8 @@ RenderOutput render(const Scene& scene, const Integrator& integ, const RenderPar
   resolveResolution(scene, p);
   size_t npix = size_t(p.width) * p.height;
   const size_t extraLayers = std::min(integ.aovNames().size(), size_t(kAovSlots));
-  const bool distributed = p.cluster && p.cluster->size() > 1;
-  if (distributed && p.cluster->rank() != 0) return renderWorker(scene, integ, p, extraLayers);
+  const bool distributed = p.processes && p.processes->size() > 1;
+  if (distributed && p.processes->rank() != 0) return renderWorker(scene, integ, p, extraLayers);
   Accumulators acc;
   acc.allocate(npix, p.aovs, extraLayers);
   acc.stride = p.width;
@@ -136,7 +136,7 @@ RenderOutput render(const Scene& scene, const Integrator& integ, const RenderPar
 
   tbb::task_arena arena(p.threads > 0 ? p.threads : tbb::task_arena::automatic);
   std::unique_ptr<Coordinator> coord;
-  if (distributed) coord = std::make_unique<Coordinator>(*p.cluster, p, tilesX, ntiles, acc);
+  if (distributed) coord = std::make_unique<Coordinator>(*p.processes, p, tilesX, ntiles, acc);
   int done = 0;
   uint64_t resumedNonFinite = 0;
   if (p.resume && !p.checkpointPath.empty()) done = readCheckpoint(p, acc, &resumedNonFinite);
@@ -239,8 +239,8 @@ RenderOutput renderIterations(const Scene& scene, IterationSource& source, const
   if (p.iterations <= 0 && !(p.timeBudget > 0)) p.iterations = 1;
   const size_t npix = size_t(p.width) * p.height;
   const size_t extraLayers = std::min(source.aovNames().size(), size_t(kAovSlots));
-  Cluster* cluster = p.cluster && p.cluster->size() > 1 ? p.cluster : nullptr;
-  const bool lead = !cluster || cluster->rank() == 0;
+  ProcessGroup* processes = p.processes && p.processes->size() > 1 ? p.processes : nullptr;
+  const bool lead = !processes || processes->rank() == 0;
   Accumulators acc;
   int done = 0;
   uint64_t resumedNonFinite = 0;
@@ -260,7 +260,7 @@ RenderOutput renderIterations(const Scene& scene, IterationSource& source, const
   const auto t0 = std::chrono::steady_clock::now();
   auto elapsed = [&] { return secondsSince(t0); };
   RenderOutput out;
-  if (cluster) out.stats.ranks.resize(size_t(cluster->size()));
+  if (processes) out.stats.ranks.resize(size_t(processes->size()));
   std::unique_ptr<Progress> prog;
   if (lead)
     prog = std::make_unique<Progress>(
@@ -279,10 +279,10 @@ RenderOutput renderIterations(const Scene& scene, IterationSource& source, const
       if (more && p.timeBudget > 0 && iteration > startIteration) more = elapsed() + lastIteration <= p.timeBudget;
       next = more ? iteration : -1;
     }
-    if (cluster) {
+    if (processes) {
       Packer m;
       m.put(next);
-      const std::string bytes = cluster->broadcast(m.bytes, 0);
+      const std::string bytes = processes->broadcast(m.bytes, 0);
       Unpacker in(bytes);
       next = in.get<int32_t>();
     }
@@ -293,7 +293,7 @@ RenderOutput renderIterations(const Scene& scene, IterationSource& source, const
     } catch (const Interrupted&) {
       // Ctrl-C while an iteration is prepared: the iterations done so far are the image (in one
       // process; a distributed job ends as when preparing its first light set).
-      if (cluster || done == 0) throw;
+      if (processes || done == 0) throw;
       interrupted = true;
       break;
     }
@@ -303,7 +303,7 @@ RenderOutput renderIterations(const Scene& scene, IterationSource& source, const
       continue;
     }
     std::unique_ptr<Coordinator> coord;
-    if (cluster) coord = std::make_unique<Coordinator>(*cluster, p, tilesX, ntiles, acc);
+    if (processes) coord = std::make_unique<Coordinator>(*processes, p, tilesX, ntiles, acc);
     const int s0 = next * p.spp, s1 = s0 + p.spp;
     // Passes of a few samples: Ctrl-C stops within one of them.
     const int step = std::max(1, std::min(p.spp, 8));

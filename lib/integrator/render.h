@@ -7,7 +7,7 @@
 #include <string>
 #include <vector>
 
-#include "core/cluster.h"
+#include "core/process_group.h"
 #include "image/image.h"
 #include "core/interrupt.h"  // requestInterrupt(): running renders stop after their current pass
 #include "core/progress.h"
@@ -40,7 +40,7 @@ struct RenderParams {
   // threads and in chunks to the other ranks, which render each tile on top of its sums so far
   // (sent along) and send the new sums back; so every pixel's sum is formed in sample order,
   // bit for bit as in one process. The other ranks return an empty RenderOutput.
-  Cluster* cluster = nullptr;
+  ProcessGroup* processes = nullptr;
   // renderIterations: the iterations in all (0: as many as timeBudget allows), each of `spp`
   // samples per pixel; a checkpoint is written after every iteration (and holds whole
   // iterations only), `resume` continues the iteration count.

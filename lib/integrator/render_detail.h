@@ -12,7 +12,7 @@
 #include <thread>
 #include <vector>
 
-#include "core/cluster.h"
+#include "core/process_group.h"
 #include "core/error.h"
 #include "core/progress.h"
 #include "integrator/render.h"
@@ -62,7 +62,7 @@ inline double secondsSince(std::chrono::steady_clock::time_point t0) {
 void writeCheckpoint(const RenderParams& p, const Accumulators& acc, int done, uint64_t nonFinite);
 int readCheckpoint(const RenderParams& p, Accumulators& acc, uint64_t* nonFinite);
 
-// Distributed renders (RenderParams::cluster). Messages: a worker's result/request (its thread
+// Distributed renders (RenderParams::processes). Messages: a worker's result/request (its thread
 // count, then rendered tiles with their sums; none in its first request), rank 0's work (the
 // pass's samples and tiles with their sums so far, or the end), and at the end the worker's
 // counters and figures.
@@ -78,7 +78,7 @@ void unpackTile(Unpacker& in, const RenderParams& p, int t, int tilesX, Accumula
 // gets its next chunk when it returns the last, so a slow rank simply renders fewer tiles.
 class Coordinator {
  public:
-  Coordinator(Cluster& c, const RenderParams& p, int tilesX, int ntiles, Accumulators& acc)
+  Coordinator(ProcessGroup& c, const RenderParams& p, int tilesX, int ntiles, Accumulators& acc)
       : c_(c), p_(p), tilesX_(tilesX), ntiles_(ntiles), acc_(acc), threads_(size_t(c.size()), 0),
         nonFinite_(size_t(c.size()), 0), contacted_(size_t(c.size()), false), bytes0_(c.bytesSent) {}
 
@@ -194,7 +194,7 @@ class Coordinator {
     }
   }
 
-  Cluster& c_;
+  ProcessGroup& c_;
   const RenderParams& p_;
   int tilesX_, ntiles_;
   Accumulators& acc_;

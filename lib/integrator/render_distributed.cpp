@@ -1,4 +1,4 @@
-// Distributed renders (RenderParams::cluster, render_detail.h): the tiles' sums on the wire
+// Distributed renders (RenderParams::processes, render_detail.h): the tiles' sums on the wire
 // and the worker ranks' loop; rank 0's Coordinator is in the header.
 #include <tbb/enumerable_thread_specific.h>
 
@@ -41,7 +41,7 @@ void unpackTile(Unpacker& in, const RenderParams& p, int t, int tilesX, Accumula
 
 // A worker rank: renders the tiles it is sent on top of the sums that come with them.
 RenderOutput renderWorker(const Scene& scene, const Integrator& integ, const RenderParams& p, size_t extraLayers) {
-  Cluster& c = *p.cluster;
+  ProcessGroup& c = *p.processes;
   const uint64_t bytes0 = c.bytesSent;
   tbb::task_arena arena(p.threads > 0 ? p.threads : tbb::task_arena::automatic);
   tbb::enumerable_thread_specific<ThreadCounters> counters;

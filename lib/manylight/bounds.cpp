@@ -71,7 +71,7 @@ void LobeBound::maxWith(const LobeBound& o) {
   alphaY = std::max(alphaY, o.alphaY);
 }
 
-LobeBound lobeBound(const Bsdf& b, const Vec3& wo) {
+LobeBound lobeBound(const ReflectionBsdf& b, const Vec3& wo) {
   LobeBound lb;
   lb.diffuse = maxComponent(b.diffuse) * kInvPi;
   if (wo.z <= 0) return LobeBound{};  // the BSDF is zero for every incident direction
@@ -190,7 +190,7 @@ bool halfVectorCone(const Vec3& wo, const Vec3& a, float gamma, Vec3* axis, floa
   return *halfAngle < 0.5f * kPi;
 }
 
-float albedoBound(const Bsdf& b) {
+float albedoBound(const ReflectionBsdf& b) {
   float d = maxComponent(b.diffuse);
   switch (b.model) {
     case BsdfModel::Diffuse: return d;

@@ -120,7 +120,7 @@ bool halfVectorCone(const Vec3& wo, const Vec3& a, float gamma, Vec3* axis, floa
 // lobe's reflectance (times the largest 1 - F of the layer) plus the specular lobe's largest
 // Fresnel (GGX: the visible normals integrate to one, so Integral F D G2 / (4 cos_o) dwi <= max F;
 // Ward in the bounded-albedo form: rho_s).
-float albedoBound(const Bsdf& b);
+float albedoBound(const ReflectionBsdf& b);
 
 // A BSDF's reflectance bound: f cos_i <= diffuse * cos_i + glossy part, for a given wo.
 struct LobeBound {
@@ -130,7 +130,7 @@ struct LobeBound {
   float specularPeak() const { return glossyBound(gloss, 0.0f, 0.0f); }
   void maxWith(const LobeBound& o);
 };
-LobeBound lobeBound(const Bsdf& b, const Vec3& woLocal);
+LobeBound lobeBound(const ReflectionBsdf& b, const Vec3& woLocal);
 
 // Lower bound of angle(w, a) + angle(-w, b) over every direction w, each angle measured to the
 // nearest direction of its cone: by the triangle inequality on the sphere, angle(w, a) +

@@ -34,7 +34,7 @@ size_t appendEmitterSamples(const Scene& scene, size_t count, uint64_t seed, flo
     l.p = a.p;
     l.frame = Frame::fromNormal(a.n);
     l.wIn = Vec3(0, 0, 1);
-    l.bsdf = Bsdf::lambert(Spectrum(1));
+    l.bsdf = ReflectionBsdf::lambert(Spectrum(1));
     l.flux = a.Le * float(kPi * double(a.area) * a.sides / (double(count) * pl));
     l.ng = a.n;
     l.depth = 0;
@@ -56,7 +56,7 @@ VirtualLight emitterLight(EmitterKind kind, const Vec3& p, const Vec3& n, const 
   l.p = p;
   l.frame = Frame::fromNormal(n);
   l.wIn = Vec3(0, 0, 1);
-  l.bsdf = Bsdf::lambert(Spectrum(1));
+  l.bsdf = ReflectionBsdf::lambert(Spectrum(1));
   l.flux = flux;
   l.ng = Vec3(0);  // shadow rays end at the light itself
   l.depth = 0;

@@ -36,12 +36,12 @@ class CutGatherer : public Gatherer {
   void prepare(const GatherContext& ctx, std::vector<VirtualLight>& lights, nlohmann::json& stats) override {
     if (lights.size() > p_.treeThreshold) {
       tree_ = std::make_unique<LightTree>(lights, ctx.scene->bounds().diagonal(), ctx.seed, p_.treeBuild,
-                                          p_.treeLeafLights);
+                                          p_.rebuiltSubtreeLights);
       // The lights of a subtree then lie together in memory (the rebuilt subtrees and the
       // representatives of neighbouring cut nodes read neighbouring records).
       tree_->reorderLights(lights);
       stats["tree"] = {{"nodes", tree_->stats().nodes}, {"depth", tree_->stats().depth},
-                       {"bytes_per_node", LightTree::bytesPerNode()}, {"leaf_lights", tree_->leafLights()},
+                       {"bytes_per_node", LightTree::bytesPerNode()}, {"leaf_lights", tree_->rebuiltSubtreeLights()},
                        {"bytes_per_light", double(tree_->nodes().size() * LightTree::bytesPerNode()) /
                                                double(ctx.lights->size()) + 2 * sizeof(uint32_t)},
                        {"time_build", tree_->stats().seconds}};

@@ -12,7 +12,7 @@ struct CutGatherParams {
   CutParams cut;
   size_t treeThreshold = 16;
   LightTreeBuild treeBuild = LightTreeBuild::TopDown;
-  int treeLeafLights = kDefaultTreeLeafLights;
+  int rebuiltSubtreeLights = kDefaultRebuiltSubtreeLights;
 };
 
 std::unique_ptr<Gatherer> makeCutGatherer(const CutGatherParams& p);

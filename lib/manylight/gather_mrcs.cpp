@@ -202,7 +202,7 @@ MrcsClustering mrcsCluster(const std::vector<float>& columns, size_t rows, size_
 
   // One representative per cluster in proportion to its norm, weighted by total / its own.
   for (size_t g = 0; g < groups.size(); ++g) {
-    MrcsClustering::Cluster cl;
+    MrcsClustering::LightCluster cl;
     cl.members = std::move(groups[g]);
     cl.cost = cost[g];
     if (cl.members.size() == 1) {

@@ -41,13 +41,13 @@ struct MrcsParams {
 
 // A clustering of the columns of a reduced matrix and one representative per cluster.
 struct MrcsClustering {
-  struct Cluster {
+  struct LightCluster {
     std::vector<uint32_t> members;
     uint32_t representative = 0;
     double weight = 1;  // sum of the members' norms / the representative's (1 for a single light)
     double cost = 0;
   };
-  std::vector<Cluster> clusters;  // rendered clusters
+  std::vector<LightCluster> clusters;  // rendered clusters
   size_t zeroColumns = 0;         // lights of zero reduced norm (not rendered, unless alone)
 };
 

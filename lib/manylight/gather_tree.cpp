@@ -27,10 +27,10 @@ class TreeSamplingGatherer : public Gatherer {
       return;
     }
     tree_ = std::make_unique<LightTree>(lights, ctx.scene->bounds().diagonal(), ctx.seed, LightTreeBuild::TopDown,
-                                        p_.treeLeafLights);
+                                        p_.rebuiltSubtreeLights);
     tree_->reorderLights(lights);
     stats["tree"] = {{"nodes", tree_->stats().nodes}, {"depth", tree_->stats().depth},
-                     {"leaf_lights", tree_->leafLights()}, {"time_build", tree_->stats().seconds},
+                     {"leaf_lights", tree_->rebuiltSubtreeLights()}, {"time_build", tree_->stats().seconds},
                      {"samples_per_point", p_.samples}};
   }
 

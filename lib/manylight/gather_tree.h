@@ -13,7 +13,7 @@ namespace vslcuts {
 struct TreeSamplingParams {
   int samples = 8;  // lights drawn per shading point (one shadow ray each)
   size_t treeThreshold = 16;
-  int treeLeafLights = kDefaultTreeLeafLights;
+  int rebuiltSubtreeLights = kDefaultRebuiltSubtreeLights;
 };
 
 std::unique_ptr<Gatherer> makeTreeSamplingGatherer(const TreeSamplingParams& p);

@@ -133,9 +133,7 @@ Spectrum evaluateGroupCut(const LightTree& tree, const std::vector<GatherPoint>&
     const GatherNode& gn = g[top.gather];
     // Split the gather node when the light node cannot be split, when the points are spread
     // wider than the lights, or when their normals or mirror directions differ by more than
-    // 0.1 rad (points on different surfaces: the merged receiver bound is what is loose). On the
-    // glossy room at 4 spp this rule, against the spread test alone, took the average cut from
-    // 1,962 to 1,624 and the largest from 36,437 to 11,319 (0.03-0.3 rad all gave the same).
+    // 0.1 rad (points on different surfaces: the merged receiver bound is what is loose).
     constexpr float kConeSplit = 0.1f;
     bool splitGather = lightLeaf || (!gn.leaf() && (gn.rb.points.diagonal() > top.diagonal ||
                                                     gn.rb.normals.angle() > kConeSplit ||

@@ -21,7 +21,7 @@ class VplKind : public LightKind {
       lights.erase(std::remove_if(lights.begin(), lights.end(),
                                   [](const VirtualLight& l) { return l.bsdf.complementFresnel; }),
                    lights.end());
-      for (VirtualLight& l : lights) l.bsdf = Bsdf::lambert(l.bsdf.diffuse);
+      for (VirtualLight& l : lights) l.bsdf = ReflectionBsdf::lambert(l.bsdf.diffuse);
     }
     clamp_ = p_.clamp;
     if (p_.clampMode != ClampMode::None && !(clamp_ > 0)) {

@@ -27,7 +27,7 @@ namespace vslcuts {
 // A non-delta vertex of a camera path, waiting for its indirect light.
 struct ShadingPoint {
   SurfaceInteraction si;
-  Bsdf bsdf;
+  ReflectionBsdf bsdf;
   Frame frame;
   Vec3 wo;        // local
   Spectrum beta;  // path throughput from the camera

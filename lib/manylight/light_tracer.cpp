@@ -92,17 +92,17 @@ uint64_t tracePath(const Scene& scene, const LightTraceParams& p, uint64_t pathI
 
 // Every rank traced paths [size * r / ranks, size * (r + 1) / ranks) of the batch; afterwards
 // every rank holds all of them, as if it had traced the batch alone.
-void gatherShares(Cluster& cluster, size_t batch, std::vector<std::vector<VirtualLight>>& perPath,
+void gatherShares(ProcessGroup& processes, size_t batch, std::vector<std::vector<VirtualLight>>& perPath,
                   std::vector<uint64_t>& rays) {
   static_assert(std::is_trivially_copyable_v<VirtualLight>, "virtual lights travel as bytes");
-  const int ranks = cluster.size(), me = cluster.rank();
+  const int ranks = processes.size(), me = processes.rank();
   Packer mine;
   for (size_t i = batch * size_t(me) / size_t(ranks); i < batch * size_t(me + 1) / size_t(ranks); ++i) {
     mine.put(rays[i]);
     mine.put(uint64_t(perPath[i].size()));
     mine.putBytes(perPath[i].data(), perPath[i].size() * sizeof(VirtualLight));
   }
-  std::vector<std::string> all = cluster.allgather(mine.bytes);
+  std::vector<std::string> all = processes.allgather(mine.bytes);
   for (int r = 0; r < ranks; ++r) {
     if (r == me) continue;
     Unpacker in(all[size_t(r)]);
@@ -137,14 +137,14 @@ VirtualLightSet traceVirtualLights(const Scene& scene, const LightTraceParams& p
     std::vector<std::vector<VirtualLight>> perPath(batch);
     std::vector<uint64_t> rays(batch, 0);
     // This rank's share of the batch (all of it in one process).
-    const int ranks = p.cluster ? p.cluster->size() : 1, me = p.cluster ? p.cluster->rank() : 0;
+    const int ranks = p.processes ? p.processes->size() : 1, me = p.processes ? p.processes->rank() : 0;
     const size_t b0 = batch * size_t(me) / size_t(ranks), b1 = batch * size_t(me + 1) / size_t(ranks);
     arena.execute([&] {
       tbb::parallel_for(tbb::blocked_range<size_t>(b0, b1, 64), [&](const tbb::blocked_range<size_t>& r) {
         for (size_t i = r.begin(); i < r.end(); ++i) rays[i] = tracePath(scene, p, next + i, perPath[i]);
       });
     });
-    if (p.cluster) gatherShares(*p.cluster, batch, perPath, rays);
+    if (p.processes) gatherShares(*p.processes, batch, perPath, rays);
     for (size_t i = 0; i < batch && !done; ++i) {
       set.paths++;
       set.rays += rays[i];

@@ -9,7 +9,7 @@
 // light only. Paths are traced in batches with one RNG stream per path index and merged in path
 // order until `count` lights are stored; the last path is kept whole, so a set can hold a few
 // lights more than asked. Under MPI each batch is split over the ranks (see
-// LightTraceParams::cluster). Flux = path throughput / number of paths traced.
+// LightTraceParams::processes). Flux = path throughput / number of paths traced.
 //
 // | parameter | default | meaning                                                         |
 // |-----------|---------|-----------------------------------------------------------------|
@@ -21,7 +21,7 @@
 
 #include <vector>
 
-#include "core/cluster.h"
+#include "core/process_group.h"
 #include "manylight/virtual_light.h"
 #include "scene/scene.h"
 
@@ -35,7 +35,7 @@ struct LightTraceParams {
   int threads = 0;
   // Non-null: each batch of paths is traced in shares over the ranks and all-gathered, so every
   // rank ends with the set one process would trace (same paths, same order, bit for bit).
-  Cluster* cluster = nullptr;
+  ProcessGroup* processes = nullptr;
   size_t reserveExtra = 0;  // room for lights appended later (emitter samples), so the set moves once
   // Specular lobes narrower than this GGX/Ward alpha are path-traced by the many-light methods
   // (SurfaceBsdf::sharpPart): a light stored there carries the smooth part alone, and none is

@@ -5,7 +5,7 @@
 // where the Lightcuts cluster metric I_C (alpha_C^2 + c^2 (1 - cos beta_C)^2) summed over both
 // sides is smallest (alpha = box diagonal, beta = normal-cone half-angle, c = scene diagonal);
 // coincident centroids are split by count. The leaves are the lights themselves, and subtrees of
-// at most leafLights lights are ordered by a fixed rule (the separating splits, then halves
+// at most rebuiltSubtreeLights lights are ordered by a fixed rule (the separating splits, then halves
 // along the widest axis) and not stored: node() rebuilds them from their lights, so only the
 // nodes above them take memory. Each node keeps the box of
 // light centres, the normal cone, the flux, r_min/r_max of its spheres, bounds of its lights'
@@ -27,7 +27,7 @@ struct LightTreeNode {
   DirCone normals;     // light normals
   float lum = 0;       // luminance of the lights' flux
   // Luminance of the representative's flux: the estimate's scale lum / repLum, kept in the node
-  // the cut has just loaded (reading it from the light array was a cache miss per evaluation).
+  // the cut has just loaded (reading it from the light array would cost a cache miss per evaluation).
   float repLum = 0;
   float rMin = 0, rMax = 0;
   // Emission bounds weighted by flux: sum_i lum(Phi_i) diffuse_i and sum_i lum(Phi_i) norm_i
@@ -52,37 +52,37 @@ struct LightTreeStats {
 enum class LightTreeBuild { TopDown, Agglomerative };
 
 // Subtrees of at most this many lights are not stored (LightTree::node rebuilds them): about 1 /
-// (1 + leafLights / 2) of the nodes are kept (memory per light, issue #13), and a rebuilt node
+// (1 + rebuiltSubtreeLights / 2) of the nodes are kept (memory per light), and a rebuilt node
 // costs one leaf bound per light under it. 1 stores every inner node.
-constexpr int kDefaultTreeLeafLights = 8;
-constexpr int kMaxTreeLeafLights = 16;
+constexpr int kDefaultRebuiltSubtreeLights = 8;
+constexpr int kMaxRebuiltSubtreeLights = 16;
 
 class LightTree {
  public:
   LightTree() = default;
-  // leafLights: subtrees of at most this many lights (1..kMaxTreeLeafLights) are rebuilt when
+  // rebuiltSubtreeLights: subtrees of at most this many lights (1..kMaxRebuiltSubtreeLights) are rebuilt when
   // used instead of stored; the agglomerative build stores every node.
   LightTree(const std::vector<VirtualLight>& lights, float sceneDiagonal, uint64_t seed,
-            LightTreeBuild method = LightTreeBuild::TopDown, int leafLights = kDefaultTreeLeafLights);
+            LightTreeBuild method = LightTreeBuild::TopDown, int rebuiltSubtreeLights = kDefaultRebuiltSubtreeLights);
   // The stored inner nodes, the root first (none when the root is a rebuilt subtree or a light).
   const std::vector<LightTreeNode>& nodes() const { return nodes_; }
   bool empty() const { return lum_.empty(); }
   size_t lights() const { return lum_.size(); }
-  int leafLights() const { return leafLights_; }
+  int rebuiltSubtreeLights() const { return rebuiltSubtreeLights_; }
   const LightTreeStats& stats() const { return stats_; }
   static constexpr size_t bytesPerNode() { return sizeof(LightTreeNode); }
   // Bytes the tree takes per light while it is built: its stored nodes, the leaf order and a
   // weight per light. Stored nodes per light: (n - 1) / n with every node stored, else about
-  // 1.7 / (leafLights + 1) (measured 1.63-1.73 for leafLights 4-16 on the glossy room at 10^6
-  // lights: a stored node without stored children holds more than leafLights lights).
-  static double bytesPerLight(int leafLights = kDefaultTreeLeafLights) {
-    double nodes = leafLights <= 1 ? 1.0 : 1.7 / (leafLights + 1);
+  // 1.7 / (rebuiltSubtreeLights + 1) (a stored node without stored children holds more than
+  // rebuiltSubtreeLights lights).
+  static double bytesPerLight(int rebuiltSubtreeLights = kDefaultRebuiltSubtreeLights) {
+    double nodes = rebuiltSubtreeLights <= 1 ? 1.0 : 1.7 / (rebuiltSubtreeLights + 1);
     return nodes * double(sizeof(LightTreeNode)) + 2 * sizeof(uint32_t);
   }
   // Light limit of the node references below.
   static constexpr size_t kMaxLights = size_t(1) << 28;
 
-  // Node references: a stored inner node (>= 0), or (< 0) the subtree of s <= leafLights lights
+  // Node references: a stored inner node (>= 0), or (< 0) the subtree of s <= rebuiltSubtreeLights lights
   // at leaf positions [p, p + s) (the lights in leaf order are contiguous under every node), with
   // ~ref = p << 4 | (s - 1); s = 1 is a single light.
   int32_t root() const { return root_; }
@@ -166,7 +166,7 @@ class LightTree {
   const std::vector<VirtualLight>* lights_ = nullptr;
   std::vector<LightTreeNode> nodes_;
   int32_t root_ = 0;
-  int leafLights_ = 1;
+  int rebuiltSubtreeLights_ = 1;
   std::vector<float> lum_;  // per light: its weight (luminance of the flux, x R^2 when directional)
   std::vector<uint32_t> order_;  // leaf position -> light (empty once the lights are in leaf order)
   bool inLeafOrder_ = false;

@@ -13,7 +13,7 @@
 
 namespace vslcuts {
 
-using light_tree_detail::Cluster;
+using light_tree_detail::SplitCost;
 using light_tree_detail::mergeNodes;
 
 namespace {
@@ -57,7 +57,7 @@ DirCone ritterCone(size_t m, Get get) {
 }  // namespace
 
 LightTree::LightTree(const std::vector<VirtualLight>& lights, float diag, uint64_t seed,
-                     LightTreeBuild method, int leafLights)
+                     LightTreeBuild method, int rebuiltSubtreeLights)
     : lights_(&lights), id_(light_tree_detail::newTreeId()), seed_(seed) {
   checkInterrupt("the light tree build");
   auto t0 = std::chrono::steady_clock::now();
@@ -65,9 +65,9 @@ LightTree::LightTree(const std::vector<VirtualLight>& lights, float diag, uint64
   if (lights.size() > kMaxLights)
     throw std::runtime_error("light tree: " + std::to_string(lights.size()) + " lights, at most " +
                              std::to_string(kMaxLights) + " are supported");
-  if (leafLights < 1 || leafLights > kMaxTreeLeafLights)
-    throw std::invalid_argument("light tree: leaf lights must be 1.." + std::to_string(kMaxTreeLeafLights));
-  leafLights_ = method == LightTreeBuild::Agglomerative ? 1 : leafLights;
+  if (rebuiltSubtreeLights < 1 || rebuiltSubtreeLights > kMaxRebuiltSubtreeLights)
+    throw std::invalid_argument("light tree: leaf lights must be 1.." + std::to_string(kMaxRebuiltSubtreeLights));
+  rebuiltSubtreeLights_ = method == LightTreeBuild::Agglomerative ? 1 : rebuiltSubtreeLights;
   c2_ = std::max(diag * diag, 1e-12f);
   far_ = farLightDistance(std::sqrt(c2_));  // a flat or empty scene still gets a far distance > 0
   lum_.resize(lights.size());
@@ -82,8 +82,8 @@ LightTree::LightTree(const std::vector<VirtualLight>& lights, float diag, uint64
     if (l.emitter == EmitterKind::Directional) lum_[i] *= far_ * far_;
     glossy_[i] = glossyLight(uint32_t(i));
   }
-  // Every stored node without a stored child holds more than leafLights lights, so there are at
-  // most n / (leafLights + 1) of them and about as many above them.
+  // Every stored node without a stored child holds more than rebuiltSubtreeLights lights, so there are at
+  // most n / (rebuiltSubtreeLights + 1) of them and about as many above them.
   if (method == LightTreeBuild::Agglomerative) nodes_.reserve(lights.size() - 1);
   order_.resize(lights.size());
   for (size_t i = 0; i < order_.size(); ++i) order_[i] = uint32_t(i);
@@ -91,7 +91,7 @@ LightTree::LightTree(const std::vector<VirtualLight>& lights, float diag, uint64
     root_ = buildAgglomerative();
   } else {
     std::vector<uint32_t> shape;
-    shape.reserve(2 * lights.size() / size_t(leafLights_ + 1) + 1);
+    shape.reserve(2 * lights.size() / size_t(rebuiltSubtreeLights_ + 1) + 1);
     partition(order_, 0, order_.size(), 1, shape, stats_.depth);
     std::vector<uint32_t> sizes(shape.size());
     subtreeSizes(shape, 0, 0, order_.size(), sizes);
@@ -183,8 +183,7 @@ size_t LightTree::splitRange(std::vector<uint32_t>& idx, size_t begin, size_t en
     // Glossy lights (the glossy split came first, so all of them or none) are also split
     // along the three coordinates of their lobe axes: lights in one place lit from different
     // directions emit into different directions, and a node's lobe-axis cone is what its
-    // glossy emission bound falls off with (on the glossy room at 10^5 VSLs this took the
-    // average cut from 1,426 to 1,203 at 64x64).
+    // glossy emission bound falls off with.
     const bool dirAxes = glossy_[idx[begin]] != 0;
     Box3 db;
     if (dirAxes)
@@ -200,20 +199,20 @@ size_t LightTree::splitRange(std::vector<uint32_t>& idx, size_t begin, size_t en
     for (int axis = 0; axis < (dirAxes ? 6 : 3) && depth <= 64; ++axis) {
       const float lo = lows[axis], scale = scales[axis];
       if (!(scale > 0 && scale < kInf)) continue;
-      Cluster bins[kBins];
+      SplitCost bins[kBins];
       for (size_t i = begin; i < end; ++i) {
         const VirtualLight& l = L[idx[i]];
         int b = std::min(kBins - 1, int((coord(idx[i], axis) - lo) * scale));
         // The cost sees the spheres, so that lights of very different radii are kept apart.
         bins[b].add(Box3{l.p, l.p}.grown(l.radius), costDir(idx[i]), lum_[idx[i]]);
       }
-      Cluster right[kBins];
-      Cluster acc;
+      SplitCost right[kBins];
+      SplitCost acc;
       for (int b = kBins - 1; b > 0; --b) {
         acc.add(bins[b]);
         right[b] = acc;
       }
-      Cluster left;
+      SplitCost left;
       for (int s = 1; s < kBins; ++s) {
         left.add(bins[s - 1]);
         if (!left.count || !right[s].count) continue;
@@ -247,7 +246,7 @@ void LightTree::partition(std::vector<uint32_t>& idx, size_t begin, size_t end, 
                           std::vector<uint32_t>& shape, size_t& maxDepth) {
   maxDepth = std::max(maxDepth, depth);
   if (end - begin == 1) return;
-  if (end - begin <= size_t(leafLights_)) {  // not stored: rebuilt from its lights when used
+  if (end - begin <= size_t(rebuiltSubtreeLights_)) {  // not stored: rebuilt from its lights when used
     orderSmall(idx, begin, end, depth, maxDepth);
     return;
   }
@@ -271,7 +270,7 @@ void LightTree::partition(std::vector<uint32_t>& idx, size_t begin, size_t end, 
 // count into sizes (what the fill needs to place a right subtree).
 size_t LightTree::subtreeSizes(const std::vector<uint32_t>& shape, size_t index, size_t begin, size_t end,
                                std::vector<uint32_t>& sizes) const {
-  if (end - begin <= size_t(leafLights_)) return 0;
+  if (end - begin <= size_t(rebuiltSubtreeLights_)) return 0;
   const size_t mid = shape[index];
   const size_t left = subtreeSizes(shape, index + 1, begin, mid, sizes);
   const size_t right = subtreeSizes(shape, index + 1 + left, mid, end, sizes);
@@ -284,9 +283,9 @@ size_t LightTree::subtreeSizes(const std::vector<uint32_t>& shape, size_t index,
 int32_t LightTree::fill(const std::vector<uint32_t>& shape, const std::vector<uint32_t>& sizes, size_t index,
                         size_t begin, size_t end, std::vector<Pending>& pending) {
   if (end - begin == 1) return rangeRef(begin, 1);
-  if (end - begin <= size_t(leafLights_)) return rangeRef(begin, end - begin);
+  if (end - begin <= size_t(rebuiltSubtreeLights_)) return rangeRef(begin, end - begin);
   const size_t mid = shape[index];
-  const size_t leftNodes = mid - begin > size_t(leafLights_) ? sizes[index + 1] : 0;
+  const size_t leftNodes = mid - begin > size_t(rebuiltSubtreeLights_) ? sizes[index + 1] : 0;
   int32_t a = 0, b = 0;
   auto left = [&] { a = fill(shape, sizes, index + 1, begin, mid, pending); };
   auto right = [&] { b = fill(shape, sizes, index + 1 + leftNodes, mid, end, pending); };

@@ -13,7 +13,7 @@ namespace vslcuts::light_tree_detail {
 // Split-cost accumulator. The normal-cone term uses 1 - |mean normal| as a cheap proxy for
 // 1 - cos(beta) (0 for parallel normals, 1 for normals that cancel); exact cones are merged
 // per node after the split.
-struct Cluster {
+struct SplitCost {
   Box3 box;
   Vec3 normalSum{0};
   double lum = 0;
@@ -24,7 +24,7 @@ struct Cluster {
     lum += l;
     ++count;
   }
-  void add(const Cluster& o) {
+  void add(const SplitCost& o) {
     if (!o.count) return;
     box.extend(o.box);
     normalSum += o.normalSum;

@@ -1,4 +1,4 @@
-// The light tree's rebuilt subtrees: subtrees of at most leafLights lights, ordered by a fixed rule
+// The light tree's rebuilt subtrees: subtrees of at most rebuiltSubtreeLights lights, ordered by a fixed rule
 // at the build and rebuilt from their lights when used (with a per-thread cache).
 #include <algorithm>
 #include <cmath>
@@ -9,7 +9,7 @@
 
 namespace vslcuts {
 
-using light_tree_detail::Cluster;
+using light_tree_detail::SplitCost;
 
 namespace {
 // The build's separating splits as bits of a light: 1 directional, 2 not a surface, 4 glossy.
@@ -62,13 +62,13 @@ DirCone mergeCones(const DirCone* const* c, int s) {
   return m;
 }
 
-// The build's split cost of a run of lights (Cluster) at every split position, lowest first,
+// The build's split cost of a run of lights (SplitCost) at every split position, lowest first,
 // ties to the most even split: the same function orders a small subtree (orderSmall) and finds
 // its children again (rebuild).
 template <class Get>
 int cheapestSplit(int s, double c2, Get get, double* cost = nullptr) {
-  Cluster right[kMaxTreeLeafLights];
-  Cluster acc;
+  SplitCost right[kMaxRebuiltSubtreeLights];
+  SplitCost acc;
   for (int k = s - 1; k > 0; --k) {
     Box3 b;
     Vec3 dir;
@@ -77,7 +77,7 @@ int cheapestSplit(int s, double c2, Get get, double* cost = nullptr) {
     acc.add(b, dir, l);
     right[k] = acc;
   }
-  Cluster left;
+  SplitCost left;
   int best = s / 2;
   double bestCost = kInf;
   for (int j = 1; j < s; ++j) {
@@ -104,7 +104,7 @@ struct SplitItem {
 int bestSmallSplit(const SplitItem* items, int n, double c2, bool glossy, int* order) {
   int best = n / 2;
   double bestCost = kInf;
-  int o[kMaxTreeLeafLights];
+  int o[kMaxRebuiltSubtreeLights];
   for (int axis = 0; axis < (glossy ? 6 : 3); ++axis) {
     for (int k = 0; k < n; ++k) o[k] = k;
     std::sort(o, o + n, [&](int a, int b) {
@@ -222,11 +222,11 @@ LightTreeNode LightTree::leafNode(uint32_t i) const {
 // Where members [lo, hi) of a small subtree split (orderSmall's rule): after a separating
 // split's members, else at the cheapest split of their order.
 int LightTree::smallSplit(const Leaf* m, int lo, int hi) const {
-  uint8_t kinds[kMaxTreeLeafLights];
+  uint8_t kinds[kMaxRebuiltSubtreeLights];
   for (int k = lo; k < hi; ++k) kinds[k - lo] = m[k].kind;
   int c = separatingSplit(kinds, hi - lo);
   if (c) return lo + c;
-  SplitItem items[kMaxTreeLeafLights] = {};
+  SplitItem items[kMaxRebuiltSubtreeLights] = {};
   for (int k = lo; k < hi; ++k) {
     const VirtualLight& v = (*lights_)[m[k].node.rep];  // as orderSmall() sees it
     items[k - lo] = SplitItem{v.p, m[k].costDir, v.radius, lum_[m[k].node.rep]};
@@ -252,17 +252,17 @@ int LightTree::smallRep(const Leaf* m, size_t p, int n) const {
   return best;
 }
 
-// A subtree of s <= leafLights lights at leaf positions [p, p + s), from its lights: the bounds
+// A subtree of s <= rebuiltSubtreeLights lights at leaf positions [p, p + s), from its lights: the bounds
 // are merged over all of them at once (sums, boxes, cones as in mergeCones), the children are
 // where orderSmall() split it, and the representative is smallRep()'s.
 void LightTree::rebuild(size_t p, size_t s, LightTreeNode& out) const {
-  Leaf m[kMaxTreeLeafLights];
+  Leaf m[kMaxRebuiltSubtreeLights];
   const int n = int(s);
   for (int k = 0; k < n; ++k) leaf(lightAt(p + size_t(k)), m[k]);
   out = m[0].node;
-  const DirCone* normals[kMaxTreeLeafLights] = {};
-  const DirCone* axes[kMaxTreeLeafLights] = {};
-  const DirCone* ins[kMaxTreeLeafLights] = {};
+  const DirCone* normals[kMaxRebuiltSubtreeLights] = {};
+  const DirCone* axes[kMaxRebuiltSubtreeLights] = {};
+  const DirCone* ins[kMaxRebuiltSubtreeLights] = {};
   int glossy = 0;
   out.lum = 0, out.emitDiffuse = 0, out.emitDiffuseArea = 0, out.albedoArea = 0;
   out.emitGloss = GlossyLobe{}, out.emitGlossArea = GlossyLobe{};
@@ -295,7 +295,7 @@ void LightTree::rebuild(size_t p, size_t s, LightTreeNode& out) const {
   out.child[1] = rangeRef(p + size_t(mid), s - size_t(mid));
 }
 
-// Orders the lights of a subtree of at most leafLights by the rule smallSplit() follows: the
+// Orders the lights of a subtree of at most rebuiltSubtreeLights by the rule smallSplit() follows: the
 // separating splits first (their members first), else bestSmallSplit(), whose result depends
 // on the set of lights alone, so rebuild() finds it again from the lights in any order.
 void LightTree::orderSmall(std::vector<uint32_t>& idx, size_t begin, size_t end, size_t depth, size_t& maxDepth) {
@@ -314,13 +314,13 @@ void LightTree::orderSmall(std::vector<uint32_t>& idx, size_t begin, size_t end,
     orderSmall(idx, begin + size_t(c), end, depth + 1, maxDepth);
     return;
   }
-  SplitItem items[kMaxTreeLeafLights] = {};
-  uint32_t ids[kMaxTreeLeafLights];
+  SplitItem items[kMaxRebuiltSubtreeLights] = {};
+  uint32_t ids[kMaxRebuiltSubtreeLights];
   for (int k = 0; k < n; ++k) {
     uint32_t i = ids[k] = idx[begin + size_t(k)];
     items[k] = SplitItem{L[i].p, costDir(i), L[i].radius, lum_[i]};
   }
-  int order[kMaxTreeLeafLights];
+  int order[kMaxRebuiltSubtreeLights];
   int mid = bestSmallSplit(items, n, c2_, glossy_[idx[begin]] != 0, order);
   for (int k = 0; k < n; ++k) idx[begin + size_t(k)] = ids[order[k]];
   orderSmall(idx, begin, begin + size_t(mid), depth + 1, maxDepth);

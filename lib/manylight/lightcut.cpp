@@ -151,8 +151,8 @@ float nodeBound(const LightTreeNode& n, const ReceiverBound& rb, bool spherical)
 
 namespace {
 // A cut node with what its refinement needs (a rebuilt subtree is not rebuilt again). The heap
-// orders (bound, index) pairs, 8 bytes each, not the 40-byte entries: its sifting was a quarter
-// of the cut loop's own time.
+// orders (bound, index) pairs, 8 bytes each, not the 40-byte entries, so that sifting moves
+// little.
 struct Entry {
   float bound;
   int32_t node;

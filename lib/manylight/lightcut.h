@@ -66,7 +66,7 @@ struct CutPoint {
   Vec3 x;
   Frame frame;
   Vec3 wo;  // local
-  const Bsdf* bsdf;
+  const ReflectionBsdf* bsdf;
 };
 
 // `evalLight(i)` returns light i's contribution including visibility. `known` is the luminance

@@ -6,7 +6,7 @@ namespace vslcuts {
 
 namespace {
 // Angular width of a BSDF's sharpest non-diffuse lobe (radians, roughly alpha); pi for diffuse.
-double lobeWidth(const Bsdf& b) {
+double lobeWidth(const ReflectionBsdf& b) {
   if (b.model == BsdfModel::Diffuse) return kPi;
   if (b.model == BsdfModel::MetalRough && b.alphaX == 0) return kPi;  // delta part is not sampled here
   return std::max(1e-4, double(std::min(b.alphaX, b.alphaY)));
@@ -17,7 +17,7 @@ VslCone vslCone(const Vec3& x, const Vec3& nx, const Vec3& y, double r) {
   VslCone c;
   // Float throughout: every step is a correctly rounded difference, product, quotient or square
   // root, each within a float's relative precision, and the cancellation-free 1 - cos keeps tiny
-  // cones exact. (One reciprocal for the axis and s: the divisions' latency was 8% of a pair.)
+  // cones exact. (One reciprocal serves the axis and s.)
   Vec3 d = y - x;
   float dist = glm::length(d);
   c.dist = dist;
@@ -38,7 +38,7 @@ VslCone vslCone(const Vec3& x, const Vec3& nx, const Vec3& y, double r) {
   return c;
 }
 
-Spectrum vplContribution(const VirtualLight& l, const Vec3& x, const Frame& fx, const Bsdf& bx,
+Spectrum vplContribution(const VirtualLight& l, const Vec3& x, const Frame& fx, const ReflectionBsdf& bx,
                          const Vec3& woLocal) {
   glm::dvec3 dd = glm::dvec3(l.p) - glm::dvec3(x);
   double d2 = glm::dot(dd, dd);
@@ -50,7 +50,7 @@ Spectrum vplContribution(const VirtualLight& l, const Vec3& x, const Frame& fx, 
   return l.flux * f * float(double(wx.z) * wl.z / d2);
 }
 
-int vslRounds(const Bsdf& bx, const Bsdf& bl, double thetaMax, const VslParams& p) {
+int vslRounds(const ReflectionBsdf& bx, const ReflectionBsdf& bl, double thetaMax, const VslParams& p) {
   // Cone samples miss a lobe narrower than the cone; when both lobes are narrow (and maybe
   // misaligned), neither BSDF technique covers the other's lobe either: add rounds in proportion
   // to how much sharper the wider of the two lobes is than the cone.
@@ -59,7 +59,7 @@ int vslRounds(const Bsdf& bx, const Bsdf& bl, double thetaMax, const VslParams& 
   return std::max(p.minRounds, std::min(p.maxRounds, n));
 }
 
-Spectrum vslContribution(const VirtualLight& l, const Vec3& x, const Frame& fx, const Bsdf& bx,
+Spectrum vslContribution(const VirtualLight& l, const Vec3& x, const Frame& fx, const ReflectionBsdf& bx,
                          const Vec3& wo, const VslParams& params, Rng& rng, VslStats* stats) {
   // A light on a surface reaches only its own side of it. Its sphere spreads where the light
   // is, but does not make it emit from behind the surface: a receiver behind the light's
@@ -118,7 +118,7 @@ Spectrum vslContribution(const VirtualLight& l, const Vec3& x, const Frame& fx, 
   // (The width rule takes theta_max ~ s + s^3 / 6, the start of asin's series: a choice of
   // techniques needs no exact angle, any fixed rule leaves the estimator unbiased.)
   const double thetaApprox = cone.sinMax * (1 + cone.sinMax * cone.sinMax / 6);
-  auto lands = [&](const Bsdf& b, const Vec3& fixedDir, const Vec3& axisLocal) {
+  auto lands = [&](const ReflectionBsdf& b, const Vec3& fixedDir, const Vec3& axisLocal) {
     if (cone.inside) return true;
     if (thetaApprox < params.coneOnlyRatio * lobeWidth(b)) return false;
     float pMax = b.pdfBoundInCone(fixedDir, axisLocal, float(cone.cosMax), float(cone.sinMax));

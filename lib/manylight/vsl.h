@@ -15,7 +15,7 @@
 // | coneOnlyRatio | 0.1  | a BSDF technique is left out when theta_max < ratio x its lobe width |
 // |               |      | (both left out: cone sampling alone)                             |
 // | hitChance     | 0.1  | a BSDF technique is left out when |Omega| x its density bound in |
-// |               |      | the cone (Bsdf::pdfBoundInCone) is below this                    |
+// |               |      | the cone (ReflectionBsdf::pdfBoundInCone) is below this                    |
 //
 // Decisions where the paper (Hasan et al. 2009) is silent:
 // - x inside the sphere (d <= r): the cone is the hemisphere around w_c (cos theta_max = 0), the
@@ -54,15 +54,15 @@ struct VslStats {
 };
 
 // The VPL term (no clamping): Phi f_i(w_in, -w) <-n_i.w>+ <n_x.w>+ / d^2 f_x(w, wo).
-Spectrum vplContribution(const VirtualLight& l, const Vec3& x, const Frame& fx, const Bsdf& bx,
+Spectrum vplContribution(const VirtualLight& l, const Vec3& x, const Frame& fx, const ReflectionBsdf& bx,
                          const Vec3& woLocal);
 
 // The VSL estimate (unbiased for the cone integral), visibility excluded.
-Spectrum vslContribution(const VirtualLight& l, const Vec3& x, const Frame& fx, const Bsdf& bx,
+Spectrum vslContribution(const VirtualLight& l, const Vec3& x, const Frame& fx, const ReflectionBsdf& bx,
                          const Vec3& woLocal, const VslParams& params, Rng& rng,
                          VslStats* stats = nullptr);
 
 // Number of MIS rounds for a pair: more when both lobes are sharp compared with the cone.
-int vslRounds(const Bsdf& bx, const Bsdf& bl, double thetaMax, const VslParams& params);
+int vslRounds(const ReflectionBsdf& bx, const ReflectionBsdf& bl, double thetaMax, const VslParams& params);
 
 }  // namespace vslcuts

@@ -18,15 +18,15 @@ float wardHalfPdf(const Vec3& h, float ax, float ay) {
 
 }  // namespace
 
-Bsdf Bsdf::lambert(const Spectrum& rho) {
-  Bsdf b;
+ReflectionBsdf ReflectionBsdf::lambert(const Spectrum& rho) {
+  ReflectionBsdf b;
   b.model = BsdfModel::Diffuse;
   b.diffuse = rho;
   return b;
 }
 
-Bsdf Bsdf::ward(const Spectrum& rhoD, const Spectrum& rhoS, float ax, float ay) {
-  Bsdf b;
+ReflectionBsdf ReflectionBsdf::ward(const Spectrum& rhoD, const Spectrum& rhoS, float ax, float ay) {
+  ReflectionBsdf b;
   b.model = BsdfModel::Ward;
   b.diffuse = rhoD;
   b.specular = rhoS;
@@ -35,9 +35,9 @@ Bsdf Bsdf::ward(const Spectrum& rhoD, const Spectrum& rhoS, float ax, float ay) 
   return b;
 }
 
-Bsdf Bsdf::metalRough(const Spectrum& base, float metallic, float ax, float ay,
+ReflectionBsdf ReflectionBsdf::metalRough(const Spectrum& base, float metallic, float ax, float ay,
                       const Spectrum& dielectricF0, float dielectricF90) {
-  Bsdf b;
+  ReflectionBsdf b;
   b.model = BsdfModel::MetalRough;
   metallic = clampf(metallic, 0, 1);
   b.diffuse = (1.0f - metallic) * base;
@@ -60,7 +60,7 @@ Bsdf Bsdf::metalRough(const Spectrum& base, float metallic, float ax, float ay,
 SurfaceBsdf SurfaceBsdf::gltf(const Spectrum& base, float metallic, float ax, float ay,
                               const Spectrum& dielectricF0, float dielectricF90, float transmission) {
   transmission = clampf(transmission, 0, 1);
-  SurfaceBsdf s(Bsdf::metalRough(base, metallic, ax, ay, dielectricF0, dielectricF90));
+  SurfaceBsdf s(ReflectionBsdf::metalRough(base, metallic, ax, ay, dielectricF0, dielectricF90));
   if (transmission > 0) {
     float m = clampf(metallic, 0, 1);
     s.r.diffuse = (1.0f - m) * (1.0f - transmission) * base;
@@ -69,8 +69,8 @@ SurfaceBsdf SurfaceBsdf::gltf(const Spectrum& base, float metallic, float ax, fl
   return s;
 }
 
-Bsdf Bsdf::mirroredTransmission(const Spectrum& T) const {
-  Bsdf b;
+ReflectionBsdf ReflectionBsdf::mirroredTransmission(const Spectrum& T) const {
+  ReflectionBsdf b;
   b.model = BsdfModel::MetalRough;
   b.complementFresnel = true;
   b.specular = T;
@@ -83,7 +83,7 @@ Bsdf Bsdf::mirroredTransmission(const Spectrum& T) const {
 
 SurfaceBsdf SurfaceBsdf::smoothPart() const {
   SurfaceBsdf s(r);
-  if (r.model == BsdfModel::Ward) return SurfaceBsdf(Bsdf::lambert(r.diffuse));  // rho_d / pi
+  if (r.model == BsdfModel::Ward) return SurfaceBsdf(ReflectionBsdf::lambert(r.diffuse));  // rho_d / pi
   // No specular layer: Schlick(0, 0) = 0 (the diffuse layer keeps its own F0/F90 coupling). The
   // alphas are those of a rough lobe so that no cut bound reads the sharp one; it has no weight.
   s.r.specular = Spectrum(0);
@@ -108,11 +108,11 @@ Spectrum SurfaceBsdf::albedoApprox(float cosO) const {
   return r.albedoApprox(cosO) + r.transmittance(transmission, cosO);
 }
 
-Spectrum Bsdf::specularFresnel(float c) const {
+Spectrum ReflectionBsdf::specularFresnel(float c) const {
   return complementFresnel ? transmittance(specular, c) : schlick(specular, f90, c);
 }
 
-void Bsdf::fresnelRange(float* f0, float* f90v) const {
+void ReflectionBsdf::fresnelRange(float* f0, float* f90v) const {
   // Schlick is linear in (1 - c)^5 between its end points; the complement T (1 - F) is Schlick's
   // with (T (1 - F0), T (1 - F90)), per channel at most the largest channel's.
   if (complementFresnel) {
@@ -125,7 +125,7 @@ void Bsdf::fresnelRange(float* f0, float* f90v) const {
   }
 }
 
-bool Bsdf::hasNonDelta() const {
+bool ReflectionBsdf::hasNonDelta() const {
   switch (model) {
     case BsdfModel::Diffuse: return !vslcuts::isBlack(diffuse);
     case BsdfModel::Ward: return true;
@@ -134,12 +134,12 @@ bool Bsdf::hasNonDelta() const {
   return false;
 }
 
-bool Bsdf::isBlack() const {
+bool ReflectionBsdf::isBlack() const {
   return vslcuts::isBlack(diffuse) && vslcuts::isBlack(specular) &&
          (model != BsdfModel::MetalRough || f90 == 0 || complementFresnel);
 }
 
-Spectrum Bsdf::diffuseLayer(float cosO, float cosI) const {
+Spectrum ReflectionBsdf::diffuseLayer(float cosO, float cosI) const {
   if (model != BsdfModel::MetalRough) return diffuse * kInvPi;
   // Reciprocal coupling: what enters through the specular interface and what leaves it.
   float tI = 1.0f - schlick(f0Diffuse, f90Diffuse, cosI);
@@ -147,7 +147,7 @@ Spectrum Bsdf::diffuseLayer(float cosO, float cosI) const {
   return diffuse * (kInvPi * tI * tO);
 }
 
-void Bsdf::lobeProbs(const Spectrum& T, float cosO, float* ps, float* pt) const {
+void ReflectionBsdf::lobeProbs(const Spectrum& T, float cosO, float* ps, float* pt) const {
   *ps = *pt = 0;
   bool transmits = !vslcuts::isBlack(T);
   if (model == BsdfModel::Diffuse && !transmits) return;
@@ -172,7 +172,7 @@ void Bsdf::lobeProbs(const Spectrum& T, float cosO, float* ps, float* pt) const 
 
 // The specular lobe's value (f) and density (p) at (wo, wi), either may be null: one half
 // vector and one D for both (evalPdf), or each alone.
-void Bsdf::specularTerms(const Vec3& wo, const Vec3& wi, Spectrum* f, float* p) const {
+void ReflectionBsdf::specularTerms(const Vec3& wo, const Vec3& wi, Spectrum* f, float* p) const {
   if (f) *f = Spectrum(0);
   if (p) *p = 0;
   Vec3 h = wo + wi;
@@ -198,19 +198,19 @@ void Bsdf::specularTerms(const Vec3& wo, const Vec3& wi, Spectrum* f, float* p) 
   if (p && oh > 0) *p = ggx.G1(wo) * d / (4.0f * wo.z);
 }
 
-Spectrum Bsdf::evalSpecular(const Vec3& wo, const Vec3& wi) const {
+Spectrum ReflectionBsdf::evalSpecular(const Vec3& wo, const Vec3& wi) const {
   Spectrum f;
   specularTerms(wo, wi, &f, nullptr);
   return f;
 }
 
-float Bsdf::pdfSpecular(const Vec3& wo, const Vec3& wi) const {
+float ReflectionBsdf::pdfSpecular(const Vec3& wo, const Vec3& wi) const {
   float p;
   specularTerms(wo, wi, nullptr, &p);
   return p;
 }
 
-Spectrum Bsdf::evalWith(const Spectrum& T, const Vec3& wo, const Vec3& wi) const {
+Spectrum ReflectionBsdf::evalWith(const Spectrum& T, const Vec3& wo, const Vec3& wi) const {
   if (wo.z <= 0) return Spectrum(0);
   if (wi.z <= 0) {
     // Thin-walled transmission: the specular lobe's shape about the mirrored direction, with the
@@ -223,7 +223,7 @@ Spectrum Bsdf::evalWith(const Spectrum& T, const Vec3& wo, const Vec3& wi) const
   return f;
 }
 
-float Bsdf::pdfWith(const Spectrum& T, const Vec3& wo, const Vec3& wi) const {
+float ReflectionBsdf::pdfWith(const Spectrum& T, const Vec3& wo, const Vec3& wi) const {
   if (wo.z <= 0 || wi.z == 0) return 0;
   float ps, pt;
   lobeProbs(T, wo.z, &ps, &pt);
@@ -233,7 +233,7 @@ float Bsdf::pdfWith(const Spectrum& T, const Vec3& wo, const Vec3& wi) const {
   return p;
 }
 
-bool Bsdf::lobeDirection(bool spec, const Vec3& wo, const Vec2& u, Vec3* wi) const {
+bool ReflectionBsdf::lobeDirection(bool spec, const Vec3& wo, const Vec2& u, Vec3* wi) const {
   if (!spec) {
     *wi = sampleCosineHemisphere(u);
     return wi->z != 0;
@@ -254,7 +254,7 @@ bool Bsdf::lobeDirection(bool spec, const Vec3& wo, const Vec2& u, Vec3* wi) con
   return wi->z > 0;
 }
 
-bool Bsdf::sampleDirection(const Vec3& wo, float uc, const Vec2& u, Vec3* wi) const {
+bool ReflectionBsdf::sampleDirection(const Vec3& wo, float uc, const Vec2& u, Vec3* wi) const {
   if (wo.z <= 0) return false;
   float ps, pt;
   lobeProbs(Spectrum(0), wo.z, &ps, &pt);
@@ -263,7 +263,7 @@ bool Bsdf::sampleDirection(const Vec3& wo, float uc, const Vec2& u, Vec3* wi) co
   return lobeDirection(spec, wo, u, wi);
 }
 
-float Bsdf::pdfBoundInCone(const Vec3& wo, const Vec3& a, float cosTheta, float sinTheta) const {
+float ReflectionBsdf::pdfBoundInCone(const Vec3& wo, const Vec3& a, float cosTheta, float sinTheta) const {
   if (wo.z <= 0) return 0.0f;
   float ps, pt;
   lobeProbs(Spectrum(0), wo.z, &ps, &pt);
@@ -295,7 +295,7 @@ float Bsdf::pdfBoundInCone(const Vec3& wo, const Vec3& a, float cosTheta, float 
   return p + ps * ggx.G1(wo) / (kPi * alphaX * alphaY * sqr(pShape) * 4.0f * wo.z);
 }
 
-Spectrum Bsdf::evalPdf(const Vec3& wo, const Vec3& wi, float* pdf) const {
+Spectrum ReflectionBsdf::evalPdf(const Vec3& wo, const Vec3& wi, float* pdf) const {
   // evalWith and pdfWith with T = 0, sharing the half vector, D and the lobe probabilities.
   *pdf = 0;
   if (wo.z <= 0 || wi.z <= 0) return Spectrum(0);
@@ -314,7 +314,7 @@ Spectrum Bsdf::evalPdf(const Vec3& wo, const Vec3& wi, float* pdf) const {
   return f;
 }
 
-bool Bsdf::sampleWith(const Spectrum& T, const Vec3& wo, float uc, const Vec2& u, BsdfSample* s) const {
+bool ReflectionBsdf::sampleWith(const Spectrum& T, const Vec3& wo, float uc, const Vec2& u, BsdfSample* s) const {
   if (wo.z <= 0) return false;
   float ps, pt;
   lobeProbs(T, wo.z, &ps, &pt);
@@ -346,7 +346,7 @@ bool Bsdf::sampleWith(const Spectrum& T, const Vec3& wo, float uc, const Vec2& u
   return true;
 }
 
-Spectrum Bsdf::albedoApprox(float cosO) const {
+Spectrum ReflectionBsdf::albedoApprox(float cosO) const {
   switch (model) {
     case BsdfModel::Diffuse: return diffuse;
     case BsdfModel::Ward: return diffuse + specular;

@@ -38,8 +38,9 @@ struct BsdfSample {
   bool delta = false;
 };
 
-// A reflection-only BSDF (48 bytes: what virtual lights and many-light receivers store).
-struct Bsdf {
+// A reflection-only BSDF (48 bytes: what virtual lights and many-light receivers store); a
+// surface that also transmits is a SurfaceBsdf, which holds one of these.
+struct ReflectionBsdf {
   BsdfModel model = BsdfModel::Diffuse;
   // MetalRough: the specular lobe's Fresnel is specular x (1 - Schlick(f0Diffuse, f90Diffuse))
   // instead of Schlick(specular, f90): a thin wall's transmission seen as a reflection
@@ -52,11 +53,11 @@ struct Bsdf {
   float f90Diffuse = 0;
   float alphaX = 1, alphaY = 1;  // GGX or Ward roughness along tangent / bitangent
 
-  static Bsdf lambert(const Spectrum& rho);
-  static Bsdf ward(const Spectrum& rhoD, const Spectrum& rhoS, float alphaX, float alphaY);
+  static ReflectionBsdf lambert(const Spectrum& rho);
+  static ReflectionBsdf ward(const Spectrum& rhoD, const Spectrum& rhoS, float alphaX, float alphaY);
   // glTF: base colour, metallic, GGX alphas, dielectric F0 (RGB, already times specularFactor)
   // and dielectric F90 (specularFactor, or 0 when ior = 1).
-  static Bsdf metalRough(const Spectrum& base, float metallic, float alphaX, float alphaY,
+  static ReflectionBsdf metalRough(const Spectrum& base, float metallic, float alphaX, float alphaY,
                          const Spectrum& dielectricF0, float dielectricF90);
 
   bool hasDeltaLobe() const { return model == BsdfModel::MetalRough && alphaX == 0; }
@@ -101,7 +102,7 @@ struct Bsdf {
   Spectrum transmittance(const Spectrum& T, float c) const {
     return T * (1.0f - schlick(f0Diffuse, f90Diffuse, c));
   }
-  Bsdf mirroredTransmission(const Spectrum& T) const;
+  ReflectionBsdf mirroredTransmission(const Spectrum& T) const;
   // The same with a thin-walled transmission lobe of tint T below the surface (SurfaceBsdf).
   Spectrum evalWith(const Spectrum& T, const Vec3& wo, const Vec3& wi) const;
   float pdfWith(const Spectrum& T, const Vec3& wo, const Vec3& wi) const;
@@ -120,17 +121,17 @@ struct Bsdf {
 };
 
 // A surface's whole BSDF: the reflection lobes and, for KHR_materials_transmission, a
-// thin-walled transmission lobe (the transmission tint is kept here, not in Bsdf, so that what
-// the many-light methods store per light stays 48 bytes). Only the integrators' own vertices
+// thin-walled transmission lobe (the transmission tint is kept here, not in ReflectionBsdf, so
+// that what the many-light methods store per light stays 48 bytes). Only the integrators' own vertices
 // hold one; the many-light receivers and virtual lights get its two reflection-only halves.
 struct SurfaceBsdf {
-  Bsdf r;                     // the reflection lobes
-  Spectrum transmission{0};   // tint of the transmission lobe, T (1 - metallic) base
+  ReflectionBsdf r;          // the reflection lobes
+  Spectrum transmission{0};  // tint of the transmission lobe, T (1 - metallic) base
 
   SurfaceBsdf() = default;
   // A reflection-only surface; explicit, so that a reflection half never passes silently where
   // a whole surface's BSDF is expected.
-  explicit SurfaceBsdf(const Bsdf& b) : r(b) {}
+  explicit SurfaceBsdf(const ReflectionBsdf& b) : r(b) {}
   // glTF with KHR_materials_transmission's factor T: that share of the dielectric's diffuse
   // moves into the transmission lobe.
   static SurfaceBsdf gltf(const Spectrum& base, float metallic, float alphaX, float alphaY,
@@ -148,7 +149,7 @@ struct SurfaceBsdf {
   }
   Spectrum albedoApprox(float cosO) const;
 
-  // The many-light methods split a surface with a sharp specular lobe (Bsdf::hasSharpLobe) in
+  // The many-light methods split a surface with a sharp specular lobe (ReflectionBsdf::hasSharpLobe) in
   // two: its smooth part (the diffuse layer) takes and gives virtual light, and its sharp part
   // (the specular lobe, and the transmission of the same alphas) is path-traced (many_light.h).
   // The two parts sum to the whole BSDF. A surface without a sharp lobe is all smooth.
@@ -162,8 +163,8 @@ struct SurfaceBsdf {
   // receivers and virtual lights, their cut bounds): f = reflection() on wi.z > 0, and
   // f(wo, wi) = transmissionMirrored().eval(wo, flipZ(wi)) on wi.z < 0, the GGX lobe with the
   // complementary Fresnel T (1 - F).
-  const Bsdf& reflection() const { return r; }
-  Bsdf transmissionMirrored() const { return r.mirroredTransmission(transmission); }
+  const ReflectionBsdf& reflection() const { return r; }
+  ReflectionBsdf transmissionMirrored() const { return r.mirroredTransmission(transmission); }
   // The delta lobes' weights for wo (alpha = 0): the mirror's F and the straight-through T(1 - F).
   Spectrum deltaReflectance(float cosO) const { return r.specularFresnel(cosO); }
   Spectrum deltaTransmittance(float cosO) const { return r.transmittance(transmission, cosO); }

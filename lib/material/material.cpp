@@ -6,7 +6,7 @@ SurfaceBsdf evalMaterial(const Material& m, const std::vector<Texture>& textures
                          float* anisotropyRotation) {
   if (anisotropyRotation) *anisotropyRotation = 0;
   if (m.kind == Material::Kind::Ward)
-    return SurfaceBsdf(Bsdf::ward(m.wardRhoD, m.wardRhoS, m.wardAlphaX, m.wardAlphaY));
+    return SurfaceBsdf(ReflectionBsdf::ward(m.wardRhoD, m.wardRhoS, m.wardAlphaX, m.wardAlphaY));
 
   Spectrum base = m.baseColor;
   if (m.baseColorTex.valid()) base *= Spectrum(textures[m.baseColorTex.index].sample(m.baseColorTex.uv(uv)));

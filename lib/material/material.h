@@ -1,5 +1,5 @@
 // Scene materials as loaded from glTF (factors and texture references) and their evaluation into
-// a Bsdf at a surface point.
+// a ReflectionBsdf at a surface point.
 #pragma once
 
 #include <string>
@@ -50,8 +50,8 @@ struct Material {
   bool isEmissive() const { return maxComponent(emission) > 0; }
 };
 
-// Evaluates a material's textures at uv into a Bsdf. The anisotropy rotation is returned as the
-// angle by which the caller rotates the tangent frame.
+// Evaluates a material's textures at uv into a SurfaceBsdf. The anisotropy rotation is returned
+// as the angle by which the caller rotates the tangent frame.
 SurfaceBsdf evalMaterial(const Material& m, const std::vector<Texture>& textures, const TexCoords& uv,
                          float* anisotropyRotation = nullptr);
 // Zero where an alpha mask cuts the surface out.

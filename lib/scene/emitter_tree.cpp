@@ -78,7 +78,7 @@ float surfaceArea(const Box3& b) {
 namespace {
 
 // A cluster as the importance needs it: the bounding sphere of its box, power and cones.
-struct Cluster {
+struct ImportanceBounds {
   Vec3 c;
   float r2;
   Vec3 w;
@@ -90,7 +90,7 @@ struct Cluster {
 // give inf, and inf / inf a NaN choice probability. Four capped values still sum finitely.
 constexpr float kMaxImportance = 1e30f;
 
-inline float clusterImportance(const Cluster& b, const Vec3& p, const Vec3& n) {
+inline float boundsImportance(const ImportanceBounds& b, const Vec3& p, const Vec3& n) {
   if (!(b.phi > 0)) return 0;
   const Vec3& c = b.c;
   const float r2 = b.r2;
@@ -142,7 +142,7 @@ inline float clusterImportance(const Cluster& b, const Vec3& p, const Vec3& n) {
 
 float emitterImportance(const EmitterBounds& b, const Vec3& p, const Vec3& n) {
   Vec3 half = 0.5f * (b.box.hi - b.box.lo);
-  return clusterImportance(Cluster{b.box.centre(), glm::dot(half, half), b.w, b.phi, b.cosO, b.cosE, b.twoSided}, p, n);
+  return boundsImportance(ImportanceBounds{b.box.centre(), glm::dot(half, half), b.w, b.phi, b.cosO, b.cosE, b.twoSided}, p, n);
 }
 
 struct EmitterTree::Prim {
@@ -198,7 +198,7 @@ inline __m128 u16x4(const uint16_t* q) {
 inline __m128 sqrt0(__m128 x) { return _mm_sqrt_ps(_mm_max_ps(x, _mm_setzero_ps())); }
 }  // namespace
 
-// clusterImportance() for the four children of a group at once, branch-free: every lane takes
+// boundsImportance() for the four children of a group at once, branch-free: every lane takes
 // both sides of each clamped subtraction and a mask picks one (lanes of empty children or
 // receivers inside a bounding sphere compute garbage that the masks discard).
 void EmitterTree::importance4(const Group& g, const Vec3& p, const Vec3& n, float out[4]) const {
@@ -325,8 +325,7 @@ uint32_t EmitterTree::collapse(size_t b, size_t lights, int depth, uint64_t trai
       g.octW[k] = nd.octW, g.phi[k] = nd.phi, g.qCosO[k] = nd.qCosO, g.qCosE[k] = nd.qCosE;
     }
   }
-  // Inner children, depth first (one after the other: a parallel version that collapsed big
-  // subtrees into arrays of their own and appended them measured slower, by the copies).
+  // Inner children, depth first, one after the other (in place: no subtree is copied).
   for (int k = 0; k < m; ++k) {
     const Node& nd = nodes_[slot[k]];
     uint64_t t = trail | uint64_t(k) << (2 * depth);

@@ -124,8 +124,8 @@ struct DeferredImages {
     image->as_is = false;
     return true;
   }
-  // Headers first: an image above maxPixels is refused before it is decoded (a 261 KB PNG
-  // claiming 16384^2 pixels took 5 GB).
+  // Headers first: an image above maxPixels is refused before it is decoded (a small PNG can
+  // claim 16384^2 pixels).
   void decode(tg::Model& model, const std::string& name, uint64_t maxPixels) {
     tbb::parallel_for(size_t(0), std::min(encoded.size(), model.images.size()), [&](size_t i) {
       const std::vector<unsigned char>& e = encoded[i];

@@ -43,7 +43,7 @@ std::string shardFile(const std::string& dir, int k, int n) {
 }  // namespace
 
 StudyResult runStudy(const StudyParams& p, Log& log) {
-  Cluster* c = p.cluster && p.cluster->size() > 1 ? p.cluster : nullptr;
+  ProcessGroup* c = p.processes && p.processes->size() > 1 ? p.processes : nullptr;
   const bool lead = !c || c->rank() == 0;
   if (c && p.shards > 0) throw InputError("--shard", "is for job arrays without MPI; under mpirun the ranks share the grid");
   if (p.shards > 0 && (p.shard < 1 || p.shard > p.shards))
@@ -73,7 +73,7 @@ StudyResult runStudy(const StudyParams& p, Log& log) {
     log.info("study: rendering the reference for " + fmt(p.makeReference) + " s");
     RenderParams rp;
     rp.width = p.width, rp.height = p.height, rp.timeBudget = p.makeReference, rp.seed = p.seed + 1000003,
-    rp.threads = p.threads, rp.quiet = p.quiet, rp.cluster = c;  // every rank renders a share
+    rp.threads = p.threads, rp.quiet = p.quiet, rp.processes = c;  // every rank renders a share
     RenderOutput out = render(*scene, PathTracer(PathParams{}), rp);
     if (lead)
       writeExr(p.reference, {{"", {"R", "G", "B"}, &out.color}}, {{"vslcuts/params", "reference pt " + fmt(p.makeReference) + " s"}});

@@ -28,7 +28,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "core/cluster.h"
+#include "core/process_group.h"
 #include "core/log.h"
 #include "integrator/methods.h"
 #include "image/metrics.h"
@@ -72,7 +72,7 @@ struct StudyParams {
   double radiusAlpha = 0.3;  // integrator/progressive.h kDefaultRadiusAlpha
   // An MPI job: runs are handed out one at a time to whichever rank is free, each timed on its
   // own rank; rank 0 writes every output (the other ranks return an empty result).
-  Cluster* cluster = nullptr;
+  ProcessGroup* processes = nullptr;
 };
 
 

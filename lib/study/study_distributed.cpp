@@ -40,7 +40,7 @@ Image getImage(Unpacker& in) {
   return img;
 }
 
-bool runOnRanks(Cluster* c, const StudyParams& p, const Scene& scene, const Image& ref, const Plan& plan,
+bool runOnRanks(ProcessGroup* c, const StudyParams& p, const Scene& scene, const Image& ref, const Plan& plan,
                 std::vector<StudyRun>& runs, std::vector<uint8_t>& have, Log& log) {
   const bool lead = c->rank() == 0;
   // One run per rank at a time, each timed on its own rank. Rank 0 runs its share on the main

@@ -8,7 +8,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "core/cluster.h"
+#include "core/process_group.h"
 #include "core/log.h"
 #include "image/image.h"
 #include "integrator/render.h"
@@ -52,7 +52,7 @@ Image getImage(Unpacker& in);
 // The plan's runs shared out over the ranks of `c` (more than one), one run per rank at a time:
 // rank 0 fills `runs` and `have` and writes every run's images and returns true; the other
 // ranks return false once the grid is done.
-bool runOnRanks(Cluster* c, const StudyParams& p, const Scene& scene, const Image& ref, const Plan& plan,
+bool runOnRanks(ProcessGroup* c, const StudyParams& p, const Scene& scene, const Image& ref, const Plan& plan,
                 std::vector<StudyRun>& runs, std::vector<uint8_t>& have, Log& log);
 
 }  // namespace vslcuts::study_detail

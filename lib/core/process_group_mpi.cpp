@@ -1,4 +1,4 @@
-// The MPI implementation of Cluster (built with VSLCUTS_MPI=ON). Every wait is a poll with short,
+// The MPI implementation of ProcessGroup (built with VSLCUTS_MPI=ON). Every wait is a poll with short,
 // growing sleeps and a deadline: Open MPI's blocking calls spin on a core, which would take it
 // from the rank's own render threads, and have no timeout.
 #include <mpi.h>
@@ -10,7 +10,7 @@
 #include <cstdlib>
 #include <thread>
 
-#include "core/cluster.h"
+#include "core/process_group.h"
 
 namespace vslcuts {
 
@@ -39,9 +39,9 @@ class Waiter {
   std::chrono::steady_clock::time_point t0_ = std::chrono::steady_clock::now();
 };
 
-class MpiCluster : public Cluster {
+class MpiProcessGroup : public ProcessGroup {
  public:
-  MpiCluster() {
+  MpiProcessGroup() {
     MPI_Comm_rank(MPI_COMM_WORLD, &rank_);
     MPI_Comm_size(MPI_COMM_WORLD, &size_);
   }
@@ -135,8 +135,8 @@ class MpiCluster : public Cluster {
   int rank_ = 0, size_ = 1;
 };
 
-std::unique_ptr<MpiCluster>& instance() {
-  static std::unique_ptr<MpiCluster> c;
+std::unique_ptr<MpiProcessGroup>& instance() {
+  static std::unique_ptr<MpiProcessGroup> c;
   return c;
 }
 bool& initialised() {
@@ -153,7 +153,7 @@ bool launched() {
 
 }  // namespace
 
-Cluster* startCluster(int* argc, char*** argv) {
+ProcessGroup* startProcessGroup(int* argc, char*** argv) {
   if (initialised()) return instance().get();
   if (!launched()) return nullptr;  // a plain run: no MPI at all (no singleton start-up)
   int provided = 0;
@@ -164,12 +164,12 @@ Cluster* startCluster(int* argc, char*** argv) {
     std::fprintf(stderr, "vslcuts: error: this MPI library does not support MPI_THREAD_SERIALIZED\n");
     MPI_Abort(MPI_COMM_WORLD, 1);
   }
-  auto c = std::make_unique<MpiCluster>();
+  auto c = std::make_unique<MpiProcessGroup>();
   if (c->size() > 1) instance() = std::move(c);
   return instance().get();
 }
 
-void finalizeCluster() {
+void finalizeProcessGroup() {
   if (!initialised()) return;
   if (instance()) {
     // A rank that is done waits here, asleep, for the others (rank 0 may still be timing a
@@ -189,6 +189,6 @@ void finalizeCluster() {
   initialised() = false;
 }
 
-bool clusterSupport() { return true; }
+bool mpiSupport() { return true; }
 
 }  // namespace vslcuts

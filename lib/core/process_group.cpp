@@ -1,4 +1,4 @@
-#include "core/cluster.h"
+#include "core/process_group.h"
 
 #include "core/interrupt.h"
 
@@ -8,42 +8,42 @@
 
 namespace vslcuts {
 
-std::string Cluster::agree(const std::string& error) {
+std::string ProcessGroup::agree(const std::string& error) {
   std::vector<std::string> all = allgather(error);
   for (size_t r = 0; r < all.size(); ++r)
     if (!all[r].empty()) return "rank " + std::to_string(r) + ": " + all[r];
   return "";
 }
 
-void onEveryRank(Cluster* cluster, const std::function<void()>& phase) {
+void onEveryRank(ProcessGroup* processes, const std::function<void()>& phase) {
   std::string err;
   try {
     phase();
   } catch (const Interrupted&) {
     throw;
   } catch (const std::bad_alloc&) {
-    if (!cluster) throw;
+    if (!processes) throw;
     err = "out of memory (std::bad_alloc)";
   } catch (const std::exception& e) {
-    if (!cluster) throw;
+    if (!processes) throw;
     err = e.what();
   }
-  if (cluster) {
-    std::string first = cluster->agree(err);
+  if (processes) {
+    std::string first = processes->agree(err);
     if (!first.empty()) throw AgreedError(first);
   }
 }
 
 void Unpacker::getBytes(void* data, size_t n) {
-  if (n > bytes_.size() - pos_) throw std::runtime_error("malformed cluster message (too short)");
+  if (n > bytes_.size() - pos_) throw std::runtime_error("malformed message between ranks (too short)");
   std::memcpy(data, bytes_.data() + pos_, n);
   pos_ += n;
 }
 
 #ifndef VSLCUTS_HAVE_MPI
-Cluster* startCluster(int*, char***) { return nullptr; }
-void finalizeCluster() {}
-bool clusterSupport() { return false; }
+ProcessGroup* startProcessGroup(int*, char***) { return nullptr; }
+void finalizeProcessGroup() {}
+bool mpiSupport() { return false; }
 #endif
 
 }  // namespace vslcuts

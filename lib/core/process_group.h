@@ -1,6 +1,6 @@
 // Processes that render together (MPI ranks): the few operations the distributed phases need,
 // behind an interface so that the library builds and runs without MPI (VSLCUTS_MPI=OFF, or a
-// binary started without mpirun/srun: no Cluster at all, everything runs in one process).
+// binary started without mpirun/srun: no ProcessGroup at all, everything runs in one process).
 //
 // Messages are byte strings. Waiting never spins on a core: receives poll with short sleeps
 // (Open MPI's blocking calls busy-wait, which would steal a core from a rank's own threads), and
@@ -21,9 +21,9 @@
 
 namespace vslcuts {
 
-class Cluster {
+class ProcessGroup {
  public:
-  virtual ~Cluster() = default;
+  virtual ~ProcessGroup() = default;
   virtual int rank() const = 0;
   virtual int size() const = 0;
   // Every rank's bytes, in rank order (a collective: all ranks call it).
@@ -68,17 +68,17 @@ struct AgreedError : Error {
 };
 
 // Runs `phase` (which may fail on some ranks only, e.g. loading a file) on every rank; when it
-// fails on any, every rank throws AgreedError with the first failure. Without a cluster the
+// fails on any, every rank throws AgreedError with the first failure. Without a process group the
 // phase's own exception passes through; Interrupted always does.
-void onEveryRank(Cluster* cluster, const std::function<void()>& phase);
+void onEveryRank(ProcessGroup* processes, const std::function<void()>& phase);
 
-// The cluster this process was started in: non-null only when the binary was built with
+// The process group this process was started in: non-null only when the binary was built with
 // VSLCUTS_MPI and launched by an MPI launcher (mpirun, mpiexec, srun) with more than one rank.
-// Initialises MPI on the first call; finalizeCluster() ends it.
-Cluster* startCluster(int* argc, char*** argv);
-void finalizeCluster();
+// Initialises MPI on the first call; finalizeProcessGroup() ends it.
+ProcessGroup* startProcessGroup(int* argc, char*** argv);
+void finalizeProcessGroup();
 // Whether this build can run distributed (VSLCUTS_MPI=ON).
-bool clusterSupport();
+bool mpiSupport();
 
 // Byte packing for messages: plain values and arrays, read back in the same order.
 class Packer {
