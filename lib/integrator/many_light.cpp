@@ -1,6 +1,7 @@
 #include "integrator/many_light.h"
 
 #include <algorithm>
+#include <array>
 #include <cstring>
 
 #include "integrator/direct_light.h"
@@ -57,12 +58,18 @@ Spectrum ManyLightIntegrator::Li(const Scene& scene, const Ray& cameraRay, Rng& 
 }
 
 namespace {
+// A ray's origin and direction as the bits of their six floats: keys the same ray always gives.
+std::array<uint32_t, 6> rayBits(const Ray& ray) {
+  std::array<uint32_t, 6> bits;
+  std::memcpy(bits.data(), &ray.o, sizeof(Vec3));
+  std::memcpy(bits.data() + 3, &ray.d, sizeof(Vec3));
+  return bits;
+}
+
 // A generator keyed by a ray, for the gatherers' own camera points (no path stream): the same
 // ray always makes the same choice.
 Rng keyedByRay(const Ray& ray, int depth) {
-  uint32_t bits[6];
-  std::memcpy(bits, &ray.o, sizeof(Vec3));
-  std::memcpy(bits + 3, &ray.d, sizeof(Vec3));
+  const std::array<uint32_t, 6> bits = rayBits(ray);
   return Rng::forKey((uint64_t(bits[0]) << 32 | bits[1]) ^ bits[2], (uint64_t(bits[3]) << 32 | bits[4]) ^ bits[5],
                      uint64_t(depth));
 }
@@ -103,8 +110,7 @@ Spectrum ManyLightIntegrator::tracePath(const Scene& scene, const Ray& cameraRay
       Rng peek = *rng;
       x.key = uint64_t(peek.nextU32()) << 32 | peek.nextU32();
     } else {
-      uint32_t b[6];
-      std::memcpy(b, &ray.o, 12), std::memcpy(b + 3, &ray.d, 12);
+      const std::array<uint32_t, 6> b = rayBits(ray);
       x.key = hashCombine(hashCombine(uint64_t(b[0]) << 32 | b[1], uint64_t(b[2]) << 32 | b[3]), uint64_t(b[4]) << 32 | b[5]);
     }
     Spectrum Le(0);

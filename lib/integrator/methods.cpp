@@ -193,8 +193,8 @@ bool mayHaveSharpLobes(const Scene& scene, float sharpAlpha) {
       if (std::max(m.wardAlphaX, m.wardAlphaY) < sharpAlpha && maxComponent(m.wardRhoS) > 0) return true;
       continue;
     }
-    float alpha = m.roughness * m.roughness;
-    float ax = m.anisotropyStrength > 0 ? alpha + (1 - alpha) * m.anisotropyStrength * m.anisotropyStrength : alpha;
+    float ax, alpha;
+    roughnessAlphas(m, m.roughness, &ax, &alpha);
     if (m.metallicRoughnessTex.valid() ? m.roughness > 0 : (alpha > 0 && std::max(ax, alpha) < sharpAlpha)) return true;
   }
   return false;

@@ -2,6 +2,15 @@
 
 namespace vslcuts {
 
+void roughnessAlphas(const Material& m, float roughness, float* alphaX, float* alphaY) {
+  float alpha = roughness * roughness;
+  float ax = alpha;
+  // KHR_materials_anisotropy: alpha_t = mix(alpha, 1, s^2) along the (rotated) tangent.
+  if (m.anisotropyStrength > 0) ax = glm::mix(alpha, 1.0f, sqr(m.anisotropyStrength));
+  *alphaX = ax;
+  *alphaY = alpha;
+}
+
 SurfaceBsdf evalMaterial(const Material& m, const std::vector<Texture>& textures, const TexCoords& uv,
                          float* anisotropyRotation) {
   if (anisotropyRotation) *anisotropyRotation = 0;
@@ -16,14 +25,9 @@ SurfaceBsdf evalMaterial(const Material& m, const std::vector<Texture>& textures
     roughness *= t.y;
     metallic *= t.z;
   }
-  roughness = clampf(roughness, 0, 1);
-  float alpha = roughness * roughness;
-  float ax = alpha, ay = alpha;
-  if (m.anisotropyStrength > 0) {
-    // KHR_materials_anisotropy: alpha_t = mix(alpha, 1, s^2) along the (rotated) tangent.
-    ax = glm::mix(alpha, 1.0f, sqr(m.anisotropyStrength));
-    if (anisotropyRotation) *anisotropyRotation = m.anisotropyRotation;
-  }
+  float ax, ay;
+  roughnessAlphas(m, clampf(roughness, 0, 1), &ax, &ay);
+  if (m.anisotropyStrength > 0 && anisotropyRotation) *anisotropyRotation = m.anisotropyRotation;
   // Dielectric F0 from the ior (KHR_materials_ior) scaled by KHR_materials_specular. ior = 1 has
   // no interface at all: F0 = F90 = 0, so the specular layer is off and the diffuse is Lambert.
   float f0 = sqr((m.ior - 1.0f) / (m.ior + 1.0f));

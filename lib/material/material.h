@@ -50,6 +50,11 @@ struct Material {
   bool isEmissive() const { return maxComponent(emission) > 0; }
 };
 
+// The GGX alphas of a metallic-roughness material at this roughness (evalMaterial clamps it to
+// [0, 1] first): alpha = roughness^2 across the tangent (alphaY) and, with
+// KHR_materials_anisotropy, mix(alpha, 1, s^2) along it (alphaX).
+void roughnessAlphas(const Material& m, float roughness, float* alphaX, float* alphaY);
+
 // Evaluates a material's textures at uv into a SurfaceBsdf. The anisotropy rotation is returned
 // as the angle by which the caller rotates the tangent frame.
 SurfaceBsdf evalMaterial(const Material& m, const std::vector<Texture>& textures, const TexCoords& uv,
