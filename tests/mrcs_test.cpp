@@ -201,9 +201,8 @@ TEST(Mrcs, StatsReportRowsClustersAndPhasesForAnyThreadCount) {
 // VSL representatives with the cluster's sphere, calibrated at the rows: at a fixed cluster count
 // the error against brute force on the same lights grows with the light count when each
 // representative keeps its own (ever smaller) sphere; with the cluster's spread it is lower at
-// both counts, and the calibration keeps the image's mean. (It still grows: the target
-// of no growth holds in the Cornell box, not in the rooms; README: MRCS.) Three seeds averaged,
-// 100 clusters, 16x16 glossy room; the seeds are fixed, so the figures are deterministic.
+// both counts, and the calibration keeps the image's mean (it still grows in the rooms). Three
+// seeds averaged, 100 clusters, 16x16 glossy room; the seeds are fixed: the figures are deterministic.
 TEST(Mrcs, ClusterSpheresKeepTheErrorAsLightsGrow) {
   Log log;
   log.quiet = true;
