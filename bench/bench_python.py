@@ -31,11 +31,12 @@ def main():
     cases = [("pt", {"spp": 16}), ("vsl-cuts", {"spp": 4, "lights": 30000}), ("vsl-mrcs", {"spp": 4, "lights": 30000})]
     cases = [c for c in cases if c[0] in a.methods.split(",")]
     scene = vslcuts.load_scene(a.scene)
-    print("| method | CLI prepare + render, s | Python render(), s | overhead vs CLI | Python around its own work |")
-    print("|---|---:|---:|---:|---:|")
+    print("| method | CLI prepare + render, s | Python render(), s | overhead vs CLI | its prepare + render, s | "
+          "Python around its own work |")
+    print("|---|---:|---:|---:|---:|---:|")
     with tempfile.TemporaryDirectory() as tmp:
         for method, opts in cases:
-            cli_best = py_best = inner_best = float("inf")
+            cli_best = py_best = inner_best = lib_best = float("inf")
             for _ in range(a.repeats):
                 stats = os.path.join(tmp, "s.json")
                 args = [a.cli, "render", a.scene, "--method", method, "--width", str(a.size), "--height", str(a.size),
@@ -50,9 +51,12 @@ def main():
                 r = vslcuts.render(scene, method, width=a.size, height=a.size, seed=1, quiet=True, **opts)
                 wall = time.perf_counter() - t0
                 py_best = min(py_best, wall)
-                inner_best = min(inner_best, wall - (r.stats["time"]["prepare"] + r.stats["time"]["render"]))
-            print("| %s | %.3f | %.3f | %+.1f%% | %.1f ms |" % (method, cli_best, py_best, 100 * (py_best / cli_best - 1),
-                                                              1e3 * inner_best))
+                lib = r.stats["time"]["prepare"] + r.stats["time"]["render"]
+                lib_best = min(lib_best, lib)
+                inner_best = min(inner_best, wall - lib)
+            print("| %s | %.3f | %.3f | %+.1f%% | %.3f | %.1f ms |" % (method, cli_best, py_best,
+                                                                     100 * (py_best / cli_best - 1), lib_best,
+                                                                     1e3 * inner_best), flush=True)
 
 
 if __name__ == "__main__":

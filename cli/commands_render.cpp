@@ -199,11 +199,16 @@ int runRender(const RenderArgs& a) {
     if (!f) throw InputError(a.statsFile, "cannot write the stats file");
     f << j.dump(2) << "\n";
   }
-  char line[512];
+  char line[640];
+  // What the run did: a progressive run's iterations and light sets beside the samples.
+  std::string did = std::to_string(st.spp) + " spp";
+  if (progressive && !out.stats.iterations.empty())
+    did += " (" + std::to_string(out.stats.iterations.size()) + " iterations of " + std::to_string(mp.trace.count) +
+           " new lights)";
   std::snprintf(line, sizeof line,
-                "vslcuts: %s%s written; %.2f s render, %d spp, %.2f Mrays/s, mean luminance %.4g, "
+                "vslcuts: %s%s written; %.2f s render, %s, %.2f Mrays/s, mean luminance %.4g, "
                 "%llu non-finite samples rejected",
-                a.output.c_str(), a.noPng ? "" : (" + " + png).c_str(), st.seconds, st.spp, mrays,
+                a.output.c_str(), a.noPng ? "" : (" + " + png).c_str(), st.seconds, did.c_str(), mrays,
                 out.color.meanLuminance(), (unsigned long long)st.nonFinite);
   std::fprintf(stderr, "%s\n", line);
   if (out.stats.interrupted) {

@@ -61,7 +61,10 @@ CLI::App* addRenderCommand(CLI::App& app, RenderCommand& c, double& mpiTimeout) 
   std::map<std::string, std::string>& methodValues = c.methodValues;
   std::map<std::string, bool>& methodFlags = c.methodFlags;
   CLI::App* render = app.add_subcommand("render", "Render a glTF scene to EXR (+ PNG preview)");
-  render->add_option("scene", ra.scene, "glTF file (.gltf/.glb) or builtin:NAME; default: the built-in Cornell box");
+  render->add_option("scene", ra.scene, std::string("glTF file (.gltf/.glb) or builtin:NAME; default: the built-in Cornell box, "
+                     "or with no --method either builtin:") + kShowcaseScene + " with " + kShowcaseMethod + " for " +
+                     std::to_string(int(kShowcaseSeconds)) + " s (progressive, 1 spp an iteration, " +
+                     std::to_string(kShowcaseSize) + "x" + std::to_string(kShowcaseSize) + ")");
   render->add_option("-o,--output", ra.output, "Output EXR; a tone-mapped PNG is written beside it")->capture_default_str();
   ra.render.spp = 0;
   std::string methodHelp = "Integrator:";
@@ -234,6 +237,19 @@ CLI::App* addInfoCommand(CLI::App& app, InfoArgs& a) {
 
 void resolveRenderCommand(CLI::App* render, RenderCommand& c) {
   RenderArgs& ra = c.args;
+  // `vslcuts render` with neither a scene nor a method shows what the renderer is for: a glossy
+  // room with progressive VSL cuts for a minute (unless --spp, --time or --iterations say
+  // otherwise). A scene given alone gets the path tracer, the reference every feature works in.
+  if (ra.scene.empty() && render->count("--method") == 0) {
+    ra.scene = std::string("builtin:") + kShowcaseScene;
+    ra.m.method = kShowcaseMethod;
+    if (render->count("--spp") == 0 && render->count("--time") == 0 && render->count("--iterations") == 0)
+      ra.render.timeBudget = kShowcaseSeconds;
+    // 1 spp an iteration (the progressive benches' choice: more light sets in the time) at 256x256,
+    // so that the minute holds about ten iterations on two cores.
+    if (render->count("--spp") == 0) ra.render.spp = 1;
+    if (render->count("--width") == 0 && render->count("--height") == 0) ra.render.width = ra.render.height = kShowcaseSize;
+  }
   ra.load = c.scene.resolve();
   ra.envFile = c.scene.envFile, ra.envScale = c.scene.envScale, ra.envRotate = c.scene.envRotate;
   // The methods' options given, set through their rows; those the chosen method does not use
