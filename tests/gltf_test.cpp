@@ -3,11 +3,14 @@
 #include <gtest/gtest.h>
 #include <stb_image_write.h>
 
+#include <algorithm>
 #include <cstring>
+#include <map>
 #include <nlohmann/json.hpp>
 
 #include "core/color.h"
 #include "core/rng.h"
+#include "scene/builtin.h"
 #include "scene/gltf_loader.h"
 #include "test_util.h"
 
@@ -462,4 +465,48 @@ TEST(Gltf, TexturesOfOneImageShareItsTexels) {
   // Same texels: nearest at the left texel's centre is black, bilinear halfway is grey.
   EXPECT_NEAR(a.sample(Vec2(0.25f, 0.5f)).x, 0.0f, 1e-6f);
   EXPECT_NEAR(c.sample(Vec2(0.5f, 0.5f)).x, 0.5f, 1e-6f);
+}
+
+// Alpha-tested triangles live in an Embree geometry of their own (the filter runs on their hits
+// only). The images are those of one geometry with the filter on every hit, bit for bit: the
+// glossy Cornell box with one material BLEND (alpha 0.5) and another MASK (alpha 0.3, cut out),
+// with the path tracer and with VSL cuts.
+TEST(Gltf, AlphaTestedTrianglesApartGiveTheSameImages) {
+  auto load = [](bool separate) {
+    Log log;
+    log.quiet = true;
+    auto scene = loadBuiltinScene("cornell_glossy", log);
+    std::map<int, size_t> used;
+    for (int m : scene->mesh.triMaterial) ++used[m];
+    std::vector<std::pair<size_t, int>> bySize;
+    for (auto [m, n] : used) bySize.push_back({n, m});
+    std::sort(bySize.begin(), bySize.end());
+    EXPECT_GE(bySize.size(), 3u);
+    Material& blend = scene->materials[size_t(bySize[0].second)];
+    blend.alphaMode = Material::Alpha::Blend, blend.baseAlpha = 0.5f;
+    Material& mask = scene->materials[size_t(bySize[1].second)];
+    mask.alphaMode = Material::Alpha::Mask, mask.baseAlpha = 0.3f;
+    scene->separateAlphaGeometry = separate;
+    scene->commit();
+    EXPECT_EQ(scene->stats.alphaTriangles, bySize[0].first + bySize[1].first);
+    EXPECT_LT(scene->stats.alphaTriangles, scene->stats.triangles);
+    return scene;
+  };
+  auto apart = load(true), together = load(false);
+  Log log;
+  log.quiet = true;
+  auto opaque = loadBuiltinScene("cornell_glossy", log);
+  for (const char* method : {"pt", "vsl-cuts"}) {
+    MethodParams mp;
+    mp.method = method;
+    mp.trace.count = 500;
+    Image a = test::renderMethod(*apart, mp, 24, 4, 3).color, b = test::renderMethod(*together, mp, 24, 4, 3).color;
+    ASSERT_EQ(a.data.size(), b.data.size());
+    size_t differ = 0;
+    for (size_t i = 0; i < a.data.size(); ++i) differ += a.data[i] != b.data[i];
+    EXPECT_EQ(differ, 0u) << method;
+    // And the filter is at work: the image is not the opaque scene's.
+    Image o = test::renderMethod(*opaque, mp, 24, 4, 3).color;
+    EXPECT_NE(o.data, a.data) << method;
+  }
 }

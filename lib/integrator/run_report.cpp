@@ -61,9 +61,13 @@ nlohmann::json planJson(const Scene& scene, const nlohmann::json& prep) {
     alpha += m.alphaMode != Material::Alpha::Opaque;
     transmitting += m.transmission > 0;
   }
-  stage("alpha_filter", alpha > 0,
-        alpha > 0 ? std::to_string(alpha) + " MASK or BLEND materials (the filter runs on every candidate hit)"
-                  : "every material is opaque");
+  const size_t alphaTris = scene.stats.alphaTriangles;
+  stage("alpha_filter", alphaTris > 0,
+        alphaTris > 0 ? std::to_string(alpha) + " MASK or BLEND materials on " + std::to_string(alphaTris) + " of " +
+                            std::to_string(scene.stats.triangles) +
+                            " triangles, in an Embree geometry of their own (the filter runs on their hits only)"
+        : alpha > 0 ? std::to_string(alpha) + " MASK or BLEND materials, on no triangle"
+                    : "every material is opaque");
   size_t texBytes = 0;
   for (const Texture& t : scene.textures) texBytes += t.bytes();
   stage("textures", !scene.textures.empty(),

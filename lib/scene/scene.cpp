@@ -62,7 +62,7 @@ void alphaFilter(const RTCFilterFunctionNArguments* args) {
   const Scene* scene = static_cast<const Scene*>(args->geometryUserPtr);
   for (unsigned i = 0; i < args->N; ++i) {
     if (args->valid[i] != -1) continue;
-    uint32_t tri = RTCHitN_primID(args->hit, args->N, i);
+    uint32_t tri = scene->meshTriangle(RTCHitN_geomID(args->hit, args->N, i), RTCHitN_primID(args->hit, args->N, i));
     const Material& m = scene->materials[scene->mesh.triMaterial[tri]];
     if (m.alphaMode == Material::Alpha::Opaque) continue;
     float u = RTCHitN_u(args->hit, args->N, i), v = RTCHitN_v(args->hit, args->N, i);
@@ -108,30 +108,55 @@ void Scene::commit() {
   if (rtc_) rtcReleaseScene(rtc_);
   rtc_ = rtcNewScene(device_);
   rtcSetSceneBuildQuality(rtc_, RTC_BUILD_QUALITY_HIGH);
+  geomTris_[0].clear(), geomTris_[1].clear();
+  embreeVertices_.clear();
   if (nt > 0) {
-    RTCGeometry geom = rtcNewGeometry(device_, RTC_GEOMETRY_TYPE_TRIANGLE);
-    // Embree reads vertex buffers 16 bytes at a time: rtcSetNewGeometryBuffer pads for us.
-    auto* v = static_cast<float*>(rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_VERTEX, 0,
-                                                          RTC_FORMAT_FLOAT3, 3 * sizeof(float), nv));
-    auto* ix = static_cast<uint32_t*>(rtcSetNewGeometryBuffer(
-        geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 3 * sizeof(uint32_t), nt));
-    if (!v || !ix) throw Error("Embree: out of memory for " + std::to_string(nt) + " triangles");
+    // Split the triangles only when some are alpha-tested; otherwise one geometry as it comes.
+    std::vector<uint32_t> alphaTris;
+    for (size_t t = 0; t < nt; ++t)
+      if (materials[size_t(mesh.triMaterial[t])].alphaMode != Material::Alpha::Opaque) alphaTris.push_back(uint32_t(t));
+    stats.alphaTriangles = alphaTris.size();
+    if (!alphaTris.empty() && alphaTris.size() < nt && separateAlphaGeometry) {
+      size_t k = 0;
+      for (size_t t = 0; t < nt; ++t)
+        if (k < alphaTris.size() && alphaTris[k] == t)
+          ++k;
+        else
+          geomTris_[0].push_back(uint32_t(t));
+      geomTris_[1] = std::move(alphaTris);
+    }  // (every triangle alpha-tested: one geometry, the identity, with the filter)
+    const bool split = !geomTris_[1].empty();
+    const bool filterAll = !split && stats.alphaTriangles > 0;  // one geometry, filtered
+    // One vertex buffer for both; Embree reads vertex buffers 16 bytes at a time, hence the pad.
+    embreeVertices_.resize(3 * nv + 4);
     for (size_t i = 0; i < nv; ++i) {
-      v[3 * i + 0] = mesh.positions[i].x;
-      v[3 * i + 1] = mesh.positions[i].y;
-      v[3 * i + 2] = mesh.positions[i].z;
+      embreeVertices_[3 * i + 0] = mesh.positions[i].x;
+      embreeVertices_[3 * i + 1] = mesh.positions[i].y;
+      embreeVertices_[3 * i + 2] = mesh.positions[i].z;
     }
-    std::copy(mesh.indices.begin(), mesh.indices.end(), ix);
-    bool alphaTested = false;
-    for (int mi : mesh.triMaterial) alphaTested = alphaTested || materials[size_t(mi)].alphaMode != Material::Alpha::Opaque;
-    if (alphaTested) {
-      rtcSetGeometryUserData(geom, this);
-      rtcSetGeometryIntersectFilterFunction(geom, alphaFilter);
-      rtcSetGeometryOccludedFilterFunction(geom, alphaFilter);
+    for (unsigned g = 0; g < (split ? 2u : 1u); ++g) {
+      const size_t n = split ? geomTris_[g].size() : nt;
+      RTCGeometry geom = rtcNewGeometry(device_, RTC_GEOMETRY_TYPE_TRIANGLE);
+      rtcSetSharedGeometryBuffer(geom, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, embreeVertices_.data(), 0,
+                                 3 * sizeof(float), nv);
+      auto* ix = static_cast<uint32_t*>(rtcSetNewGeometryBuffer(
+          geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 3 * sizeof(uint32_t), n));
+      if (!ix) throw Error("Embree: out of memory for " + std::to_string(nt) + " triangles");
+      if (!split) {
+        std::copy(mesh.indices.begin(), mesh.indices.end(), ix);
+      } else {
+        for (size_t i = 0; i < n; ++i)
+          std::copy_n(&mesh.indices[3 * size_t(geomTris_[g][i])], 3, ix + 3 * i);
+      }
+      if ((split && g == 1) || filterAll) {
+        rtcSetGeometryUserData(geom, this);
+        rtcSetGeometryIntersectFilterFunction(geom, alphaFilter);
+        rtcSetGeometryOccludedFilterFunction(geom, alphaFilter);
+      }
+      rtcCommitGeometry(geom);
+      if (rtcAttachGeometry(rtc_, geom) != g) throw Error("Embree: unexpected geometry id");
+      rtcReleaseGeometry(geom);
     }
-    rtcCommitGeometry(geom);
-    rtcAttachGeometry(rtc_, geom);
-    rtcReleaseGeometry(geom);
   }
   rtcCommitScene(rtc_);
   if (rtcGetDeviceError(device_) != RTC_ERROR_NONE) throw Error("Embree: scene build failed");
@@ -165,7 +190,7 @@ bool Scene::intersect(const Ray& ray, SurfaceInteraction* si) const {
   rtcIntersect1(rtc_, &ctx, &rh);
   if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) return false;
 
-  uint32_t tri = rh.hit.primID;
+  uint32_t tri = meshTriangle(rh.hit.geomID, rh.hit.primID);
   const uint32_t* idx = &mesh.indices[3 * size_t(tri)];
   float u = rh.hit.u, v = rh.hit.v, w = 1 - u - v;  // Embree: p = w*p0 + u*p1 + v*p2
   si->t = rh.ray.tfar;

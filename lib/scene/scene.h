@@ -42,6 +42,7 @@ struct SceneStats {
   size_t triangles = 0, skippedDegenerate = 0, skippedNonFinite = 0;
   size_t emissiveTriangles = 0, punctualLights = 0;
   size_t emissiveBlackDropped = 0;  // emissive-material triangles with a texture black over them
+  size_t alphaTriangles = 0;        // MASK or BLEND triangles: the alpha filter's geometry
   // Load phases, seconds: file parse (JSON, buffers), image decoding (parallel), materials and
   // meshes, the light set, the BVH.
   double timeParse = 0, timeImages = 0, timeMeshes = 0, timeLights = 0, timeBvh = 0;
@@ -81,6 +82,9 @@ class Scene {
 
   // Builds the BVH and the light distribution; call once after the mesh is filled.
   void commit();
+  // false: every triangle in one Embree geometry with the alpha filter on all hits (what commit
+  // did before the alpha-tested triangles got a geometry of their own; tests compare the two).
+  bool separateAlphaGeometry = true;
   const Box3& bounds() const { return bounds_; }
 
   bool intersect(const Ray& ray, SurfaceInteraction* si) const;
@@ -106,6 +110,18 @@ class Scene {
   RTCDevice device_ = nullptr;
   RTCScene rtc_ = nullptr;
   Box3 bounds_;
+  // Alpha-tested triangles (MASK or BLEND material) live in an Embree geometry of their own,
+  // geometry 1 with the alpha filter, so that the filter runs only on their hits; the opaque
+  // ones are geometry 0. Each geometry's primitive i is triangle geomTris_[g][i] of the mesh
+  // (empty: the identity, when one geometry holds the whole mesh).
+  std::vector<uint32_t> geomTris_[2];
+  std::vector<float> embreeVertices_;  // shared by both geometries (16 bytes of padding at the end)
+
+ public:
+  // The mesh triangle of Embree's primitive `prim` of geometry `geom` (alpha filter, intersect).
+  uint32_t meshTriangle(unsigned geom, unsigned prim) const {
+    return geomTris_[geom].empty() ? prim : geomTris_[geom][prim];
+  }
 };
 
 }  // namespace vslcuts
