@@ -20,6 +20,7 @@
 #include "core/sampling.h"
 #include "integrator/path_tracer.h"
 #include "integrator/render.h"
+#include "scene/direct_light.h"
 #include "scene/emitter_tree.h"
 #include "scene/scene.h"
 #include "test_util.h"
@@ -106,12 +107,91 @@ std::vector<Receiver> receivers(int count, uint64_t seed) {
   return r;
 }
 
-TEST(EmitterTree, AutoChoosesTheTreeAboveAHandfulOfEmitters) {
-  EXPECT_FALSE(mixedScene(LightSamplerKind::Auto, 4, 2, 2, false)->lights.useTree);
-  auto many = mixedScene(LightSamplerKind::Auto, 40, 5, 5, true);
-  EXPECT_TRUE(many->lights.useTree);
-  EXPECT_NE(many->lights.samplerReason.find("50 finite emitters"), std::string::npos) << many->lights.samplerReason;
+// --light-sampler auto's pilot (lights.cpp) against an independent measurement: at 1,024 camera
+// points (other jitter than the pilot's) 32 direct-light estimates each with both samplers give
+// each point's variance; d_i = cost_tree var_tree,i - var_power,i. The scene is as built when
+// |mean d| > 3.29 standard errors (two-sided 0.1%, normal over 1,024 points), and the pilot must
+// have kept the sampler that the sign of mean d says is better.
+double verifiedTreeAdvantage(Scene& s) {
+  std::vector<double> d;
+  size_t finite = s.lights.emissiveTris.size() + s.lights.punctual.size();
+  const bool chosen = s.lights.useTree;
+  for (int k = 0; k < 1024; ++k) {
+    Rng rng(99, uint64_t(k));
+    SurfaceInteraction si;
+    Ray ray = s.camera.generateRay(32 * rng.uniform(), 32 * rng.uniform(), 32, 32);
+    if (!s.intersect(ray, &si)) continue;
+    Frame frame;
+    SurfaceBsdf bsdf = s.bsdf(si, &frame);
+    Vec3 wo = frame.toLocal(-ray.d);
+    if (wo.z <= 0) continue;
+    double v[2];
+    for (int t = 0; t < 2; ++t) {
+      s.lights.useTree = t == 1;
+      double sum = 0, sum2 = 0;
+      RayCounters c;
+      for (int j = 0; j < 32; ++j) {
+        double e = luminance(directLighting(s, si, bsdf, frame, wo, rng, c));
+        sum += e, sum2 += e * e;
+      }
+      v[t] = std::max(0.0, sum2 / 32 - (sum / 32) * (sum / 32)) * 32 / 31;
+    }
+    d.push_back(LightSet::pilotTreeCost(finite) * v[1] - v[0]);
+  }
+  s.lights.useTree = chosen;
+  double m = 0, m2 = 0;
+  for (double x : d) m += x, m2 += x * x;
+  m /= double(d.size());
+  double se = std::sqrt(std::max(0.0, m2 / double(d.size()) - m * m) / double(d.size()));
+  EXPECT_GT(d.size(), 500u);
+  EXPECT_GT(std::abs(m), 3.29 * se) << "the scene does not separate the samplers";
+  return -m;  // > 0: the tree is better
+}
+
+std::unique_ptr<Scene> pilotScene(bool corridor) {
+  auto s = std::make_unique<Scene>();
+  Material floor, light;
+  floor.baseColor = Spectrum(0.5f);
+  light.emission = Spectrum(10);
+  s->materials = {floor, light};
+  auto down = [&](Vec3 c, float r, int m) {  // a small triangle at c facing down
+    addTriangle(*s, c + Vec3(-r, 0, -r), c + Vec3(r, 0, -r), c + Vec3(0, 0, r), m);
+  };
+  if (corridor) {
+    // 64 equal lights 1 m apart, 1 m above a long wide floor: a point's nearest lights dominate.
+    addTriangle(*s, Vec3(-33, 0, -8), Vec3(-33, 0, 8), Vec3(33, 0, 8), 0);
+    addTriangle(*s, Vec3(-33, 0, -8), Vec3(33, 0, 8), Vec3(33, 0, -8), 0);
+    for (int i = 0; i < 64; ++i) down(Vec3(-31.5f + i, 1, 0), 0.1f, 1);
+  } else {
+    // One bright light over the floor and 30 dim ones 50 m away: power sampling is near optimal,
+    // and the tree costs more per sample.
+    Material dim;
+    dim.emission = Spectrum(1e-3f);
+    s->materials.push_back(dim);
+    addTriangle(*s, Vec3(-5, 0, -5), Vec3(-5, 0, 5), Vec3(5, 0, 5), 0);
+    addTriangle(*s, Vec3(-5, 0, -5), Vec3(5, 0, 5), Vec3(5, 0, -5), 0);
+    down(Vec3(0, 3, 0), 1.0f, 1);
+    for (int i = 0; i < 30; ++i) down(Vec3(50 + 0.5f * i, 3, 0), 0.1f, 2);
+  }
+  aimCamera(*s);
+  s->hasCamera = true;  // the pilot looks through it
+  s->commit();
+  return s;
+}
+
+TEST(EmitterTree, ThePilotChoosesPowerWhereOneEmitterDominates) {
+  auto s = pilotScene(false);
+  EXPECT_FALSE(s->lights.useTree) << s->lights.samplerReason;
+  EXPECT_LT(verifiedTreeAdvantage(*s), 0.0);
+  EXPECT_NE(s->lights.samplerReason.find("pilot"), std::string::npos) << s->lights.samplerReason;
   EXPECT_FALSE(mixedScene(LightSamplerKind::Power, 40, 5, 5, true)->lights.useTree);
+}
+
+TEST(EmitterTree, ThePilotChoosesTheTreeWhereNearbyLightsDominate) {
+  auto s = pilotScene(true);
+  EXPECT_TRUE(s->lights.useTree) << s->lights.samplerReason;
+  EXPECT_GT(verifiedTreeAdvantage(*s), 0.0);
+  EXPECT_NE(s->lights.samplerReason.find("64 finite emitters"), std::string::npos) << s->lights.samplerReason;
 }
 
 TEST(EmitterTree, ProbabilitiesSumToOneAndMatchTheSample) {

@@ -4,7 +4,7 @@
 #include <array>
 #include <cstring>
 
-#include "integrator/direct_light.h"
+#include "scene/direct_light.h"
 
 namespace vslcuts {
 

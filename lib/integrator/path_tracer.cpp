@@ -1,6 +1,6 @@
 #include "integrator/path_tracer.h"
 
-#include "integrator/direct_light.h"
+#include "scene/direct_light.h"
 
 namespace vslcuts {
 

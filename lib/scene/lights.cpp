@@ -1,8 +1,10 @@
 #include "scene/lights.h"
 
 #include "scene/scene.h"
+#include "scene/direct_light.h"
 
 #include "core/error.h"
+#include "core/rng.h"
 
 #include <algorithm>
 #include <chrono>
@@ -236,9 +238,9 @@ void LightSet::buildSampler(const Scene& scene) {
       samplerReason = "--light-sampler tree";
       break;
     default:
-      useTree = finite > kAutoTreeEmitters;
-      std::snprintf(why, sizeof why, "auto: %zu finite emitters (%s than %zu)", finite,
-                    useTree ? "more" : "no more", kAutoTreeEmitters);
+      // Both samplers are built, and a pilot at the camera's points decides (pilotSampler).
+      useTree = finite >= 2;
+      std::snprintf(why, sizeof why, "auto: %zu finite emitter%s", finite, finite == 1 ? "" : "s");
       samplerReason = why;
   }
   tree = EmitterTree();
@@ -250,6 +252,102 @@ void LightSet::buildSampler(const Scene& scene) {
     pInfinite = ni == 0 ? 0.0f : tree.empty() ? 1.0f : float(ni) / float(ni + 1);
   }
   treeSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  if (samplerChoice == LightSamplerKind::Auto && useTree) pilotSampler(scene, finite);
+}
+
+// --light-sampler auto: the path tracer's direct-light estimator (a light sample and a BSDF
+// sample, MIS-weighted: direct_light.h) at kPilotPoints x kPilotPoints camera points (primary
+// hits) and at the vertex one BSDF sample further, kPilotSamples times each, the same random
+// numbers with both samplers. The figure of merit is variance x cost: the variance is the sum
+// over the points of the estimator's variance (luminance); the cost is the rays it traced, plus
+// for the tree kPilotLevelCost of a ray per level of its 4-wide nodes at every light choice,
+// twice (the choice, and its density for MIS). kPilotLevelCost is measured: on a room of 9
+// emissive triangles (bench/bench_feature_pairs.py) the tree made the path tracer 31% slower,
+// 73 ns a light sample against about 240 ns a ray, over 2 levels and 2 traversals. A cost model
+// rather than a clock keeps the choice, and so the image, the same on every run.
+double LightSet::pilotTreeCost(size_t finite) {
+  constexpr double kPilotLevelCost = 0.075;
+  int levels = 1;
+  for (size_t n = 4; n < finite; n *= 4) ++levels;
+  return 1 + 2 * kPilotLevelCost * levels;
+}
+
+void LightSet::pilotSampler(const Scene& scene, size_t finite) {
+  constexpr int kPilotPoints = 16, kPilotSamples = 16;
+  const double treeCost = pilotTreeCost(finite);
+  double var[2] = {0, 0};
+  int points = 0;
+  RayCounters counters[2];
+  uint64_t nee[2] = {0, 0};
+  const float aspect = scene.camera.aspectRatio > 0 ? scene.camera.aspectRatio : 1.0f;
+  const int w = aspect >= 1 ? kPilotPoints : std::max(1, int(kPilotPoints * aspect));
+  const int h = aspect >= 1 ? std::max(1, int(kPilotPoints / aspect)) : kPilotPoints;
+  for (int py = 0; py < h; ++py)
+    for (int px = 0; px < w; ++px) {
+      Rng rng = Rng::forKey(0x70696c6f74ULL, uint64_t(py) * 4096 + uint64_t(px));
+      SurfaceInteraction si;
+      Ray ray = scene.camera.generateRay(px + rng.uniform(), py + rng.uniform(), w, h);
+      if (!scene.intersect(ray, &si)) continue;
+      Frame frame;
+      SurfaceBsdf bsdf = scene.bsdf(si, &frame);
+      const Vec3 wo = frame.toLocal(-ray.d);
+      if (wo.z <= 0 || !bsdf.hasNonDelta()) continue;  // no direct light estimated there
+      double sum[2] = {0, 0}, sum2[2] = {0, 0};
+      for (int k = 0; k < kPilotSamples; ++k) {
+        const Rng start = rng;
+        for (int t = 0; t < 2; ++t) {
+          useTree = t == 1;
+          rng = start;  // the same random numbers for both
+          // Direct light at x, and one bounce: the light that a BSDF sample finds at the next
+          // vertex through that vertex's direct light (the part of a path's variance the
+          // light choice does not change dilutes the part it does).
+          double e = luminance(directLighting(scene, si, bsdf, frame, wo, rng, counters[t]));
+          ++nee[t];
+          BsdfSample bs;
+          const float uc = rng.uniform();
+          const Vec2 ub(rng.uniform(), rng.uniform());
+          if (bsdf.sample(wo, uc, ub, &bs) && !bs.delta) {
+            const Vec3 wi = frame.toWorld(bs.wi);
+            SurfaceInteraction y;
+            ++counters[t].bounceRays;
+            if (scene.intersect(Ray{offsetRayOrigin(si.p, si.ng, wi), wi, kInf}, &y)) {
+              Frame fy;
+              SurfaceBsdf by = scene.bsdf(y, &fy);
+              const Vec3 woy = fy.toLocal(-wi);
+              if (woy.z > 0 && by.hasNonDelta()) {
+                e += luminance(bs.weight * directLighting(scene, y, by, fy, woy, rng, counters[t]));
+                ++nee[t];
+              }
+            }
+          }
+          if (!std::isfinite(e)) e = 0;
+          sum[t] += e, sum2[t] += e * e;
+        }
+      }
+      for (int t = 0; t < 2; ++t) {
+        double m = sum[t] / kPilotSamples;
+        var[t] += std::max(0.0, sum2[t] / kPilotSamples - m * m) * kPilotSamples / (kPilotSamples - 1);
+      }
+      ++points;
+    }
+  // Cost per sample in rays: those traced, and for the tree its nodes at every light choice.
+  auto rays = [&](int t) {
+    return double(counters[t].shadowRays + counters[t].bounceRays) + (t == 1 ? double(nee[t]) * (treeCost - 1) : 0.0);
+  };
+  pilotPower = var[0] * rays(0);
+  pilotTree = var[1] * rays(1);
+  // No light reached a camera point (or the camera sees nothing): the pilot cannot tell, and
+  // the count decides (the tree above kAutoTreeEmitters, where it scales).
+  const bool told = pilotPower > 0 || pilotTree > 0;
+  useTree = told ? pilotTree < pilotPower : finite > kAutoTreeEmitters;
+  char why[200];
+  if (told)
+    std::snprintf(why, sizeof why, "auto: %zu finite emitters; pilot at %d camera points: variance x cost %.3g (power), %.3g (tree)",
+                  finite, points, pilotPower, pilotTree);
+  else
+    std::snprintf(why, sizeof why, "auto: %zu finite emitters (%s than %zu); the pilot's %d camera points see no direct light",
+                  finite, useTree ? "more" : "no more", kAutoTreeEmitters, points);
+  samplerReason = why;
 }
 
 bool LightSet::chooseFor(const Vec3& ref, const Vec3& refN, float u, size_t* i, float* pmf) const {

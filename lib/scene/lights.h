@@ -63,8 +63,8 @@ struct AreaPoint {
   float sides = 1;     // 2 for a double-sided emitter (a side was chosen with probability 1/2)
 };
 
-// How next-event estimation picks a light: by power alone, or by the emitter tree (auto: the
-// tree when the scene has more than kAutoTreeEmitters emitters that are not infinitely far).
+// How next-event estimation picks a light: by power alone, or by the emitter tree (auto: a pilot
+// at the camera's points decides, with two or more emitters that are not infinitely far).
 enum class LightSamplerKind : uint8_t { Auto, Power, Tree };
 constexpr size_t kAutoTreeEmitters = 8;
 const char* lightSamplerName(LightSamplerKind k);
@@ -105,6 +105,12 @@ class LightSet {
 
   void build(const Scene& scene);
   void buildSampler(const Scene& scene);  // the tree or not, from samplerChoice (part of build)
+  // Auto with two or more finite emitters: both samplers tried at the camera's points, the one
+  // with the lower variance x cost kept (lights.cpp); its figures, for the plan.
+  void pilotSampler(const Scene& scene, size_t finite);
+  // The pilot's cost of one tree-sampled light sample, in shadow rays (a power sample costs 1).
+  static double pilotTreeCost(size_t finite);
+  double pilotPower = 0, pilotTree = 0;
   bool empty() const { return emissiveTris.empty() && punctual.empty() && !hasEnv(); }
   size_t count() const { return emissiveTris.size() + punctual.size() + (hasEnv() ? 1 : 0); }
   double totalPower() const { return distribution.total(); }

@@ -161,13 +161,13 @@ void Scene::commit() {
   rtcCommitScene(rtc_);
   if (rtcGetDeviceError(device_) != RTC_ERROR_NONE) throw Error("Embree: scene build failed");
   auto t1 = std::chrono::steady_clock::now();
+  if (!hasCamera) frameCamera();  // before the lights: the light sampler's pilot looks through it
   lights.build(*this);
   stats.timeBvh = std::chrono::duration<double>(t1 - t0).count();
   stats.timeLights = std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
   stats.emissiveTriangles = lights.emissiveTris.size();
   stats.emissiveBlackDropped = lights.droppedBlack;
   stats.punctualLights = lights.punctual.size();
-  if (!hasCamera) frameCamera();
 }
 
 bool Scene::intersect(const Ray& ray, SurfaceInteraction* si) const {

@@ -2,7 +2,9 @@
 // tracer's next-event estimation and the many-light methods' exact direct term.
 #pragma once
 
-#include "integrator/integrator.h"
+#include "core/counters.h"
+#include "core/rng.h"
+#include "scene/scene.h"
 
 namespace vslcuts {
 

@@ -1,4 +1,4 @@
-#include "integrator/direct_light.h"
+#include "scene/direct_light.h"
 
 namespace vslcuts {
 
