@@ -44,7 +44,8 @@ void addSceneOptions(CLI::App* app, SceneArgs& a) {
       ->check(CLI::Range(-1e6f, 1e6f))->check(finiteNumber);
   app->add_option("--light-sampler", a.lightSampler,
                   "Next-event estimation's light choice: power, tree (a light tree weighing each emitter by its "
-                  "bound at the receiver), auto (tree above " + std::to_string(kAutoTreeEmitters) + " emitters)")
+                  "bound at the receiver), auto (with two or more emitters a pilot at the camera's points keeps the "
+                  "one with the lower variance x cost; the plan records both)")
       ->capture_default_str()->check(CLI::IsMember({"auto", "power", "tree"}));
   app->add_option("--max-texture-pixels", a.load.maxTexturePixels,
                   "Refuse scene images with more pixels than this (their headers are read before decoding)")
