@@ -36,15 +36,31 @@ def test_render_gives_an_array_and_the_run_record():
     assert "time" in r.stats and "counters" in r.stats
 
 
-def test_the_same_image_as_the_cli(tmp_path):
+@pytest.mark.parametrize("method,cli_opts,py_opts", [
+    ("pt", [], {}),
+    ("vsl-cuts", ["--lights", "300", "--cut-error", "0.05"], {"lights": 300, "cut_error": 0.05}),
+    ("vsl-mrcs", ["--lights", "300", "--clusters", "60", "--rows", "40"], {"lights": 300, "clusters": 60, "rows": 40}),
+])
+def test_the_same_image_as_the_cli(tmp_path, method, cli_opts, py_opts):
     out = str(tmp_path / "cli.exr")
-    subprocess.run([CLI, "render", "builtin:cornell_glossy", "--method", "vsl-cuts", "--width", "16", "--height", "16",
-                    "--spp", "2", "--lights", "300", "--cut-error", "0.05", "--seed", "3", "-q", "--no-png", "-o", out],
-                   check=True)
-    r = vslcuts.render("builtin:cornell_glossy", "vsl-cuts", width=16, height=16, spp=2, lights=300, cut_error=0.05,
-                       seed=3)
+    subprocess.run([CLI, "render", "builtin:cornell_glossy", "--method", method, "--width", "16", "--height", "16",
+                    "--spp", "2", "--seed", "3", "-q", "--no-png", "-o", out] + cli_opts, check=True)
+    r = vslcuts.render("builtin:cornell_glossy", method, width=16, height=16, spp=2, seed=3, **py_opts)
     assert np.array_equal(r.rgb, vslcuts.read_exr(out))
-    assert r.params["cut_error"] == 0.05 and r.params["lights"] == 300
+    for k, v in py_opts.items():
+        assert r.params[k] == v
+
+
+def test_methods_match_render_help():
+    # Every method and every method option of methods() is in `vslcuts render --help`.
+    out = subprocess.run([CLI, "render", "--help"], capture_output=True, text=True, check=True).stdout
+    ms = vslcuts.methods()
+    keys = {o["key"] for m in ms for o in m["options"]}
+    for m in ms:
+        assert "  " + m["name"] + ": " in out, m["name"]
+    for k in keys:
+        assert "--" + k.replace("_", "-") + " " in out, k
+    assert "--cut-error" in out and "cut_error" in keys
 
 
 def test_option_errors_and_warnings():
