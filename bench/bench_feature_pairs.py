@@ -9,8 +9,9 @@ room with a glossy floor, a metal box and 8 emissive ceiling triangles, and its 
 - masked: one small MASK quad (a leaf, alpha 0.8 over a cutoff of 0.5, so it changes nothing
   that is seen but its own pixels) standing in a corner: the alpha filter's geometry;
 - textured: the floor's base colour through a 1x1 white texture (the same image);
-- 9 emitters: the same light power over 9 triangles instead of 8 (the emitter tree's threshold:
-  more than 8);
+- 9 emitters: the same light power over 9 triangles instead of 8 (the count at which the
+  light sampler's old rule switched to the tree; the pilot decides now, and the plan column
+  says which it kept);
 - black environment: a black environment map (`--env`, all zero);
 and, on the built-in diffuse Cornell box, vsl-cuts against vpl-cuts (the same image up to the
 VSL blur: what the VSL machinery costs where nothing is glossy).

@@ -109,7 +109,10 @@ std::vector<Receiver> receivers(int count, uint64_t seed) {
 
 // --light-sampler auto's pilot (lights.cpp) against an independent measurement: at 1,024 camera
 // points (other jitter than the pilot's) 32 direct-light estimates each with both samplers give
-// each point's variance; d_i = cost_tree var_tree,i - var_power,i. The scene is as built when
+// each point's variance; d_i = cost_tree var_tree,i - var_power,i, the cost per shadow ray
+// (pilotTreeCost). This is simpler than the pilot's own figure (which adds one bounce and counts
+// every ray): the two scenes are a lit floor seen directly, where direct light is the whole
+// variance the sampler changes, so both must agree there. The scene is as built when
 // |mean d| > 3.29 standard errors (two-sided 0.1%, normal over 1,024 points), and the pilot must
 // have kept the sampler that the sign of mean d says is better.
 double verifiedTreeAdvantage(Scene& s) {
