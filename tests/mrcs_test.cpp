@@ -1,6 +1,6 @@
 // Matrix row-column sampling (manylight/gather_mrcs.h): the clustering on synthetic reduced
-// matrices (every non-zero column in one cluster, zero columns never representatives, weights
-// total / own norm, degenerate inputs), brute force when there are as many clusters as lights,
+// matrices (every column in one cluster, zero columns in clusters of their own chosen by power,
+// weights total / own norm or power, unbiased for any pixel, degenerate inputs), brute force when there are as many clusters as lights,
 // and the image unbiased over the representative choice (Student's t over seeds).
 #include <gtest/gtest.h>
 
@@ -40,42 +40,102 @@ double norm(const std::vector<float>& c, size_t R, uint32_t j) {
   return std::sqrt(s);
 }
 
+// Positions in the unit cube and powers in [0.5, 1.5) for m synthetic lights.
+void syntheticLights(size_t m, uint64_t seed, std::vector<Vec3>& position, std::vector<double>& power) {
+  Rng rng = Rng::forKey(seed, 2);
+  position.resize(m), power.resize(m);
+  for (size_t j = 0; j < m; ++j) {
+    position[j] = Vec3(rng.uniform(), rng.uniform(), rng.uniform());
+    power[j] = 0.5 + rng.uniform();
+  }
+}
+
 }  // namespace
 
-TEST(Mrcs, ClustersPartitionTheNonZeroColumnsAndWeightByNorm) {
+TEST(Mrcs, ClustersPartitionEveryColumnAndWeightByNormOrPower) {
   const size_t m = 500, R = 24;
   std::vector<float> cols = syntheticColumns(m, R, 3);
+  std::vector<Vec3> pos;
+  std::vector<double> power;
+  syntheticLights(m, 4, pos, power);
   for (size_t C : {size_t(1), size_t(7), size_t(60), size_t(399)}) {
-    MrcsClustering cl = mrcsCluster(cols, R, C, 11);
+    MrcsClustering cl = mrcsCluster(cols, R, C, 11, pos, power);
     EXPECT_EQ(cl.zeroColumns, m / 5) << C;
     EXPECT_LE(cl.clusters.size(), C);
     EXPECT_GE(cl.clusters.size(), std::min<size_t>(C, 7)) << "fewer clusters than families";
+    // The zero columns get their share of the power times 3 / rows in clusters, one at least
+    // (a single cluster stays with the seen columns).
+    double zeroPower = 0, total = 0;
+    for (size_t j = 0; j < m; ++j) total += power[j], zeroPower += j % 5 == 0 ? power[j] : 0.0;
+    EXPECT_EQ(cl.unseenClusters,
+              C == 1 ? 0 : std::clamp<size_t>(size_t(std::lround(3.0 / R * C * zeroPower / total)), 1, C - 1))
+        << C;
     std::set<uint32_t> seen;
     for (const auto& c : cl.clusters) {
       ASSERT_FALSE(c.members.empty());
       double total = 0;
       for (uint32_t j : c.members) {
-        EXPECT_NE(j % 5, 0u) << "a zero column in a rendered cluster";
+        EXPECT_EQ(j % 5 == 0, c.unseen) << "a zero column in a seen cluster, or the reverse";
         EXPECT_TRUE(seen.insert(j).second) << "column " << j << " in two clusters";
-        total += norm(cols, R, j);
+        total += c.unseen ? power[j] : norm(cols, R, j);
       }
-      // A zero column never becomes a representative; the weight is total / own norm.
-      double own = norm(cols, R, c.representative);
+      // The weight is the cluster's total over the representative's own (norm, or power when unseen).
+      double own = c.unseen ? power[c.representative] : norm(cols, R, c.representative);
       EXPECT_GT(own, 0.0);
       EXPECT_NE(std::find(c.members.begin(), c.members.end(), c.representative), c.members.end());
       EXPECT_NEAR(c.weight, c.members.size() == 1 ? 1.0 : total / own, 1e-9 * c.weight);
     }
-    EXPECT_EQ(seen.size(), m - m / 5) << C;
+    EXPECT_EQ(seen.size(), C == 1 ? m - m / 5 : m) << C;
   }
+}
+
+// For any pixel (any values g_j of the lights, zero columns included) the clusters' estimate
+// sum_c w_c g_rep(c) is unbiased over the seeds. H0: E[estimate - sum_j g_j] = 0; two-sided
+// Student's t over 400 seeds at 0.1% (|t| < 3.32). Without the unseen clusters the same test
+// fails: the zero columns hold a fifth of sum g here, and the test checks that their omission
+// is rejected.
+TEST(Mrcs, EstimateIsUnbiasedForLightsTheRowsMiss) {
+  const size_t m = 500, R = 24, C = 60;
+  std::vector<float> cols = syntheticColumns(m, R, 6);
+  std::vector<Vec3> pos;
+  std::vector<double> power;
+  syntheticLights(m, 7, pos, power);
+  Rng rng = Rng::forKey(8, 3);
+  std::vector<double> g(m);
+  double truth = 0;
+  for (size_t j = 0; j < m; ++j) truth += g[j] = rng.uniformDouble();
+  const int K = 400;
+  double s[2] = {0, 0}, s2[2] = {0, 0};
+  for (int k = 0; k < K; ++k) {
+    MrcsClustering cl = mrcsCluster(cols, R, C, uint64_t(k), pos, power);
+    double all = 0, seenOnly = 0;
+    for (const auto& c : cl.clusters) {
+      all += c.weight * g[c.representative];
+      if (!c.unseen) seenOnly += c.weight * g[c.representative];
+    }
+    double d[2] = {all - truth, seenOnly - truth};
+    for (int v = 0; v < 2; ++v) s[v] += d[v], s2[v] += d[v] * d[v];
+  }
+  double t[2];
+  for (int v = 0; v < 2; ++v) {
+    double mean = s[v] / K, sd = std::sqrt(std::max(0.0, (s2[v] - K * mean * mean) / (K - 1)));
+    ASSERT_GT(sd, 0.0) << "the choice made no difference: the test cannot fail";
+    t[v] = mean / (sd / std::sqrt(double(K)));
+  }
+  EXPECT_LT(std::abs(t[0]), 3.32) << "with the unseen clusters";
+  EXPECT_GT(std::abs(t[1]), 3.32) << "dropping the unseen lights must be rejected";
 }
 
 TEST(Mrcs, SplittingLowersTheTotalCost) {
   // More clusters from the same start can only split further: the summed cost falls.
   const size_t m = 400, R = 16;
   std::vector<float> cols = syntheticColumns(m, R, 5);
+  std::vector<Vec3> pos;
+  std::vector<double> power;
+  syntheticLights(m, 5, pos, power);
   auto total = [&](size_t C) {
     double s = 0;
-    for (const auto& c : mrcsCluster(cols, R, C, 2).clusters) s += c.cost;
+    for (const auto& c : mrcsCluster(cols, R, C, 2, pos, power).clusters) s += c.cost;
     return s;
   };
   double c30 = total(30), c300 = total(300);
@@ -87,20 +147,30 @@ TEST(Mrcs, DegenerateInputsGiveAClearResult) {
   const size_t R = 8;
   // All rows zero: nothing to render, every column counted as zero.
   std::vector<float> zeros(50 * R, 0.0f);
-  MrcsClustering z = mrcsCluster(zeros, R, 10, 1);
-  EXPECT_TRUE(z.clusters.empty());
+  std::vector<Vec3> pos;
+  std::vector<double> power;
+  syntheticLights(50, 1, pos, power);
+  // All rows zero: every cluster follows position and power, and together they hold every light.
+  MrcsClustering z = mrcsCluster(zeros, R, 10, 1, pos, power);
   EXPECT_EQ(z.zeroColumns, 50u);
+  EXPECT_EQ(z.clusters.size(), 10u);
+  EXPECT_EQ(z.unseenClusters, 10u);
+  size_t members = 0;
+  for (const auto& c : z.clusters) members += c.members.size();
+  EXPECT_EQ(members, 50u);
+  // Black lights in zero columns: nothing to render.
+  EXPECT_TRUE(mrcsCluster(zeros, R, 10, 1, pos, std::vector<double>(50, 0.0)).clusters.empty());
   // More clusters than lights: one light per cluster, weight 1, zero columns included.
   std::vector<float> cols = syntheticColumns(20, R, 9);
-  MrcsClustering one = mrcsCluster(cols, R, 1000, 1);
+  MrcsClustering one = mrcsCluster(cols, R, 1000, 1, pos, power);
   ASSERT_EQ(one.clusters.size(), 20u);
   for (size_t j = 0; j < 20; ++j) {
     EXPECT_EQ(one.clusters[j].representative, j);
     EXPECT_EQ(one.clusters[j].weight, 1.0);
   }
   // No columns at all, or no rows.
-  EXPECT_TRUE(mrcsCluster({}, R, 10, 1).clusters.empty());
-  EXPECT_TRUE(mrcsCluster(cols, 0, 10, 1).clusters.empty());
+  EXPECT_TRUE(mrcsCluster({}, R, 10, 1, {}, {}).clusters.empty());
+  EXPECT_TRUE(mrcsCluster(cols, 0, 10, 1, pos, power).clusters.empty());
 }
 
 namespace {
@@ -142,9 +212,10 @@ TEST(Mrcs, AsManyClustersAsLightsIsBruteForceBitForBit) {
 }
 
 // With fewer clusters than lights the image is an unbiased estimate of brute force on the same
-// lights over the representative choice (and the rows' jitter), when every light reaches some
-// row (checked: no zero columns). VPLs without clamping make each pair deterministic, so seeds
-// differ only in that choice. H0: E[mean(MRCS) - mean(brute)] = 0; two-sided Student's t with
+// lights over the representative choice (and the rows' jitter): with 64 rows every light reaches
+// some row (checked: no zero columns); with 3 rows many reach none, and their clusters, chosen by
+// power, keep the estimate unbiased. VPLs without clamping make each pair deterministic, so seeds
+// differ only in the choices. H0: E[mean(MRCS) - mean(brute)] = 0; two-sided Student's t with
 // 63 degrees of freedom at 0.1% (|t| < 3.39); a 5% bias of the weights gives t = 4.5 (measured).
 TEST(Mrcs, UnbiasedOverRepresentativeChoices) {
   Log log;
@@ -157,24 +228,33 @@ TEST(Mrcs, UnbiasedOverRepresentativeChoices) {
   bf.many.vpl.diffuseEmission = false;
   const int size = 12;
   double brute = renderWith(*scene, bf, size, 1, 2).color.meanLuminance();
-  const int K = 64;
-  double s = 0, s2 = 0;
-  for (int k = 0; k < K; ++k) {
-    MethodParams mr = bf;
-    mr.method = "vpl-mrcs";
-    mr.many.mrcs.rows = 64;
-    mr.many.mrcs.clusters = 48;
-    mr.many.mrcs.seed = uint64_t(k);
-    nlohmann::json prep;
-    double d = renderWith(*scene, mr, size, 1, 2, &prep).color.meanLuminance() - brute;
-    ASSERT_EQ(prep["mrcs"]["zero_columns"], 0) << "a light reaches no row: the test's premise fails";
-    ASSERT_LE(prep["mrcs"]["clusters"].get<int>(), 48);
-    s += d, s2 += d * d;
+  for (int rows : {64, 3}) {
+    const int K = 64;
+    double s = 0, s2 = 0, zeroShare = 0;
+    for (int k = 0; k < K; ++k) {
+      MethodParams mr = bf;
+      mr.method = "vpl-mrcs";
+      mr.many.mrcs.rows = rows;
+      mr.many.mrcs.clusters = 48;
+      mr.many.mrcs.seed = uint64_t(k);
+      nlohmann::json prep;
+      double d = renderWith(*scene, mr, size, 1, 2, &prep).color.meanLuminance() - brute;
+      if (rows == 64) {
+        ASSERT_EQ(prep["mrcs"]["zero_columns"], 0) << "a light reaches no row: the test's premise fails";
+      }
+      zeroShare += prep["mrcs"]["zero_column_flux_share"].get<double>() / K;
+      ASSERT_LE(prep["mrcs"]["clusters"].get<int>(), 48);
+      s += d, s2 += d * d;
+    }
+    if (rows == 3) {
+      EXPECT_GT(zeroShare, 0.1) << "the rows miss too few lights for the test to mean anything";
+    }
+    double mean = s / K, sd = std::sqrt(std::max(0.0, (s2 - K * mean * mean) / (K - 1)));
+    ASSERT_GT(sd, 0.0) << "the representative choice made no difference: the test cannot fail";
+    double t = mean / (sd / std::sqrt(double(K)));
+    EXPECT_LT(std::abs(t), 3.39) << rows << " rows: mean difference " << mean << " of " << brute << ", sd " << sd
+                                 << ", unseen flux " << zeroShare;
   }
-  double mean = s / K, sd = std::sqrt(std::max(0.0, (s2 - K * mean * mean) / (K - 1)));
-  ASSERT_GT(sd, 0.0) << "the representative choice made no difference: the test cannot fail";
-  double t = mean / (sd / std::sqrt(double(K)));
-  EXPECT_LT(std::abs(t), 3.39) << "mean difference " << mean << " of " << brute << ", sd " << sd;
 }
 
 TEST(Mrcs, StatsReportRowsClustersAndPhasesForAnyThreadCount) {

@@ -5,15 +5,18 @@
 //    ray is followed through delta bounces to its shading points, and every light is evaluated
 //    there with visibility (the beta-weighted luminance summed over the points): the reduced
 //    matrix, one column of `rows` values per light.
-// 2. Clusters (mrcsCluster): columns whose reduced norm is 0 go to one cluster that is never
-//    rendered (they light none of the rows: counted as zero_columns); the others are clustered
-//    into `clusters` groups: 2/3 of them by sampling (centres drawn in proportion to the norm,
+// 2. Clusters (mrcsCluster): the columns of non-zero norm are clustered into their share of
+//    `clusters` groups: 2/3 of them by sampling (centres drawn in proportion to the norm,
 //    every column joins the centre that adds the least cost), the rest by splitting the
 //    costliest cluster along a random projection at the cost-minimising point. The cost of a
 //    cluster is sum_{i,j in C} |r_i| |r_j| |r_i/|r_i| - r_j/|r_j||^2 / 2 = (sum |r_i|)^2 - |sum r_i|^2.
-// 3. Render: per cluster one representative drawn with probability |r_j| / sum_C |r_i|,
-//    weighted by sum_C |r_i| / |r_j| (a single light: weight 1), so the image is unbiased over
-//    the choice for every pixel whose lights all light some row; each pixel evaluates the
+//    The lights whose columns are zero (they light none of the rows, zero_columns) still light
+//    other pixels: they get clusters in proportion to their share of the power, runs of equal
+//    power along a Morton order of their positions.
+// 3. Render: per cluster one representative drawn with probability |r_j| / sum_C |r_i| (an
+//    unseen cluster: power_j / sum_C power_i), weighted by the inverse (a single light: weight
+//    1), so the image is unbiased over the choice for every pixel, and progressive iterations
+//    (new lights, new choices) converge to the light set's image; each pixel evaluates the
 //    representatives with visibility. With clusters >= the light count every light is its own
 //    cluster: brute force.
 //
@@ -46,14 +49,18 @@ struct MrcsClustering {
     uint32_t representative = 0;
     double weight = 1;  // sum of the members' norms / the representative's (1 for a single light)
     double cost = 0;
+    bool unseen = false;  // of zero columns, chosen by power
   };
-  std::vector<LightCluster> clusters;  // rendered clusters
-  size_t zeroColumns = 0;         // lights of zero reduced norm (not rendered, unless alone)
+  std::vector<LightCluster> clusters;  // rendered clusters, the unseen ones last
+  size_t zeroColumns = 0;              // lights of zero reduced norm
+  size_t unseenClusters = 0;           // clusters of those lights
 };
 
-// `columns` is column-major: column j (light j) is columns[j * rows .. (j + 1) * rows). With
-// clusters >= the column count every column is its own cluster (weight 1, zero or not).
-MrcsClustering mrcsCluster(const std::vector<float>& columns, size_t rows, size_t clusters, uint64_t seed);
+// `columns` is column-major: column j (light j) is columns[j * rows .. (j + 1) * rows);
+// `position` and `power` (the luminance of the flux) are the lights'. With clusters >= the
+// column count every column is its own cluster (weight 1, zero or not).
+MrcsClustering mrcsCluster(const std::vector<float>& columns, size_t rows, size_t clusters, uint64_t seed,
+                           const std::vector<Vec3>& position, const std::vector<double>& power);
 
 std::unique_ptr<Gatherer> makeMrcsGatherer(const MrcsParams& p);
 
