@@ -1,4 +1,4 @@
-// Light-tree sampling (gather_tree.h, --method vpl-tree / vsl-tree): unbiased for its light set,
+// Light-tree sampling (integrator/gather_tree.cpp, --method vpl-tree / vsl-tree): unbiased for its light set,
 // brute force itself for a few lights, deterministic, and its figures reported.
 #include <gtest/gtest.h>
 
@@ -23,7 +23,7 @@ double meanOn(const Scene& scene, const std::string& method, size_t lights, uint
   mp.method = method;
   mp.trace.count = lights;
   mp.trace.seed = 5;
-  mp.many.treeSamples = samples;
+  setMethodOption(mp, "--tree-samples", std::to_string(samples));
   RenderOutput out = test::renderMethod(scene, mp, 16, 2, seed);
   EXPECT_EQ(out.stats.nonFinite, 0u);
   return out.color.meanLuminance();
@@ -71,7 +71,7 @@ TEST(TreeSampling, MoreSamplesLessNoise) {
       mp.method = "vpl-tree";
       mp.trace.count = 600;
       mp.trace.seed = 5;
-      mp.many.treeSamples = samples;
+      setMethodOption(mp, "--tree-samples", std::to_string(samples));
       RenderOutput t = test::renderMethod(*scene, mp, 16, 2, s);
       mp.method = "vpl";
       RenderOutput b = test::renderMethod(*scene, mp, 16, 2, s);

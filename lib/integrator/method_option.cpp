@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <sstream>
+#include <type_traits>
 
 #include "core/error.h"
 #include "integrator/methods.h"
@@ -161,6 +162,38 @@ MethodOption booleanOption(std::string name, FieldOf<bool> field, std::string he
   o.set = [field](MethodParams& p, const std::string& v) { field(p) = v == "true"; };
   return o;
 }
+
+template <class T>
+T RowValue<T>::value(const MethodParams& p) const {
+  auto it = p.rowValues.find(name);
+  return it == p.rowValues.end() ? def : T(it->second);
+}
+
+template <class T>
+MethodOption RowValue<T>::option(double lo, double hi, std::string help) const {
+  MethodOption o;
+  o.name = name, o.help = std::move(help);
+  const RowValue<T> self = *this;
+  if constexpr (std::is_same_v<T, bool>) {
+    o.type = OptionType::Boolean;
+    o.get = [self](const MethodParams& p) { return std::string(self.value(p) ? "true" : "false"); };
+    o.set = [self](MethodParams& p, const std::string& v) { p.rowValues[self.name] = v == "true"; };
+  } else {
+    o.type = std::is_same_v<T, int> ? OptionType::Integer : OptionType::Real, o.lo = lo, o.hi = hi;
+    o.get = [self](const MethodParams& p) {
+      return std::is_same_v<T, int> ? std::to_string(int(self.value(p))) : realText(self.value(p));
+    };
+    // Stored as the double of the T value, so that value(p) reads back exactly what was set.
+    o.set = [self](MethodParams& p, const std::string& v) {
+      p.rowValues[self.name] = std::is_same_v<T, int> ? double(int(std::stoll(v))) : double(float(std::strtod(v.c_str(), nullptr)));
+    };
+  }
+  return o;
+}
+
+template struct RowValue<int>;
+template struct RowValue<float>;
+template struct RowValue<bool>;
 
 MethodOption flagOption(std::string name, FieldOf<bool> field, std::string help) {
   MethodOption o = booleanOption(std::move(name), field, std::move(help));

@@ -69,6 +69,19 @@ MethodOption countOption(std::string name, FieldOf<size_t> field, double lo, dou
 MethodOption realOption(std::string name, FieldOf<float> field, double lo, double hi, std::string help);
 MethodOption booleanOption(std::string name, FieldOf<bool> field, std::string help);
 MethodOption flagOption(std::string name, FieldOf<bool> field, std::string help);
+// An option kept out of MethodParams' fields, in MethodParams::rowValues, so that a row in a
+// file of its own (a gatherer: methods.h, Adding a gatherer) declares its options there and
+// nowhere else. One constant per option holds its name and default; the gatherer reads it with
+// value(p), the row lists option(...). T is int, float or bool.
+template <class T>
+struct RowValue {
+  const char* name;  // the CLI spelling, "--tree-samples"
+  T def;
+  T value(const MethodParams& p) const;
+  // The option: a range for int and float (ignored for bool).
+  MethodOption option(double lo, double hi, std::string help) const;
+};
+
 // An enumeration: `choices[k]` is the value k of the field's enum.
 template <class E>
 MethodOption choiceOption(std::string name, FieldOf<E> field, std::vector<std::string> choices, std::string help) {

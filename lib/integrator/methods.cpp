@@ -5,7 +5,6 @@
 #include "core/error.h"
 #include "manylight/emitter_samples.h"
 #include "manylight/gather_brute.h"
-#include "manylight/gather_tree.h"
 #include "manylight/light_tree.h"
 #include "manylight/view_cull.h"
 
@@ -37,7 +36,7 @@ MethodOption diffuseEmissionOption() {
 }
 
 const LightKindInfo kVpl{
-    "vpl", false,
+    "vpl", "VPLs", "instant radiosity, the clamped baseline", false,
     {choiceOption<ClampMode>("--clamp-mode", [](MethodParams& p) -> ClampMode& { return p.many.vpl.clampMode; },
                              {"none", "term", "geometry"},
                              "vpl: term (min(C_i, c) on luminance), geometry (cos cos / d^2 <= b) or none"),
@@ -55,7 +54,7 @@ const LightKindInfo kVpl{
      diffuseEmissionOption()},
     [](const MethodParams& p) { return makeVplKind(p.many.vpl); }};
 const LightKindInfo kVsl{
-    "vsl", true,
+    "vsl", "VSLs", "virtual spherical lights", true,
     {integerOption("--vsl-k", [](MethodParams& p) -> int& { return p.radius.k; }, 1, 1024,
                    "vsl: radius from the distance to the k-th nearest light"),
      [] {
@@ -76,23 +75,10 @@ const LightKindInfo kVsl{
     [](const MethodParams& p) { return makeVslKind(p.many.vsl); }};
 
 // Gatherers.
-MethodOption rebuiltSubtreeLightsOption() {
-  return integerOption("--tree-leaf-lights", [](MethodParams& p) -> int& { return p.many.rebuiltSubtreeLights; }, 1,
-                       kMaxRebuiltSubtreeLights,
-                       "cuts, tree sampling: subtrees of the light tree with at most this many lights are rebuilt "
-                       "from their lights when reached instead of stored (1: every node stored, about 350 B per "
-                       "light; 8: about 190 B per light)");
-}
-double treeBytesPerLight(const MethodParams& p) {
-  // The stored nodes, the leaf order and a weight per light, and while building a glossy flag
-  // per light.
-  return LightTree::bytesPerLight(p.many.rebuiltSubtreeLights) + 1.0;
-}
-
-const GathererInfo kBrute{"brute", {}, false, [](const MethodParams&) { return makeBruteGatherer(); },
+const GathererInfo kBrute{"brute", "", "{title}, every light at every pixel", {}, false, [](const MethodParams&) { return makeBruteGatherer(); },
                           [](const MethodParams&) { return 0.0; }};
 const GathererInfo kCut{
-    "cut",
+    "cut", "cuts", "{noun} with a light tree and per-pixel cuts",
     {realOption("--cut-error", [](MethodParams& p) -> float& { return p.many.cut.error; }, 0, 10,
                 "cuts: relative error threshold of the cut")
          .swept({"0.02"}, "e"),
@@ -137,7 +123,7 @@ const GathererInfo kCut{
     },
     treeBytesPerLight};
 const GathererInfo kMrcs{
-    "mrcs",
+    "mrcs", "mrcs", "{noun} with matrix row-column sampling (Hasan et al. 2007, 2009; one clustering per light set)",
     {integerOption("--rows", [](MethodParams& p) -> int& { return p.many.mrcs.rows; }, 1, 1 << 20,
                    "mrcs: sampled pixels (rows of the reduced matrix)")
          .swept({"300"}, "r"),
@@ -153,19 +139,6 @@ const GathererInfo kMrcs{
       double rows = std::max(1, p.many.mrcs.rows);
       return 4 * rows + 4 * std::min(rows, 32.0) + 40;
     }};
-const GathererInfo kTreeSampling{
-    "tree",
-    {integerOption("--tree-samples", [](MethodParams& p) -> int& { return p.many.treeSamples; }, 1, 1 << 16,
-                   "tree sampling: lights drawn per shading point by descending the light tree in proportion to "
-                   "the children's bounds (one shadow ray each)")
-         .swept({"8"}, "k"),
-     rebuiltSubtreeLightsOption()},
-    false,
-    [](const MethodParams& p) {
-      return makeTreeSamplingGatherer(TreeSamplingParams{p.many.treeSamples, p.many.treeThreshold, p.many.rebuiltSubtreeLights});
-    },
-    treeBytesPerLight, false};
-
 // Every many-light method's.
 const std::vector<MethodOption>& manyLightOptions() {
   static const std::vector<MethodOption> options = {
@@ -202,19 +175,53 @@ bool mayHaveSharpLobes(const Scene& scene, float sharpAlpha) {
 
 }  // namespace
 
-const std::vector<MethodInfo>& methods() {
-  static const std::vector<MethodInfo> table = {
-      {"pt", nullptr, nullptr, 16, "reference path tracer"},
-      {"vpl", &kVpl, &kBrute, 4, "instant radiosity, the clamped baseline, every light at every pixel"},
-      {"vsl", &kVsl, &kBrute, 4, "virtual spherical lights, every light at every pixel"},
-      {"vpl-cuts", &kVpl, &kCut, 4, "VPLs with a light tree and per-pixel cuts"},
-      {"vsl-cuts", &kVsl, &kCut, 4, "VSLs with a light tree and per-pixel cuts"},
-      {"vpl-mrcs", &kVpl, &kMrcs, 4, "VPLs with matrix row-column sampling (one clustering for the image)"},
-      {"vsl-mrcs", &kVsl, &kMrcs, 4, "VSLs with matrix row-column sampling (Hasan et al. 2009)"},
-      {"vpl-tree", &kVpl, &kTreeSampling, 4, "VPLs sampled per shading point by descending the light tree"},
-      {"vsl-tree", &kVsl, &kTreeSampling, 4, "VSLs sampled per shading point by descending the light tree"},
-  };
+// Rows in files of their own (methods.h: Adding a gatherer).
+const GathererInfo& treeSamplingGatherer();  // gather_tree.cpp
+
+const std::vector<const GathererInfo*>& gatherers() {
+  static const std::vector<const GathererInfo*> table = {&kBrute, &kCut, &kMrcs, &treeSamplingGatherer()};
   return table;
+}
+
+const std::vector<const LightKindInfo*>& lightKinds() {
+  static const std::vector<const LightKindInfo*> table = {&kVpl, &kVsl};
+  return table;
+}
+
+MethodOption rebuiltSubtreeLightsOption() {
+  return integerOption("--tree-leaf-lights", [](MethodParams& p) -> int& { return p.many.rebuiltSubtreeLights; }, 1,
+                       kMaxRebuiltSubtreeLights,
+                       "cuts, tree sampling: subtrees of the light tree with at most this many lights are rebuilt "
+                       "from their lights when reached instead of stored (1: every node stored, about 350 B per "
+                       "light; 8: about 190 B per light)");
+}
+
+double treeBytesPerLight(const MethodParams& p) {
+  // The stored nodes, the leaf order and a weight per light, and while building a glossy flag
+  // per light.
+  return LightTree::bytesPerLight(p.many.rebuiltSubtreeLights) + 1.0;
+}
+
+const std::vector<MethodInfo>& methods() {
+  static const std::vector<MethodInfo> table = [] {
+    std::vector<MethodInfo> t = {{"pt", nullptr, nullptr, 16, "reference path tracer"}};
+    auto replace = [](std::string text, const std::string& what, const std::string& by) {
+      for (size_t at; (at = text.find(what)) != std::string::npos;) text.replace(at, what.size(), by);
+      return text;
+    };
+    for (const GathererInfo* g : gatherers())
+      for (const LightKindInfo* k : lightKinds())
+        t.push_back({k->name + (g->suffix.empty() ? "" : "-" + g->suffix), k, g, 4,
+                     replace(replace(g->help, "{noun}", k->noun), "{title}", k->title)});
+    return t;
+  }();
+  return table;
+}
+
+void setMethodOption(MethodParams& p, const std::string& name, const std::string& value) {
+  for (const MethodOption* o : methodOptions())
+    if (o->name == name) return o->parse(p, value);
+  throw InputError(name, "no method has this option");
 }
 
 std::vector<const MethodOption*> MethodInfo::options() const {

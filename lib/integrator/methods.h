@@ -3,11 +3,16 @@
 // cli/, study/ and the stability suite read these tables; makeIntegrator builds what a row names
 // (pt: nothing; vpl: light tracing; vsl: + k-NN radii; then the kind and the gatherer).
 //
-// Adding a gatherer: one file in manylight/ (gather_NAME.{h,cpp}, a Gatherer), one GathererInfo
-// row with its options (method_option.h) and a row per light kind in the methods table
-// (methods.cpp). The CLI, the run JSON and `info --methods` read the options from the row.
+// Adding a gatherer: one file, lib/integrator/gather_NAME.cpp, holding the Gatherer, its options
+// (RowValue constants, method_option.h) and a function returning its GathererInfo row; and one
+// line in gatherers() (methods.cpp) that declares and lists that function. The methods KIND-SUFFIX
+// for every light kind, the CLI's options and help, the run JSON, the memory estimate, the
+// study's sweeps, the Python keywords and `info --methods` all come from the row
+// (gather_tree.cpp is the example). The older gatherers in manylight/ keep typed parameters in
+// ManyLightParams, which other code reads.
 #pragma once
 
+#include <map>
 #include <memory>
 #include <string>
 #include <vector>
@@ -41,7 +46,6 @@ struct ManyLightParams {
   size_t treeThreshold = 16;  // cuts: at most this many lights, no tree (every light is evaluated)
   LightTreeBuild treeBuild = LightTreeBuild::TopDown;
   int rebuiltSubtreeLights = kDefaultRebuiltSubtreeLights;  // light_tree.h: subtrees rebuilt, not stored
-  int treeSamples = 8;  // tree sampling (gather_tree.h): lights drawn per shading point
   MrcsParams mrcs;
   // Cuts: direct light sampled per shading point (Sample), or the emitters as lights in the tree
   // with the virtual lights (Cut, manylight/emitter_samples.h: emissive-triangle point samples,
@@ -66,10 +70,15 @@ struct MethodParams {
   float viewAspect = 0;   // image aspect for that test (0: the camera's, else 1)
   int width = 0, height = 0;  // the image, for gatherers that sample it first (MRCS); 0: the camera's
   bool quiet = true;          // no progress bars while preparing
+  // The options of rows in files of their own (RowValue, method_option.h), by name: what was
+  // set; an option absent here has its row's default.
+  std::map<std::string, double> rowValues;
 };
 
 struct LightKindInfo {
   std::string name;
+  std::string noun;   // "VSLs": a method's help says "{noun} with ..."
+  std::string title;  // "virtual spherical lights": the brute-force method's help
   bool needsRadii;
   std::vector<MethodOption> options;  // its own options (method_option.h)
   std::unique_ptr<LightKind> (*make)(const MethodParams&);
@@ -77,6 +86,10 @@ struct LightKindInfo {
 
 struct GathererInfo {
   std::string name;
+  // Its methods are KIND-suffix for every light kind (KIND alone when empty), with this help,
+  // "{noun}" and "{title}" replaced by the kind's.
+  std::string suffix;
+  std::string help;
   std::vector<MethodOption> options;
   bool directInTree = false;  // can take the scene's emitters as lights (--direct cut, DirectPlan)
   std::unique_ptr<Gatherer> (*make)(const MethodParams&);
@@ -100,7 +113,16 @@ struct MethodInfo {
   bool usesOption(const std::string& option) const;
 };
 
+const std::vector<const LightKindInfo*>& lightKinds();
+const std::vector<const GathererInfo*>& gatherers();
+// "pt", then every light kind with every gatherer, by gatherer.
 const std::vector<MethodInfo>& methods();
+// Sets a method option by its CLI name (any method's); throws InputError for an unknown name or value.
+void setMethodOption(MethodParams& p, const std::string& name, const std::string& value);
+// The option shared by the gatherers that walk the light tree (--tree-leaf-lights).
+MethodOption rebuiltSubtreeLightsOption();
+// A light tree's peak bytes per light (the gatherers' memory estimate).
+double treeBytesPerLight(const MethodParams& p);
 const std::vector<std::string>& methodNames();
 // Throws InputError naming the known methods.
 const MethodInfo& methodInfo(const std::string& name);

@@ -5,8 +5,8 @@
 //
 // | parameter     | default                    | meaning                                        |
 // |---------------|----------------------------|------------------------------------------------|
-// | methods       | pt, vpl, vsl, vsl-cuts,    | methods to run (vpl is the clamped baseline)   |
-// |               | vsl-mrcs, vsl-tree         |                                                |
+// | methods       | pt, vpl, vsl, and vsl-X    | methods to run (vpl is the clamped baseline;   |
+// |               | for every other gatherer   | defaultStudyMethods)                           |
 // | ptTimes       | 1, 2, 4, 8, 16 s           | time budgets of the path tracer                |
 // | lights        | 1e3, 1e4, 1e5              | light counts of the many-light methods         |
 // | sweeps        | the rows' (methods.cpp):   | the method options swept: a run per value,     |
@@ -36,6 +36,11 @@
 
 namespace vslcuts {
 
+// pt, the brute force of every light kind (vpl, the clamped baseline, and vsl), and every other
+// gatherer with VSLs (vsl-cuts, vsl-mrcs, vsl-tree): from the registry, so that a new gatherer
+// joins the default study.
+std::vector<std::string> defaultStudyMethods();
+
 struct StudyParams {
   std::string scene;        // path or builtin:NAME
   // How the scene is loaded: as `render` loads it (a scene with no light lit by the default
@@ -49,7 +54,7 @@ struct StudyParams {
   double makeReference = 0; // > 0: render the reference for this many seconds if it is missing
   int width = 256, height = 256;  // of a reference made here
   std::string outDir = "study";
-  std::vector<std::string> methods = {"pt", "vpl", "vsl", "vsl-cuts", "vsl-mrcs", "vsl-tree"};
+  std::vector<std::string> methods = defaultStudyMethods();
   std::vector<double> ptTimes = {1, 2, 4, 8, 16};
   std::vector<size_t> lights = {1000, 10000, 100000};
   // The method options' sweeps by option name ("--cut-error": {"0.01", "0.02"}); an option whose

@@ -10,6 +10,17 @@
 #include "integrator/run_report.h"
 #include "study/study_internal.h"
 
+namespace vslcuts {
+
+std::vector<std::string> defaultStudyMethods() {
+  std::vector<std::string> out = {"pt"};
+  for (const MethodInfo& m : methods())
+    if (m.kind && (m.gatherer->suffix.empty() || m.kind->needsRadii)) out.push_back(m.name);
+  return out;
+}
+
+}  // namespace vslcuts
+
 namespace vslcuts::study_detail {
 
 Plan planStudy(const StudyParams& p, int width, int height) {

@@ -1,13 +1,30 @@
-#include "manylight/gather_tree.h"
-
+// Light-tree sampling (--method vpl-tree, vsl-tree): at each shading point, --tree-samples lights
+// are drawn by descending the light tree, each child chosen in proportion to its node bound at
+// the point (Conty Estevez and Kulla 2018 applied to virtual lights; a stochastic lightcut of
+// size 1, Yuksel 2019), and each is weighted by 1 / its probability: unbiased for the light set,
+// with no threshold and no cap. At most ManyLightParams::treeThreshold lights (16): no tree,
+// every light is evaluated.
+//
+// The whole gatherer, its options and its registry row are in this file (methods.h: Adding a
+// gatherer); methods.cpp lists treeSamplingGatherer().
 #include <cmath>
 
+#include "integrator/methods.h"
 #include "manylight/gather_brute.h"
+#include "manylight/light_tree.h"
 #include "manylight/lightcut.h"
 
 namespace vslcuts {
 
 namespace {
+
+const RowValue<int> kSamples{"--tree-samples", 8};  // lights drawn per shading point (a shadow ray each)
+
+struct TreeSamplingParams {
+  int samples;
+  size_t treeThreshold;
+  int rebuiltSubtreeLights;
+};
 
 class TreeSamplingGatherer : public Gatherer {
  public:
@@ -105,8 +122,23 @@ class TreeSamplingGatherer : public Gatherer {
 
 }  // namespace
 
-std::unique_ptr<Gatherer> makeTreeSamplingGatherer(const TreeSamplingParams& p) {
-  return std::make_unique<TreeSamplingGatherer>(p);
+const GathererInfo& treeSamplingGatherer() {
+  static const GathererInfo row{
+      "tree", "tree", "{noun} sampled per shading point by descending the light tree",
+      {kSamples
+           .option(1, 1 << 16,
+                   "tree sampling: lights drawn per shading point by descending the light tree in proportion to "
+                   "the children's bounds (one shadow ray each)")
+           .swept({"8"}, "k"),
+       rebuiltSubtreeLightsOption()},
+      false,
+      [](const MethodParams& p) -> std::unique_ptr<Gatherer> {
+        return std::make_unique<TreeSamplingGatherer>(
+            TreeSamplingParams{kSamples.value(p), p.many.treeThreshold, p.many.rebuiltSubtreeLights});
+      },
+      treeBytesPerLight,
+      false};
+  return row;
 }
 
 }  // namespace vslcuts
