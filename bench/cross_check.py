@@ -8,7 +8,8 @@ For each scene, at SIZE^2 (long side), with --lights lights:
    is known to sigma_A = |mean A - mean B| / sqrt 2, and its floor, its own relMSE, is
    relMSE(B vs A) / 2.
 2. exact: each gatherer other than brute force, at zero error (cuts: --cut-error 0, no cap and
-   no dark-pixel floor; MRCS: --clusters = --lights) and --direct sample, against the brute force
+   no dark-pixel floor; MRCS: a cluster per light, --clusters above the light count, which
+   exceeds --lights by the last path's lights) and --direct sample, against the brute force
    of its light kind on the same lights (same seed). Float summation order aside they are the
    same sum: |mean ratio - 1| <= 1e-4 and relMSE <= 1e-6. Samplers without such a setting
    (`exact_setting` false in `info --methods`: tree sampling) are checked in 4 instead.
@@ -41,6 +42,7 @@ Prints one table; exits 1 when any check leaves its envelope.
     python3 bench/cross_check.py                         # every data/ scene, 32^2, 10^4 lights
     python3 bench/cross_check.py --size 128 --lights 100000 --ref-spp 4096 lamp.glb helmet.glb
     python3 bench/cross_check.py --tiny                  # what CI runs: 16^2, 1,000 lights
+    python3 bench/cross_check.py --skip-brute --lights 100000 --iterations 8 FILES   # progressive defaults
 """
 import argparse
 import concurrent.futures
@@ -75,8 +77,9 @@ class Runner:
             raise RuntimeError("failed (%d): %s\n%s" % (r.returncode, " ".join(cmd), r.stdout[-2000:]))
         return r.stdout
 
-    def render(self, scene, tag, method, spp, seed, opts):
-        """Renders (or with --reuse reuses) one image; options the method does not use are left out."""
+    def render(self, scene, tag, method, spp, seed, opts, extra=()):
+        """Renders (or with --reuse reuses) one image; options the method does not use are left out,
+        `extra` (render options such as --iterations) is passed as it is."""
         name = "%s-%s" % (tag, seed)
         exr, st = os.path.join(self.out, name + ".exr"), os.path.join(self.out, name + ".json")
         if not (self.reuse and os.path.exists(exr) and os.path.exists(st)):
@@ -86,7 +89,7 @@ class Runner:
             for k, v in opts.items():
                 if k in self.options[method]:
                     cmd += [k, str(v)]
-            self.run(cmd)
+            self.run(cmd + list(extra))
         with open(st) as f:
             return exr, json.load(f)
 
@@ -121,6 +124,8 @@ def check_scene(r, scene, a, envs, pool):
     rr.__dict__.update(r.__dict__)
     rr.out = sd
     L = {"--lights": a.lights}
+    # Progressive defaults: --iterations light sets of --lights each, --spp samples each.
+    P = ["--iterations", str(a.iterations)] if a.iterations > 1 else []
     seeds = list(range(1, a.seeds + 1))
 
     jobs = {}
@@ -134,20 +139,20 @@ def check_scene(r, scene, a, envs, pool):
     brute = {m["kind"]: m["name"] for m in many if m["gatherer"] == "brute"}
     if a.skip_brute:  # defaults against the path tracer only (brute force at 10^5 lights is hours)
         many = [m for m in many if m["gatherer"] != "brute"]
-    zero = {"--cut-error": 0, "--max-cut": 16777216, "--cut-floor": 0, "--clusters": a.lights,
+    zero = {"--cut-error": 0, "--max-cut": 16777216, "--cut-floor": 0, "--clusters": 1 << 30,
             "--direct": "sample", **L}
     for m in many:
         n = m["name"]
         if m["gatherer"] != "brute" and m["exact_setting"] and not a.skip_brute:
             submit(("exact", n), n + "-exact", n, a.spp, 1, zero)
         for s in seeds:
-            submit(("default", n, s), n + "-default", n, a.spp, s, L)
+            submit(("default", n, s), n + "-default", n, a.spp, s, L, P)
     for k, b in ({} if a.skip_brute else brute).items():
         submit(("exact", b), b + "-exact", b, a.spp, 1, zero)
         if k == "vpl":
             for s in seeds:
                 submit(("none", s), b + "-none", b, a.spp, s,
-                       {"--clamp-mode": "none", "--diffuse-emission": "false", **L})
+                       {"--clamp-mode": "none", "--diffuse-emission": "false", **L}, P)
     done = {k: f.result() for k, f in jobs.items()}
 
     cmp = lambda t, ref: rr.compare(done[t][0], done[ref][0])
@@ -229,6 +234,9 @@ def main():
     p.add_argument("--spp", type=int, default=2)
     p.add_argument("--seeds", type=int, default=4)
     p.add_argument("--ref-spp", type=int, default=8192)
+    p.add_argument("--iterations", type=int, default=1,
+                   help="the defaults (and the unclamped VPLs) as progressive renders of this many light sets, "
+                        "--spp samples each; the exact checks stay one light set")
     p.add_argument("--jobs", type=int, default=os.cpu_count() or 1, help="renders at once (each on one thread)")
     p.add_argument("--tiny", action="store_true", help="CI: 16^2, 1,000 lights, 2 spp, 6 seeds, 2048 spp references")
     p.add_argument("--json", help="write the rows here")

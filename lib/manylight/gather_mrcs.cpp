@@ -342,9 +342,23 @@ class MrcsGatherer : public Gatherer {
     }
     const size_t R = size_t(std::max(1, p_.rows));
     const uint64_t seed = hashCombine(ctx.seed, p_.seed);
-    // Rows: one jittered pixel per cell of an nx x ny grid over the image (the first R cells).
-    int nx = std::max(1, int(std::lround(std::sqrt(double(R) * w / h))));
-    int ny = std::max(1, int((R + size_t(nx) - 1) / size_t(nx)));
+    // Rows: stratified over the cells of an nx x ny grid that covers the image (C = nx ny >= R
+    // cells of equal area): row r is a uniform point of the cells [r C / R, (r + 1) C / R) in
+    // scanline order, so every point of the image is equally likely to be some row's (the rows'
+    // sums estimate the image's, which the calibration below relies on). Taking the first R
+    // cells instead left the grid's last cells out: on the glossy room at 32x32 the rows then
+    // saw 3-5% less light than the image.
+    const int nx = std::max(1, int(std::lround(std::sqrt(double(R) * w / h))));
+    const int ny = std::max(1, int((R + size_t(nx) - 1) / size_t(nx)));
+    const double cellsPerRow = double(nx) * ny / double(R);
+    // The camera ray of row r, its jitter from the stream `key`.
+    auto rowRay = [&](size_t r, uint64_t key) {
+      Rng rng = Rng::forKey(seed, key, r);
+      size_t cell = std::min(size_t(nx) * ny - 1, size_t((double(r) + rng.uniformDouble()) * cellsPerRow));
+      int cx = int(cell % size_t(nx)), cy = int(cell / size_t(nx));
+      float px = (cx + rng.uniform()) * float(w) / float(nx), py = (cy + rng.uniform()) * float(h) / float(ny);
+      return scene.camera.generateRay(std::min(px, w - 1e-3f), std::min(py, h - 1e-3f), w, h);
+    };
     // Column-major (a light's R values together, as the clustering reads them); each row is
     // summed in a buffer of its own and then scattered, so the matrix is never held twice.
     std::vector<float> columns(R * m, 0.0f);
@@ -362,11 +376,9 @@ class MrcsGatherer : public Gatherer {
           RayCounters& rc = counters.local();
           for (size_t r = rg.begin(); r < rg.end(); ++r) {
             if (interruptRequested()) return;
-            Rng rng = Rng::forKey(seed, 0x6d72637372ULL, r);
-            int cx = int(r % size_t(nx)), cy = int(r / size_t(nx));
-            float px = (cx + rng.uniform()) * float(w) / float(nx), py = (cy + rng.uniform()) * float(h) / float(ny);
             pts.clear();
-            ctx.cameraPoints(scene.camera.generateRay(std::min(px, w - 1e-3f), std::min(py, h - 1e-3f), w, h), rc, pts);
+            ctx.cameraPoints(rowRay(r, 0x6d72637372ULL), rc, pts);
+            rowPoints[r] = pts;
             std::fill(row.begin(), row.end(), 0.0f);
             for (const ShadingPoint& x : pts)
               for (size_t j = 0; j < m; ++j) {
@@ -374,7 +386,6 @@ class MrcsGatherer : public Gatherer {
                 row[j] += std::isfinite(v) ? v : 0.0f;
               }
             for (size_t j = 0; j < m; ++j) columns[j * R + r] = row[j];
-            rowPoints[r] = pts;
             prog.add(1);
           }
         });
@@ -443,7 +454,13 @@ class MrcsGatherer : public Gatherer {
     // weight is rescaled by the representative's light with its own sphere over that with the
     // grown one, so that the blur moves the cluster's light rather than dropping it. The ratio
     // is an estimate from the rows: without light at them it stays 1, and it is bounded by 16
-    // (grown spheres lose up to about half their light at the rows of a room).
+    // (grown spheres lose up to about half their light at the rows of a room). It is a ratio of
+    // two sums over the same rows, which rise together where a row falls next to the light, so
+    // it saturates there and some near-field light stays lost; the loss grows as the radii
+    // shrink (README, Progressive rendering: 0.969 +- 0.012 of brute force on the glossy room at
+    // the radii of a 50th iteration). The grown sphere at a second, independent set of rows
+    // has no such saturation but a noisy denominator: 1.045 +- 0.017 there, and 0.977 +- 0.019
+    // with four such sets; the same rows keep the lower variance.
     double calibrationSum = 0;
     size_t calibrated = 0;
     if (!repLights_.empty()) {
@@ -456,13 +473,13 @@ class MrcsGatherer : public Gatherer {
           if (rp.own < 0) return;
           RayCounters& rc = counters.local();
           double own = 0, wide = 0;
-          for (size_t r = 0; r < R; ++r) {
-            own += columns[size_t(rp.light) * R + r];
+          for (size_t r = 0; r < R; ++r) own += columns[size_t(rp.light) * R + r];
+          for (size_t r = 0; r < R; ++r)
             for (const ShadingPoint& x : rowPoints[r]) {
               float v = luminance(x.beta * ctx.pairWith(repLights_[size_t(rp.own)], x, rc));
               wide += std::isfinite(v) ? v : 0.0f;
             }
-          }
+
           if (own > 0 && wide > 0) ratio[i] = std::clamp(own / wide, 1.0 / 16, 16.0);
         });
       });
