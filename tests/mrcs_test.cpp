@@ -173,24 +173,6 @@ TEST(Mrcs, DegenerateInputsGiveAClearResult) {
   EXPECT_TRUE(mrcsCluster(cols, 0, 10, 1, pos, power).clusters.empty());
 }
 
-namespace {
-
-RenderOutput renderWith(const Scene& scene, MethodParams mp, int size, int spp, uint64_t seed,
-                        nlohmann::json* prep = nullptr, int threads = 0) {
-  mp.width = mp.height = size;
-  mp.trace.seed = 4;
-  auto integ = makeIntegrator(scene, mp, prep);
-  RenderParams rp;
-  rp.width = rp.height = size;
-  rp.spp = spp;
-  rp.seed = seed;
-  rp.quiet = true;
-  rp.threads = threads;
-  return render(scene, *integ, rp);
-}
-
-}  // namespace
-
 TEST(Mrcs, AsManyClustersAsLightsIsBruteForceBitForBit) {
   Log log;
   log.quiet = true;
@@ -199,11 +181,12 @@ TEST(Mrcs, AsManyClustersAsLightsIsBruteForceBitForBit) {
     MethodParams bf;
     bf.method = kind;
     bf.trace.count = 300;
+    bf.trace.seed = 4;
     MethodParams mr = bf;
     mr.method = std::string(kind) + "-mrcs";
     mr.many.mrcs.rows = 16;
     mr.many.mrcs.clusters = 100000;
-    RenderOutput a = renderWith(*scene, bf, 16, 2, 1), b = renderWith(*scene, mr, 16, 2, 1);
+    RenderOutput a = test::renderMethod(*scene, bf, 16, 2, 1), b = test::renderMethod(*scene, mr, 16, 2, 1);
     ASSERT_EQ(a.color.data.size(), b.color.data.size());
     size_t differ = 0;
     for (size_t i = 0; i < a.color.data.size(); ++i) differ += a.color.data[i] != b.color.data[i];
@@ -224,10 +207,11 @@ TEST(Mrcs, UnbiasedOverRepresentativeChoices) {
   MethodParams bf;
   bf.method = "vpl";
   bf.trace.count = 400;
+  bf.trace.seed = 4;
   bf.many.vpl.clampMode = ClampMode::None;
   bf.many.vpl.diffuseEmission = false;
   const int size = 12;
-  double brute = renderWith(*scene, bf, size, 1, 2).color.meanLuminance();
+  double brute = test::renderMethod(*scene, bf, size, 1, 2).color.meanLuminance();
   for (int rows : {64, 3}) {
     const int K = 64;
     double s = 0, s2 = 0, zeroShare = 0;
@@ -238,7 +222,7 @@ TEST(Mrcs, UnbiasedOverRepresentativeChoices) {
       mr.many.mrcs.clusters = 48;
       mr.many.mrcs.seed = uint64_t(k);
       nlohmann::json prep;
-      double d = renderWith(*scene, mr, size, 1, 2, &prep).color.meanLuminance() - brute;
+      double d = test::renderMethod(*scene, mr, size, 1, 2, &prep).color.meanLuminance() - brute;
       if (rows == 64) {
         ASSERT_EQ(prep["mrcs"]["zero_columns"], 0) << "a light reaches no row: the test's premise fails";
       }
@@ -264,10 +248,12 @@ TEST(Mrcs, StatsReportRowsClustersAndPhasesForAnyThreadCount) {
   MethodParams mp;
   mp.method = "vsl-mrcs";
   mp.trace.count = 1500;
+  mp.trace.seed = 4;
   mp.many.mrcs.rows = 40;
   mp.many.mrcs.clusters = 200;
   nlohmann::json prep;
-  RenderOutput one = renderWith(*scene, mp, 16, 1, 3, &prep, 1), two = renderWith(*scene, mp, 16, 1, 3, nullptr, 2);
+  RenderOutput one = test::renderMethod(*scene, mp, 16, 1, 3, &prep, 1);
+  RenderOutput two = test::renderMethod(*scene, mp, 16, 1, 3, nullptr, 2);
   EXPECT_EQ(prep["mrcs"]["rows"], 40);
   EXPECT_LE(prep["mrcs"]["clusters"].get<int>(), 200);
   EXPECT_GT(prep["mrcs"]["clusters"].get<int>(), 100);
@@ -291,15 +277,8 @@ TEST(Mrcs, ClusterSpheresKeepTheErrorAsLightsGrow) {
   // pair's random numbers are keyed by its shading point and light, so what differs is the
   // clustering alone (and the representatives' own noise, weighted by their clusters).
   auto renderSet = [&](MethodParams mp, uint64_t seed) {
-    mp.width = mp.height = 16;
     mp.trace.seed = seed;
-    auto integ = makeIntegrator(*scene, mp, nullptr);
-    RenderParams rp;
-    rp.width = rp.height = 16;
-    rp.spp = 2;
-    rp.seed = seed;
-    rp.quiet = true;
-    return render(*scene, *integ, rp).color;
+    return test::renderMethod(*scene, mp, 16, 2, seed).color;
   };
   double with[2] = {0, 0}, without[2] = {0, 0}, meanWith[2] = {0, 0};
   for (int k = 0; k < 2; ++k) {

@@ -145,13 +145,16 @@ void addTriangle(Scene& s, const Vec3& a, const Vec3& b, const Vec3& c, int mate
   s.mesh.triMaterial.push_back(material);
 }
 
-RenderOutput renderMethod(const Scene& scene, const MethodParams& mp, int size, int spp, uint64_t seed) {
-  auto integ = makeIntegrator(scene, mp, nullptr);
+RenderOutput renderMethod(const Scene& scene, MethodParams mp, int size, int spp, uint64_t seed, nlohmann::json* prep,
+                          int threads) {
+  if (mp.width <= 0 || mp.height <= 0) mp.width = mp.height = size;
+  auto integ = makeIntegrator(scene, mp, prep);
   RenderParams rp;
   rp.width = rp.height = size;
   rp.spp = spp;
   rp.seed = seed;
   rp.quiet = true;
+  rp.threads = threads;
   return render(scene, *integ, rp);
 }
 

@@ -36,8 +36,11 @@ double tQuantile1e3(int df);
 // A triangle (a, b, c) of `material` appended to a hand-built scene's mesh.
 void addTriangle(Scene& s, const Vec3& a, const Vec3& b, const Vec3& c, int material);
 // Renders a method on a scene for a test: size x size, spp samples, the render seed; the light
-// set's seed is mp.trace.seed. The path tracer when mp.method is "pt".
-RenderOutput renderMethod(const Scene& scene, const MethodParams& mp, int size, int spp, uint64_t seed);
+// set's seed is mp.trace.seed, and the image a gatherer samples first (MRCS rows) is size x size
+// unless mp says otherwise. The path tracer when mp.method is "pt". `prep` receives the
+// preparation's figures; `threads` 0: all cores.
+RenderOutput renderMethod(const Scene& scene, MethodParams mp, int size, int spp, uint64_t seed,
+                          nlohmann::json* prep = nullptr, int threads = 0);
 // The path tracer at --max-depth maxDepth (-1: unlimited).
 RenderOutput renderPt(const Scene& scene, int size, int spp, int maxDepth = -1, uint64_t seed = 1);
 

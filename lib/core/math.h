@@ -30,6 +30,24 @@ inline bool isBlack(const Spectrum& s) { return s.x == 0.0f && s.y == 0.0f && s.
 inline bool isFinite(const Spectrum& s) {
   return std::isfinite(s.x) && std::isfinite(s.y) && std::isfinite(s.z);
 }
+// A 30-bit Morton code of p in the box [lo, lo + ext]: 10 bits per axis interleaved (x lowest),
+// so that neighbouring codes are neighbouring points. An axis of zero extent gives 0.
+inline uint32_t mortonCode(const Vec3& p, const Vec3& lo, const Vec3& ext) {
+  auto spread10 = [](uint32_t v) {  // 10 bits to every third of 30
+    v &= 0x3ff;
+    v = (v | (v << 16)) & 0x030000ffu;
+    v = (v | (v << 8)) & 0x0300f00fu;
+    v = (v | (v << 4)) & 0x030c30c3u;
+    return (v | (v << 2)) & 0x09249249u;
+  };
+  uint32_t q[3];
+  for (int a = 0; a < 3; ++a) {
+    float t = ext[a] > 0 ? (p[a] - lo[a]) / ext[a] : 0.0f;
+    q[a] = uint32_t(std::clamp(t, 0.0f, 1.0f) * 1023.0f);
+  }
+  return spread10(q[0]) | spread10(q[1]) << 1 | spread10(q[2]) << 2;
+}
+
 inline float pow5(float x) {
   float x2 = x * x;
   return x2 * x2 * x;

@@ -100,27 +100,10 @@ bool splitCluster(const Columns& c, const std::vector<uint32_t>& members, Rng& r
 
 namespace {
 
-// 10 bits of each coordinate interleaved (x lowest): a Morton code in the box [lo, lo + ext].
-uint32_t morton(const Vec3& p, const Vec3& lo, const Vec3& ext) {
-  auto spread = [](uint32_t v) {  // 10 bits to every third of 30
-    v = (v | (v << 16)) & 0x030000FFu;
-    v = (v | (v << 8)) & 0x0300F00Fu;
-    v = (v | (v << 4)) & 0x030C30C3u;
-    return (v | (v << 2)) & 0x09249249u;
-  };
-  uint32_t q[3];
-  for (int a = 0; a < 3; ++a) {
-    float t = ext[a] > 0 ? (p[a] - lo[a]) / ext[a] : 0.0f;
-    q[a] = uint32_t(std::clamp(t, 0.0f, 1.0f) * 1023.0f);
-  }
-  return spread(q[0]) | (spread(q[1]) << 1) | (spread(q[2]) << 2);
-}
-
 // The columns that light no row, in k clusters: runs of equal power along a Morton order of
 // their positions, each with a representative drawn in proportion to power and weighted by the
-// run's power over its own. Unbiased over the choice for every pixel, as the seen clusters are;
-// it is what makes progressive MRCS consistent (a light that misses the rows of one iteration
-// is still rendered with its share).
+// run's power over its own. Unbiased over the choice for every pixel, as the seen clusters are:
+// a light that misses the rows of one iteration is still rendered with its share.
 void clusterUnseen(const std::vector<uint32_t>& zero, size_t k, const std::vector<Vec3>& position,
                    const std::vector<double>& power, uint64_t seed, MrcsClustering& out) {
   if (zero.empty() || k == 0) return;
@@ -130,7 +113,7 @@ void clusterUnseen(const std::vector<uint32_t>& zero, size_t k, const std::vecto
   order.reserve(zero.size());
   double total = 0;
   for (uint32_t j : zero) {
-    order.push_back({morton(position[j], lo, hi - lo), j});
+    order.push_back({mortonCode(position[j], lo, hi - lo), j});
     total += power[j];
   }
   std::sort(order.begin(), order.end());
@@ -479,7 +462,6 @@ class MrcsGatherer : public Gatherer {
               float v = luminance(x.beta * ctx.pairWith(repLights_[size_t(rp.own)], x, rc));
               wide += std::isfinite(v) ? v : 0.0f;
             }
-
           if (own > 0 && wide > 0) ratio[i] = std::clamp(own / wide, 1.0 / 16, 16.0);
         });
       });

@@ -12,18 +12,6 @@
 
 namespace vslcuts {
 
-namespace {
-// 10 bits per axis interleaved (a Morton code): neighbouring codes are neighbouring points.
-uint32_t spread10(uint32_t v) {
-  v &= 0x3ff;
-  v = (v | (v << 16)) & 0x030000ff;
-  v = (v | (v << 8)) & 0x0300f00f;
-  v = (v | (v << 4)) & 0x030c30c3;
-  v = (v | (v << 2)) & 0x09249249;
-  return v;
-}
-}  // namespace
-
 std::vector<float> kthNeighbourDistances(const std::vector<Vec3>& points, int k, int threads) {
   size_t n = points.size();
   std::vector<float> out(n, kInf);
@@ -48,9 +36,7 @@ std::vector<float> kthNeighbourDistances(const std::vector<Vec3>& points, int k,
   arena.execute([&] {
     tbb::parallel_for(tbb::blocked_range<size_t>(0, n, 1 << 14), [&](const tbb::blocked_range<size_t>& r) {
       for (size_t i = r.begin(); i < r.end(); ++i) {
-        Vec3 u = glm::clamp((points[i] - lo) / ext, Vec3(0), Vec3(1)) * 1023.0f;
-        uint32_t code = spread10(uint32_t(u.x)) | spread10(uint32_t(u.y)) << 1 | spread10(uint32_t(u.z)) << 2;
-        keyed[i] = uint64_t(code) << 32 | uint64_t(i);
+        keyed[i] = uint64_t(mortonCode(points[i], lo, ext)) << 32 | uint64_t(i);
       }
     });
     tbb::parallel_sort(keyed.begin(), keyed.end());
