@@ -1,14 +1,21 @@
 #!/usr/bin/env python3
-"""--light-sampler auto against both fixed samplers at equal time (issue #27: the pilot's choice
-within 1.15x of the better fixed sampler's relMSE).
+"""Automatic choices against the fixed ones at equal time (issue #27: each `auto` within 1.15x of
+the better fixed choice's relMSE).
 
     python3 bench/bench_light_sampler.py [--size 64] [--time 2] [--ref-time 20] [SCENES...]
+    python3 bench/bench_light_sampler.py --choice direct [--time 8] [--ref-time 40] [SCENES...]
 
-For every scene (default: data/*.gltf, the built-ins' files, and data/stiff/*.gltf; scenes with fewer than two finite
-emitters have nothing to choose and are skipped): a path-traced reference of --ref-time seconds
-(the tree sampler, another seed), then the path tracer for --time seconds with power and with
-tree; auto is whichever of them the pilot keeps (`vslcuts info`), so its figure is that run's.
-Prints relMSE against the reference, and auto / the better fixed sampler."""
+For every scene (default: data/*.gltf, the built-ins' files, and data/stiff/*.gltf): a
+path-traced reference of --ref-time seconds (the tree sampler, another seed), then
+
+- `--choice sampler` (the default): the path tracer for --time seconds with `--light-sampler`
+  power and tree; scenes with fewer than two finite emitters have nothing to choose and are
+  skipped;
+- `--choice direct`: progressive vsl-cuts (`--time` on a many-light method: new light sets until
+  the time is up) with `--direct sample` and `--direct cut`;
+
+auto is whichever of them the renderer keeps (`vslcuts info`), so its figure is that run's.
+Prints relMSE against the reference, and auto / the better fixed choice."""
 import argparse
 import glob
 import json
@@ -26,37 +33,59 @@ def run(args):
     return subprocess.run([CLI] + args, check=True, capture_output=True, text=True)
 
 
+# Per --choice: the method, the option, its two fixed values, and what `vslcuts info` says auto keeps
+# (None: nothing to choose on this scene).
+def sampler_choice(info):
+    m = re.search(r"sampler\s+(\w+) \(auto: (\d+) finite emitter", info)
+    if not m or int(m.group(2)) < 2:
+        return None, 0
+    return m.group(1), int(m.group(2))
+
+
+def direct_choice(info):
+    m = re.search(r"^lights\s+(\d+) emissive triangles, (\d+) punctual", info, re.M)
+    line = re.search(r"^\s+vsl-cuts\s+(.*)$", info, re.M)
+    if not m or not line:
+        return None, 0
+    on = line.group(1).split("; off:")[0]
+    return ("cut" if "direct_in_cut" in on else "sample"), int(m.group(1)) + int(m.group(2))
+
+
+CHOICES = {"sampler": ("pt", "--light-sampler", ("power", "tree"), sampler_choice),
+           "direct": ("vsl-cuts", "--direct", ("sample", "cut"), direct_choice)}
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("scenes", nargs="*")
+    ap.add_argument("--choice", choices=sorted(CHOICES), default="sampler")
     ap.add_argument("--size", type=int, default=64)
     ap.add_argument("--time", type=float, default=2.0)
     ap.add_argument("--ref-time", type=float, default=20.0)
     a = ap.parse_args()
+    method, option, values, chosen_by = CHOICES[a.choice]
     scenes = a.scenes or sorted(glob.glob(os.path.join(ROOT, "data", "*.gltf"))) + sorted(
         glob.glob(os.path.join(ROOT, "data", "stiff", "*.gltf")))
-    print("| scene | emitters | auto keeps | relMSE power | relMSE tree | auto / better |")
+    print("| scene | emitters | auto keeps | relMSE %s | relMSE %s | auto / better |" % values)
     print("|---|---:|---|---:|---:|---:|")
-    with tempfile.TemporaryDirectory(prefix="vslcuts-sampler-") as tmp:
+    with tempfile.TemporaryDirectory(prefix="vslcuts-auto-") as tmp:
         for scene in scenes:
-            info = run(["info", scene]).stdout
-            m = re.search(r"sampler\s+(\w+) \(auto: (\d+) finite emitter", info)
-            if not m or int(m.group(2)) < 2:
+            chosen, emitters = chosen_by(run(["info", scene]).stdout)
+            if chosen is None:
                 continue
-            chosen, emitters = m.group(1), int(m.group(2))
             size = ["--width", str(a.size), "--height", str(a.size)]
             ref = os.path.join(tmp, "ref.exr")
             run(["render", scene, "--method", "pt", "--time", str(a.ref_time), "--light-sampler", "tree",
                  "--seed", "99", "-q", "--no-png", "-o", ref] + size)
             err = {}
-            for s in ("power", "tree"):
-                out = os.path.join(tmp, s + ".exr")
-                run(["render", scene, "--method", "pt", "--time", str(a.time), "--light-sampler", s, "--seed", "1",
+            for v in values:
+                out = os.path.join(tmp, v + ".exr")
+                run(["render", scene, "--method", method, "--time", str(a.time), option, v, "--seed", "1",
                      "-q", "--no-png", "-o", out] + size)
-                err[s] = json.loads(run(["compare", out, ref, "--json"]).stdout)["relmse"]
+                err[v] = json.loads(run(["compare", out, ref, "--json"]).stdout)["relmse"]
             better = min(err.values())
-            print("| %s | %d | %s | %.4g | %.4g | %.2f |" % (os.path.basename(scene), emitters, chosen, err["power"],
-                                                            err["tree"], err[chosen] / better), flush=True)
+            print("| %s | %d | %s | %.4g | %.4g | %.2f |" % (os.path.basename(scene), emitters, chosen, err[values[0]],
+                                                            err[values[1]], err[chosen] / better), flush=True)
     return 0
 
 

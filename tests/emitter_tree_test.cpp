@@ -31,6 +31,7 @@ namespace {
 
 void aimCamera(Scene& s);
 
+using test::addFloor;
 using test::addTriangle;
 
 // A 10 x 10 m Lambertian floor (y = 0, facing up) under `tris` small emissive triangles facing
@@ -46,8 +47,7 @@ std::unique_ptr<Scene> mixedScene(LightSamplerKind kind, int tris, int points, i
   twoSided.emission = Spectrum(1, 2, 3);
   twoSided.doubleSided = true;
   s->materials = {floor, oneSided, twoSided};
-  addTriangle(*s, Vec3(-5, 0, -5), Vec3(-5, 0, 5), Vec3(5, 0, 5), 0);
-  addTriangle(*s, Vec3(-5, 0, -5), Vec3(5, 0, 5), Vec3(5, 0, -5), 0);
+  addFloor(*s, 5, 0);
   Rng rng(seed, 1);
   auto place = [&] { return Vec3(8 * rng.uniform() - 4, 0.3f + 2.7f * rng.uniform(), 8 * rng.uniform() - 4); };
   for (int i = 0; i < tris; ++i) {
@@ -171,8 +171,7 @@ std::unique_ptr<Scene> pilotScene(bool corridor) {
     Material dim;
     dim.emission = Spectrum(1e-3f);
     s->materials.push_back(dim);
-    addTriangle(*s, Vec3(-5, 0, -5), Vec3(-5, 0, 5), Vec3(5, 0, 5), 0);
-    addTriangle(*s, Vec3(-5, 0, -5), Vec3(5, 0, 5), Vec3(5, 0, -5), 0);
+    addFloor(*s, 5, 0);
     down(Vec3(0, 3, 0), 1.0f, 1);
     for (int i = 0; i < 30; ++i) down(Vec3(50 + 0.5f * i, 3, 0), 0.1f, 2);
   }
@@ -195,6 +194,69 @@ TEST(EmitterTree, ThePilotChoosesTheTreeWhereNearbyLightsDominate) {
   EXPECT_TRUE(s->lights.useTree) << s->lights.samplerReason;
   EXPECT_GT(verifiedTreeAdvantage(*s), 0.0);
   EXPECT_NE(s->lights.samplerReason.find("64 finite emitters"), std::string::npos) << s->lights.samplerReason;
+}
+
+// A street: 256 x 256 spot lights 4 m up on a 4 m grid over a 1 km floor, each lighting a disc of
+// 4 m radius below it, and a camera that sees a few metres of it. Power sampling picks one of the
+// two or three spots that reach a point with probability about 1/22,000 per choice, so the
+// pilot's 8,000 power samples find no light (variance 0): the pilot must see that as missed light,
+// not as a perfect sampler (it chose power here before it did).
+std::unique_ptr<Scene> streetScene() {
+  auto s = std::make_unique<Scene>();
+  Material floor;
+  floor.baseColor = Spectrum(0.5f);
+  s->materials = {floor};
+  addFloor(*s, 512, 0);
+  for (int i = 0; i < 256; ++i)
+    for (int j = 0; j < 256; ++j) {
+      PunctualLight l;
+      l.type = LightType::Spot;
+      l.position = Vec3(-510 + 4 * i, 4, -510 + 4 * j);
+      l.direction = Vec3(0, -1, 0);
+      l.intensity = Spectrum(20);
+      l.cosOuter = std::cos(glm::radians(45.0f));
+      l.cosInner = std::cos(glm::radians(30.0f));
+      s->lights.punctual.push_back(l);
+    }
+  aimCamera(*s);
+  s->hasCamera = true;  // the pilot looks through it
+  s->commit();
+  return s;
+}
+
+TEST(EmitterTree, ThePilotSeesLightThatPowerSamplingMissed) {
+  auto s = streetScene();
+  EXPECT_TRUE(s->lights.useTree) << s->lights.samplerReason;
+  EXPECT_NE(s->lights.samplerReason.find("power sampling found"), std::string::npos) << s->lights.samplerReason;
+  // Exact check, not statistical: at floor points in view, a light choice's second moment is
+  // sum_i f_i^2 / pmf_i over the spots (f_i: spot i's unoccluded irradiance there, the open floor
+  // hides nothing; a point light's sample has no other randomness), so each sampler's variance
+  // (second moment - (sum_i f_i)^2) is computed over all 65,536 lights with each sampler's pmf.
+  const LightSet& ls = s->lights;
+  const bool chosen = ls.useTree;
+  for (Vec3 x : {Vec3(0, 0, 0), Vec3(1.3f, 0, -0.7f), Vec3(-2.1f, 0, 1.9f)}) {
+    double m2[2] = {0, 0}, mean = 0;
+    for (size_t i = 0; i < ls.punctual.size(); ++i) {
+      const PunctualLight& l = ls.punctual[i];
+      Vec3 d = x - l.position;
+      float d2 = glm::dot(d, d);
+      double f = maxComponent(l.intensity) * LightSet::spotFalloff(l, glm::dot(glm::normalize(d), l.direction)) *
+                 (-d.y / std::sqrt(d2)) / d2;
+      if (!(f > 0)) continue;
+      mean += f;
+      for (int t = 0; t < 2; ++t) {
+        s->lights.useTree = t == 1;
+        float pmf = s->lights.pmfFor(x + Vec3(0, 1e-3f, 0), Vec3(0, 1, 0), i);
+        ASSERT_GT(pmf, 0.0f) << "a light that reaches the point must be possible";
+        m2[t] += f * f / pmf;
+      }
+    }
+    s->lights.useTree = chosen;
+    ASSERT_GT(mean, 0.0) << "no spot reaches the point";
+    const double varPower = m2[0] - mean * mean, varTree = m2[1] - mean * mean;
+    EXPECT_LT(varTree * LightSet::pilotTreeCost(ls.punctual.size()), 0.01 * varPower)
+        << "the tree should be far better at (" << x.x << ", " << x.z << ")";
+  }
 }
 
 TEST(EmitterTree, ProbabilitiesSumToOneAndMatchTheSample) {

@@ -255,6 +255,7 @@ TEST(ManyLight, EmitterSamplesBesideAPowerfulPointLight) {
 
 namespace {
 
+using test::addFloor;
 using test::addTriangle;
 
 // A 10 x 10 m floor (y = 0, Lambertian 0.5) and a Lambertian occluder triangle at y = 1.2 under
@@ -265,8 +266,7 @@ std::unique_ptr<Scene> punctualScene(int points, int spots, uint64_t seed = 5) {
   Material m;
   m.baseColor = Spectrum(0.5f);
   s->materials = {m};
-  addTriangle(*s, Vec3(-5, 0, -5), Vec3(-5, 0, 5), Vec3(5, 0, 5), 0);
-  addTriangle(*s, Vec3(-5, 0, -5), Vec3(5, 0, 5), Vec3(5, 0, -5), 0);
+  addFloor(*s, 5, 0);
   addTriangle(*s, Vec3(-2, 1.2f, -2), Vec3(0, 1.2f, 2), Vec3(2, 1.2f, -2), 0);
   Rng rng(seed, 3);
   for (int i = 0; i < points + spots; ++i) {

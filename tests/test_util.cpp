@@ -145,6 +145,11 @@ void addTriangle(Scene& s, const Vec3& a, const Vec3& b, const Vec3& c, int mate
   s.mesh.triMaterial.push_back(material);
 }
 
+void addFloor(Scene& s, float half, int material) {
+  addTriangle(s, Vec3(-half, 0, -half), Vec3(-half, 0, half), Vec3(half, 0, half), material);
+  addTriangle(s, Vec3(-half, 0, -half), Vec3(half, 0, half), Vec3(half, 0, -half), material);
+}
+
 RenderOutput renderMethod(const Scene& scene, MethodParams mp, int size, int spp, uint64_t seed, nlohmann::json* prep,
                           int threads) {
   if (mp.width <= 0 || mp.height <= 0) mp.width = mp.height = size;

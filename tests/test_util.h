@@ -35,6 +35,8 @@ double tQuantile1e3(int df);
 
 // A triangle (a, b, c) of `material` appended to a hand-built scene's mesh.
 void addTriangle(Scene& s, const Vec3& a, const Vec3& b, const Vec3& c, int material);
+// A square floor [-half, half]^2 at y = 0 facing up (two triangles).
+void addFloor(Scene& s, float half, int material);
 // Renders a method on a scene for a test: size x size, spp samples, the render seed; the light
 // set's seed is mp.trace.seed, and the image a gatherer samples first (MRCS rows) is size x size
 // unless mp says otherwise. The path tracer when mp.method is "pt". `prep` receives the

@@ -276,6 +276,7 @@ void LightSet::pilotSampler(const Scene& scene, size_t finite) {
   constexpr int kPilotPoints = 16, kPilotSamples = 16;
   const double treeCost = pilotTreeCost(finite);
   double var[2] = {0, 0};
+  double total[2] = {0, 0};  // the points' mean estimates summed, per sampler
   int points = 0;
   RayCounters counters[2];
   uint64_t nee[2] = {0, 0};
@@ -327,6 +328,7 @@ void LightSet::pilotSampler(const Scene& scene, size_t finite) {
       for (int t = 0; t < 2; ++t) {
         double m = sum[t] / kPilotSamples;
         var[t] += std::max(0.0, sum2[t] / kPilotSamples - m * m) * kPilotSamples / (kPilotSamples - 1);
+        total[t] += m;
       }
       ++points;
     }
@@ -336,12 +338,25 @@ void LightSet::pilotSampler(const Scene& scene, size_t finite) {
   };
   pilotPower = var[0] * rays(0);
   pilotTree = var[1] * rays(1);
+  // Both samplers estimate the same light, so a sampler whose total falls well short of the
+  // other's missed rare bright samples, and its sample variance says nothing of its variance:
+  // on a street of 10^4 spot lights, power sampling picked no light near the camera in the
+  // pilot's 7,500 choices (variance 0, and 674x the tree's error at equal time). Short means
+  // below the other's total by 3.29 standard errors of the difference (99.9%, one-sided; the
+  // shared random numbers correlate the two, which only widens it) and by a tenth of it. The
+  // standard errors come from the points' variances: var[t] / kPilotSamples per point.
+  const double se = std::sqrt((var[0] + var[1]) / kPilotSamples);
+  auto shortOf = [&](int t) { return total[1 - t] - total[t] > std::max(3.29 * se, 0.1 * total[1 - t]); };
+  const int missed = shortOf(0) ? 0 : shortOf(1) ? 1 : -1;
   // No light reached a camera point (or the camera sees nothing): the pilot cannot tell, and
   // the count decides (the tree above kAutoTreeEmitters, where it scales).
   const bool told = pilotPower > 0 || pilotTree > 0;
-  useTree = told ? pilotTree < pilotPower : finite > kAutoTreeEmitters;
-  char why[200];
-  if (told)
+  useTree = missed >= 0 ? missed == 0 : told ? pilotTree < pilotPower : finite > kAutoTreeEmitters;
+  char why[260];
+  if (missed >= 0)
+    std::snprintf(why, sizeof why, "auto: %zu finite emitters; pilot at %d camera points: %s sampling found %.3g of the %.3g that %s found",
+                  finite, points, missed == 0 ? "power" : "tree", total[missed], total[1 - missed], missed == 0 ? "tree" : "power");
+  else if (told)
     std::snprintf(why, sizeof why, "auto: %zu finite emitters; pilot at %d camera points: variance x cost %.3g (power), %.3g (tree)",
                   finite, points, pilotPower, pilotTree);
   else
