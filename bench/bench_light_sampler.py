@@ -14,8 +14,10 @@ path-traced reference of --ref-time seconds (the tree sampler, another seed), th
 - `--choice direct`: progressive vsl-cuts (`--time` on a many-light method: new light sets until
   the time is up) with `--direct sample` and `--direct cut`;
 
-auto is whichever of them the renderer keeps (`vslcuts info`), so its figure is that run's.
-Prints relMSE against the reference, and auto / the better fixed choice."""
+For the sampler, auto is whichever of the two the renderer keeps (`vslcuts info`: its pilot is
+deterministic), so its figure is that run's; for the direct light, auto is a third run at the
+default, its choice read from its --stats. Prints relMSE against the reference, and auto / the
+better fixed choice."""
 import argparse
 import glob
 import json
@@ -42,9 +44,9 @@ def sampler_choice(info):
     return m.group(1), int(m.group(2))
 
 
-def direct_choice(info):
+def direct_choice(info, method="vsl-cuts"):
     m = re.search(r"^lights\s+(\d+) emissive triangles, (\d+) punctual", info, re.M)
-    line = re.search(r"^\s+vsl-cuts\s+(.*)$", info, re.M)
+    line = re.search(r"^\s+%s\s+(.*)$" % re.escape(method), info, re.M)
     if not m or not line:
         return None, 0
     on = line.group(1).split("; off:")[0]
@@ -62,15 +64,19 @@ def main():
     ap.add_argument("--size", type=int, default=64)
     ap.add_argument("--time", type=float, default=2.0)
     ap.add_argument("--ref-time", type=float, default=20.0)
+    ap.add_argument("--method", help="--choice direct: the cut method (default vsl-cuts)")
     a = ap.parse_args()
     method, option, values, chosen_by = CHOICES[a.choice]
+    if a.method and a.choice == "direct":
+        method = a.method
     scenes = a.scenes or sorted(glob.glob(os.path.join(ROOT, "data", "*.gltf"))) + sorted(
         glob.glob(os.path.join(ROOT, "data", "stiff", "*.gltf")))
     print("| scene | emitters | auto keeps | relMSE %s | relMSE %s | auto / better |" % values)
     print("|---|---:|---|---:|---:|---:|")
     with tempfile.TemporaryDirectory(prefix="vslcuts-auto-") as tmp:
         for scene in scenes:
-            chosen, emitters = chosen_by(run(["info", scene]).stdout)
+            info = run(["info", scene]).stdout
+            chosen, emitters = chosen_by(info, method) if a.choice == "direct" else chosen_by(info)
             if chosen is None:
                 continue
             size = ["--width", str(a.size), "--height", str(a.size)]
@@ -78,14 +84,20 @@ def main():
             run(["render", scene, "--method", "pt", "--time", str(a.ref_time), "--light-sampler", "tree",
                  "--seed", "99", "-q", "--no-png", "-o", ref] + size)
             err = {}
-            for v in values:
-                out = os.path.join(tmp, v + ".exr")
+            runs = list(values) + (["auto"] if a.choice == "direct" else [])
+            for v in runs:
+                out, st = os.path.join(tmp, v + ".exr"), os.path.join(tmp, v + ".json")
                 run(["render", scene, "--method", method, "--time", str(a.time), option, v, "--seed", "1",
-                     "-q", "--no-png", "-o", out] + size)
+                     "-q", "--no-png", "-o", out, "--stats", st] + size)
                 err[v] = json.loads(run(["compare", out, ref, "--json"]).stdout)["relmse"]
-            better = min(err.values())
+                if v == "auto":
+                    with open(st) as f:
+                        plan = {s["stage"]: s["on"] for s in json.load(f)["plan"]}
+                    chosen = "cut" if plan.get("direct_in_cut") else "sample"
+            better = min(err[v] for v in values)
             print("| %s | %d | %s | %.4g | %.4g | %.2f |" % (os.path.basename(scene), emitters, chosen, err[values[0]],
-                                                            err[values[1]], err[chosen] / better), flush=True)
+                                                            err[values[1]], err.get("auto", err[chosen]) / better),
+                  flush=True)
     return 0
 
 

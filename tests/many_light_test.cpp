@@ -358,7 +358,8 @@ TEST(ManyLight, PunctualLightsThroughTheCutAreExact) {
 // Which scenes send direct light through the cut by default: more than 8 emitters (the
 // furnace's 12 emissive triangles with the default sample count; 41 punctual lights, also under
 // an environment, which stays sampled), sampled with few emitters (the Cornell box's 2
-// triangles, one point light); `cut` takes every kind of light; brute force and MRCS have no cut.
+// triangles, one point light) unless the render is progressive (new emitter samples every
+// iteration); `cut` takes every kind of light; brute force and MRCS have no cut.
 TEST(ManyLight, DirectThroughTheCutWhereThereAreManyEmitters) {
   auto furnace = loadTestScene("furnace.gltf");
   MethodParams mp;
@@ -379,6 +380,15 @@ TEST(ManyLight, DirectThroughTheCutWhereThereAreManyEmitters) {
   st = nlohmann::json();
   makeIntegrator(*point, mp, &st);
   EXPECT_EQ(st["direct"]["mode"], "sample");
+  MethodParams progressive = mp;
+  setProgressive(progressive, true);
+  st = nlohmann::json();
+  makeIntegrator(*point, progressive, &st);
+  EXPECT_EQ(st["direct"]["mode"], "cut") << "progressive iterations renew their emitter samples";
+  progressive.method = "vpl-cuts";
+  st = nlohmann::json();
+  makeIntegrator(*point, progressive, &st);
+  EXPECT_EQ(st["direct"]["mode"], "cut");
   mp.many.direct = DirectMode::Cut;
   st = nlohmann::json();
   makeIntegrator(*point, mp, &st);

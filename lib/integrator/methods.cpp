@@ -101,7 +101,7 @@ const GathererInfo kCut{
                               "the light tree with the virtual lights (cut: one cut covers direct and indirect "
                               "light; emissive triangles as point samples, punctual lights as they are; the "
                               "environment per --direct-env); auto: cut when the scene has more than " +
-                                  std::to_string(kAutoTreeEmitters) + " emitters"),
+                                  std::to_string(kAutoTreeEmitters) + " emitters, and for progressive renders"),
      [] {
        MethodOption o = flagOption("--direct-env", [](MethodParams& p) -> bool& { return p.many.envInCut; },
                                    "cuts with direct light through the cut: the environment sampled per shading "
@@ -295,13 +295,20 @@ DirectPlan directPlan(const Scene& scene, const MethodParams& p) {
   }
   const LightSet& ls = scene.lights;
   // Auto: through the cut where there are many emitters (sampling then wastes samples on lights
-  // that hardly matter), sampled where a few emitters make light sampling with MIS cheap and
-  // exact (the same rule as the light sampler's). The environment stays sampled (with MIS
-  // against the BSDF) unless --direct-env cut: as fixed directions in the tree its glossy
-  // reflections become dots (README).
-  if (p.many.direct == DirectMode::Auto && ls.emissiveTris.size() + ls.punctual.size() <= kAutoTreeEmitters) {
-    plan.reason = std::to_string(ls.emissiveTris.size() + ls.punctual.size()) + " emitters, at most " +
-                  std::to_string(kAutoTreeEmitters) + ": light sampling with MIS";
+  // that hardly matter), and for progressive renders whatever the count: each iteration draws
+  // new emitter samples, so their error averages out like the rest of the light set's. Sampled
+  // where a few emitters make light sampling with MIS cheap and a single light set would keep its
+  // emitter samples' error. Measured by `bench/bench_light_sampler.py --choice direct` (README,
+  // What a scene pays): progressive vsl-cuts through the cut is within 1.18x of sampling on every
+  // scene of data/ and up to 1.8x better, where the count rule was 1.41x behind on the glossy
+  // Cornell box (vpl-cuts: 1.19x and 1.52x).
+  // The environment stays sampled (with MIS against the BSDF) unless --direct-env cut: as fixed
+  // directions in the tree its glossy reflections become dots (README).
+  const size_t emitters = ls.emissiveTris.size() + ls.punctual.size();
+  const bool renewed = p.radius.progressive || p.many.vpl.progressive;
+  if (p.many.direct == DirectMode::Auto && (emitters == 0 || (emitters <= kAutoTreeEmitters && !renewed))) {
+    plan.reason = std::to_string(emitters) + " emitters, at most " + std::to_string(kAutoTreeEmitters) +
+                  ", one light set: light sampling with MIS";
     return plan;
   }
   plan.cut = true;
