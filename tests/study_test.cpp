@@ -131,10 +131,14 @@ TEST(Study, ProgressiveRunsGiveCurves) {
   p.width = p.height = 16;
   p.methods = {"pt", "vsl-cuts"};
   p.sweeps["--stochastic"] = {"false"};
+  // Direct light sampled: through the cut (the progressive default) each iteration would also
+  // build the 4,096 emitter samples into its tree, 14x its 300 lights, and under the sanitizer
+  // only one iteration would fit in the budget.
+  p.options["--direct"] = "sample";
   p.ptTimes = {0.05, 0.2};
   p.lights = {300};
   p.spps = {1};
-  p.progressiveTime = 0.6;
+  p.progressiveTime = 1.0;
   p.quiet = true;
   Log log;
   log.quiet = true;
