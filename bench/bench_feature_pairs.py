@@ -18,8 +18,10 @@ VSL blur: what the VSL machinery costs where nothing is glossy).
 
 Each figure is the best of --repeats of the CLI's own prepare + render seconds (its --stats),
 interleaved; the cost is variant / base - 1. Target: at most 2% where the feature is absent or
-present but unseen. The MPI pair (a build with MPI run alone against one without) needs two
-builds and is not run here."""
+present but unseen. The MPI pair needs a second build: with --plain-cli PATH (a vslcuts built
+with -DVSLCUTS_MPI=OFF) the base room is rendered by that binary and by this one (built with MPI,
+run alone, without mpirun), both as prepare + render and as the process's wall time (which
+holds MPI's start-up)."""
 import argparse
 import base64
 import json
@@ -28,6 +30,7 @@ import struct
 import subprocess
 import sys
 import tempfile
+import time
 import zlib
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -109,12 +112,15 @@ def black_env(path):
     return path
 
 
-def timed(scene, method, a, tmp, extra=()):
+def timed(scene, method, a, tmp, extra=(), cli=CLI, wall=None):
     stats = os.path.join(tmp, "s.json")
-    args = [CLI, "render", scene, "--method", method, "--width", str(a.size), "--height", str(a.size),
+    args = [cli, "render", scene, "--method", method, "--width", str(a.size), "--height", str(a.size),
             "--spp", str(a.spp), "--lights", str(a.lights), "--seed", "1", "-q", "--no-png",
             "-o", os.path.join(tmp, "o.exr"), "--stats", stats] + list(extra)
+    start = time.monotonic()
     subprocess.run(args, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    if wall is not None:
+        wall.append(time.monotonic() - start)
     with open(stats) as f:
         st = json.load(f)
     return st["time"]["prepare"] + st["time"]["render"], st
@@ -127,6 +133,7 @@ def main():
     ap.add_argument("--lights", type=int, default=10000)
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--methods", default="pt,vsl-cuts")
+    ap.add_argument("--plain-cli", help="a vslcuts built without MPI: adds the MPI pair")
     a = ap.parse_args()
     with tempfile.TemporaryDirectory(prefix="vslcuts-pairs-") as tmp:
         def write(name, doc):
@@ -159,6 +166,16 @@ def main():
             t1 = min(t1, timed("builtin:cornell_box", "vsl-cuts", a, tmp)[0])
         print("| diffuse Cornell box: vpl-cuts -> vsl-cuts | both | %.3f | %.3f | %+.1f%% | |" % (t0, t1,
                                                                                              100 * (t1 / t0 - 1)))
+        if a.plain_cli:
+            for method in a.methods.split(","):
+                t0 = t1 = float("inf")
+                w0, w1 = [], []
+                for _ in range(a.repeats):
+                    t0 = min(t0, timed(base, method, a, tmp, cli=a.plain_cli, wall=w0)[0])
+                    t1 = min(t1, timed(base, method, a, tmp, wall=w1)[0])
+                print("| without MPI -> built with MPI, run alone | %s | %.3f | %.3f | %+.1f%% | wall %.3f -> %.3f s, "
+                      "%+.1f%% |" % (method, t0, t1, 100 * (t1 / t0 - 1), min(w0), min(w1), 100 * (min(w1) / min(w0) - 1)),
+                      flush=True)
     return 0
 
 

@@ -1,14 +1,16 @@
 #!/usr/bin/env python3
 """MRCS at a fixed cluster count as the light count grows: vsl-mrcs against the VSL brute force on
 the same light set and camera samples (a pair's random numbers are keyed by its shading point and
-light, so what differs is the clustering and the representatives' own noise), with the cluster's
-sphere on each representative (the default) and with its own k-NN sphere.
+light, so what differs is the clustering and the representatives' own noise), in three variants:
+the default (the near field evaluated member by member, the cluster's spread as the
+representative's sphere beyond it), the near field with the representatives' own spheres, and the
+paper's MRCS (the representative alone, its own k-NN sphere).
 
     python3 bench/bench_mrcs_lights.py [--scenes builtin:glossy_room,...] [--lights 10000,100000]
                                        [--clusters 300] [--size 32] [--spp 4] [--seeds 2]
 
-Prints one row per scene, light count and sphere choice: relMSE against brute force and the
-mean ratio, averaged over the seeds. An accuracy figure, not a speed one (brute force at 10^5
+Prints one row per scene and light count: per variant, relMSE against brute force, the mean ratio
+and the render's pairs per pixel, averaged over the seeds. An accuracy figure, not a speed one (brute force at 10^5
 VSLs is a minute per seed at 32x32)."""
 import argparse
 import json
@@ -31,6 +33,11 @@ def compare(test, ref):
     return json.loads(r.stdout)
 
 
+def pairs_per_pixel(stats):
+    """Light-point pairs per pixel, over all its samples (`--stats` pairs_per_pixel)."""
+    return stats["pairs_per_pixel"]
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--scenes", default="builtin:glossy_room,builtin:cornell_glossy,builtin:spot_room_patch")
@@ -40,24 +47,31 @@ def main():
     ap.add_argument("--spp", type=int, default=4)
     ap.add_argument("--seeds", type=int, default=2)
     a = ap.parse_args()
-    print("| scene | lights | cluster spheres: relMSE vs brute, mean | own spheres: relMSE, mean |")
-    print("|---|---|---|---|")
+    variants = [("near field, cluster spheres", []),
+                ("near field, own spheres", ["--cluster-spheres", "false"]),
+                ("paper (own spheres)", ["--near-field", "0", "--cluster-spheres", "false"])]
+    print("| scene | lights | " + " | ".join(v[0] + ": relMSE vs brute, mean, pairs/px" for v in variants) + " |")
+    print("|---|---|" + "---|" * len(variants))
     with tempfile.TemporaryDirectory(prefix="vslcuts-mrcs-") as tmp:
         for scene in a.scenes.split(","):
             for n in [int(x) for x in a.lights.split(",")]:
-                acc = {True: [0.0, 0.0], False: [0.0, 0.0]}
+                acc = [[0.0, 0.0, 0.0] for _ in variants]
                 for seed in range(1, a.seeds + 1):
                     ref = os.path.join(tmp, "brute.exr")
                     render(ref, scene, "vsl", n, seed, a)
-                    for spheres in (True, False):
+                    for v, (_, extra) in enumerate(variants):
                         out = os.path.join(tmp, "mrcs.exr")
+                        stats = os.path.join(tmp, "mrcs.json")
                         render(out, scene, "vsl-mrcs", n, seed, a,
-                               ["--clusters", str(a.clusters), "--cluster-spheres", str(spheres).lower()])
+                               ["--clusters", str(a.clusters), "--stats", stats] + extra)
                         m = compare(out, ref)
-                        acc[spheres][0] += m["relmse"] / a.seeds
-                        acc[spheres][1] += m["mean_luminance_ratio"] / a.seeds
-                print("| %s | %d | %.4f, %.3f | %.4f, %.3f |" % (scene, n, acc[True][0], acc[True][1], acc[False][0],
-                                                                  acc[False][1]), flush=True)
+                        with open(stats) as f:
+                            st = json.load(f)
+                        acc[v][0] += m["relmse"] / a.seeds
+                        acc[v][1] += m["mean_luminance_ratio"] / a.seeds
+                        acc[v][2] += pairs_per_pixel(st) / a.seeds
+                print("| %s | %d | " % (scene, n) + " | ".join("%.4f, %.3f, %.0f" % tuple(x) for x in acc) + " |",
+                      flush=True)
     return 0
 
 

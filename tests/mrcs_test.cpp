@@ -198,7 +198,9 @@ TEST(Mrcs, AsManyClustersAsLightsIsBruteForceBitForBit) {
 // lights over the representative choice (and the rows' jitter): with 64 rows every light reaches
 // some row (checked: no zero columns); with 3 rows many reach none, and their clusters, chosen by
 // power, keep the estimate unbiased. VPLs without clamping make each pair deterministic, so seeds
-// differ only in the choices. H0: E[mean(MRCS) - mean(brute)] = 0; two-sided Student's t with
+// differ only in the choices. The near field (the default) splits each cluster per pixel into
+// members evaluated themselves and a representative for the rest, and must stay unbiased.
+// H0: E[mean(MRCS) - mean(brute)] = 0; two-sided Student's t with
 // 63 degrees of freedom at 0.1% (|t| < 3.39); a 5% bias of the weights gives t = 4.5 (measured).
 TEST(Mrcs, UnbiasedOverRepresentativeChoices) {
   Log log;
@@ -228,6 +230,7 @@ TEST(Mrcs, UnbiasedOverRepresentativeChoices) {
       }
       zeroShare += prep["mrcs"]["zero_column_flux_share"].get<double>() / K;
       ASSERT_LE(prep["mrcs"]["clusters"].get<int>(), 48);
+      ASSERT_GT(prep["mrcs"]["clusters_with_near_field"].get<int>(), 0) << "the near field's split is not tested";
       s += d, s2 += d * d;
     }
     if (rows == 3) {
@@ -264,46 +267,52 @@ TEST(Mrcs, StatsReportRowsClustersAndPhasesForAnyThreadCount) {
   EXPECT_EQ(differ, 0u) << "the clustering depends on the thread count";
 }
 
-// VSL representatives with the cluster's sphere, calibrated at the rows: at a fixed cluster count
-// the error against brute force on the same lights grows with the light count when each
-// representative keeps its own (ever smaller) sphere; with the cluster's spread it is lower at
-// both counts, and the calibration keeps the image's mean (it still grows in the rooms). Three
-// seeds averaged, 100 clusters, 16x16 glossy room; the seeds are fixed: the figures are deterministic.
-TEST(Mrcs, ClusterSpheresKeepTheErrorAsLightsGrow) {
+// At a fixed cluster count the error against brute force on the same lights must not grow with
+// the light count. Without the near field it does: each representative carries its cluster's flux
+// in its own sphere, which shrinks as the lights get denser (splotches next to it, sharper
+// highlights on glossy receivers). With the near field (members within the cluster's spread are
+// evaluated themselves) and the cluster's spread as the sphere beyond it, both scales follow the
+// cluster, not the light count. Glossy room, 16x16, 2 spp, 100 rows and clusters, 2,000 against
+// 20,000 VSLs, four seeds (fixed: the figures are deterministic); the statistic is the mean over
+// the seeds of log(relMSE at 20,000 / relMSE at 2,000), paired by seed.
+TEST(Mrcs, NearFieldKeepsTheErrorAsLightsGrow) {
   Log log;
   log.quiet = true;
   auto scene = loadBuiltinScene("glossy_room", log);
-  // The reference is the brute force on the same light set and the same camera samples: a VSL
-  // pair's random numbers are keyed by its shading point and light, so what differs is the
-  // clustering alone (and the representatives' own noise, weighted by their clusters).
+  // The reference is the brute force on the same light set and camera samples: a VSL pair's
+  // random numbers are keyed by its shading point and light, so what differs is the clustering
+  // and the representatives' own noise, weighted by their clusters.
   auto renderSet = [&](MethodParams mp, uint64_t seed) {
     mp.trace.seed = seed;
     return test::renderMethod(*scene, mp, 16, 2, seed).color;
   };
-  double with[2] = {0, 0}, without[2] = {0, 0}, meanWith[2] = {0, 0};
-  for (int k = 0; k < 2; ++k) {
-    const size_t n = k == 0 ? 2000 : 20000;
-    for (uint64_t seed : {1, 2, 3}) {
+  constexpr int kSeeds = 4;
+  double logRise[2] = {0, 0}, mean[2] = {0, 0};  // [near field on, off]
+  for (uint64_t seed = 1; seed <= kSeeds; ++seed) {
+    double e[2][2];
+    for (int k = 0; k < 2; ++k) {
       MethodParams bf;
       bf.method = "vsl";
-      bf.trace.count = n;
+      bf.trace.count = k == 0 ? 2000 : 20000;
       Image ref = renderSet(bf, seed);
-      for (bool spheres : {true, false}) {
+      for (int near = 0; near < 2; ++near) {
         MethodParams mr = bf;
         mr.method = "vsl-mrcs";
         mr.many.mrcs.rows = 100;
         mr.many.mrcs.clusters = 100;
-        mr.many.mrcs.clusterSpheres = spheres;
-        ImageMetrics e = compareImages(renderSet(mr, seed), ref);
-        (spheres ? with[k] : without[k]) += e.relMse / 3;
-        if (spheres) meanWith[k] += e.meanRatio / 3;
+        mr.many.mrcs.nearField = near == 0 ? 1.0f : 0.0f;
+        mr.many.mrcs.clusterSpheres = near == 0;
+        ImageMetrics m = compareImages(renderSet(mr, seed), ref);
+        e[near][k] = m.relMse;
+        mean[near] += m.meanRatio / (2 * kSeeds);
       }
     }
+    for (int near = 0; near < 2; ++near) logRise[near] += std::log(e[near][1] / e[near][0]) / kSeeds;
   }
-  // Measured: with 0.055 -> 0.109, without 0.128 -> 0.199; means 0.96 and 1.00 of brute force.
-  EXPECT_LT(with[1], without[1]);
-  EXPECT_LT(with[0], without[0]);
-  // The calibration moves a cluster's light rather than dropping it. The band is wide (16x16,
-  // three seeds) but not loose: the same spheres uncalibrated keep 0.93 and 0.89 of the light.
-  for (double m : meanWith) EXPECT_NEAR(m, 1.0, 0.08);
+  // Measured: 0.82x with the near field (the error falls), 2.24x without; means 0.982 and 1.046.
+  EXPECT_LT(std::exp(logRise[0]), 1.2) << "with the near field the error rises with the light count";
+  EXPECT_GT(std::exp(logRise[1]), 2.0) << "without it the error no longer rises: the test cannot tell them apart";
+  // The near field is unbiased; the grown spheres beyond it blur, and lose light at grazing
+  // receivers only at the near field's edge.
+  EXPECT_NEAR(mean[0], 1.0, 0.03);
 }

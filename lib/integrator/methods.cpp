@@ -130,14 +130,23 @@ const GathererInfo kMrcs{
      integerOption("--clusters", [](MethodParams& p) -> int& { return p.many.mrcs.clusters; }, 1, 1 << 30,
                    "mrcs: light clusters (lights evaluated per shading point)")
          .swept({"300", "1000"}, "c"),
+     realOption("--near-field", [](MethodParams& p) -> float& { return p.many.mrcs.nearField; }, 0, 1e6,
+                "mrcs: a cluster's members within this many times its spread of a shading point are evaluated "
+                "themselves, the representative stands for the rest (unbiased; 0: the representative alone)"),
      booleanOption("--cluster-spheres", [](MethodParams& p) -> bool& { return p.many.mrcs.clusterSpheres; },
-                   "vsl-mrcs: a cluster's representative gets a sphere of the cluster's spread (true), or keeps "
-                   "its own k-NN sphere (false)")},
-    false, [](const MethodParams& p) { return makeMrcsGatherer(p.many.mrcs); },
-    // The reduced matrix (a float per row and light), its column norms and projections.
+                   "vsl-mrcs: beyond the near field a representative's sphere grows by its cluster's spread, shrunk "
+                   "with progressive radii (true), or keeps its own k-NN sphere (false)")},
+    false,
+    [](const MethodParams& p) {
+      MrcsParams m = p.many.mrcs;
+      m.sphereShrink = p.radius.shrink;
+      return makeMrcsGatherer(m);
+    },
+    // The reduced matrix (a float per row and light), its column norms and projections, the
+    // near field's member list and positions.
     [](const MethodParams& p) {
       double rows = std::max(1, p.many.mrcs.rows);
-      return 4 * rows + 4 * std::min(rows, 32.0) + 40;
+      return 4 * rows + 4 * std::min(rows, 32.0) + 56;
     }};
 // Every many-light method's.
 const std::vector<MethodOption>& manyLightOptions() {

@@ -345,7 +345,6 @@ class MrcsGatherer : public Gatherer {
     // Column-major (a light's R values together, as the clustering reads them); each row is
     // summed in a buffer of its own and then scattered, so the matrix is never held twice.
     std::vector<float> columns(R * m, 0.0f);
-    std::vector<std::vector<ShadingPoint>> rowPoints(R);  // kept for the cluster spheres' calibration
     auto t0 = std::chrono::steady_clock::now();
     RayCounters rowCounters;
     {
@@ -361,7 +360,6 @@ class MrcsGatherer : public Gatherer {
             if (interruptRequested()) return;
             pts.clear();
             ctx.cameraPoints(rowRay(r, 0x6d72637372ULL), rc, pts);
-            rowPoints[r] = pts;
             std::fill(row.begin(), row.end(), 0.0f);
             for (const ShadingPoint& x : pts)
               for (size_t j = 0; j < m; ++j) {
@@ -394,116 +392,146 @@ class MrcsGatherer : public Gatherer {
       const float* v = &columns[j * R];
       if (std::all_of(v, v + R, [](float x) { return x == 0.0f; })) zeroFlux += power[j];
     }
-    reps_.clear();
+    // The near field (see gather()): per cluster of two or more lights, the members' centroid and
+    // spread weighted as the representative's choice is (the reduced norms, for an unseen cluster
+    // the power), the radius within which a member is evaluated itself, and a bound on the
+    // members' distance from the centroid for the quick test.
+    clusters_.clear();
     repLights_.clear();
+    members_.clear();
+    memberPos_.clear();
     const std::vector<VirtualLight>& L = *ctx.lights;
-    // A VSL representative stands for its whole cluster: its sphere, sized by the k-NN for its own
-    // neighbourhood, would put the cluster's flux into a highlight of one light's size (the
-    // splotches of few clusters over many lights). It gets the cluster's spread instead:
-    // r^2 = r_own^2 + sum_j n_j |y_j - y_rep|^2 / sum_j n_j over the members j (n_j their reduced
-    // column norms, the weights of the representative's choice), at most kCapScale times the set's
-    // largest radius: the cap shrinks with the set's radii, so that progressive iterations (whose
-    // radii shrink) keep MRCS consistent, and 3 lets a cluster's sphere reach its spread at 10^5
-    // lights where 1 did not (chosen by the error against brute force, README: MRCS).
-    constexpr float kCapScale = 3.0f;
-    float rCap = 0;
-    if (ctx.kind->spherical() && p_.clusterSpheres)
-      for (const VirtualLight& l : L) rCap = std::max(rCap, kCapScale * l.radius);
-    double grown = 0;
+    size_t withNear = 0;
+    double nearRadiusSum = 0;
     for (const auto& c : cl.clusters) {
-      reps_.push_back({c.representative, c.weight, -1});
-      // Unseen clusters keep their own spheres: no row could calibrate a grown one.
-      if (!(rCap > 0) || c.members.size() < 2 || c.unseen) continue;
-      const VirtualLight& rep = L[c.representative];
-      double wsum = 0, spread = 0;
-      for (uint32_t j : c.members) {
-        double n = 0;
-        for (size_t r = 0; r < R; ++r) n += double(columns[size_t(j) * R + r]) * columns[size_t(j) * R + r];
-        n = std::sqrt(n);
-        glm::dvec3 d = glm::dvec3(L[j].p) - glm::dvec3(rep.p);
-        wsum += n, spread += n * glm::dot(d, d);
+      Cluster k;
+      k.rep = c.representative;
+      k.weight = c.weight;
+      if (c.members.size() >= 2 && p_.nearField > 0) {
+        glm::dvec3 centroid(0);
+        double wsum = 0;
+        std::vector<double> wj(c.members.size());
+        for (size_t q = 0; q < c.members.size(); ++q) {
+          const uint32_t j = c.members[q];
+          double n = 0;
+          if (c.unseen) {
+            n = power[j];
+          } else {
+            for (size_t r = 0; r < R; ++r) n += double(columns[size_t(j) * R + r]) * columns[size_t(j) * R + r];
+            n = std::sqrt(n);
+          }
+          wj[q] = n;
+          wsum += n;
+          centroid += n * glm::dvec3(L[j].p);
+        }
+        if (wsum > 0) {
+          centroid /= wsum;
+          double spread2 = 0, reach = 0;
+          for (size_t q = 0; q < c.members.size(); ++q) {
+            glm::dvec3 d = glm::dvec3(L[c.members[q]].p) - centroid;
+            spread2 += wj[q] * glm::dot(d, d);
+            reach = std::max(reach, glm::length(d));
+          }
+          const double spread = std::sqrt(spread2 / wsum);
+          const double near = p_.nearField * spread;
+          // A VSL representative stands, beyond the near radius, for lights spread over the
+          // cluster: with its own sphere it would put the cluster's flux into a highlight of one
+          // light's size on a glossy receiver. Its sphere gets the spread, added in quadrature to
+          // its own radius and shrunk with the progressive iteration's radii, so that the blur's
+          // bias falls with them as the own spheres' does. Only points beyond the near radius
+          // see it, under a cone of half-angle at most about asin(shrink / near_field): the
+          // light a grown sphere loses below a receiver's horizon (which no calibration puts
+          // back where it belongs) is confined to the first iterations' edge of the near field.
+          if (ctx.kind->spherical() && p_.clusterSpheres) {
+            VirtualLight v = L[c.representative];
+            const double g = p_.sphereShrink * spread;
+            v.radius = float(std::sqrt(double(v.radius) * v.radius + g * g));
+            k.own = int32_t(repLights_.size());
+            repLights_.push_back(v);
+          }
+          if (near > 0) {
+            k.centroid = Vec3(centroid);
+            k.near2 = float(near * near);
+            // Every member lies within `reach` of the centroid, so a point farther than reach +
+            // near from it has no member within `near` (the margin covers float rounding).
+            const double outer = (reach + near) * 1.0001 + 1e-6 * (glm::length(centroid) + reach);
+            k.outer2 = float(outer * outer);
+            k.first = uint32_t(members_.size());
+            for (uint32_t j : c.members) members_.push_back(j), memberPos_.push_back(L[j].p);
+            k.count = uint32_t(c.members.size());
+            ++withNear;
+            nearRadiusSum += near;
+          }
+        }
       }
-      if (!(wsum > 0)) continue;
-      float r = std::min(rCap, float(std::sqrt(double(rep.radius) * rep.radius + spread / wsum)));
-      if (!(r > rep.radius)) continue;
-      VirtualLight v = rep;
-      v.radius = r;
-      reps_.back().own = int32_t(repLights_.size());
-      repLights_.push_back(v);
-      grown += r / std::max(rep.radius, 1e-30f);
-    }
-    // A grown sphere loses light where it reaches behind its own surface or into a receiver's
-    // (the cone's part below either horizon): at the rows, where both are known, the cluster's
-    // weight is rescaled by the representative's light with its own sphere over that with the
-    // grown one, so that the blur moves the cluster's light rather than dropping it. The ratio
-    // is an estimate from the rows: without light at them it stays 1, and it is bounded by 16
-    // (grown spheres lose up to about half their light at the rows of a room). It is a ratio of
-    // two sums over the same rows, which rise together where a row falls next to the light, so
-    // it saturates there and some near-field light stays lost; the loss grows as the radii
-    // shrink (README, Progressive rendering: 0.969 +- 0.012 of brute force on the glossy room at
-    // the radii of a 50th iteration). The grown sphere at a second, independent set of rows
-    // has no such saturation but a noisy denominator: 1.045 +- 0.017 there, and 0.977 +- 0.019
-    // with four such sets; the same rows keep the lower variance.
-    double calibrationSum = 0;
-    size_t calibrated = 0;
-    if (!repLights_.empty()) {
-      std::vector<double> ratio(reps_.size(), 1.0);
-      tbb::task_arena arena(ctx.threads > 0 ? ctx.threads : tbb::task_arena::automatic);
-      tbb::enumerable_thread_specific<RayCounters> counters;
-      arena.execute([&] {
-        tbb::parallel_for(size_t(0), reps_.size(), [&](size_t i) {
-          const Rep& rp = reps_[i];
-          if (rp.own < 0) return;
-          RayCounters& rc = counters.local();
-          double own = 0, wide = 0;
-          for (size_t r = 0; r < R; ++r) own += columns[size_t(rp.light) * R + r];
-          for (size_t r = 0; r < R; ++r)
-            for (const ShadingPoint& x : rowPoints[r]) {
-              float v = luminance(x.beta * ctx.pairWith(repLights_[size_t(rp.own)], x, rc));
-              wide += std::isfinite(v) ? v : 0.0f;
-            }
-          if (own > 0 && wide > 0) ratio[i] = std::clamp(own / wide, 1.0 / 16, 16.0);
-        });
-      });
-      for (const RayCounters& c : counters) rowCounters += c;
-      for (size_t i = 0; i < reps_.size(); ++i)
-        if (reps_[i].own >= 0) reps_[i].weight *= ratio[i], calibrationSum += ratio[i], ++calibrated;
+      clusters_.push_back(k);
     }
     stats["mrcs"] = {{"rows", R},
                      {"clusters_requested", p_.clusters},
-                     {"clusters", reps_.size()},
+                     {"clusters", clusters_.size()},
                      {"zero_columns", cl.zeroColumns},
                      {"zero_column_clusters", cl.unseenClusters},
-                     {"zero_column_flux_share", flux > 0 && reps_.size() < m ? zeroFlux / flux : 0.0},
+                     {"zero_column_flux_share", flux > 0 && clusters_.size() < m ? zeroFlux / flux : 0.0},
                      {"row_pairs", rowCounters.sum[ctx.pairSlot]},
                      {"time_rows", tRows},
                      {"time_clustering", tCluster},
                      {"matrix_bytes", R * m * sizeof(float)},
-                     {"representatives_with_cluster_sphere", repLights_.size()},
-                     {"cluster_sphere_growth_mean", repLights_.empty() ? 1.0 : grown / double(repLights_.size())},
-                     {"cluster_sphere_calibration_mean", calibrated ? calibrationSum / double(calibrated) : 1.0}};
-    if (m > 0 && cl.zeroColumns == m && reps_.size() < m)
+                     {"near_field", p_.nearField},
+                     {"clusters_with_near_field", withNear},
+                     {"near_field_radius_mean", withNear ? nearRadiusSum / double(withNear) : 0.0}};
+    if (m > 0 && cl.zeroColumns == m && clusters_.size() < m)
       stats["warnings"].push_back("mrcs: all " + std::to_string(m) + " reduced columns are zero (no virtual light reaches the " +
                                   std::to_string(R) + " sampled pixels): the clusters follow position and power alone");
   }
 
+  // Per cluster: the members within the near radius of x are evaluated themselves (weight 1),
+  // and the representative, when it is not one of them, stands for the rest with its weight.
+  // Over the representative's choice (probability p_j, weight 1 / p_j) the expectation is
+  // sum_{near} f_j + sum_j p_j [j far] f_j / p_j = sum_j f_j: unbiased for every point. Far from
+  // x the members' light differs from the representative's by its direction and distance only,
+  // so a representative's pair is bounded by the cluster's flux over the near radius squared: no
+  // splotch of a whole cluster's flux at a light's own sphere, whatever the light count. The near
+  // radius follows the cluster's spread, which does not shrink with the light count.
   Spectrum gather(const GatherContext& ctx, const ShadingPoint& x, Rng& rng, RayCounters& c, float*) const override {
     glm::dvec3 sum(0);
-    for (const Rep& r : reps_)
-      sum += glm::dvec3(r.own >= 0 ? ctx.pairWith(repLights_[size_t(r.own)], x, c) : ctx.pair(r.light, x, c)) *
-             r.weight;
+    const Vec3 p = x.si.p;
+    auto dist2 = [&](const Vec3& y) {
+      Vec3 d = y - p;
+      return glm::dot(d, d);
+    };
+    for (const Cluster& k : clusters_) {
+      auto repPair = [&] { return k.own >= 0 ? ctx.pairWith(repLights_[size_t(k.own)], x, c) : ctx.pair(k.rep, x, c); };
+      if (k.count == 0 || !(dist2(k.centroid) < k.outer2)) {
+        sum += glm::dvec3(repPair()) * k.weight;
+        continue;
+      }
+      bool repNear = false;
+      for (uint32_t q = k.first; q < k.first + k.count; ++q)
+        if (dist2(memberPos_[q]) < k.near2) {
+          sum += glm::dvec3(ctx.pair(members_[q], x, c));
+          repNear |= members_[q] == k.rep;
+        }
+      if (!repNear) sum += glm::dvec3(repPair()) * k.weight;
+    }
     return Spectrum(sum);
   }
 
  private:
-  struct Rep {
-    uint32_t light;
-    double weight;
-    int32_t own;  // >= 0: its light with the cluster's sphere, repLights_[own]
+  struct Cluster {
+    uint32_t rep = 0;
+    double weight = 1;
+    // Near field (count > 0): members_[first, first + count), their centroid, the squared near
+    // radius and the squared distance from the centroid beyond which no member is near.
+    uint32_t first = 0, count = 0;
+    Vec3 centroid{0};
+    float near2 = 0, outer2 = 0;
+    int32_t own = -1;  // >= 0: the representative with the cluster's sphere, repLights_[own]
   };
   MrcsParams p_;
-  std::vector<Rep> reps_;
+  std::vector<Cluster> clusters_;
   std::vector<VirtualLight> repLights_;
+  std::vector<uint32_t> members_;
+  std::vector<Vec3> memberPos_;
 };
 
 }  // namespace

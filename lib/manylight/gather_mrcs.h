@@ -17,7 +17,9 @@
 //    unseen cluster: power_j / sum_C power_i), weighted by the inverse (a single light: weight
 //    1), so the image is unbiased over the choice for every pixel, and progressive iterations
 //    (new lights, new choices) converge to the light set's image; each pixel evaluates the
-//    representatives with visibility. With clusters >= the light count every light is its own
+//    representatives with visibility. Near field: the members of a cluster within `near_field`
+//    times its spread of a point are evaluated themselves there, and the representative stands
+//    for the rest (still unbiased; no splotch of a cluster's flux next to its representative). With clusters >= the light count every light is its own
 //    cluster: brute force.
 //
 // | parameter | default | meaning                                       |
@@ -25,6 +27,7 @@
 // | rows      | 300     | sampled pixels (rows of the reduced matrix)   |
 // | clusters  | 1000    | light clusters (columns rendered per pixel)   |
 // | seed      | 0       | added to the render seed for the choices      |
+// | nearField | 1       | near radius in cluster spreads (0: none)      |
 #pragma once
 
 #include <vector>
@@ -37,9 +40,14 @@ struct MrcsParams {
   int rows = 300;
   int clusters = 1000;
   uint64_t seed = 0;
-  // VSLs: a cluster's representative gets a sphere of the cluster's spread (gather_mrcs.cpp);
-  // false keeps its own k-NN sphere.
+  // Members within nearField x their cluster's spread of a shading point are evaluated
+  // themselves and the representative stands for the rest (gather_mrcs.cpp); 0: the
+  // representative alone, as in the paper.
+  float nearField = 1.0f;
+  // VSLs: beyond the near field a representative's sphere grows by the cluster's spread
+  // (shrunk with sphereShrink, a progressive iteration's radius factor, set by the method).
   bool clusterSpheres = true;
+  float sphereShrink = 1.0f;
 };
 
 // A clustering of the columns of a reduced matrix and one representative per cluster.
