@@ -312,7 +312,9 @@ TEST(Mrcs, NearFieldKeepsTheErrorAsLightsGrow) {
   // Measured: 0.82x with the near field (the error falls), 2.24x without; means 0.982 and 1.046.
   EXPECT_LT(std::exp(logRise[0]), 1.2) << "with the near field the error rises with the light count";
   EXPECT_GT(std::exp(logRise[1]), 2.0) << "without it the error no longer rises: the test cannot tell them apart";
-  // The near field is unbiased; the grown spheres beyond it blur, and lose light at grazing
-  // receivers only at the near field's edge.
+  // The near field is unbiased; the grown spheres beyond it blur (a bias, not noise), and lose
+  // light at grazing receivers only at the near field's edge. 3% is the bias allowed for that
+  // blur, a bound stated here, not derived from the samples (the old calibrated spheres kept
+  // 0.93 and 0.89 of the light uncalibrated on this scene); measured 0.982.
   EXPECT_NEAR(mean[0], 1.0, 0.03);
 }

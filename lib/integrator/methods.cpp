@@ -135,7 +135,8 @@ const GathererInfo kMrcs{
                 "themselves, the representative stands for the rest (unbiased; 0: the representative alone)"),
      booleanOption("--cluster-spheres", [](MethodParams& p) -> bool& { return p.many.mrcs.clusterSpheres; },
                    "vsl-mrcs: beyond the near field a representative's sphere grows by its cluster's spread, shrunk "
-                   "with progressive radii (true), or keeps its own k-NN sphere (false)")},
+                   "with progressive radii (true), or keeps its own k-NN sphere (false; always without a near "
+                   "field)")},
     false,
     [](const MethodParams& p) {
       MrcsParams m = p.many.mrcs;

@@ -489,9 +489,11 @@ class MrcsGatherer : public Gatherer {
   // Over the representative's choice (probability p_j, weight 1 / p_j) the expectation is
   // sum_{near} f_j + sum_j p_j [j far] f_j / p_j = sum_j f_j: unbiased for every point. Far from
   // x the members' light differs from the representative's by its direction and distance only,
-  // so a representative's pair is bounded by the cluster's flux over the near radius squared: no
-  // splotch of a whole cluster's flux at a light's own sphere, whatever the light count. The near
-  // radius follows the cluster's spread, which does not shrink with the light count.
+  // so a diffuse receiver's pair from the representative is bounded by about the cluster's flux
+  // over the near radius squared, not over its own sphere's radius squared. The near radius
+  // follows the cluster's spread, which does not shrink with the light count. (The error against
+  // brute force at a fixed cluster count still rises from 10^4 to 10^5 lights on some scenes,
+  // 1.3-2.4x, README: MRCS; the cause is not found.)
   Spectrum gather(const GatherContext& ctx, const ShadingPoint& x, Rng& rng, RayCounters& c, float*) const override {
     glm::dvec3 sum(0);
     const Vec3 p = x.si.p;

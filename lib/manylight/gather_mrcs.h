@@ -19,8 +19,8 @@
 //    (new lights, new choices) converge to the light set's image; each pixel evaluates the
 //    representatives with visibility. Near field: the members of a cluster within `near_field`
 //    times its spread of a point are evaluated themselves there, and the representative stands
-//    for the rest (still unbiased; no splotch of a cluster's flux next to its representative). With clusters >= the light count every light is its own
-//    cluster: brute force.
+//    for the rest (still unbiased; a representative's pair is no longer evaluated next to it).
+//    With clusters >= the light count every light is its own cluster: brute force.
 //
 // | parameter | default | meaning                                       |
 // |-----------|---------|-----------------------------------------------|
@@ -46,6 +46,8 @@ struct MrcsParams {
   float nearField = 1.0f;
   // VSLs: beyond the near field a representative's sphere grows by the cluster's spread
   // (shrunk with sphereShrink, a progressive iteration's radius factor, set by the method).
+  // Only with a near field: without one a grown sphere would light the points next to it too,
+  // where it loses light below their horizon, so nearField 0 keeps the own spheres.
   bool clusterSpheres = true;
   float sphereShrink = 1.0f;
 };
