@@ -798,8 +798,13 @@ def build_glossy_room(strength):
     return b, info
 
 
-def build_furnace():
-    b = GltfBuilder("furnace")
+def build_furnace(mirror=False):
+    """The white furnace: a closed 2 m cube whose walls emit Le = 1 and reflect rho = 0.5, seen
+    from its centre, so every pixel is Le / (1 - rho) = 2. With `mirror`, a perfect mirror
+    sphere (metal, F0 = 1, roughness 0: it reflects all light and emits none) stands in the
+    lower front corner of the view; the uniform field makes it invisible, so the answer is still
+    2 everywhere, but the walls see part of their light through it (issue #28)."""
+    b = GltfBuilder("furnace_mirror" if mirror else "furnace")
     m = lambert("furnace_wall", (0.5, 0.5, 0.5))
     m["emissiveFactor"] = [1.0, 1.0, 1.0]
     m["extensions"][EXT_EMISSIVE_STRENGTH] = {"emissiveStrength": 1.0}
@@ -807,6 +812,10 @@ def build_furnace():
     md = MeshData()
     box_inward(md, (-1.0, -1.0, -1.0), (1.0, 1.0, 1.0))
     b.add_mesh_node("furnace_walls", [(md, mat)])
+    if mirror:
+        sm = MeshData()
+        uv_sphere(sm, (0.3, -0.45, -0.5), 0.45)
+        b.add_mesh_node("mirror_sphere", [(sm, b.material(metal("mirror", (1.0, 1.0, 1.0), 0.0)))])
     b.add_camera("camera", (0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 1.0), math.radians(60.0))
     return b
 
@@ -1366,6 +1375,8 @@ def main():
     outputs.append((b.write(os.path.join(DATA_DIR, "glossy_room.gltf")), "room"))
     outputs.append((build_veach_mis().write(os.path.join(DATA_DIR, "veach_mis.gltf")), "open"))
     outputs.append((build_furnace().write(os.path.join(TEST_DATA_DIR, "furnace.gltf")), "furnace"))
+    outputs.append((build_furnace(mirror=True).write(os.path.join(TEST_DATA_DIR, "furnace_mirror.gltf")),
+                    "furnace"))
     outputs.append((build_plane_point().write(os.path.join(TEST_DATA_DIR, "plane_point.gltf")),
                     "open"))
     outputs.append((build_two_plates().write(os.path.join(TEST_DATA_DIR, "two_plates.gltf")),

@@ -124,6 +124,31 @@ TEST(ManyLight, FurnaceVsl) {
   EXPECT_LT(tol, 0.05);
 }
 
+// The furnace with a perfect mirror sphere (F0 = 1, roughness 0) in view: the field stays
+// uniform, so every pixel is still 2, but a wall sees part of its light (emission and the
+// walls' reflection) through the mirror, where no virtual light is stored and a light's shadow
+// ray cannot bend. With the delta paths (many_light.h) a smooth point's sampled ray goes on
+// through the mirror and the answer is 2 within the light sets' noise (t at 1e-3 over 12 seeds);
+// without them instant radiosity's paths lose that light: the mean falls clearly below 2 (7% at
+// this sphere's size), which shows the check can fail.
+TEST(ManyLight, FurnaceSeenThroughAMirror) {
+  auto scene = loadTestScene("furnace_mirror.gltf");
+  for (const char* method : {"vsl", "vpl"}) {
+    SCOPED_TRACE(method);
+    MethodParams mp;
+    mp.method = method;
+    mp.trace.count = 2000;
+    mp.many.vpl.clampMode = ClampMode::None;
+    SeedStats s = renderSeeds(*scene, mp, 16, 1, 12);
+    double tol = tQuantile1e3(s.n - 1) * s.se;
+    EXPECT_NEAR(s.mean, 2.0, tol);
+    EXPECT_LT(tol, 0.05);
+    mp.many.deltaPaths = false;
+    SeedStats off = renderSeeds(*scene, mp, 16, 1, 12);
+    EXPECT_LT(off.mean, 2.0 - tQuantile1e3(off.n - 1) * off.se - 0.05);
+  }
+}
+
 // Two Lambertian plates 0.5 m apart under a point light, --max-depth 2 (direct + one bounce):
 // VPL (unclamped) and VSL against the path tracer, each mean over independent seeds; the
 // difference must stay within t(1e-3) times the combined standard error.

@@ -176,17 +176,18 @@ Spectrum ManyLightIntegrator::tracePath(const Scene& scene, const Ray& cameraRay
       }
     }
     if (!full.hasDeltaLobe()) {
-      // A scene without sharp lobes ends every camera path here, as instant radiosity does.
-      if (setup_.sharpAlpha <= 0) break;
+      // A scene without sharp or delta lobes ends every camera path here, as instant radiosity does.
+      // The smooth part's ray goes on where it meets a delta lobe, and a sharp one with path caustics.
+      const bool smoothRays = setup_.deltaPaths || (setup_.sharpAlpha > 0 && setup_.sharpCaustics);
+      if (!sharp && !smoothRays) break;
       // One path on: through the sharp part (all the light it reflects), or through the smooth
-      // part onto a sharp lobe (the light that lobe reflects, which no virtual light carries),
-      // picked in proportion to the lobes' weights so that the path never branches.
+      // part onto a sharp or delta lobe (the light that lobe reflects, which no virtual light
+      // carries), picked in proportion to the lobes' weights so that the path never branches.
       Rng keyed;
       Rng& r = rng ? *rng : (keyed = keyedByRay(ray, depth));
-      if (!sharp && !setup_.sharpCaustics) break;
-      float pSharp = !sharp                                                         ? 0.0f
-                     : (sharpOnly || smooth.isBlack() || !setup_.sharpCaustics) ? 1.0f
-                                                                                 : full.sharpProbability(x.wo.z);
+      float pSharp = !sharp                                                ? 0.0f
+                     : (sharpOnly || smooth.isBlack() || !smoothRays) ? 1.0f
+                                                                        : full.sharpProbability(x.wo.z);
       bool viaSharp = pSharp >= 1 || (pSharp > 0 && r.uniform() < pSharp);
       float prob = viaSharp ? pSharp : 1.0f - pSharp;
       const SurfaceBsdf& part = viaSharp ? sharpLobes : smooth;
@@ -206,9 +207,14 @@ Spectrum ManyLightIntegrator::tracePath(const Scene& scene, const Ray& cameraRay
       ray = Ray{offsetRayOrigin(si.p, si.ng, wi), wi, kInf};
       ++counters.bounceRays;
       if (!viaSharp) {
-        // The smooth lobe's ray counts only where it lands on a sharp lobe.
+        // The smooth lobe's ray counts only where it lands on a delta lobe, or a sharp one with
+        // path caustics (elsewhere the virtual lights carry it).
         Frame hf;
-        if (!scene.intersect(ray, &pendingHit) || !scene.bsdf(pendingHit, &hf).hasSharpLobe(setup_.sharpAlpha)) break;
+        if (!scene.intersect(ray, &pendingHit)) break;
+        const SurfaceBsdf h = scene.bsdf(pendingHit, &hf);
+        if (!(setup_.deltaPaths && h.hasDeltaLobe()) &&
+            !(setup_.sharpAlpha > 0 && setup_.sharpCaustics && h.hasSharpLobe(setup_.sharpAlpha)))
+          break;
         pending = true;
       }
       countEmission = false;

@@ -20,8 +20,15 @@
 // for the sharp paths. With --sharp-caustics lights (the VSLs' default) the second term stays
 // with the virtual lights instead: they keep their whole BSDF, so a smooth receiver's gather
 // carries the light that sharp lobes reflect onto it, and only f_sharp(x) is traced. A scene
-// without sharp lobes never continues (bit for bit the plain method). Caustics through delta
-// lobes (perfect mirrors) are still left out, as before.
+// without sharp lobes never continues (bit for bit the plain method).
+//
+// Delta lobes (a perfect mirror, clear glass) hold no virtual light, and a light's connection is
+// a straight shadow ray, so instant radiosity misses every path on which x sees light through
+// one (the room in a mirror sphere, a lamp's light reflected by it). With deltaPaths (a scene
+// with a delta lobe, `--delta-paths`) the smooth term above also goes on where x's sampled ray
+// meets a delta lobe, whatever --sharp-caustics says: the chain of delta bounces is followed to
+// its first non-delta vertex z, which counts as a camera path's would (its emission, direct
+// light and gather). A ray that meets a non-delta surface first stops: the lights carry it.
 #pragma once
 
 #include <memory>
@@ -46,6 +53,7 @@ struct ManyLightSetup {
   // path ends at its first non-delta vertex), with Russian roulette from depth rrDepth.
   float sharpAlpha = 0;
   bool sharpCaustics = true;  // the smooth lobes' paths onto sharp ones (false: the lights carry them)
+  bool deltaPaths = false;    // the smooth lobes' paths onto delta ones (the header)
   int rrDepth = 3;
 };
 

@@ -163,7 +163,11 @@ const std::vector<MethodOption>& manyLightOptions() {
                                   {"auto", "path", "lights"},
                                   "vpl/vsl: the light a sharp lobe reflects onto a smooth surface: traced from the camera "
                                   "(path) or carried by virtual lights on the sharp surfaces (lights); auto: lights for "
-                                  "VSLs, path for VPLs")};
+                                  "VSLs, path for VPLs"),
+      booleanOption("--delta-paths", [](MethodParams& p) -> bool& { return p.many.deltaPaths; },
+                    "vpl/vsl: trace a smooth surface's sampled ray on through the perfect mirrors and clear "
+                    "glass it meets, which hold no virtual light (false: instant radiosity's paths, which "
+                    "miss the light seen through them; true/false)")};
   return options;
 }
 
@@ -179,6 +183,21 @@ bool mayHaveSharpLobes(const Scene& scene, float sharpAlpha) {
     float ax, alpha;
     roughnessAlphas(m, m.roughness, &ax, &alpha);
     if (m.metallicRoughnessTex.valid() ? m.roughness > 0 : (alpha > 0 && std::max(ax, alpha) < sharpAlpha)) return true;
+  }
+  return false;
+}
+
+// Whether some surface may have a delta lobe (SurfaceBsdf::hasDeltaLobe: roughness 0): a
+// roughness factor of 0, or a roughness texture with a texel of 0 (bilinear filtering reaches 0
+// only at such a texel's centre).
+bool mayHaveDeltaLobes(const Scene& scene) {
+  for (const Material& m : scene.materials) {
+    if (m.kind == Material::Kind::Ward) continue;
+    if (m.roughness <= 0) return true;
+    if (!m.metallicRoughnessTex.valid()) continue;
+    const Texture& t = scene.textures[m.metallicRoughnessTex.index];
+    for (size_t k = 0; k < t.texelCount(); ++k)
+      if (t.at(k).y <= 0) return true;
   }
   return false;
 }
@@ -338,6 +357,7 @@ std::unique_ptr<Integrator> makeIntegrator(const Scene& scene, MethodParams p, n
   const float sharpOption = p.trace.sharpAlpha;
   const bool sharp = mayHaveSharpLobes(scene, p.trace.sharpAlpha);
   if (!sharp) p.trace.sharpAlpha = 0;
+  const bool delta = p.many.deltaPaths && mayHaveDeltaLobes(scene);
   // Checked (and counted, so the light set is allocated once) before any light is traced.
   const DirectPlan direct = directPlan(scene, p);
   p.trace.reserveExtra = direct.lights();
@@ -379,10 +399,12 @@ std::unique_ptr<Integrator> makeIntegrator(const Scene& scene, MethodParams p, n
   }
   st["sharp_lobes"] = {{"alpha", sharpOption}, {"on", sharp}};
   if (sharp) st["sharp_lobes"]["caustics"] = caustics == SharpCaustics::Path ? "path" : "lights";
-  // The paths through sharp lobes reach points anywhere, which the camera's box does not hold.
-  if (sharp && p.cullView) st["view_cull"] = "off: the paths through sharp lobes reach points the camera's box does not hold";
+  st["delta_paths"] = delta;
+  // The paths through sharp or delta lobes reach points anywhere, which the camera's box does not hold.
+  if ((sharp || delta) && p.cullView)
+    st["view_cull"] = "off: the paths through sharp or delta lobes reach points the camera's box does not hold";
   if (!p.cullView) st["view_cull"] = "off: --cull-view false";
-  if (p.cullView && !sharp && !set.lights.empty()) {
+  if (p.cullView && !sharp && !delta && !set.lights.empty()) {
     float aspect = p.viewAspect > 0 ? p.viewAspect : (scene.camera.aspectRatio > 0 ? scene.camera.aspectRatio : 1.0f);
     size_t dropped = cullOutsideView(set.lights, visibleBounds(scene, aspect));
     st["dropped_outside_view"] = dropped;
@@ -399,6 +421,7 @@ std::unique_ptr<Integrator> makeIntegrator(const Scene& scene, MethodParams p, n
   setup.environmentSampled = directCut && direct.environmentSampled;
   setup.sharpAlpha = p.trace.sharpAlpha;
   setup.sharpCaustics = caustics == SharpCaustics::Path;
+  setup.deltaPaths = delta;
   setup.rrDepth = p.path.rrDepth;
   auto integ = std::make_unique<ManyLightIntegrator>(scene, std::move(set.lights), info.kind->make(p),
                                                      info.gatherer->make(p), setup, st);

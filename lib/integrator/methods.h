@@ -58,6 +58,9 @@ struct ManyLightParams {
   // shading point with MIS against the BSDF (false, `--direct-env sample`, the default).
   bool envInCut = false;
   SharpCaustics sharpCaustics = SharpCaustics::Auto;
+  // A smooth lobe's ray that meets a delta lobe (a perfect mirror, clear glass) is traced on
+  // through it (many_light.h), where the scene has one: no virtual light can be stored there.
+  bool deltaPaths = true;
 };
 
 struct MethodParams {
