@@ -13,6 +13,8 @@ room with a glossy floor, a metal box and 8 emissive ceiling triangles, and its 
   light sampler's old rule switched to the tree; the pilot decides now, and the plan column
   says which it kept);
 - black environment: a black environment map (`--env`, all zero);
+- mirror box: the metal box at roughness 0, rendered with `--delta-paths false` and `true` (not
+  an unused feature: what tracing a receiver's ray on through a mirror costs);
 and, on the built-in diffuse Cornell box, vsl-cuts against vpl-cuts (the same image up to the
 VSL blur: what the VSL machinery costs where nothing is glossy).
 
@@ -40,7 +42,7 @@ import generate_scenes as gs  # noqa: E402
 CLI = os.environ.get("VSLCUTS_CLI", os.path.join(ROOT, "build", "cli", "vslcuts"))
 
 
-def room(panels, masked=False):
+def room(panels, masked=False, mirror=False):
     b = gs.GltfBuilder("feature_pair_room")
     X0, X1, Y0, Y1, Z0, Z1 = -2.5, 2.5, 0.0, 2.6, -2.5, 2.5
     mats = {"floor": b.material(gs.dielectric("floor", (0.45, 0.35, 0.25), 0.2)),
@@ -49,7 +51,7 @@ def room(panels, masked=False):
     gs.room_shell(b, mats, (X0, Y0, Z0), (X1, Y1, Z1), cell=0.5)
     md = gs.MeshData()
     gs.box(md, (-0.8, 0.0, -1.0), (0.4, 0.8, 0.2), skip=("-y",))
-    b.add_mesh_node("box", [(md, b.material(gs.metal("box_metal", [0.8, 0.8, 0.8], 0.25)))])
+    b.add_mesh_node("box", [(md, b.material(gs.metal("box_metal", [0.8, 0.8, 0.8], 0.0 if mirror else 0.25)))])
     # Emitters: triangular panels in a row across the ceiling (each triangle one emitter, as the
     # light sampler counts them), their total power fixed: radiance x area constant.
     total_area, n = 0.6, panels
@@ -134,6 +136,7 @@ def main():
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--methods", default="pt,vsl-cuts")
     ap.add_argument("--plain-cli", help="a vslcuts built without MPI: adds the MPI pair")
+    ap.add_argument("--only", help="only the scene pairs whose label holds this text (and no Cornell or MPI pair)")
     a = ap.parse_args()
     with tempfile.TemporaryDirectory(prefix="vslcuts-pairs-") as tmp:
         def write(name, doc):
@@ -148,18 +151,29 @@ def main():
         env = black_env(os.path.join(tmp, "black.exr"))
         if env:
             pairs.append(("no environment -> a black environment map", base, base, ("--env", env)))
+        # Not an unused feature: what the light seen through a perfect mirror (the metal box at
+        # roughness 0) costs the many-light methods (the path tracer does not read the option).
+        mirror = write("mirror", room(8, mirror=True))
+        pairs.append(("mirror box: --delta-paths false -> true", mirror, mirror, ("--delta-paths", "true"),
+                      ("--delta-paths", "false")))
         print("| pair | method | without, s | with, s | cost | plan of the variant |")
         print("|---|---|---:|---:|---:|---|")
-        for label, s0, s1, extra in pairs:
+        if a.only:
+            pairs = [p for p in pairs if a.only in p[0]]
+        for label, s0, s1, extra, *base_extra in pairs:
             for method in a.methods.split(","):
+                if "--delta-paths" in extra and method == "pt":
+                    continue
                 t0 = t1 = float("inf")
                 for _ in range(a.repeats):
-                    t0 = min(t0, timed(s0, method, a, tmp)[0])
+                    t0 = min(t0, timed(s0, method, a, tmp, *base_extra)[0])
                     t, st = timed(s1, method, a, tmp, extra)
                     t1 = min(t1, t)
                 on = [p["stage"] for p in st.get("plan", []) if p.get("on")]
                 print("| %s | %s | %.3f | %.3f | %+.1f%% | %s |" % (label, method, t0, t1, 100 * (t1 / t0 - 1),
                                                                     ", ".join(on)), flush=True)
+        if a.only:
+            return 0
         t0 = t1 = float("inf")
         for _ in range(a.repeats):
             t0 = min(t0, timed("builtin:cornell_box", "vpl-cuts", a, tmp)[0])

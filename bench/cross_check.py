@@ -43,6 +43,7 @@ Prints one table; exits 1 when any check leaves its envelope.
     python3 bench/cross_check.py --size 128 --lights 100000 --ref-spp 4096 lamp.glb helmet.glb
     python3 bench/cross_check.py --tiny                  # what CI runs: 16^2, 1,000 lights
     python3 bench/cross_check.py --skip-brute --lights 100000 --iterations 8 FILES   # progressive defaults
+    python3 bench/cross_check.py --skip-brute --paired ...   # against the path tracer on the same camera samples
 """
 import argparse
 import concurrent.futures
@@ -139,6 +140,9 @@ def check_scene(r, scene, a, envs, pool):
     brute = {m["kind"]: m["name"] for m in many if m["gatherer"] == "brute"}
     if a.skip_brute:  # defaults against the path tracer only (brute force at 10^5 lights is hours)
         many = [m for m in many if m["gatherer"] != "brute"]
+        if a.paired:  # the path tracer on each seed's camera samples (pt --spp = iterations x spp)
+            for s in seeds:
+                submit(("pair", s), "pt-pair", "pt", a.spp * max(1, a.iterations), s, {})
     zero = {"--cut-error": 0, "--max-cut": 16777216, "--cut-floor": 0, "--clusters": 1 << 30,
             "--direct": "sample", **L}
     for m in many:
@@ -173,10 +177,20 @@ def check_scene(r, scene, a, envs, pool):
             mm, sm = mean_sd([mean(("default", n, s)) for s in seeds])
             c0 = cmp(("default", n, 1), "refA")
             capped = done[("default", n, 1)][1].get("cut", {}).get("capped_percent")
-            rows.append({"scene": tag, "method": n, "check": "mean vs pt", "value": mm / ma, "lo": 0,
-                         "hi": float("inf"), "noise": 0.0, "ok": True,
-                         "extra": "relMSE %.3g, seeds' sd %.3g%s" % (c0["relmse"], sm / ma, "" if capped is None else
-                                                                    ", capped %.0f%%" % capped)})
+            est = [("mean vs pt", mm / ma, sm / ma)]
+            if a.paired:
+                # Paired: the method and the path tracer see the same camera samples for a seed (the
+                # emission a camera ray meets is the same number in both), so their difference per
+                # seed has no part of that noise, but it has all of the path tracer's at --spp; the
+                # ratio is 1 + mean difference / reference. Both are printed: the one with the
+                # smaller spread is the better estimate for the scene.
+                md, sd = mean_sd([mean(("default", n, s)) - mean(("pair", s)) for s in seeds])
+                est.append(("paired vs pt", 1 + md / ma, sd / ma))
+            for check, value, spread in est:
+                rows.append({"scene": tag, "method": n, "check": check, "value": value, "lo": 0,
+                             "hi": float("inf"), "noise": 0.0, "ok": True,
+                             "extra": "relMSE %.3g, seeds' sd %.3g%s" % (c0["relmse"], spread, "" if capped is None else
+                                                                        ", capped %.0f%%" % capped)})
         return rows
     # exact
     for m in many:
@@ -243,7 +257,12 @@ def main():
     p.add_argument("--reuse", action="store_true", help="reuse the images of an earlier run in --out")
     p.add_argument("--skip-brute", action="store_true",
                    help="only the methods other than brute force, at their defaults, against the path tracer")
+    p.add_argument("--paired", action="store_true",
+                   help="with --skip-brute: also each seed's mean difference to the path tracer on the same camera "
+                        "samples (the visible emission's noise cancels, the path tracer's own adds)")
     a = p.parse_args()
+    if a.paired and not a.skip_brute:
+        p.error("--paired needs --skip-brute")
     if a.tiny:
         a.size, a.lights, a.spp, a.seeds, a.ref_spp = 16, 1000, 2, 6, 2048
     scenes = a.scenes or sorted(glob.glob(os.path.join(ROOT, "data", "*.gltf")) +

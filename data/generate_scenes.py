@@ -814,7 +814,7 @@ def build_furnace(mirror=False):
     b.add_mesh_node("furnace_walls", [(md, mat)])
     if mirror:
         sm = MeshData()
-        uv_sphere(sm, (0.3, -0.45, -0.5), 0.45)
+        uv_sphere(sm, (0.3, -0.45, -0.5), 0.45, nu=16, nv=8)
         b.add_mesh_node("mirror_sphere", [(sm, b.material(metal("mirror", (1.0, 1.0, 1.0), 0.0)))])
     b.add_camera("camera", (0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 1.0), math.radians(60.0))
     return b
