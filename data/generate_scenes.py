@@ -820,6 +820,37 @@ def build_furnace(mirror=False):
     return b
 
 
+def build_coat_mirror():
+    """A 2 x 2 x 2 m box lit by a ceiling panel, its floor a white plastic with a delta coat
+    (roughness 0, ior 1.5) and a perfect mirror sphere standing on it, seen from above: the
+    floor's diffuse base sees a good part of its light through the mirror, a path that goes on
+    through two lobes of the floor (its coat's reflection and its base's ray onto the mirror;
+    issue #28's side paths)."""
+    b = GltfBuilder("coat_mirror")
+    X, Y, Z = 1.0, 2.0, 1.0
+    walls = b.material(lambert("white", (0.7, 0.7, 0.7)))
+    floor = b.material(dielectric("floor_coat", (0.85, 0.85, 0.85), 0.0))
+    md_w, md_f = MeshData(), MeshData()
+    quad(md_f, [(-X, 0.0, -Z), (X, 0.0, -Z), (X, 0.0, Z), (-X, 0.0, Z)], (0.0, 1.0, 0.0))
+    lo, hi = (-X, 0.0, -Z), (X, Y, Z)
+    for axis in range(3):
+        for sign in (1, -1):
+            if (axis, sign) != (1, -1):  # the floor is its own
+                pts = _box_face_corners(lo, hi, axis, sign)
+                quad(md_w, pts, sub(centroid([lo, hi]), centroid(pts)))
+    b.add_mesh_node("walls", [(md_w, walls)])
+    b.add_mesh_node("floor", [(md_f, floor)])
+    md = MeshData()
+    quad(md, [(-0.3, Y - 0.002, -0.3), (0.3, Y - 0.002, -0.3), (0.3, Y - 0.002, 0.3), (-0.3, Y - 0.002, 0.3)],
+         (0.0, -1.0, 0.0))
+    b.add_mesh_node("panel", [(md, b.material(emitter("panel", (20.0, 20.0, 20.0))))])
+    md = MeshData()
+    uv_sphere(md, (0.15, 0.6, -0.25), 0.6, nu=16, nv=8)
+    b.add_mesh_node("mirror_sphere", [(md, b.material(metal("mirror", (0.95, 0.95, 0.95), 0.0)))])
+    b.add_camera("camera", (0.0, 1.0, 0.98), look_rotation(0.0, -20.0), math.radians(70.0))
+    return b
+
+
 def box_inward(md, lo, hi):
     """Closed box whose faces point into the box (a room)."""
     inside = centroid([lo, hi])
@@ -1377,6 +1408,7 @@ def main():
     outputs.append((build_furnace().write(os.path.join(TEST_DATA_DIR, "furnace.gltf")), "furnace"))
     outputs.append((build_furnace(mirror=True).write(os.path.join(TEST_DATA_DIR, "furnace_mirror.gltf")),
                     "furnace"))
+    outputs.append((build_coat_mirror().write(os.path.join(TEST_DATA_DIR, "coat_mirror.gltf")), "open"))
     outputs.append((build_plane_point().write(os.path.join(TEST_DATA_DIR, "plane_point.gltf")),
                     "open"))
     outputs.append((build_two_plates().write(os.path.join(TEST_DATA_DIR, "two_plates.gltf")),

@@ -128,25 +128,60 @@ TEST(ManyLight, FurnaceVsl) {
 // uniform, so every pixel is still 2, but a wall sees part of its light (emission and the
 // walls' reflection) through the mirror, where no virtual light is stored and a light's shadow
 // ray cannot bend. With the delta paths (many_light.h) a smooth point's sampled ray goes on
-// through the mirror and the answer is 2 within the light sets' noise (t at 1e-3 over 12 seeds);
-// without them instant radiosity's paths lose that light: the mean falls clearly below 2 (7% at
-// this sphere's size), which shows the check can fail.
+// through the mirror and the answer is 2 within the light sets' noise (t at 1e-3 over 12
+// seeds); without them instant radiosity's paths lose that light: the mean falls clearly below
+// 2 (7% at this sphere's size), which shows the check can fail. VSLs, whose pairs are bounded:
+// points seen through the mirror reach the walls' edges, where an unclamped VPL pair has no
+// finite variance. The cut at zero error (its samples' points gathered as a group) takes the
+// same paths: it equals brute force on the same lights.
 TEST(ManyLight, FurnaceSeenThroughAMirror) {
   auto scene = loadTestScene("furnace_mirror.gltf");
-  for (const char* method : {"vsl", "vpl"}) {
-    SCOPED_TRACE(method);
-    MethodParams mp;
-    mp.method = method;
-    mp.trace.count = 2000;
-    mp.many.vpl.clampMode = ClampMode::None;
-    SeedStats s = renderSeeds(*scene, mp, 16, 1, 12);
-    double tol = tQuantile1e3(s.n - 1) * s.se;
-    EXPECT_NEAR(s.mean, 2.0, tol);
-    EXPECT_LT(tol, 0.05);
-    mp.many.deltaPaths = false;
-    SeedStats off = renderSeeds(*scene, mp, 16, 1, 12);
-    EXPECT_LT(off.mean, 2.0 - tQuantile1e3(off.n - 1) * off.se - 0.05);
-  }
+  MethodParams mp;
+  mp.method = "vsl";
+  mp.trace.count = 2000;
+  SeedStats s = renderSeeds(*scene, mp, 16, 1, 12);
+  double tol = tQuantile1e3(s.n - 1) * s.se;
+  EXPECT_NEAR(s.mean, 2.0, tol);
+  EXPECT_LT(tol, 0.05);
+  MethodParams off = mp;
+  off.many.deltaPaths = false;
+  SeedStats o = renderSeeds(*scene, off, 16, 1, 12);
+  EXPECT_LT(o.mean, 2.0 - tQuantile1e3(o.n - 1) * o.se - 0.05);
+
+  RenderOutput brute = test::renderMethod(*scene, mp, 16, 2, 5);
+  MethodParams cut = mp;
+  cut.method = "vsl-cuts";
+  for (auto [name, value] : {std::pair{"--cut-error", "0"}, {"--max-cut", "16777216"}, {"--cut-floor", "0"},
+                              {"--direct", "sample"}})
+    setMethodOption(cut, name, value);
+  RenderOutput exact = test::renderMethod(*scene, cut, 16, 2, 5);
+  EXPECT_NEAR(exact.color.meanLuminance() / brute.color.meanLuminance(), 1.0, 1e-4);
+}
+
+// A floor of white plastic with a delta coat (roughness 0) beside a mirror sphere: the path
+// goes on through the coat's delta lobe, and the floor's diffuse base, which sees much of its
+// light through the mirror, gets it from a side path (many_light.h). VSLs (1,000 lights, 16 spp,
+// 12 light sets) against the path tracer (4 seeds of 256 spp): equal within t at 1e-3 of the
+// combined standard error plus 3% of the mean, the bound this test allows for what is not
+// noise: the VSL blur (0.4-1.3% on the cross-check's boxes at 10^4 lights) and the light of
+// paths that would branch twice (the floor seen through the mirror lighting itself through it
+// again), which side paths leave out. Without the delta paths the mean is below that band
+// (measured: 19% below the path tracer).
+TEST(ManyLight, CoatedFloorBesideAMirror) {
+  auto scene = loadTestScene("coat_mirror.gltf");
+  MethodParams pt;
+  SeedStats ref = renderSeeds(*scene, pt, 16, 256, 4);
+  MethodParams mp;
+  mp.method = "vsl";
+  mp.trace.count = 1000;
+  SeedStats s = renderSeeds(*scene, mp, 16, 16, 12);
+  const double bias = 0.03 * ref.mean;
+  double tol = tQuantile1e3(s.n - 1) * std::hypot(s.se, ref.se);
+  EXPECT_NEAR(s.mean, ref.mean, tol + bias);
+  EXPECT_LT(tol, 0.07 * ref.mean);
+  mp.many.deltaPaths = false;
+  SeedStats o = renderSeeds(*scene, mp, 16, 16, 12);
+  EXPECT_LT(o.mean, ref.mean - tQuantile1e3(o.n - 1) * std::hypot(o.se, ref.se) - bias);
 }
 
 // Two Lambertian plates 0.5 m apart under a point light, --max-depth 2 (direct + one bounce):

@@ -14,8 +14,9 @@ ManyLightIntegrator::ManyLightIntegrator(const Scene& scene, std::vector<Virtual
     : lights_(std::move(lights)), kind_(std::move(kind)), gatherer_(std::move(gatherer)), setup_(setup) {
   if (gatherer_->needsDepthFilter() && setup.maxDepth >= 0) {
     // A tree or a clustering cannot skip lights per point: keep those that can serve a first
-    // hit (depth 1). Points behind mirrors (depth > 1) then use lights one level deeper than
-    // --max-depth allows.
+    // hit (depth 1). A point at depth k > 1 (behind a mirror, or at the end of a sharp or delta
+    // path) then uses lights up to k - 1 levels deeper than --max-depth allows; only brute
+    // force filters per point.
     size_t before = lights_.size();
     lights_.erase(std::remove_if(lights_.begin(), lights_.end(),
                                  [&](const VirtualLight& l) { return int(l.depth) + 1 > setup.maxDepth; }),
@@ -75,9 +76,40 @@ Rng keyedByRay(const Ray& ray, int depth) {
 }
 }  // namespace
 
+bool ManyLightIntegrator::smoothRayGoesOn(const Scene& scene, const SurfaceInteraction& hit) const {
+  Frame hf;
+  const SurfaceBsdf h = scene.bsdf(hit, &hf);
+  return (setup_.deltaPaths && h.hasDeltaLobe()) ||
+         (setup_.sharpAlpha > 0 && setup_.sharpCaustics && h.hasSharpLobe(setup_.sharpAlpha));
+}
+
+Spectrum ManyLightIntegrator::sidePath(const Scene& scene, const ShadingPoint& x, const SurfaceBsdf& smooth,
+                                       const Spectrum& beta, int depth, const Ray& ray, Rng* rng,
+                                       RayCounters& counters, std::vector<ShadingPoint>* deferred) const {
+  // A key of its own (not the delta pick's) for the gatherers' own camera points.
+  Rng keyed;
+  Rng& r = rng ? *rng : (keyed = keyedByRay(ray, depth | 0x10000));
+  BsdfSample bs;
+  float uc = r.uniform();
+  Vec2 u(r.uniform(), r.uniform());
+  // A delta sample is the main path's (its weight is the smooth lobes' share, so skipping it
+  // keeps the estimate of the smooth part's integral unbiased).
+  if (!smooth.sample(x.wo, uc, u, &bs) || bs.delta) return Spectrum(0);
+  const Vec3 wi = x.frame.toWorld(bs.wi);
+  if (!sameSide(wi, x.si.ng, bs.wi, smooth)) return Spectrum(0);
+  PathStart side;
+  side.beta = beta * bs.weight;
+  if (isBlack(side.beta) || !isFinite(side.beta)) return Spectrum(0);
+  side.ray = Ray{offsetRayOrigin(x.si.p, x.si.ng, wi), wi, kInf};
+  side.depth = depth;
+  ++counters.bounceRays;
+  if (!scene.intersect(side.ray, &side.hit) || !smoothRayGoesOn(scene, side.hit)) return Spectrum(0);
+  return tracePath(scene, side.ray, rng, counters, nullptr, deferred, &side);
+}
+
 Spectrum ManyLightIntegrator::tracePath(const Scene& scene, const Ray& cameraRay, Rng* rng,
                                         RayCounters& counters, Aovs* aovs,
-                                        std::vector<ShadingPoint>* deferred) const {
+                                        std::vector<ShadingPoint>* deferred, const PathStart* start) const {
   Spectrum L(0), beta(1);
   Ray ray = cameraRay;
   int depth = 0;
@@ -85,11 +117,24 @@ Spectrum ManyLightIntegrator::tracePath(const Scene& scene, const Ray& cameraRay
   // How a vertex was reached (the header's split): from the camera or through a delta lobe (its
   // emission counts and it reflects all its light); through a sharp lobe (all its reflected
   // light; its emission was the last vertex's direct light); or through a smooth lobe, onto a
-  // sharp one (`sharpOnly`: only what its sharp lobes reflect, the virtual lights carry the rest).
+  // sharp or delta one (`sharpOnly`: only what those lobes reflect, the virtual lights carry
+  // the rest).
   bool countEmission = true, sharpOnly = false;
   bool pending = false;  // the vertex is already found: `pendingHit`
   SurfaceInteraction pendingHit;
-  ++counters.cameraRays;
+  // A side path (sidePath) starts on the hit of a smooth lobe's ray; it spawns no side path of
+  // its own, so that a path never branches more than once.
+  const bool sides = setup_.deltaPaths && !start;
+  if (start) {
+    beta = start->beta;
+    depth = start->depth;
+    countEmission = false;
+    sharpOnly = true;
+    pending = true;
+    pendingHit = start->hit;
+  } else {
+    ++counters.cameraRays;
+  }
   for (;;) {
     ShadingPoint x;
     if (pending) {
@@ -176,17 +221,23 @@ Spectrum ManyLightIntegrator::tracePath(const Scene& scene, const Ray& cameraRay
       }
     }
     if (!full.hasDeltaLobe()) {
-      // A scene without sharp or delta lobes ends every camera path here, as instant radiosity does.
-      // The smooth part's ray goes on where it meets a delta lobe, and a sharp one with path caustics.
-      const bool smoothRays = setup_.deltaPaths || (setup_.sharpAlpha > 0 && setup_.sharpCaustics);
-      if (!sharp && !smoothRays) break;
+      // A scene without sharp or delta lobes ends every camera path here, as instant radiosity
+      // does; so does the last vertex --max-depth allows (what follows would count nothing).
+      // The smooth part's ray goes on where it meets a delta lobe, or a sharp one with path caustics.
+      const bool sharpPaths = setup_.sharpAlpha > 0 && setup_.sharpCaustics;
+      if ((!sharp && !sharpPaths && !setup_.deltaPaths) || depth >= maxDepth) break;
+      // With caustics carried by lights a sharp vertex goes on through its sharp part alone, and
+      // its smooth part's ray onto a delta lobe is a side path (picking between the two would
+      // trace the sharp reflection a fraction sharpProbability of the time).
+      if (sharp && !sharpPaths && sides && !sharpOnly && !smooth.isBlack())
+        L += sidePath(scene, x, smooth, beta, depth, ray, rng, counters, deferred);
       // One path on: through the sharp part (all the light it reflects), or through the smooth
       // part onto a sharp or delta lobe (the light that lobe reflects, which no virtual light
       // carries), picked in proportion to the lobes' weights so that the path never branches.
       Rng keyed;
       Rng& r = rng ? *rng : (keyed = keyedByRay(ray, depth));
       float pSharp = !sharp                                                ? 0.0f
-                     : (sharpOnly || smooth.isBlack() || !smoothRays) ? 1.0f
+                     : (sharpOnly || smooth.isBlack() || !sharpPaths) ? 1.0f
                                                                         : full.sharpProbability(x.wo.z);
       bool viaSharp = pSharp >= 1 || (pSharp > 0 && r.uniform() < pSharp);
       float prob = viaSharp ? pSharp : 1.0f - pSharp;
@@ -209,18 +260,17 @@ Spectrum ManyLightIntegrator::tracePath(const Scene& scene, const Ray& cameraRay
       if (!viaSharp) {
         // The smooth lobe's ray counts only where it lands on a delta lobe, or a sharp one with
         // path caustics (elsewhere the virtual lights carry it).
-        Frame hf;
-        if (!scene.intersect(ray, &pendingHit)) break;
-        const SurfaceBsdf h = scene.bsdf(pendingHit, &hf);
-        if (!(setup_.deltaPaths && h.hasDeltaLobe()) &&
-            !(setup_.sharpAlpha > 0 && setup_.sharpCaustics && h.hasSharpLobe(setup_.sharpAlpha)))
-          break;
+        if (!scene.intersect(ray, &pendingHit) || !smoothRayGoesOn(scene, pendingHit)) break;
         pending = true;
       }
       countEmission = false;
       sharpOnly = !viaSharp;
       continue;
     }
+    // A delta coat over a smooth base (a roughness-0 plastic): the path goes on through the delta
+    // lobe below, and the base's own ray onto a delta or sharp lobe is a side path.
+    if (sides && !sharpOnly && full.hasNonDelta() && depth < maxDepth)
+      L += sidePath(scene, x, full, beta, depth, ray, rng, counters, deferred);
     // Delta lobes are followed without branching: the mirror (weighted by its Fresnel term) or,
     // for a thin transmitting wall, straight through (T (1 - F)), one of the two picked in
     // proportion to its weight. The gatherers' own camera points (no random number) pick with a

@@ -20,7 +20,7 @@
 // for the sharp paths. With --sharp-caustics lights (the VSLs' default) the second term stays
 // with the virtual lights instead: they keep their whole BSDF, so a smooth receiver's gather
 // carries the light that sharp lobes reflect onto it, and only f_sharp(x) is traced. A scene
-// without sharp lobes never continues (bit for bit the plain method).
+// without sharp or delta lobes never continues (bit for bit the plain method).
 //
 // Delta lobes (a perfect mirror, clear glass) hold no virtual light, and a light's connection is
 // a straight shadow ray, so instant radiosity misses every path on which x sees light through
@@ -29,6 +29,11 @@
 // meets a delta lobe, whatever --sharp-caustics says: the chain of delta bounces is followed to
 // its first non-delta vertex z, which counts as a camera path's would (its emission, direct
 // light and gather). A ray that meets a non-delta surface first stops: the lights carry it.
+// Where the path goes on through another lobe of x anyway (a delta coat over a smooth base, or
+// a sharp lobe whose caustics the lights carry), the smooth part's ray is a side path: traced
+// from its hit as the main path would be, without side paths of its own (so a path branches at
+// most once, and light that needs two such branches is left out). Picking one of the two
+// instead would trace a coat's visible reflection a fraction F of the time.
 #pragma once
 
 #include <memory>
@@ -49,8 +54,8 @@ struct ManyLightSetup {
   bool quiet = true;
   bool directByCut = false;  // the lights include emitter samples (depth 0): no sampled direct light
   bool environmentSampled = false;  // with directByCut: the environment alone is sampled per point
-  // Specular lobes narrower than this alpha are path-traced (the header; 0: none, every camera
-  // path ends at its first non-delta vertex), with Russian roulette from depth rrDepth.
+  // Specular lobes narrower than this alpha are path-traced (the header; 0: none), with Russian
+  // roulette from depth rrDepth.
   float sharpAlpha = 0;
   bool sharpCaustics = true;  // the smooth lobes' paths onto sharp ones (false: the lights carry them)
   bool deltaPaths = false;    // the smooth lobes' paths onto delta ones (the header)
@@ -84,8 +89,24 @@ class ManyLightIntegrator : public Integrator {
   // One camera path: emission, direct light and (deferred == null) the indirect light at every
   // non-delta vertex; otherwise those vertices are appended to `deferred` (with `direct` false
   // no direct light is computed: the points alone, for gatherers that sample the image).
+  // A side path's start (sidePath): the hit of a smooth lobe's ray, its throughput and the depth
+  // of the vertex it left.
+  struct PathStart {
+    Ray ray;
+    Spectrum beta;
+    int depth = 0;
+    SurfaceInteraction hit;
+  };
   Spectrum tracePath(const Scene& scene, const Ray& ray, Rng* rng, RayCounters& counters, Aovs* aovs,
-                     std::vector<ShadingPoint>* deferred) const;
+                     std::vector<ShadingPoint>* deferred, const PathStart* start = nullptr) const;
+  // Whether a smooth lobe's ray that first hits `hit` goes on (a delta lobe there, or a sharp one
+  // with path caustics); elsewhere the virtual lights carry that light.
+  bool smoothRayGoesOn(const Scene& scene, const SurfaceInteraction& hit) const;
+  // The smooth part `smooth` of x's BSDF sampled once: where the ray goes on (smoothRayGoesOn),
+  // the path from its hit, as the main path would trace it, but without side paths of its own.
+  Spectrum sidePath(const Scene& scene, const ShadingPoint& x, const SurfaceBsdf& smooth, const Spectrum& beta,
+                    int depth, const Ray& ray, Rng* rng, RayCounters& counters,
+                    std::vector<ShadingPoint>* deferred) const;
   std::vector<VirtualLight> lights_;
   std::unique_ptr<LightKind> kind_;
   std::unique_ptr<Gatherer> gatherer_;

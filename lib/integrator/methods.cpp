@@ -187,17 +187,25 @@ bool mayHaveSharpLobes(const Scene& scene, float sharpAlpha) {
   return false;
 }
 
-// Whether some surface may have a delta lobe (SurfaceBsdf::hasDeltaLobe: roughness 0): a
-// roughness factor of 0, or a roughness texture with a texel of 0 (bilinear filtering reaches 0
-// only at such a texel's centre).
+// Whether some surface may have a delta lobe (SurfaceBsdf::hasDeltaLobe: both GGX alphas 0, as
+// evalMaterial computes them): alpha = roughness^2 is 0 in float for a roughness factor of 0 (or
+// one whose square underflows), or for a roughness texture's texel of 0 (bilinear filtering
+// reaches 0 only at such a texel's centre); anisotropy lifts alphaX above 0 and a metallic-0
+// material at ior 1 without transmission is pure Lambert, so neither has one.
 bool mayHaveDeltaLobes(const Scene& scene) {
+  std::vector<int8_t> zeroTexel(scene.textures.size(), -1);  // per texture: a texel of roughness 0 (-1: not read)
   for (const Material& m : scene.materials) {
-    if (m.kind == Material::Kind::Ward) continue;
-    if (m.roughness <= 0) return true;
+    if (m.kind == Material::Kind::Ward || m.anisotropyStrength > 0) continue;
+    if (m.ior == 1.0f && m.metallic <= 0 && m.transmission <= 0) continue;
+    if (!(m.roughness * m.roughness > 0)) return true;
     if (!m.metallicRoughnessTex.valid()) continue;
-    const Texture& t = scene.textures[m.metallicRoughnessTex.index];
-    for (size_t k = 0; k < t.texelCount(); ++k)
-      if (t.at(k).y <= 0) return true;
+    int8_t& z = zeroTexel[m.metallicRoughnessTex.index];
+    if (z < 0) {
+      const Texture& t = scene.textures[m.metallicRoughnessTex.index];
+      z = 0;
+      for (size_t k = 0; k < t.texelCount() && !z; ++k) z = t.at(k).y <= 0;
+    }
+    if (z) return true;
   }
   return false;
 }
