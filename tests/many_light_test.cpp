@@ -129,7 +129,7 @@ TEST(ManyLight, FurnaceVsl) {
 // walls' reflection) through the mirror, where no virtual light is stored and a light's shadow
 // ray cannot bend. With the delta paths (many_light.h) a smooth point's sampled ray goes on
 // through the mirror and the answer is 2 within the light sets' noise (t at 1e-3 over 12
-// seeds); without them instant radiosity's paths lose that light: the mean falls clearly below
+// seeds) and the blur's allowance below; without them instant radiosity's paths lose that light: the mean falls clearly below
 // 2 (7% at this sphere's size), which shows the check can fail. VSLs, whose pairs are bounded:
 // points seen through the mirror reach the walls' edges, where an unclamped VPL pair has no
 // finite variance. The cut at zero error (its samples' points gathered as a group) takes the
@@ -141,12 +141,14 @@ TEST(ManyLight, FurnaceSeenThroughAMirror) {
   mp.trace.count = 2000;
   SeedStats s = renderSeeds(*scene, mp, 16, 1, 12);
   double tol = tQuantile1e3(s.n - 1) * s.se;
-  EXPECT_NEAR(s.mean, 2.0, tol);
+  // Plus 1% for the VSL blur where a sphere meets a wall's edge, which the mirror shows (the
+  // blur's measured size on the cross-check's boxes: 0.4-1.3% of the mean).
+  EXPECT_NEAR(s.mean, 2.0, tol + 0.02);
   EXPECT_LT(tol, 0.05);
   MethodParams off = mp;
   off.many.deltaPaths = false;
   SeedStats o = renderSeeds(*scene, off, 16, 1, 12);
-  EXPECT_LT(o.mean, 2.0 - tQuantile1e3(o.n - 1) * o.se - 0.05);
+  EXPECT_LT(o.mean, 2.0 - tQuantile1e3(o.n - 1) * o.se - 0.06);
 
   RenderOutput brute = test::renderMethod(*scene, mp, 16, 2, 5);
   MethodParams cut = mp;
@@ -161,7 +163,7 @@ TEST(ManyLight, FurnaceSeenThroughAMirror) {
 // A floor of white plastic with a delta coat (roughness 0) beside a mirror sphere: the path
 // goes on through the coat's delta lobe, and the floor's diffuse base, which sees much of its
 // light through the mirror, gets it from a side path (many_light.h). VSLs (1,000 lights, 8 spp,
-// 12 light sets) against the path tracer (4 seeds of 256 spp): equal within t at 1e-3 of the
+// 12 light sets) against the path tracer (12 seeds of 64 spp): equal within t at 1e-3 of the
 // combined standard error plus 5% of the mean, the VSL blur's envelope (docs/cross_check.md),
 // which here also holds the light of paths that would branch twice (the floor seen through the
 // mirror lighting itself through it again), left out by side paths. Measured apart: unclamped
@@ -171,7 +173,7 @@ TEST(ManyLight, FurnaceSeenThroughAMirror) {
 TEST(ManyLight, CoatedFloorBesideAMirror) {
   auto scene = loadTestScene("coat_mirror.gltf");
   MethodParams pt;
-  SeedStats ref = renderSeeds(*scene, pt, 16, 256, 4);
+  SeedStats ref = renderSeeds(*scene, pt, 16, 64, 12);  // as many seeds as below: t for 11 dof holds
   MethodParams mp;
   mp.method = "vsl";
   mp.trace.count = 1000;

@@ -197,7 +197,7 @@ bool mayHaveDeltaLobes(const Scene& scene) {
   for (const Material& m : scene.materials) {
     if (m.kind == Material::Kind::Ward || m.anisotropyStrength > 0) continue;
     if (m.ior == 1.0f && m.metallic <= 0 && m.transmission <= 0) continue;
-    if (!(m.roughness * m.roughness > 0)) return true;
+    if (m.roughness <= 0 || !(m.roughness * m.roughness > 0)) return true;  // evalMaterial clamps below 0 to 0
     if (!m.metallicRoughnessTex.valid()) continue;
     int8_t& z = zeroTexel[m.metallicRoughnessTex.index];
     if (z < 0) {
