@@ -100,11 +100,11 @@ Spectrum ManyLightIntegrator::sidePath(const Scene& scene, const ShadingPoint& x
   PathStart side;
   side.beta = beta * bs.weight;
   if (isBlack(side.beta) || !isFinite(side.beta)) return Spectrum(0);
-  side.ray = Ray{offsetRayOrigin(x.si.p, x.si.ng, wi), wi, kInf};
   side.depth = depth;
+  const Ray sideRay{offsetRayOrigin(x.si.p, x.si.ng, wi), wi, kInf};
   ++counters.bounceRays;
-  if (!scene.intersect(side.ray, &side.hit) || !smoothRayGoesOn(scene, side.hit)) return Spectrum(0);
-  return tracePath(scene, side.ray, rng, counters, nullptr, deferred, &side);
+  if (!scene.intersect(sideRay, &side.hit) || !smoothRayGoesOn(scene, side.hit)) return Spectrum(0);
+  return tracePath(scene, sideRay, rng, counters, nullptr, deferred, &side);
 }
 
 Spectrum ManyLightIntegrator::tracePath(const Scene& scene, const Ray& cameraRay, Rng* rng,

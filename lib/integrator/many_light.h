@@ -86,17 +86,17 @@ class ManyLightIntegrator : public Integrator {
   size_t droppedForDepth() const { return droppedForDepth_; }
 
  private:
-  // One camera path: emission, direct light and (deferred == null) the indirect light at every
-  // non-delta vertex; otherwise those vertices are appended to `deferred` (with `direct` false
-  // no direct light is computed: the points alone, for gatherers that sample the image).
-  // A side path's start (sidePath): the hit of a smooth lobe's ray, its throughput and the depth
-  // of the vertex it left.
+  // A side path's start (sidePath): the hit of a smooth lobe's ray (tracePath's `ray`), its
+  // throughput and the depth of the vertex it left.
   struct PathStart {
-    Ray ray;
     Spectrum beta;
     int depth = 0;
     SurfaceInteraction hit;
   };
+  // One camera path (or with `start` a side path): emission, direct light and (deferred == null)
+  // the indirect light at every non-delta vertex; otherwise those vertices are appended to
+  // `deferred` (with `direct` false no direct light is computed: the points alone, for gatherers
+  // that sample the image).
   Spectrum tracePath(const Scene& scene, const Ray& ray, Rng* rng, RayCounters& counters, Aovs* aovs,
                      std::vector<ShadingPoint>* deferred, const PathStart* start = nullptr) const;
   // Whether a smooth lobe's ray that first hits `hit` goes on (a delta lobe there, or a sharp one
