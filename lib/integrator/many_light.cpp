@@ -78,9 +78,52 @@ Rng keyedByRay(const Ray& ray, int depth) {
 
 bool ManyLightIntegrator::smoothRayGoesOn(const Scene& scene, const SurfaceInteraction& hit) const {
   Frame hf;
-  const SurfaceBsdf h = scene.bsdf(hit, &hf);
+  return goesOn(scene.bsdf(hit, &hf));
+}
+
+bool ManyLightIntegrator::goesOn(const SurfaceBsdf& h) const {
   return (setup_.deltaPaths && h.hasDeltaLobe()) ||
          (setup_.sharpAlpha > 0 && setup_.sharpCaustics && h.hasSharpLobe(setup_.sharpAlpha));
+}
+
+Spectrum ManyLightIntegrator::tracedBounce(const Scene& scene, const ShadingPoint& x, const SurfaceBsdf& smooth,
+                                           const Spectrum& beta, int depth, Rng& rng, RayCounters& counters,
+                                           PathStart* next, Ray* nextRay, bool* goesOnThere) const {
+  *goesOnThere = false;
+  BsdfSample bs;
+  float uc = rng.uniform();
+  Vec2 u(rng.uniform(), rng.uniform());
+  // A delta sample is the path's own continuation through that lobe (its weight is the other
+  // lobes' share, so skipping it keeps this estimate of the non-delta part unbiased).
+  if (!smooth.sample(x.wo, uc, u, &bs) || bs.delta) return Spectrum(0);
+  const Vec3 wi = x.frame.toWorld(bs.wi);
+  if (!sameSide(wi, x.si.ng, bs.wi, smooth) || isBlack(bs.weight) || !isFinite(bs.weight)) return Spectrum(0);
+  const Ray ray{offsetRayOrigin(x.si.p, x.si.ng, wi), wi, kInf};
+  ++counters.bounceRays;
+  SurfaceInteraction h;
+  // An escaped ray's environment, and an emitter it hits, were x's direct light (its MIS half).
+  if (!scene.intersect(ray, &h)) return Spectrum(0);
+  Frame hf;
+  const SurfaceBsdf hb = scene.bsdf(h, &hf);
+  const Vec3 wo = hf.toLocal(-wi);
+  if (wo.z <= 0) return Spectrum(0);
+  // The BSDF a light tracer's vertex at h stores (light_tracer.cpp): its smooth part where sharp
+  // lobes are traced from the camera (their light is the path below), else all of it; where
+  // lights carry the caustics, a sharp surface keeps its depth-1 lights (methods.cpp) and h's
+  // direct light is theirs.
+  Spectrum L(0);
+  const bool sharp = hb.hasSharpLobe(setup_.sharpAlpha);
+  const SurfaceBsdf emits = sharp && setup_.sharpCaustics ? hb.smoothPart() : hb;
+  if (!(sharp && !setup_.sharpCaustics) && emits.hasNonDelta() && !(sharp && emits.isBlack()))
+    L = bs.weight * directLighting(scene, h, emits, hf, wo, rng, counters);
+  if (goesOn(hb)) {
+    *goesOnThere = true;
+    next->beta = beta * bs.weight;
+    next->depth = depth;
+    next->hit = h;
+    *nextRay = ray;
+  }
+  return L;
 }
 
 Spectrum ManyLightIntegrator::sidePath(const Scene& scene, const ShadingPoint& x, const SurfaceBsdf& smooth,
@@ -189,6 +232,17 @@ Spectrum ManyLightIntegrator::tracePath(const Scene& scene, const Ray& cameraRay
       // emission), not only the indirect sum it estimates.
       x.known = direct + Le;
     }
+    // Estimator B: the traced bounce stands in for the depth-1 lights, before the gather so that
+    // the cut's threshold counts it.
+    const bool bounced = setup_.traceFirstBounce && gathers && rng && depth < maxDepth;
+    bool bounceGoesOn = false;
+    PathStart bounceNext;
+    Ray bounceRay;
+    if (bounced) {
+      const Spectrum i1 = tracedBounce(scene, x, smooth, beta, depth, *rng, counters, &bounceNext, &bounceRay, &bounceGoesOn);
+      L += beta * i1;
+      x.known += i1;
+    }
     if (gathers) {
       x.beta = beta;
       x.depth = depth;
@@ -220,6 +274,22 @@ Spectrum ManyLightIntegrator::tracePath(const Scene& scene, const Ray& cameraRay
         }
       }
     }
+    if (bounced) {
+      // B: the traced bounce was the smooth part's ray. Where it goes on, it is the path's
+      // continuation when no sharp or delta lobe continues the path, else a side path.
+      const bool otherLobes = full.hasDeltaLobe() || sharp;
+      if (bounceGoesOn && !otherLobes) {
+        beta = bounceNext.beta;
+        ray = bounceRay;
+        pendingHit = bounceNext.hit;
+        pending = true;
+        countEmission = false;
+        sharpOnly = true;
+        continue;
+      }
+      if (bounceGoesOn && !start) L += tracePath(scene, bounceRay, rng, counters, nullptr, deferred, &bounceNext);
+      if (!otherLobes) break;
+    }
     if (!full.hasDeltaLobe()) {
       // A scene without sharp or delta lobes ends every camera path here, as instant radiosity
       // does; so does the last vertex --max-depth allows (what follows would count nothing).
@@ -229,16 +299,16 @@ Spectrum ManyLightIntegrator::tracePath(const Scene& scene, const Ray& cameraRay
       // With caustics carried by lights a sharp vertex goes on through its sharp part alone, and
       // its smooth part's ray onto a delta lobe is a side path (picking between the two would
       // trace the sharp reflection a fraction sharpProbability of the time).
-      if (sharp && !sharpPaths && sides && !sharpOnly && !smooth.isBlack())
+      if (sharp && !sharpPaths && sides && !sharpOnly && !smooth.isBlack() && !bounced)
         L += sidePath(scene, x, smooth, beta, depth, ray, rng, counters, deferred);
       // One path on: through the sharp part (all the light it reflects), or through the smooth
       // part onto a sharp or delta lobe (the light that lobe reflects, which no virtual light
       // carries), picked in proportion to the lobes' weights so that the path never branches.
       Rng keyed;
       Rng& r = rng ? *rng : (keyed = keyedByRay(ray, depth));
-      float pSharp = !sharp                                                ? 0.0f
-                     : (sharpOnly || smooth.isBlack() || !sharpPaths) ? 1.0f
-                                                                        : full.sharpProbability(x.wo.z);
+      float pSharp = !sharp                                                           ? 0.0f
+                     : (sharpOnly || smooth.isBlack() || !sharpPaths || bounced) ? 1.0f
+                                                                                   : full.sharpProbability(x.wo.z);
       bool viaSharp = pSharp >= 1 || (pSharp > 0 && r.uniform() < pSharp);
       float prob = viaSharp ? pSharp : 1.0f - pSharp;
       const SurfaceBsdf& part = viaSharp ? sharpLobes : smooth;
@@ -269,7 +339,7 @@ Spectrum ManyLightIntegrator::tracePath(const Scene& scene, const Ray& cameraRay
     }
     // A delta coat over a smooth base (a roughness-0 plastic): the path goes on through the delta
     // lobe below, and the base's own ray onto a delta or sharp lobe is a side path.
-    if (sides && !sharpOnly && full.hasNonDelta() && depth < maxDepth)
+    if (sides && !sharpOnly && full.hasNonDelta() && depth < maxDepth && !bounced)
       L += sidePath(scene, x, full, beta, depth, ray, rng, counters, deferred);
     // Delta lobes are followed without branching: the mirror (weighted by its Fresnel term) or,
     // for a thin transmitting wall, straight through (T (1 - F)), one of the two picked in

@@ -60,6 +60,9 @@ struct ManyLightSetup {
   bool sharpCaustics = true;  // the smooth lobes' paths onto sharp ones (false: the lights carry them)
   bool deltaPaths = false;    // the smooth lobes' paths onto delta ones (the header)
   int rrDepth = 3;
+  // Estimator B (docs/hybrid.md): each gathering vertex traces one bounce of its smooth part and
+  // takes the direct light at its hit, in place of the depth-1 lights, which the set then lacks.
+  bool traceFirstBounce = false;
 };
 
 class ManyLightIntegrator : public Integrator {
@@ -102,11 +105,20 @@ class ManyLightIntegrator : public Integrator {
   // Whether a smooth lobe's ray that first hits `hit` goes on (a delta lobe there, or a sharp one
   // with path caustics); elsewhere the virtual lights carry that light.
   bool smoothRayGoesOn(const Scene& scene, const SurfaceInteraction& hit) const;
+  bool goesOn(const SurfaceBsdf& hitBsdf) const;
   // The smooth part `smooth` of x's BSDF sampled once: where the ray goes on (smoothRayGoesOn),
   // the path from its hit, as the main path would trace it, but without side paths of its own.
   Spectrum sidePath(const Scene& scene, const ShadingPoint& x, const SurfaceBsdf& smooth, const Spectrum& beta,
                     int depth, const Ray& ray, Rng* rng, RayCounters& counters,
                     std::vector<ShadingPoint>* deferred) const;
+  // Estimator B's traced bounce at gathering vertex x (depth `depth` < max depth): one sample of
+  // `smooth` to its hit h, and there the direct light that a depth-1 light at h would have
+  // carried (h's BSDF as the light tracer stores it); returned without x's throughput. Where the
+  // ray goes on at h (smoothRayGoesOn), *next and *nextRay are h with the throughput so far and
+  // the ray to it, and *goesOnThere is true.
+  Spectrum tracedBounce(const Scene& scene, const ShadingPoint& x, const SurfaceBsdf& smooth, const Spectrum& beta,
+                        int depth, Rng& rng, RayCounters& counters, PathStart* next, Ray* nextRay,
+                        bool* goesOnThere) const;
   std::vector<VirtualLight> lights_;
   std::unique_ptr<LightKind> kind_;
   std::unique_ptr<Gatherer> gatherer_;

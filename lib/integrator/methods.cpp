@@ -167,7 +167,12 @@ const std::vector<MethodOption>& manyLightOptions() {
       booleanOption("--delta-paths", [](MethodParams& p) -> bool& { return p.many.deltaPaths; },
                     "vpl/vsl: trace a smooth surface's sampled ray on through the perfect mirrors and clear "
                     "glass it meets, which hold no virtual light (false: instant radiosity's paths, which "
-                    "miss the light seen through them; true/false)")};
+                    "miss the light seen through them; true/false)"),
+      choiceOption<FirstBounce>("--first-bounce", [](MethodParams& p) -> FirstBounce& { return p.many.firstBounce; },
+                                {"gather", "trace"},
+                                "vpl/vsl: light of one indirect bounce: from the depth-1 virtual lights (gather), or "
+                                "traced as a path (trace: a BSDF sample and the direct light at its hit; only "
+                                "lights of depth 2 and more are gathered, direct light is sampled; docs/hybrid.md)")};
   return options;
 }
 
@@ -330,6 +335,10 @@ DirectPlan directPlan(const Scene& scene, const MethodParams& p) {
     plan.reason = "--direct sample";
     return plan;
   }
+  if (p.many.firstBounce == FirstBounce::Trace) {
+    plan.reason = "--first-bounce trace: the path tracer's direct light";
+    return plan;
+  }
   const LightSet& ls = scene.lights;
   // Auto: through the cut where there are many emitters (sampling then wastes samples on lights
   // that hardly matter), and for progressive renders whatever the count: each iteration draws
@@ -384,6 +393,21 @@ std::unique_ptr<Integrator> makeIntegrator(const Scene& scene, MethodParams p, n
                        {"warnings", nlohmann::json::array()}};
   if (set.lights.empty() && p.trace.count > 0 && p.path.maxDepth != 0 && p.path.maxDepth != 1)
     st["warnings"].push_back("no light path stored a virtual light (only delta surfaces or nothing hit?)");
+  const bool traceFirst = p.many.firstBounce == FirstBounce::Trace;
+  if (traceFirst) {
+    // Estimator B traces the paths of the depth-1 lights from the camera (many_light.h), except
+    // where a light on a sharp lobe carries its caustic (SharpCaustics::Lights): a traced bounce
+    // would find a sharp reflection of a small emitter only by its direct light's spike.
+    const float keepSharp = caustics == SharpCaustics::Lights ? p.trace.sharpAlpha : 0.0f;
+    const size_t before = set.lights.size();
+    set.lights.erase(std::remove_if(set.lights.begin(), set.lights.end(),
+                                    [&](const VirtualLight& l) {
+                                      return l.depth < 2 && !(keepSharp > 0 && l.bsdf.hasSharpLobe(keepSharp));
+                                    }),
+                     set.lights.end());
+    st["first_bounce"] = {{"mode", "trace"}, {"dropped_depth1_lights", before - set.lights.size()}};
+    st["lights"] = set.lights.size();
+  }
   RadiusStats rs;
   if (info.kind->needsRadii) {
     rs = assignVslRadii(set.lights, p.radius, scene.bounds().diagonal(), p.trace.threads);
@@ -431,6 +455,7 @@ std::unique_ptr<Integrator> makeIntegrator(const Scene& scene, MethodParams p, n
   setup.sharpCaustics = caustics == SharpCaustics::Path;
   setup.deltaPaths = delta;
   setup.rrDepth = p.path.rrDepth;
+  setup.traceFirstBounce = traceFirst;
   auto integ = std::make_unique<ManyLightIntegrator>(scene, std::move(set.lights), info.kind->make(p),
                                                      info.gatherer->make(p), setup, st);
   if (stats) *stats = st;

@@ -37,6 +37,10 @@ enum class DirectMode { Sample, Cut, Auto };
 // Auto: Lights for spheres, which bound a sharp lobe's spike, Path for points, whose clamp
 // would drop it (README, Sharp lobes).
 enum class SharpCaustics { Auto, Path, Lights };
+// The light of one indirect bounce at a gathering vertex (docs/hybrid.md): gathered from the
+// depth-1 virtual lights (Gather, estimator A), or traced as a path, one BSDF sample and the
+// direct light at its hit, with only the lights of depth >= 2 gathered (Trace, estimator B).
+enum class FirstBounce { Gather, Trace };
 
 // The many-light methods' parameters, by part.
 struct ManyLightParams {
@@ -61,6 +65,7 @@ struct ManyLightParams {
   // A smooth lobe's ray that meets a delta lobe (a perfect mirror, clear glass) is traced on
   // through it (many_light.h), where the scene has one: no virtual light can be stored there.
   bool deltaPaths = true;
+  FirstBounce firstBounce = FirstBounce::Gather;
 };
 
 struct MethodParams {
