@@ -147,7 +147,9 @@ def check_scene(r, scene, a, envs, pool):
             "--direct": "sample", **L}
     for m in many:
         n = m["name"]
-        if m["gatherer"] != "brute" and m["exact_setting"] and not a.skip_brute:
+        # `auto` mixes the path tracer and two estimators per tile: no brute force of its own, so
+        # only its mean against the path tracer is reported.
+        if m["gatherer"] != "brute" and m["exact_setting"] and not a.skip_brute and not m.get("automatic"):
             submit(("exact", n), n + "-exact", n, a.spp, 1, zero)
         for s in seeds:
             submit(("default", n, s), n + "-default", n, a.spp, s, L, P)
@@ -195,7 +197,7 @@ def check_scene(r, scene, a, envs, pool):
     # exact
     for m in many:
         n = m["name"]
-        if m["gatherer"] == "brute" or not m["exact_setting"]:
+        if m["gatherer"] == "brute" or not m["exact_setting"] or m.get("automatic"):
             continue
         c = cmp(("exact", n), ("exact", brute[m["kind"]]))
         row(n, "exact mean", c["mean_luminance_ratio"], 1 - 1e-4, 1 + 1e-4, 0.0,
@@ -227,7 +229,7 @@ def check_scene(r, scene, a, envs, pool):
         capped = st.get("cut", {}).get("capped_percent")
         extra = "relMSE %.3g%s" % (c0["relmse"], "" if capped is None else ", capped %.0f%%" % capped)
         row(n, "mean vs pt", mm / ma, 0, float("inf"), 0.0, extra)  # reported; the envelopes are below
-        if m["gatherer"] != "brute":
+        if m["gatherer"] != "brute" and not m.get("automatic"):
             ratios = [mean(("default", n, s)) / mean(("default", brute[m["kind"]], s)) for s in seeds]
             mr, sr = mean_sd(ratios)
             lo, hi = envelope(envs, scene, "gatherer", n, [0.95, 1.05])

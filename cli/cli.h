@@ -69,7 +69,7 @@ struct InfoArgs {
 // `render` as parsed: its arguments, its scene options and the method options given, by name.
 // What `vslcuts render` with no scene and no method renders (resolveRenderCommand).
 constexpr const char* kShowcaseScene = "glossy_room";
-constexpr const char* kShowcaseMethod = "vsl-cuts";
+constexpr const char* kShowcaseMethod = "auto";
 constexpr double kShowcaseSeconds = 60;
 constexpr int kShowcaseSize = 256;
 

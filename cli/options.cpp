@@ -70,9 +70,10 @@ CLI::App* addRenderCommand(CLI::App& app, RenderCommand& c, double& mpiTimeout) 
   ra.render.spp = 0;
   std::string methodHelp = "Integrator:";
   for (const MethodInfo& m : methods()) methodHelp += "\n  " + m.name + ": " + m.help;
+  ra.m.method = "auto";
   render->add_option("--method", ra.m.method, methodHelp)
       ->capture_default_str()->check(CLI::IsMember(methodNames()));
-  render->add_option("--spp", ra.render.spp, "Samples per pixel, of each iteration when progressive (default: 16 for pt, 4 for vpl/vsl)")
+  render->add_option("--spp", ra.render.spp, "Samples per pixel, of each iteration when progressive (default: 16 for pt, 4 for vpl/vsl and auto)")
       ->check(CLI::Range(1, 1 << 24));
   render->add_option("--time", ra.render.timeBudget, "Time budget in seconds: the path tracer (and --iterations 1) renders 1-spp passes until it is spent; the "
                      "many-light methods render progressive iterations of --spp samples, each with new lights")
@@ -240,7 +241,7 @@ void resolveRenderCommand(CLI::App* render, RenderCommand& c) {
   RenderArgs& ra = c.args;
   // `vslcuts render` with neither a scene nor a method shows what the renderer is for: a glossy
   // room with progressive VSL cuts for a minute (unless --spp, --time or --iterations say
-  // otherwise). A scene given alone gets the path tracer, the reference every feature works in.
+  // otherwise). A scene given alone gets `auto` (integrator/auto_method.h), as does --method unset.
   if (ra.scene.empty() && render->count("--method") == 0) {
     ra.scene = std::string("builtin:") + kShowcaseScene;
     ra.m.method = kShowcaseMethod;

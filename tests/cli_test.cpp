@@ -108,19 +108,19 @@ TEST(CliRender, DefaultSceneWritesExrAndPng) {
   for (float v : img.data) ASSERT_TRUE(std::isfinite(v));
   ASSERT_TRUE(attrs.count("vslcuts/params"));
   json params = json::parse(attrs["vslcuts/params"]);
-  // Neither a scene nor a method: the showcase, the glossy room with VSL cuts.
+  // Neither a scene nor a method: the showcase, the glossy room with `auto`.
   EXPECT_EQ(params["scene"], "builtin:glossy_room");
-  EXPECT_EQ(params["method"], "vsl-cuts");
+  EXPECT_EQ(params["method"], "auto");
   EXPECT_EQ(params["spp"], 2);
   EXPECT_EQ(params["lights"], 2000);
-  // A method alone renders the default scene, a scene alone the path tracer.
+  // A method alone renders the default scene, a scene alone `auto`.
   std::string m = tempPath("cli_default_method.exr"), sc = tempPath("cli_default_scene.exr");
   ASSERT_EQ(vslcuts::test::runCli("render --method pt --width 8 --height 8 --spp 1 -q --no-png -o '" + m + "'").exitCode, 0);
   ASSERT_EQ(vslcuts::test::runCli("render builtin:cornell_glossy --width 8 --height 8 --spp 1 -q --no-png -o '" + sc + "'").exitCode, 0);
   vslcuts::readExr(m, &attrs);
   EXPECT_EQ(json::parse(attrs["vslcuts/params"])["scene"], "builtin:cornell_box");
   vslcuts::readExr(sc, &attrs);
-  EXPECT_EQ(json::parse(attrs["vslcuts/params"])["method"], "pt");
+  EXPECT_EQ(json::parse(attrs["vslcuts/params"])["method"], "auto");
 }
 
 TEST(CliRender, NoPngWritesOnlyExr) {
@@ -133,7 +133,7 @@ TEST(CliRender, NoPngWritesOnlyExr) {
 
 TEST(CliRender, StatsJsonHasTimeRaysAndNonFinite) {
   std::string exr = tempPath("cli_stats.exr"), stats = tempPath("cli_stats.json");
-  RunResult r = vslcuts::test::runCli("render builtin:cornell_box --width 16 --height 16 --spp 2 -q -o '" + exr + "' --stats '" + stats + "'");
+  RunResult r = vslcuts::test::runCli("render builtin:cornell_box --method pt --width 16 --height 16 --spp 2 -q -o '" + exr + "' --stats '" + stats + "'");
   ASSERT_EQ(r.exitCode, 0) << r.output;
   json st;
   ASSERT_NO_THROW(st = json::parse(readFile(stats))) << readFile(stats);

@@ -51,6 +51,11 @@ class Integrator {
     return none;
   }
   virtual std::vector<std::string> aovNames() const { return {}; }
+  // The integrator that renders image tile `tile` (row-major, render_detail.h's kTile), and how
+  // many of its paths, each with its own camera sample, make one of that tile's samples (their
+  // mean): a composite (`--method auto`, integrator/auto_method.h) answers per tile.
+  virtual const Integrator& forTile(int /*tile*/) const { return *this; }
+  virtual int repeats() const { return 1; }
   // The method's own figures of a finished render (from its counter slots); `full` adds costly
   // diagnostics. Merged into the run's JSON (integrator/run_report.h).
   virtual nlohmann::json report(const RayCounters& /*counters*/, bool /*full*/) const { return nlohmann::json::object(); }

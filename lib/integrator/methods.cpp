@@ -2,6 +2,9 @@
 
 #include <algorithm>
 
+#include "integrator/auto_method.h"
+#include "integrator/progressive.h"
+
 #include "core/error.h"
 #include "manylight/emitter_samples.h"
 #include "manylight/gather_brute.h"
@@ -255,6 +258,11 @@ const std::vector<MethodInfo>& methods() {
       for (const LightKindInfo* k : lightKinds())
         t.push_back({k->name + (g->suffix.empty() ? "" : "-" + g->suffix), k, g, 4,
                      replace(replace(g->help, "{noun}", k->noun), "{title}", k->title)});
+    MethodInfo a{"auto", &kVsl, &kCut, 4,
+                 "per image tile, the path tracer or VSL cuts with the first bounce gathered (A) or traced (B), "
+                 "whichever a pilot measures the most efficient (docs/hybrid.md); the default"};
+    a.automatic = true;
+    t.push_back(a);
     return t;
   }();
   return table;
@@ -286,6 +294,7 @@ nlohmann::json methodsJson() {
     nlohmann::json options = nlohmann::json::array();
     for (const MethodOption* o : m.options()) options.push_back(o->describe());
     out.push_back({{"name", m.name},
+                   {"automatic", m.automatic},
                    {"kind", m.kind ? nlohmann::json(m.kind->name) : nlohmann::json()},
                    {"gatherer", m.gatherer ? nlohmann::json(m.gatherer->name) : nlohmann::json()},
                    {"exact_setting", m.gatherer ? m.gatherer->exactSetting : true},
@@ -369,6 +378,7 @@ DirectPlan directPlan(const Scene& scene, const MethodParams& p) {
 std::unique_ptr<Integrator> makeIntegrator(const Scene& scene, MethodParams p, nlohmann::json* stats) {
   const MethodInfo& info = methodInfo(p.method);
   if (!info.kind) return std::make_unique<PathTracer>(p.path);
+  if (info.automatic) return makeTiledIntegrator(scene, chooseEstimators(scene, p, kDefaultRadiusAlpha), p, stats);
   p.trace.maxDepth = p.path.maxDepth;
   // The sharp lobes' paths only where a material may have one: other scenes render the plain method.
   const float sharpOption = p.trace.sharpAlpha;

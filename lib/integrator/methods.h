@@ -78,6 +78,12 @@ struct MethodParams {
   float viewAspect = 0;   // image aspect for that test (0: the camera's, else 1)
   int width = 0, height = 0;  // the image, for gatherers that sample it first (MRCS); 0: the camera's
   bool quiet = true;          // no progress bars while preparing
+  // The run's budget as resolveRun (run.h) sets it, for `auto`'s choice (auto_method.h): the
+  // iterations asked for (0: as many as the time allows), the time budget and the samples of
+  // an iteration.
+  int budgetIterations = 0;
+  double budgetSeconds = 0;
+  int iterationSpp = 1;
   // The options of rows in files of their own (RowValue, method_option.h), by name: what was
   // set; an option absent here has its row's default.
   std::map<std::string, double> rowValues;
@@ -119,11 +125,14 @@ struct MethodInfo {
   std::vector<const MethodOption*> options() const;
   // Whether a CLI option (e.g. "--max-cut") means something for this method.
   bool usesOption(const std::string& option) const;
+  // `auto` (integrator/auto_method.h): the path tracer or VSL cuts with either first bounce,
+  // chosen per tile by a pilot; it takes VSL cuts' options.
+  bool automatic = false;
 };
 
 const std::vector<const LightKindInfo*>& lightKinds();
 const std::vector<const GathererInfo*>& gatherers();
-// "pt", then every light kind with every gatherer, by gatherer.
+// "pt", then every light kind with every gatherer, by gatherer, then "auto".
 const std::vector<MethodInfo>& methods();
 // Sets a method option by its CLI name (any method's); throws InputError for an unknown name or value.
 void setMethodOption(MethodParams& p, const std::string& name, const std::string& value);

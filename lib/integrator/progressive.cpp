@@ -34,6 +34,11 @@ ProgressiveSource::ProgressiveSource(const Scene& scene, const MethodParams& bas
 const Integrator& ProgressiveSource::integrator(int iteration) {
   current_.reset();  // one light set in memory at a time
   prepare_ = nlohmann::json();
+  if (methodInfo(base_.method).automatic) {
+    if (!choice_) choice_ = std::make_unique<AutoChoice>(chooseEstimators(scene_, base_, alpha_));
+    current_ = makeTiledIntegrator(scene_, *choice_, iterationParams(base_, iteration, alpha_), &prepare_);
+    return *current_;
+  }
   current_ = makeIntegrator(scene_, iterationParams(base_, iteration, alpha_), &prepare_);
   return *current_;
 }

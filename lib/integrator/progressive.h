@@ -19,6 +19,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "integrator/auto_method.h"
 #include "integrator/methods.h"
 #include "integrator/render.h"
 
@@ -37,7 +38,8 @@ double radiusScaleSquared(int j, double alpha);
 MethodParams iterationParams(const MethodParams& base, int i, double alpha);
 
 // Builds a new integrator for each iteration of a many-light method (makeIntegrator on
-// iterationParams), dropping the previous one first.
+// iterationParams), dropping the previous one first; for `auto`, the pilot's choice once and
+// then each iteration's estimators (auto_method.h).
 class ProgressiveSource : public IterationSource {
  public:
   ProgressiveSource(const Scene& scene, const MethodParams& base, double alpha);
@@ -52,6 +54,7 @@ class ProgressiveSource : public IterationSource {
   const Scene& scene_;
   MethodParams base_;
   double alpha_;
+  std::unique_ptr<AutoChoice> choice_;  // `auto`: the pilot's, made before the first iteration
   std::unique_ptr<Integrator> current_;
   nlohmann::json prepare_;
   std::vector<std::string> aovNames_;

@@ -27,9 +27,14 @@ namespace render_detail {
 constexpr int kMaxGroup = 16;
 constexpr uint64_t kGroupStream = uint64_t(1) << 62;  // the groups' streams, apart from the samples'
 
-void renderTile(const Scene& scene, const Integrator& integ, const RenderParams& p, int tx, int ty,
+constexpr uint64_t kRepeatStream = uint64_t(1) << 61;  // a repeated sample's further paths
+
+void renderTile(const Scene& scene, const Integrator& whole, const RenderParams& p, int tx, int ty,
                 int s0, int s1, Accumulators& acc, ThreadCounters& tc) {
-  const int group = std::clamp(integ.sampleGroup(), 1, kMaxGroup);
+  const int tilesX = (p.width + kTile - 1) / kTile;
+  const Integrator& integ = whole.forTile(ty * tilesX + tx);
+  const int repeats = std::max(1, integ.repeats());
+  const int group = repeats > 1 ? 1 : std::clamp(integ.sampleGroup(), 1, kMaxGroup);
   int x0 = tx * kTile, y0 = ty * kTile;
   int x1 = std::min(x0 + kTile, p.width), y1 = std::min(y0 + kTile, p.height);
   for (int y = y0; y < y1; ++y)
@@ -49,7 +54,16 @@ void renderTile(const Scene& scene, const Integrator& integ, const RenderParams&
           rays[k] = scene.camera.generateRay(x + rngs[k].uniform(), y + rngs[k].uniform(), p.width, p.height);
         }
         Rng groupRng = Rng::forKey(p.seed, pix, kGroupStream | uint64_t(g0));
-        if (n == 1)
+        if (repeats > 1) {
+          // The mean of `repeats` paths, the first on the sample's own stream (and its AOVs).
+          L[0] = integ.Li(scene, rays[0], rngs[0], tc.rays, p.aovs ? &av[0] : nullptr);
+          for (int j = 1; j < repeats; ++j) {
+            Rng r = Rng::forKey(p.seed, pix, kRepeatStream | (uint64_t(g0) << 16) | uint64_t(j));
+            const Ray ray = scene.camera.generateRay(x + r.uniform(), y + r.uniform(), p.width, p.height);
+            L[0] += integ.Li(scene, ray, r, tc.rays, nullptr);
+          }
+          L[0] /= float(repeats);
+        } else if (n == 1)
           L[0] = integ.Li(scene, rays[0], rngs[0], tc.rays, p.aovs ? &av[0] : nullptr);
         else
           integ.LiGroup(scene, rays, rngs, n, groupRng, tc.rays, p.aovs ? av : nullptr, L);

@@ -17,6 +17,9 @@ bool resolveRun(const Scene& scene, MethodParams& mp, RenderParams& rp, int iter
   setProgressive(mp, progressive);
   mp.width = rp.width;
   mp.height = rp.height;
+  mp.budgetIterations = progressive ? iterations : 1;
+  mp.budgetSeconds = rp.timeBudget;
+  mp.iterationSpp = rp.spp;
   return progressive;
 }
 

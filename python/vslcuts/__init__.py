@@ -54,9 +54,10 @@ def _quiet(quiet, progress):
     return bool(quiet)
 
 
-def render(scene, method="vsl-cuts", *, width=0, height=0, spp=0, time=0.0, iterations=0, radius_alpha=0.3,
+def render(scene, method="auto", *, width=0, height=0, spp=0, time=0.0, iterations=0, radius_alpha=0.3,
            seed=0, threads=0, aovs=False, quiet=None, progress=None, max_memory=0, **options):
-    """Renders `scene` (a Scene or a path / builtin:NAME) with `method`; returns a Render.
+    """Renders `scene` (a Scene or a path / builtin:NAME) with `method` (default "auto": per image
+    tile the path tracer or VSL cuts, whichever a pilot measures the most efficient); returns a Render.
 
     The defaults are the CLI's: width/height 0 (512 on the long side), spp 0 (the method's), seed 0;
     time > 0: a time budget (progressive for a many-light method, as `render --time`);

@@ -1,0 +1,315 @@
+#include "integrator/auto_method.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+
+#include "core/rng.h"
+#include "integrator/progressive.h"
+#include "integrator/render_detail.h"
+
+namespace vslcuts {
+
+namespace {
+
+constexpr int kPilotIterations = 4;
+constexpr int kPilotStride = 2;
+// A light-pixel pair's cost in ray units: a VSL pair is a shadow ray and its MIS rounds' BSDF
+// and cone evaluations. With the path tracer's rays a second as the unit, the cuts' time less
+// their rays' gives 1.87-2.07 rays a pair on the patch, glossy and Cornell rooms
+// (docs/hybrid.md, Cost units).
+constexpr double kPairCost = 2.0;
+constexpr double kTilePrior = 16;
+// A progressive gatherer's error falls more slowly than 1 / time: its radii shrink and its
+// variance per iteration grows. Measured on the wide spot room (docs/benchmarks/progressive.md):
+// progressive VSL cuts fall as t^-0.66 where the path tracer falls as t^-1, so over N iterations
+// its error is its first iterations' variance / N times about N^0.35.
+constexpr double kGatherPenaltyExponent = 0.35;
+// Ray units a second of this project's 2-core machine (path tracer and cuts alike, with
+// kPairCost): only to predict the iterations a time budget holds. A fixed figure, so that the
+// choice depends on the budget and not on the timing or the thread count.
+constexpr double kNominalRate = 8e6;
+constexpr uint64_t kPilotSeed = 0x6175746f70696c74ULL;  // "autopilt"
+// relMSE's denominator floor (image/metrics.cpp): a pixel's error relative to lum^2 + this.
+constexpr double kRelFloor = 1e-2;
+
+// Forwards to an estimator, saying how many of its paths make a sample.
+class Repeated : public Integrator {
+ public:
+  Repeated() = default;
+  Repeated(const Integrator* inner, int repeats) : inner_(inner), repeats_(repeats) {}
+  const char* name() const override { return inner_->name(); }
+  Spectrum Li(const Scene& scene, const Ray& ray, Rng& rng, RayCounters& counters, Aovs* aovs) const override {
+    return inner_->Li(scene, ray, rng, counters, aovs);
+  }
+  int sampleGroup() const override { return inner_->sampleGroup(); }
+  void LiGroup(const Scene& scene, const Ray* rays, Rng* rngs, int n, Rng& groupRng, RayCounters& counters,
+               Aovs* aovs, Spectrum* out) const override {
+    inner_->LiGroup(scene, rays, rngs, n, groupRng, counters, aovs, out);
+  }
+  int repeats() const override { return repeats_; }
+
+ private:
+  const Integrator* inner_ = nullptr;
+  int repeats_ = 1;
+};
+
+class TiledIntegrator : public Integrator {
+ public:
+  TiledIntegrator(std::array<std::unique_ptr<Integrator>, kEstimators> owned, const AutoChoice& choice)
+      : owned_(std::move(owned)), choice_(choice) {
+    for (int e = 0; e < kEstimators; ++e) {
+      if (!owned_[e]) continue;
+      delegates_[e] = Repeated(owned_[e].get(), choice_.repeats[e]);
+      if (!primary_ || e != int(Estimator::Pt)) primary_ = owned_[e].get();
+    }
+  }
+  const char* name() const override { return "auto"; }
+  Spectrum Li(const Scene& scene, const Ray& ray, Rng& rng, RayCounters& counters, Aovs* aovs) const override {
+    return primary_->Li(scene, ray, rng, counters, aovs);
+  }
+  const Integrator& forTile(int tile) const override {
+    const size_t t = size_t(tile) < choice_.tile.size() ? size_t(tile) : 0;
+    return delegates_[int(choice_.tile[t])];
+  }
+  int sampleGroup() const override {
+    int g = 1;
+    for (int e = 0; e < kEstimators; ++e)
+      if (owned_[e]) g = std::max(g, owned_[e]->sampleGroup());
+    return g;
+  }
+  // A and B are one kind and one gatherer: their counter slots and layers are the same.
+  const StatNames& statNames() const override { return primary_->statNames(); }
+  std::vector<std::string> aovNames() const override { return primary_->aovNames(); }
+  nlohmann::json report(const RayCounters& counters, bool full) const override {
+    nlohmann::json j = primary_->report(counters, full);
+    j["auto"] = choice_.toJson();
+    return j;
+  }
+
+ private:
+  std::array<std::unique_ptr<Integrator>, kEstimators> owned_;
+  std::array<Repeated, kEstimators> delegates_;
+  AutoChoice choice_;
+  const Integrator* primary_ = nullptr;
+};
+
+std::string fmt(double v) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%.3g", v);
+  return b;
+}
+
+}  // namespace
+
+const char* estimatorName(Estimator e) {
+  switch (e) {
+    case Estimator::Pt: return "pt";
+    case Estimator::A: return "A";
+    case Estimator::B: return "B";
+  }
+  return "?";
+}
+
+bool AutoChoice::uses(Estimator e) const { return std::find(tile.begin(), tile.end(), e) != tile.end(); }
+
+double AutoChoice::share(Estimator e) const {
+  return tile.empty() ? 0.0 : double(std::count(tile.begin(), tile.end(), e)) / double(tile.size());
+}
+
+nlohmann::json AutoChoice::toJson() const {
+  nlohmann::json j = {{"tiles", tile.size()}, {"tiles_x", tilesX}, {"tiles_y", tilesY},
+                      {"pilot_seconds", pilotSeconds}, {"estimators", nlohmann::json::object()}};
+  for (int e = 0; e < kEstimators; ++e)
+    j["estimators"][estimatorName(Estimator(e))] = {{"share", share(Estimator(e))},
+                                                    {"cost_per_sample", cost[e]},
+                                                    {"relative_variance", variance[e]},
+                                                    {"efficiency", cost[e] * variance[e] > 0 ? 1.0 / (cost[e] * variance[e]) : 0.0},
+                                                    {"predicted_iterations", iterations[e]},
+                                                    {"rate_penalty", penalty[e]},
+                                                    {"repeats", repeats[e]}};
+  j["estimator_help"] = {{"pt", "the path tracer"},
+                         {"A", "VSL cuts, depth-1 lights gathered"},
+                         {"B", "VSL cuts, first bounce traced (--first-bounce trace)"}};
+  std::string map;
+  for (int y = 0; y < tilesY; ++y) {
+    for (int x = 0; x < tilesX; ++x) map += estimatorName(tile[size_t(y * tilesX + x)])[0];
+    if (y + 1 < tilesY) map += '/';
+  }
+  j["tile_map"] = map;  // rows from the top, p = path tracer
+  return j;
+}
+
+std::string AutoChoice::summary() const {
+  std::string s;
+  for (int e = 0; e < kEstimators; ++e) {
+    const Estimator x = Estimator(e);
+    s += std::string(s.empty() ? "" : ", ") + estimatorName(x) + " " + std::to_string(int(std::lround(100 * share(x)))) +
+         "% of tiles (V c = " + fmt(variance[e] * cost[e]) + (penalty[e] > 1 ? " x " + fmt(penalty[e]) : "") + (repeats[e] > 1 ? ", " + std::to_string(repeats[e]) + " paths a sample" : "") + ")";
+  }
+  return s + "; pilot " + fmt(pilotSeconds) + " s";
+}
+
+MethodParams autoComponent(const MethodParams& base, Estimator e) {
+  MethodParams p = base;
+  p.method = e == Estimator::Pt ? "pt" : "vsl-cuts";
+  p.many.firstBounce = e == Estimator::B ? FirstBounce::Trace : FirstBounce::Gather;
+  return p;
+}
+
+AutoChoice chooseEstimators(const Scene& scene, const MethodParams& base, double alpha) {
+  const auto t0 = std::chrono::steady_clock::now();
+  RenderParams rp;
+  rp.width = base.width;
+  rp.height = base.height;
+  resolveResolution(scene, rp);
+  const int w = rp.width, h = rp.height;
+  AutoChoice c;
+  c.tilesX = (w + render_detail::kTile - 1) / render_detail::kTile;
+  c.tilesY = (h + render_detail::kTile - 1) / render_detail::kTile;
+  const int stride = w >= 64 && h >= 64 ? kPilotStride : 1;
+  std::vector<size_t> pixels;  // the pilot's pixels
+  for (int y = 0; y < h; y += stride)
+    for (int x = 0; x < w; x += stride) pixels.push_back(size_t(y) * size_t(w) + size_t(x));
+  // lum[e][k][i]: pilot pixel i's luminance in estimator e's pass k.
+  std::vector<std::vector<std::vector<float>>> lum(kEstimators, std::vector<std::vector<float>>(kPilotIterations));
+  MethodParams pilotBase = base;
+  pilotBase.trace.seed = hashCombine(base.trace.seed ^ kPilotSeed, 1);
+  // The gatherers first: a path-traced pass then takes as many paths a sample as cost what
+  // their sample does, so that it sees the path tracer's rare bright paths (a small lit area
+  // found by a BSDF sample) about as often as the render will; 1-path passes would miss them
+  // and understate its variance many times over.
+  int ptRepeats = 1;
+  for (int e : {int(Estimator::A), int(Estimator::B), int(Estimator::Pt)}) {
+    double rays = 0, pairs = 0;
+    if (e == int(Estimator::Pt)) {
+      const double ptGuess = 6;  // rays of a path-traced sample in a closed room (measured: 4.4-5.4)
+      ptRepeats = int(std::clamp(std::lround(std::max(c.cost[1], c.cost[2]) / ptGuess), 1L, 4096L));
+    }
+    for (int k = 0; k < kPilotIterations; ++k) {
+      MethodParams mp = iterationParams(autoComponent(pilotBase, Estimator(e)), k, alpha);
+      auto made = makeIntegrator(scene, mp, nullptr);
+      const Repeated integ(made.get(), e == int(Estimator::Pt) ? ptRepeats : 1);
+      RenderParams pr = rp;
+      pr.spp = 1;
+      pr.seed = hashCombine(base.trace.seed ^ kPilotSeed, uint64_t(2 + e * kPilotIterations + k));
+      pr.threads = base.trace.threads;
+      pr.quiet = true;
+      pr.pixelStride = stride;
+      RenderOutput out = render(scene, integ, pr);
+      rays += double(out.stats.rays.cameraRays + out.stats.rays.bounceRays + out.stats.rays.shadowRays);
+      nlohmann::json rep = made->report(out.stats.rays, false);
+      if (rep.contains("light_pixel_pairs")) pairs += rep["light_pixel_pairs"].get<double>();
+      std::vector<float>& v = lum[size_t(e)][size_t(k)];
+      v.resize(pixels.size());
+      for (size_t i = 0; i < pixels.size(); ++i) {
+        const float* px = &out.color.data[3 * pixels[i]];
+        v[i] = luminance(Spectrum(px[0], px[1], px[2]));
+      }
+    }
+    const int paths = e == int(Estimator::Pt) ? ptRepeats : 1;
+    c.cost[size_t(e)] = (rays + kPairCost * pairs) / double(kPilotIterations * pixels.size() * size_t(paths));
+  }
+  // Per pixel: the mean over every pass of every estimator (all estimate the same image), and
+  // each estimator's sample variance over its passes relative to mean^2 + the floor.
+  const size_t n = pixels.size();
+  std::vector<std::array<double, kEstimators>> rel(n);
+  for (size_t i = 0; i < n; ++i) {
+    double m = 0;
+    for (int e = 0; e < kEstimators; ++e)
+      for (int k = 0; k < kPilotIterations; ++k) m += lum[size_t(e)][size_t(k)][i];
+    m /= double(kEstimators * kPilotIterations);
+    for (int e = 0; e < kEstimators; ++e) {
+      double me = 0, v = 0;
+      for (int k = 0; k < kPilotIterations; ++k) me += lum[size_t(e)][size_t(k)][i] / double(kPilotIterations);
+      for (int k = 0; k < kPilotIterations; ++k) {
+        const double d = lum[size_t(e)][size_t(k)][i] - me;
+        v += d * d / double(kPilotIterations - 1);
+      }
+      // The variance of one sample: a path-traced pass's sample is the mean of ptRepeats paths.
+      if (e == int(Estimator::Pt)) v *= ptRepeats;
+      rel[i][size_t(e)] = std::isfinite(v) ? v / (m * m + kRelFloor) : 0.0;
+    }
+  }
+  // Per tile: its pixels' mean, shrunk toward the image's by kTilePrior pixels' weight (a tile
+  // of few pilot pixels, or of a rare firefly, leans on the image-wide figure).
+  const int ntiles = c.tilesX * c.tilesY;
+  std::vector<std::array<double, kEstimators>> tileSum(size_t(ntiles), {0, 0, 0});
+  std::vector<double> tileCount(size_t(ntiles), 0);
+  for (size_t i = 0; i < n; ++i) {
+    const int x = int(pixels[i] % size_t(w)), y = int(pixels[i] / size_t(w));
+    const size_t t = size_t((y / render_detail::kTile) * c.tilesX + x / render_detail::kTile);
+    for (int e = 0; e < kEstimators; ++e) tileSum[t][size_t(e)] += rel[i][size_t(e)];
+    tileCount[t] += 1;
+  }
+  for (int e = 0; e < kEstimators; ++e) {
+    double s = 0;
+    for (size_t i = 0; i < n; ++i) s += rel[i][size_t(e)];
+    c.variance[size_t(e)] = n > 0 ? s / double(n) : 0.0;
+  }
+  // The iterations each gatherer would run in the budget (all of the image its own), for the
+  // penalty of its slower rate; one light set (--iterations 1) has none.
+  for (int e = 1; e < kEstimators; ++e) {
+    double iterations = base.budgetIterations;
+    if (iterations <= 0) {
+      const double perIteration = c.cost[size_t(e)] * double(w) * double(h) * std::max(1, base.iterationSpp);
+      iterations = base.budgetSeconds > 0 && perIteration > 0 ? base.budgetSeconds * kNominalRate / perIteration : 1.0;
+    }
+    c.iterations[size_t(e)] = std::max(1.0, iterations);
+    c.penalty[size_t(e)] = iterations > 1 ? std::pow(c.iterations[size_t(e)], kGatherPenaltyExponent) : 1.0;
+  }
+  c.tile.resize(size_t(ntiles));
+  for (size_t t = 0; t < size_t(ntiles); ++t) {
+    int best = 0;
+    double bestScore = 0;
+    for (int e = 0; e < kEstimators; ++e) {
+      const double v = (tileSum[t][size_t(e)] + kTilePrior * c.variance[size_t(e)]) / (tileCount[t] + kTilePrior);
+      // The error at equal time: V c, times the gatherers' penalty. A black tile (V = 0
+      // everywhere) takes the cheapest estimator.
+      const double score = (v + 1e-12) * c.cost[size_t(e)] * c.penalty[size_t(e)];
+      if (e == 0 || score < bestScore) best = e, bestScore = score;
+    }
+    c.tile[t] = Estimator(best);
+  }
+  // A path-traced sample costs what the costliest chosen gatherer's does (or B's, when the path
+  // tracer has every tile, so that an iteration stays long against its fixed costs).
+  double ref = 0;
+  for (Estimator e : {Estimator::A, Estimator::B})
+    if (c.uses(e)) ref = std::max(ref, c.cost[size_t(e)]);
+  if (ref == 0) ref = c.cost[size_t(Estimator::B)];
+  const double ptCost = std::max(c.cost[size_t(Estimator::Pt)], 1.0);
+  c.repeats[size_t(Estimator::Pt)] = int(std::clamp(std::lround(ref / ptCost), 1L, 4096L));
+  c.pilotSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return c;
+}
+
+std::unique_ptr<Integrator> makeTiledIntegrator(const Scene& scene, const AutoChoice& choice,
+                                                const MethodParams& iteration, nlohmann::json* stats) {
+  std::array<std::unique_ptr<Integrator>, kEstimators> owned;
+  nlohmann::json st = nlohmann::json::object();
+  size_t lights = 0;
+  for (int e = 0; e < kEstimators; ++e) {
+    const Estimator x = Estimator(e);
+    if (!choice.uses(x)) continue;
+    nlohmann::json s;
+    owned[size_t(e)] = makeIntegrator(scene, autoComponent(iteration, x), &s);
+    if (x == Estimator::Pt) continue;
+    if (s.contains("lights")) lights += s["lights"].get<size_t>();
+    // A's figures first, B's beside them (their warnings joined).
+    if (st.empty()) {
+      st = s;
+    } else {
+      for (const auto& wng : s["warnings"]) st["warnings"].push_back(wng);
+    }
+    st[std::string("estimator_") + estimatorName(x)] = s;
+  }
+  if (lights > 0 || st.contains("lights")) st["lights"] = lights;
+  if (!st.contains("warnings")) st["warnings"] = nlohmann::json::array();
+  st["auto"] = choice.toJson();
+  st["auto"]["summary"] = choice.summary();
+  if (stats) *stats = st;
+  return std::make_unique<TiledIntegrator>(std::move(owned), choice);
+}
+
+}  // namespace vslcuts
