@@ -43,7 +43,7 @@ MethodParams traced(const std::string& method, int maxDepth) {
 // the third bounce) and 2 unlimited. The bounce counted twice would add 0.25 and left out would
 // take it away; each tolerance is held below a fifth of that. Unclamped VPLs (unbiased for their
 // light set) and VSLs with cuts, whose blur is far below the noise in this uniform field
-// (many_light_test.cpp, FurnaceVsl).
+// (many_light_test.cpp, FurnaceVsl); and VSL cuts whose gather is played with probability 1/4.
 TEST(Hybrid, TheFurnaceCountsEachBounceOnce) {
   auto scene = loadTestScene("furnace.gltf");
   for (auto [depth, want] : {std::pair{2, 1.75}, {3, 1.875}, {-1, 2.0}}) {
@@ -54,6 +54,15 @@ TEST(Hybrid, TheFurnaceCountsEachBounceOnce) {
       EXPECT_NEAR(s.mean, want, tol + 1e-3) << m << " at --max-depth " << depth;
       EXPECT_LT(tol, 0.05) << m << " at --max-depth " << depth;
     }
+  }
+  // B's gather played with probability 1/4 and weighted by 4 (--gather-probability): still 2.
+  {
+    MethodParams mp = traced("vsl-cuts", -1);
+    mp.many.gatherProbability = 0.25f;
+    SeedStats s = renderSeeds(*scene, mp, 12, 4, 6);
+    double tol = tQuantile1e3(s.n - 1) * s.se;
+    EXPECT_NEAR(s.mean, 2.0, tol + 1e-3) << "gather probability 1/4";
+    EXPECT_LT(tol, 0.05);
   }
   // At --max-depth 2 no light is kept: the image is the path tracer's two bounces.
   nlohmann::json st;

@@ -14,7 +14,7 @@ namespace vslcuts {
 namespace {
 
 constexpr int kPilotIterations = 4;
-constexpr int kPilotStride = 2;
+constexpr double kPilotPixels = 1024;
 // A light-pixel pair's cost in ray units: a VSL pair is a shadow ray and its MIS rounds' BSDF
 // and cone evaluations. With the path tracer's rays a second as the unit, the cuts' time less
 // their rays' gives 1.87-2.07 rays a pair on the patch, glossy and Cornell rooms
@@ -138,6 +138,7 @@ nlohmann::json AutoChoice::toJson() const {
     if (y + 1 < tilesY) map += '/';
   }
   j["tile_map"] = map;  // rows from the top, p = path tracer
+  j["gather_probability_B"] = gatherProbability;
   return j;
 }
 
@@ -148,7 +149,7 @@ std::string AutoChoice::summary() const {
     s += std::string(s.empty() ? "" : ", ") + estimatorName(x) + " " + std::to_string(int(std::lround(100 * share(x)))) +
          "% of tiles (V c = " + fmt(variance[e] * cost[e]) + (penalty[e] > 1 ? " x " + fmt(penalty[e]) : "") + (repeats[e] > 1 ? ", " + std::to_string(repeats[e]) + " paths a sample" : "") + ")";
   }
-  return s + "; pilot " + fmt(pilotSeconds) + " s";
+  return s + "; B gathers with probability " + fmt(gatherProbability) + "; pilot " + fmt(pilotSeconds) + " s";
 }
 
 MethodParams autoComponent(const MethodParams& base, Estimator e) {
@@ -168,12 +169,18 @@ AutoChoice chooseEstimators(const Scene& scene, const MethodParams& base, double
   AutoChoice c;
   c.tilesX = (w + render_detail::kTile - 1) / render_detail::kTile;
   c.tilesY = (h + render_detail::kTile - 1) / render_detail::kTile;
-  const int stride = w >= 64 && h >= 64 ? kPilotStride : 1;
+  // About kPilotPixels pixels whatever the image's size (every pixel of a small image).
+  const int stride = std::max(1, int(std::lround(std::sqrt(double(w) * double(h) / kPilotPixels))));
   std::vector<size_t> pixels;  // the pilot's pixels
   for (int y = 0; y < h; y += stride)
     for (int x = 0; x < w; x += stride) pixels.push_back(size_t(y) * size_t(w) + size_t(x));
-  // lum[e][k][i]: pilot pixel i's luminance in estimator e's pass k.
-  std::vector<std::vector<std::vector<float>>> lum(kEstimators, std::vector<std::vector<float>>(kPilotIterations));
+  // The pilot's passes: A, B with its gather (T), B without it (R: the traced part alone, so
+  // that B's gather can be played with a probability q) of one path a sample (R1, beside T for
+  // the gather's variance) and of many (Rm, for the rest's own), and the path tracer.
+  enum Pass { kA, kT, kR1, kRm, kPt, kPasses };
+  // lum[pass][k][i]: pilot pixel i's luminance in that pass's k-th iteration.
+  std::vector<std::vector<std::vector<float>>> lum(kPasses, std::vector<std::vector<float>>(kPilotIterations));
+  std::array<double, kPasses> passCost{};
   MethodParams pilotBase = base;
   pilotBase.trace.seed = hashCombine(base.trace.seed ^ kPilotSeed, 1);
   // The gatherers first: a path-traced pass then takes as many paths a sample as cost what
@@ -181,19 +188,21 @@ AutoChoice chooseEstimators(const Scene& scene, const MethodParams& base, double
   // found by a BSDF sample) about as often as the render will; 1-path passes would miss them
   // and understate its variance many times over.
   int ptRepeats = 1;
-  for (int e : {int(Estimator::A), int(Estimator::B), int(Estimator::Pt)}) {
+  for (int pass = 0; pass < kPasses; ++pass) {
     double rays = 0, pairs = 0;
-    if (e == int(Estimator::Pt)) {
-      const double ptGuess = 6;  // rays of a path-traced sample in a closed room (measured: 4.4-5.4)
-      ptRepeats = int(std::clamp(std::lround(std::max(c.cost[1], c.cost[2]) / ptGuess), 1L, 4096L));
-    }
+    const Estimator e = pass == kA ? Estimator::A : pass == kPt ? Estimator::Pt : Estimator::B;
+    const bool repeated = pass == kPt || pass == kRm;
+    // As many paths as cost a gatherer's sample, from R1's cost (about a path-traced sample's).
+    if (pass == kRm)
+      ptRepeats = int(std::clamp(std::lround(std::max(passCost[kA], passCost[kT]) / std::max(passCost[kR1], 1.0)), 1L, 4096L));
     for (int k = 0; k < kPilotIterations; ++k) {
-      MethodParams mp = iterationParams(autoComponent(pilotBase, Estimator(e)), k, alpha);
+      MethodParams mp = iterationParams(autoComponent(pilotBase, e), k, alpha);
+      if (pass == kR1 || pass == kRm) mp.many.gatherProbability = 0;
       auto made = makeIntegrator(scene, mp, nullptr);
-      const Repeated integ(made.get(), e == int(Estimator::Pt) ? ptRepeats : 1);
+      const Repeated integ(made.get(), repeated ? ptRepeats : 1);
       RenderParams pr = rp;
       pr.spp = 1;
-      pr.seed = hashCombine(base.trace.seed ^ kPilotSeed, uint64_t(2 + e * kPilotIterations + k));
+      pr.seed = hashCombine(base.trace.seed ^ kPilotSeed, uint64_t(2 + pass * kPilotIterations + k));
       pr.threads = base.trace.threads;
       pr.quiet = true;
       pr.pixelStride = stride;
@@ -201,52 +210,86 @@ AutoChoice chooseEstimators(const Scene& scene, const MethodParams& base, double
       rays += double(out.stats.rays.cameraRays + out.stats.rays.bounceRays + out.stats.rays.shadowRays);
       nlohmann::json rep = made->report(out.stats.rays, false);
       if (rep.contains("light_pixel_pairs")) pairs += rep["light_pixel_pairs"].get<double>();
-      std::vector<float>& v = lum[size_t(e)][size_t(k)];
+      std::vector<float>& v = lum[size_t(pass)][size_t(k)];
       v.resize(pixels.size());
       for (size_t i = 0; i < pixels.size(); ++i) {
         const float* px = &out.color.data[3 * pixels[i]];
         v[i] = luminance(Spectrum(px[0], px[1], px[2]));
       }
     }
-    const int paths = e == int(Estimator::Pt) ? ptRepeats : 1;
-    c.cost[size_t(e)] = (rays + kPairCost * pairs) / double(kPilotIterations * pixels.size() * size_t(paths));
+    const int paths = repeated ? ptRepeats : 1;
+    passCost[size_t(pass)] = (rays + kPairCost * pairs) / double(kPilotIterations * pixels.size() * size_t(paths));
   }
-  // Per pixel: the mean over every pass of every estimator (all estimate the same image), and
-  // each estimator's sample variance over its passes relative to mean^2 + the floor.
+  // Per pixel, relative to mean^2 + the floor, with the mean over the unbiased passes (A, T and
+  // the path tracer all estimate the image): the between-iteration variance of A's and the path
+  // tracer's samples; for B, that of the rest R (a, from Rm), and of the gather G = T - R,
+  // whose passes are independent: Var G ~ Var T - Var R1 (alike in how often they miss the
+  // rest's rare paths) and (E G)^2 ~ (mean T - mean Rm)^2 less the means' own variance.
   const size_t n = pixels.size();
-  std::vector<std::array<double, kEstimators>> rel(n);
+  const double K = kPilotIterations;
+  struct PixelFigures {
+    double a = 0, pt = 0, rest = 0, gatherVar = 0, gatherMean2 = 0;
+  };
+  std::vector<PixelFigures> fig(n);
   for (size_t i = 0; i < n; ++i) {
-    double m = 0;
-    for (int e = 0; e < kEstimators; ++e)
-      for (int k = 0; k < kPilotIterations; ++k) m += lum[size_t(e)][size_t(k)][i];
-    m /= double(kEstimators * kPilotIterations);
-    for (int e = 0; e < kEstimators; ++e) {
-      double me = 0, v = 0;
-      for (int k = 0; k < kPilotIterations; ++k) me += lum[size_t(e)][size_t(k)][i] / double(kPilotIterations);
+    std::array<double, kPasses> mean{}, var{};
+    for (int pass = 0; pass < kPasses; ++pass) {
+      for (int k = 0; k < kPilotIterations; ++k) mean[size_t(pass)] += lum[size_t(pass)][size_t(k)][i] / K;
       for (int k = 0; k < kPilotIterations; ++k) {
-        const double d = lum[size_t(e)][size_t(k)][i] - me;
-        v += d * d / double(kPilotIterations - 1);
+        const double d = lum[size_t(pass)][size_t(k)][i] - mean[size_t(pass)];
+        var[size_t(pass)] += d * d / (K - 1);
       }
-      // The variance of one sample: a path-traced pass's sample is the mean of ptRepeats paths.
-      if (e == int(Estimator::Pt)) v *= ptRepeats;
-      rel[i][size_t(e)] = std::isfinite(v) ? v / (m * m + kRelFloor) : 0.0;
     }
+    var[kPt] *= ptRepeats;  // one sample of the render is one path
+    var[kRm] *= ptRepeats;
+    const double m = (mean[kA] + mean[kT] + mean[kPt]) / 3;
+    const double norm = m * m + kRelFloor;
+    auto rel = [&](double v) { return std::isfinite(v) ? std::max(v, 0.0) / norm : 0.0; };
+    const double g = mean[kT] - mean[kRm];
+    fig[i] = {rel(var[kA]), rel(var[kPt]), rel(var[kRm]), rel(var[kT] - var[kR1]),
+              rel(g * g - (var[kT] + var[kRm] / ptRepeats) / K)};
   }
   // Per tile: its pixels' mean, shrunk toward the image's by kTilePrior pixels' weight (a tile
   // of few pilot pixels, or of a rare firefly, leans on the image-wide figure).
   const int ntiles = c.tilesX * c.tilesY;
-  std::vector<std::array<double, kEstimators>> tileSum(size_t(ntiles), {0, 0, 0});
+  std::vector<PixelFigures> tileSum(static_cast<size_t>(ntiles));
   std::vector<double> tileCount(size_t(ntiles), 0);
+  PixelFigures img;
+  auto add = [](PixelFigures& to, const PixelFigures& f) {
+    to.a += f.a, to.pt += f.pt, to.rest += f.rest, to.gatherVar += f.gatherVar, to.gatherMean2 += f.gatherMean2;
+  };
   for (size_t i = 0; i < n; ++i) {
     const int x = int(pixels[i] % size_t(w)), y = int(pixels[i] / size_t(w));
     const size_t t = size_t((y / render_detail::kTile) * c.tilesX + x / render_detail::kTile);
-    for (int e = 0; e < kEstimators; ++e) tileSum[t][size_t(e)] += rel[i][size_t(e)];
+    add(tileSum[t], fig[i]);
     tileCount[t] += 1;
+    add(img, fig[i]);
   }
+  const double inv = n > 0 ? 1.0 / double(n) : 0.0;
+  img = {img.a * inv, img.pt * inv, img.rest * inv, img.gatherVar * inv, img.gatherMean2 * inv};
+  // B's gather probability: the one-region form of efficiency-aware Russian roulette (Rath et
+  // al. 2022): with the rest's variance a and cost c_R, the gather's second moment b and cost
+  // c_G, V(q) = a + b / q - (E G)^2 and c(q) = c_R + q c_G, least V c at q* = sqrt(b c_R /
+  // ((a - (E G)^2) c_G)), kept in [1/64, 1].
+  const double cRest = passCost[kRm], cGather = std::max(passCost[kT] - passCost[kR1], 1e-9);
+  const double b = img.gatherVar + img.gatherMean2;
+  const double aEff = std::max(img.rest - img.gatherMean2, 1e-3 * img.rest + 1e-12);
+  c.gatherProbability = float(std::clamp(std::sqrt(b * cRest / (aEff * cGather)), 1.0 / 64, 1.0));
+  const double q = c.gatherProbability;
+  c.cost = {passCost[kPt], passCost[kA], cRest + q * cGather};
+  // A tile's variance per estimator, with its gathered part apart (a gatherer's penalty below
+  // applies to that part only).
+  struct Split {
+    double traced, gathered;
+  };
+  auto split = [&](const PixelFigures& f, Estimator e) -> Split {
+    if (e == Estimator::Pt) return {f.pt, 0};
+    if (e == Estimator::A) return {0, f.a};
+    return {f.rest, f.gatherVar / q + f.gatherMean2 * (1 / q - 1)};
+  };
   for (int e = 0; e < kEstimators; ++e) {
-    double s = 0;
-    for (size_t i = 0; i < n; ++i) s += rel[i][size_t(e)];
-    c.variance[size_t(e)] = n > 0 ? s / double(n) : 0.0;
+    const Split sp = split(img, Estimator(e));
+    c.variance[size_t(e)] = sp.traced + sp.gathered;
   }
   // The iterations each gatherer would run in the budget (all of the image its own), for the
   // penalty of its slower rate; one light set (--iterations 1) has none.
@@ -261,13 +304,18 @@ AutoChoice chooseEstimators(const Scene& scene, const MethodParams& base, double
   }
   c.tile.resize(size_t(ntiles));
   for (size_t t = 0; t < size_t(ntiles); ++t) {
+    const double wt = 1.0 / (tileCount[t] + kTilePrior);
+    const PixelFigures& ts = tileSum[t];
+    const PixelFigures f{(ts.a + kTilePrior * img.a) * wt, (ts.pt + kTilePrior * img.pt) * wt,
+                         (ts.rest + kTilePrior * img.rest) * wt, (ts.gatherVar + kTilePrior * img.gatherVar) * wt,
+                         (ts.gatherMean2 + kTilePrior * img.gatherMean2) * wt};
     int best = 0;
     double bestScore = 0;
     for (int e = 0; e < kEstimators; ++e) {
-      const double v = (tileSum[t][size_t(e)] + kTilePrior * c.variance[size_t(e)]) / (tileCount[t] + kTilePrior);
-      // The error at equal time: V c, times the gatherers' penalty. A black tile (V = 0
-      // everywhere) takes the cheapest estimator.
-      const double score = (v + 1e-12) * c.cost[size_t(e)] * c.penalty[size_t(e)];
+      // The error at equal time: V c, the gathered part of V times the gatherer's penalty. A
+      // black tile (V = 0 everywhere) takes the cheapest estimator.
+      const Split sp = split(f, Estimator(e));
+      const double score = (sp.traced + sp.gathered * c.penalty[size_t(e)] + 1e-12) * c.cost[size_t(e)];
       if (e == 0 || score < bestScore) best = e, bestScore = score;
     }
     c.tile[t] = Estimator(best);
@@ -293,7 +341,9 @@ std::unique_ptr<Integrator> makeTiledIntegrator(const Scene& scene, const AutoCh
     const Estimator x = Estimator(e);
     if (!choice.uses(x)) continue;
     nlohmann::json s;
-    owned[size_t(e)] = makeIntegrator(scene, autoComponent(iteration, x), &s);
+    MethodParams mp = autoComponent(iteration, x);
+    if (x == Estimator::B) mp.many.gatherProbability = choice.gatherProbability;
+    owned[size_t(e)] = makeIntegrator(scene, mp, &s);
     if (x == Estimator::Pt) continue;
     if (s.contains("lights")) lights += s["lights"].get<size_t>();
     // A's figures first, B's beside them (their warnings joined).

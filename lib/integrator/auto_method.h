@@ -4,12 +4,13 @@
 //   A   VSL cuts with the depth-1 lights gathered (the progressive many-light method);
 //   B   VSL cuts with one indirect bounce traced and the lights of depth >= 2 gathered
 //       (--first-bounce trace, many_light.h).
-// A pilot renders each estimator over kPilotIterations independent light sets (every second
-// pixel of each row and column on images of 64x64 and more), outside the image. Per tile it
+// A pilot renders each estimator over kPilotIterations independent light sets, on about
+// kPilotPixels pixels (every n-th of each row and column), outside the image. Per tile it
 // measures the between-iteration relative variance V of a sample (which holds the light set's
 // share, unlike the spread of one iteration's samples), and per estimator a deterministic cost
 // c per sample in ray units (rays + kPairCost x light-pixel pairs), so that the choice depends
-// on neither the timing nor the thread count. Each tile takes the estimator of least V c, its
+// on neither the timing nor the thread count. B is measured with and without its gather, which
+// gives the gather probability q of least variance x cost (--gather-probability). Each tile takes the estimator of least V c, its
 // efficiency's inverse, times a gatherer's penalty for its slower rate over the iterations the
 // budget holds (kGatherPenaltyExponent). The render then runs iterations as a progressive method does; a tile
 // that chose the path tracer makes each of its samples the mean of `repeats` paths, as many as
@@ -20,7 +21,7 @@
 // | parameter           | default | meaning                                                 |
 // |---------------------|---------|---------------------------------------------------------|
 // | kPilotIterations    | 4       | light sets (and path-traced passes) per estimator        |
-// | kPilotStride        | 2       | pilot pixels: every 2nd in x and y (images >= 64x64)      |
+// | kPilotPixels        | 1024    | pilot pixels (a stride in x and y; all of a small image) |
 // | kPairCost           | see .cpp| a light-pixel pair's cost in rays (measured)             |
 // | kTilePrior          | 16      | pixels' weight of the image-wide V in a tile's estimate  |
 // | kGatherPenaltyExp.  | 0.35    | a gatherer's error over N iterations: V / N x N^0.35     |
@@ -50,6 +51,7 @@ struct AutoChoice {
   // A gatherer's predicted iterations in the budget and the factor its slower rate costs over
   // them (1 for the path tracer and for one light set).
   std::array<double, kEstimators> iterations{1, 1, 1}, penalty{1, 1, 1};
+  float gatherProbability = 1;  // B's (--gather-probability), from the pilot
   double pilotSeconds = 0;
   bool uses(Estimator e) const;
   double share(Estimator e) const;  // of the tiles

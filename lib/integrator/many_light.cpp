@@ -243,8 +243,16 @@ Spectrum ManyLightIntegrator::tracePath(const Scene& scene, const Ray& cameraRay
       L += beta * i1;
       x.known += i1;
     }
-    if (gathers) {
-      x.beta = beta;
+    // B's Russian roulette on the gather (one draw for both halves of a transmitting point).
+    float gatherWeight = 1;
+    bool gatherHere = gathers;
+    if (gathers && bounced && setup_.gatherProbability < 1) {
+      const float q = setup_.gatherProbability;
+      gatherHere = q > 0 && rng->uniform() < q;
+      gatherWeight = gatherHere ? 1.0f / q : 0.0f;
+    }
+    if (gatherHere) {
+      x.beta = beta * gatherWeight;
       x.depth = depth;
       // A transmitting point is two reflection-only receivers (bsdf.h): the reflection, and the
       // transmission as the mirrored lobe in the frame turned over (flipZ(local wi) is wi in it),
@@ -268,7 +276,7 @@ Spectrum ManyLightIntegrator::tracePath(const Scene& scene, const Ray& cameraRay
           // The first hit's layers (the cut size) add over the two halves of a transmitting point.
           float half[kAovSlots] = {};
           float* aov = aovs && depth == 1 ? (p == &x ? aovs->extra : half) : nullptr;
-          L += beta * gatherer_->gather(ctx_, *p, *rng, counters, aov);
+          L += x.beta * gatherer_->gather(ctx_, *p, *rng, counters, aov);
           if (aov == half)
             for (int k = 0; k < kAovSlots; ++k) aovs->extra[k] += half[k];
         }

@@ -63,6 +63,7 @@ struct ManyLightSetup {
   // Estimator B (docs/hybrid.md): each gathering vertex traces one bounce of its smooth part and
   // takes the direct light at its hit, in place of the depth-1 lights, which the set then lacks.
   bool traceFirstBounce = false;
+  float gatherProbability = 1;  // B: a point gathers with this probability, weighted by 1 / it (0: never)
 };
 
 class ManyLightIntegrator : public Integrator {

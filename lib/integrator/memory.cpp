@@ -27,6 +27,9 @@ MemoryEstimate estimateMemory(const MethodParams& m, int width, int height, bool
   double peak = light;
   if (info.kind->needsRadii) peak = std::max(peak, light + 40);
   peak = std::max(peak, light + info.gatherer->bytesPerLight(m));
+  // `auto` may hold A's and B's light sets at once (auto_method.h; B's is A's less its depth-1
+  // lights, so twice one set bounds both).
+  if (info.automatic) peak *= 2;
   e.bytesPerLight = peak;
   e.lights = uint64_t(peak * double(m.trace.count + extraLights));
   return e;

@@ -175,7 +175,10 @@ const std::vector<MethodOption>& manyLightOptions() {
                                 {"gather", "trace"},
                                 "vpl/vsl: light of one indirect bounce: from the depth-1 virtual lights (gather), or "
                                 "traced as a path (trace: a BSDF sample and the direct light at its hit; only "
-                                "lights of depth 2 and more are gathered, direct light is sampled; docs/hybrid.md)")};
+                                "lights of depth 2 and more are gathered, direct light is sampled; docs/hybrid.md)"),
+      realOption("--gather-probability", [](MethodParams& p) -> float& { return p.many.gatherProbability; }, 1e-4, 1,
+                 "vpl/vsl with --first-bounce trace: a shading point gathers the lights with this probability, "
+                 "weighted by its inverse (unbiased; several traced bounces then share one gather's cost)")};
   return options;
 }
 
@@ -466,6 +469,7 @@ std::unique_ptr<Integrator> makeIntegrator(const Scene& scene, MethodParams p, n
   setup.deltaPaths = delta;
   setup.rrDepth = p.path.rrDepth;
   setup.traceFirstBounce = traceFirst;
+  setup.gatherProbability = traceFirst ? std::clamp(p.many.gatherProbability, 0.0f, 1.0f) : 1.0f;
   auto integ = std::make_unique<ManyLightIntegrator>(scene, std::move(set.lights), info.kind->make(p),
                                                      info.gatherer->make(p), setup, st);
   if (stats) *stats = st;

@@ -66,6 +66,10 @@ struct ManyLightParams {
   // through it (many_light.h), where the scene has one: no virtual light can be stored there.
   bool deltaPaths = true;
   FirstBounce firstBounce = FirstBounce::Gather;
+  // B: each gathering vertex gathers with this probability, weighted by its inverse (Russian
+  // roulette on the gather, so that several traced bounces share one cut's cost); 0 leaves the
+  // gather out (biased: `auto`'s pilot measures the rest's variance with it).
+  float gatherProbability = 1;
 };
 
 struct MethodParams {
