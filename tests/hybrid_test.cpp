@@ -59,7 +59,7 @@ TEST(Hybrid, TheFurnaceCountsEachBounceOnce) {
   {
     MethodParams mp = traced("vsl-cuts", -1);
     mp.many.gatherProbability = 0.25f;
-    SeedStats s = renderSeeds(*scene, mp, 12, 4, 6);
+    SeedStats s = renderSeeds(*scene, mp, 12, 16, 8);
     double tol = tQuantile1e3(s.n - 1) * s.se;
     EXPECT_NEAR(s.mean, 2.0, tol + 1e-3) << "gather probability 1/4";
     EXPECT_LT(tol, 0.05);
