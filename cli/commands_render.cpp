@@ -83,40 +83,36 @@ int runRender(const RenderArgs& a) {
   // Refuse what cannot fit before allocating any of it (every rank checks its own machine).
   MemoryEstimate mem;
   onEveryRank(gProcesses, [&] { mem = checkRunMemory(*scene, mp, rp, a.maxMemory, "--max-memory", a.force); });
-  json prep;
-  t0 = std::chrono::steady_clock::now();
   const uint64_t bytes0 = gProcesses ? gProcesses->bytesSent : 0;
-  std::unique_ptr<Integrator> integ;
-  std::unique_ptr<ProgressiveSource> source;
-  if (progressive)
-    source = std::make_unique<ProgressiveSource>(*scene, mp, a.radiusAlpha);
-  else
-    integ = makeIntegrator(*scene, mp, &prep);
-  double prepSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  const uint64_t prepBytes = gProcesses ? gProcesses->bytesSent - bytes0 : 0;
-  for (const std::string& w : prepareWarnings(prep)) log.warn(scene->name + ": " + w);
-  log.info("vslcuts: " + scene->name + ": " + std::to_string(scene->stats.triangles) + " triangles, " +
-           std::to_string(scene->lights.count()) + " lights; " + std::to_string(rp.width) + "x" +
-           std::to_string(rp.height) + ", method " + mp.method +
-           (prep.contains("lights") ? ", " + std::to_string(prep["lights"].get<size_t>()) + " virtual lights" : "") +
-           (progressive ? ", progressive: " +
-                              (rp.iterations > 0 ? std::to_string(rp.iterations) + " iterations" : std::string("iterations")) +
-                              " of " + std::to_string(mp.trace.count) + " new lights and " + std::to_string(rp.spp) + " spp" +
-                              (rp.timeBudget > 0 ? " for " + std::to_string(int(std::lround(rp.timeBudget))) + " s" : "")
-                        : "") +
-           (gProcesses ? ", " + std::to_string(gProcesses->size()) + " MPI ranks" : ""));
+  uint64_t prepBytes = 0;
   if (reference.width > 0)
     rp.onIteration = [&](const Image& mean, IterationRecord& rec) {
       ImageMetrics m = compareImages(mean, reference);
       rec.relMse = m.relMse;
       rec.meanRatio = m.meanRatio;
     };
-  RenderOutput out = progressive ? renderIterations(*scene, *source, rp) : render(*scene, *integ, rp);
-  if (progressive) {
-    prep = source->lastPrepare();
+  RunOutcome run = prepareAndRender(*scene, mp, rp, progressive, a.radiusAlpha, [&](const json& prep) {
+    prepBytes = gProcesses ? gProcesses->bytesSent - bytes0 : 0;
     for (const std::string& w : prepareWarnings(prep)) log.warn(scene->name + ": " + w);
-  }
-  const Integrator& used = progressive ? *source->current() : *integ;
+    log.info("vslcuts: " + scene->name + ": " + std::to_string(scene->stats.triangles) + " triangles, " +
+             std::to_string(scene->lights.count()) + " lights; " + std::to_string(rp.width) + "x" +
+             std::to_string(rp.height) + ", method " + mp.method +
+             (prep.contains("lights") ? ", " + std::to_string(prep["lights"].get<size_t>()) + " virtual lights" : "") +
+             (progressive ? ", progressive: " +
+                                (rp.iterations > 0 ? std::to_string(rp.iterations) + " iterations" : std::string("iterations")) +
+                                " of " + std::to_string(mp.trace.count) + " new lights and " + std::to_string(rp.spp) + " spp" +
+                                (rp.timeBudget > 0 ? " for " + std::to_string(int(std::lround(rp.timeBudget))) + " s" : "")
+                          : "") +
+             (gProcesses ? ", " + std::to_string(gProcesses->size()) + " MPI ranks" : ""));
+  });
+  const double prepSeconds = run.prepareSeconds;
+  RenderOutput& out = run.out;
+  json& prep = run.prepare;
+  if (progressive)
+    for (const std::string& w : prepareWarnings(prep)) log.warn(scene->name + ": " + w);
+  const Integrator& used = *run.used;
+  if (prep.contains("auto") && prep["auto"].contains("summary"))
+    log.info("vslcuts: auto: " + prep["auto"]["summary"].get<std::string>());
   log.info("vslcuts: " + planLine(planJson(*scene, prep)));
   // Every rank's preparation figures to rank 0 (the last collective: afterwards only rank 0
   // works, and an error there ends it alone).

@@ -26,6 +26,13 @@ if(Python3_Interpreter_FOUND AND NOT VSLCUTS_SANITIZE)
   set_tests_properties(CrossCheck.EveryMethodOnEveryDataScene PROPERTIES TIMEOUT 900 RUN_SERIAL TRUE)
 endif()
 
+# The CLI reference names every option of every command's --help, and the docs' links resolve
+# inside the clone (scripts/check_docs.py).
+if(Python3_Interpreter_FOUND)
+  add_test(NAME Docs.MatchTheCode COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/scripts/check_docs.py
+           $<TARGET_FILE:vslcuts_cli> ${PROJECT_SOURCE_DIR})
+endif()
+
 # No file of lib/ includes a layer above its own (scripts/check_layers.py).
 if(Python3_Interpreter_FOUND)
   add_test(NAME Layers.IncludesGoDown COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/scripts/check_layers.py

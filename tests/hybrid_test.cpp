@@ -99,13 +99,7 @@ SeedStats paired(const Scene& scene, const MethodParams& b, const MethodParams& 
     double vo = test::renderMethod(scene, mo, 12, spp, 77 + uint64_t(s)).color.meanLuminance();
     d.push_back(vb - vo);
   }
-  SeedStats st;
-  st.n = seeds;
-  for (double x : d) st.mean += x / seeds;
-  double var = 0;
-  for (double x : d) var += (x - st.mean) * (x - st.mean) / (seeds - 1);
-  st.se = std::sqrt(var / seeds);
-  return st;
+  return test::meanAndError(d);
 }
 
 // On rooms: the built-in Cornell box (diffuse) and glossy Cornell box, and data/stiff/sharp_lobes

@@ -1,5 +1,6 @@
 #include "test_util.h"
 
+#include <algorithm>
 #include <gtest/gtest.h>
 
 #include "integrator/render.h"
@@ -179,12 +180,17 @@ SeedStats renderSeeds(const Scene& scene, MethodParams mp, int size, int spp, in
     EXPECT_EQ(out.stats.nonFinite, 0u);
     v.push_back(out.color.meanLuminance());
   }
+  return meanAndError(v);
+}
+
+SeedStats meanAndError(const std::vector<double>& v) {
   SeedStats st;
-  st.n = seeds;
-  for (double x : v) st.mean += x / seeds;
+  st.n = int(v.size());
+  if (v.empty()) return st;
+  for (double x : v) st.mean += x / double(v.size());
   double var = 0;
-  for (double x : v) var += (x - st.mean) * (x - st.mean) / (seeds - 1);
-  st.se = std::sqrt(var / seeds);
+  for (double x : v) var += (x - st.mean) * (x - st.mean) / double(std::max<size_t>(1, v.size() - 1));
+  st.se = std::sqrt(var / double(v.size()));
   return st;
 }
 

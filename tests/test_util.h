@@ -3,6 +3,7 @@
 
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "integrator/methods.h"
 #include "integrator/render.h"
@@ -53,6 +54,8 @@ struct SeedStats {
   double mean = 0, se = 0;
   int n = 0;
 };
+// The mean of independent values and its standard error (sample sd / sqrt(n)).
+SeedStats meanAndError(const std::vector<double>& values);
 SeedStats renderSeeds(const Scene& scene, MethodParams mp, int size, int spp, int seeds, uint64_t traceSeed0 = 1000,
                       uint64_t renderSeed0 = 77);
 

@@ -14,7 +14,7 @@ namespace vslcuts {
 namespace {
 
 constexpr int kPilotIterations = 4;
-constexpr double kPilotPixels = 1024;
+constexpr double kPilotPixels = 1024, kMinPilotPixels = 256;
 // A light-pixel pair's cost in ray units: a VSL pair is a shadow ray and its MIS rounds' BSDF
 // and cone evaluations. With the path tracer's rays a second as the unit, the cuts' time less
 // their rays' gives 1.87-2.07 rays a pair on the patch, glossy and Cornell rooms
@@ -169,8 +169,11 @@ AutoChoice chooseEstimators(const Scene& scene, const MethodParams& base, double
   AutoChoice c;
   c.tilesX = (w + render_detail::kTile - 1) / render_detail::kTile;
   c.tilesY = (h + render_detail::kTile - 1) / render_detail::kTile;
-  // About kPilotPixels pixels whatever the image's size (every pixel of a small image).
-  const int stride = std::max(1, int(std::lround(std::sqrt(double(w) * double(h) / kPilotPixels))));
+  // A 16th of the image's pixels, at least kMinPilotPixels (all of a small image) and at most
+  // kPilotPixels: the pilot costs about one iteration on a 64x64 image (of the 20-30 a 20-s
+  // budget holds there) and a fixed share of one on larger images.
+  const double wanted = std::clamp(double(w) * double(h) / 16, kMinPilotPixels, kPilotPixels);
+  const int stride = std::max(1, int(std::lround(std::sqrt(double(w) * double(h) / wanted))));
   std::vector<size_t> pixels;  // the pilot's pixels
   for (int y = 0; y < h; y += stride)
     for (int x = 0; x < w; x += stride) pixels.push_back(size_t(y) * size_t(w) + size_t(x));

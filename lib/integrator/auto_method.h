@@ -4,8 +4,8 @@
 //   A   VSL cuts with the depth-1 lights gathered (the progressive many-light method);
 //   B   VSL cuts with one indirect bounce traced and the lights of depth >= 2 gathered
 //       (--first-bounce trace, many_light.h).
-// A pilot renders each estimator over kPilotIterations independent light sets, on about
-// kPilotPixels pixels (every n-th of each row and column), outside the image. Per tile it
+// A pilot renders each estimator over kPilotIterations independent light sets, on a 16th of the
+// image's pixels (every n-th of each row and column; 256 to kPilotPixels), outside the image. Per tile it
 // measures the between-iteration relative variance V of a sample (which holds the light set's
 // share, unlike the spread of one iteration's samples), and per estimator a deterministic cost
 // c per sample in ray units (rays + kPairCost x light-pixel pairs), so that the choice depends
@@ -21,7 +21,7 @@
 // | parameter           | default | meaning                                                 |
 // |---------------------|---------|---------------------------------------------------------|
 // | kPilotIterations    | 4       | light sets (and path-traced passes) per estimator        |
-// | kPilotPixels        | 1024    | pilot pixels (a stride in x and y; all of a small image) |
+// | kPilotPixels        | 1024    | most pilot pixels (a 16th of the image, at least 256)    |
 // | kPairCost           | see .cpp| a light-pixel pair's cost in rays (measured)             |
 // | kTilePrior          | 16      | pixels' weight of the image-wide V in a tile's estimate  |
 // | kGatherPenaltyExp.  | 0.35    | a gatherer's error over N iterations: V / N x N^0.35     |

@@ -42,6 +42,22 @@ MemoryEstimate checkRunMemory(const Scene& scene, const MethodParams& mp, const 
   return mem;
 }
 
+RunOutcome prepareAndRender(const Scene& scene, const MethodParams& mp, const RenderParams& rp, bool progressive,
+                            double radiusAlpha, const std::function<void(const nlohmann::json&)>& afterPrepare) {
+  RunOutcome r;
+  const auto t0 = std::chrono::steady_clock::now();
+  if (progressive)
+    r.source = std::make_unique<ProgressiveSource>(scene, mp, radiusAlpha);
+  else
+    r.integrator = makeIntegrator(scene, mp, &r.prepare);
+  r.prepareSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  if (afterPrepare) afterPrepare(r.prepare);
+  r.out = progressive ? renderIterations(scene, *r.source, rp) : render(scene, *r.integrator, rp);
+  if (progressive) r.prepare = r.source->lastPrepare();
+  r.used = progressive ? r.source->current() : r.integrator.get();
+  return r;
+}
+
 nlohmann::json runParams(const Scene& scene, const MethodParams& mp, const RenderParams& rp, const RenderOutput& out,
                          bool progressive, double radiusAlpha) {
   nlohmann::json params = toJson(mp);

@@ -8,7 +8,12 @@
 
 #include "integrator/memory.h"
 #include "integrator/methods.h"
+#include "integrator/progressive.h"
 #include "integrator/render.h"
+
+#include <chrono>
+#include <functional>
+#include <memory>
 
 namespace vslcuts {
 
@@ -28,6 +33,24 @@ bool resolveRun(const Scene& scene, MethodParams& mp, RenderParams& rp, int iter
 // InputError that names --lights or --width/--height, with the estimate and the limit.
 MemoryEstimate checkRunMemory(const Scene& scene, const MethodParams& mp, const RenderParams& rp, double limitBytes = 0,
                               const std::string& limitName = "--max-memory", bool force = false);
+
+// A run's preparation and render, as every front end (the CLI, Python, the study) does them:
+// a progressive run renders iterations of a ProgressiveSource (a new light set each, or `auto`'s
+// estimators), another one integrator (makeIntegrator). `prepare` is the preparation's figures
+// (of the last iteration when progressive) and `used` the integrator that rendered (the last
+// iteration's), valid while the outcome lives.
+struct RunOutcome {
+  RenderOutput out;
+  nlohmann::json prepare;
+  double prepareSeconds = 0;  // before the render (one integrator; 0 for iterations, timed in them)
+  const Integrator* used = nullptr;
+  std::unique_ptr<Integrator> integrator;
+  std::unique_ptr<ProgressiveSource> source;
+};
+// Prepares and renders; `afterPrepare` (optional) runs between the two, given the preparation's
+// figures (the CLI's plan line and warnings).
+RunOutcome prepareAndRender(const Scene& scene, const MethodParams& mp, const RenderParams& rp, bool progressive,
+                            double radiusAlpha, const std::function<void(const nlohmann::json&)>& afterPrepare = {});
 
 // The run's parameters as recorded: the method's options (the registry rows), the scene, size,
 // samples, budget, seed, interruption and resumption, and for a progressive run its iterations,

@@ -7,6 +7,7 @@
 #include "image/metrics.h"
 #include "integrator/methods.h"
 #include "integrator/progressive.h"
+#include "integrator/run.h"
 #include "integrator/run_report.h"
 #include "study/study_internal.h"
 
@@ -117,26 +118,20 @@ StudyRun executeRun(const StudyParams& p, const Scene& scene, const Image& ref, 
   mp.width = ref.width, mp.height = ref.height, mp.quiet = p.quiet;
   mp.trace.threads = p.threads;
   auto t0 = std::chrono::steady_clock::now();
-  nlohmann::json prep;
-  std::unique_ptr<Integrator> integ;
-  std::unique_ptr<ProgressiveSource> source;
   std::vector<std::pair<double, double>> iterationCurve;
-  if (spec.progressive) {
-    source = std::make_unique<ProgressiveSource>(scene, mp, p.radiusAlpha);
+  if (spec.progressive)
     rp.onIteration = [&](const Image& mean, IterationRecord& rec) {
       ImageMetrics m = compareImages(mean, ref);
       rec.relMse = m.relMse;
       rec.meanRatio = m.meanRatio;
       iterationCurve.push_back({rec.elapsed, std::max(m.relMse, 1e-12)});
     };
-  } else {
-    integ = makeIntegrator(scene, mp, &prep);
-  }
-  double prepSecs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  RenderOutput out = spec.progressive ? renderIterations(scene, *source, rp) : render(scene, *integ, rp);
+  RunOutcome outcome = prepareAndRender(scene, mp, rp, spec.progressive, p.radiusAlpha);  // integrator/run.h
   double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  if (spec.progressive) prep = source->lastPrepare();
-  const Integrator& used = spec.progressive ? *source->current() : *integ;
+  const double prepSecs = outcome.prepareSeconds;
+  RenderOutput& out = outcome.out;
+  const nlohmann::json& prep = outcome.prepare;
+  const Integrator& used = *outcome.used;
   StudyRun run;
   run.name = spec.name;
   run.method = mp.method;

@@ -290,30 +290,20 @@ py::dict renderScene(const PyScene& s, const std::string& method, int width, int
     throw py::error_already_set();
   }
 
-  nlohmann::json prep;
-  std::unique_ptr<Integrator> integ;
-  std::unique_ptr<ProgressiveSource> source;
-  RenderOutput out;
-  double prepSeconds = 0;
+  RunOutcome run;
   bool interrupted = false;
   {
     SigintScope sigint;
     try {
       py::gil_scoped_release release;
-      auto t0 = std::chrono::steady_clock::now();
-      if (progressive)
-        source = std::make_unique<ProgressiveSource>(*s.scene, mp, radiusAlpha);
-      else
-        integ = makeIntegrator(*s.scene, mp, &prep);
-      prepSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-      out = progressive ? renderIterations(*s.scene, *source, rp) : render(*s.scene, *integ, rp);
+      run = prepareAndRender(*s.scene, mp, rp, progressive, radiusAlpha);  // integrator/run.h
     } catch (const Interrupted&) {
       interrupted = true;
     } catch (const Error& e) {
       interruptFlag().store(false);
       throw py::value_error(e.what());
     }
-    interrupted = interrupted || SigintScope::hitSince() || out.stats.interrupted;
+    interrupted = interrupted || SigintScope::hitSince() || run.out.stats.interrupted;
     interruptFlag().store(false);
   }
   if (interrupted) {
@@ -321,8 +311,10 @@ py::dict renderScene(const PyScene& s, const std::string& method, int width, int
     throw py::error_already_set();
   }
   reporter.raiseIfFailed();
-  if (progressive) prep = source->lastPrepare();
-  const Integrator& used = progressive ? *source->current() : *integ;
+  RenderOutput& out = run.out;
+  const nlohmann::json& prep = run.prepare;
+  const double prepSeconds = run.prepareSeconds;
+  const Integrator& used = *run.used;
 
   nlohmann::json params = runParams(*s.scene, mp, rp, out, progressive, radiusAlpha);
   RunRecord rec;
