@@ -21,6 +21,10 @@ constexpr double kPilotPixels = 1024, kMinPilotPixels = 256;
 // (docs/hybrid.md, Cost units).
 constexpr double kPairCost = 2.0;
 constexpr double kTilePrior = 16;
+// A gatherer takes a tile only where its predicted relMSE is this many times below the path
+// tracer's: the pilot's bias estimate is the fragile part of the prediction (on the glossy
+// Cornell box it put A's at a tenth of what 20 s then showed), and the path tracer has none.
+constexpr double kUnbiasedMargin = 1.5;
 // A progressive gatherer's error falls more slowly than 1 / time: its radii shrink and its
 // variance per iteration grows. Measured on the wide spot room (docs/benchmarks/progressive.md):
 // progressive VSL cuts fall as t^-0.66 where the path tracer falls as t^-1, so over N iterations
@@ -128,6 +132,9 @@ nlohmann::json AutoChoice::toJson() const {
                                                     {"efficiency", cost[e] * variance[e] > 0 ? 1.0 / (cost[e] * variance[e]) : 0.0},
                                                     {"predicted_iterations", iterations[e]},
                                                     {"rate_penalty", penalty[e]},
+                                                    {"relative_bias2", bias2[e]},
+                                                    {"bias_scale", biasScale[e]},
+                                                    {"predicted_relmse", predictedRelMse[e]},
                                                     {"repeats", repeats[e]}};
   j["estimator_help"] = {{"pt", "the path tracer"},
                          {"A", "VSL cuts, depth-1 lights gathered"},
@@ -147,7 +154,7 @@ std::string AutoChoice::summary() const {
   for (int e = 0; e < kEstimators; ++e) {
     const Estimator x = Estimator(e);
     s += std::string(s.empty() ? "" : ", ") + estimatorName(x) + " " + std::to_string(int(std::lround(100 * share(x)))) +
-         "% of tiles (V c = " + fmt(variance[e] * cost[e]) + (penalty[e] > 1 ? " x " + fmt(penalty[e]) : "") + (repeats[e] > 1 ? ", " + std::to_string(repeats[e]) + " paths a sample" : "") + ")";
+         "% of tiles (predicted relMSE " + fmt(predictedRelMse[e]) + (repeats[e] > 1 ? ", " + std::to_string(repeats[e]) + " paths a sample" : "") + ")";
   }
   return s + "; B gathers with probability " + fmt(gatherProbability) + "; pilot " + fmt(pilotSeconds) + " s";
 }
@@ -228,11 +235,12 @@ AutoChoice chooseEstimators(const Scene& scene, const MethodParams& base, double
   // tracer's samples; for B, that of the rest R (a, from Rm), and of the gather G = T - R,
   // whose passes are independent: Var G ~ Var T - Var R1 (alike in how often they miss the
   // rest's rare paths) and (E G)^2 ~ (mean T - mean Rm)^2 less the means' own variance.
+  // The gatherers' bias, the blur of their spheres: (mean A - mean pt)^2 less the two means'
+  // own variance (the path tracer is unbiased), and the same for B (T).
   const size_t n = pixels.size();
   const double K = kPilotIterations;
-  struct PixelFigures {
-    double a = 0, pt = 0, rest = 0, gatherVar = 0, gatherMean2 = 0;
-  };
+  enum Figure { kFa, kFpt, kFrest, kFgatherVar, kFgatherMean2, kFbiasA, kFbiasB, kFigures };
+  using PixelFigures = std::array<double, kFigures>;
   std::vector<PixelFigures> fig(n);
   for (size_t i = 0; i < n; ++i) {
     std::array<double, kPasses> mean{}, var{};
@@ -243,86 +251,101 @@ AutoChoice chooseEstimators(const Scene& scene, const MethodParams& base, double
         var[size_t(pass)] += d * d / (K - 1);
       }
     }
-    var[kPt] *= ptRepeats;  // one sample of the render is one path
-    var[kRm] *= ptRepeats;
     const double m = (mean[kA] + mean[kT] + mean[kPt]) / 3;
     const double norm = m * m + kRelFloor;
-    auto rel = [&](double v) { return std::isfinite(v) ? std::max(v, 0.0) / norm : 0.0; };
-    const double g = mean[kT] - mean[kRm];
-    fig[i] = {rel(var[kA]), rel(var[kPt]), rel(var[kRm]), rel(var[kT] - var[kR1]),
-              rel(g * g - (var[kT] + var[kRm] / ptRepeats) / K)};
+    // Differences of estimates (the gather's, the biases) may come out negative at a pixel; they
+    // are kept so, and clipped at 0 only in a tile's or the image's mean (clipping each pixel
+    // would turn their noise into a positive bias).
+    auto rel = [&](double v) { return std::isfinite(v) ? v / norm : 0.0; };
+    const double g = mean[kT] - mean[kRm], dA = mean[kA] - mean[kPt], dB = mean[kT] - mean[kPt];
+    // var[] of a pass is that of its samples: the path tracer's and Rm's hold ptRepeats paths.
+    fig[i] = {rel(var[kA]), rel(var[kPt] * ptRepeats), rel(var[kRm] * ptRepeats), rel(var[kT] - var[kR1]),
+              rel(g * g - (var[kT] + var[kRm]) / K), rel(dA * dA - (var[kA] + var[kPt]) / K),
+              rel(dB * dB - (var[kT] + var[kPt]) / K)};
   }
   // Per tile: its pixels' mean, shrunk toward the image's by kTilePrior pixels' weight (a tile
   // of few pilot pixels, or of a rare firefly, leans on the image-wide figure).
   const int ntiles = c.tilesX * c.tilesY;
-  std::vector<PixelFigures> tileSum(static_cast<size_t>(ntiles));
+  std::vector<PixelFigures> tileSum(static_cast<size_t>(ntiles), PixelFigures{});
   std::vector<double> tileCount(size_t(ntiles), 0);
-  PixelFigures img;
-  auto add = [](PixelFigures& to, const PixelFigures& f) {
-    to.a += f.a, to.pt += f.pt, to.rest += f.rest, to.gatherVar += f.gatherVar, to.gatherMean2 += f.gatherMean2;
-  };
+  PixelFigures img{};
   for (size_t i = 0; i < n; ++i) {
     const int x = int(pixels[i] % size_t(w)), y = int(pixels[i] / size_t(w));
     const size_t t = size_t((y / render_detail::kTile) * c.tilesX + x / render_detail::kTile);
-    add(tileSum[t], fig[i]);
+    for (int f = 0; f < kFigures; ++f) tileSum[t][size_t(f)] += fig[i][size_t(f)], img[size_t(f)] += fig[i][size_t(f)];
     tileCount[t] += 1;
-    add(img, fig[i]);
   }
-  const double inv = n > 0 ? 1.0 / double(n) : 0.0;
-  img = {img.a * inv, img.pt * inv, img.rest * inv, img.gatherVar * inv, img.gatherMean2 * inv};
+  for (double& v : img) v = n > 0 ? std::max(v / double(n), 0.0) : 0.0;
   // B's gather probability: the one-region form of efficiency-aware Russian roulette (Rath et
   // al. 2022): with the rest's variance a and cost c_R, the gather's second moment b and cost
   // c_G, V(q) = a + b / q - (E G)^2 and c(q) = c_R + q c_G, least V c at q* = sqrt(b c_R /
   // ((a - (E G)^2) c_G)), kept in [1/64, 1].
   const double cRest = passCost[kRm], cGather = std::max(passCost[kT] - passCost[kR1], 1e-9);
-  const double b = img.gatherVar + img.gatherMean2;
-  const double aEff = std::max(img.rest - img.gatherMean2, 1e-3 * img.rest + 1e-12);
+  const double b = img[kFgatherVar] + img[kFgatherMean2];
+  const double aEff = std::max(img[kFrest] - img[kFgatherMean2], 1e-3 * img[kFrest] + 1e-12);
   c.gatherProbability = float(std::clamp(std::sqrt(b * cRest / (aEff * cGather)), 1.0 / 64, 1.0));
   const double q = c.gatherProbability;
   c.cost = {passCost[kPt], passCost[kA], cRest + q * cGather};
-  // A tile's variance per estimator, with its gathered part apart (a gatherer's penalty below
-  // applies to that part only).
+  // A tile's variance per estimator, its gathered part apart (a gatherer's penalty applies to
+  // that part only), and its squared bias.
   struct Split {
-    double traced, gathered;
+    double traced, gathered, bias2;
   };
   auto split = [&](const PixelFigures& f, Estimator e) -> Split {
-    if (e == Estimator::Pt) return {f.pt, 0};
-    if (e == Estimator::A) return {0, f.a};
-    return {f.rest, f.gatherVar / q + f.gatherMean2 * (1 / q - 1)};
+    if (e == Estimator::Pt) return {f[kFpt], 0, 0};
+    if (e == Estimator::A) return {0, f[kFa], f[kFbiasA]};
+    return {f[kFrest], f[kFgatherVar] / q + f[kFgatherMean2] * (1 / q - 1), f[kFbiasB]};
   };
   for (int e = 0; e < kEstimators; ++e) {
     const Split sp = split(img, Estimator(e));
     c.variance[size_t(e)] = sp.traced + sp.gathered;
+    c.bias2[size_t(e)] = sp.bias2;
   }
-  // The iterations each gatherer would run in the budget (all of the image its own), for the
-  // penalty of its slower rate; one light set (--iterations 1) has none.
+  // The budget in ray units a pixel: the time at the nominal rate, or the iterations asked for
+  // at a gatherer's cost; a gatherer's iterations in it (all of the image its own) set its rate
+  // penalty and how far its radii, and with them its blur, shrink.
+  const double spp = std::max(1, base.iterationSpp);
+  const double perPixel = base.budgetSeconds > 0 && base.budgetIterations <= 0
+                              ? base.budgetSeconds * kNominalRate / (double(w) * double(h))
+                              : std::max(1, base.budgetIterations) * spp * std::max(c.cost[1], c.cost[2]);
+  double pilotShrink = 0;  // the pilot's mean s_j^2
+  for (int k = 1; k <= kPilotIterations; ++k) pilotShrink += radiusScaleSquared(k, alpha) / K;
   for (int e = 1; e < kEstimators; ++e) {
-    double iterations = base.budgetIterations;
-    if (iterations <= 0) {
-      const double perIteration = c.cost[size_t(e)] * double(w) * double(h) * std::max(1, base.iterationSpp);
-      iterations = base.budgetSeconds > 0 && perIteration > 0 ? base.budgetSeconds * kNominalRate / perIteration : 1.0;
-    }
-    c.iterations[size_t(e)] = std::max(1.0, iterations);
-    c.penalty[size_t(e)] = iterations > 1 ? std::pow(c.iterations[size_t(e)], kGatherPenaltyExponent) : 1.0;
+    double iterations = base.budgetIterations > 0 ? base.budgetIterations : perPixel / (spp * c.cost[size_t(e)]);
+    c.iterations[size_t(e)] = std::max(1.0, std::floor(iterations));
+    const int its = int(std::min(c.iterations[size_t(e)], 1e6));
+    c.penalty[size_t(e)] = its > 1 ? std::pow(double(its), kGatherPenaltyExponent) : 1.0;
+    // The blur is O(r^2): the mean image's is the pilot's times mean s_j^2 over the iterations
+    // over the pilot's mean (one light set, iteration 0 alone, keeps the largest radii).
+    double shrink = 0;
+    for (int j = 1; j <= std::min(its, 4096); ++j) shrink += radiusScaleSquared(j, alpha);
+    shrink /= std::min(its, 4096);
+    c.biasScale[size_t(e)] = pilotShrink > 0 ? shrink / pilotShrink : 1.0;
   }
+  // The predicted relMSE of the budget: V / samples (the gathered part times the penalty), the
+  // samples being the budget over the estimator's cost, plus the squared bias shrunk.
+  auto predicted = [&](const Split& sp, int e) {
+    const double samples = perPixel / c.cost[size_t(e)];
+    const double bs = c.biasScale[size_t(e)];
+    return (sp.traced + sp.gathered * c.penalty[size_t(e)]) / samples + sp.bias2 * bs * bs;
+  };
   c.tile.resize(size_t(ntiles));
   for (size_t t = 0; t < size_t(ntiles); ++t) {
     const double wt = 1.0 / (tileCount[t] + kTilePrior);
-    const PixelFigures& ts = tileSum[t];
-    const PixelFigures f{(ts.a + kTilePrior * img.a) * wt, (ts.pt + kTilePrior * img.pt) * wt,
-                         (ts.rest + kTilePrior * img.rest) * wt, (ts.gatherVar + kTilePrior * img.gatherVar) * wt,
-                         (ts.gatherMean2 + kTilePrior * img.gatherMean2) * wt};
+    PixelFigures f;
+    for (int k = 0; k < kFigures; ++k)
+      f[size_t(k)] = std::max((tileSum[t][size_t(k)] + kTilePrior * img[size_t(k)]) * wt, 0.0);
     int best = 0;
     double bestScore = 0;
     for (int e = 0; e < kEstimators; ++e) {
-      // The error at equal time: V c, the gathered part of V times the gatherer's penalty. A
-      // black tile (V = 0 everywhere) takes the cheapest estimator.
-      const Split sp = split(f, Estimator(e));
-      const double score = (sp.traced + sp.gathered * c.penalty[size_t(e)] + 1e-12) * c.cost[size_t(e)];
+      // A black tile (every figure 0) takes the cheapest estimator.
+      const double score = predicted(split(f, Estimator(e)), e) * (e == 0 ? 1.0 : kUnbiasedMargin) +
+                           1e-15 * c.cost[size_t(e)];
       if (e == 0 || score < bestScore) best = e, bestScore = score;
     }
     c.tile[t] = Estimator(best);
   }
+  for (int e = 0; e < kEstimators; ++e) c.predictedRelMse[size_t(e)] = predicted(split(img, Estimator(e)), e);
   // A path-traced sample costs what the costliest chosen gatherer's does (or B's, when the path
   // tracer has every tile, so that an iteration stays long against its fixed costs).
   double ref = 0;

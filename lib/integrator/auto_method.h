@@ -12,7 +12,9 @@
 // on neither the timing nor the thread count. B is measured with and without its gather, which
 // gives the gather probability q of least variance x cost (--gather-probability). Each tile takes the estimator of least V c, its
 // efficiency's inverse, times a gatherer's penalty for its slower rate over the iterations the
-// budget holds (kGatherPenaltyExponent). The render then runs iterations as a progressive method does; a tile
+// budget holds (kGatherPenaltyExponent), plus a gatherer's squared bias: the pilot's mean
+// against the path tracer's, shrunk as the radii will over those iterations. Precisely, the
+// predicted relMSE V / (budget / c) + bias^2 is least. The render then runs iterations as a progressive method does; a tile
 // that chose the path tracer makes each of its samples the mean of `repeats` paths, as many as
 // cost what the costliest chosen gatherer's sample costs, so that every tile spends about the
 // same time per iteration. All three estimators are consistent for the same limit and the
@@ -25,6 +27,7 @@
 // | kPairCost           | see .cpp| a light-pixel pair's cost in rays (measured)             |
 // | kTilePrior          | 16      | pixels' weight of the image-wide V in a tile's estimate  |
 // | kGatherPenaltyExp.  | 0.35    | a gatherer's error over N iterations: V / N x N^0.35     |
+// | kUnbiasedMargin     | 1.5     | a gatherer must be predicted this much below pt          |
 #pragma once
 
 #include <array>
@@ -51,6 +54,10 @@ struct AutoChoice {
   // A gatherer's predicted iterations in the budget and the factor its slower rate costs over
   // them (1 for the path tracer and for one light set).
   std::array<double, kEstimators> iterations{1, 1, 1}, penalty{1, 1, 1};
+  // A gatherer's squared relative bias in the pilot (the spheres' blur, against the path
+  // tracer), the factor by which the budget's iterations shrink it, and each estimator's
+  // predicted relMSE at the budget (image-wide).
+  std::array<double, kEstimators> bias2{}, biasScale{1, 1, 1}, predictedRelMse{};
   float gatherProbability = 1;  // B's (--gather-probability), from the pilot
   double pilotSeconds = 0;
   bool uses(Estimator e) const;
