@@ -111,7 +111,7 @@ TEST(Checkpoint, TamperedCheckpointsAreRefused) {
 TEST(Checkpoint, InterruptWritesTheImageSoFar) {
   std::string out = test::tempPath("interrupted.exr"), ck = test::tempPath("interrupted.ckpt");
   std::string cmd = "sh -c '" + std::string(VSLCUTS_CLI) +
-                    " render builtin:cornell_box --time 60 --width 32 --height 32 -q --no-png -o " + out +
+                    " render builtin:cornell_box --method pt --time 60 --width 32 --height 32 -q --no-png -o " + out +
                     " --checkpoint " + ck + " & pid=$!; sleep 1.5; kill -INT $pid; wait $pid; echo exit=$?' 2>&1";
   std::string output = test::runShell(cmd, 90).output;
   EXPECT_NE(output.find("exit=130"), std::string::npos) << output;

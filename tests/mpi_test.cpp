@@ -124,7 +124,7 @@ TEST_F(Mpi, SceneFailingOnSomeRanksEndsTheJobWithOneError) {
 // limit; mpiexec itself exits with the killed rank's status).
 TEST_F(Mpi, RankThatDiesEndsTheJob) {
   std::string out = test::tempPath("mpi_dies.exr");
-  std::string args = " render builtin:cornell_box --time 40 --width 32 --height 32 -q --no-png -o " + out;
+  std::string args = " render builtin:cornell_box --method pt --time 40 --width 32 --height 32 -q --no-png -o " + out;
   auto t0 = std::chrono::steady_clock::now();
   test::RunResult r = test::runShell(mpiexec(2) + cli() + args + " : -n 1 timeout -s KILL 2 " + cli() + args, 30);
   double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -135,7 +135,7 @@ TEST_F(Mpi, RankThatDiesEndsTheJob) {
 // A rank that stops answering (SIGSTOP) ends the job after --mpi-timeout.
 TEST_F(Mpi, RankThatHangsEndsTheJobAfterTheTimeout) {
   std::string out = test::tempPath("mpi_hangs.exr"), script = test::tempPath("mpi_hang.sh");
-  std::string args = " render builtin:cornell_box --time 40 --width 32 --height 32 -q --no-png --mpi-timeout 3 -o " + out;
+  std::string args = " render builtin:cornell_box --method pt --time 40 --width 32 --height 32 -q --no-png --mpi-timeout 3 -o " + out;
   test::writeFile(script, "#!/bin/sh\n" + cli() + args + " &\npid=$!\nsleep 1.5\nkill -STOP $pid\nwait $pid\n");
   test::RunResult r = test::runShell(mpiexec(2) + cli() + args + " : -n 1 sh " + script, 40);
   EXPECT_NE(r.exitCode, 0) << r.output;
@@ -147,7 +147,7 @@ TEST_F(Mpi, RankThatHangsEndsTheJobAfterTheTimeout) {
 TEST_F(Mpi, InterruptWritesTheImageSoFar) {
   std::string out = test::tempPath("mpi_interrupted.exr");
   std::remove(out.c_str());
-  std::string cmd = "sh -c '" + mpiexec(3) + cli() + " render builtin:cornell_box --time 60 --width 32 --height 32 -q --no-png -o " +
+  std::string cmd = "sh -c '" + mpiexec(3) + cli() + " render builtin:cornell_box --method pt --time 60 --width 32 --height 32 -q --no-png -o " +
                     out + " & pid=$!; sleep 2; kill -INT $pid; wait $pid; echo exit=$?'";
   test::RunResult r = test::runShell(cmd, 50);
   EXPECT_NE(r.output.find("interrupted; the image so far"), std::string::npos) << r.output;
