@@ -7,7 +7,9 @@
 // small patch (docs/hybrid.md).
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstring>
+#include <vector>
 
 #include "core/log.h"
 #include "integrator/auto_method.h"
@@ -77,9 +79,11 @@ TEST(Auto, EachTileIsItsEstimators) {
   EXPECT_NE(std::memcmp(ptOut.color.data.data(), aOut.color.data.data(), 3 * sizeof(float) * 16), 0);
 }
 
-// The path tracer's tiles take `repeats` paths a sample: the mean stays the path tracer's
-// (within 4 standard errors of the difference of two independent images, about 1 in 16,000),
-// and the noise falls (the spread between two seeds is at least 4x smaller at 16 paths).
+// The path tracer's tiles take `repeats` paths a sample. Over 8 seeds each, the mean of 16-path
+// samples equals the plain path tracer's within Student's t at two-sided 1e-3 (7 degrees of
+// freedom) of the combined standard error, and their seed-to-seed variance is below the plain
+// one's: it should be 16x smaller, and F(7, 7) exceeds 16 about 7 times in 10,000, while
+// repeats that did nothing (ratio 1) would fail half the time.
 TEST(Auto, RepeatedPathsKeepTheMean) {
   auto scene = builtin("cornell_box");
   const int size = 16;
@@ -94,19 +98,15 @@ TEST(Auto, RepeatedPathsKeepTheMean) {
   rp.width = rp.height = size;
   rp.spp = 4;
   rp.quiet = true;
-  auto meanOf = [&](const Integrator& integ, uint64_t seed) {
+  std::vector<double> rep, plain;
+  for (uint64_t seed = 1; seed <= 8; ++seed) {
     rp.seed = seed;
-    return render(*scene, integ, rp).color.meanLuminance();
-  };
-  const double r1 = meanOf(*tiled, 1), r2 = meanOf(*tiled, 2);
-  const double p1 = meanOf(*pt, 1), p2 = meanOf(*pt, 2), p3 = meanOf(*pt, 3), p4 = meanOf(*pt, 4);
-  // The plain path tracer's seed-to-seed spread, from 4 images (3 degrees of freedom would
-  // make a loose test; the spread only scales the tolerance).
-  const double pm = (p1 + p2 + p3 + p4) / 4;
-  double pv = 0;
-  for (double p : {p1, p2, p3, p4}) pv += (p - pm) * (p - pm) / 3;
-  EXPECT_NEAR((r1 + r2) / 2, pm, 4 * std::sqrt(pv / 4 + pv / 16 / 2));
-  EXPECT_LT(std::abs(r1 - r2), std::abs(p1 - p2) + std::abs(p3 - p4));
+    rep.push_back(render(*scene, *tiled, rp).color.meanLuminance());
+    plain.push_back(render(*scene, *pt, rp).color.meanLuminance());
+  }
+  const test::SeedStats r = test::meanAndError(rep), p = test::meanAndError(plain);
+  EXPECT_NEAR(r.mean, p.mean, test::tQuantile1e3(7) * std::hypot(r.se, p.se));
+  EXPECT_LT(r.se, p.se) << "16 paths a sample should cut the spread 4x";
 }
 
 // The pilot and the image depend on neither the thread count nor the timing: the choice is

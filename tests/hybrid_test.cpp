@@ -149,9 +149,10 @@ TEST(Hybrid, RoomsCountEachBounceOnce) {
   }
 }
 
-// The cut's threshold counts the traced bounce (ShadingPoint::known), and the depth >= 2 light it
-// still gathers is dimmer: on the glossy Cornell box at one light set, B's cuts are smaller than
-// A's (the gathered depth-1 lights) for the same light paths.
+// B's cuts are smaller than A's for the same light paths on the glossy Cornell box (one light
+// set): they hold only the dimmer, smoother depth >= 2 lights, and their threshold also counts the
+// traced bounce (ShadingPoint::known). The test does not tell the two causes apart; it fails if
+// B's cut is within 80% of A's.
 TEST(Hybrid, CutsEndEarlier) {
   Log log;
   log.quiet = true;

@@ -317,9 +317,15 @@ AutoChoice chooseEstimators(const Scene& scene, const MethodParams& base, double
     c.penalty[size_t(e)] = its > 1 ? std::pow(double(its), kGatherPenaltyExponent) : 1.0;
     // The blur is O(r^2): the mean image's is the pilot's times mean s_j^2 over the iterations
     // over the pilot's mean (one light set, iteration 0 alone, keeps the largest radii).
-    double shrink = 0;
-    for (int j = 1; j <= std::min(its, 4096); ++j) shrink += radiusScaleSquared(j, alpha);
-    shrink /= std::min(its, 4096);
+    // s_j^2 by progressive.h's recurrence as j runs (radiusScaleSquared(j) would redo it for
+    // every j); beyond 4,096 iterations the mean moves little.
+    const int terms = std::min(its, 4096);
+    double shrink = 0, s2 = 1;
+    for (int j = 1; j <= terms; ++j) {
+      if (j > 1) s2 *= (j - 1 + alpha) / j;
+      shrink += s2;
+    }
+    shrink /= terms;
     c.biasScale[size_t(e)] = pilotShrink > 0 ? shrink / pilotShrink : 1.0;
   }
   // The predicted relMSE of the budget: V / samples (the gathered part times the penalty), the
