@@ -77,6 +77,9 @@ int runRender(const RenderArgs& a) {
     id["env_rotate"] = a.envRotate;
     id["scene"] = scene->name;
     id["seed"] = rp.seed;
+    id["sampler"] = samplerName(rp.sampler);
+    id["light_sampler"] = lightSamplerName(scene->lights.samplerChoice);
+    id["solid_angle_min"] = scene->lights.solidAngleMin;
     rp.identity = id.dump();
   }
   mp.quiet = rp.quiet || !lead();  // preparation progress bars (MRCS rows) on rank 0 only

@@ -2,6 +2,7 @@
 // render and study share, and the method options from the registry rows.
 #include "cli.h"
 
+#include <limits>
 #include <cstdio>
 
 #include "integrator/method_option.h"
@@ -47,6 +48,12 @@ void addSceneOptions(CLI::App* app, SceneArgs& a) {
                   "bound at the receiver), auto (with two or more emitters a pilot at the camera's points keeps the "
                   "one with the lower variance x cost; the plan records both)")
       ->capture_default_str()->check(CLI::IsMember({"auto", "power", "tree"}));
+  app->add_option("--solid-angle-min", a.load.solidAngleMin,
+                  "Next-event estimation's point on an emitting triangle: uniform in the solid angle it subtends "
+                  "where its area / distance^2 is at least this, else uniform in its area (0: always by solid "
+                  "angle, inf: always by area)")
+      ->default_str(std::to_string(LightSet::kDefaultSolidAngleMin).substr(0, 3))
+      ->check(CLI::Range(0.0f, std::numeric_limits<float>::infinity()));
   app->add_option("--max-texture-pixels", a.load.maxTexturePixels,
                   "Refuse scene images with more pixels than this (their headers are read before decoding)")
       ->capture_default_str()->check(CLI::Range(uint64_t(1), uint64_t(1) << 40));
@@ -91,6 +98,12 @@ CLI::App* addRenderCommand(CLI::App& app, RenderCommand& c, double& mpiTimeout) 
       "NONNEGATIVE");
   render->add_option("--seed", ra.render.seed, "Random seed (same seed, same image for any --threads)")
       ->capture_default_str()->check(nonNegative);
+  render->add_option_function<std::string>(
+            "--sampler", [&ra](const std::string& v) { ra.render.sampler = samplerFromName(v); },
+            "Camera paths' sample values: sobol (Owen-scrambled Sobol points: the camera's jitter of every method, "
+            "every dimension of the path tracer) or independent (one random stream per sample); virtual lights' "
+            "paths are independent either way")
+      ->check(CLI::IsMember({"independent", "sobol"}))->default_str(samplerName(RenderParams().sampler));
   render->add_option("--threads", ra.render.threads, "Worker threads (0 = all cores)")->capture_default_str()
       ->check(CLI::Range(0, 4096));
   render->add_option("--stats", ra.statsFile, "Write the run's figures as JSON");

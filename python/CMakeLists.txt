@@ -5,7 +5,7 @@ pybind11_add_module(_vslcuts MODULE NO_EXTRAS src/module.cpp)  # no LTO: the lin
 target_link_libraries(_vslcuts PRIVATE vslcuts)
 # The library's symbols stay inside the module and its calls bind there: a call between two of
 # its functions is then direct, as in the CLI's executable, not through the PLT and GOT of a
-# shared object (measured: vsl-cuts 2.8% slower in the module without it; README: Python).
+# shared object (measured: vsl-cuts 2.8% slower in the module without it; docs/benchmarks/python.md).
 if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
   target_link_options(_vslcuts PRIVATE -Wl,--exclude-libs,ALL -Wl,-Bsymbolic)
 endif()

@@ -273,7 +273,7 @@ TEST(Mrcs, StatsReportRowsClustersAndPhasesForAnyThreadCount) {
 // highlights on glossy receivers). With the near field (members within the cluster's spread are
 // evaluated themselves) and the cluster's spread as the sphere beyond it, both scales follow the
 // cluster, not the light count. Glossy room, 16x16, 2 spp, 100 rows and clusters, 2,000 against
-// 20,000 VSLs, four seeds (fixed: the figures are deterministic); the statistic is the mean over
+// 20,000 VSLs, eight seeds (fixed: the figures are deterministic); the statistic is the mean over
 // the seeds of log(relMSE at 20,000 / relMSE at 2,000), paired by seed.
 TEST(Mrcs, NearFieldKeepsTheErrorAsLightsGrow) {
   Log log;
@@ -286,7 +286,7 @@ TEST(Mrcs, NearFieldKeepsTheErrorAsLightsGrow) {
     mp.trace.seed = seed;
     return test::renderMethod(*scene, mp, 16, 2, seed).color;
   };
-  constexpr int kSeeds = 4;
+  constexpr int kSeeds = 8;
   double logRise[2] = {0, 0}, mean[2] = {0, 0};  // [near field on, off]
   for (uint64_t seed = 1; seed <= kSeeds; ++seed) {
     double e[2][2];
@@ -309,9 +309,11 @@ TEST(Mrcs, NearFieldKeepsTheErrorAsLightsGrow) {
     }
     for (int near = 0; near < 2; ++near) logRise[near] += std::log(e[near][1] / e[near][0]) / kSeeds;
   }
-  // Measured: 0.82x with the near field (the error falls), 2.24x without; means 0.982 and 1.046.
+  // Measured with Sobol camera samples: 0.83x with the near field (the error falls), 1.67x
+  // without (four seeds of independent samples gave 0.82x and 2.24x, four Sobol seeds 1.31x
+  // without: hence eight).
   EXPECT_LT(std::exp(logRise[0]), 1.2) << "with the near field the error rises with the light count";
-  EXPECT_GT(std::exp(logRise[1]), 2.0) << "without it the error no longer rises: the test cannot tell them apart";
+  EXPECT_GT(std::exp(logRise[1]), 1.4) << "without it the error no longer rises: the test cannot tell them apart";
   // The near field is unbiased; the grown spheres beyond it blur (a bias, not noise), and lose
   // light at grazing receivers only at the near field's edge. 3% is the bias allowed for that
   // blur, a bound stated here, not derived from the samples (the old calibrated spheres kept

@@ -107,9 +107,10 @@ TEST(SharpLobes, TheLightSetHoldsNoSharpLobe) {
 }
 
 // Unclamped VPLs with whole-BSDF emission are unbiased for their light set, and with the sharp
-// lobes traced they stay so: over 8 light sets (each with its own camera samples) their mean is
-// the path tracer's within Student's 99.9% quantile for 7 degrees of freedom times the combined
-// standard error (a false alarm once in a thousand runs). On data/stiff/sharp_lobes (a mirror-like
+// lobes traced they stay so: over 12 light sets of 8,000 (each with its own camera samples) their
+// mean is the path tracer's within Student's 99.9% quantile for 11 degrees of freedom times the combined
+// standard error (a false alarm once in a thousand runs), a tolerance that must stay under 25%
+// of the mean. On data/stiff/sharp_lobes (a mirror-like
 // metal floor, a near-mirror Ward back wall), where without the split the same estimate is so
 // heavy-tailed (cross-check: 0.72 +- 0.59 of the path tracer) that no such test could pass.
 TEST(SharpLobes, UnclampedVplsStayUnbiased) {
@@ -118,19 +119,20 @@ TEST(SharpLobes, UnclampedVplsStayUnbiased) {
   auto scene = loadGltf(std::string(VSLCUTS_SCENE_DATA) + "/stiff/sharp_lobes.gltf", log);
   MethodParams mp;
   mp.method = "vpl";
-  mp.trace.count = 2000;
+  mp.trace.count = 8000;
   mp.many.vpl.clampMode = ClampMode::None;
   mp.many.vpl.diffuseEmission = false;
-  test::SeedStats st = test::renderSeeds(*scene, mp, 16, 4, 8);
+  test::SeedStats st = test::renderSeeds(*scene, mp, 16, 4, 12);
   // The reference: 8 path-traced images, their spread giving its standard error.
   std::vector<double> ref;
   for (uint64_t s = 0; s < 8; ++s) ref.push_back(test::renderPt(*scene, 16, 512, -1, 500 + s).color.meanLuminance());
-  double rm = 0, rv = 0;
-  for (double x : ref) rm += x / 8;
-  for (double x : ref) rv += (x - rm) * (x - rm) / 7;
-  double se = std::sqrt(st.se * st.se + rv / 8);
-  EXPECT_NEAR(st.mean, rm, test::tQuantile1e3(7) * se) << "se " << st.se << " ref se " << std::sqrt(rv / 8);
+  const test::SeedStats r = test::meanAndError(ref);
+  const double tol = test::tQuantile1e3(st.n - 1) * std::sqrt(st.se * st.se + r.se * r.se);
+  EXPECT_NEAR(st.mean, r.mean, tol) << "se " << st.se << " ref se " << r.se;
   EXPECT_GT(st.se, 0.0);
+  // The bound must be able to fail: under a quarter of the path tracer's mean (measured 20%),
+  // so that the estimate without the split, 28% low on average, would sit outside it.
+  EXPECT_LT(tol, 0.25 * r.mean) << "se " << st.se << " ref se " << r.se;
 }
 
 // A scene without sharp lobes never continues a camera path: the glossy Cornell box (alphas 0.09

@@ -152,7 +152,7 @@ void addFloor(Scene& s, float half, int material) {
 }
 
 RenderOutput renderMethod(const Scene& scene, MethodParams mp, int size, int spp, uint64_t seed, nlohmann::json* prep,
-                          int threads) {
+                          int threads, SamplerKind sampler) {
   if (mp.width <= 0 || mp.height <= 0) mp.width = mp.height = size;
   auto integ = makeIntegrator(scene, mp, prep);
   RenderParams rp;
@@ -161,6 +161,7 @@ RenderOutput renderMethod(const Scene& scene, MethodParams mp, int size, int spp
   rp.seed = seed;
   rp.quiet = true;
   rp.threads = threads;
+  rp.sampler = sampler;
   return render(scene, *integ, rp);
 }
 

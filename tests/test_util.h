@@ -41,9 +41,10 @@ void addFloor(Scene& s, float half, int material);
 // Renders a method on a scene for a test: size x size, spp samples, the render seed; the light
 // set's seed is mp.trace.seed, and the image a gatherer samples first (MRCS rows) is size x size
 // unless mp says otherwise. The path tracer when mp.method is "pt". `prep` receives the
-// preparation's figures; `threads` 0: all cores.
+// preparation's figures; `threads` 0: all cores; `sampler` the camera paths' (--sampler).
 RenderOutput renderMethod(const Scene& scene, MethodParams mp, int size, int spp, uint64_t seed,
-                          nlohmann::json* prep = nullptr, int threads = 0);
+                          nlohmann::json* prep = nullptr, int threads = 0,
+                          SamplerKind sampler = RenderParams().sampler);
 // The path tracer at --max-depth maxDepth (-1: unlimited).
 RenderOutput renderPt(const Scene& scene, int size, int spp, int maxDepth = -1, uint64_t seed = 1);
 

@@ -18,13 +18,14 @@ using namespace vslcuts;
 namespace {
 
 // Mean image luminance of `method` on one light set (trace seed 5) for the camera seed.
-double meanOn(const Scene& scene, const std::string& method, size_t lights, uint64_t seed, int samples = 8) {
+double meanOn(const Scene& scene, const std::string& method, size_t lights, uint64_t seed, int samples = 8,
+              int size = 16, int spp = 2) {
   MethodParams mp;
   mp.method = method;
   mp.trace.count = lights;
   mp.trace.seed = 5;
   setMethodOption(mp, "--tree-samples", std::to_string(samples));
-  RenderOutput out = test::renderMethod(scene, mp, 16, 2, seed);
+  RenderOutput out = test::renderMethod(scene, mp, size, spp, seed);
   EXPECT_EQ(out.stats.nonFinite, 0u);
   return out.color.meanLuminance();
 }
@@ -32,9 +33,10 @@ double meanOn(const Scene& scene, const std::string& method, size_t lights, uint
 }  // namespace
 
 // On one light set, the sampled image's mean over camera seeds equals brute force's: the ratio
-// of the two, per seed, averages to 1 within Student's 99.9% quantile for 7 degrees of freedom
+// of the two, per seed (12 seeds, 32x32 at 4 spp), averages to 1 within Student's 99.9% quantile
 // times its standard error (a false alarm once in a thousand runs), plus 0.2% for the ratio
-// estimator's own bias. Both light kinds; the glossy Cornell box has lights behind receivers
+// estimator's own bias; that tolerance must stay under 5%, so that a sampler 5% off fails. Both
+// light kinds; the glossy Cornell box has lights behind receivers
 // (bounds of zero) and glossy lobes (bounds far from uniform).
 TEST(TreeSampling, UnbiasedForTheLightSet) {
   Log log;
@@ -42,16 +44,16 @@ TEST(TreeSampling, UnbiasedForTheLightSet) {
   auto scene = loadBuiltinScene("cornell_glossy", log);
   for (const char* kind : {"vpl", "vsl"}) {
     SCOPED_TRACE(kind);
-    const int n = 8;
+    const int n = 12;
     std::vector<double> r;
     for (uint64_t s = 1; s <= uint64_t(n); ++s)
-      r.push_back(meanOn(*scene, std::string(kind) + "-tree", 600, s, 4) / meanOn(*scene, kind, 600, s));
-    double m = 0, v = 0;
-    for (double x : r) m += x / n;
-    for (double x : r) v += (x - m) * (x - m) / (n - 1);
-    const double se = std::sqrt(v / n);
-    EXPECT_NEAR(m, 1.0, test::tQuantile1e3(n - 1) * se + 2e-3) << "se " << se;
-    EXPECT_GT(se, 0.0) << "no sampling noise: the sampler is not sampling";
+      r.push_back(meanOn(*scene, std::string(kind) + "-tree", 600, s, 4, 32, 4) / meanOn(*scene, kind, 600, s, 8, 32, 4));
+    const test::SeedStats st = test::meanAndError(r);
+    const double tol = test::tQuantile1e3(n - 1) * st.se + 2e-3;
+    EXPECT_NEAR(st.mean, 1.0, tol) << "se " << st.se;
+    EXPECT_GT(st.se, 0.0) << "no sampling noise: the sampler is not sampling";
+    // The bound must be able to fail: a sampler 5% off brute force is outside it.
+    EXPECT_LT(tol, 0.05) << "se " << st.se;
   }
 }
 

@@ -34,6 +34,20 @@ inline double radicalInverse2(uint32_t i) {
 // Uniform barycentrics (b0, b1) on a triangle (Heitz 2019's low-distortion square-to-triangle map).
 Vec2 sampleUniformTriangle(const Vec2& u);
 
+// A spherical triangle: triangle (a, b, c) seen from the origin (its vertices relative to the
+// viewer), in double precision.
+struct SphericalTriangle {
+  glm::dvec3 a, b, c;  // unit directions to the vertices
+  double cosAlpha = 1, sinAlpha = 0;  // the angle at a
+  double area = 0;     // solid angle (0 when degenerate)
+};
+SphericalTriangle sphericalTriangle(const glm::dvec3& a, const glm::dvec3& b, const glm::dvec3& c);
+// A direction uniform in the spherical triangle's solid angle for u in [0,1)^2 (Arvo 1995,
+// "Stratified sampling of spherical triangles": u.x picks the sub-triangle of area u.x * area
+// by its third vertex on arc ac, u.y a point on the arc from b to it, by the cosine); its
+// density is 1 / area. Needs area > 0.
+Vec3 sampleSphericalTriangle(const SphericalTriangle& t, const Vec2& u);
+
 // Discrete distribution over non-negative weights: sampling in O(log n), pdf in O(1).
 class Distribution1D {
  public:

@@ -47,6 +47,10 @@ class Repeated : public Integrator {
   Spectrum Li(const Scene& scene, const Ray& ray, Rng& rng, RayCounters& counters, Aovs* aovs) const override {
     return inner_->Li(scene, ray, rng, counters, aovs);
   }
+  Spectrum LiSampled(const Scene& scene, const Ray& ray, Sampler& sampler, RayCounters& counters,
+                     Aovs* aovs) const override {
+    return inner_->LiSampled(scene, ray, sampler, counters, aovs);
+  }
   int sampleGroup() const override { return inner_->sampleGroup(); }
   void LiGroup(const Scene& scene, const Ray* rays, Rng* rngs, int n, Rng& groupRng, RayCounters& counters,
                Aovs* aovs, Spectrum* out) const override {

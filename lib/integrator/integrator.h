@@ -11,6 +11,7 @@
 
 #include "core/counters.h"
 #include "core/rng.h"
+#include "core/sampler.h"
 #include "scene/scene.h"
 
 namespace vslcuts {
@@ -42,6 +43,13 @@ class Integrator {
   // Radiance along a camera ray. `aovs` may be null.
   virtual Spectrum Li(const Scene& scene, const Ray& ray, Rng& rng, RayCounters& counters,
                       Aovs* aovs) const = 0;
+  // The same with the path's sample values from `sampler` (--sampler): an integrator that
+  // assigns dimensions by purpose overrides it (the path tracer); the default draws all from
+  // the path's stream, sampler.rng(). The camera's jitter took dimensions 0 and 1.
+  virtual Spectrum LiSampled(const Scene& scene, const Ray& ray, Sampler& sampler, RayCounters& counters,
+                             Aovs* aovs) const {
+    return Li(scene, ray, sampler.rng(), counters, aovs);
+  }
   // How many samples of one pixel the integrator evaluates together (the cut methods share one
   // light cut among them); 1: each sample alone.
   virtual int sampleGroup() const { return 1; }

@@ -35,7 +35,7 @@ enum class DirectMode { Sample, Cut, Auto };
 // The light that a sharp lobe reflects onto a smooth one (a caustic, many_light.h): traced from
 // the camera side (Path), or carried by virtual lights stored with their whole BSDF (Lights);
 // Auto: Lights for spheres, which bound a sharp lobe's spike, Path for points, whose clamp
-// would drop it (README, Sharp lobes).
+// would drop it (docs/methods.md, "Sharp lobes traced as paths").
 enum class SharpCaustics { Auto, Path, Lights };
 // The light of one indirect bounce at a gathering vertex (docs/hybrid.md): gathered from the
 // depth-1 virtual lights (Gather, estimator A), or traced as a path, one BSDF sample and the

@@ -6,6 +6,12 @@ namespace vslcuts {
 
 Spectrum PathTracer::Li(const Scene& scene, const Ray& cameraRay, Rng& rng, RayCounters& counters,
                         Aovs* aovs) const {
+  Sampler s(rng);
+  return LiSampled(scene, cameraRay, s, counters, aovs);
+}
+
+Spectrum PathTracer::LiSampled(const Scene& scene, const Ray& cameraRay, Sampler& rng, RayCounters& counters,
+                               Aovs* aovs) const {
   Spectrum L(0), beta(1);
   Ray ray = cameraRay;
   bool specularBounce = false;
@@ -43,11 +49,13 @@ Spectrum PathTracer::Li(const Scene& scene, const Ray& cameraRay, Rng& rng, RayC
     if (aovs && depth == 1) recordFirstHit(aovs, bsdf, frame, wo, si.t);
     // An interpolated normal can face away from the viewer on silhouettes: no reflection there.
     if (wo.z <= 0) break;
+    rng.setDimension(kFirstBounceDim + uint32_t(depth - 1) * kDimsPerBounce);
     if (bsdf.hasNonDelta()) L += beta * sampleDirect(scene, si, bsdf, frame, wo, rng, counters);
 
+    rng.setDimension(kFirstBounceDim + uint32_t(depth - 1) * kDimsPerBounce + 3);
     BsdfSample bs;
-    float uc = rng.uniform();
-    Vec2 u(rng.uniform(), rng.uniform());
+    float uc = rng.get1D();
+    Vec2 u = rng.get2D();
     if (!bsdf.sample(wo, uc, u, &bs)) break;
     Vec3 wi = frame.toWorld(bs.wi);
     if (!sameSide(wi, si.ng, bs.wi, bsdf)) break;  // shading-normal leak through the surface
@@ -60,7 +68,7 @@ Spectrum PathTracer::Li(const Scene& scene, const Ray& cameraRay, Rng& rng, RayC
     ++counters.bounceRays;
     if (depth >= params_.rrDepth) {
       float q = std::max(0.0f, 1.0f - maxComponent(beta));
-      if (rng.uniform() < q) break;
+      if (rng.get1D() < q) break;
       beta /= 1.0f - q;
     }
     if (isBlack(beta)) break;

@@ -28,6 +28,7 @@ constexpr int kMaxGroup = 16;
 constexpr uint64_t kGroupStream = uint64_t(1) << 62;  // the groups' streams, apart from the samples'
 
 constexpr uint64_t kRepeatStream = uint64_t(1) << 61;  // a repeated sample's further paths
+constexpr uint64_t kSobolKey = 0x736f626f6c706978ULL;  // "sobolpix": the pixels' scrambles
 
 void renderTile(const Scene& scene, const Integrator& whole, const RenderParams& p, int tx, int ty,
                 int s0, int s1, Accumulators& acc, ThreadCounters& tc) {
@@ -35,12 +36,17 @@ void renderTile(const Scene& scene, const Integrator& whole, const RenderParams&
   const Integrator& integ = whole.forTile(ty * tilesX + tx);
   const int repeats = std::max(1, integ.repeats());
   const int group = repeats > 1 ? 1 : std::clamp(integ.sampleGroup(), 1, kMaxGroup);
+  // Sobol: a pixel's samples are consecutive indices of its sequence, a repeated sample's
+  // paths consecutive within it (core/sampler.h).
+  const bool sobol = p.sampler == SamplerKind::Sobol;
+  auto sobolIndex = [repeats](int sample, int j) { return uint32_t(sample) * uint32_t(repeats) + uint32_t(j); };
   int x0 = tx * kTile, y0 = ty * kTile;
   int x1 = std::min(x0 + kTile, p.width), y1 = std::min(y0 + kTile, p.height);
   for (int y = y0; y < y1; ++y)
     for (int x = x0; x < x1; ++x) {
       if (p.pixelStride > 1 && (x % p.pixelStride || y % p.pixelStride)) continue;
       size_t pix = size_t(y) * p.width + x, a = acc.at(x, y);
+      const uint64_t pixelKey = hashCombine(p.seed ^ kSobolKey, pix);
       // Samples are evaluated in groups of G aligned to multiples of G (clipped to the pass), so
       // the grouping does not depend on threads; each sample keeps its own stream.
       for (int g0 = s0; g0 < s1;) {
@@ -51,22 +57,45 @@ void renderTile(const Scene& scene, const Integrator& whole, const RenderParams&
         Spectrum L[kMaxGroup];
         for (int k = 0; k < n; ++k) {
           rngs[k] = Rng::forKey(p.seed, pix, uint64_t(g0 + k));
-          rays[k] = scene.camera.generateRay(x + rngs[k].uniform(), y + rngs[k].uniform(), p.width, p.height);
+          if (sobol) {
+            Sampler s(rngs[k], pixelKey, sobolIndex(g0 + k, 0));
+            const Vec2 u = s.get2D();
+            rays[k] = scene.camera.generateRay(x + u.x, y + u.y, p.width, p.height);
+          } else {
+            rays[k] = scene.camera.generateRay(x + rngs[k].uniform(), y + rngs[k].uniform(), p.width, p.height);
+          }
         }
         Rng groupRng = Rng::forKey(p.seed, pix, kGroupStream | uint64_t(g0));
+        // The path's sampler after the camera's dimensions (its Sobol index j of sample g0).
+        auto pathSampler = [&](Rng& r, int j) {
+          Sampler s = sobol ? Sampler(r, pixelKey, sobolIndex(g0, j)) : Sampler(r);
+          s.setDimension(2);
+          return s;
+        };
         if (repeats > 1) {
           // The mean of `repeats` paths, the first on the sample's own stream (and its AOVs).
-          L[0] = integ.Li(scene, rays[0], rngs[0], tc.rays, p.aovs ? &av[0] : nullptr);
+          Sampler s0 = pathSampler(rngs[0], 0);
+          L[0] = integ.LiSampled(scene, rays[0], s0, tc.rays, p.aovs ? &av[0] : nullptr);
           for (int j = 1; j < repeats; ++j) {
             Rng r = Rng::forKey(p.seed, pix, kRepeatStream | (uint64_t(g0) << 16) | uint64_t(j));
-            const Ray ray = scene.camera.generateRay(x + r.uniform(), y + r.uniform(), p.width, p.height);
-            L[0] += integ.Li(scene, ray, r, tc.rays, nullptr);
+            Ray ray;
+            Sampler s = pathSampler(r, j);
+            if (sobol) {
+              s.setDimension(0);
+              const Vec2 u = s.get2D();
+              ray = scene.camera.generateRay(x + u.x, y + u.y, p.width, p.height);
+            } else {
+              ray = scene.camera.generateRay(x + r.uniform(), y + r.uniform(), p.width, p.height);
+            }
+            L[0] += integ.LiSampled(scene, ray, s, tc.rays, nullptr);
           }
           L[0] /= float(repeats);
-        } else if (n == 1)
-          L[0] = integ.Li(scene, rays[0], rngs[0], tc.rays, p.aovs ? &av[0] : nullptr);
-        else
+        } else if (n == 1) {
+          Sampler s0 = pathSampler(rngs[0], 0);
+          L[0] = integ.LiSampled(scene, rays[0], s0, tc.rays, p.aovs ? &av[0] : nullptr);
+        } else {
           integ.LiGroup(scene, rays, rngs, n, groupRng, tc.rays, p.aovs ? av : nullptr, L);
+        }
         for (int k = 0; k < n; ++k) {
           if (!isFinite(L[k]) || L[k].x < 0 || L[k].y < 0 || L[k].z < 0) {
             ++tc.nonFinite;  // rejected: counted and reported, never written

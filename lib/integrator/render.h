@@ -23,6 +23,9 @@ struct RenderParams {
   double timeBudget = 0;      // seconds; > 0 renders passes of passSpp until the budget is spent
   int passSpp = 1;
   uint64_t seed = 0;
+  // The camera paths' sample values (core/sampler.h): Sobol for the camera's jitter of every
+  // method and for all of the path tracer's dimensions; virtual lights' paths stay independent.
+  SamplerKind sampler = SamplerKind::Sobol;
   int threads = 0;            // 0: all cores
   bool quiet = false;
   bool aovs = false;

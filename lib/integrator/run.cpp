@@ -69,6 +69,7 @@ nlohmann::json runParams(const Scene& scene, const MethodParams& mp, const Rende
   params["interrupted"] = out.stats.interrupted;
   params["resumed_spp"] = out.stats.resumedSpp;
   params["seed"] = rp.seed;
+  params["sampler"] = samplerName(rp.sampler);
   if (progressive) {
     params["progressive"] = true;
     params["iterations"] = out.stats.resumedIterations + int(out.stats.iterations.size());

@@ -328,9 +328,8 @@ class MrcsGatherer : public Gatherer {
     // Rows: stratified over the cells of an nx x ny grid that covers the image (C = nx ny >= R
     // cells of equal area): row r is a uniform point of the cells [r C / R, (r + 1) C / R) in
     // scanline order, so every point of the image is equally likely to be some row's (the rows'
-    // sums estimate the image's, which the calibration below relies on). Taking the first R
-    // cells instead left the grid's last cells out: on the glossy room at 32x32 the rows then
-    // saw 3-5% less light than the image.
+    // sums estimate the image's). Taking the first R cells instead left the grid's last cells
+    // out: on the glossy room at 32x32 the rows then saw 3-5% less light than the image.
     const int nx = std::max(1, int(std::lround(std::sqrt(double(R) * w / h))));
     const int ny = std::max(1, int((R + size_t(nx) - 1) / size_t(nx)));
     const double cellsPerRow = double(nx) * ny / double(R);
@@ -440,7 +439,7 @@ class MrcsGatherer : public Gatherer {
           // its own radius and shrunk with the progressive iteration's radii, so that the blur's
           // bias falls with them as the own spheres' does. Only points beyond the near radius
           // see it, under a cone of half-angle at most about asin(shrink / near_field): the
-          // light a grown sphere loses below a receiver's horizon (which no calibration puts
+          // light a grown sphere loses below a receiver's horizon (which nothing puts
           // back where it belongs) is confined to the first iterations' edge of the near field.
           if (ctx.kind->spherical() && p_.clusterSpheres) {
             VirtualLight v = L[c.representative];
@@ -493,7 +492,7 @@ class MrcsGatherer : public Gatherer {
   // over the near radius squared, not over its own sphere's radius squared. The near radius
   // follows the cluster's spread, which does not shrink with the light count. (The error against
   // brute force at a fixed cluster count still rises from 10^4 to 10^5 lights on some scenes,
-  // 1.3-2.4x, README: MRCS; the cause is not found.)
+  // 1.3-2.4x, docs/benchmarks/gatherers_mrcs.md; the cause is not found.)
   Spectrum gather(const GatherContext& ctx, const ShadingPoint& x, Rng& rng, RayCounters& c, float*) const override {
     glm::dvec3 sum(0);
     const Vec3 p = x.si.p;

@@ -40,7 +40,7 @@ struct LightTraceParams {
   // Specular lobes narrower than this GGX/Ward alpha are path-traced by the many-light methods
   // (SurfaceBsdf::sharpPart): a light stored there carries the smooth part alone, and none is
   // stored where there is no smooth part. 0: none. The default, roughness 0.1, by measurement
-  // (README, Sharp lobes).
+  // (docs/benchmarks/sharp_lobes.md).
   float sharpAlpha = 0.01f;
 };
 

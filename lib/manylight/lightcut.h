@@ -36,7 +36,7 @@ constexpr float kCappedDrawShare = 0.3f;
 struct CutParams {
   float error = 0.02f;
   // A budget as much as a guard: the bounds' slack makes most refinement past about a thousand
-  // nodes buy little (README, "Glossy cuts without the cap"); 100000 leaves every cut to its bound.
+  // nodes buy little (docs/benchmarks/glossy_cuts.md); 100000 leaves every cut to its bound.
   int maxCut = 1000;
   bool stochastic = false;
   // A cut stopped by maxCut: each node whose bound is above kCappedDrawShare of the point's

@@ -27,9 +27,9 @@ Spectrum lightSampleEstimate(const Scene& scene, const SurfaceInteraction& si, c
 // The BSDF half of MIS: a non-delta sample that leaves on the side light may come from, with
 // its world direction; false when there is none.
 bool bsdfSampleForMis(const SurfaceInteraction& si, const SurfaceBsdf& bsdf, const Frame& frame, const Vec3& wo,
-                      Rng& rng, BsdfSample* bs, Vec3* wi) {
-  float uc = rng.uniform();
-  Vec2 u(rng.uniform(), rng.uniform());
+                      Sampler& rng, BsdfSample* bs, Vec3* wi) {
+  float uc = rng.get1D();
+  Vec2 u = rng.get2D();
   if (!bsdf.sample(wo, uc, u, bs) || bs->delta) return false;
   *wi = frame.toWorld(bs->wi);
   return sameSide(*wi, si.ng, bs->wi, bsdf);
@@ -37,16 +37,16 @@ bool bsdfSampleForMis(const SurfaceInteraction& si, const SurfaceBsdf& bsdf, con
 }  // namespace
 
 Spectrum sampleDirect(const Scene& scene, const SurfaceInteraction& si, const SurfaceBsdf& bsdf,
-                      const Frame& frame, const Vec3& wo, Rng& rng, RayCounters& counters) {
+                      const Frame& frame, const Vec3& wo, Sampler& rng, RayCounters& counters) {
   LightSample ls;
-  float ul = rng.uniform();
-  Vec2 u(rng.uniform(), rng.uniform());
+  float ul = rng.get1D();
+  Vec2 u = rng.get2D();
   if (!scene.lights.sample(scene, si.p, lightChoiceNormal(si, bsdf), ul, u, &ls)) return Spectrum(0);
   return lightSampleEstimate(scene, si, bsdf, frame, wo, ls, counters);
 }
 
 Spectrum directLighting(const Scene& scene, const SurfaceInteraction& si, const SurfaceBsdf& bsdf,
-                        const Frame& frame, const Vec3& wo, Rng& rng, RayCounters& counters) {
+                        const Frame& frame, const Vec3& wo, Sampler& rng, RayCounters& counters) {
   Spectrum L = sampleDirect(scene, si, bsdf, frame, wo, rng, counters);
   BsdfSample bs;
   Vec3 wi;
@@ -67,13 +67,13 @@ Spectrum directLighting(const Scene& scene, const SurfaceInteraction& si, const 
 }
 
 Spectrum environmentLighting(const Scene& scene, const SurfaceInteraction& si, const SurfaceBsdf& bsdf,
-                             const Frame& frame, const Vec3& wo, Rng& rng, RayCounters& counters) {
+                             const Frame& frame, const Vec3& wo, Sampler& rng, RayCounters& counters) {
   const LightSet& lights = scene.lights;
   if (!lights.hasEnv()) return Spectrum(0);
   // The light technique's density of a direction is the environment's own (no light choice).
   Spectrum L(0);
   {
-    Vec2 u(rng.uniform(), rng.uniform());
+    Vec2 u = rng.get2D();
     float pdf;
     Vec3 w = lights.sampleEnvDirection(u, &pdf);
     if (pdf > 0) {

@@ -526,7 +526,7 @@ void EmitterTree::buildRange(Prim* prims, size_t count, uint32_t nodeIndex, int 
   // dominated the build: every split of the centroids sorted along each axis is costed exactly by
   // power x surface area (a few lights that close share their orientation). Measured on the hall
   // and the street, the path tracer's relMSE at equal samples is the same as with the binned cost
-  // down to 5 lights, and 10^6 emitters facing every way build in ~0.8 s instead of 1.24 s (README).
+  // down to 5 lights, and 10^6 emitters facing every way build in ~0.8 s instead of 1.24 s (docs/benchmarks/emitters.md).
   size_t mid = 0;
   if (depth < capDepth_ && count > 16) {
     evaluateSplits();

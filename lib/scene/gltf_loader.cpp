@@ -143,6 +143,7 @@ std::unique_ptr<Scene> Loader::build() {
   scene_->lights.envL = glm::max(options_.envColor, Spectrum(0));
   scene_->lights.envMap = options_.envMap;
   scene_->lights.samplerChoice = options_.lightSampler;
+  if (options_.solidAngleMin >= 0) scene_->lights.solidAngleMin = options_.solidAngleMin;
   scene_->commit();
   // Lights that emit nothing (zero or negative intensity, a spot with a closed cone) are no light.
   if (scene_->lights.empty() || !(scene_->lights.totalPower() > 0)) {

@@ -1,4 +1,4 @@
-// glTF 2.0 (.gltf / .glb) to Scene, through tinygltf. See README "glTF support" for the table of
+// glTF 2.0 (.gltf / .glb) to Scene, through tinygltf. See the README's "glTF support" for the table of
 // what is read, what is warned about and what is an error.
 #pragma once
 

@@ -415,6 +415,45 @@ bool LightSet::choose(float u, size_t* i, float* pmf) const {
   return *pmf > 0;
 }
 
+bool LightSet::sphericalFor(const Scene& scene, uint32_t tri, const Vec3& ref, SphericalTriangle* st) const {
+  if (!(solidAngleMin < kInf)) return false;
+  const uint32_t* idx = &scene.mesh.indices[3 * size_t(tri)];
+  const glm::dvec3 r(ref), a = glm::dvec3(scene.mesh.positions[idx[0]]) - r,
+                           b = glm::dvec3(scene.mesh.positions[idx[1]]) - r,
+                           c = glm::dvec3(scene.mesh.positions[idx[2]]) - r;
+  // The cheap test first: area over squared distance to the centroid (the solid angle of a
+  // triangle facing the receiver), no transcendental function.
+  const glm::dvec3 m = (a + b + c) / 3.0;
+  const double area2 = glm::dot(glm::cross(b - a, c - a), glm::cross(b - a, c - a));  // (2 area)^2
+  const double d2 = glm::dot(m, m);
+  if (area2 < 4 * double(solidAngleMin) * double(solidAngleMin) * d2 * d2) return false;
+  *st = sphericalTriangle(a, b, c);
+  return st->area > 0 && st->area <= kMaxSphericalArea;
+}
+
+namespace {
+// Where the ray from o along w meets triangle tri's plane, as the barycentrics pointOnTriangle
+// takes (the weights of its first two vertices), clamped onto the triangle against rounding
+// (Moller and Trumbore 1997); false when w runs along the plane.
+bool rayTriangleBarycentrics(const Scene& scene, uint32_t tri, const Vec3& o, const Vec3& w, Vec2* b) {
+  const uint32_t* idx = &scene.mesh.indices[3 * size_t(tri)];
+  const glm::dvec3 v0(scene.mesh.positions[idx[0]]), e1 = glm::dvec3(scene.mesh.positions[idx[1]]) - v0,
+      e2 = glm::dvec3(scene.mesh.positions[idx[2]]) - v0, d(w);
+  const glm::dvec3 pv = glm::cross(d, e2);
+  const double det = glm::dot(e1, pv);
+  if (!(std::abs(det) > 0)) return false;
+  const glm::dvec3 tv = glm::dvec3(o) - v0, qv = glm::cross(tv, e1);
+  double b1 = std::clamp(glm::dot(tv, pv) / det, 0.0, 1.0), b2 = std::clamp(glm::dot(d, qv) / det, 0.0, 1.0);
+  if (b1 + b2 > 1) {
+    const double s = b1 + b2;
+    b1 /= s;
+    b2 /= s;
+  }
+  *b = Vec2(float(1 - b1 - b2), float(b1));
+  return true;
+}
+}  // namespace
+
 bool LightSet::sample(const Scene& scene, const Vec3& ref, const Vec3& refN, float uLight, const Vec2& u,
                       LightSample* ls) const {
   size_t i;
@@ -423,7 +462,11 @@ bool LightSet::sample(const Scene& scene, const Vec3& ref, const Vec3& refN, flo
   if (i < emissiveTris.size()) {
     uint32_t tri = emissiveTris[i];
     TexCoords uv;
-    Vec3 p = scene.pointOnTriangle(tri, sampleUniformTriangle(u), &uv);
+    SphericalTriangle st;
+    const bool spherical = sphericalFor(scene, tri, ref, &st);
+    Vec2 b = sampleUniformTriangle(u);
+    if (spherical && !rayTriangleBarycentrics(scene, tri, ref, sampleSphericalTriangle(st, u), &b)) return false;
+    Vec3 p = scene.pointOnTriangle(tri, b, &uv);
     Vec3 n = scene.triangleNormal(tri);
     Vec3 d = p - ref;
     float d2 = glm::dot(d, d);
@@ -437,7 +480,8 @@ bool LightSet::sample(const Scene& scene, const Vec3& ref, const Vec3& refN, flo
     ls->wi = wi;
     ls->dist = dist;
     ls->L = le;
-    ls->pdf = pl / scene.triangleArea(tri) * d2 / absCos;  // area -> solid angle
+    // Solid-angle densities: the spherical triangle's uniform one, or the area's converted.
+    ls->pdf = spherical ? float(pl / st.area) : pl / scene.triangleArea(tri) * d2 / absCos;
     ls->delta = false;
     ls->p = p;
     ls->n = cosL > 0 ? n : -n;
@@ -483,6 +527,8 @@ float LightSet::pdfArea(const Scene& scene, uint32_t tri, const Vec3& ref, const
                         const Vec3& nl) const {
   int32_t li = triLight[tri];
   if (li < 0) return 0;
+  SphericalTriangle st;
+  if (sphericalFor(scene, tri, ref, &st)) return float(pmfFor(ref, refN, size_t(li)) / st.area);
   Vec3 d = pl - ref;
   float d2 = glm::dot(d, d);
   float absCos = std::abs(glm::dot(nl, d)) / std::sqrt(d2);

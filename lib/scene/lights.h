@@ -73,6 +73,18 @@ class LightSet {
  public:
   // Chosen before Scene::commit; the sampler in use and why once built.
   LightSamplerKind samplerChoice = LightSamplerKind::Auto;
+  // sample() draws a point of an emitting triangle uniformly in the solid angle it subtends at
+  // the receiver (a spherical triangle) where its area over the squared distance to its
+  // centroid is at least solidAngleMin (and the solid angle at most kMaxSphericalArea), else
+  // uniformly in its area; infinity: always by area. The default is measured
+  // (docs/benchmarks/sampling.md): below it the densities are nearly the same, and the
+  // spherical triangle costs about a shadow ray.
+  float solidAngleMin = kDefaultSolidAngleMin;
+  static constexpr float kDefaultSolidAngleMin = 0.3f;
+  static constexpr double kMaxSphericalArea = 6.22;
+  // Whether sample() and pdfArea() take emitting triangle tri by solid angle from ref, and then
+  // its spherical triangle.
+  bool sphericalFor(const Scene& scene, uint32_t tri, const Vec3& ref, SphericalTriangle* st) const;
   bool useTree = false;
   std::string samplerReason;
   double treeSeconds = 0;  // build time of the emitter tree

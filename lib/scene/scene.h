@@ -58,6 +58,9 @@ struct LoadOptions {
   bool allowOutsidePaths = false;  // external buffers and images may lie outside the scene's folder
   uint64_t maxTexturePixels = uint64_t(1) << 26;  // larger images are refused (header read first)
   LightSamplerKind lightSampler = LightSamplerKind::Auto;  // next-event estimation's light choice
+  // Emitting triangles sampled by solid angle where area / distance^2 is at least this (lights.h;
+  // infinity: by area); < 0: the default, LightSet::kDefaultSolidAngleMin.
+  float solidAngleMin = -1;
 };
 
 // Where a shadow ray of length len towards `end` stops: a margin of half end's ray offset short

@@ -97,7 +97,7 @@ PyObject* gSceneError = nullptr;
 // `--light-sampler`, `--max-texture-pixels`, `--no-default-light`, `--allow-outside-paths`).
 PyScene loadScene(const std::string& arg, std::optional<std::vector<float>> envColor, std::optional<std::string> env,
                   float envScale, float envRotate, const std::string& lightSampler,
-                  std::optional<uint64_t> maxTexturePixels, bool defaultLight, bool allowOutsidePaths) {
+                  std::optional<float> solidAngleMin, std::optional<uint64_t> maxTexturePixels, bool defaultLight, bool allowOutsidePaths) {
   LoadOptions o;
   o.defaultLight = defaultLight;
   o.allowOutsidePaths = allowOutsidePaths;
@@ -112,6 +112,10 @@ PyScene loadScene(const std::string& arg, std::optional<std::vector<float>> envC
   if (lightSampler == "tree") o.lightSampler = LightSamplerKind::Tree;
   else if (lightSampler == "power") o.lightSampler = LightSamplerKind::Power;
   else if (lightSampler != "auto") throw py::value_error("light_sampler: auto, power or tree, not '" + lightSampler + "'");
+  if (solidAngleMin) {
+    if (!(*solidAngleMin >= 0)) throw py::value_error("solid_angle_min: a number >= 0 (inf: always by area)");
+    o.solidAngleMin = *solidAngleMin;
+  }
   if (maxTexturePixels) {
     if (*maxTexturePixels < 1) throw py::value_error("max_texture_pixels: at least 1");
     o.maxTexturePixels = *maxTexturePixels;
@@ -243,8 +247,8 @@ std::string optionText(const py::handle& v) {
 }
 
 py::dict renderScene(const PyScene& s, const std::string& method, int width, int height, int spp, double time,
-                int iterations, double radiusAlpha, uint64_t seed, int threads, bool aovs, bool quiet,
-                const py::object& progress, double maxMemory, const py::kwargs& options) {
+                int iterations, double radiusAlpha, uint64_t seed, const std::string& sampler, int threads, bool aovs,
+                bool quiet, const py::object& progress, double maxMemory, const py::kwargs& options) {
   MethodParams mp;
   try {
     mp.method = method;
@@ -271,6 +275,12 @@ py::dict renderScene(const PyScene& s, const std::string& method, int width, int
   rp.spp = spp;
   rp.timeBudget = time;
   rp.seed = seed;
+  if (sampler == "sobol")
+    rp.sampler = SamplerKind::Sobol;
+  else if (sampler == "independent")
+    rp.sampler = SamplerKind::Independent;
+  else
+    throw py::value_error("sampler must be 'sobol' or 'independent', not '" + sampler + "'");
   rp.threads = threads;
   rp.aovs = aovs;
   rp.quiet = quiet;
@@ -442,16 +452,21 @@ PYBIND11_MODULE(_vslcuts, m) {
       });
   m.def("load_scene", &loadScene, py::arg("scene"), py::kw_only(), py::arg("env_color") = py::none(),
         py::arg("env") = py::none(), py::arg("env_scale") = 1.0f, py::arg("env_rotate") = 0.0f,
-        py::arg("light_sampler") = "auto", py::arg("max_texture_pixels") = py::none(),
+        py::arg("light_sampler") = "auto", py::arg("solid_angle_min") = py::none(),
+        py::arg("max_texture_pixels") = py::none(),
         py::arg("default_light") = true, py::arg("allow_outside_paths") = false,
         "Loads a glTF file or builtin:NAME, with the CLI's scene options: env_color (R, G, B: a uniform "
         "environment), env (an equirectangular .exr or .hdr map, +Y up) with env_scale and env_rotate "
         "(degrees about +Y), light_sampler (auto, power or tree: next-event estimation's light choice), "
+        "solid_angle_min (emitting triangles sampled by solid angle where area / distance^2 is at least this; "
+        "inf: by area), "
         "max_texture_pixels (larger images are refused), allow_outside_paths. A scene with no light is lit "
         "by a white environment (with a warning in .info) unless default_light=False.");
+  m.attr("_default_sampler") = samplerName(RenderParams().sampler);
   m.def("_render", &renderScene, py::arg("scene"), py::arg("method"), py::arg("width"), py::arg("height"),
         py::arg("spp"), py::arg("time"), py::arg("iterations"), py::arg("radius_alpha"), py::arg("seed"),
-        py::arg("threads"), py::arg("aovs"), py::arg("quiet"), py::arg("progress"), py::arg("max_memory"));
+        py::arg("sampler"), py::arg("threads"), py::arg("aovs"), py::arg("quiet"), py::arg("progress"),
+        py::arg("max_memory"));
   m.def("_study", &runStudyPy, py::arg("scene"), py::arg("reference"), py::arg("make_reference"), py::arg("width"),
         py::arg("height"), py::arg("methods"), py::arg("pt_times"), py::arg("lights"), py::arg("spps"),
         py::arg("progressive_time"), py::arg("radius_alpha"), py::arg("seed"), py::arg("threads"), py::arg("quiet"),

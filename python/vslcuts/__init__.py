@@ -19,6 +19,8 @@ import tempfile
 from ._vslcuts import SceneError, Scene, load_scene, methods, builtin_scenes, read_exr, write_exr, write_png
 from . import _vslcuts
 
+_SAMPLER_DEFAULT = _vslcuts._default_sampler
+
 __all__ = ["SceneError", "Scene", "Render", "load_scene", "render", "study", "plot_study", "methods",
            "builtin_scenes", "compare", "read_exr", "write_exr", "write_png"]
 
@@ -55,11 +57,12 @@ def _quiet(quiet, progress):
 
 
 def render(scene, method="auto", *, width=0, height=0, spp=0, time=0.0, iterations=0, radius_alpha=0.3,
-           seed=0, threads=0, aovs=False, quiet=None, progress=None, max_memory=0, **options):
+           seed=0, sampler=None, threads=0, aovs=False, quiet=None, progress=None, max_memory=0, **options):
     """Renders `scene` (a Scene or a path / builtin:NAME) with `method` (default "auto": per image
     tile the path tracer or VSL cuts, whichever a pilot measures the most efficient); returns a Render.
 
-    The defaults are the CLI's: width/height 0 (512 on the long side), spp 0 (the method's), seed 0;
+    The defaults are the CLI's: width/height 0 (512 on the long side), spp 0 (the method's), seed 0,
+    sampler None (the CLI's --sampler default; "sobol" or "independent");
     time > 0: a time budget (progressive for a many-light method, as `render --time`);
     iterations > 1: that many light sets (progressive). progress=fn(done, total) is called
     at most every 0.2 s and at the end (an exception it raises is raised when the render
@@ -70,7 +73,8 @@ def render(scene, method="auto", *, width=0, height=0, spp=0, time=0.0, iteratio
     if not isinstance(scene, Scene):
         scene = load_scene(str(scene))
     return Render(_vslcuts._render(scene, method, width, height, spp, float(time), iterations, float(radius_alpha),
-                                   seed, threads, aovs, _quiet(quiet, progress), progress, float(max_memory),
+                                   seed, _SAMPLER_DEFAULT if sampler is None else str(sampler), threads, aovs,
+                                   _quiet(quiet, progress), progress, float(max_memory),
                                    **options))
 
 
