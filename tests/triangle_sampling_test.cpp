@@ -191,6 +191,8 @@ TEST(TriangleSampling, DirectLightAgreesWithAreaAtLowerVariance) {
     }
     EXPECT_NEAR(mean[0], mean[1], z * std::sqrt(var[0] + var[1])) << "receiver at x = " << x;
     EXPECT_GT(mean[0], 0.01);
-    if (x < 1) EXPECT_LT(var[0] * 2, var[1]) << "receiver at x = " << x;
+    if (x < 1) {
+      EXPECT_LT(var[0] * 2, var[1]) << "receiver at x = " << x;
+    }
   }
 }

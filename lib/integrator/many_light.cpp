@@ -39,7 +39,7 @@ ManyLightIntegrator::ManyLightIntegrator(const Scene& scene, std::vector<Virtual
   ctx_.threads = setup.threads;
   ctx_.quiet = setup.quiet;
   ctx_.cameraPoints = [this](const Ray& ray, RayCounters& c, std::vector<ShadingPoint>& out) {
-    tracePath(*ctx_.scene, ray, nullptr, c, nullptr, &out);
+    cameraPoints(*ctx_.scene, ray, c, out);
   };
   gatherer_->prepare(ctx_, lights_, stats);
 }
@@ -55,7 +55,7 @@ nlohmann::json ManyLightIntegrator::report(const RayCounters& c, bool full) cons
 
 Spectrum ManyLightIntegrator::Li(const Scene& scene, const Ray& cameraRay, Rng& rng,
                                  RayCounters& counters, Aovs* aovs) const {
-  return tracePath(scene, cameraRay, &rng, counters, aovs, nullptr);
+  return cameraPath(scene, cameraRay, rng, counters, aovs, nullptr);
 }
 
 namespace {
@@ -147,234 +147,280 @@ Spectrum ManyLightIntegrator::sidePath(const Scene& scene, const ShadingPoint& x
   const Ray sideRay{offsetRayOrigin(x.si.p, x.si.ng, wi), wi, kInf};
   ++counters.bounceRays;
   if (!scene.intersect(sideRay, &side.hit) || !smoothRayGoesOn(scene, side.hit)) return Spectrum(0);
-  return tracePath(scene, sideRay, rng, counters, nullptr, deferred, &side);
+  return continuation(scene, sideRay, side, rng, counters, deferred);
 }
 
-Spectrum ManyLightIntegrator::tracePath(const Scene& scene, const Ray& cameraRay, Rng* rng,
-                                        RayCounters& counters, Aovs* aovs,
-                                        std::vector<ShadingPoint>* deferred, const PathStart* start) const {
-  Spectrum L(0), beta(1);
-  Ray ray = cameraRay;
-  int depth = 0;
-  const int maxDepth = setup_.maxDepth < 0 ? kMaxBounces : setup_.maxDepth;
-  // How a vertex was reached (the header's split): from the camera or through a delta lobe (its
-  // emission counts and it reflects all its light); through a sharp lobe (all its reflected
-  // light; its emission was the last vertex's direct light); or through a smooth lobe, onto a
-  // sharp or delta one (`sharpOnly`: only what those lobes reflect, the virtual lights carry
-  // the rest).
-  bool countEmission = true, sharpOnly = false;
-  bool pending = false;  // the vertex is already found: `pendingHit`
-  SurfaceInteraction pendingHit;
-  // A side path (sidePath) starts on the hit of a smooth lobe's ray; it spawns no side path of
-  // its own, so that a path never branches more than once.
-  const bool sides = setup_.deltaPaths && !start;
-  if (start) {
-    beta = start->beta;
-    depth = start->depth;
-    countEmission = false;
-    sharpOnly = true;
-    pending = true;
-    pendingHit = start->hit;
-  } else {
-    ++counters.cameraRays;
+// ---- The three ways a path starts (many_light.h), and the walk they share ----
+
+Spectrum ManyLightIntegrator::cameraPath(const Scene& scene, const Ray& ray, Rng& rng, RayCounters& counters,
+                                         Aovs* aovs, std::vector<ShadingPoint>* deferred) const {
+  ++counters.cameraRays;
+  Walk w;
+  w.rng = &rng;
+  w.sides = setup_.deltaPaths;
+  w.aovs = aovs;
+  w.deferred = deferred;
+  w.ray = ray;
+  return walk(scene, w, counters);
+}
+
+void ManyLightIntegrator::cameraPoints(const Scene& scene, const Ray& ray, RayCounters& counters,
+                                       std::vector<ShadingPoint>& out) const {
+  ++counters.cameraRays;
+  Walk w;
+  w.sides = setup_.deltaPaths;
+  w.deferred = &out;
+  w.ray = ray;
+  walk(scene, w, counters);
+}
+
+Spectrum ManyLightIntegrator::continuation(const Scene& scene, const Ray& ray, const PathStart& start, Rng* rng,
+                                           RayCounters& counters, std::vector<ShadingPoint>* deferred) const {
+  // It spawns no side path of its own, so that a path never branches more than once; its first
+  // vertex is the start's hit, reached through a smooth lobe (only what that vertex's sharp or
+  // delta lobes reflect counts: the virtual lights carry the rest).
+  Walk w;
+  w.rng = rng;
+  w.isContinuation = true;
+  w.deferred = deferred;
+  w.ray = ray;
+  w.beta = start.beta;
+  w.depth = start.depth;
+  w.countEmission = false;
+  w.sharpOnly = true;
+  w.pending = true;
+  w.pendingHit = start.hit;
+  return walk(scene, w, counters);
+}
+
+bool ManyLightIntegrator::nextVertex(const Scene& scene, Walk& w, ShadingPoint& x) const {
+  if (w.pending) {
+    x.si = w.pendingHit;
+    w.pending = false;
+  } else if (!scene.intersect(w.ray, &x.si)) {
+    // The environment counts in full at depth 0 or after delta bounces (not for the gatherers'
+    // own camera points, which collect shading points only); after any other bounce it was that
+    // vertex's direct light.
+    if (w.countEmission && scene.lights.hasEnv() && w.rng) w.L += w.beta * scene.lights.envRadiance(w.ray.d);
+    return false;
   }
+  // The key of the point's light evaluations: the path stream's next two outputs, read from a
+  // copy so the path goes on as before (they are mixed by a hash before use); the gatherers'
+  // own camera points key by the ray.
+  if (w.rng) {
+    Rng peek = *w.rng;
+    x.key = uint64_t(peek.nextU32()) << 32 | peek.nextU32();
+  } else {
+    const std::array<uint32_t, 6> b = rayBits(w.ray);
+    x.key = hashCombine(hashCombine(uint64_t(b[0]) << 32 | b[1], uint64_t(b[2]) << 32 | b[3]), uint64_t(b[4]) << 32 | b[5]);
+  }
+  return true;
+}
+
+Spectrum ManyLightIntegrator::directAt(const Scene& scene, const Walk& w, const ShadingPoint& x, const Lobes& lobes,
+                                       RayCounters& counters) const {
+  if (!w.rng) return Spectrum(0);
+  Rng& rng = *w.rng;
+  const SurfaceBsdf& lit = w.sharpOnly ? lobes.sharp : lobes.full;  // the lobes whose direct light is wanted here
+  if (!setup_.directByCut) return directLighting(scene, x.si, lit, x.frame, x.wo, rng, counters);
+  // The emitters are lights of the cut, which the smooth part meets; the environment is sampled
+  // beside it, and a sharp part samples its direct light as the path tracer does.
+  Spectrum direct(0);
+  if (lobes.gathers && setup_.environmentSampled)
+    direct = environmentLighting(scene, x.si, lobes.smooth, x.frame, x.wo, rng, counters);
+  if (lobes.hasSharp) direct += directLighting(scene, x.si, lobes.sharp, x.frame, x.wo, rng, counters);
+  return direct;
+}
+
+void ManyLightIntegrator::gatherAt(Walk& w, ShadingPoint& x, const SurfaceBsdf& smooth, float weight,
+                                   RayCounters& counters) const {
+  x.beta = w.beta * weight;
+  x.depth = w.depth;
+  // A transmitting point is two reflection-only receivers (bsdf.h): the reflection, and the
+  // transmission as the mirrored lobe in the frame turned over (flipZ(local wi) is wi in it),
+  // whose shadow rays leave from the far side. Both see the point's known light; a group counts
+  // it once.
+  x.bsdf = smooth.reflection();
+  ShadingPoint xt;
+  const bool transmits = smooth.hasTransmission() && smooth.r.alphaX > 0;
+  if (transmits) {
+    xt = x;
+    xt.bsdf = smooth.transmissionMirrored();
+    xt.frame = x.frame.turnedOver();
+    xt.si.ng = -x.si.ng;
+    xt.transmitted = true;
+  }
+  for (ShadingPoint* p : {&x, transmits ? &xt : nullptr}) {
+    if (!p || !p->bsdf.hasNonDelta()) continue;
+    if (w.deferred) {
+      w.deferred->push_back(*p);
+    } else {
+      // The first hit's layers (the cut size) add over the two halves of a transmitting point.
+      float half[kAovSlots] = {};
+      float* aov = w.aovs && w.depth == 1 ? (p == &x ? w.aovs->extra : half) : nullptr;
+      // Each half adds to the path's sum on its own (as one sum it would round differently).
+      w.L += x.beta * gatherer_->gather(ctx_, *p, *w.rng, counters, aov);
+      if (aov == half)
+        for (int k = 0; k < kAovSlots; ++k) w.aovs->extra[k] += half[k];
+    }
+  }
+}
+
+bool ManyLightIntegrator::throughLobes(const Scene& scene, Walk& w, const ShadingPoint& x, const Lobes& lobes,
+                                       bool bounced, RayCounters& counters) const {
+  // A scene without sharp or delta lobes ends every camera path here, as instant radiosity does;
+  // so does the last vertex --max-depth allows (what follows would count nothing). The smooth
+  // part's ray goes on where it meets a delta lobe, or a sharp one with path caustics.
+  const bool sharpPaths = setup_.sharpAlpha > 0 && setup_.sharpCaustics;
+  if ((!lobes.hasSharp && !sharpPaths && !setup_.deltaPaths) || w.depth >= lobes.maxDepth) return false;
+  // With caustics carried by lights a sharp vertex goes on through its sharp part alone, and its
+  // smooth part's ray onto a delta lobe is a side path (picking between the two would trace the
+  // sharp reflection a fraction sharpProbability of the time).
+  if (lobes.hasSharp && !sharpPaths && w.sides && !w.sharpOnly && !lobes.smooth.isBlack() && !bounced)
+    w.L += sidePath(scene, x, lobes.smooth, w.beta, w.depth, w.ray, w.rng, counters, w.deferred);
+  // One path on: through the sharp part (all the light it reflects), or through the smooth part
+  // onto a sharp or delta lobe (the light that lobe reflects, which no virtual light carries),
+  // picked in proportion to the lobes' weights so that the path never branches.
+  Rng keyed;
+  Rng& r = w.rng ? *w.rng : (keyed = keyedByRay(w.ray, w.depth));
+  const float pSharp = !lobes.hasSharp                                                       ? 0.0f
+                       : (w.sharpOnly || lobes.smooth.isBlack() || !sharpPaths || bounced) ? 1.0f
+                                                                                              : lobes.full.sharpProbability(x.wo.z);
+  const bool viaSharp = pSharp >= 1 || (pSharp > 0 && r.uniform() < pSharp);
+  const float prob = viaSharp ? pSharp : 1.0f - pSharp;
+  const SurfaceBsdf& part = viaSharp ? lobes.sharp : lobes.smooth;
+  BsdfSample bs;
+  float uc = r.uniform();
+  Vec2 u(r.uniform(), r.uniform());
+  if (!(prob > 0) || !part.sample(x.wo, uc, u, &bs) || bs.delta) return false;
+  const Vec3 wi = x.frame.toWorld(bs.wi);
+  if (!sameSide(wi, x.si.ng, bs.wi, part)) return false;
+  w.beta *= bs.weight / prob;
+  if (w.depth >= setup_.rrDepth) {
+    float q = std::max(0.0f, 1.0f - maxComponent(w.beta));
+    if (r.uniform() < q) return false;
+    w.beta /= 1.0f - q;
+  }
+  if (isBlack(w.beta) || !isFinite(w.beta)) return false;
+  w.ray = Ray{offsetRayOrigin(x.si.p, x.si.ng, wi), wi, kInf};
+  ++counters.bounceRays;
+  if (!viaSharp) {
+    // The smooth lobe's ray counts only where it lands on a delta lobe, or a sharp one with path
+    // caustics (elsewhere the virtual lights carry it).
+    if (!scene.intersect(w.ray, &w.pendingHit) || !smoothRayGoesOn(scene, w.pendingHit)) return false;
+    w.pending = true;
+  }
+  w.countEmission = false;
+  w.sharpOnly = !viaSharp;
+  return true;
+}
+
+bool ManyLightIntegrator::throughDelta(const Scene& scene, Walk& w, const ShadingPoint& x, const Lobes& lobes,
+                                       bool bounced, RayCounters& counters) const {
+  const SurfaceBsdf& full = lobes.full;
+  // A delta coat over a smooth base (a roughness-0 plastic): the path goes on through the delta
+  // lobe below, and the base's own ray onto a delta or sharp lobe is a side path.
+  if (w.sides && !w.sharpOnly && full.hasNonDelta() && w.depth < lobes.maxDepth && !bounced)
+    w.L += sidePath(scene, x, full, w.beta, w.depth, w.ray, w.rng, counters, w.deferred);
+  // Delta lobes are followed without branching: the mirror (weighted by its Fresnel term) or, for
+  // a thin transmitting wall, straight through (T (1 - F)), one of the two picked in proportion
+  // to its weight. The gatherers' own camera points (no random number) pick with a generator
+  // keyed by the ray, so that surfaces seen only in the glass's reflection still become MRCS rows
+  // in proportion.
+  Spectrum fr = full.deltaReflectance(x.wo.z), ft = full.r.alphaX == 0 ? full.deltaTransmittance(x.wo.z) : Spectrum(0);
+  bool through = false;
+  if (!isBlack(ft)) {
+    float pr = luminance(fr), pt = luminance(ft);
+    float pThrough = pr + pt > 0 ? pt / (pr + pt) : 1.0f;
+    float u = w.rng ? w.rng->uniform() : keyedByRay(w.ray, w.depth).uniform();
+    through = u < pThrough;
+    float prob = through ? pThrough : 1.0f - pThrough;
+    if (!(prob > 0)) return false;
+    w.beta *= (through ? ft : fr) / prob;
+  } else {
+    w.beta *= fr;
+  }
+  const Vec3 wi = through ? w.ray.d : x.frame.toWorld(Vec3(-x.wo.x, -x.wo.y, x.wo.z));
+  if ((glm::dot(wi, x.si.ng) > 0) == through || isBlack(w.beta)) return false;
+  w.ray = Ray{offsetRayOrigin(x.si.p, x.si.ng, wi), wi, kInf};
+  ++counters.bounceRays;
+  w.countEmission = true;
+  w.sharpOnly = false;
+  return true;
+}
+
+Spectrum ManyLightIntegrator::walk(const Scene& scene, Walk& w, RayCounters& counters) const {
+  const int maxDepth = setup_.maxDepth < 0 ? kMaxBounces : setup_.maxDepth;
   for (;;) {
     ShadingPoint x;
-    if (pending) {
-      x.si = pendingHit;
-      pending = false;
-    } else if (!scene.intersect(ray, &x.si)) {
-      // The environment counts in full at depth 0 or after delta bounces (not for the
-      // gatherers' own camera points, rng == null, which collect shading points only); after
-      // any other bounce it was that vertex's direct light.
-      if (countEmission && scene.lights.hasEnv() && rng) L += beta * scene.lights.envRadiance(ray.d);
-      break;
-    }
+    if (!nextVertex(scene, w, x)) break;
     const SurfaceInteraction& si = x.si;
-    // The key of the point's light evaluations: the path stream's next two outputs, read from a
-    // copy so the path goes on as before (they are mixed by a hash before use); the gatherers'
-    // own camera points key by the ray.
-    if (rng) {
-      Rng peek = *rng;
-      x.key = uint64_t(peek.nextU32()) << 32 | peek.nextU32();
-    } else {
-      const std::array<uint32_t, 6> b = rayBits(ray);
-      x.key = hashCombine(hashCombine(uint64_t(b[0]) << 32 | b[1], uint64_t(b[2]) << 32 | b[3]), uint64_t(b[4]) << 32 | b[5]);
-    }
     Spectrum Le(0);
-    if (countEmission && scene.lights.triLight[si.tri] >= 0) Le = scene.lights.emitted(scene, si.tri, si.uv, si.frontFace);
-    L += beta * Le;
-    if (depth == maxDepth) break;
-    ++depth;
-    const SurfaceBsdf full = scene.bsdf(si, &x.frame);
-    x.wo = x.frame.toLocal(-ray.d);
-    if (aovs && depth == 1) recordFirstHit(aovs, full, x.frame, x.wo, si.t);
+    if (w.countEmission && scene.lights.triLight[si.tri] >= 0) Le = scene.lights.emitted(scene, si.tri, si.uv, si.frontFace);
+    w.L += w.beta * Le;
+    if (w.depth == maxDepth) break;
+    ++w.depth;
+    Lobes lobes;
+    lobes.maxDepth = maxDepth;
+    lobes.full = scene.bsdf(si, &x.frame);
+    x.wo = x.frame.toLocal(-w.ray.d);
+    if (w.aovs && w.depth == 1) recordFirstHit(w.aovs, lobes.full, x.frame, x.wo, si.t);
     if (x.wo.z <= 0) break;
     // The smooth part meets the virtual lights, the sharp part is traced on (SurfaceBsdf::sharpPart).
-    const bool sharp = full.hasSharpLobe(setup_.sharpAlpha);
-    const SurfaceBsdf smooth = sharp ? full.smoothPart() : full;
-    const SurfaceBsdf sharpLobes = sharp ? full.sharpPart() : SurfaceBsdf();
-    const bool gathers = !sharpOnly && smooth.hasNonDelta() && !(sharp && smooth.isBlack());
-    const SurfaceBsdf& lit = sharpOnly ? sharpLobes : full;  // the lobes whose direct light is wanted here
-    if (lit.hasNonDelta()) {
-      Spectrum direct(0);
-      if (rng && !setup_.directByCut) {
-        direct = directLighting(scene, si, lit, x.frame, x.wo, *rng, counters);
-      } else if (rng) {
-        // The emitters are lights of the cut, which the smooth part meets; the environment is
-        // sampled beside it, and a sharp part samples its direct light as the path tracer does.
-        if (gathers && setup_.environmentSampled)
-          direct = environmentLighting(scene, si, smooth, x.frame, x.wo, *rng, counters);
-        if (sharp) direct += directLighting(scene, si, sharpLobes, x.frame, x.wo, *rng, counters);
-      }
-      L += beta * direct;
+    lobes.hasSharp = lobes.full.hasSharpLobe(setup_.sharpAlpha);
+    lobes.smooth = lobes.hasSharp ? lobes.full.smoothPart() : lobes.full;
+    lobes.sharp = lobes.hasSharp ? lobes.full.sharpPart() : SurfaceBsdf();  // value-initialised: no lobe
+    lobes.gathers = !w.sharpOnly && lobes.smooth.hasNonDelta() && !(lobes.hasSharp && lobes.smooth.isBlack());
+    if ((w.sharpOnly ? lobes.sharp : lobes.full).hasNonDelta()) {
+      const Spectrum direct = directAt(scene, w, x, lobes, counters);
+      w.L += w.beta * direct;
       // The cut's Weber threshold sees everything known at this point (its direct light and
       // emission), not only the indirect sum it estimates.
       x.known = direct + Le;
     }
     // Estimator B: the traced bounce stands in for the depth-1 lights, before the gather so that
     // the cut's threshold counts it.
-    const bool bounced = setup_.traceFirstBounce && gathers && rng && depth < maxDepth;
+    const bool bounced = setup_.traceFirstBounce && lobes.gathers && w.rng && w.depth < maxDepth;
     bool bounceGoesOn = false;
     PathStart bounceNext;
     Ray bounceRay;
     if (bounced) {
-      const Spectrum i1 = tracedBounce(scene, x, smooth, beta, depth, *rng, counters, &bounceNext, &bounceRay, &bounceGoesOn);
-      L += beta * i1;
+      const Spectrum i1 = tracedBounce(scene, x, lobes.smooth, w.beta, w.depth, *w.rng, counters, &bounceNext,
+                                       &bounceRay, &bounceGoesOn);
+      w.L += w.beta * i1;
       x.known += i1;
     }
     // B's Russian roulette on the gather (one draw for both halves of a transmitting point).
     float gatherWeight = 1;
-    bool gatherHere = gathers;
-    if (gathers && bounced && setup_.gatherProbability < 1) {
+    bool gatherHere = lobes.gathers;
+    if (lobes.gathers && bounced && setup_.gatherProbability < 1) {
       const float q = setup_.gatherProbability;
-      gatherHere = q > 0 && rng->uniform() < q;
+      gatherHere = q > 0 && w.rng->uniform() < q;
       gatherWeight = gatherHere ? 1.0f / q : 0.0f;
     }
-    if (gatherHere) {
-      x.beta = beta * gatherWeight;
-      x.depth = depth;
-      // A transmitting point is two reflection-only receivers (bsdf.h): the reflection, and the
-      // transmission as the mirrored lobe in the frame turned over (flipZ(local wi) is wi in it),
-      // whose shadow rays leave from the far side. Both see the point's known light; a group
-      // counts it once.
-      x.bsdf = smooth.reflection();
-      ShadingPoint xt;
-      bool transmits = smooth.hasTransmission() && smooth.r.alphaX > 0;
-      if (transmits) {
-        xt = x;
-        xt.bsdf = smooth.transmissionMirrored();
-        xt.frame = x.frame.turnedOver();
-        xt.si.ng = -si.ng;
-        xt.transmitted = true;
-      }
-      for (ShadingPoint* p : {&x, transmits ? &xt : nullptr}) {
-        if (!p || !p->bsdf.hasNonDelta()) continue;
-        if (deferred) {
-          deferred->push_back(*p);
-        } else {
-          // The first hit's layers (the cut size) add over the two halves of a transmitting point.
-          float half[kAovSlots] = {};
-          float* aov = aovs && depth == 1 ? (p == &x ? aovs->extra : half) : nullptr;
-          L += x.beta * gatherer_->gather(ctx_, *p, *rng, counters, aov);
-          if (aov == half)
-            for (int k = 0; k < kAovSlots; ++k) aovs->extra[k] += half[k];
-        }
-      }
-    }
+    if (gatherHere) gatherAt(w, x, lobes.smooth, gatherWeight, counters);
     if (bounced) {
       // B: the traced bounce was the smooth part's ray. Where it goes on, it is the path's
-      // continuation when no sharp or delta lobe continues the path, else a side path.
-      const bool otherLobes = full.hasDeltaLobe() || sharp;
+      // continuation when no sharp or delta lobe continues the path, else a continuation of its own.
+      const bool otherLobes = lobes.full.hasDeltaLobe() || lobes.hasSharp;
       if (bounceGoesOn && !otherLobes) {
-        beta = bounceNext.beta;
-        ray = bounceRay;
-        pendingHit = bounceNext.hit;
-        pending = true;
-        countEmission = false;
-        sharpOnly = true;
+        w.beta = bounceNext.beta;
+        w.ray = bounceRay;
+        w.pendingHit = bounceNext.hit;
+        w.pending = true;
+        w.countEmission = false;
+        w.sharpOnly = true;
         continue;
       }
-      if (bounceGoesOn && !start) L += tracePath(scene, bounceRay, rng, counters, nullptr, deferred, &bounceNext);
+      if (bounceGoesOn && !w.isContinuation)
+        w.L += continuation(scene, bounceRay, bounceNext, w.rng, counters, w.deferred);
       if (!otherLobes) break;
     }
-    if (!full.hasDeltaLobe()) {
-      // A scene without sharp or delta lobes ends every camera path here, as instant radiosity
-      // does; so does the last vertex --max-depth allows (what follows would count nothing).
-      // The smooth part's ray goes on where it meets a delta lobe, or a sharp one with path caustics.
-      const bool sharpPaths = setup_.sharpAlpha > 0 && setup_.sharpCaustics;
-      if ((!sharp && !sharpPaths && !setup_.deltaPaths) || depth >= maxDepth) break;
-      // With caustics carried by lights a sharp vertex goes on through its sharp part alone, and
-      // its smooth part's ray onto a delta lobe is a side path (picking between the two would
-      // trace the sharp reflection a fraction sharpProbability of the time).
-      if (sharp && !sharpPaths && sides && !sharpOnly && !smooth.isBlack() && !bounced)
-        L += sidePath(scene, x, smooth, beta, depth, ray, rng, counters, deferred);
-      // One path on: through the sharp part (all the light it reflects), or through the smooth
-      // part onto a sharp or delta lobe (the light that lobe reflects, which no virtual light
-      // carries), picked in proportion to the lobes' weights so that the path never branches.
-      Rng keyed;
-      Rng& r = rng ? *rng : (keyed = keyedByRay(ray, depth));
-      float pSharp = !sharp                                                           ? 0.0f
-                     : (sharpOnly || smooth.isBlack() || !sharpPaths || bounced) ? 1.0f
-                                                                                   : full.sharpProbability(x.wo.z);
-      bool viaSharp = pSharp >= 1 || (pSharp > 0 && r.uniform() < pSharp);
-      float prob = viaSharp ? pSharp : 1.0f - pSharp;
-      const SurfaceBsdf& part = viaSharp ? sharpLobes : smooth;
-      BsdfSample bs;
-      float uc = r.uniform();
-      Vec2 u(r.uniform(), r.uniform());
-      if (!(prob > 0) || !part.sample(x.wo, uc, u, &bs) || bs.delta) break;
-      Vec3 wi = x.frame.toWorld(bs.wi);
-      if (!sameSide(wi, si.ng, bs.wi, part)) break;
-      beta *= bs.weight / prob;
-      if (depth >= setup_.rrDepth) {
-        float q = std::max(0.0f, 1.0f - maxComponent(beta));
-        if (r.uniform() < q) break;
-        beta /= 1.0f - q;
-      }
-      if (isBlack(beta) || !isFinite(beta)) break;
-      ray = Ray{offsetRayOrigin(si.p, si.ng, wi), wi, kInf};
-      ++counters.bounceRays;
-      if (!viaSharp) {
-        // The smooth lobe's ray counts only where it lands on a delta lobe, or a sharp one with
-        // path caustics (elsewhere the virtual lights carry it).
-        if (!scene.intersect(ray, &pendingHit) || !smoothRayGoesOn(scene, pendingHit)) break;
-        pending = true;
-      }
-      countEmission = false;
-      sharpOnly = !viaSharp;
-      continue;
-    }
-    // A delta coat over a smooth base (a roughness-0 plastic): the path goes on through the delta
-    // lobe below, and the base's own ray onto a delta or sharp lobe is a side path.
-    if (sides && !sharpOnly && full.hasNonDelta() && depth < maxDepth && !bounced)
-      L += sidePath(scene, x, full, beta, depth, ray, rng, counters, deferred);
-    // Delta lobes are followed without branching: the mirror (weighted by its Fresnel term) or,
-    // for a thin transmitting wall, straight through (T (1 - F)), one of the two picked in
-    // proportion to its weight. The gatherers' own camera points (no random number) pick with a
-    // generator keyed by the ray, so that surfaces seen only in the glass's reflection still
-    // become MRCS rows in proportion.
-    Spectrum fr = full.deltaReflectance(x.wo.z), ft = full.r.alphaX == 0 ? full.deltaTransmittance(x.wo.z) : Spectrum(0);
-    bool through = false;
-    if (!isBlack(ft)) {
-      float pr = luminance(fr), pt = luminance(ft);
-      float pThrough = pr + pt > 0 ? pt / (pr + pt) : 1.0f;
-      float u = rng ? rng->uniform() : keyedByRay(ray, depth).uniform();
-      through = u < pThrough;
-      float prob = through ? pThrough : 1.0f - pThrough;
-      if (!(prob > 0)) break;
-      beta *= (through ? ft : fr) / prob;
-    } else {
-      beta *= fr;
-    }
-    Vec3 wi = through ? ray.d : x.frame.toWorld(Vec3(-x.wo.x, -x.wo.y, x.wo.z));
-    if ((glm::dot(wi, si.ng) > 0) == through || isBlack(beta)) break;
-    ray = Ray{offsetRayOrigin(si.p, si.ng, wi), wi, kInf};
-    ++counters.bounceRays;
-    countEmission = true;
-    sharpOnly = false;
+    const bool on = lobes.full.hasDeltaLobe() ? throughDelta(scene, w, x, lobes, bounced, counters)
+                                              : throughLobes(scene, w, x, lobes, bounced, counters);
+    if (!on) break;
   }
-  return L;
+  return w.L;
 }
 
 void ManyLightIntegrator::LiGroup(const Scene& scene, const Ray* rays, Rng* rngs, int n, Rng& groupRng,
@@ -387,7 +433,7 @@ void ManyLightIntegrator::LiGroup(const Scene& scene, const Ray* rays, Rng* rngs
   // gatherer's shared evaluation, whose sum is spread evenly over the samples.
   thread_local std::vector<ShadingPoint> pts;
   pts.clear();
-  for (int k = 0; k < n; ++k) out[k] = tracePath(scene, rays[k], &rngs[k], counters, aovs ? &aovs[k] : nullptr, &pts);
+  for (int k = 0; k < n; ++k) out[k] = cameraPath(scene, rays[k], rngs[k], counters, aovs ? &aovs[k] : nullptr, &pts);
   if (pts.empty()) return;
   float known = 0;
   for (const ShadingPoint& x : pts)

@@ -90,19 +90,69 @@ class ManyLightIntegrator : public Integrator {
   size_t droppedForDepth() const { return droppedForDepth_; }
 
  private:
-  // A side path's start (sidePath): the hit of a smooth lobe's ray (tracePath's `ray`), its
-  // throughput and the depth of the vertex it left.
+  // A continuation's start: the hit of a smooth lobe's ray, its throughput and the depth of the
+  // vertex it left.
   struct PathStart {
     Spectrum beta;
     int depth = 0;
     SurfaceInteraction hit;
   };
-  // One camera path (or with `start` a side path): emission, direct light and (deferred == null)
-  // the indirect light at every non-delta vertex; otherwise those vertices are appended to
-  // `deferred` (with `direct` false no direct light is computed: the points alone, for gatherers
-  // that sample the image).
-  Spectrum tracePath(const Scene& scene, const Ray& ray, Rng* rng, RayCounters& counters, Aovs* aovs,
-                     std::vector<ShadingPoint>* deferred, const PathStart* start = nullptr) const;
+  // A path, in one of three ways, each with the walk below:
+  // - cameraPath: a camera path with its stream: emission, direct light and (deferred == null)
+  //   the indirect light at every non-delta vertex; otherwise those vertices are appended to
+  //   `deferred` (the samples of a pixel that share one gather, LiGroup);
+  // - cameraPoints: the gatherers' own camera points (MRCS rows, the cut's pilot): the vertices
+  //   alone, no light; the delta and sharp picks keyed by the ray;
+  // - continuation: a path from `start`'s hit, reached through a smooth lobe (a side path, or
+  //   estimator B's bounce where another lobe continues the main path), without side paths of
+  //   its own; with the stream `rng` or, null, as cameraPoints does.
+  Spectrum cameraPath(const Scene& scene, const Ray& ray, Rng& rng, RayCounters& counters, Aovs* aovs,
+                      std::vector<ShadingPoint>* deferred) const;
+  void cameraPoints(const Scene& scene, const Ray& ray, RayCounters& counters, std::vector<ShadingPoint>& out) const;
+  Spectrum continuation(const Scene& scene, const Ray& ray, const PathStart& start, Rng* rng, RayCounters& counters,
+                        std::vector<ShadingPoint>* deferred) const;
+  // The state of a path: how it was started, and how its next vertex was reached (the header's
+  // split: from the camera or through a delta lobe, its emission counts and it reflects all its
+  // light; through a sharp lobe, all its reflected light, its emission being the last vertex's
+  // direct light; or through a smooth lobe onto a sharp or delta one, `sharpOnly`: only what
+  // those lobes reflect, the virtual lights carry the rest).
+  struct Walk {
+    Rng* rng = nullptr;  // null: the vertices alone (cameraPoints, or a continuation of them)
+    bool sides = false;  // may spawn side paths
+    bool isContinuation = false;
+    Aovs* aovs = nullptr;
+    std::vector<ShadingPoint>* deferred = nullptr;
+    Spectrum L{0}, beta{1};
+    Ray ray;
+    int depth = 0;
+    bool countEmission = true, sharpOnly = false;
+    bool pending = false;  // the next vertex is already found: pendingHit
+    SurfaceInteraction pendingHit;
+  };
+  // A vertex's BSDF and its split into the smooth part (met by the virtual lights) and the sharp
+  // part (traced on).
+  struct Lobes {
+    SurfaceBsdf full, smooth, sharp;  // sharp: SurfaceBsdf() (no lobe) where there is none
+    bool hasSharp = false;
+    bool gathers = false;  // the smooth part meets the virtual lights here
+    int maxDepth = 0;      // --max-depth, kMaxBounces for unlimited
+  };
+  Spectrum walk(const Scene& scene, Walk& w, RayCounters& counters) const;
+  // The vertex after w's ray (or its pending hit) into x, with its key; false where the path
+  // ends (an escaped ray, after the environment's light where it counts).
+  bool nextVertex(const Scene& scene, Walk& w, ShadingPoint& x) const;
+  // The direct light of the lobes that want it at x (0 without a stream).
+  Spectrum directAt(const Scene& scene, const Walk& w, const ShadingPoint& x, const Lobes& lobes,
+                    RayCounters& counters) const;
+  // x as the gatherer's receiver (two of them where it transmits), with the throughput times
+  // `weight`: gathered now (into w.L), or appended to w.deferred.
+  void gatherAt(Walk& w, ShadingPoint& x, const SurfaceBsdf& smooth, float weight, RayCounters& counters) const;
+  // The path on from x: through its sharp or smooth lobes (throughLobes) or its delta lobes
+  // (throughDelta), with any side path; false where it ends. `bounced`: B traced x's smooth ray.
+  bool throughLobes(const Scene& scene, Walk& w, const ShadingPoint& x, const Lobes& lobes, bool bounced,
+                    RayCounters& counters) const;
+  bool throughDelta(const Scene& scene, Walk& w, const ShadingPoint& x, const Lobes& lobes, bool bounced,
+                    RayCounters& counters) const;
   // Whether a smooth lobe's ray that first hits `hit` goes on (a delta lobe there, or a sharp one
   // with path caustics); elsewhere the virtual lights carry that light.
   bool smoothRayGoesOn(const Scene& scene, const SurfaceInteraction& hit) const;
