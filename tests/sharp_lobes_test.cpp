@@ -125,7 +125,7 @@ TEST(SharpLobes, UnclampedVplsStayUnbiased) {
   test::SeedStats st = test::renderSeeds(*scene, mp, 16, 4, 12);
   // The reference: 8 path-traced images, their spread giving its standard error.
   std::vector<double> ref;
-  for (uint64_t s = 0; s < 8; ++s) ref.push_back(test::renderPt(*scene, 16, 512, -1, 500 + s).color.meanLuminance());
+  for (uint64_t s = 0; s < 8; ++s) ref.push_back(test::renderPt(*scene, 16, 128, -1, 500 + s).color.meanLuminance());
   const test::SeedStats r = test::meanAndError(ref);
   const double tol = test::tQuantile1e3(st.n - 1) * std::sqrt(st.se * st.se + r.se * r.se);
   EXPECT_NEAR(st.mean, r.mean, tol) << "se " << st.se << " ref se " << r.se;

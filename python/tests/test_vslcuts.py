@@ -302,6 +302,25 @@ def test_scene_options_are_the_clis(tmp_path):
         vslcuts.load_scene("builtin:cornell_box", env_scale=float("nan"))
 
 
+def test_sampler_and_solid_angle_options_match_the_cli(tmp_path):
+    # The CLI's --sampler and --solid-angle-min, as render(sampler=) and load_scene(solid_angle_min=).
+    out = str(tmp_path / "cli.exr")
+    subprocess.run([CLI, "render", "builtin:wall_washer", "--method", "pt", "--width", "12", "--height", "12",
+                    "--spp", "2", "--seed", "1", "--sampler", "independent", "--solid-angle-min", "0", "-q", "--no-png",
+                    "-o", out], check=True, capture_output=True)
+    scene = vslcuts.load_scene("builtin:wall_washer", solid_angle_min=0)
+    r = vslcuts.render(scene, "pt", width=12, height=12, spp=2, seed=1, sampler="independent")
+    assert np.array_equal(r.rgb, vslcuts.read_exr(out))
+    assert r.params["sampler"] == "independent"
+    default = vslcuts.render(scene, "pt", width=12, height=12, spp=2, seed=1)
+    assert default.params["sampler"] == "sobol"
+    assert not np.array_equal(default.rgb, r.rgb)
+    with pytest.raises(ValueError, match="sampler"):
+        vslcuts.render(scene, "pt", width=4, height=4, spp=1, sampler="halton")
+    with pytest.raises(ValueError, match="solid_angle_min"):
+        vslcuts.load_scene("builtin:wall_washer", solid_angle_min=-1)
+
+
 def _cli_peak_rss(tmp_path, size):
     # The CLI's peak RSS, from a fresh parent whose only child it is (ru_maxrss is a high-water mark).
     code = ("import resource, subprocess, sys; subprocess.run(sys.argv[1:], check=True, stdout=subprocess.DEVNULL, "
