@@ -58,7 +58,7 @@ def run_method(a, scene, d, ref, name, spec, budget):
     st = bp.stats(js)
     its = st.get("iterations", {}).get("per_iteration")
     if its:
-        curve = [(e["elapsed"], e["relmse"], e["mean_ratio"]) for e in its]
+        curve = [(e["elapsed"], e["relmse"], e["mean_luminance_ratio"]) for e in its]
     else:  # one image (the path tracer, or auto when it picks it): its end point alone
         m = bp.compare(a.cli, exr, ref)
         curve = [(st["time"]["render"] + st["time"].get("prepare", 0), m["relmse"], m["mean_luminance_ratio"])]

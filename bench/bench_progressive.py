@@ -171,7 +171,7 @@ def bench_scene(a, scene):
     for m in a.methods:
         st = many_light(a, scene, d, refA, m, ["--time", str(a.time), "--spp", str(a.spp)], m + "_progressive")
         its = st["iterations"]["per_iteration"]
-        curve = [(e["elapsed"], e["relmse"], e["mean_ratio"]) for e in its]
+        curve = [(e["elapsed"], e["relmse"], e["mean_luminance_ratio"]) for e in its]
         singles = []
         for spp in a.single_spp:
             s = many_light(a, scene, d, refA, m, ["--iterations", "1", "--spp", str(spp)], "%s_single_%d" % (m, spp))

@@ -177,7 +177,7 @@ TEST_F(Mpi, StudyOnTwoRanksEqualsOneProcess) {
   ASSERT_EQ(y["runs"].size(), x["runs"].size());
   for (size_t i = 0; i < x["runs"].size(); ++i) {
     EXPECT_EQ(y["runs"][i]["name"], x["runs"][i]["name"]);
-    for (const char* m : {"relmse", "rmse", "mare", "ssim", "mean_ratio"})
+    for (const char* m : {"relmse", "rmse", "mare", "ssim", "mean_luminance_ratio"})
       EXPECT_EQ(y["runs"][i][m], x["runs"][i][m]) << x["runs"][i]["name"] << " " << m;
     EXPECT_FALSE(test::readFile(two + "/runs/" + x["runs"][i]["name"].get<std::string>() + ".exr").empty());
   }

@@ -141,7 +141,7 @@ nlohmann::json iterationsJson(const RenderStats& st) {
     nlohmann::json e = {{"iteration", it.iteration}, {"spp", it.spp}, {"time_prepare", it.prepareSeconds},
                         {"time_render", it.renderSeconds}, {"elapsed", it.elapsed}};
     if (std::isfinite(it.relMse)) e["relmse"] = it.relMse;
-    if (std::isfinite(it.meanRatio)) e["mean_ratio"] = it.meanRatio;
+    if (std::isfinite(it.meanRatio)) e["mean_luminance_ratio"] = it.meanRatio;
     list.push_back(e);
     prepare += it.prepareSeconds;
     total += it.prepareSeconds + it.renderSeconds;

@@ -151,7 +151,7 @@ void writeRunImages(const StudyParams& p, const StudyRun& run, const Image& colo
 nlohmann::json runToJson(const StudyRun& r) {
   nlohmann::json j = {{"name", r.name}, {"method", r.method}, {"curve", r.curve}, {"seconds", r.seconds},
                       {"params", r.params}, {"relmse", r.metrics.relMse}, {"rmse", r.metrics.rmse},
-                      {"mare", r.metrics.mare}, {"ssim", r.metrics.ssim}, {"mean_ratio", r.metrics.meanRatio},
+                      {"mare", r.metrics.mare}, {"ssim", r.metrics.ssim}, {"mean_luminance_ratio", r.metrics.meanRatio},
                       {"warnings", r.warnings}, {"stats", r.stats}, {"progressive", r.progressive}};
   if (r.progressive) j["iteration_curve"] = r.iterationCurve;
   if (std::isfinite(r.ptSecondsAtEqualError)) {
@@ -173,7 +173,9 @@ StudyRun runFromJson(const nlohmann::json& j) {
   r.metrics.rmse = j.at("rmse").get<double>();
   r.metrics.mare = j.at("mare").get<double>();
   r.metrics.ssim = j.at("ssim").get<double>();
-  r.metrics.meanRatio = j.at("mean_ratio").get<double>();
+  // "mean_ratio": the key of study folders written before the records shared one schema.
+  r.metrics.meanRatio = j.contains("mean_luminance_ratio") ? j.at("mean_luminance_ratio").get<double>()
+                                                           : j.at("mean_ratio").get<double>();
   r.warnings = j.at("warnings").get<std::vector<std::string>>();
   r.stats = j.at("stats");
   r.progressive = j.value("progressive", false);
@@ -246,7 +248,7 @@ void finishStudy(const StudyParams& p, StudyResult& result, const Image& ref) {
 
   std::ofstream csv(p.outDir + "/study.csv");
   if (!csv) throw InputError(p.outDir + "/study.csv", "cannot write");
-  csv << "name,method,seconds,relmse,rmse,mare,ssim,mean_ratio,params\n";
+  csv << "name,method,seconds,relmse,rmse,mare,ssim,mean_luminance_ratio,params\n";
   nlohmann::json js = {{"scene", p.scene}, {"reference", p.reference}, {"runs", nlohmann::json::array()},
                        {"skipped", result.skipped}};
   for (const StudyRun& r : result.runs) {

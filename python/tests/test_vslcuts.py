@@ -255,9 +255,8 @@ def test_compare_is_the_clis(tmp_path):
                                     check=True).stdout)
     py = vslcuts.compare(a.rgb, b.rgb)
     for k, v in py.items():
-        key = k if k in cli else {"mean_luminance_ratio": "mean_ratio"}.get(k, k)
-        assert key in cli, (k, cli)
-        assert v == pytest.approx(cli[key], rel=1e-6), k
+        assert k in cli, (k, cli)
+        assert v == pytest.approx(cli[k], rel=1e-6), k
 
 
 def test_the_stub_lists_the_registry_keywords():
