@@ -204,8 +204,9 @@ TEST(Sobol, DeterministicForAnyThreadCount) {
 // Where the integrand is smooth, stratified points beat independent ones: the plane under a
 // point light at --max-depth 1 (the pixel footprint and one light point), 16 spp, against a 1,024
 // spp Sobol render. Independent sampling's relMSE is the footprint's variance / 16; Sobol's
-// falls faster than 1/N, so it must be at least 4x lower (it is about 15x; a sampler that only
-// reshuffled independent points would be near 1x).
+// falls faster than 1/N, so it must be at least 4x lower (bench/bench_sampler.py --spps 16
+// --extra "--max-depth 1" on this scene measured 255x; a sampler that only reshuffled
+// independent points would be near 1x).
 TEST(Sobol, LowerErrorOnASmoothIntegrand) {
   auto scene = test::loadTestScene("plane_point.gltf");
   RenderOutput ref = renderPtWith(*scene, SamplerKind::Sobol, 32, 1024, 99, 0, 1);

@@ -83,10 +83,8 @@ class Sampler {
   explicit Sampler(Rng& rng) : rng_(&rng) {}
   Sampler(Rng& rng, uint64_t pixelKey, uint32_t index) : rng_(&rng), key_(pixelKey), index_(index), sobol_(true) {}
 
-  bool sobol() const { return sobol_; }
   Rng& rng() { return *rng_; }
   void setDimension(uint32_t d) { dim_ = d; }
-  uint32_t dimension() const { return dim_; }
 
   float get1D() {
     if (!sobol_) return rng_->uniform();

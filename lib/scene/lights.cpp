@@ -464,8 +464,11 @@ bool LightSet::sample(const Scene& scene, const Vec3& ref, const Vec3& refN, flo
     TexCoords uv;
     SphericalTriangle st;
     const bool spherical = sphericalFor(scene, tri, ref, &st);
-    Vec2 b = sampleUniformTriangle(u);
-    if (spherical && !rayTriangleBarycentrics(scene, tri, ref, sampleSphericalTriangle(st, u), &b)) return false;
+    Vec2 b;
+    if (!spherical)
+      b = sampleUniformTriangle(u);
+    else if (!rayTriangleBarycentrics(scene, tri, ref, sampleSphericalTriangle(st, u), &b))
+      return false;
     Vec3 p = scene.pointOnTriangle(tri, b, &uv);
     Vec3 n = scene.triangleNormal(tri);
     Vec3 d = p - ref;
