@@ -11,6 +11,15 @@ and by you) with an external .bin buffer beside the .gltf:
 hall    A 60 x 60 x 6 m hall with 25 pillars, lit only by COUNT small emissive
         quads under the ceiling (jittered grid, random size, 4 colours x 4
         radiance levels spanning 8x): power varies ~30x between quads.
+        With --equal-power, a quad's level is drawn with odds inverse to its
+        radiance, so that the four levels carry equal power (the case where
+        power sampling is nearly as good as the tree, and cheaper).
+chandelier
+        A 16 x 16 x 8 m room lit only by a chandelier: COUNT small emissive
+        cubes within 0.6 m of a point 2 m under the ceiling, their four
+        radiance levels carrying equal power. Every lit point is far from the
+        cluster against its size, so a light tree's choice is power sampling's
+        and costs its traversal: the case where power sampling wins.
 street  A 1 x 1 km grid of streets between box buildings of random height,
         lit only by COUNT spot lights on 6 m poles along the streets (random
         intensity and colour), camera at street level. Night: no environment.
@@ -148,9 +157,11 @@ LAMP_COLOURS = [(1.0, 0.85, 0.65), (1.0, 0.95, 0.9), (0.8, 0.9, 1.0), (1.0, 0.7,
 LAMP_LEVELS = [0.75, 1.5, 3.0, 6.0]
 
 
-def build_hall(count, seed=1):
+def build_hall(count, seed=1, equal_power=False):
     rng = random.Random(seed)
     w = Writer("hall_%d" % count)
+    # Odds of each radiance level: uniform, or inverse to the radiance (equal power per level).
+    odds = [1.0 / level if equal_power else 1.0 for level in LAMP_LEVELS]
     room = Soup()
     room.box_in((-HALL_HALF, 0, -HALL_HALF), (HALL_HALF, HALL_HEIGHT, HALL_HALF))
     w.mesh("room", room.p, room.i, w.material(gs.lambert("walls", (0.6, 0.6, 0.6))))
@@ -176,7 +187,9 @@ def build_hall(count, seed=1):
         h = 0.5 * pitch * rng.uniform(0.15, 0.45)
         if any(abs(x - px) < PILLAR_HALF + h and abs(z - pz) < PILLAR_HALF + h for px in PILLARS for pz in PILLARS):
             continue
-        s = soups[rng.randrange(len(LAMP_COLOURS))][rng.randrange(len(LAMP_LEVELS))]
+        ci = rng.randrange(len(LAMP_COLOURS))
+        li = rng.choices(range(len(LAMP_LEVELS)), odds)[0] if equal_power else rng.randrange(len(LAMP_LEVELS))
+        s = soups[ci][li]
         s.quad((x - h, y, z - h), (x + h, y, z - h), (x + h, y, z + h), (x - h, y, z + h))  # faces -y
         placed += 1
     for ci, c in enumerate(LAMP_COLOURS):
@@ -188,6 +201,31 @@ def build_hall(count, seed=1):
     # Looking down the hall: floor, pillars and walls; the lamps stay above the frame, so the
     # image measures the light they bring, not how well pixels resolve them.
     w.camera((0.0, 2.5, HALL_HALF - 2.0), gs.look_rotation(0.0, -25.0), 55.0, 200.0)
+    return w
+
+
+def build_chandelier(count, seed=3):
+    rng = random.Random(seed)
+    w = Writer("chandelier_%d" % count)
+    room = Soup()
+    room.box_in((-8.0, 0.0, -8.0), (8.0, 8.0, 8.0))
+    w.mesh("room", room.p, room.i, w.material(gs.lambert("walls", (0.6, 0.6, 0.6))))
+    soups = [Soup() for _ in LAMP_LEVELS]
+    odds = [1.0 / level for level in LAMP_LEVELS]
+    for _ in range(count):
+        while True:  # a point in the ball of radius 0.6 m
+            c = [rng.uniform(-0.6, 0.6) for _ in range(3)]
+            if sum(v * v for v in c) <= 0.36:
+                break
+        h = rng.uniform(0.01, 0.03)
+        x, y, z = c[0], 6.0 + c[1], c[2]
+        s = soups[rng.choices(range(len(LAMP_LEVELS)), odds)[0]]
+        s.box_out((x - h, y - h, z - h), (x + h, y + h, z + h), skip_bottom=False)
+    for li, level in enumerate(LAMP_LEVELS):
+        if len(soups[li].i):
+            m = w.material(gs.emitter("lamp_%d" % li, [4 * level] * 3))
+            w.mesh("lamps_%d" % li, soups[li].p, soups[li].i, m)
+    w.camera((0.0, 2.0, 7.5), gs.look_rotation(0.0, 10.0), 60.0, 100.0)
     return w
 
 
@@ -235,15 +273,20 @@ def build_street(count, seed=2):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("scene", choices=["hall", "street"])
-    ap.add_argument("--count", type=int, default=None, help="emitters (hall: 100000, street: 10000)")
+    ap.add_argument("scene", choices=["hall", "chandelier", "street"])
+    ap.add_argument("--count", type=int, default=None, help="emitters (hall: 100000, chandelier: 500, street: 10000)")
+    ap.add_argument("--equal-power", action="store_true", help="hall: the four radiance levels carry equal power")
     ap.add_argument("--out", default=os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "build", "scenes"))
     a = ap.parse_args()
-    count = a.count if a.count is not None else (100000 if a.scene == "hall" else 10000)
+    count = a.count if a.count is not None else {"hall": 100000, "chandelier": 500, "street": 10000}[a.scene]
     if count < 1:
         ap.error("--count must be positive")
-    w = build_hall(count) if a.scene == "hall" else build_street(count)
-    print(w.write(a.out, "%s_%d" % (a.scene, count)))
+    if a.equal_power and a.scene != "hall":
+        ap.error("--equal-power is a hall option")
+    builders = {"hall": lambda: build_hall(count, equal_power=a.equal_power),
+                "chandelier": lambda: build_chandelier(count), "street": lambda: build_street(count)}
+    w = builders[a.scene]()
+    print(w.write(a.out, "%s%s_%d" % (a.scene, "_equal" if a.equal_power else "", count)))
 
 
 if __name__ == "__main__":

@@ -3,6 +3,7 @@
 # imports it from a build tree.
 pybind11_add_module(_vslcuts MODULE NO_EXTRAS src/module.cpp)  # no LTO: the link stays seconds
 target_link_libraries(_vslcuts PRIVATE vslcuts)
+target_compile_definitions(_vslcuts PRIVATE VSLCUTS_VERSION="${PROJECT_VERSION}")
 # The library's symbols stay inside the module and its calls bind there: a call between two of
 # its functions is then direct, as in the CLI's executable, not through the PLT and GOT of a
 # shared object (measured: vsl-cuts 2.8% slower in the module without it; docs/benchmarks/python.md).
@@ -18,6 +19,15 @@ endforeach()
 add_custom_command(TARGET _vslcuts POST_BUILD
                    COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/make_stub.py ${VSLCUTS_PY_DIR}
                    COMMENT "vslcuts: the Python type stub" VERBATIM)
+
+# `cmake --install`: the package into VSLCUTS_PYTHON_INSTALL_DIR under the prefix (default the
+# Debian layout, on Debian's sys.path for /usr/local: lib/python3/dist-packages). `pip install .`
+# (setup.py) is the other way, into any environment.
+set(VSLCUTS_PYTHON_INSTALL_DIR "lib/python3/dist-packages" CACHE STRING
+    "Where `cmake --install` puts the Python package, relative to the prefix")
+install(TARGETS _vslcuts LIBRARY DESTINATION ${VSLCUTS_PYTHON_INSTALL_DIR}/vslcuts)
+install(FILES vslcuts/__init__.py vslcuts/plot.py ${VSLCUTS_PY_DIR}/__init__.pyi
+        DESTINATION ${VSLCUTS_PYTHON_INSTALL_DIR}/vslcuts OPTIONAL)
 
 if(VSLCUTS_BUILD_TESTS)
   execute_process(COMMAND ${Python3_EXECUTABLE} -c "import numpy, pytest" RESULT_VARIABLE VSLCUTS_PY_TEST_DEPS

@@ -13,6 +13,7 @@
 // - the tree takes 28 (2n - 1) + 8 n bytes for n lights and stays shallow for coincident ones.
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
 #include <map>
 
@@ -91,6 +92,14 @@ void aimCamera(Scene& s) {
   s.camera.cameraToWorld = Mat4(Vec4(right, 0), Vec4(up, 0), Vec4(-fwd, 0), Vec4(eye, 1));
 }
 
+// The pilot looks through the camera: aimed, marked as the file's own, and the scene committed.
+std::unique_ptr<Scene> committedWithCamera(std::unique_ptr<Scene> s) {
+  aimCamera(*s);
+  s->hasCamera = true;
+  s->commit();
+  return s;
+}
+
 struct Receiver {
   Vec3 p, n;
 };
@@ -109,16 +118,19 @@ std::vector<Receiver> receivers(int count, uint64_t seed) {
 
 // --light-sampler auto's pilot (lights.cpp) against an independent measurement: at 1,024 camera
 // points (other jitter than the pilot's) 32 direct-light estimates each with both samplers give
-// each point's variance; d_i = cost_tree var_tree,i - var_power,i, the cost per shadow ray
-// (pilotTreeCost). This is simpler than the pilot's own figure (which adds one bounce and counts
-// every ray): the two scenes are a lit floor seen directly, where direct light is the whole
-// variance the sampler changes, so both must agree there. The scene is as built when
-// |mean d| > 3.29 standard errors (two-sided 0.1%, normal over 1,024 points), and the pilot must
-// have kept the sampler that the sign of mean d says is better.
+// each point's variance v_t,i; each sampler's cost c_t per estimate is its shadow rays plus
+// kPilotLevelCost per tree level visited (counted as the pilot counts them), and
+// d_i = c_tree v_tree,i - c_power v_power,i. This is simpler than the pilot's own figure (which
+// adds the emission seen and one bounce, and weights each point's variance as relMSE does): the
+// two scenes are a lit floor seen directly, where direct light is the whole variance the sampler
+// changes, so both must agree there. The scene is as built when |mean d| > 3.29 standard errors
+// (two-sided 0.1%, normal over 1,024 points), and the pilot must have kept the sampler that the
+// sign of mean d says is better.
 double verifiedTreeAdvantage(Scene& s) {
-  std::vector<double> d;
-  size_t finite = s.lights.emissiveTris.size() + s.lights.punctual.size();
+  std::vector<std::array<double, 2>> v;
   const bool chosen = s.lights.useTree;
+  RayCounters c[2];
+  uint64_t levels = 0, estimates = 0;
   for (int k = 0; k < 1024; ++k) {
     Rng rng(99, uint64_t(k));
     SurfaceInteraction si;
@@ -128,25 +140,32 @@ double verifiedTreeAdvantage(Scene& s) {
     SurfaceBsdf bsdf = s.bsdf(si, &frame);
     Vec3 wo = frame.toLocal(-ray.d);
     if (wo.z <= 0) continue;
-    double v[2];
+    std::array<double, 2> vi;
     for (int t = 0; t < 2; ++t) {
       s.lights.useTree = t == 1;
+      EmitterTree::countLevels(t == 1 ? &levels : nullptr);
       double sum = 0, sum2 = 0;
-      RayCounters c;
       for (int j = 0; j < 32; ++j) {
-        double e = luminance(directLighting(s, si, bsdf, frame, wo, rng, c));
+        double e = luminance(directLighting(s, si, bsdf, frame, wo, rng, c[t]));
         sum += e, sum2 += e * e;
       }
-      v[t] = std::max(0.0, sum2 / 32 - (sum / 32) * (sum / 32)) * 32 / 31;
+      vi[t] = std::max(0.0, sum2 / 32 - (sum / 32) * (sum / 32)) * 32 / 31;
     }
-    d.push_back(LightSet::pilotTreeCost(finite) * v[1] - v[0]);
+    EmitterTree::countLevels(nullptr);
+    estimates += 32;
+    v.push_back(vi);
   }
   s.lights.useTree = chosen;
+  const double cost[2] = {double(c[0].shadowRays) / double(estimates),
+                          (double(c[1].shadowRays) + LightSet::kPilotLevelCost * double(levels)) / double(estimates)};
   double m = 0, m2 = 0;
-  for (double x : d) m += x, m2 += x * x;
-  m /= double(d.size());
-  double se = std::sqrt(std::max(0.0, m2 / double(d.size()) - m * m) / double(d.size()));
-  EXPECT_GT(d.size(), 500u);
+  for (const auto& vi : v) {
+    const double d = cost[1] * vi[1] - cost[0] * vi[0];
+    m += d, m2 += d * d;
+  }
+  m /= double(v.size());
+  double se = std::sqrt(std::max(0.0, m2 / double(v.size()) - m * m) / double(v.size()));
+  EXPECT_GT(v.size(), 500u);
   EXPECT_GT(std::abs(m), 3.29 * se) << "the scene does not separate the samplers";
   return -m;  // > 0: the tree is better
 }
@@ -175,10 +194,7 @@ std::unique_ptr<Scene> pilotScene(bool corridor) {
     down(Vec3(0, 3, 0), 1.0f, 1);
     for (int i = 0; i < 30; ++i) down(Vec3(50 + 0.5f * i, 3, 0), 0.1f, 2);
   }
-  aimCamera(*s);
-  s->hasCamera = true;  // the pilot looks through it
-  s->commit();
-  return s;
+  return committedWithCamera(std::move(s));
 }
 
 TEST(EmitterTree, ThePilotChoosesPowerWhereOneEmitterDominates) {
@@ -194,6 +210,44 @@ TEST(EmitterTree, ThePilotChoosesTheTreeWhereNearbyLightsDominate) {
   EXPECT_TRUE(s->lights.useTree) << s->lights.samplerReason;
   EXPECT_GT(verifiedTreeAdvantage(*s), 0.0);
   EXPECT_NE(s->lights.samplerReason.find("64 finite emitters"), std::string::npos) << s->lights.samplerReason;
+}
+
+// A hall of 64 emitting tiles 3 m above a 24 x 24 m floor on a 3 m grid, at four radiance levels
+// (1, 2, 4, 8) that carry equal power (32, 16, 8, 4 tiles, the rest dark, spread over the grid):
+// power sampling picks a tile by its level only, the tree by distance too. The pilot kept the
+// tree on this kind of hall before as well; the scene where it went wrong was a dim-level
+// variant measured at 1.31-1.56x for power (docs/benchmarks/feature_pairs.md).
+std::unique_ptr<Scene> equalPowerHall() {
+  auto s = std::make_unique<Scene>();
+  Material floor;
+  floor.baseColor = Spectrum(0.5f);
+  s->materials = {floor};
+  for (float level : {1.0f, 2.0f, 4.0f, 8.0f}) {
+    Material m;
+    m.emission = Spectrum(level);
+    s->materials.push_back(m);
+  }
+  addFloor(*s, 12, 0);
+  Rng rng(5, 0);
+  const int counts[4] = {32, 16, 8, 4};
+  std::vector<int> levelOf;
+  for (int l = 0; l < 4; ++l) levelOf.insert(levelOf.end(), size_t(counts[l]), l + 1);
+  levelOf.resize(64, -1);
+  for (int i = 63; i > 0; --i) std::swap(levelOf[size_t(i)], levelOf[rng.nextU32() % uint32_t(i + 1)]);
+  for (int i = 0; i < 64; ++i) {
+    if (levelOf[size_t(i)] < 0) continue;
+    Vec3 c(-10.5f + 3 * float(i % 8), 3, -10.5f + 3 * float(i / 8));
+    const float r = 0.3f;
+    addTriangle(*s, c + Vec3(-r, 0, -r), c + Vec3(r, 0, -r), c + Vec3(0, 0, r), levelOf[size_t(i)]);
+  }
+  return committedWithCamera(std::move(s));
+}
+
+TEST(EmitterTree, ThePilotChoosesTheTreeInAnEqualPowerHall) {
+  auto s = equalPowerHall();
+  EXPECT_TRUE(s->lights.useTree) << s->lights.samplerReason;
+  EXPECT_GT(verifiedTreeAdvantage(*s), 0.0);
+  EXPECT_NE(s->lights.samplerReason.find("relative variance x cost"), std::string::npos) << s->lights.samplerReason;
 }
 
 // A street: 256 x 256 spot lights 4 m up on a 4 m grid over a 1 km floor, each lighting a disc of
@@ -218,10 +272,7 @@ std::unique_ptr<Scene> streetScene() {
       l.cosInner = std::cos(glm::radians(30.0f));
       s->lights.punctual.push_back(l);
     }
-  aimCamera(*s);
-  s->hasCamera = true;  // the pilot looks through it
-  s->commit();
-  return s;
+  return committedWithCamera(std::move(s));
 }
 
 TEST(EmitterTree, ThePilotSeesLightThatPowerSamplingMissed) {
@@ -254,7 +305,9 @@ TEST(EmitterTree, ThePilotSeesLightThatPowerSamplingMissed) {
     s->lights.useTree = chosen;
     ASSERT_GT(mean, 0.0) << "no spot reaches the point";
     const double varPower = m2[0] - mean * mean, varTree = m2[1] - mean * mean;
-    EXPECT_LT(varTree * LightSet::pilotTreeCost(ls.punctual.size()), 0.01 * varPower)
+    // A tree sample costs at most a shadow ray and two traversals of the tree's levels.
+    const double treeCost = 1 + 2 * LightSet::kPilotLevelCost * ls.tree.depth();
+    EXPECT_LT(varTree * treeCost, 0.01 * varPower)
         << "the tree should be far better at (" << x.x << ", " << x.z << ")";
   }
 }

@@ -37,7 +37,13 @@ TEST(MethodOptions, DefaultsAreValidAndReadBack) {
                   return q;
                 }()));
       nlohmann::json desc = o->describe();
-      EXPECT_EQ(desc["default"], d);
+      // The described default is the text's value, typed (what methods --json and Python give).
+      if ((o->type == OptionType::Integer || o->type == OptionType::Real) && desc["default"].is_number())
+        EXPECT_EQ(desc["default"].get<double>(), std::stod(d)) << o->name;
+      else if (o->type == OptionType::Choice || o->type == OptionType::Real)
+        EXPECT_EQ(desc["default"], d) << o->name;
+      else
+        EXPECT_EQ(desc["default"], d == "true") << o->name;
       EXPECT_EQ(desc["key"], o->key());
       EXPECT_FALSE(o->help.empty());
     }

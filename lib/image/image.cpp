@@ -13,6 +13,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
@@ -92,7 +93,8 @@ void writeExr(const std::string& path, const std::vector<ExrLayer>& layers,
   }
 }
 
-Image readExr(const std::string& path, std::map<std::string, std::string>* attributes) {
+Image readExr(const std::string& path, std::map<std::string, std::string>* attributes,
+              std::vector<ExrReadLayer>* layers) {
   {
     std::ifstream f(path, std::ios::binary);
     if (!f) throw InputError(path, "cannot open the file");
@@ -174,6 +176,34 @@ Image readExr(const std::string& path, std::map<std::string, std::string>* attri
     for (int c = 0; c < img.channels; ++c)
       fb.insert(rgb ? names[c] : "Y", Imf::Slice::Make(Imf::FLOAT, img.data.data() + c, dw, sizeof(float) * img.channels,
                                                        sizeof(float) * img.channels * size_t(w)));
+    // The other layers: channels "LAYER.C", grouped by LAYER, read in the same pass.
+    if (layers) {
+      layers->clear();
+      std::map<std::string, std::vector<std::string>> byLayer;
+      for (auto it = hd.channels().begin(); it != hd.channels().end(); ++it) {
+        const std::string name = it.name();
+        const size_t dot = name.rfind('.');
+        if (dot != std::string::npos && dot > 0 && dot + 1 < name.size())
+          byLayer[name.substr(0, dot)].push_back(name.substr(dot + 1));
+      }
+      for (auto& [name, ch] : byLayer) {
+        auto order = [](const std::string& c) {
+          static const char* known[] = {"R", "G", "B", "X", "Y", "Z"};
+          for (int k = 0; k < 6; ++k)
+            if (c == known[k]) return k;
+          return 6;
+        };
+        std::sort(ch.begin(), ch.end(), [&](const std::string& a, const std::string& b) {
+          return order(a) != order(b) ? order(a) < order(b) : a < b;
+        });
+        layers->push_back({name, ch, Image(w, h, int(ch.size()))});
+      }
+      for (ExrReadLayer& l : *layers)
+        for (size_t c = 0; c < l.channelNames.size(); ++c)
+          fb.insert(l.name + "." + l.channelNames[c],
+                    Imf::Slice::Make(Imf::FLOAT, l.image.data.data() + c, dw, sizeof(float) * l.image.channels,
+                                     sizeof(float) * l.image.channels * size_t(w)));
+    }
     file.setFrameBuffer(fb);
     file.readPixels(dw.min.y, dw.max.y);
     if (attributes)

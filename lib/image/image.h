@@ -39,8 +39,16 @@ void checkWritable(const std::string& path);
 // Written to a temporary file beside `path` and renamed over it (also the PNG below).
 void writeExr(const std::string& path, const std::vector<ExrLayer>& layers,
               const std::map<std::string, std::string>& attributes = {});
-// Reads the main RGB (or Y) of an EXR file; throws InputError naming the file.
-Image readExr(const std::string& path, std::map<std::string, std::string>* attributes = nullptr);
+// A layer read back from an EXR: its name ("albedo") and channels ("R", "G", "B").
+struct ExrReadLayer {
+  std::string name;
+  std::vector<std::string> channelNames;
+  Image image;
+};
+// Reads the main RGB (or Y) of an EXR file; throws InputError naming the file. With `layers`,
+// also every other layer (channels named LAYER.C; R,G,B and X,Y,Z in that order, others sorted).
+Image readExr(const std::string& path, std::map<std::string, std::string>* attributes = nullptr,
+              std::vector<ExrReadLayer>* layers = nullptr);
 // Exposure (stops) + sRGB transfer, 8-bit PNG.
 void writePngPreview(const std::string& path, const Image& img, float exposureStops = 0.0f);
 

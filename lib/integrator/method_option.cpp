@@ -125,8 +125,18 @@ nlohmann::json MethodOption::describe() const {
   nlohmann::json j = {{"name", name}, {"key", key()}, {"type", typeName(type)}, {"help", help}};
   if (type == OptionType::Integer || type == OptionType::Real) j["range"] = {lo, hi};
   if (type == OptionType::Choice) j["choices"] = choices;
-  MethodParams defaults;
-  j["default"] = get(defaults);
+  // The default as a value of its type (10000, 0.02, false, "auto"), for JSON and Python.
+  const std::string d = get(MethodParams());
+  switch (type) {
+    case OptionType::Integer: j["default"] = std::stoll(d); break;
+    case OptionType::Real:  // JSON has no infinity: a non-finite default stays text ("inf")
+      if (std::isfinite(std::stod(d))) j["default"] = std::stod(d);
+      else j["default"] = d;
+      break;
+    case OptionType::Boolean:
+    case OptionType::Flag: j["default"] = d == "true"; break;
+    case OptionType::Choice: j["default"] = d; break;
+  }
   if (!sweep.empty()) j["study_sweep"] = sweep;
   return j;
 }

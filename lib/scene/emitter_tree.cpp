@@ -594,6 +594,12 @@ void EmitterTree::buildRange(Prim* prims, size_t count, uint32_t nodeIndex, int 
   }
 }
 
+namespace {
+thread_local uint64_t* tLevels = nullptr;
+}
+
+void EmitterTree::countLevels(uint64_t* counter) { tLevels = counter; }
+
 bool EmitterTree::sample(const Vec3& p, const Vec3& n, double u, uint32_t* light, float* pmf) const {
   if (lightCount_ == 0) return false;
   if (groups_.empty()) {
@@ -607,6 +613,7 @@ bool EmitterTree::sample(const Vec3& p, const Vec3& n, double u, uint32_t* light
     const Group& g = groups_[gi];
     float imp[4];
     importance4(g, p, n, imp);
+    if (tLevels) ++*tLevels;
     double total = double(imp[0]) + double(imp[1]) + double(imp[2]) + double(imp[3]);
     if (!(total > 0)) return false;
     // The child whose share of the total covers u (the last one with any share if rounding
@@ -650,6 +657,7 @@ float EmitterTree::pmf(const Vec3& p, const Vec3& n, uint32_t light) const {
     const Group& g = groups_[gi];
     float imp[4];
     importance4(g, p, n, imp);
+    if (tLevels) ++*tLevels;
     double total = double(imp[0]) + double(imp[1]) + double(imp[2]) + double(imp[3]);
     int k = int(t >> (2 * depth) & 3);
     if (!(total > 0) || !(imp[k] > 0)) return 0;

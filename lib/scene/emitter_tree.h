@@ -54,6 +54,9 @@ class EmitterTree {
   bool sample(const Vec3& p, const Vec3& n, double u, uint32_t* light, float* pmf) const;
   // The probability with which sample() picks `light` for (p, n).
   float pmf(const Vec3& p, const Vec3& n, uint32_t light) const;
+  // While a counter is set (on this thread; null: none), sample() and pmf() add to it the
+  // 4-wide levels they visit: the light sampler's pilot measures the tree's cost with it.
+  static void countLevels(uint64_t* counter);
 
   // The structure, for tests: child k (0-3) of 4-wide node g: its decoded bounds, its light
   // (a leaf; else -1), its node (an inner child; else -1). Empty children have power 0.

@@ -255,69 +255,79 @@ void LightSet::buildSampler(const Scene& scene) {
   if (samplerChoice == LightSamplerKind::Auto && useTree) pilotSampler(scene, finite);
 }
 
-// --light-sampler auto: the path tracer's direct-light estimator (a light sample and a BSDF
-// sample, MIS-weighted: direct_light.h) at kPilotPoints x kPilotPoints camera points (primary
-// hits) and at the vertex one BSDF sample further, kPilotSamples times each, the same random
-// numbers with both samplers. The figure of merit is variance x cost: the variance is the sum
-// over the points of the estimator's variance (luminance); the cost is the rays it traced, plus
-// for the tree kPilotLevelCost of a ray per level of its 4-wide nodes at every light choice,
-// twice (the choice, and its density for MIS). kPilotLevelCost is measured: on a room of 9
-// emissive triangles (bench/bench_feature_pairs.py) the tree made the path tracer 31% slower,
-// 73 ns a light sample against about 240 ns a ray, over 2 levels and 2 traversals. A cost model
-// rather than a clock keeps the choice, and so the image, the same on every run.
-double LightSet::pilotTreeCost(size_t finite) {
-  constexpr double kPilotLevelCost = 0.075;
-  int levels = 1;
-  for (size_t n = 4; n < finite; n *= 4) ++levels;
-  return 1 + 2 * kPilotLevelCost * levels;
-}
-
+// --light-sampler auto: at kPilotPoints x kPilotPoints points of the image, kPilotSamples camera
+// samples each (jittered in a pixel of a nominal image kPilotPixels wide), the emission seen
+// plus the path tracer's direct-light estimator (a light sample and a BSDF sample, MIS-weighted:
+// direct_light.h) at the primary hit and at the vertex one BSDF sample further, the same random
+// numbers with both samplers. The figure of merit is what relMSE at equal time measures:
+// relative variance x cost. The relative variance sums over the points the estimator's variance
+// over (mean^2 + 0.01), relMSE's weight (image/metrics.cpp). The cost is the rays traced, plus
+// kPilotLevelCost of a ray per 4-wide tree level that the tree's light choices and pmfs visited
+// (counted, EmitterTree::countLevels). kPilotLevelCost is fitted to the path tracer's time with
+// either sampler at equal samples on seven scenes (docs/benchmarks/feature_pairs.md):
+// 0.19-0.29, median 0.21. A cost model rather than a clock keeps the choice, and so the image,
+// the same on every run.
 void LightSet::pilotSampler(const Scene& scene, size_t finite) {
   constexpr int kPilotPoints = 16, kPilotSamples = 16;
-  const double treeCost = pilotTreeCost(finite);
   double var[2] = {0, 0};
+  double relVar[2] = {0, 0};
   double total[2] = {0, 0};  // the points' mean estimates summed, per sampler
   int points = 0;
   RayCounters counters[2];
   uint64_t nee[2] = {0, 0};
+  uint64_t levels = 0;  // 4-wide tree levels visited by the tree's light choices and pmfs
   const float aspect = scene.camera.aspectRatio > 0 ? scene.camera.aspectRatio : 1.0f;
   const int w = aspect >= 1 ? kPilotPoints : std::max(1, int(kPilotPoints * aspect));
   const int h = aspect >= 1 ? std::max(1, int(kPilotPoints / aspect)) : kPilotPoints;
+  // Each point is a pixel of a nominal image kPilotPixels wide, sampled as a render samples
+  // it: the jitter's variance (an emitter's edge, say) is the same for both samplers and
+  // dilutes what the light choice changes, as it does in the image.
+  constexpr int kPilotPixels = 256;
+  const int nw = kPilotPixels * w / std::max(w, h), nh = kPilotPixels * h / std::max(w, h);
   for (int py = 0; py < h; ++py)
     for (int px = 0; px < w; ++px) {
       Rng rng = Rng::forKey(0x70696c6f74ULL, uint64_t(py) * 4096 + uint64_t(px));
-      SurfaceInteraction si;
-      Ray ray = scene.camera.generateRay(px + rng.uniform(), py + rng.uniform(), w, h);
-      if (!scene.intersect(ray, &si)) continue;
-      Frame frame;
-      SurfaceBsdf bsdf = scene.bsdf(si, &frame);
-      const Vec3 wo = frame.toLocal(-ray.d);
-      if (wo.z <= 0 || !bsdf.hasNonDelta()) continue;  // no direct light estimated there
+      const float cx = std::floor((px + 0.5f) * float(nw) / float(w)), cy = std::floor((py + 0.5f) * float(nh) / float(h));
       double sum[2] = {0, 0}, sum2[2] = {0, 0};
+      bool lit = false;
       for (int k = 0; k < kPilotSamples; ++k) {
         const Rng start = rng;
         for (int t = 0; t < 2; ++t) {
           useTree = t == 1;
+          EmitterTree::countLevels(t == 1 ? &levels : nullptr);
           rng = start;  // the same random numbers for both
-          // Direct light at x, and one bounce: the light that a BSDF sample finds at the next
-          // vertex through that vertex's direct light (the part of a path's variance the
-          // light choice does not change dilutes the part it does).
-          double e = luminance(directLighting(scene, si, bsdf, frame, wo, rng, counters[t]));
-          ++nee[t];
-          BsdfSample bs;
-          const float uc = rng.uniform();
-          const Vec2 ub(rng.uniform(), rng.uniform());
-          if (bsdf.sample(wo, uc, ub, &bs) && !bs.delta) {
-            const Vec3 wi = frame.toWorld(bs.wi);
-            SurfaceInteraction y;
-            ++counters[t].bounceRays;
-            if (scene.intersect(Ray{offsetRayOrigin(si.p, si.ng, wi), wi, kInf}, &y)) {
-              Frame fy;
-              SurfaceBsdf by = scene.bsdf(y, &fy);
-              const Vec3 woy = fy.toLocal(-wi);
-              if (woy.z > 0 && by.hasNonDelta()) {
-                e += luminance(bs.weight * directLighting(scene, y, by, fy, woy, rng, counters[t]));
-                ++nee[t];
+          ++counters[t].cameraRays;
+          SurfaceInteraction si;
+          Ray ray = scene.camera.generateRay(cx + rng.uniform(), cy + rng.uniform(), nw, nh);
+          double e = 0;
+          if (scene.intersect(ray, &si)) {
+            if (si.tri < triLight.size() && triLight[si.tri] >= 0) e += luminance(emitted(scene, si.tri, si.uv, si.frontFace));
+            Frame frame;
+            SurfaceBsdf bsdf = scene.bsdf(si, &frame);
+            const Vec3 wo = frame.toLocal(-ray.d);
+            if (wo.z > 0 && bsdf.hasNonDelta()) {
+              lit = true;
+              // Direct light at x, and one bounce: the light that a BSDF sample finds at the
+              // next vertex through that vertex's direct light (the part of a path's variance
+              // the light choice does not change dilutes the part it does).
+              e += luminance(directLighting(scene, si, bsdf, frame, wo, rng, counters[t]));
+              ++nee[t];
+              BsdfSample bs;
+              const float uc = rng.uniform();
+              const Vec2 ub(rng.uniform(), rng.uniform());
+              if (bsdf.sample(wo, uc, ub, &bs) && !bs.delta) {
+                const Vec3 wi = frame.toWorld(bs.wi);
+                SurfaceInteraction y;
+                ++counters[t].bounceRays;
+                if (scene.intersect(Ray{offsetRayOrigin(si.p, si.ng, wi), wi, kInf}, &y)) {
+                  Frame fy;
+                  SurfaceBsdf by = scene.bsdf(y, &fy);
+                  const Vec3 woy = fy.toLocal(-wi);
+                  if (woy.z > 0 && by.hasNonDelta()) {
+                    e += luminance(bs.weight * directLighting(scene, y, by, fy, woy, rng, counters[t]));
+                    ++nee[t];
+                  }
+                }
               }
             }
           }
@@ -325,19 +335,26 @@ void LightSet::pilotSampler(const Scene& scene, size_t finite) {
           sum[t] += e, sum2[t] += e * e;
         }
       }
+      if (!lit) continue;  // no direct light estimated there
+      const double pooled = (sum[0] + sum[1]) / (2 * kPilotSamples);
       for (int t = 0; t < 2; ++t) {
         double m = sum[t] / kPilotSamples;
-        var[t] += std::max(0.0, sum2[t] / kPilotSamples - m * m) * kPilotSamples / (kPilotSamples - 1);
+        double v = std::max(0.0, sum2[t] / kPilotSamples - m * m) * kPilotSamples / (kPilotSamples - 1);
+        var[t] += v;
+        relVar[t] += v / (pooled * pooled + 1e-2);
         total[t] += m;
       }
       ++points;
     }
-  // Cost per sample in rays: those traced, and for the tree its nodes at every light choice.
+  EmitterTree::countLevels(nullptr);
+  // Cost per sample in rays: those traced, and for the tree the 4-wide levels its light
+  // choices and pmfs visited.
   auto rays = [&](int t) {
-    return double(counters[t].shadowRays + counters[t].bounceRays) + (t == 1 ? double(nee[t]) * (treeCost - 1) : 0.0);
+    return double(counters[t].cameraRays + counters[t].shadowRays + counters[t].bounceRays) +
+           (t == 1 ? kPilotLevelCost * double(levels) : 0.0);
   };
-  pilotPower = var[0] * rays(0);
-  pilotTree = var[1] * rays(1);
+  pilotPower = relVar[0] * rays(0);
+  pilotTree = relVar[1] * rays(1);
   // Both samplers estimate the same light, so a sampler whose total falls well short of the
   // other's missed rare bright samples, and its sample variance says nothing of its variance:
   // on a street of 10^4 spot lights, power sampling picked no light near the camera in the
@@ -357,7 +374,7 @@ void LightSet::pilotSampler(const Scene& scene, size_t finite) {
     std::snprintf(why, sizeof why, "auto: %zu finite emitters; pilot at %d camera points: %s sampling found %.3g of the %.3g that %s found",
                   finite, points, missed == 0 ? "power" : "tree", total[missed], total[1 - missed], missed == 0 ? "tree" : "power");
   else if (told)
-    std::snprintf(why, sizeof why, "auto: %zu finite emitters; pilot at %d camera points: variance x cost %.3g (power), %.3g (tree)",
+    std::snprintf(why, sizeof why, "auto: %zu finite emitters; pilot at %d camera points: relative variance x cost %.3g (power), %.3g (tree)",
                   finite, points, pilotPower, pilotTree);
   else
     std::snprintf(why, sizeof why, "auto: %zu finite emitters (%s than %zu); the pilot's %d camera points see no direct light",

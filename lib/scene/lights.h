@@ -120,8 +120,8 @@ class LightSet {
   // Auto with two or more finite emitters: both samplers tried at the camera's points, the one
   // with the lower variance x cost kept (lights.cpp); its figures, for the plan.
   void pilotSampler(const Scene& scene, size_t finite);
-  // The pilot's cost of one tree-sampled light sample, in shadow rays (a power sample costs 1).
-  static double pilotTreeCost(size_t finite);
+  // The pilot's cost of the tree, in rays per 4-wide level that its choices and pmfs visit.
+  static constexpr double kPilotLevelCost = 0.2;
   double pilotPower = 0, pilotTree = 0;
   bool empty() const { return emissiveTris.empty() && punctual.empty() && !hasEnv(); }
   size_t count() const { return emissiveTris.size() + punctual.size() + (hasEnv() ? 1 : 0); }

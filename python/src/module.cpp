@@ -13,6 +13,7 @@
 #include <fstream>
 #include <mutex>
 #include <optional>
+#include <shared_mutex>
 
 #include "core/error.h"
 #include "core/interrupt.h"
@@ -21,6 +22,7 @@
 #include "image/metrics.h"
 #include "integrator/memory.h"
 #include "integrator/methods.h"
+#include "integrator/path_tracer.h"
 #include "integrator/progressive.h"
 #include "integrator/render.h"
 #include "integrator/run.h"
@@ -54,11 +56,21 @@ Image fromArray(const py::array_t<float, py::array::c_style | py::array::forceca
 
 struct PyScene {
   std::shared_ptr<Scene> scene;
+  // Renders share the scene; one with its own camera swaps it in and back, alone (render()).
+  std::shared_ptr<std::shared_mutex> cameraLock = std::make_shared<std::shared_mutex>();
   std::string source;  // the path or builtin:NAME it was loaded from, and how (for study())
   LoadOptions load;
   std::vector<std::string> warnings;
   double loadSeconds = 0;
 };
+
+// Camera to world, column-major (glTF's node matrix): looks down -Z, +Y up.
+std::vector<float> cameraMatrix(const Camera& c) {
+  std::vector<float> m(16);
+  for (int col = 0; col < 4; ++col)
+    for (int row = 0; row < 4; ++row) m[size_t(4 * col + row)] = c.cameraToWorld[col][row];
+  return m;
+}
 
 nlohmann::json sceneInfo(const PyScene& s) {
   const Scene& sc = *s.scene;
@@ -77,7 +89,8 @@ nlohmann::json sceneInfo(const PyScene& s) {
                       {"environment", sc.lights.hasEnv()},
                       {"total_power", sc.lights.totalPower()}}},
           {"bounds", {{b.lo.x, b.lo.y, b.lo.z}, {b.hi.x, b.hi.y, b.hi.z}}},
-          {"camera", {{"from_file", sc.hasCamera}, {"yfov_degrees", sc.camera.yfov * 180.0 / kPi}}},
+          {"camera", {{"from_file", sc.hasCamera}, {"yfov_degrees", sc.camera.yfov * 180.0 / kPi},
+                      {"aspect_ratio", sc.camera.aspectRatio}, {"matrix", cameraMatrix(sc.camera)}}},
           {"load_seconds", s.loadSeconds},
           {"warnings", s.warnings}};
 }
@@ -87,6 +100,7 @@ nlohmann::json sceneInfo(const PyScene& s) {
 // A plain reference, kept for the process's life: a py::object global would be released after
 // the interpreter has finalized.
 PyObject* gSceneError = nullptr;
+PyObject* gCancelled = nullptr;
 
 [[noreturn]] void fileNotFound(const std::string& path) {
   PyErr_SetString(PyExc_FileNotFoundError, (path + ": no such file").c_str());
@@ -191,29 +205,35 @@ class SigintScope {
   }
 };
 
-// A render's progress for a Python callable fn(done, total): called with the GIL from whichever
-// thread advanced the bar (the render runs without it). The first exception it raises is kept,
-// the callable is not called again, and the exception is raised when the render has returned.
+// A render's progress for a Python callable fn(done, total), and its cancellation by an Event:
+// called with the GIL from whichever thread advanced the bar (the render runs without it). When
+// fn returns False, raises, or cancel.is_set(), the render is asked to stop (within a tile);
+// the first exception is kept, the callable is not called again, and the exception is raised
+// when the render has returned.
 class ProgressToPython {
  public:
-  explicit ProgressToPython(py::object fn) : fn_(std::move(fn)) {}
+  ProgressToPython(py::object fn, py::object cancel) : fn_(std::move(fn)), cancel_(std::move(cancel)) {}
   ~ProgressToPython() {
     py::gil_scoped_acquire gil;
     fn_ = py::object();
+    cancel_ = py::object();
     error_.reset();
   }
   ProgressCallback callback() {
-    if (fn_.is_none()) return {};
+    if (fn_.is_none() && cancel_.is_none()) return {};
     return [this](uint64_t done, uint64_t total) {
       py::gil_scoped_acquire gil;
-      if (error_) return;
+      if (error_ || cancelled_) return;
       try {
-        fn_(done, total);
+        if (!cancel_.is_none() && cancel_.attr("is_set")().cast<bool>()) cancelled_ = true;
+        if (!cancelled_ && !fn_.is_none() && fn_(done, total).ptr() == Py_False) cancelled_ = true;
       } catch (py::error_already_set& e) {
         error_.emplace(std::move(e));
       }
+      if (error_ || cancelled_) requestInterrupt();
     };
   }
+  bool cancelled() const { return cancelled_ || error_.has_value(); }
   // With the GIL held.
   void raiseIfFailed() {
     if (error_) {
@@ -224,8 +244,9 @@ class ProgressToPython {
   }
 
  private:
-  py::object fn_;
+  py::object fn_, cancel_;
   std::optional<py::error_already_set> error_;
+  bool cancelled_ = false;
 };
 
 // The registry row's option of a keyword, or a TypeError naming the valid ones.
@@ -246,9 +267,24 @@ std::string optionText(const py::handle& v) {
   return py::str(v).cast<std::string>();
 }
 
+// The Python layer (vslcuts/__init__.py) has checked the arguments' types and ranges.
 py::dict renderScene(const PyScene& s, const std::string& method, int width, int height, int spp, double time,
-                int iterations, double radiusAlpha, uint64_t seed, const std::string& sampler, int threads, bool aovs,
-                bool quiet, const py::object& progress, double maxMemory, const py::kwargs& options) {
+                int iterations, double radiusAlpha, uint64_t seed, const std::string& sampler, int threads, int maxDepth,
+                int rrDepth, bool aovs, bool quiet, const py::object& progress, const py::object& cancel,
+                double maxMemory, const py::object& camera, const py::kwargs& options) {
+  // camera: None, or (16 floats column-major, yfov radians, aspect ratio or 0), checked by the
+  // Python layer (vslcuts.Camera).
+  std::optional<Camera> own;
+  if (!camera.is_none()) {
+    auto t = camera.cast<std::tuple<std::vector<float>, float, float>>();
+    if (std::get<0>(t).size() != 16) throw py::value_error("camera: a 4x4 matrix");
+    Camera c;
+    for (int col = 0; col < 4; ++col)
+      for (int row = 0; row < 4; ++row) c.cameraToWorld[col][row] = std::get<0>(t)[size_t(4 * col + row)];
+    c.yfov = std::get<1>(t);
+    c.aspectRatio = std::get<2>(t);
+    own = c;
+  }
   MethodParams mp;
   try {
     mp.method = method;
@@ -284,13 +320,34 @@ py::dict renderScene(const PyScene& s, const std::string& method, int width, int
   rp.threads = threads;
   rp.aovs = aovs;
   rp.quiet = quiet;
-  ProgressToPython reporter(progress);
+  ProgressToPython reporter(progress, cancel);
   rp.progress = reporter.callback();
+  mp.path.maxDepth = maxDepth;
+  mp.path.rrDepth = rrDepth;
   mp.trace.seed = seed;
   mp.trace.threads = threads;
   mp.quiet = quiet;
   // The CLI's defaults and rules (integrator/run.h): 512 on the long side at the camera's
   // aspect, the method's spp, progressive under a time budget.
+  // Renders with their own camera take the scene alone, and put its camera back after.
+  std::shared_lock<std::shared_mutex> shared(*s.cameraLock, std::defer_lock);
+  std::unique_lock<std::shared_mutex> alone(*s.cameraLock, std::defer_lock);
+  {
+    py::gil_scoped_release release;  // a render holding the lock may wait for the GIL (progress)
+    if (own) alone.lock();
+    else shared.lock();
+  }
+  struct CameraSwap {
+    Scene& scene;
+    std::optional<Camera> saved;
+    ~CameraSwap() {
+      if (saved) scene.camera = *saved;
+    }
+  } swap{*s.scene, std::nullopt};
+  if (own) {
+    swap.saved = s.scene->camera;
+    s.scene->camera = *own;
+  }
   const bool progressive = resolveRun(*s.scene, mp, rp, iterations);
   MemoryEstimate mem;
   try {
@@ -301,32 +358,39 @@ py::dict renderScene(const PyScene& s, const std::string& method, int width, int
   }
 
   RunOutcome run;
-  bool interrupted = false;
+  bool beforeImage = false, sigint = false;
   {
-    SigintScope sigint;
+    SigintScope scope;
     try {
       py::gil_scoped_release release;
       run = prepareAndRender(*s.scene, mp, rp, progressive, radiusAlpha);  // integrator/run.h
     } catch (const Interrupted&) {
-      interrupted = true;
+      beforeImage = true;
     } catch (const Error& e) {
       interruptFlag().store(false);
       throw py::value_error(e.what());
     }
-    interrupted = interrupted || SigintScope::hitSince() || run.out.stats.interrupted;
+    sigint = SigintScope::hitSince();
     interruptFlag().store(false);
   }
-  if (interrupted) {
+  // Ctrl-C: KeyboardInterrupt; the callback's exception: raised; cancel or a False from the
+  // callback: the image so far (stats["interrupted"]), or Cancelled if there is none yet.
+  if (sigint) {
     PyErr_SetNone(PyExc_KeyboardInterrupt);
     throw py::error_already_set();
   }
   reporter.raiseIfFailed();
+  if (beforeImage) {
+    PyErr_SetString(gCancelled, "the render was cancelled while its lights were prepared: no image yet");
+    throw py::error_already_set();
+  }
   RenderOutput& out = run.out;
   const nlohmann::json& prep = run.prepare;
   const double prepSeconds = run.prepareSeconds;
   const Integrator& used = *run.used;
 
   nlohmann::json params = runParams(*s.scene, mp, rp, out, progressive, radiusAlpha);
+  if (own) params["camera"] = {{"matrix", cameraMatrix(*own)}, {"yfov_degrees", own->yfov * 180.0 / kPi}};
   RunRecord rec;
   rec.scene = s.scene.get();
   rec.integrator = &used;
@@ -339,6 +403,7 @@ py::dict renderScene(const PyScene& s, const std::string& method, int width, int
   for (const auto& w : prepareWarnings(prep)) rec.warnings.push_back(w);
   nlohmann::json stats = runJson(rec);
   stats["memory"]["estimate"] = mem.total();
+  stats["interrupted"] = out.stats.interrupted;
 
   py::dict r;
   r["rgb"] = toArray(std::move(out.color));
@@ -444,6 +509,10 @@ PYBIND11_MODULE(_vslcuts, m) {
   m.doc() = "vslcuts: many-light rendering for glossy global illumination (the compiled core)";
   gSceneError = PyErr_NewException("vslcuts.SceneError", PyExc_ValueError, nullptr);  // a new reference, never released
   m.attr("SceneError") = py::handle(gSceneError);
+  gCancelled = PyErr_NewException("vslcuts.Cancelled", PyExc_Exception, nullptr);  // likewise
+  m.attr("Cancelled") = py::handle(gCancelled);
+  m.attr("__version__") = VSLCUTS_VERSION;
+  m.attr("_max_bounces") = PathTracer::kMaxBounces;
 
   py::class_<PyScene>(m, "Scene")
       .def_property_readonly("info", [](const PyScene& s) { return fromJson(sceneInfo(s)); })
@@ -465,8 +534,8 @@ PYBIND11_MODULE(_vslcuts, m) {
   m.attr("_default_sampler") = samplerName(RenderParams().sampler);
   m.def("_render", &renderScene, py::arg("scene"), py::arg("method"), py::arg("width"), py::arg("height"),
         py::arg("spp"), py::arg("time"), py::arg("iterations"), py::arg("radius_alpha"), py::arg("seed"),
-        py::arg("sampler"), py::arg("threads"), py::arg("aovs"), py::arg("quiet"), py::arg("progress"),
-        py::arg("max_memory"));
+        py::arg("sampler"), py::arg("threads"), py::arg("max_depth"), py::arg("rr_depth"), py::arg("aovs"),
+        py::arg("quiet"), py::arg("progress"), py::arg("cancel"), py::arg("max_memory"), py::arg("camera"));
   m.def("_study", &runStudyPy, py::arg("scene"), py::arg("reference"), py::arg("make_reference"), py::arg("width"),
         py::arg("height"), py::arg("methods"), py::arg("pt_times"), py::arg("lights"), py::arg("spps"),
         py::arg("progressive_time"), py::arg("radius_alpha"), py::arg("seed"), py::arg("threads"), py::arg("quiet"),
@@ -478,6 +547,49 @@ PYBIND11_MODULE(_vslcuts, m) {
   m.def("read_exr", [](const std::string& path) {
     try {
       return toArray(readExr(path));  // a temporary: moved, not copied
+    } catch (const Error& e) {
+      throw py::value_error(e.what());
+    }
+  });
+  // Every layer and the string attributes (the CLI's "vslcuts/params" among them).
+  m.def("_read_exr_layers", [](const std::string& path) {
+    std::map<std::string, std::string> attributes;
+    std::vector<ExrReadLayer> layers;
+    Image main;
+    try {
+      main = readExr(path, &attributes, &layers);
+    } catch (const Error& e) {
+      throw py::value_error(e.what());
+    }
+    py::dict aovs;
+    for (ExrReadLayer& l : layers) aovs[py::str(l.name)] = toArray(std::move(l.image));
+    py::dict attrs;
+    for (const auto& [k, v] : attributes) attrs[py::str(k)] = v;
+    return py::make_tuple(toArray(std::move(main)), aovs, attrs);
+  });
+  // A render as the CLI writes it: RGB, the AOV layers (albedo RGB, normal XYZ, depth Z, any
+  // other one channel Y) and the parameters in the header.
+  m.def("_write_render", [](const std::string& path, const py::array_t<float, py::array::c_style | py::array::forcecast>& rgb,
+                            const py::dict& aovs, const std::string& params) {
+    Image color = fromArray(rgb);
+    std::vector<Image> images;
+    std::vector<std::string> names;
+    for (auto item : aovs) {
+      names.push_back(py::str(item.first));
+      images.push_back(fromArray(item.second.cast<py::array_t<float, py::array::c_style | py::array::forcecast>>()));
+      if (images.back().width != color.width || images.back().height != color.height)
+        throw py::value_error("the AOV '" + names.back() + "' is not the image's size");
+    }
+    std::vector<ExrLayer> layers = {{"", {"R", "G", "B"}, &color}};
+    for (size_t i = 0; i < images.size(); ++i) {
+      const int c = images[i].channels;
+      std::vector<std::string> ch = c == 3 ? (names[i] == "normal" ? std::vector<std::string>{"X", "Y", "Z"}
+                                                                   : std::vector<std::string>{"R", "G", "B"})
+                                           : std::vector<std::string>{names[i] == "depth" ? "Z" : "Y"};
+      layers.push_back({names[i], ch, &images[i]});
+    }
+    try {
+      writeExr(path, layers, {{"vslcuts/params", params}, {"software", "vslcuts " VSLCUTS_VERSION}});
     } catch (const Error& e) {
       throw py::value_error(e.what());
     }
@@ -497,10 +609,16 @@ PYBIND11_MODULE(_vslcuts, m) {
   m.def("_compare", [](const py::array_t<float, py::array::c_style | py::array::forcecast>& t,
                        const py::array_t<float, py::array::c_style | py::array::forcecast>& r) {
     Image a = fromArray(t), b = fromArray(r);
+    // What the CLI's compare refuses (cli/commands_compare.cpp), said with the sizes.
     if (a.width != b.width || a.height != b.height || a.channels != b.channels)
-      throw py::value_error("the test and the reference differ in size");
+      throw py::value_error("compare(): the test is " + std::to_string(a.width) + "x" + std::to_string(a.height) + "x" +
+                            std::to_string(a.channels) + " but the reference is " + std::to_string(b.width) + "x" +
+                            std::to_string(b.height) + "x" + std::to_string(b.channels));
+    if (size_t n = countNonFinite(b))
+      throw py::value_error("compare(): " + std::to_string(n) + " NaN/Inf pixels in the reference");
     ImageMetrics m = compareImages(a, b);
     py::dict d;
+    d["test_non_finite_pixels"] = countNonFinite(a);
     d["relmse"] = m.relMse, d["rmse"] = m.rmse, d["mare"] = m.mare, d["ssim"] = m.ssim;
     d["mean_luminance_ratio"] = m.meanRatio;
     return d;

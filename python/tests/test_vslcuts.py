@@ -20,7 +20,7 @@ def test_methods_are_the_registry():
     assert "pt" in names and "vsl-cuts" in names and "vsl-tree" in names
     cuts = next(m for m in ms if m["name"] == "vsl-cuts")
     keys = {o["key"]: o for o in cuts["options"]}
-    assert keys["cut_error"]["type"] == "real" and keys["cut_error"]["default"] == "0.02"
+    assert keys["cut_error"]["type"] == "real" and keys["cut_error"]["default"] == 0.02
     assert "lights" in keys and "vsl_k" in keys and "rows" not in keys
     cli = json.loads(subprocess.run([CLI, "info", "--methods"], capture_output=True, text=True, check=True).stdout)
     assert cli == ms

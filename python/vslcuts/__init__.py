@@ -12,17 +12,107 @@ Method options are keywords named as the CLI's options with underscores (`cut_er
 reads. An unknown keyword is a TypeError; one the method does not use is a warning.
 """
 import json
+import math
+import numbers
 import os
 import sys
 import tempfile
+import warnings
 
-from ._vslcuts import SceneError, Scene, load_scene, methods, builtin_scenes, read_exr, write_exr, write_png
+try:
+    import numpy as np
+except ImportError as e:  # the module imports in any CPython 3.11, but its arrays need NumPy
+    raise ImportError("vslcuts needs NumPy, which %s does not have; the build targets the interpreter it found "
+                      "(Debian's /usr/bin/python3 with python3-numpy)" % sys.executable) from e
+
+from ._vslcuts import SceneError, Scene, Cancelled, builtin_scenes
 from . import _vslcuts
 
 _SAMPLER_DEFAULT = _vslcuts._default_sampler
+__version__ = _vslcuts.__version__
 
-__all__ = ["SceneError", "Scene", "Render", "load_scene", "render", "study", "plot_study", "methods",
-           "builtin_scenes", "compare", "read_exr", "write_exr", "write_png"]
+__all__ = ["SceneError", "Cancelled", "Scene", "Camera", "Render", "load_scene", "render", "study", "plot_study", "methods",
+           "builtin_scenes", "compare", "read_exr", "write_exr", "write_png", "__version__"]
+
+
+# Arguments are checked here, with Python's names and the CLI's ranges, before the core sees them:
+# a wrong type is a TypeError naming the argument, a value out of range a ValueError.
+def _path(name, v, function):
+    """A str or os.PathLike as a str."""
+    if isinstance(v, (str, os.PathLike)):
+        return os.fspath(v)
+    raise TypeError("%s(): %s must be a path (str or os.PathLike), not %s" % (function, name, type(v).__name__))
+
+
+def _int(name, v, lo, hi, function, note=""):
+    if isinstance(v, bool) or not isinstance(v, numbers.Integral):
+        raise TypeError("%s(): %s must be an integer, not %s (%r)" % (function, name, type(v).__name__, v))
+    v = int(v)
+    if not lo <= v <= hi:
+        raise ValueError("%s(): %s must be %s, got %d%s" % (
+            function, name, "at least %d" % lo if hi >= 2 ** 62 else "in [%d, %d]" % (lo, hi), v, note))
+    return v
+
+
+def _real(name, v, lo, hi, function, note=""):
+    if isinstance(v, bool) or not isinstance(v, numbers.Real):
+        raise TypeError("%s(): %s must be a number, not %s (%r)" % (function, name, type(v).__name__, v))
+    v = float(v)
+    if not (math.isfinite(v) and lo <= v <= hi):
+        raise ValueError("%s(): %s must be a finite number in [%g, %g], got %r%s" % (function, name, lo, hi, v, note))
+    return v
+
+
+def _plain(v):
+    """NumPy scalars (and lists of them) as Python's own bool, int and float."""
+    if isinstance(v, (list, tuple)):
+        return type(v)(_plain(x) for x in v)
+    item = getattr(v, "item", None)
+    if item is not None and type(v).__module__ == "numpy" and getattr(v, "ndim", 1) == 0:
+        return item()
+    return v
+
+
+def methods():
+    """The registered methods, each a dict (name, summary, options), each option a dict (key, name
+    as the CLI spells it, type, choices, default as a Python value, help): the CLI's registry."""
+    return _vslcuts.methods()
+
+
+def load_scene(scene, **options):
+    """Loads a glTF file (a str or os.PathLike), a built-in scene by name ("cornell_box", as
+    builtin_scenes() lists them) or "builtin:NAME". Keyword options are the CLI's scene options
+    (env_color, env, env_scale, env_rotate, light_sampler, solid_angle_min, max_texture_pixels,
+    default_light, allow_outside_paths). Raises FileNotFoundError or SceneError."""
+    path = _path("scene", scene, "load_scene")
+    if "env" in options and options["env"] is not None:
+        options["env"] = _path("env", options["env"], "load_scene")
+    options = {k: _plain(v) for k, v in options.items()}
+    if not path.startswith("builtin:") and not os.path.exists(path):
+        if path in builtin_scenes():
+            path = "builtin:" + path
+        elif os.path.basename(path) == path and not path.lower().endswith((".gltf", ".glb")):
+            raise FileNotFoundError("%s: no such file (built-in scenes: %s)" % (path, ", ".join(builtin_scenes())))
+    return _vslcuts.load_scene(path, **options)
+
+
+
+def read_exr(path, layers=False):
+    """The main RGB (or Y) layer of an EXR file as an (H, W, C) float32 array; with layers=True
+    a tuple (that array, {layer name: array} of the other layers, {attribute: text} of the
+    header's string attributes, e.g. "vslcuts/params"). Render.load gives a Render."""
+    path = _path("path", path, "read_exr")
+    return _vslcuts._read_exr_layers(path) if layers else _vslcuts.read_exr(path)
+
+
+def write_exr(path, rgb):
+    """Writes an (H, W, 3) or (H, W, 1) array as a float32 EXR."""
+    return _vslcuts.write_exr(_path("path", path, "write_exr"), rgb)
+
+
+def write_png(path, rgb, exposure=0.0):
+    """Writes a tone-mapped 8-bit PNG (exposure in stops, then sRGB)."""
+    return _vslcuts.write_png(_path("path", path, "write_png"), rgb, _real("exposure", exposure, -100, 100, "write_png"))
 
 
 class Render:
@@ -36,15 +126,89 @@ class Render:
         self.params = d["params"]
 
     def save(self, path, png=True, exposure=0.0):
-        """Writes the EXR (and a tone-mapped PNG beside it, as the CLI does)."""
-        write_exr(path, self.rgb)
+        """Writes the EXR as the CLI does: RGB, the AOV layers, and the parameters in its header
+        (`vslcuts/params`); and a tone-mapped PNG beside it. Render.load reads it back."""
+        path = _path("path", path, "save")
+        _vslcuts._write_render(path, self.rgb, self.aovs, json.dumps(self.params))
         if png:
             base = path[:-4] if path.lower().endswith(".exr") else path
             write_png(base + ".png", self.rgb, exposure)
 
+    @classmethod
+    def load(cls, path):
+        """A render from an EXR that `vslcuts render` or Render.save wrote: .rgb, .aovs (its
+        other layers), .params (its header's record; {} without one) and .stats ({}: the EXR
+        does not hold them)."""
+        rgb, aovs, attributes = _vslcuts._read_exr_layers(_path("path", path, "Render.load"))
+        try:
+            params = json.loads(attributes.get("vslcuts/params", "{}"))
+        except ValueError:
+            params = {}
+        return cls({"rgb": rgb, "aovs": aovs, "stats": {}, "params": params if isinstance(params, dict) else {}})
+
+    def _repr_png_(self):
+        """The tone-mapped image as PNG bytes, for inline display in a notebook."""
+        with tempfile.TemporaryDirectory(prefix="vslcuts-png-") as tmp:
+            path = os.path.join(tmp, "render.png")
+            write_png(path, self.rgb)
+            with open(path, "rb") as f:
+                return f.read()
+
     def __repr__(self):
         h, w, _ = self.rgb.shape
         return "<vslcuts.Render %s %dx%d, %d spp>" % (self.params.get("method"), w, h, self.params.get("spp", 0))
+
+
+class Camera:
+    """A pinhole camera for render(camera=...), in glTF's conventions (it looks down its -Z, +Y
+    up): Camera(position, target, up=(0, 1, 0), yfov_degrees=45), or Camera.from_matrix(m) with
+    m the 4x4 camera-to-world matrix (NumPy, rows as printed: m[:3, 3] is the position).
+    aspect_ratio 0 takes the image's. The light sampler's pilot keeps the choice it made for the
+    scene's own camera."""
+
+    def __init__(self, position, target, up=(0.0, 1.0, 0.0), yfov_degrees=45.0, aspect_ratio=0.0):
+        p, t, u = (np.asarray(_plain(v), dtype=np.float64).reshape(3) for v in (position, target, up))
+        f = t - p
+        if not np.all(np.isfinite(np.concatenate([p, t, u]))) or np.linalg.norm(f) == 0:
+            raise ValueError("Camera(): position and target must be finite and apart")
+        f /= np.linalg.norm(f)
+        r = np.cross(f, u)
+        if np.linalg.norm(r) < 1e-9:
+            raise ValueError("Camera(): up must not be parallel to the view direction")
+        r /= np.linalg.norm(r)
+        m = np.eye(4)
+        m[:3, 0], m[:3, 1], m[:3, 2], m[:3, 3] = r, np.cross(r, f), -f, p
+        self._set(m, yfov_degrees, aspect_ratio)
+
+    @classmethod
+    def from_matrix(cls, matrix, yfov_degrees=45.0, aspect_ratio=0.0):
+        c = cls.__new__(cls)
+        m = np.asarray(matrix, dtype=np.float64)
+        if m.shape != (4, 4) or not np.all(np.isfinite(m)):
+            raise ValueError("Camera.from_matrix(): a finite 4x4 matrix, got shape %s" % (m.shape,))
+        c._set(m, yfov_degrees, aspect_ratio)
+        return c
+
+    @classmethod
+    def of_scene(cls, scene):
+        """The scene's own camera (as it renders without one)."""
+        cam = scene.info["camera"]
+        m = np.asarray(cam["matrix"], dtype=np.float64).reshape(4, 4).T  # stored column-major
+        return cls.from_matrix(m, cam["yfov_degrees"], cam["aspect_ratio"])
+
+    def _set(self, m, yfov_degrees, aspect_ratio):
+        self.matrix = m
+        self.yfov_degrees = _real("yfov_degrees", _plain(yfov_degrees), 1e-3, 179.0, "Camera")
+        self.aspect_ratio = _real("aspect_ratio", _plain(aspect_ratio), 0.0, 1e4, "Camera")
+
+    def _native(self):
+        # Column-major float32 values (glTF's node matrix order), the field of view in radians
+        # as float32 of the float64, as the glTF loader reads them.
+        cols = [float(np.float32(v)) for v in self.matrix.T.reshape(16)]
+        return cols, float(np.float32(math.radians(self.yfov_degrees))), float(self.aspect_ratio)
+
+    def __repr__(self):
+        return "<vslcuts.Camera at (%.3g, %.3g, %.3g), %.3g degrees>" % (tuple(self.matrix[:3, 3]) + (self.yfov_degrees,))
 
 
 def _quiet(quiet, progress):
@@ -57,25 +221,60 @@ def _quiet(quiet, progress):
 
 
 def render(scene, method="auto", *, width=0, height=0, spp=0, time=0.0, iterations=0, radius_alpha=0.3,
-           seed=0, sampler=None, threads=0, aovs=False, quiet=None, progress=None, max_memory=0, **options):
+           seed=0, sampler=None, threads=0, max_depth=-1, rr_depth=3, aovs=False, quiet=None, progress=None,
+           cancel=None, camera=None, max_memory=0, **options):
     """Renders `scene` (a Scene or a path / builtin:NAME) with `method` (default "auto": per image
     tile the path tracer or VSL cuts, whichever a pilot measures the most efficient); returns a Render.
 
     The defaults are the CLI's: width/height 0 (512 on the long side), spp 0 (the method's), seed 0,
     sampler None (the CLI's --sampler default; "sobol" or "independent");
     time > 0: a time budget (progressive for a many-light method, as `render --time`);
-    iterations > 1: that many light sets (progressive). progress=fn(done, total) is called
-    at most every 0.2 s and at the end (an exception it raises is raised when the render
-    returns); otherwise a bar goes to stderr when it is a terminal, and nothing with quiet=True.
+    iterations > 1: that many light sets (progressive); max_depth the longest path (pbrt's
+    meaning, 1: direct light only; -1 unlimited) and rr_depth where Russian roulette starts, as
+    --max-depth and --rr-depth. progress=fn(done, total) is called at most every 0.2 s and at
+    the end; otherwise a bar goes to stderr when it is a terminal, and nothing with quiet=True.
+
+    Stopping early: cancel=a threading.Event (anything with is_set()) set from any thread, or a
+    progress callback that returns False, stops the render within about a tile, and render()
+    returns the image so far with stats["interrupted"] True (as the CLI writes its partial
+    image); stopped before the first pass, while the lights are prepared, it raises Cancelled.
+    An exception the callback raises also stops it, and is raised. Ctrl-C stops it and raises
+    KeyboardInterrupt. Stopping is process-wide: it stops every render running at that moment.
+    camera=a vslcuts.Camera renders through it in place of the scene's (renders of one Scene
+    with their own cameras then run one at a time).
     max_memory > 0 (bytes) lowers the limit of the memory estimate (MemoryError above it). The
-    GIL is released while rendering, and Ctrl-C stops it (KeyboardInterrupt). The arrays are the
-    renderer's own buffers, handed over without a copy."""
+    GIL is released while rendering. The arrays are the renderer's own buffers, handed over
+    without a copy."""
+    f = "render"
     if not isinstance(scene, Scene):
-        scene = load_scene(str(scene))
-    return Render(_vslcuts._render(scene, method, width, height, spp, float(time), iterations, float(radius_alpha),
-                                   seed, _SAMPLER_DEFAULT if sampler is None else str(sampler), threads, aovs,
-                                   _quiet(quiet, progress), progress, float(max_memory),
-                                   **options))
+        scene = load_scene(scene)
+    if not isinstance(method, str):
+        raise TypeError("render(): method must be a str, not %s" % type(method).__name__)
+    width = _int("width", _plain(width), 0, 1 << 15, f, " (0: 512 on the long side)")
+    height = _int("height", _plain(height), 0, 1 << 15, f, " (0: from width and the camera's aspect)")
+    spp = _int("spp", _plain(spp), 0, 1 << 24, f, " (0: the method's default)")
+    time = _real("time", _plain(time), 0.0, 1e7, f, " (seconds; 0: no budget)")
+    iterations = _int("iterations", _plain(iterations), 0, 1 << 20, f)
+    radius_alpha = _real("radius_alpha", _plain(radius_alpha), 1e-3, 0.999, f)
+    seed = _int("seed", _plain(seed), 0, 2 ** 64 - 1, f)
+    threads = _int("threads", _plain(threads), 0, 4096, f, " (0: all cores)")
+    max_depth = _int("max_depth", _plain(max_depth), -1, _vslcuts._max_bounces, f, " (-1: unlimited)")
+    rr_depth = _int("rr_depth", _plain(rr_depth), 1, 1 << 20, f)
+    max_memory = _real("max_memory", _plain(max_memory), 0.0, 1e18, f, " (bytes; 0: the default limit)")
+    sampler = _SAMPLER_DEFAULT if sampler is None else sampler
+    if sampler not in ("sobol", "independent"):
+        raise ValueError("render(): sampler must be 'sobol' or 'independent', got %r" % (sampler,))
+    if progress is not None and not callable(progress):
+        raise TypeError("render(): progress must be callable fn(done, total), not %s" % type(progress).__name__)
+    if cancel is not None and not callable(getattr(cancel, "is_set", None)):
+        raise TypeError("render(): cancel must be a threading.Event (anything with is_set()), not %s" %
+                        type(cancel).__name__)
+    if camera is not None and not isinstance(camera, Camera):
+        raise TypeError("render(): camera must be a vslcuts.Camera, not %s" % type(camera).__name__)
+    options = {k: _plain(v) for k, v in options.items()}
+    return Render(_vslcuts._render(scene, method, width, height, spp, time, iterations, radius_alpha, seed, sampler,
+                                   threads, max_depth, rr_depth, bool(aovs), _quiet(quiet, progress), progress, cancel,
+                                   max_memory, None if camera is None else camera._native(), **options))
 
 
 def study(scene, reference, *, methods=None, out=None, pt_times=None, lights=None, spps=None, progressive_time=0.0,
@@ -92,6 +291,26 @@ def study(scene, reference, *, methods=None, out=None, pt_times=None, lights=Non
     installed, relmse_vs_time.png is drawn by vslcuts.plot); None keeps them nowhere.
     progressive_time > 0 adds a progressive run per many-light configuration. make_reference > 0
     renders a missing reference for that many seconds at width x height. Ctrl-C stops it."""
+    if isinstance(reference, np.ndarray):
+        # An array reference: written as an EXR for the study's runs to compare against.
+        if out is None:
+            with tempfile.TemporaryDirectory(prefix="vslcuts-study-") as tmp:
+                return study(scene, reference, methods=methods, out=tmp, pt_times=pt_times, lights=lights, spps=spps,
+                             progressive_time=progressive_time, width=width, height=height,
+                             radius_alpha=radius_alpha, seed=seed, threads=threads, quiet=quiet, plot=False, **options)
+        os.makedirs(_path("out", out, "study"), exist_ok=True)
+        path = os.path.join(os.fspath(out), "reference.exr")
+        write_exr(path, reference)
+        reference = path
+    reference = _path("reference", reference, "study")
+    if os.path.exists(reference) and (width or height):
+        warnings.warn("study(): width and height size a reference made here; the existing reference's size is used")
+        width = height = 0
+    if out is not None:
+        out = _path("out", out, "study")
+    if not isinstance(scene, Scene):
+        scene = _path("scene", scene, "study")
+    options = {k: _plain(v) for k, v in options.items()}
     if not make_reference and not os.path.exists(reference):
         raise FileNotFoundError(reference + ": no such file")
     if out is None:
@@ -136,8 +355,8 @@ def _plot_report(result, out):
 
 def compare(test, reference):
     """The CLI's metrics (relmse, rmse, mare, ssim, mean_luminance_ratio) of two arrays or EXR paths."""
-    t = read_exr(test) if isinstance(test, str) else test
-    r = read_exr(reference) if isinstance(reference, str) else reference
+    t = read_exr(test) if isinstance(test, (str, os.PathLike)) else test
+    r = read_exr(reference) if isinstance(reference, (str, os.PathLike)) else reference
     return _vslcuts._compare(t, r)
 
 
