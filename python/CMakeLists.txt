@@ -12,7 +12,7 @@ if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
 endif()
 set(VSLCUTS_PY_DIR ${CMAKE_BINARY_DIR}/python/vslcuts)
 set_target_properties(_vslcuts PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${VSLCUTS_PY_DIR})
-foreach(py __init__.py plot.py)
+foreach(py __init__.py plot.py scene_dict.py)
   configure_file(vslcuts/${py} ${VSLCUTS_PY_DIR}/${py} COPYONLY)
 endforeach()
 # The type stub, generated from the registry once the module links (make_stub.py never fails).
@@ -26,7 +26,7 @@ add_custom_command(TARGET _vslcuts POST_BUILD
 set(VSLCUTS_PYTHON_INSTALL_DIR "lib/python3/dist-packages" CACHE STRING
     "Where `cmake --install` puts the Python package, relative to the prefix")
 install(TARGETS _vslcuts LIBRARY DESTINATION ${VSLCUTS_PYTHON_INSTALL_DIR}/vslcuts)
-install(FILES vslcuts/__init__.py vslcuts/plot.py ${VSLCUTS_PY_DIR}/__init__.pyi
+install(FILES vslcuts/__init__.py vslcuts/plot.py vslcuts/scene_dict.py ${VSLCUTS_PY_DIR}/__init__.pyi
         DESTINATION ${VSLCUTS_PYTHON_INSTALL_DIR}/vslcuts OPTIONAL)
 
 if(VSLCUTS_BUILD_TESTS)

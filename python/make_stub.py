@@ -25,12 +25,36 @@ class Scene:
     @property
     def info(self) -> Dict[str, Any]: ...
 
+class Camera:
+    matrix: np.ndarray
+    yfov_degrees: float
+    aspect_ratio: float
+    def __init__(self, position: Sequence[float], target: Sequence[float], up: Sequence[float] = ...,
+                 yfov_degrees: float = ..., aspect_ratio: float = ...) -> None: ...
+    @classmethod
+    def from_matrix(cls, matrix: Any, yfov_degrees: float = ..., aspect_ratio: float = ...) -> "Camera": ...
+    @classmethod
+    def of_scene(cls, scene: Scene) -> "Camera": ...
+
+class LightSet:
+    positions: np.ndarray
+    normals: np.ndarray
+    flux: np.ndarray
+    radii: np.ndarray
+    depth: np.ndarray
+    identity: Dict[str, Any]
+    paths: int
+    seconds: float
+    def __len__(self) -> int: ...
+
 class Render:
     rgb: np.ndarray
     aovs: Dict[str, np.ndarray]
     stats: Dict[str, Any]
     params: Dict[str, Any]
     def save(self, path: Path, png: bool = ..., exposure: float = ...) -> None: ...
+    @classmethod
+    def load(cls, path: Path) -> "Render": ...
     def _repr_png_(self) -> bytes: ...
 
 def load_scene(scene: Path, *, env_color: Optional[Sequence[float]] = ..., env: Optional[Path] = ...,
@@ -38,10 +62,13 @@ def load_scene(scene: Path, *, env_color: Optional[Sequence[float]] = ..., env: 
                light_sampler: Literal['auto', 'power', 'tree'] = ..., solid_angle_min: Optional[float] = ...,
                max_texture_pixels: Optional[int] = ...,
                default_light: bool = ..., allow_outside_paths: bool = ...) -> Scene: ...
+def load_dict(scene: Dict[str, Any], **options: Any) -> Scene: ...
+def trace_lights(scene: Union[Scene, Path], count: int = ..., kind: Literal['vsl', 'vpl'] = ..., *, seed: int = ...,
+                 max_depth: int = ..., rr_depth: int = ..., threads: int = ..., **options: Any) -> LightSet: ...
 def methods() -> List[Dict[str, Any]]: ...
 def builtin_scenes() -> List[str]: ...
 def compare(test: Union[np.ndarray, Path], reference: Union[np.ndarray, Path]) -> Dict[str, float]: ...
-def read_exr(path: Path) -> np.ndarray: ...
+def read_exr(path: Path, layers: bool = ...) -> Any: ...
 def write_exr(path: Path, rgb: np.ndarray) -> None: ...
 def write_png(path: Path, rgb: np.ndarray, exposure: float = ...) -> None: ...
 '''
@@ -75,9 +102,10 @@ def render(scene: Union[Scene, Path], method: str = ..., *, width: int = ..., he
            sampler: Optional[Literal['sobol', 'independent']] = ..., threads: int = ..., max_depth: int = ...,
            rr_depth: int = ..., aovs: bool = ..., quiet: Optional[bool] = ...,
            progress: Optional[Callable[[int, int], Any]] = ..., cancel: Any = ...,
+           camera: Optional[Camera] = ..., light_set: Optional[LightSet] = ...,
            max_memory: float = ...%s) -> Render: ...
 
-def study(scene: Union[Scene, Path], reference: Path, *, methods: Optional[Sequence[str]] = ..., out: Optional[Path] = ...,
+def study(scene: Union[Scene, Path], reference: Union[Path, np.ndarray], *, methods: Optional[Sequence[str]] = ..., out: Optional[Path] = ...,
           pt_times: Optional[Sequence[float]] = ..., lights: Optional[Sequence[int]] = ...,
           spps: Optional[Sequence[int]] = ..., progressive_time: float = ..., make_reference: float = ...,
           width: int = ..., height: int = ..., radius_alpha: float = ..., seed: int = ..., threads: int = ...,

@@ -378,31 +378,90 @@ DirectPlan directPlan(const Scene& scene, const MethodParams& p) {
   return plan;
 }
 
+namespace {
+
+// The light tracing of a many-light method: its trace parameters with the path's depth and the
+// sharp-lobe rules applied (p is updated as makeIntegrator goes on with it), and their identity.
+struct TracePlan {
+  LightTraceParams trace;
+  float sharpOption = 0;
+  bool sharp = false;
+  SharpCaustics caustics = SharpCaustics::Path;
+  nlohmann::json identity;
+};
+
+TracePlan planTrace(const Scene& scene, MethodParams& p, const MethodInfo& info) {
+  TracePlan t;
+  p.trace.maxDepth = p.path.maxDepth;
+  // The sharp lobes' paths only where a material may have one: other scenes render the plain method.
+  t.sharpOption = p.trace.sharpAlpha;
+  t.sharp = mayHaveSharpLobes(scene, p.trace.sharpAlpha);
+  if (!t.sharp) p.trace.sharpAlpha = 0;
+  // With caustics carried by lights, the lights keep their sharp lobes (only receivers split).
+  t.caustics = p.many.sharpCaustics;
+  if (t.caustics == SharpCaustics::Auto) t.caustics = info.kind->needsRadii ? SharpCaustics::Lights : SharpCaustics::Path;
+  t.trace = p.trace;
+  if (t.caustics == SharpCaustics::Lights) t.trace.sharpAlpha = 0;
+  t.identity = {{"kind", info.kind->name}, {"lights", t.trace.count}, {"seed", t.trace.seed},
+                {"max_depth", t.trace.maxDepth}, {"rr_depth", t.trace.rrDepth}, {"sharp_alpha", t.trace.sharpAlpha}};
+  if (info.kind->needsRadii)
+    t.identity["radius"] = {{"k", p.radius.k}, {"scale", p.radius.resolvedScale()}, {"rmin", p.radius.rMin},
+                            {"rmax", p.radius.rMax}, {"shrink", p.radius.shrink}};
+  return t;
+}
+
+}  // namespace
+
+std::shared_ptr<const TracedLights> traceMethodLights(const Scene& scene, const MethodParams& params) {
+  MethodParams p = params;
+  const MethodInfo& info = methodInfo(p.method);
+  if (!info.kind || info.automatic)
+    throw InputError(p.method, "traces no virtual lights of its own: a light set is for a many-light method");
+  TracePlan plan = planTrace(scene, p, info);
+  auto t = std::make_shared<TracedLights>();
+  t->set = traceVirtualLights(scene, plan.trace);
+  if (info.kind->needsRadii) {
+    t->radius = assignVslRadii(t->set.lights, p.radius, scene.bounds().diagonal(), p.trace.threads);
+    t->radii = true;
+  }
+  t->identity = plan.identity;
+  return t;
+}
+
 std::unique_ptr<Integrator> makeIntegrator(const Scene& scene, MethodParams p, nlohmann::json* stats) {
   const MethodInfo& info = methodInfo(p.method);
   if (!info.kind) return std::make_unique<PathTracer>(p.path);
   if (info.automatic) return makeTiledIntegrator(scene, chooseEstimators(scene, p, kDefaultRadiusAlpha), p, stats);
-  p.trace.maxDepth = p.path.maxDepth;
-  // The sharp lobes' paths only where a material may have one: other scenes render the plain method.
-  const float sharpOption = p.trace.sharpAlpha;
-  const bool sharp = mayHaveSharpLobes(scene, p.trace.sharpAlpha);
-  if (!sharp) p.trace.sharpAlpha = 0;
+  const TracePlan plan = planTrace(scene, p, info);
+  const float sharpOption = plan.sharpOption;
+  const bool sharp = plan.sharp;
+  const SharpCaustics caustics = plan.caustics;
   const bool delta = p.many.deltaPaths && mayHaveDeltaLobes(scene);
   // Checked (and counted, so the light set is allocated once) before any light is traced.
   const DirectPlan direct = directPlan(scene, p);
   p.trace.reserveExtra = direct.lights();
-  // With caustics carried by lights, the lights keep their sharp lobes (only receivers split).
-  SharpCaustics caustics = p.many.sharpCaustics;
-  if (caustics == SharpCaustics::Auto) caustics = info.kind->needsRadii ? SharpCaustics::Lights : SharpCaustics::Path;
-  LightTraceParams trace = p.trace;
-  if (caustics == SharpCaustics::Lights) trace.sharpAlpha = 0;
-  VirtualLightSet set = traceVirtualLights(scene, trace);
+  LightTraceParams trace = plan.trace;
+  trace.reserveExtra = p.trace.reserveExtra;
+  VirtualLightSet set;
+  bool haveRadii = false;  // the shared set's radii, where this method's set is that set
+  if (p.traced) {
+    // Lights traced beforehand: the very set this method would trace, or refused.
+    if (p.traced->identity != plan.identity)
+      throw InputError(p.method, "the light set was traced as " + p.traced->identity.dump() + ", this method traces " +
+                                     plan.identity.dump());
+    set = p.traced->set;
+    set.lights.reserve(set.lights.size() + trace.reserveExtra);
+    haveRadii = p.traced->radii;
+  } else {
+    set = traceVirtualLights(scene, trace);
+  }
   nlohmann::json st = {{"lights", set.lights.size()},
                        {"light_paths", set.paths},
                        {"light_rays", set.rays},
                        {"bytes_per_light_record", sizeof(VirtualLight)},  // the light alone; see "memory"
                        {"time_generation", set.seconds},
                        {"glossy_lights", set.anyGlossy},
+                       {"shared_light_set", p.traced != nullptr},
                        {"warnings", nlohmann::json::array()}};
   if (set.lights.empty() && p.trace.count > 0 && p.path.maxDepth != 0 && p.path.maxDepth != 1)
     st["warnings"].push_back("no light path stored a virtual light (only delta surfaces or nothing hit?)");
@@ -420,10 +479,11 @@ std::unique_ptr<Integrator> makeIntegrator(const Scene& scene, MethodParams p, n
                      set.lights.end());
     st["first_bounce"] = {{"mode", "trace"}, {"dropped_depth1_lights", before - set.lights.size()}};
     st["lights"] = set.lights.size();
+    haveRadii = false;  // the radii of the set that remains
   }
   RadiusStats rs;
   if (info.kind->needsRadii) {
-    rs = assignVslRadii(set.lights, p.radius, scene.bounds().diagonal(), p.trace.threads);
+    rs = haveRadii ? p.traced->radius : assignVslRadii(set.lights, p.radius, scene.bounds().diagonal(), p.trace.threads);
     st["radius"] = {{"min", rs.min}, {"median", rs.median}, {"max", rs.max},
                     {"clamp_min", rs.rMin}, {"clamp_max", rs.rMax}, {"k", p.radius.k},
                     {"scale", p.radius.resolvedScale()}};

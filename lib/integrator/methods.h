@@ -72,6 +72,8 @@ struct ManyLightParams {
   float gatherProbability = 1;
 };
 
+struct TracedLights;
+
 struct MethodParams {
   std::string method = "pt";
   PathParams path;
@@ -91,7 +93,24 @@ struct MethodParams {
   // The options of rows in files of their own (RowValue, method_option.h), by name: what was
   // set; an option absent here has its row's default.
   std::map<std::string, double> rowValues;
+  // Lights traced beforehand (traceMethodLights) for the many-light methods to use in place of
+  // tracing their own: several gatherers on one set. Null: each traces its own.
+  std::shared_ptr<const TracedLights> traced;
 };
+
+// A many-light method's traced lights before its gatherer sees them (and, for VSLs, their
+// radii): what makeIntegrator would trace for `identity`'s parameters, shared by renders of
+// methods whose tracing is the same (the light kind, count, seed, depths, sharp-lobe rule and
+// radius parameters; identity holds them as JSON).
+struct TracedLights {
+  VirtualLightSet set;
+  bool radii = false;  // VSL radii assigned (the set of a VSL method)
+  RadiusStats radius;
+  nlohmann::json identity;
+};
+// Traces the lights that makeIntegrator traces for a many-light method `params.method`
+// (InputError for the path tracer and `auto`).
+std::shared_ptr<const TracedLights> traceMethodLights(const Scene& scene, const MethodParams& params);
 
 struct LightKindInfo {
   std::string name;

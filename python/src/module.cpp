@@ -6,6 +6,7 @@
 #include <pybind11/stl.h>
 
 #include <atomic>
+#include <cstddef>
 #include <chrono>
 #include <cmath>
 #include <csignal>
@@ -267,11 +268,75 @@ std::string optionText(const py::handle& v) {
   return py::str(v).cast<std::string>();
 }
 
+// A method's parameters from its name and keyword options (the registry rows); unused ones warn.
+MethodParams methodParams(const std::string& method, const py::kwargs& options, const char* function) {
+  MethodParams mp;
+  try {
+    mp.method = method;
+    methodInfo(method);
+  } catch (const Error& e) {
+    throw py::value_error(e.what());
+  }
+  const MethodInfo& info = methodInfo(method);
+  py::list warnings;
+  for (auto item : options) {
+    const std::string key = py::str(item.first);
+    const MethodOption* found = &optionForKeyword(key, function);
+    try {
+      found->parse(mp, optionText(item.second));
+    } catch (const Error& e) {
+      throw py::value_error(e.what());
+    }
+    if (!info.usesOption(found->name)) warnings.append(key + " has no effect with method " + method);
+  }
+  for (const auto& w : warnings) py::module_::import("warnings").attr("warn")(w);
+  return mp;
+}
+
+// vslcuts.trace_lights: a method's traced lights (methods.h, TracedLights), for renders with
+// other gatherers; the arrays are read-only views of the lights, kept alive by the set.
+struct PyLightSet {
+  std::shared_ptr<const TracedLights> traced;
+  std::shared_ptr<Scene> scene;
+};
+
+// A field of every light, as a strided view: field(light) is its address in a light.
+template <class Field>
+py::array lightField(const py::object& self, Field field, int width) {
+  const PyLightSet& l = self.cast<const PyLightSet&>();
+  const auto& v = l.traced->set.lights;
+  const char* base = v.empty() ? nullptr : reinterpret_cast<const char*>(field(v[0]));
+  py::array a = width == 0 ? py::array(py::dtype::of<float>(), {v.size()}, {sizeof(VirtualLight)}, base, self)
+                           : py::array(py::dtype::of<float>(), {v.size(), size_t(width)},
+                                       {sizeof(VirtualLight), sizeof(float)}, base, self);
+  py::detail::array_proxy(a.ptr())->flags &= ~py::detail::npy_api::NPY_ARRAY_WRITEABLE_;
+  return a;
+}
+
+PyLightSet traceLightsPy(const PyScene& s, const std::string& method, uint64_t seed, int threads, int maxDepth,
+                         int rrDepth, const py::kwargs& options) {
+  MethodParams mp = methodParams(method, options, "trace_lights");
+  mp.path.maxDepth = maxDepth;
+  mp.path.rrDepth = rrDepth;
+  mp.trace.seed = seed;
+  mp.trace.threads = threads;
+  PyLightSet l;
+  l.scene = s.scene;
+  try {
+    py::gil_scoped_release release;
+    std::shared_lock<std::shared_mutex> shared(*s.cameraLock);
+    l.traced = traceMethodLights(*s.scene, mp);
+  } catch (const Error& e) {
+    throw py::value_error(e.what());
+  }
+  return l;
+}
+
 // The Python layer (vslcuts/__init__.py) has checked the arguments' types and ranges.
 py::dict renderScene(const PyScene& s, const std::string& method, int width, int height, int spp, double time,
                 int iterations, double radiusAlpha, uint64_t seed, const std::string& sampler, int threads, int maxDepth,
                 int rrDepth, bool aovs, bool quiet, const py::object& progress, const py::object& cancel,
-                double maxMemory, const py::object& camera, const py::kwargs& options) {
+                double maxMemory, const py::object& camera, const py::object& lightSet, const py::kwargs& options) {
   // camera: None, or (16 floats column-major, yfov radians, aspect ratio or 0), checked by the
   // Python layer (vslcuts.Camera).
   std::optional<Camera> own;
@@ -285,26 +350,19 @@ py::dict renderScene(const PyScene& s, const std::string& method, int width, int
     c.aspectRatio = std::get<2>(t);
     own = c;
   }
-  MethodParams mp;
-  try {
-    mp.method = method;
-    methodInfo(method);
-  } catch (const Error& e) {
-    throw py::value_error(e.what());
+  MethodParams mp = methodParams(method, options, "render");
+  if (!lightSet.is_none()) {
+    // The lights traced beforehand: their count and seed are the set's; the rest must match
+    // (makeIntegrator refuses a set this method would not have traced).
+    const PyLightSet& ls = lightSet.cast<const PyLightSet&>();
+    if (ls.scene != s.scene) throw py::value_error("render(): light_set was traced on another scene");
+    if (!methodInfo(method).kind || methodInfo(method).automatic)
+      throw py::value_error("render(): light_set is for a many-light method, not '" + method + "'");
+    if (iterations > 1) throw py::value_error("render(): light_set is one light set: iterations must be 0 or 1");
+    iterations = 1;
+    mp.trace.count = ls.traced->identity["lights"].get<size_t>();
+    mp.traced = ls.traced;
   }
-  const MethodInfo& info = methodInfo(method);
-  py::list warnings;
-  for (auto item : options) {
-    const std::string key = py::str(item.first);
-    const MethodOption* found = &optionForKeyword(key, "render");
-    try {
-      found->parse(mp, optionText(item.second));
-    } catch (const Error& e) {
-      throw py::value_error(e.what());
-    }
-    if (!info.usesOption(found->name)) warnings.append(key + " has no effect with method " + method);
-  }
-  for (const auto& w : warnings) py::module_::import("warnings").attr("warn")(w);
   RenderParams rp;
   rp.width = width;
   rp.height = height;
@@ -324,7 +382,7 @@ py::dict renderScene(const PyScene& s, const std::string& method, int width, int
   rp.progress = reporter.callback();
   mp.path.maxDepth = maxDepth;
   mp.path.rrDepth = rrDepth;
-  mp.trace.seed = seed;
+  mp.trace.seed = mp.traced ? mp.traced->identity["seed"].get<uint64_t>() : seed;
   mp.trace.threads = threads;
   mp.quiet = quiet;
   // The CLI's defaults and rules (integrator/run.h): 512 on the long side at the camera's
@@ -535,7 +593,33 @@ PYBIND11_MODULE(_vslcuts, m) {
   m.def("_render", &renderScene, py::arg("scene"), py::arg("method"), py::arg("width"), py::arg("height"),
         py::arg("spp"), py::arg("time"), py::arg("iterations"), py::arg("radius_alpha"), py::arg("seed"),
         py::arg("sampler"), py::arg("threads"), py::arg("max_depth"), py::arg("rr_depth"), py::arg("aovs"),
-        py::arg("quiet"), py::arg("progress"), py::arg("cancel"), py::arg("max_memory"), py::arg("camera"));
+        py::arg("quiet"), py::arg("progress"), py::arg("cancel"), py::arg("max_memory"), py::arg("camera"),
+        py::arg("light_set"));
+  py::class_<PyLightSet>(m, "LightSet")
+      .def("__len__", [](const PyLightSet& l) { return l.traced->set.lights.size(); })
+      .def_property_readonly("identity", [](const PyLightSet& l) { return fromJson(l.traced->identity); })
+      .def_property_readonly("paths", [](const PyLightSet& l) { return l.traced->set.paths; })
+      .def_property_readonly("seconds", [](const PyLightSet& l) { return l.traced->set.seconds; })
+      .def_property_readonly("positions", [](py::object self) { return lightField(self, [](const VirtualLight& v) { return &v.p; }, 3); })
+      .def_property_readonly("normals", [](py::object self) {
+        return lightField(self, [](const VirtualLight& v) { return &v.frame.n; }, 3);
+      })
+      .def_property_readonly("flux", [](py::object self) { return lightField(self, [](const VirtualLight& v) { return &v.flux; }, 3); })
+      .def_property_readonly("radii", [](py::object self) { return lightField(self, [](const VirtualLight& v) { return &v.radius; }, 0); })
+      .def_property_readonly("depth", [](py::object self) {
+        const PyLightSet& l = self.cast<const PyLightSet&>();
+        const auto& v = l.traced->set.lights;
+        py::array a(py::dtype::of<uint16_t>(), {v.size()}, {sizeof(VirtualLight)},
+                    v.empty() ? nullptr : reinterpret_cast<const char*>(&v[0].depth), self);
+        py::detail::array_proxy(a.ptr())->flags &= ~py::detail::npy_api::NPY_ARRAY_WRITEABLE_;
+        return a;
+      })
+      .def("__repr__", [](const PyLightSet& l) {
+        return "<vslcuts.LightSet " + l.traced->identity["kind"].get<std::string>() + ", " +
+               std::to_string(l.traced->set.lights.size()) + " lights>";
+      });
+  m.def("_trace_lights", &traceLightsPy, py::arg("scene"), py::arg("method"), py::arg("seed"), py::arg("threads"),
+        py::arg("max_depth"), py::arg("rr_depth"));
   m.def("_study", &runStudyPy, py::arg("scene"), py::arg("reference"), py::arg("make_reference"), py::arg("width"),
         py::arg("height"), py::arg("methods"), py::arg("pt_times"), py::arg("lights"), py::arg("spps"),
         py::arg("progressive_time"), py::arg("radius_alpha"), py::arg("seed"), py::arg("threads"), py::arg("quiet"),

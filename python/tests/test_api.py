@@ -237,3 +237,157 @@ def test_the_camera_override(tmp_path):
         vslcuts.render(scene, "pt", width=4, height=4, spp=1, camera=(0, 0, 0))
     with pytest.raises(ValueError, match="up must not be parallel"):
         vslcuts.Camera((0, 0, 0), (0, 1, 0))
+
+
+def _box_dict():
+    # A floor, a back wall and an emitting quad under the ceiling; a point, a spot pointing down
+    # and a directional light; a camera; a blue-grey sky.
+    quad = np.array([[0, 1, 2], [0, 2, 3]], np.uint32)
+    return {
+        "meshes": [
+            {"positions": np.array([[-1, 0, -1], [-1, 0, 1], [1, 0, 1], [1, 0, -1]], np.float32), "indices": quad,
+             "material": "floor"},
+            {"positions": np.array([[-1, 0, -1], [1, 0, -1], [1, 2, -1], [-1, 2, -1]], np.float32), "indices": quad,
+             "material": "metal"},
+            {"positions": np.array([[-0.3, 1.9, -0.3], [0.3, 1.9, -0.3], [0.3, 1.9, 0.3], [-0.3, 1.9, 0.3]],
+                                   np.float32), "indices": quad, "material": "lamp"},
+        ],
+        "materials": {"floor": {"base_color": (0.7, 0.6, 0.5), "ior": 1.0},
+                      "metal": {"base_color": (0.9, 0.9, 0.9), "metallic": 1.0, "roughness": 0.3},
+                      "lamp": {"base_color": (0, 0, 0), "emission": (4.0, 3.5, 3.0)}},
+        "lights": [{"type": "point", "position": (0.5, 1.0, 0.5), "intensity": 0.5},
+                   {"type": "spot", "position": (-0.5, 1.5, 0.0), "direction": (0, -1, 0), "intensity": 2.0,
+                    "inner_cone_degrees": 10, "outer_cone_degrees": 30},
+                   {"type": "directional", "direction": (0, -1, 0), "intensity": 0.3, "color": (1, 0.9, 0.8)}],
+        "camera": {"position": (0, 1, 3), "target": (0, 0.7, 0), "yfov_degrees": 50},
+    }
+
+
+def _box_gltf(path):
+    # The same scene written by hand as glTF: packed buffers, quaternions, the camera's matrix.
+    import base64
+    import math
+    import struct
+    d = _box_dict()
+    data, views, accessors, meshes, nodes = bytearray(), [], [], [], []
+    mats = {"floor": 0, "metal": 1, "lamp": 2}
+    for i, m in enumerate(d["meshes"]):
+        p = m["positions"]
+        pos = struct.pack("<12f", *p.reshape(-1).tolist())
+        idx = struct.pack("<6I", 0, 1, 2, 0, 2, 3)
+        for raw in (pos, idx):
+            views.append({"buffer": 0, "byteOffset": len(data), "byteLength": len(raw)})
+            data.extend(raw)
+        accessors.append({"bufferView": 2 * i, "componentType": 5126, "count": 4, "type": "VEC3",
+                          "min": p.min(axis=0).tolist(), "max": p.max(axis=0).tolist()})
+        accessors.append({"bufferView": 2 * i + 1, "componentType": 5125, "count": 6, "type": "SCALAR"})
+        meshes.append({"primitives": [{"attributes": {"POSITION": 2 * i}, "indices": 2 * i + 1,
+                                       "material": mats[m["material"]]}]})
+        nodes.append({"mesh": i})
+    h = 1 / math.sqrt(2)
+    down = [-h, 0.0, 0.0, h]  # -Z onto -Y: a quarter turn about -X
+    nodes += [{"translation": [0.5, 1.0, 0.5], "extensions": {"KHR_lights_punctual": {"light": 0}}},
+              {"translation": [-0.5, 1.5, 0.0], "rotation": down, "extensions": {"KHR_lights_punctual": {"light": 1}}},
+              {"rotation": down, "extensions": {"KHR_lights_punctual": {"light": 2}}}]
+    cam = vslcuts.Camera((0, 1, 3), (0, 0.7, 0), yfov_degrees=50)
+    cols, yfov, _ = cam._native()
+    nodes.append({"camera": 0, "matrix": cols})
+    doc = {
+        "asset": {"version": "2.0"}, "scene": 0, "scenes": [{"nodes": list(range(len(nodes)))}], "nodes": nodes,
+        "meshes": meshes, "accessors": accessors, "bufferViews": views,
+        "buffers": [{"byteLength": len(data), "uri": "data:application/octet-stream;base64,"
+                     + base64.b64encode(bytes(data)).decode()}],
+        "materials": [
+            {"pbrMetallicRoughness": {"baseColorFactor": [0.7, 0.6, 0.5, 1], "metallicFactor": 0, "roughnessFactor": 1},
+             "extensions": {"KHR_materials_ior": {"ior": 1.0}}},
+            {"pbrMetallicRoughness": {"baseColorFactor": [0.9, 0.9, 0.9, 1], "metallicFactor": 1,
+                                      "roughnessFactor": 0.3}},
+            {"pbrMetallicRoughness": {"baseColorFactor": [0, 0, 0, 1], "metallicFactor": 0, "roughnessFactor": 1},
+             "emissiveFactor": [1.0, 3.5 / 4, 3.0 / 4],
+             "extensions": {"KHR_materials_emissive_strength": {"emissiveStrength": 4.0}}}],
+        "cameras": [{"type": "perspective", "perspective": {"yfov": yfov, "znear": 1e-3}}],
+        "extensionsUsed": ["KHR_lights_punctual", "KHR_materials_emissive_strength", "KHR_materials_ior"],
+        "extensions": {"KHR_lights_punctual": {"lights": [
+            {"type": "point", "color": [1, 1, 1], "intensity": 0.5},
+            {"type": "spot", "color": [1, 1, 1], "intensity": 2.0,
+             "spot": {"innerConeAngle": math.radians(10), "outerConeAngle": math.radians(30)}},
+            {"type": "directional", "color": [1, 0.9, 0.8], "intensity": 0.3}]}},
+    }
+    path.write_text(json.dumps(doc))
+    return path
+
+
+def test_load_dict_is_the_same_image_as_the_gltf(tmp_path):
+    by_dict = vslcuts.load_dict({**_box_dict(), "environment": (0.1, 0.12, 0.15)})
+    by_file = vslcuts.load_scene(_box_gltf(tmp_path / "box.gltf"), env_color=(0.1, 0.12, 0.15))
+    for info in (by_dict.info, by_file.info):
+        assert info["triangles"] == 6 and info["lights"]["punctual"] == 3 and info["lights"]["emissive_triangles"] == 2
+    for method, kw in (("pt", {}), ("vsl-cuts", {"lights": 300})):
+        a = vslcuts.render(by_dict, method, width=16, height=12, spp=4, quiet=True, **kw)
+        b = vslcuts.render(by_file, method, width=16, height=12, spp=4, quiet=True, **kw)
+        assert a.rgb.mean() > 0 and np.array_equal(a.rgb, b.rgb), method
+    # The glTF that load_dict wrote renders from the CLI too.
+    path = vslcuts.scene_dict.write_gltf(_box_dict(), tmp_path / "written.gltf")
+    out = tmp_path / "cli.exr"
+    subprocess.run([CLI, "render", path, "--method", "pt", "--width", "16", "--height", "12", "--spp", "4", "-q",
+                    "--no-png", "-o", str(out)], check=True)
+    c = vslcuts.render(vslcuts.load_dict(_box_dict()), "pt", width=16, height=12, spp=4, quiet=True)
+    assert np.array_equal(vslcuts.read_exr(out), c.rgb)
+
+
+@pytest.mark.parametrize("change, error, text", [
+    (lambda d: d.update(lamps=[]), ValueError, "the scene: unknown key 'lamps'"),
+    (lambda d: d["meshes"][0].update(colour=1), ValueError, "mesh 0: unknown key 'colour'"),
+    (lambda d: d["meshes"][0].update(positions=np.zeros((4, 2))), ValueError, "mesh 0 positions must be an (N, 3)"),
+    (lambda d: d["meshes"][0].update(indices=np.array([0, 1, 7])), ValueError, "triangles (a multiple of 3) of vertices 0..3"),
+    (lambda d: d["meshes"][0].update(indices=np.array([0.0, 1, 2])), TypeError, "mesh 0 indices must be integers"),
+    (lambda d: d["meshes"][0].update(material="gold"), ValueError, "names the material 'gold'"),
+    (lambda d: d["materials"]["floor"].update(roughness=2), ValueError, "material 'floor' roughness must be"),
+    (lambda d: d["lights"].append({"type": "area"}), ValueError, "type must be point, spot or directional"),
+    (lambda d: d["lights"][1].update(inner_cone_degrees=40), ValueError, "inner_cone_degrees 40 exceeds"),
+    (lambda d: d.update(camera=3), TypeError, "camera must be a vslcuts.Camera"),
+])
+def test_load_dict_refuses_a_bad_dict_by_name(change, error, text):
+    d = _box_dict()
+    change(d)
+    with pytest.raises(error) as e:
+        vslcuts.load_dict(d)
+    assert text in str(e.value), str(e.value)
+
+
+def test_a_light_set_shared_by_gatherers_gives_their_own_images():
+    scene = vslcuts.load_scene("cornell_glossy")
+    ls = vslcuts.trace_lights(scene, 400, "vsl", seed=7)
+    assert len(ls) > 0 and ls.identity["lights"] == 400 and ls.identity["kind"] == "vsl"
+    n = len(ls)
+    for name, shape in (("positions", (n, 3)), ("normals", (n, 3)), ("flux", (n, 3)), ("radii", (n,)), ("depth", (n,))):
+        a = getattr(ls, name)
+        assert a.shape == shape and not a.flags.writeable, name
+    assert np.allclose(np.linalg.norm(ls.normals, axis=1), 1, atol=1e-4)
+    assert (ls.radii > 0).all() and (ls.depth >= 1).all() and (ls.flux >= 0).all()
+    for method, kw in (("vsl-cuts", {}), ("vsl-tree", {}), ("vsl-mrcs", {}), ("vsl", {})):
+        own = vslcuts.render(scene, method, width=12, height=12, spp=2, seed=7, lights=400, quiet=True, **kw)
+        shared = vslcuts.render(scene, method, width=12, height=12, spp=2, seed=7, light_set=ls, quiet=True, **kw)
+        assert np.array_equal(own.rgb, shared.rgb), method
+        assert shared.stats["many_light"]["shared_light_set"] is True, method
+    # The views stay valid as long as the arrays do, after the set itself is gone.
+    pos = ls.positions
+    del ls
+    assert np.isfinite(pos).all()
+
+
+def test_a_light_set_refuses_what_it_was_not_traced_for():
+    scene = vslcuts.load_scene("cornell_box")
+    ls = vslcuts.trace_lights(scene, 100, "vpl")
+    with pytest.raises(ValueError, match="the light set was traced as"):
+        vslcuts.render(scene, "vsl-cuts", width=4, height=4, spp=1, light_set=ls, quiet=True)
+    with pytest.raises(ValueError, match="light_set was traced on another scene"):
+        vslcuts.render(vslcuts.load_scene("cornell_box"), "vpl-cuts", width=4, height=4, spp=1, light_set=ls)
+    with pytest.raises(ValueError, match="light_set is for a many-light method"):
+        vslcuts.render(scene, "pt", width=4, height=4, spp=1, light_set=ls)
+    with pytest.raises(ValueError, match="iterations must be 0 or 1"):
+        vslcuts.render(scene, "vpl-cuts", width=4, height=4, spp=1, iterations=3, light_set=ls)
+    with pytest.raises(TypeError, match="light_set must be a vslcuts.LightSet"):
+        vslcuts.render(scene, "vpl-cuts", width=4, height=4, spp=1, light_set=[1, 2])
+    with pytest.raises(ValueError, match="kind must be 'vsl' or 'vpl'"):
+        vslcuts.trace_lights(scene, 100, "photons")

@@ -269,7 +269,7 @@ def test_the_stub_lists_the_registry_keywords():
     assert "cut_error" in vslcuts.render.__doc__ and "Method options" in vslcuts.study.__doc__
 
 
-@pytest.mark.parametrize("example", ["quick_start.py", "light_sweep.py", "study_plot.py"])
+@pytest.mark.parametrize("example", ["quick_start.py", "light_sweep.py", "study_plot.py", "arrays_and_cameras.py"])
 def test_the_examples_run_headless(example, tmp_path):
     pytest.importorskip("matplotlib")
     path = os.path.join(os.path.dirname(__file__), "..", "examples", example)

@@ -25,13 +25,14 @@ except ImportError as e:  # the module imports in any CPython 3.11, but its arra
     raise ImportError("vslcuts needs NumPy, which %s does not have; the build targets the interpreter it found "
                       "(Debian's /usr/bin/python3 with python3-numpy)" % sys.executable) from e
 
-from ._vslcuts import SceneError, Scene, Cancelled, builtin_scenes
+from ._vslcuts import SceneError, Scene, Cancelled, LightSet, builtin_scenes
 from . import _vslcuts
+from . import scene_dict  # noqa: E402  (load_dict; it imports Camera from here when called)
 
 _SAMPLER_DEFAULT = _vslcuts._default_sampler
 __version__ = _vslcuts.__version__
 
-__all__ = ["SceneError", "Cancelled", "Scene", "Camera", "Render", "load_scene", "render", "study", "plot_study", "methods",
+__all__ = ["SceneError", "Cancelled", "Scene", "Camera", "Render", "LightSet", "load_scene", "load_dict", "trace_lights", "render", "study", "plot_study", "methods",
            "builtin_scenes", "compare", "read_exr", "write_exr", "write_png", "__version__"]
 
 
@@ -95,6 +96,18 @@ def load_scene(scene, **options):
             raise FileNotFoundError("%s: no such file (built-in scenes: %s)" % (path, ", ".join(builtin_scenes())))
     return _vslcuts.load_scene(path, **options)
 
+
+
+def load_dict(scene, **options):
+    """A scene from a dict of meshes (NumPy arrays), materials, lights, a camera and an
+    environment colour, as vslcuts.scene_dict describes; keyword options as load_scene's. The
+    dict is written as a glTF document and loaded by the glTF loader, so the same scene written
+    as glTF renders the same image. vslcuts.scene_dict.write_gltf(d, path) writes that file."""
+    from . import scene_dict
+    env = scene.get("environment") if isinstance(scene, dict) else None
+    if env is not None:
+        options.setdefault("env_color", [float(c) for c in np.asarray(env, dtype=np.float64).reshape(-1)])
+    return load_scene(scene_dict.write_gltf(scene), **options)
 
 
 def read_exr(path, layers=False):
@@ -222,7 +235,7 @@ def _quiet(quiet, progress):
 
 def render(scene, method="auto", *, width=0, height=0, spp=0, time=0.0, iterations=0, radius_alpha=0.3,
            seed=0, sampler=None, threads=0, max_depth=-1, rr_depth=3, aovs=False, quiet=None, progress=None,
-           cancel=None, camera=None, max_memory=0, **options):
+           cancel=None, camera=None, light_set=None, max_memory=0, **options):
     """Renders `scene` (a Scene or a path / builtin:NAME) with `method` (default "auto": per image
     tile the path tracer or VSL cuts, whichever a pilot measures the most efficient); returns a Render.
 
@@ -240,6 +253,10 @@ def render(scene, method="auto", *, width=0, height=0, spp=0, time=0.0, iteratio
     image); stopped before the first pass, while the lights are prepared, it raises Cancelled.
     An exception the callback raises also stops it, and is raised. Ctrl-C stops it and raises
     KeyboardInterrupt. Stopping is process-wide: it stops every render running at that moment.
+    light_set=a vslcuts.LightSet (trace_lights) renders a many-light method with those lights
+    in place of its own: the image is the one render() gives without it on the set's seed, and
+    several gatherers share one set. Its count and seed are the set's; its other tracing options
+    must be the set's (ValueError otherwise); one light set, so not progressive.
     camera=a vslcuts.Camera renders through it in place of the scene's (renders of one Scene
     with their own cameras then run one at a time).
     max_memory > 0 (bytes) lowers the limit of the memory estimate (MemoryError above it). The
@@ -269,12 +286,36 @@ def render(scene, method="auto", *, width=0, height=0, spp=0, time=0.0, iteratio
     if cancel is not None and not callable(getattr(cancel, "is_set", None)):
         raise TypeError("render(): cancel must be a threading.Event (anything with is_set()), not %s" %
                         type(cancel).__name__)
+    if light_set is not None and not isinstance(light_set, LightSet):
+        raise TypeError("render(): light_set must be a vslcuts.LightSet (trace_lights), not %s" % type(light_set).__name__)
     if camera is not None and not isinstance(camera, Camera):
         raise TypeError("render(): camera must be a vslcuts.Camera, not %s" % type(camera).__name__)
     options = {k: _plain(v) for k, v in options.items()}
     return Render(_vslcuts._render(scene, method, width, height, spp, time, iterations, radius_alpha, seed, sampler,
                                    threads, max_depth, rr_depth, bool(aovs), _quiet(quiet, progress), progress, cancel,
-                                   max_memory, None if camera is None else camera._native(), **options))
+                                   max_memory, None if camera is None else camera._native(), light_set, **options))
+
+
+def trace_lights(scene, count=10000, kind="vsl", *, seed=0, max_depth=-1, rr_depth=3, threads=0, **options):
+    """Traces the virtual lights a many-light method of `kind` ("vsl" or "vpl") would trace for
+    render(scene, ..., lights=count, seed=seed, **options), once: a LightSet. Its arrays are
+    read-only views of the lights (positions, normals and flux (N, 3) float32, radii (N,)
+    float32, 0 for VPLs, depth (N,) uint16: scattering vertices on the light path, 1 = the first
+    hit), and render(..., light_set=s) renders any gatherer of that kind on them (vsl-cuts,
+    vsl-mrcs, vsl-tree, vsl), each image the same as that method's own render on the seed.
+    Options are the tracing's (vsl_k, sharp_alpha, ...)."""
+    f = "trace_lights"
+    if not isinstance(scene, Scene):
+        scene = load_scene(scene)
+    if kind not in ("vsl", "vpl"):
+        raise ValueError("trace_lights(): kind must be 'vsl' or 'vpl', got %r" % (kind,))
+    count = _int("count", _plain(count), 1, 1 << 40, f)
+    seed = _int("seed", _plain(seed), 0, 2 ** 64 - 1, f)
+    max_depth = _int("max_depth", _plain(max_depth), -1, _vslcuts._max_bounces, f, " (-1: unlimited)")
+    rr_depth = _int("rr_depth", _plain(rr_depth), 1, 1 << 20, f)
+    threads = _int("threads", _plain(threads), 0, 4096, f, " (0: all cores)")
+    options = {k: _plain(v) for k, v in options.items()}
+    return _vslcuts._trace_lights(scene, kind, seed, threads, max_depth, rr_depth, lights=count, **options)
 
 
 def study(scene, reference, *, methods=None, out=None, pt_times=None, lights=None, spps=None, progressive_time=0.0,
