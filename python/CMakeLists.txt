@@ -42,3 +42,17 @@ if(VSLCUTS_BUILD_TESTS)
     message(STATUS "vslcuts: the Python tests need python3-numpy and python3-pytest (not found)")
   endif()
 endif()
+
+# The Blender add-on (blender/vslcuts_blender), headless in Debian's Blender, whose Python is the
+# interpreter this module is built for (tests/blender/test_addon.py).
+if(VSLCUTS_BUILD_TESTS)
+  find_program(VSLCUTS_BLENDER blender)
+  if(VSLCUTS_BLENDER)
+    add_test(NAME Blender.Addon
+             COMMAND ${VSLCUTS_BLENDER} -b --factory-startup --python ${PROJECT_SOURCE_DIR}/tests/blender/test_addon.py
+                     -- $<TARGET_FILE:vslcuts_cli>)
+    set_tests_properties(Blender.Addon PROPERTIES ENVIRONMENT "PYTHONPATH=${CMAKE_BINARY_DIR}/python" TIMEOUT 600)
+  else()
+    message(STATUS "vslcuts: the Blender add-on's test needs Debian's blender (not found)")
+  endif()
+endif()

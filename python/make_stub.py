@@ -102,8 +102,9 @@ def render(scene: Union[Scene, Path], method: str = ..., *, width: int = ..., he
            sampler: Optional[Literal['sobol', 'independent']] = ..., threads: int = ..., max_depth: int = ...,
            rr_depth: int = ..., aovs: bool = ..., quiet: Optional[bool] = ...,
            progress: Optional[Callable[[int, int], Any]] = ..., cancel: Any = ...,
+           on_iteration: Optional[Callable[[np.ndarray, Dict[str, Any]], Any]] = ...,
            camera: Optional[Camera] = ..., light_set: Optional[LightSet] = ...,
-           max_memory: float = ...%s) -> Render: ...
+           reference: Union[None, np.ndarray, Path] = ..., max_memory: float = ..., force: bool = ...%s) -> Render: ...
 
 def study(scene: Union[Scene, Path], reference: Union[Path, np.ndarray], *, methods: Optional[Sequence[str]] = ..., out: Optional[Path] = ...,
           pt_times: Optional[Sequence[float]] = ..., lights: Optional[Sequence[int]] = ...,

@@ -8,6 +8,9 @@ target_compile_definitions(vslcuts_tests PRIVATE
   VSLCUTS_SCENE_DATA="${PROJECT_SOURCE_DIR}/data"
   VSLCUTS_CLI="$<TARGET_FILE:vslcuts_cli>")
 add_dependencies(vslcuts_tests vslcuts_cli)
+if(VSLCUTS_SANITIZE)
+  target_compile_definitions(vslcuts_tests PRIVATE VSLCUTS_SANITIZED=1)  # test_util.h
+endif()
 if(VSLCUTS_MPI)
   target_compile_definitions(vslcuts_tests PRIVATE VSLCUTS_MPIEXEC="${MPIEXEC_EXECUTABLE}")
 endif()

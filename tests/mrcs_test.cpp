@@ -276,6 +276,7 @@ TEST(Mrcs, StatsReportRowsClustersAndPhasesForAnyThreadCount) {
 // 20,000 VSLs, eight seeds (fixed: the figures are deterministic); the statistic is the mean over
 // the seeds of log(relMSE at 20,000 / relMSE at 2,000), paired by seed.
 TEST(Mrcs, NearFieldKeepsTheErrorAsLightsGrow) {
+  VSLCUTS_STATISTICS_ONLY_IN_RELEASE();
   Log log;
   log.quiet = true;
   auto scene = loadBuiltinScene("glossy_room", log);

@@ -114,6 +114,7 @@ TEST(SharpLobes, TheLightSetHoldsNoSharpLobe) {
 // metal floor, a near-mirror Ward back wall), where without the split the same estimate is so
 // heavy-tailed (cross-check: 0.72 +- 0.59 of the path tracer) that no such test could pass.
 TEST(SharpLobes, UnclampedVplsStayUnbiased) {
+  VSLCUTS_STATISTICS_ONLY_IN_RELEASE();
   Log log;
   log.quiet = true;
   auto scene = loadGltf(std::string(VSLCUTS_SCENE_DATA) + "/stiff/sharp_lobes.gltf", log);

@@ -9,6 +9,16 @@
 #include "integrator/render.h"
 #include "scene/scene.h"
 
+// A statistical test whose code paths other tests also run skips itself in the sanitizer build
+// (10-30x slower there), where it adds minutes and no memory or UB check the others lack; the
+// release build checks its statistics.
+#ifdef VSLCUTS_SANITIZED
+#define VSLCUTS_STATISTICS_ONLY_IN_RELEASE() \
+  GTEST_SKIP() << "statistical: checked in the release build; its code paths run here in other tests"
+#else
+#define VSLCUTS_STATISTICS_ONLY_IN_RELEASE() (void)0
+#endif
+
 namespace vslcuts::test {
 
 std::string tempPath(const std::string& name);

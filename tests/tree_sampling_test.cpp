@@ -39,6 +39,7 @@ double meanOn(const Scene& scene, const std::string& method, size_t lights, uint
 // light kinds; the glossy Cornell box has lights behind receivers
 // (bounds of zero) and glossy lobes (bounds far from uniform).
 TEST(TreeSampling, UnbiasedForTheLightSet) {
+  VSLCUTS_STATISTICS_ONLY_IN_RELEASE();
   Log log;
   log.quiet = true;
   auto scene = loadBuiltinScene("cornell_glossy", log);

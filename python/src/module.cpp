@@ -218,6 +218,7 @@ class ProgressToPython {
     py::gil_scoped_acquire gil;
     fn_ = py::object();
     cancel_ = py::object();
+    iterationFn_ = py::object();
     error_.reset();
   }
   ProgressCallback callback() {
@@ -235,6 +236,27 @@ class ProgressToPython {
     };
   }
   bool cancelled() const { return cancelled_ || error_.has_value(); }
+  // on_iteration=fn(image, info) after each progressive iteration: the mean image so far (a
+  // copy) and {iteration, spp, elapsed}; False or an exception stops the render as above.
+  std::function<void(const Image&, IterationRecord&)> iterationCallback(py::object fn) {
+    iterationFn_ = std::move(fn);
+    if (iterationFn_.is_none()) return {};
+    return [this](const Image& mean, IterationRecord& rec) {
+      py::gil_scoped_acquire gil;
+      if (error_ || cancelled_) return;
+      try {
+        Image copy = mean;
+        py::dict info;
+        info["iteration"] = rec.iteration;
+        info["spp"] = rec.spp;
+        info["elapsed"] = rec.elapsed;
+        if (iterationFn_(toArray(std::move(copy)), info).ptr() == Py_False) cancelled_ = true;
+      } catch (py::error_already_set& e) {
+        error_.emplace(std::move(e));
+      }
+      if (error_ || cancelled_) requestInterrupt();
+    };
+  }
   // With the GIL held.
   void raiseIfFailed() {
     if (error_) {
@@ -245,7 +267,7 @@ class ProgressToPython {
   }
 
  private:
-  py::object fn_, cancel_;
+  py::object fn_, cancel_, iterationFn_;
   std::optional<py::error_already_set> error_;
   bool cancelled_ = false;
 };
@@ -336,7 +358,8 @@ PyLightSet traceLightsPy(const PyScene& s, const std::string& method, uint64_t s
 py::dict renderScene(const PyScene& s, const std::string& method, int width, int height, int spp, double time,
                 int iterations, double radiusAlpha, uint64_t seed, const std::string& sampler, int threads, int maxDepth,
                 int rrDepth, bool aovs, bool quiet, const py::object& progress, const py::object& cancel,
-                double maxMemory, const py::object& camera, const py::object& lightSet, const py::kwargs& options) {
+                double maxMemory, bool force, const py::object& camera, const py::object& lightSet,
+                const py::object& onIteration, const py::object& referenceArg, const py::kwargs& options) {
   // camera: None, or (16 floats column-major, yfov radians, aspect ratio or 0), checked by the
   // Python layer (vslcuts.Camera).
   std::optional<Camera> own;
@@ -380,6 +403,20 @@ py::dict renderScene(const PyScene& s, const std::string& method, int width, int
   rp.quiet = quiet;
   ProgressToPython reporter(progress, cancel);
   rp.progress = reporter.callback();
+  // --reference: each iteration's error against it, in stats["iterations"] (as the CLI's).
+  std::optional<Image> reference;
+  if (!referenceArg.is_none())
+    reference = fromArray(referenceArg.cast<py::array_t<float, py::array::c_style | py::array::forcecast>>());
+  auto toPython = reporter.iterationCallback(onIteration);
+  if (reference || toPython)
+    rp.onIteration = [&reference, toPython](const Image& mean, IterationRecord& rec) {
+      if (reference) {
+        ImageMetrics m = compareImages(mean, *reference);
+        rec.relMse = m.relMse;
+        rec.meanRatio = m.meanRatio;
+      }
+      if (toPython) toPython(mean, rec);
+    };
   mp.path.maxDepth = maxDepth;
   mp.path.rrDepth = rrDepth;
   mp.trace.seed = mp.traced ? mp.traced->identity["seed"].get<uint64_t>() : seed;
@@ -407,9 +444,13 @@ py::dict renderScene(const PyScene& s, const std::string& method, int width, int
     s.scene->camera = *own;
   }
   const bool progressive = resolveRun(*s.scene, mp, rp, iterations);
+  if (reference && (reference->width != rp.width || reference->height != rp.height))
+    throw py::value_error("render(): the reference is " + std::to_string(reference->width) + "x" +
+                          std::to_string(reference->height) + " but the render is " + std::to_string(rp.width) + "x" +
+                          std::to_string(rp.height));
   MemoryEstimate mem;
   try {
-    mem = checkRunMemory(*s.scene, mp, rp, maxMemory, "max_memory");
+    mem = checkRunMemory(*s.scene, mp, rp, maxMemory, "max_memory", force);
   } catch (const InputError& e) {
     PyErr_SetString(PyExc_MemoryError, e.what());
     throw py::error_already_set();
@@ -443,6 +484,9 @@ py::dict renderScene(const PyScene& s, const std::string& method, int width, int
     throw py::error_already_set();
   }
   RenderOutput& out = run.out;
+  // Stopped by cancel or a callback between two iterations or passes: the render loop ended
+  // without marking it, but the image is partial all the same.
+  if (reporter.cancelled()) out.stats.interrupted = true;
   const nlohmann::json& prep = run.prepare;
   const double prepSeconds = run.prepareSeconds;
   const Integrator& used = *run.used;
@@ -593,8 +637,8 @@ PYBIND11_MODULE(_vslcuts, m) {
   m.def("_render", &renderScene, py::arg("scene"), py::arg("method"), py::arg("width"), py::arg("height"),
         py::arg("spp"), py::arg("time"), py::arg("iterations"), py::arg("radius_alpha"), py::arg("seed"),
         py::arg("sampler"), py::arg("threads"), py::arg("max_depth"), py::arg("rr_depth"), py::arg("aovs"),
-        py::arg("quiet"), py::arg("progress"), py::arg("cancel"), py::arg("max_memory"), py::arg("camera"),
-        py::arg("light_set"));
+        py::arg("quiet"), py::arg("progress"), py::arg("cancel"), py::arg("max_memory"),
+        py::arg("force"), py::arg("camera"), py::arg("light_set"), py::arg("on_iteration"), py::arg("reference"));
   py::class_<PyLightSet>(m, "LightSet")
       .def("__len__", [](const PyLightSet& l) { return l.traced->set.lights.size(); })
       .def_property_readonly("identity", [](const PyLightSet& l) { return fromJson(l.traced->identity); })

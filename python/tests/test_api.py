@@ -172,6 +172,10 @@ def test_study_takes_an_array_reference_and_warns_of_an_unused_size(tmp_path):
     ref = vslcuts.render("builtin:cornell_box", "pt", width=8, height=8, spp=64, quiet=True).rgb
     runs = vslcuts.study("builtin:cornell_box", ref, methods=["pt"], pt_times=[0.05], quiet=True, plot=False)
     assert len(runs) == 1 and runs[0]["relmse"] > 0
+    # The fields the docstring names (those of every run).
+    for key in ("name", "method", "curve", "seconds", "params", "relmse", "rmse", "mare", "ssim",
+                "mean_luminance_ratio", "warnings", "stats", "progressive"):
+        assert key in runs[0] and key in vslcuts.study.__doc__, key
     vslcuts.write_exr(tmp_path / "ref.exr", ref)
     with pytest.warns(UserWarning, match="width and height size a reference made here"):
         vslcuts.study("builtin:cornell_box", tmp_path / "ref.exr", methods=["pt"], pt_times=[0.05], width=16,
@@ -391,3 +395,46 @@ def test_a_light_set_refuses_what_it_was_not_traced_for():
         vslcuts.render(scene, "vpl-cuts", width=4, height=4, spp=1, light_set=[1, 2])
     with pytest.raises(ValueError, match="kind must be 'vsl' or 'vpl'"):
         vslcuts.trace_lights(scene, 100, "photons")
+
+
+@pytest.mark.parametrize("call, error, text", [
+    (lambda: vslcuts.load_scene("cornell_box", env_scale=-1), ValueError, "load_scene(): env_scale must be"),
+    (lambda: vslcuts.load_scene("cornell_box", env_color=(1, 2)), TypeError, "env_color must be three numbers"),
+    (lambda: vslcuts.load_scene("cornell_box", light_sampler="bvh"), ValueError, "light_sampler must be"),
+    (lambda: vslcuts.load_scene("cornell_box", default_light=1), TypeError, "default_light must be a bool"),
+    (lambda: vslcuts.load_scene("cornell_box", max_texture_pixels=0.5), TypeError, "max_texture_pixels must be an integer"),
+    (lambda: vslcuts.load_scene("cornell_box", envmap="x"), TypeError, "unexpected keyword argument 'envmap'"),
+    (lambda: vslcuts.load_scene(3), TypeError, "scene must be a path"),
+    (lambda: vslcuts.study("cornell_box", "r.exr", width=-1), ValueError, "study(): width must be in [0, 32768]"),
+    (lambda: vslcuts.study("cornell_box", "r.exr", pt_times=1.0), TypeError, "pt_times must be a list"),
+    (lambda: vslcuts.study("cornell_box", "r.exr", lights=[0]), ValueError, "study(): lights must be in [1, 1099511627776], got 0"),
+    (lambda: vslcuts.study("cornell_box", "r.exr", methods=[3]), TypeError, "methods must be names"),
+    (lambda: vslcuts.trace_lights("cornell_box", 0), ValueError, "trace_lights(): count must be"),
+])
+def test_scene_study_and_light_arguments_are_checked(call, error, text):
+    with pytest.raises(error) as e:
+        call()
+    assert text in str(e.value), str(e.value)
+
+
+def test_on_iteration_sees_each_mean_and_can_stop():
+    seen = []
+    r = vslcuts.render("builtin:cornell_box", "vpl-cuts", width=8, height=8, spp=1, iterations=3, lights=100,
+                       quiet=True, on_iteration=lambda img, info: seen.append((img.copy(), info)))
+    assert [i["iteration"] for _, i in seen] == [0, 1, 2] and [i["spp"] for _, i in seen] == [1, 2, 3]
+    assert np.array_equal(seen[-1][0], r.rgb), "the last mean is the image"
+    r = vslcuts.render("builtin:cornell_box", "vpl-cuts", width=8, height=8, spp=1, iterations=50, lights=100,
+                       quiet=True, on_iteration=lambda img, info: info["iteration"] < 1)
+    assert r.stats["interrupted"] is True and r.params["spp"] == 2
+
+
+def test_a_reference_gives_each_iteration_its_error(tmp_path):
+    ref = vslcuts.render("builtin:cornell_box", "pt", width=8, height=8, spp=64, quiet=True)
+    r = vslcuts.render("builtin:cornell_box", "vpl-cuts", width=8, height=8, spp=1, iterations=2, lights=100,
+                       reference=ref.rgb, quiet=True)
+    its = r.stats["iterations"]["per_iteration"]
+    assert len(its) == 2 and all(i["relmse"] > 0 for i in its), its
+    last = vslcuts.compare(r.rgb, ref.rgb)["relmse"]
+    assert its[-1]["relmse"] == pytest.approx(last, rel=1e-6)
+    with pytest.raises(ValueError, match="the reference is 8x8 but the render is 4x4"):
+        vslcuts.render("builtin:cornell_box", "vpl-cuts", width=4, height=4, spp=1, iterations=2, reference=ref.rgb)

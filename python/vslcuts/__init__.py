@@ -85,17 +85,46 @@ def load_scene(scene, **options):
     builtin_scenes() lists them) or "builtin:NAME". Keyword options are the CLI's scene options
     (env_color, env, env_scale, env_rotate, light_sampler, solid_angle_min, max_texture_pixels,
     default_light, allow_outside_paths). Raises FileNotFoundError or SceneError."""
-    path = _path("scene", scene, "load_scene")
-    if "env" in options and options["env"] is not None:
-        options["env"] = _path("env", options["env"], "load_scene")
+    f = "load_scene"
+    path = _path("scene", scene, f)
     options = {k: _plain(v) for k, v in options.items()}
+    known = ("env_color", "env", "env_scale", "env_rotate", "light_sampler", "solid_angle_min", "max_texture_pixels",
+             "default_light", "allow_outside_paths")
+    for k in options:
+        if k not in known:
+            raise TypeError("load_scene() got an unexpected keyword argument %r (scene options: %s)" % (k, ", ".join(known)))
+    o = options
+    if o.get("env") is not None:
+        o["env"] = _path("env", o["env"], f)
+    if o.get("env_color") is not None:
+        c = o["env_color"]
+        if isinstance(c, (str, bytes)) or not hasattr(c, "__len__") or len(c) != 3:
+            raise TypeError("load_scene(): env_color must be three numbers (R, G, B), not %r" % (c,))
+        o["env_color"] = [_real("env_color", _plain(x), 0.0, 1e30, f) for x in c]
+    if "env_scale" in o:
+        o["env_scale"] = _real("env_scale", o["env_scale"], 0.0, 1e30, f)
+    if "env_rotate" in o:
+        o["env_rotate"] = _real("env_rotate", o["env_rotate"], -1e6, 1e6, f, " (degrees)")
+    if o.get("solid_angle_min") is not None:
+        v = o["solid_angle_min"]
+        if isinstance(v, bool) or not isinstance(v, numbers.Real):
+            raise TypeError("load_scene(): solid_angle_min must be a number, not %s" % type(v).__name__)
+        if not v >= 0:
+            raise ValueError("load_scene(): solid_angle_min must be >= 0 (inf: always by area), got %r" % (v,))
+        o["solid_angle_min"] = float(v)
+    if o.get("max_texture_pixels") is not None:
+        o["max_texture_pixels"] = _int("max_texture_pixels", o["max_texture_pixels"], 1, 2 ** 62, f)
+    if "light_sampler" in o and o["light_sampler"] not in ("auto", "power", "tree"):
+        raise ValueError("load_scene(): light_sampler must be 'auto', 'power' or 'tree', got %r" % (o["light_sampler"],))
+    for k in ("default_light", "allow_outside_paths"):
+        if k in o and not isinstance(o[k], bool):
+            raise TypeError("load_scene(): %s must be a bool, not %s" % (k, type(o[k]).__name__))
     if not path.startswith("builtin:") and not os.path.exists(path):
         if path in builtin_scenes():
             path = "builtin:" + path
         elif os.path.basename(path) == path and not path.lower().endswith((".gltf", ".glb")):
             raise FileNotFoundError("%s: no such file (built-in scenes: %s)" % (path, ", ".join(builtin_scenes())))
     return _vslcuts.load_scene(path, **options)
-
 
 
 def load_dict(scene, **options):
@@ -235,7 +264,8 @@ def _quiet(quiet, progress):
 
 def render(scene, method="auto", *, width=0, height=0, spp=0, time=0.0, iterations=0, radius_alpha=0.3,
            seed=0, sampler=None, threads=0, max_depth=-1, rr_depth=3, aovs=False, quiet=None, progress=None,
-           cancel=None, camera=None, light_set=None, max_memory=0, **options):
+           cancel=None, on_iteration=None, camera=None, light_set=None, reference=None, max_memory=0, force=False,
+           **options):
     """Renders `scene` (a Scene or a path / builtin:NAME) with `method` (default "auto": per image
     tile the path tracer or VSL cuts, whichever a pilot measures the most efficient); returns a Render.
 
@@ -251,7 +281,10 @@ def render(scene, method="auto", *, width=0, height=0, spp=0, time=0.0, iteratio
     progress callback that returns False, stops the render within about a tile, and render()
     returns the image so far with stats["interrupted"] True (as the CLI writes its partial
     image); stopped before the first pass, while the lights are prepared, it raises Cancelled.
-    An exception the callback raises also stops it, and is raised. Ctrl-C stops it and raises
+    An exception the callback raises also stops it, and is raised. on_iteration=fn(image, info)
+    is called after each iteration of a progressive render (a time budget or iterations > 1 on
+    a many-light method or auto) with the mean image so far, a copy, and {iteration, spp,
+    elapsed}: a live view; it stops the render as the progress callback does. Ctrl-C stops it and raises
     KeyboardInterrupt. Stopping is process-wide: it stops every render running at that moment.
     light_set=a vslcuts.LightSet (trace_lights) renders a many-light method with those lights
     in place of its own: the image is the one render() gives without it on the set's seed, and
@@ -259,8 +292,11 @@ def render(scene, method="auto", *, width=0, height=0, spp=0, time=0.0, iteratio
     must be the set's (ValueError otherwise); one light set, so not progressive.
     camera=a vslcuts.Camera renders through it in place of the scene's (renders of one Scene
     with their own cameras then run one at a time).
-    max_memory > 0 (bytes) lowers the limit of the memory estimate (MemoryError above it). The
-    GIL is released while rendering. The arrays are the renderer's own buffers, handed over
+    reference=an (H, W, 3) array or EXR path: each progressive iteration's relMSE and mean ratio
+    against it go into stats["iterations"], as `render --reference`.
+    max_memory > 0 (bytes) lowers the limit of the memory estimate (MemoryError above it);
+    force=True renders what the estimate refuses (--force). The GIL is released while
+    rendering. The arrays are the renderer's own buffers, handed over
     without a copy."""
     f = "render"
     if not isinstance(scene, Scene):
@@ -281,11 +317,19 @@ def render(scene, method="auto", *, width=0, height=0, spp=0, time=0.0, iteratio
     sampler = _SAMPLER_DEFAULT if sampler is None else sampler
     if sampler not in ("sobol", "independent"):
         raise ValueError("render(): sampler must be 'sobol' or 'independent', got %r" % (sampler,))
+    if on_iteration is not None and not callable(on_iteration):
+        raise TypeError("render(): on_iteration must be callable fn(image, info), not %s" % type(on_iteration).__name__)
     if progress is not None and not callable(progress):
         raise TypeError("render(): progress must be callable fn(done, total), not %s" % type(progress).__name__)
     if cancel is not None and not callable(getattr(cancel, "is_set", None)):
         raise TypeError("render(): cancel must be a threading.Event (anything with is_set()), not %s" %
                         type(cancel).__name__)
+    if reference is not None:
+        reference = read_exr(reference) if isinstance(reference, (str, os.PathLike)) else np.asarray(reference, np.float32)
+        if reference.ndim != 3 or reference.shape[2] != 3:
+            raise ValueError("render(): reference must be an (H, W, 3) image, got shape %s" % (reference.shape,))
+    if not isinstance(_plain(force), bool):
+        raise TypeError("render(): force must be a bool, not %s" % type(force).__name__)
     if light_set is not None and not isinstance(light_set, LightSet):
         raise TypeError("render(): light_set must be a vslcuts.LightSet (trace_lights), not %s" % type(light_set).__name__)
     if camera is not None and not isinstance(camera, Camera):
@@ -293,7 +337,8 @@ def render(scene, method="auto", *, width=0, height=0, spp=0, time=0.0, iteratio
     options = {k: _plain(v) for k, v in options.items()}
     return Render(_vslcuts._render(scene, method, width, height, spp, time, iterations, radius_alpha, seed, sampler,
                                    threads, max_depth, rr_depth, bool(aovs), _quiet(quiet, progress), progress, cancel,
-                                   max_memory, None if camera is None else camera._native(), light_set, **options))
+                                   max_memory, bool(_plain(force)), None if camera is None else camera._native(),
+                                   light_set, on_iteration, reference, **options))
 
 
 def trace_lights(scene, count=10000, kind="vsl", *, seed=0, max_depth=-1, rr_depth=3, threads=0, **options):
@@ -322,8 +367,11 @@ def study(scene, reference, *, methods=None, out=None, pt_times=None, lights=Non
           make_reference=0.0, width=0, height=0, radius_alpha=0.3, seed=1, threads=0, quiet=None, plot=True,
           **options):
     """Runs the grid of `vslcuts study` against `reference` (an EXR path) and returns its runs, a
-    list of dicts with every field of study.json (name, method, seconds, metrics, params, stats,
-    the path tracer's time at equal error, and for progressive runs `iteration_curve`).
+    list of dicts with every field of study.json: name, method, curve, seconds, params, the
+    metrics relmse, rmse, mare, ssim and mean_luminance_ratio, warnings, stats, progressive;
+    pt_seconds_at_equal_error, pt_equal_error_extrapolated and speedup_vs_pt where the path
+    tracer's curve reaches the run's error; and for progressive runs `iteration_curve`.
+    reference: an EXR path or an (H, W, 3) array.
 
     scene: a Scene or a path / builtin:NAME. Method options are keywords as for render(): a
     swept one (cut_error, stochastic, rows, clusters, tree_samples) takes a value or a list (a
@@ -332,6 +380,30 @@ def study(scene, reference, *, methods=None, out=None, pt_times=None, lights=Non
     installed, relmse_vs_time.png is drawn by vslcuts.plot); None keeps them nowhere.
     progressive_time > 0 adds a progressive run per many-light configuration. make_reference > 0
     renders a missing reference for that many seconds at width x height. Ctrl-C stops it."""
+    f = "study"
+    width = _int("width", _plain(width), 0, 1 << 15, f)
+    height = _int("height", _plain(height), 0, 1 << 15, f)
+    seed = _int("seed", _plain(seed), 0, 2 ** 64 - 1, f)
+    threads = _int("threads", _plain(threads), 0, 4096, f, " (0: all cores)")
+    radius_alpha = _real("radius_alpha", _plain(radius_alpha), 1e-3, 0.999, f)
+    progressive_time = _real("progressive_time", _plain(progressive_time), 0.0, 1e7, f)
+    make_reference = _real("make_reference", _plain(make_reference), 0.0, 1e7, f)
+
+    def listed(name, v, check):
+        if v is None:
+            return None
+        if isinstance(v, (str, bytes)) or not hasattr(v, "__iter__"):
+            raise TypeError("study(): %s must be a list, not %s" % (name, type(v).__name__))
+        return [check(name, _plain(x)) for x in v]
+    pt_times = listed("pt_times", pt_times, lambda n, x: _real(n, x, 1e-6, 1e7, f, " (seconds)"))
+    lights = listed("lights", lights, lambda n, x: _int(n, x, 1, 1 << 40, f))
+    spps = listed("spps", spps, lambda n, x: _int(n, x, 1, 1 << 24, f))
+    def name(n, x):
+        if not isinstance(x, str):
+            raise TypeError("study(): methods must be names (str), not %s" % type(x).__name__)
+        return x
+    if methods is not None and not isinstance(methods, str):
+        methods = listed("methods", methods, name)
     if isinstance(reference, np.ndarray):
         # An array reference: written as an EXR for the study's runs to compare against.
         if out is None:

@@ -17,7 +17,7 @@ Lambertian without the specular layer), transmission (0), emission (radiance RGB
 W/(m^2 sr), 0), double_sided (False). Lights as KHR_lights_punctual: point (position, W/sr),
 spot (position, direction, inner_cone_degrees 0, outer_cone_degrees 45), directional
 (direction, lux); each with color (1, 1, 1) and intensity (1). The camera is a vslcuts.Camera
-or a dict of its arguments; environment a uniform radiance (R, G, B). Unknown keys are an
+or a dict of its arguments (or of Camera.from_matrix's: matrix, yfov_degrees, aspect_ratio); environment a uniform radiance (R, G, B). Unknown keys are an
 error that names them."""
 import base64
 import json
@@ -199,7 +199,8 @@ def to_gltf(d):
     if cam is not None:
         from . import Camera
         if isinstance(cam, dict):
-            cam = Camera(**cam)
+            cam = dict(cam)
+            cam = Camera.from_matrix(cam.pop("matrix"), **cam) if "matrix" in cam else Camera(**cam)
         if not isinstance(cam, Camera):
             raise TypeError("load_dict(): camera must be a vslcuts.Camera or a dict of its arguments")
         cols, yfov, aspect = cam._native()
