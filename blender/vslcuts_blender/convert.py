@@ -7,7 +7,10 @@ Units (Blender's watts as Cycles reads them, and glTF's as vslcuts reads them, W
   unitless mode (convert_lighting_mode='COMPAT') writes it; a spot's cone is spot_size / 2, its
   inner cone (1 - spot_blend) of that;
 - sun of strength S: irradiance S W/m^2;
-- area light of power P and area A: a one-sided Lambertian quad of radiance P / (pi A);
+- area light of power P and area A: a one-sided Lambertian quad of radiance P / (4 A), as Cycles
+  emits it (measured by bench/bench_blender_units.py: a quad of P / (pi A) came out 4 / pi =
+  1.27x Cycles' light; docs/benchmarks/blender_units.md). Cycles hides area lights from the
+  camera, vslcuts's quad is seen: the note says so;
 - emission: colour x strength as radiance, W/(m^2 sr).
 Blender and glTF share the camera's and the lights' axes (they look down their -Z, +Y up), so
 Blender's world coordinates (Z up) are used as they are."""
@@ -166,7 +169,11 @@ def convert(depsgraph, width, height):
                 corners = np.array([[-sx / 2, -sy / 2, 0], [sx / 2, -sy / 2, 0], [sx / 2, sy / 2, 0], [-sx / 2, sy / 2, 0]])
                 world = corners @ m[:3, :3].T + m[:3, 3]
                 area = np.linalg.norm(np.cross(world[1] - world[0], world[3] - world[0]))
-                radiance = light.energy / (math.pi * max(area, 1e-30))
+                if not area > 1e-12:
+                    notes.add("an area light of size 0 is left out (it would be a point of infinite radiance)")
+                    continue
+                radiance = light.energy / (4 * area)
+                notes.add("area lights are quads the camera sees (Cycles hides them from the camera)")
                 # Faces its -Z: the quad's winding makes its normal -Z of the light.
                 key = "area%d" % len(lights)
                 materials[key] = {"base_color": (0.0, 0.0, 0.0), "ior": 1.0,

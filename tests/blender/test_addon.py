@@ -10,7 +10,8 @@ camera, no world), then checks:
 2. the conversion agrees with Blender's glTF exporter: without the area light (glTF has none),
    `vslcuts render` of the exported file (unitless lighting, convert_lighting_mode='COMPAT') has
    the engine's mean within 3% (both at 64 spp: the noise of the two means is about 1%);
-3. the area light is a quad emitting P / (pi A): the mean rises by what the light alone gives;
+3. the area light is a quad emitting P / (4 A) (Cycles' radiance, bench/bench_blender_units.py):
+   the mean rises by what the light alone gives;
 4. a Diffuse BSDF is a Lambertian; a linked input is named in the report, not dropped silently.
 Exits non-zero on the first failure."""
 import math
@@ -108,7 +109,8 @@ with tempfile.TemporaryDirectory(prefix="vslcuts-blender-") as tmp:
     ref = vslcuts.render(loaded, "vpl-cuts", width=SIZE, height=SIZE, spp=2, iterations=3, lights=400, seed=5, quiet=True)
     check(img.shape == (SIZE, SIZE, 3) and img.mean() > 0, "the engine rendered a lit %dx%d image" % (SIZE, SIZE))
     check(np.array_equal(img, ref.rgb), "the engine's image is vslcuts.render's of its conversion, bit for bit")
-    check(not notes, "a scene of Principled BSDFs converts without notes (%s)" % notes)
+    check(notes == ["area lights are quads the camera sees (Cycles hides them from the camera)"],
+          "a scene of Principled BSDFs converts with only the area light's note (%s)" % notes)
 
     # 2. Against Blender's glTF exporter, without the area light.
     area.hide_render = True
@@ -139,8 +141,8 @@ with tempfile.TemporaryDirectory(prefix="vslcuts-blender-") as tmp:
     p = quad["positions"].astype(np.float64)
     n = np.cross(p[1] - p[0], p[2] - p[0])
     radiance = d["materials"][quad["material"]]["emission"][0]
-    check(abs(np.linalg.norm(n) - 0.36) < 1e-5 and n[2] < 0 and abs(radiance - 150 / (math.pi * 0.36)) < 1e-3,
-          "the area light is a 0.6 m quad facing down with radiance P / (pi A)")
+    check(abs(np.linalg.norm(n) - 0.36) < 1e-5 and n[2] < 0 and abs(radiance - 150 / (4 * 0.36)) < 1e-3,
+          "the area light is a 0.6 m quad facing down with radiance P / (4 A), Cycles' own")
 
     # 4. A Diffuse BSDF is a Lambertian of its colour; a linked input is reported.
     diffuse, _ = material("diffuse", "ShaderNodeBsdfDiffuse", (0.3, 0.5, 0.7))
