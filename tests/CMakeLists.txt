@@ -41,3 +41,12 @@ if(Python3_Interpreter_FOUND)
   add_test(NAME Layers.IncludesGoDown COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/scripts/check_layers.py
            ${PROJECT_SOURCE_DIR}/lib)
 endif()
+
+# find_package(vslcuts) for a C++ user: the build installed into a prefix and a small program
+# built against it (tests/consumer). The release build only: the sanitizer build's libraries
+# would need the sanitizer runtime in the consumer too.
+if(NOT VSLCUTS_SANITIZE)
+  add_test(NAME Install.Consumer
+           COMMAND ${PROJECT_SOURCE_DIR}/tests/consumer/check.sh ${CMAKE_BINARY_DIR} $<TARGET_FILE:vslcuts_cli>)
+  set_tests_properties(Install.Consumer PROPERTIES TIMEOUT 600)
+endif()

@@ -32,14 +32,35 @@ class VslcutsSettings(bpy.types.PropertyGroup):
                                      default=-1, min=-1, max=1000)
     seed: bpy.props.IntProperty(name="Seed", default=0, min=0)
     threads: bpy.props.IntProperty(name="Threads", description="0: all cores", default=0, min=0, max=4096)
+    albedo_pass: bpy.props.BoolProperty(name="Albedo pass", description="An Albedo pass (the surfaces' albedo)",
+                                        default=False)
 
 
-def _to_rect(rgb):
-    """(H, W, 3) top row first as Blender's pass rectangle: (H * W, 4), bottom row first."""
-    h, w, _ = rgb.shape
-    out = np.ones((h, w, 4), np.float32)
-    out[..., :3] = rgb[::-1]
-    return out.reshape(-1, 4)
+def _to_rect(image, channels=4):
+    """(H, W, C) top row first as Blender's pass rectangle: (H * W, channels), bottom row first
+    (a fourth channel, alpha, is 1)."""
+    h, w, c = image.shape
+    out = np.ones((h, w, channels), np.float32)
+    out[..., :min(c, channels)] = image[::-1, :, :min(c, channels)]
+    return out.reshape(-1, channels)
+
+
+def _passes(scene, layer):
+    """The passes beside Combined: (Blender's name, vslcuts's AOV, channels, channel ids, type)."""
+    out = []
+    if layer.use_pass_z:
+        out.append(("Depth", "depth", 1, "Z", "VALUE"))
+    if layer.use_pass_normal:
+        out.append(("Normal", "normal", 3, "XYZ", "VECTOR"))
+    if scene.vslcuts.albedo_pass:
+        out.append(("Albedo", "albedo", 3, "RGB", "COLOR"))
+    return out
+
+
+def stop_requested(engine):
+    """Esc in the render window (RenderEngine.test_break). A module function, so that the
+    headless test can press Esc (tests/blender/test_addon.py replaces it)."""
+    return engine.test_break()
 
 
 class VslcutsRenderEngine(bpy.types.RenderEngine):
@@ -47,6 +68,11 @@ class VslcutsRenderEngine(bpy.types.RenderEngine):
     bl_label = "vslcuts"
     bl_use_preview = False
     bl_use_postprocess = True
+
+    def update_render_passes(self, scene=None, renderlayer=None):
+        self.register_pass(scene, renderlayer, "Combined", 4, "RGBA", "COLOR")
+        for name, _, channels, ids, kind in _passes(scene, renderlayer):
+            self.register_pass(scene, renderlayer, name, channels, ids, kind)
 
     def render(self, depsgraph):
         scene = depsgraph.scene
@@ -68,7 +94,9 @@ class VslcutsRenderEngine(bpy.types.RenderEngine):
         except Exception as e:  # a scene the renderer refuses: say why, render nothing
             self.report({"ERROR"}, "vslcuts: %s" % e)
             return
-        kw = dict(width=width, height=height, seed=s.seed, threads=s.threads, max_depth=s.max_depth, quiet=True)
+        passes = _passes(scene, depsgraph.view_layer)
+        kw = dict(width=width, height=height, seed=s.seed, threads=s.threads, max_depth=s.max_depth, quiet=True,
+                  aovs=bool(passes))
         if s.method != "pt":
             kw["lights"] = s.lights
         if s.budget == "TIME":
@@ -97,7 +125,7 @@ class VslcutsRenderEngine(bpy.types.RenderEngine):
         # arrives and turns Esc (test_break) into the render's cancel event.
         while worker.is_alive():
             worker.join(0.1)
-            if self.test_break():
+            if stop_requested(self):
                 cancel.set()
             image = state["image"]
             if image is not None and image is not state["shown"]:
@@ -113,6 +141,12 @@ class VslcutsRenderEngine(bpy.types.RenderEngine):
             return
         r = state["render"]
         combined.rect = _to_rect(r.rgb)
+        # The AOVs as passes: depth as the renderer measures it (distance along the camera ray),
+        # normals in world space, the albedo.
+        for name, aov, channels, _, _ in passes:
+            p = result.layers[0].passes.find_by_name(name, "")
+            if p is not None and aov in r.aovs:
+                p.rect = _to_rect(r.aovs[aov], channels)
         self.end_result(result)
         spp = r.params.get("spp", 0)
         self.update_stats("", "vslcuts %s | %d spp | %.1f s%s" % (
@@ -148,6 +182,7 @@ class VSLCUTS_PT_settings(bpy.types.Panel):
         layout.prop(s, "max_depth")
         layout.prop(s, "seed")
         layout.prop(s, "threads")
+        layout.prop(s, "albedo_pass")
 
 
 # The stock panels that apply to this engine too (resolution, output, colour management).

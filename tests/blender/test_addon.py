@@ -12,13 +12,21 @@ camera, no world), then checks:
    the engine's mean within 3% (both at 64 spp: the noise of the two means is about 1%);
 3. the area light is a quad emitting P / (4 A) (Cycles' radiance, bench/bench_blender_units.py):
    the mean rises by what the light alone gives;
-4. a Diffuse BSDF is a Lambertian; a linked input is named in the report, not dropped silently.
-Exits non-zero on the first failure."""
+4. a Diffuse BSDF is a Lambertian; a linked input is named in the report, not dropped silently;
+5. the AOV passes (Depth, Normal, Albedo) reach the render result;
+6. Esc (engine.stop_requested, which asks test_break, made to answer True after 1 s) stops a
+   60 s render within seconds and keeps the partial image;
+7. on the same room with Diffuse BSDFs and no emitter in view, the mean is within 3% of Cycles'
+   (unbiased settings; bench/bench_blender_units.py measured these lights within 0.3%);
+8. the scene saved as a .blend renders from the command line (`blender -b FILE -E VSLCUTS -f 1`)
+   to the EXR that `vslcuts render` gives for the same scene, bit for bit.
+Exits non-zero if any check failed."""
 import math
 import os
 import subprocess
 import sys
 import tempfile
+import time
 
 import bpy
 import numpy as np
@@ -90,6 +98,44 @@ def build():
     return scene, area, red_node
 
 
+def read_multilayer(path):
+    """{channel name: (H, W) float32} of an uncompressed scanline OpenEXR (Blender's multilayer
+    file with exr_codec NONE), read by hand: vslcuts.read_exr wants a main RGB layer."""
+    import struct
+    data = open(path, "rb").read()
+    at, channels, window = 8, [], None
+    while data[at] != 0:
+        name_end = data.index(b"\0", at)
+        name = data[at:name_end].decode()
+        type_end = data.index(b"\0", name_end + 1)
+        size = struct.unpack_from("<i", data, type_end + 1)[0]
+        value = data[type_end + 5:type_end + 5 + size]
+        if name == "channels":
+            i = 0
+            while value[i] != 0:
+                end = value.index(b"\0", i)
+                channels.append((value[i:end].decode(), struct.unpack_from("<i", value, end + 1)[0]))
+                i = end + 1 + 16
+        elif name == "dataWindow":
+            window = struct.unpack("<4i", value)
+        elif name == "compression":
+            assert value[0] == 0, "the file must be uncompressed"
+        at = type_end + 5 + size
+    at += 1
+    w, h = window[2] - window[0] + 1, window[3] - window[1] + 1
+    offsets = struct.unpack_from("<%dQ" % h, data, at)
+    out = {c: np.zeros((h, w), np.float32) for c, _ in channels}
+    for off in offsets:
+        y = struct.unpack_from("<i", data, off)[0] - window[1]
+        pos = off + 8
+        for c, kind in channels:
+            n = 4 if kind == 2 else 2
+            row = np.frombuffer(data, "<f4" if n == 4 else "<f2", w, pos)
+            out[c][y] = row
+            pos += n * w
+    return out
+
+
 def engine_image(scene, path):
     scene.render.filepath = path
     bpy.ops.render.render(write_still=True)
@@ -153,6 +199,83 @@ with tempfile.TemporaryDirectory(prefix="vslcuts-blender-") as tmp:
     red_node.id_data.links.new(tex.outputs["Color"], red_node.inputs["Base Color"])
     _, notes = converted(scene)
     check(any("Base Color" in n and "linked" in n for n in notes), "a linked Base Color is named (%s)" % notes)
+
+    # 5. The AOV passes.
+    layer = scene.view_layers[0]
+    layer.use_pass_z = layer.use_pass_normal = True
+    scene.vslcuts.albedo_pass = True
+    scene.vslcuts.method, scene.vslcuts.samples, scene.vslcuts.iterations = "vpl-cuts", 1, 1
+    scene.render.image_settings.use_preview = False
+    bpy.ops.render.render()
+    result = bpy.data.images["Render Result"]
+    path = os.path.join(tmp, "passes.exr")
+    fmt = scene.render.image_settings
+    fmt.file_format, fmt.exr_codec = "OPEN_EXR_MULTILAYER", "NONE"
+    result.save_render(path)
+    fmt.file_format = "OPEN_EXR"
+    layers = read_multilayer(path)
+    names = sorted(layers)
+    check(all(any(p in n for n in names) for p in ("Depth.Z", "Normal.X", "Albedo.R")),
+          "the Depth, Normal and Albedo passes are in the render result (%s)" % names)
+    depth = next(v for k, v in layers.items() if "Depth.Z" in k)
+    check(float(depth.max()) > 1.0 and np.isfinite(depth).all(),
+          "the depth pass holds distances (max %.3g m)" % float(depth.max()))
+    layer.use_pass_z = layer.use_pass_normal = False
+    scene.vslcuts.albedo_pass = False
+
+    # 6. Esc: test_break answers True after 1 s of a 60 s progressive render.
+    engine_module = vslcuts_blender.engine
+    t0 = time.monotonic()
+    engine_module.stop_requested = lambda engine: time.monotonic() - t0 > 1.0
+    scene.vslcuts.budget, scene.vslcuts.time = "TIME", 60.0
+    stopped = engine_image(scene, os.path.join(tmp, "stopped.exr"))
+    took = time.monotonic() - t0
+    engine_module.stop_requested = lambda engine: engine.test_break()
+    scene.vslcuts.budget = "SAMPLES"
+    check(took < 20 and stopped.mean() > 0, "Esc stopped a 60 s render after %.1f s with a partial image" % took)
+
+    # 7. The mean against Cycles, Diffuse BSDFs only, no emitter in view.
+    diffuse_walls, _ = material("diffuse walls", "ShaderNodeBsdfDiffuse", (0.6, 0.6, 0.6))
+    diffuse_cube, _ = material("diffuse cube", "ShaderNodeBsdfDiffuse", (0.7, 0.2, 0.1))
+    for obj in scene.objects:
+        if obj.type == "MESH":
+            obj.data.materials[0] = diffuse_cube if obj.name.startswith("Cube") else diffuse_walls
+        obj.hide_render = False
+    scene.camera.location.z, scene.camera.rotation_euler[0] = 1.0, math.radians(60)
+    scene.vslcuts.method, scene.vslcuts.samples = "pt", 128
+    ours = engine_image(scene, os.path.join(tmp, "ours_diffuse.exr"))
+    c = scene.cycles
+    c.samples, c.use_adaptive_sampling, c.use_denoising, c.seed = 128, False, False, 1
+    c.sample_clamp_direct = c.sample_clamp_indirect = c.blur_glossy = c.light_sampling_threshold = 0.0
+    c.max_bounces = c.diffuse_bounces = c.glossy_bounces = c.transmission_bounces = 64
+    scene.render.filter_size = 0.01
+    for obj in scene.objects:
+        if obj.type == "LIGHT" and obj.data.type != "AREA":
+            obj.data.shadow_soft_size = 0.0
+    scene.render.engine = "CYCLES"
+    cyc = engine_image(scene, os.path.join(tmp, "cycles.exr"))
+    scene.render.engine = "VSLCUTS"
+    ratio = float(ours.mean() / cyc.mean())
+    check(abs(ratio - 1) < 0.03, "the mean is within 3%% of Cycles' on the Diffuse room (ratio %.4f)" % ratio)
+
+    # 8. From the command line: the saved .blend with -E VSLCUTS, against `vslcuts render` of the
+    #    same scene (the conversion written as glTF).
+    scene.vslcuts.method, scene.vslcuts.samples, scene.vslcuts.iterations = "vpl-cuts", 2, 2
+    blend = os.path.join(tmp, "room.blend")
+    bpy.ops.wm.save_as_mainfile(filepath=blend)
+    enable = "import sys; sys.path.insert(0, %r); import vslcuts_blender; vslcuts_blender.register()" % os.path.join(
+        ROOT, "blender")
+    subprocess.run([bpy.app.binary_path, "-b", blend, "--factory-startup", "--python-expr", enable, "-E", "VSLCUTS",
+                    "-o", os.path.join(tmp, "cli_"), "-F", "OPEN_EXR", "-f", "1"], check=True, capture_output=True)
+    from_blender = vslcuts.read_exr(os.path.join(tmp, "cli_0001.exr"))
+    d, _ = convert.convert(bpy.context.evaluated_depsgraph_get(), SIZE, SIZE)
+    gltf = vslcuts.scene_dict.write_gltf(d, os.path.join(tmp, "room.gltf"))
+    out = os.path.join(tmp, "room.exr")
+    subprocess.run([CLI, "render", gltf, "--method", "vpl-cuts", "--spp", "2", "--iterations", "2", "--lights", "400",
+                    "--seed", "5", "--width", str(SIZE), "--height", str(SIZE), "--no-default-light", "-q", "--no-png",
+                    "-o", out], check=True)
+    check(np.array_equal(from_blender, vslcuts.read_exr(out)),
+          "`blender -b room.blend -E VSLCUTS -f 1` writes the CLI's image of the scene, bit for bit")
 
 vslcuts_blender.unregister()
 print("Blender add-on: %d failure(s)" % len(failures))
