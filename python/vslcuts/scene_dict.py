@@ -93,8 +93,9 @@ class _Buffer:
         return len(self.accessors) - 1
 
 
-def to_gltf(d):
-    """The glTF document (a dict) of a scene dict."""
+def to_gltf(d, buffer_uri=None):
+    """The glTF document (a dict) of a scene dict, and its buffer's bytes: the buffer is a base64
+    data URI in the document, or with buffer_uri given, a file of that name the caller writes."""
     if not isinstance(d, dict):
         raise TypeError("load_dict(): a dict, not %s" % type(d).__name__)
     _unknown("the scene", d.keys(), _TOP)
@@ -213,8 +214,8 @@ def to_gltf(d):
         raise ValueError("load_dict(): the scene has no meshes and no lights")
     doc["scenes"] = [{"name": str(d.get("name", "load_dict")), "nodes": list(range(len(doc["nodes"])))}]
     if buf.data:
-        doc["buffers"] = [{"byteLength": len(buf.data),
-                           "uri": "data:application/octet-stream;base64," + base64.b64encode(bytes(buf.data)).decode()}]
+        uri = buffer_uri or "data:application/octet-stream;base64," + base64.b64encode(bytes(buf.data)).decode()
+        doc["buffers"] = [{"byteLength": len(buf.data), "uri": uri}]
         doc["bufferViews"], doc["accessors"] = buf.views, buf.accessors
     if not doc["materials"]:
         del doc["materials"]
@@ -222,24 +223,31 @@ def to_gltf(d):
         del doc["meshes"]
     if used:
         doc["extensionsUsed"] = sorted(used)
-    return doc
+    return doc, bytes(buf.data)
 
 
 _DIR = None
 
 
 def write_gltf(d, path=None):
-    """Writes the scene dict as a .gltf file (self-contained) and returns its path: `path`, or a
-    file in a folder of this process's that lives as long as the process (a Scene keeps its
-    source for study())."""
+    """Writes the scene dict as a .gltf file with its buffer in a .bin beside it, and returns its
+    path: `path`, or a file in a folder of this process's that lives as long as the process (a
+    Scene keeps its source for study()). A binary buffer, not base64 in the JSON: on 1.26
+    million triangles base64 made load_dict take 14.7 s, the .bin 3.0-3.4 s
+    (docs/blender.md)."""
     global _DIR
-    doc = to_gltf(d)
     if path is None:
         if _DIR is None:
             _DIR = tempfile.TemporaryDirectory(prefix="vslcuts-dict-")
         fd, path = tempfile.mkstemp(suffix=".gltf", dir=_DIR.name)
         os.close(fd)
+    path = os.fspath(path)
+    stem = os.path.splitext(os.path.basename(path))[0]
+    doc, data = to_gltf(d, stem + ".bin")
+    if data:
+        with open(os.path.join(os.path.dirname(path) or ".", stem + ".bin"), "wb") as f:
+            f.write(data)
     with open(path, "w") as f:
         json.dump(doc, f)
-    return os.fspath(path)
+    return path
 
