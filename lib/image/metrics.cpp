@@ -11,7 +11,7 @@ ImageMetrics compareImages(const Image& t, const Image& r) {
   if (t.width != r.width || t.height != r.height)
     throw Error("image sizes differ: " + std::to_string(t.width) + "x" + std::to_string(t.height) +
                 " vs " + std::to_string(r.width) + "x" + std::to_string(r.height));
-  const double eps = 1e-2;
+  const double eps = kRelMseEpsilon;
   ImageMetrics m;
   double se = 0, rel = 0, are = 0, lt = 0, lr = 0;
   size_t n = size_t(t.width) * t.height;

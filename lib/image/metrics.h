@@ -5,9 +5,13 @@
 
 namespace vslcuts {
 
+// relMSE's weight of a pixel: 1 / (reference^2 + kRelMseEpsilon), on luminance (the light
+// sampler's pilot weights its points alike).
+constexpr double kRelMseEpsilon = 1e-2;
+
 struct ImageMetrics {
   double rmse = 0;       // over RGB channels
-  double relMse = 0;     // mean of (t - r)^2 / (r^2 + eps), eps = 1e-2, on luminance
+  double relMse = 0;     // mean of (t - r)^2 / (r^2 + kRelMseEpsilon), on luminance
   double mare = 0;       // mean of |t - r| / (r + eps), on luminance
   double meanRatio = 0;  // mean luminance of test / reference
   double ssim = 0;       // on tone-mapped luminance (see ssim())

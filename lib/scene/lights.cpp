@@ -5,6 +5,7 @@
 
 #include "core/error.h"
 #include "core/rng.h"
+#include "image/metrics.h"
 
 #include <algorithm>
 #include <chrono>
@@ -274,7 +275,6 @@ void LightSet::pilotSampler(const Scene& scene, size_t finite) {
   double total[2] = {0, 0};  // the points' mean estimates summed, per sampler
   int points = 0;
   RayCounters counters[2];
-  uint64_t nee[2] = {0, 0};
   uint64_t levels = 0;  // 4-wide tree levels visited by the tree's light choices and pmfs
   const float aspect = scene.camera.aspectRatio > 0 ? scene.camera.aspectRatio : 1.0f;
   const int w = aspect >= 1 ? kPilotPoints : std::max(1, int(kPilotPoints * aspect));
@@ -311,7 +311,6 @@ void LightSet::pilotSampler(const Scene& scene, size_t finite) {
               // next vertex through that vertex's direct light (the part of a path's variance
               // the light choice does not change dilutes the part it does).
               e += luminance(directLighting(scene, si, bsdf, frame, wo, rng, counters[t]));
-              ++nee[t];
               BsdfSample bs;
               const float uc = rng.uniform();
               const Vec2 ub(rng.uniform(), rng.uniform());
@@ -325,8 +324,7 @@ void LightSet::pilotSampler(const Scene& scene, size_t finite) {
                   const Vec3 woy = fy.toLocal(-wi);
                   if (woy.z > 0 && by.hasNonDelta()) {
                     e += luminance(bs.weight * directLighting(scene, y, by, fy, woy, rng, counters[t]));
-                    ++nee[t];
-                  }
+                        }
                 }
               }
             }
@@ -341,7 +339,7 @@ void LightSet::pilotSampler(const Scene& scene, size_t finite) {
         double m = sum[t] / kPilotSamples;
         double v = std::max(0.0, sum2[t] / kPilotSamples - m * m) * kPilotSamples / (kPilotSamples - 1);
         var[t] += v;
-        relVar[t] += v / (pooled * pooled + 1e-2);
+        relVar[t] += v / (pooled * pooled + kRelMseEpsilon);
         total[t] += m;
       }
       ++points;

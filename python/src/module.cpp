@@ -6,7 +6,6 @@
 #include <pybind11/stl.h>
 
 #include <atomic>
-#include <cstddef>
 #include <chrono>
 #include <cmath>
 #include <csignal>
@@ -322,16 +321,16 @@ struct PyLightSet {
   std::shared_ptr<Scene> scene;
 };
 
-// A field of every light, as a strided view: field(light) is its address in a light.
-template <class Field>
+// A field of every light, as a read-only strided view kept alive by the set: field(light) is
+// its address in a light, `width` its components (0: a scalar per light).
+template <class T, class Field>
 py::array lightField(const py::object& self, Field field, int width) {
   const PyLightSet& l = self.cast<const PyLightSet&>();
   const auto& v = l.traced->set.lights;
-  const char* base = v.empty() ? nullptr : reinterpret_cast<const char*>(field(v[0]));
-  py::array a = width == 0 ? py::array(py::dtype::of<float>(), {v.size()}, {sizeof(VirtualLight)}, base, self)
-                           : py::array(py::dtype::of<float>(), {v.size(), size_t(width)},
-                                       {sizeof(VirtualLight), sizeof(float)}, base, self);
-  py::detail::array_proxy(a.ptr())->flags &= ~py::detail::npy_api::NPY_ARRAY_WRITEABLE_;
+  const T* base = v.empty() ? nullptr : field(v[0]);
+  py::array a = width == 0 ? py::array_t<T>({v.size()}, {sizeof(VirtualLight)}, base, self)
+                           : py::array_t<T>({v.size(), size_t(width)}, {sizeof(VirtualLight), sizeof(T)}, base, self);
+  a.attr("setflags")(py::arg("write") = false);
   return a;
 }
 
@@ -644,19 +643,14 @@ PYBIND11_MODULE(_vslcuts, m) {
       .def_property_readonly("identity", [](const PyLightSet& l) { return fromJson(l.traced->identity); })
       .def_property_readonly("paths", [](const PyLightSet& l) { return l.traced->set.paths; })
       .def_property_readonly("seconds", [](const PyLightSet& l) { return l.traced->set.seconds; })
-      .def_property_readonly("positions", [](py::object self) { return lightField(self, [](const VirtualLight& v) { return &v.p; }, 3); })
+      .def_property_readonly("positions", [](py::object self) { return lightField<float>(self, [](const VirtualLight& v) { return &v.p.x; }, 3); })
       .def_property_readonly("normals", [](py::object self) {
-        return lightField(self, [](const VirtualLight& v) { return &v.frame.n; }, 3);
+        return lightField<float>(self, [](const VirtualLight& v) { return &v.frame.n.x; }, 3);
       })
-      .def_property_readonly("flux", [](py::object self) { return lightField(self, [](const VirtualLight& v) { return &v.flux; }, 3); })
-      .def_property_readonly("radii", [](py::object self) { return lightField(self, [](const VirtualLight& v) { return &v.radius; }, 0); })
+      .def_property_readonly("flux", [](py::object self) { return lightField<float>(self, [](const VirtualLight& v) { return &v.flux.x; }, 3); })
+      .def_property_readonly("radii", [](py::object self) { return lightField<float>(self, [](const VirtualLight& v) { return &v.radius; }, 0); })
       .def_property_readonly("depth", [](py::object self) {
-        const PyLightSet& l = self.cast<const PyLightSet&>();
-        const auto& v = l.traced->set.lights;
-        py::array a(py::dtype::of<uint16_t>(), {v.size()}, {sizeof(VirtualLight)},
-                    v.empty() ? nullptr : reinterpret_cast<const char*>(&v[0].depth), self);
-        py::detail::array_proxy(a.ptr())->flags &= ~py::detail::npy_api::NPY_ARRAY_WRITEABLE_;
-        return a;
+        return lightField<uint16_t>(self, [](const VirtualLight& v) { return &v.depth; }, 0);
       })
       .def("__repr__", [](const PyLightSet& l) {
         return "<vslcuts.LightSet " + l.traced->identity["kind"].get<std::string>() + ", " +

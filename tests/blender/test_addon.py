@@ -225,12 +225,13 @@ with tempfile.TemporaryDirectory(prefix="vslcuts-blender-") as tmp:
 
     # 6. Esc: test_break answers True after 1 s of a 60 s progressive render.
     engine_module = vslcuts_blender.engine
+    original_stop = engine_module.stop_requested
     t0 = time.monotonic()
     engine_module.stop_requested = lambda engine: time.monotonic() - t0 > 1.0
     scene.vslcuts.budget, scene.vslcuts.time = "TIME", 60.0
     stopped = engine_image(scene, os.path.join(tmp, "stopped.exr"))
     took = time.monotonic() - t0
-    engine_module.stop_requested = lambda engine: engine.test_break()
+    engine_module.stop_requested = original_stop
     scene.vslcuts.budget = "SAMPLES"
     check(took < 20 and stopped.mean() > 0, "Esc stopped a 60 s render after %.1f s with a partial image" % took)
 
