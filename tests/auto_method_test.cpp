@@ -156,3 +156,23 @@ TEST(Auto, PicksThePathTracerOnDirectLightAndTheGatherThroughAPatch) {
   // through the patch), not only its cost far below.
   EXPECT_GT(onPatch.variance[0], 100 * onPatch.variance[1]) << onPatch.summary();
 }
+
+// The pilot's size follows the budget: at most about kPilotShare of it (in ray units) above its
+// fewest pixels (256), at most a 16th of the image; B is screened out without its repeated
+// pass where even its low estimate is far behind (on the Cornell box, 20-56x at the benches).
+TEST(Auto, ThePilotIsSizedByTheBudget) {
+  auto box = builtin("cornell_box");
+  MethodParams mp = autoParams(96, 0);
+  mp.trace.count = 1000;
+  setProgressive(mp, true);
+  mp.budgetSeconds = 0.5;
+  const AutoChoice tight = chooseEstimators(*box, mp, kDefaultRadiusAlpha);
+  mp.budgetSeconds = 1000;
+  const AutoChoice ample = chooseEstimators(*box, mp, kDefaultRadiusAlpha);
+  EXPECT_EQ(tight.pilotPixels, 256u) << tight.summary();
+  // A 16th of 96 x 96 = 576 pixels: every 4th of each row and column.
+  EXPECT_EQ(ample.pilotPixels, 576u) << ample.summary();
+  EXPECT_TRUE(ample.screenedB) << ample.summary();
+  EXPECT_EQ(ample.share(Estimator::B), 0.0);
+  EXPECT_GT(ample.predictedRelMse[2], 2 * ample.predictedRelMse[0]) << ample.summary();
+}

@@ -147,6 +147,15 @@ TEST(Progressive, DeterministicForThreadsAndResume) {
     EXPECT_EQ(a.stats.spp, 6);
     EXPECT_EQ(a.stats.iterations.size(), 3u);
     EXPECT_NE(a.color.data, first.color.data) << m;
+    if (std::string(m) == "vsl-cuts") {
+      // The cut's floor is probed on iteration 0's light set alone; later iterations reuse it.
+      const nlohmann::json& floor = s1.lastPrepare()["threshold_floor"];
+      EXPECT_FALSE(floor["probed"].get<bool>());
+      nlohmann::json st0;
+      makeIntegrator(*scene, mp, &st0);
+      EXPECT_TRUE(st0["threshold_floor"]["probed"].get<bool>());
+      EXPECT_EQ(floor["probe_mean_luminance"], st0["threshold_floor"]["probe_mean_luminance"]);
+    }
 
     std::string ck = test::tempPath(std::string("progressive_") + m + ".ckpt");
     std::remove(ck.c_str());

@@ -15,6 +15,10 @@ namespace {
 
 constexpr int kPilotIterations = 4;
 constexpr double kPilotPixels = 1024, kMinPilotPixels = 256;
+// The pilot's share of the budget (in ray units) above its fewest pixels.
+constexpr double kPilotShare = 0.04;
+// B is left out without its Rm pass where its low estimate is this many times the best other's.
+constexpr double kScreenMargin = 2;
 // A light-pixel pair's cost in ray units: a VSL pair is a shadow ray and its MIS rounds' BSDF
 // and cone evaluations. With the path tracer's rays a second as the unit, the cuts' time less
 // their rays' gives 1.87-2.07 rays a pair on the patch, glossy and Cornell rooms
@@ -128,7 +132,9 @@ double AutoChoice::share(Estimator e) const {
 
 nlohmann::json AutoChoice::toJson() const {
   nlohmann::json j = {{"tiles", tile.size()}, {"tiles_x", tilesX}, {"tiles_y", tilesY},
-                      {"pilot_seconds", pilotSeconds}, {"estimators", nlohmann::json::object()}};
+                      {"pilot_seconds", pilotSeconds}, {"pilot_pixels", pilotPixels},
+                      {"pilot_pass_seconds", passSeconds}, {"B_screened_out", screenedB},
+                      {"estimators", nlohmann::json::object()}};
   for (int e = 0; e < kEstimators; ++e)
     j["estimators"][estimatorName(Estimator(e))] = {{"share", share(Estimator(e))},
                                                     {"cost_per_sample", cost[e]},
@@ -160,7 +166,8 @@ std::string AutoChoice::summary() const {
     s += std::string(s.empty() ? "" : ", ") + estimatorName(x) + " " + std::to_string(int(std::lround(100 * share(x)))) +
          "% of tiles (predicted relMSE " + fmt(predictedRelMse[e]) + (repeats[e] > 1 ? ", " + std::to_string(repeats[e]) + " paths a sample" : "") + ")";
   }
-  return s + "; B gathers with probability " + fmt(gatherProbability) + "; pilot " + fmt(pilotSeconds) + " s";
+  return s + (screenedB ? "; B screened out" : "; B gathers with probability " + fmt(gatherProbability)) + "; pilot " +
+         fmt(pilotSeconds) + " s on " + std::to_string(pilotPixels) + " pixels";
 }
 
 MethodParams autoComponent(const MethodParams& base, Estimator e) {
@@ -180,118 +187,123 @@ AutoChoice chooseEstimators(const Scene& scene, const MethodParams& base, double
   AutoChoice c;
   c.tilesX = (w + render_detail::kTile - 1) / render_detail::kTile;
   c.tilesY = (h + render_detail::kTile - 1) / render_detail::kTile;
-  // A 16th of the image's pixels, at least kMinPilotPixels (all of a small image) and at most
-  // kPilotPixels: the pilot costs about one iteration on a 64x64 image (of the 20-30 a 20-s
-  // budget holds there) and a fixed share of one on larger images.
-  const double wanted = std::clamp(double(w) * double(h) / 16, kMinPilotPixels, kPilotPixels);
-  const int stride = std::max(1, int(std::lround(std::sqrt(double(w) * double(h) / wanted))));
-  std::vector<size_t> pixels;  // the pilot's pixels
-  for (int y = 0; y < h; y += stride)
-    for (int x = 0; x < w; x += stride) pixels.push_back(size_t(y) * size_t(w) + size_t(x));
+  const double npix = double(w) * double(h);
+  auto strideFor = [&](double pixels) { return std::max(1, int(std::lround(std::sqrt(npix / pixels)))); };
+  auto pixelsOf = [&](int stride) {
+    std::vector<size_t> px;
+    for (int y = 0; y < h; y += stride)
+      for (int x = 0; x < w; x += stride) px.push_back(size_t(y) * size_t(w) + size_t(x));
+    return px;
+  };
   // The pilot's passes: A, B with its gather (T), B without it (R: the traced part alone, so
   // that B's gather can be played with a probability q) of one path a sample (R1, beside T for
   // the gather's variance) and of many (Rm, for the rest's own), and the path tracer.
   enum Pass { kA, kT, kR1, kRm, kPt, kPasses };
+  const char* passNames[kPasses] = {"A", "B", "B_rest_1", "B_rest_repeated", "pt"};
+  MethodParams pilotBase = base;
+  pilotBase.trace.seed = hashCombine(base.trace.seed ^ kPilotSeed, 1);
+  auto passParams = [&](int pass, int k) {
+    const Estimator e = pass == kA ? Estimator::A : pass == kPt ? Estimator::Pt : Estimator::B;
+    MethodParams mp = iterationParams(autoComponent(pilotBase, e), k, alpha);
+    // R never gathers: it traces no lights (a light set it would not read cost 4 of the
+    // pilot's 16 light-set builds and a third of its time on the wide spot room).
+    if (pass == kR1 || pass == kRm) mp.many.gatherProbability = 0, mp.trace.count = 0;
+    // The cut's floor (a fraction of the image's mean luminance) is probed on the first light
+    // set and reused by the rest, and by the render's iterations (c.floorMean).
+    if (c.floorMean >= 0) mp.many.cut.floorMean = c.floorMean;
+    return mp;
+  };
+  auto make = [&](int pass, int k) {
+    nlohmann::json st;
+    auto made = makeIntegrator(scene, passParams(pass, k), &st);
+    if (c.floorMean < 0 && st.contains("threshold_floor"))
+      c.floorMean = st["threshold_floor"]["probe_mean_luminance"].get<float>();
+    return made;
+  };
+  auto renderPass = [&](const Integrator& integ, int pass, int k, int stride) {
+    RenderParams pr = rp;
+    pr.spp = 1;
+    pr.seed = hashCombine(base.trace.seed ^ kPilotSeed, uint64_t(2 + pass * kPilotIterations + k));
+    pr.threads = base.trace.threads;
+    pr.quiet = true;
+    pr.pixelStride = stride;
+    return render(scene, integ, pr);
+  };
+  auto rayUnits = [&](const Integrator& integ, const RenderOutput& out) {
+    const nlohmann::json rep = integ.report(out.stats.rays, false);
+    const double pairs = rep.contains("light_pixel_pairs") ? rep["light_pixel_pairs"].get<double>() : 0.0;
+    return double(out.stats.rays.cameraRays + out.stats.rays.bounceRays + out.stats.rays.shadowRays) + kPairCost * pairs;
+  };
+  // The pilot's size: its cost kept to about kPilotShare of the budget's ray units, between
+  // kMinPilotPixels (all of a small image) and a 16th of the image (at most kPilotPixels). Its
+  // cost per pixel is about kPilotIterations x 3 of A's samples (A, T, the path tracer's
+  // repeated paths), so A's first light set is measured first on the fewest pixels; that
+  // integrator then renders the chosen pixels too.
+  const int coarse = strideFor(std::min(kMinPilotPixels, npix));
+  auto firstA = make(kA, 0);
+  RenderOutput firstOut = renderPass(*firstA, kA, 0, coarse);
+  const double coarseCost = rayUnits(*firstA, firstOut) / double(pixelsOf(coarse).size());
+  const double spp = std::max(1, base.iterationSpp);
+  const double budgetUnits = base.budgetSeconds > 0 && base.budgetIterations <= 0
+                                 ? base.budgetSeconds * kNominalRate
+                                 : std::max(1, base.budgetIterations) * spp * coarseCost * npix;
+  const double affordable = kPilotShare * budgetUnits / (3 * kPilotIterations * std::max(coarseCost, 1.0));
+  const double most = std::clamp(npix / 16, kMinPilotPixels, kPilotPixels);
+  const int stride = affordable >= most ? strideFor(most) : affordable <= kMinPilotPixels ? coarse : strideFor(affordable);
+  const std::vector<size_t> pixels = pixelsOf(stride);
+  const size_t n = pixels.size();
+  c.pilotPixels = n;
   // lum[pass][k][i]: pilot pixel i's luminance in that pass's k-th iteration.
   std::vector<std::vector<std::vector<float>>> lum(kPasses, std::vector<std::vector<float>>(kPilotIterations));
   std::array<double, kPasses> passCost{};
-  MethodParams pilotBase = base;
-  pilotBase.trace.seed = hashCombine(base.trace.seed ^ kPilotSeed, 1);
+  std::array<bool, kPasses> ran{};
   // The gatherers first: a path-traced pass then takes as many paths a sample as cost what
   // their sample does, so that it sees the path tracer's rare bright paths (a small lit area
   // found by a BSDF sample) about as often as the render will; 1-path passes would miss them
   // and understate its variance many times over.
   int ptRepeats = 1;
-  for (int pass = 0; pass < kPasses; ++pass) {
-    double rays = 0, pairs = 0;
-    const Estimator e = pass == kA ? Estimator::A : pass == kPt ? Estimator::Pt : Estimator::B;
+  auto runPass = [&](int pass) {
     const bool repeated = pass == kPt || pass == kRm;
     // As many paths as cost a gatherer's sample, from R1's cost (about a path-traced sample's).
-    if (pass == kRm)
+    if (pass == kPt)
       ptRepeats = int(std::clamp(std::lround(std::max(passCost[kA], passCost[kT]) / std::max(passCost[kR1], 1.0)), 1L, 4096L));
+    double units = 0;
+    const auto start = std::chrono::steady_clock::now();
     for (int k = 0; k < kPilotIterations; ++k) {
-      MethodParams mp = iterationParams(autoComponent(pilotBase, e), k, alpha);
-      if (pass == kR1 || pass == kRm) mp.many.gatherProbability = 0;
-      auto made = makeIntegrator(scene, mp, nullptr);
+      std::unique_ptr<Integrator> made = pass == kA && k == 0 ? std::move(firstA) : make(pass, k);
       const Repeated integ(made.get(), repeated ? ptRepeats : 1);
-      RenderParams pr = rp;
-      pr.spp = 1;
-      pr.seed = hashCombine(base.trace.seed ^ kPilotSeed, uint64_t(2 + pass * kPilotIterations + k));
-      pr.threads = base.trace.threads;
-      pr.quiet = true;
-      pr.pixelStride = stride;
-      RenderOutput out = render(scene, integ, pr);
-      rays += double(out.stats.rays.cameraRays + out.stats.rays.bounceRays + out.stats.rays.shadowRays);
-      nlohmann::json rep = made->report(out.stats.rays, false);
-      if (rep.contains("light_pixel_pairs")) pairs += rep["light_pixel_pairs"].get<double>();
+      RenderOutput out = pass == kA && k == 0 && stride == coarse ? std::move(firstOut) : renderPass(integ, pass, k, stride);
+      units += rayUnits(*made, out);
       std::vector<float>& v = lum[size_t(pass)][size_t(k)];
-      v.resize(pixels.size());
-      for (size_t i = 0; i < pixels.size(); ++i) {
+      v.resize(n);
+      for (size_t i = 0; i < n; ++i) {
         const float* px = &out.color.data[3 * pixels[i]];
         v[i] = luminance(Spectrum(px[0], px[1], px[2]));
       }
     }
-    const int paths = repeated ? ptRepeats : 1;
-    passCost[size_t(pass)] = (rays + kPairCost * pairs) / double(kPilotIterations * pixels.size() * size_t(paths));
-  }
+    passCost[size_t(pass)] = units / double(kPilotIterations * n * size_t(repeated ? ptRepeats : 1));
+    ran[size_t(pass)] = true;
+    c.passSeconds[passNames[pass]] = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  };
+  for (int pass : {kA, kT, kR1, kPt}) runPass(pass);
+
   // Per pixel, relative to mean^2 + the floor, with the mean over the unbiased passes (A, T and
   // the path tracer all estimate the image): the between-iteration variance of A's and the path
   // tracer's samples; for B, that of the rest R (a, from Rm), and of the gather G = T - R,
   // whose passes are independent: Var G ~ Var T - Var R1 (alike in how often they miss the
   // rest's rare paths) and (E G)^2 ~ (mean T - mean Rm)^2 less the means' own variance.
   // The gatherers' bias, the blur of their spheres: (mean A - mean pt)^2 less the two means'
-  // own variance (the path tracer is unbiased), and the same for B (T).
-  const size_t n = pixels.size();
+  // own variance (the path tracer is unbiased), and the same for B (T). Until Rm has run, R1
+  // stands in for it (one path a sample, which misses the rare paths: B's variance comes out
+  // low, so that B can be screened out on it, never in).
   const double K = kPilotIterations;
   enum Figure { kFa, kFpt, kFrest, kFgatherVar, kFgatherMean2, kFbiasA, kFbiasB, kFigures };
   using PixelFigures = std::array<double, kFigures>;
-  std::vector<PixelFigures> fig(n);
-  for (size_t i = 0; i < n; ++i) {
-    std::array<double, kPasses> mean{}, var{};
-    for (int pass = 0; pass < kPasses; ++pass) {
-      for (int k = 0; k < kPilotIterations; ++k) mean[size_t(pass)] += lum[size_t(pass)][size_t(k)][i] / K;
-      for (int k = 0; k < kPilotIterations; ++k) {
-        const double d = lum[size_t(pass)][size_t(k)][i] - mean[size_t(pass)];
-        var[size_t(pass)] += d * d / (K - 1);
-      }
-    }
-    const double m = (mean[kA] + mean[kT] + mean[kPt]) / 3;
-    const double norm = m * m + kRelFloor;
-    // Differences of estimates (the gather's, the biases) may come out negative at a pixel; they
-    // are kept so, and clipped at 0 only in a tile's or the image's mean (clipping each pixel
-    // would turn their noise into a positive bias).
-    auto rel = [&](double v) { return std::isfinite(v) ? v / norm : 0.0; };
-    const double g = mean[kT] - mean[kRm], dA = mean[kA] - mean[kPt], dB = mean[kT] - mean[kPt];
-    // var[] of a pass is that of its samples: the path tracer's and Rm's hold ptRepeats paths.
-    fig[i] = {rel(var[kA]), rel(var[kPt] * ptRepeats), rel(var[kRm] * ptRepeats), rel(var[kT] - var[kR1]),
-              rel(g * g - (var[kT] + var[kRm]) / K), rel(dA * dA - (var[kA] + var[kPt]) / K),
-              rel(dB * dB - (var[kT] + var[kPt]) / K)};
-  }
-  // Per tile: its pixels' mean, shrunk toward the image's by kTilePrior pixels' weight (a tile
-  // of few pilot pixels, or of a rare firefly, leans on the image-wide figure).
   const int ntiles = c.tilesX * c.tilesY;
-  std::vector<PixelFigures> tileSum(static_cast<size_t>(ntiles), PixelFigures{});
-  std::vector<double> tileCount(size_t(ntiles), 0);
+  std::vector<PixelFigures> tileSum;
+  std::vector<double> tileCount;
   PixelFigures img{};
-  for (size_t i = 0; i < n; ++i) {
-    const int x = int(pixels[i] % size_t(w)), y = int(pixels[i] / size_t(w));
-    const size_t t = size_t((y / render_detail::kTile) * c.tilesX + x / render_detail::kTile);
-    for (int f = 0; f < kFigures; ++f) tileSum[t][size_t(f)] += fig[i][size_t(f)], img[size_t(f)] += fig[i][size_t(f)];
-    tileCount[t] += 1;
-  }
-  for (double& v : img) v = n > 0 ? std::max(v / double(n), 0.0) : 0.0;
-  // B's gather probability: the one-region form of efficiency-aware Russian roulette (Rath et
-  // al. 2022): with the rest's variance a and cost c_R, the gather's second moment b and cost
-  // c_G, V(q) = a + b / q - (E G)^2 and c(q) = c_R + q c_G, least V c at q* = sqrt(b c_R /
-  // ((a - (E G)^2) c_G)), kept in [1/64, 1].
-  const double cRest = passCost[kRm], cGather = std::max(passCost[kT] - passCost[kR1], 1e-9);
-  const double b = img[kFgatherVar] + img[kFgatherMean2];
-  const double aEff = std::max(img[kFrest] - img[kFgatherMean2], 1e-3 * img[kFrest] + 1e-12);
-  c.gatherProbability = float(std::clamp(std::sqrt(b * cRest / (aEff * cGather)), 1.0 / 64, 1.0));
-  const double q = c.gatherProbability;
-  c.cost = {passCost[kPt], passCost[kA], cRest + q * cGather};
-  // A tile's variance per estimator, its gathered part apart (a gatherer's penalty applies to
-  // that part only), and its squared bias.
+  double q = 1, perPixel = 0;
   struct Split {
     double traced, gathered, bias2;
   };
@@ -300,38 +312,6 @@ AutoChoice chooseEstimators(const Scene& scene, const MethodParams& base, double
     if (e == Estimator::A) return {0, f[kFa], f[kFbiasA]};
     return {f[kFrest], f[kFgatherVar] / q + f[kFgatherMean2] * (1 / q - 1), f[kFbiasB]};
   };
-  for (int e = 0; e < kEstimators; ++e) {
-    const Split sp = split(img, Estimator(e));
-    c.variance[size_t(e)] = sp.traced + sp.gathered;
-    c.bias2[size_t(e)] = sp.bias2;
-  }
-  // The budget in ray units a pixel: the time at the nominal rate, or the iterations asked for
-  // at a gatherer's cost; a gatherer's iterations in it (all of the image its own) set its rate
-  // penalty and how far its radii, and with them its blur, shrink.
-  const double spp = std::max(1, base.iterationSpp);
-  const double perPixel = base.budgetSeconds > 0 && base.budgetIterations <= 0
-                              ? base.budgetSeconds * kNominalRate / (double(w) * double(h))
-                              : std::max(1, base.budgetIterations) * spp * std::max(c.cost[1], c.cost[2]);
-  double pilotShrink = 0;  // the pilot's mean s_j^2
-  for (int k = 1; k <= kPilotIterations; ++k) pilotShrink += radiusScaleSquared(k, alpha) / K;
-  for (int e = 1; e < kEstimators; ++e) {
-    double iterations = base.budgetIterations > 0 ? base.budgetIterations : perPixel / (spp * c.cost[size_t(e)]);
-    c.iterations[size_t(e)] = std::max(1.0, std::floor(iterations));
-    const int its = int(std::min(c.iterations[size_t(e)], 1e6));
-    c.penalty[size_t(e)] = its > 1 ? std::pow(double(its), kGatherPenaltyExponent) : 1.0;
-    // The blur is O(r^2): the mean image's is the pilot's times mean s_j^2 over the iterations
-    // over the pilot's mean (one light set, iteration 0 alone, keeps the largest radii).
-    // s_j^2 by progressive.h's recurrence as j runs (radiusScaleSquared(j) would redo it for
-    // every j); beyond 4,096 iterations the mean moves little.
-    const int terms = std::min(its, 4096);
-    double shrink = 0, s2 = 1;
-    for (int j = 1; j <= terms; ++j) {
-      if (j > 1) s2 *= (j - 1 + alpha) / j;
-      shrink += s2;
-    }
-    shrink /= terms;
-    c.biasScale[size_t(e)] = pilotShrink > 0 ? shrink / pilotShrink : 1.0;
-  }
   // The predicted relMSE of the budget: V / samples (the gathered part times the penalty), the
   // samples being the budget over the estimator's cost, plus the squared bias shrunk.
   auto predicted = [&](const Split& sp, int e) {
@@ -339,6 +319,96 @@ AutoChoice chooseEstimators(const Scene& scene, const MethodParams& base, double
     const double bs = c.biasScale[size_t(e)];
     return (sp.traced + sp.gathered * c.penalty[size_t(e)]) / samples + sp.bias2 * bs * bs;
   };
+  auto analyse = [&] {
+    const int rest = ran[kRm] ? kRm : kR1;
+    const double restPaths = ran[kRm] ? ptRepeats : 1;
+    std::vector<PixelFigures> fig(n);
+    for (size_t i = 0; i < n; ++i) {
+      std::array<double, kPasses> mean{}, var{};
+      for (int pass = 0; pass < kPasses; ++pass) {
+        if (!ran[size_t(pass)]) continue;
+        for (int k = 0; k < kPilotIterations; ++k) mean[size_t(pass)] += lum[size_t(pass)][size_t(k)][i] / K;
+        for (int k = 0; k < kPilotIterations; ++k) {
+          const double d = lum[size_t(pass)][size_t(k)][i] - mean[size_t(pass)];
+          var[size_t(pass)] += d * d / (K - 1);
+        }
+      }
+      const double m = (mean[kA] + mean[kT] + mean[kPt]) / 3;
+      const double norm = m * m + kRelFloor;
+      // Differences of estimates (the gather's, the biases) may come out negative at a pixel;
+      // they are kept so, and clipped at 0 only in a tile's or the image's mean (clipping each
+      // pixel would turn their noise into a positive bias).
+      auto rel = [&](double v) { return std::isfinite(v) ? v / norm : 0.0; };
+      const double g = mean[kT] - mean[size_t(rest)], dA = mean[kA] - mean[kPt], dB = mean[kT] - mean[kPt];
+      // var[] of a pass is that of its samples: the path tracer's and Rm's hold ptRepeats paths.
+      fig[i] = {rel(var[kA]), rel(var[kPt] * ptRepeats), rel(var[size_t(rest)] * restPaths), rel(var[kT] - var[kR1]),
+                rel(g * g - (var[kT] + var[size_t(rest)]) / K), rel(dA * dA - (var[kA] + var[kPt]) / K),
+                rel(dB * dB - (var[kT] + var[kPt]) / K)};
+    }
+    // Per tile: its pixels' mean, shrunk toward the image's by kTilePrior pixels' weight (a
+    // tile of few pilot pixels, or of a rare firefly, leans on the image-wide figure).
+    tileSum.assign(static_cast<size_t>(ntiles), PixelFigures{});
+    tileCount.assign(size_t(ntiles), 0);
+    img = PixelFigures{};
+    for (size_t i = 0; i < n; ++i) {
+      const int x = int(pixels[i] % size_t(w)), y = int(pixels[i] / size_t(w));
+      const size_t t = size_t((y / render_detail::kTile) * c.tilesX + x / render_detail::kTile);
+      for (int f = 0; f < kFigures; ++f) tileSum[t][size_t(f)] += fig[i][size_t(f)], img[size_t(f)] += fig[i][size_t(f)];
+      tileCount[t] += 1;
+    }
+    for (double& v : img) v = n > 0 ? std::max(v / double(n), 0.0) : 0.0;
+    // B's gather probability: the one-region form of efficiency-aware Russian roulette (Rath
+    // et al. 2022): with the rest's variance a and cost c_R, the gather's second moment b and
+    // cost c_G, V(q) = a + b / q - (E G)^2 and c(q) = c_R + q c_G, least V c at
+    // q* = sqrt(b c_R / ((a - (E G)^2) c_G)), kept in [1/64, 1].
+    const double cRest = passCost[size_t(rest)], cGather = std::max(passCost[kT] - passCost[kR1], 1e-9);
+    const double b = img[kFgatherVar] + img[kFgatherMean2];
+    const double aEff = std::max(img[kFrest] - img[kFgatherMean2], 1e-3 * img[kFrest] + 1e-12);
+    c.gatherProbability = float(std::clamp(std::sqrt(b * cRest / (aEff * cGather)), 1.0 / 64, 1.0));
+    q = c.gatherProbability;
+    c.cost = {passCost[kPt], passCost[kA], cRest + q * cGather};
+    for (int e = 0; e < kEstimators; ++e) {
+      const Split sp = split(img, Estimator(e));
+      c.variance[size_t(e)] = sp.traced + sp.gathered;
+      c.bias2[size_t(e)] = sp.bias2;
+    }
+    // The budget in ray units a pixel; a gatherer's iterations in it (all of the image its
+    // own) set its rate penalty and how far its radii, and with them its blur, shrink.
+    perPixel = base.budgetSeconds > 0 && base.budgetIterations <= 0
+                   ? budgetUnits / npix
+                   : std::max(1, base.budgetIterations) * spp * std::max(c.cost[1], c.cost[2]);
+    double pilotShrink = 0;  // the pilot's mean s_j^2
+    for (int k = 1; k <= kPilotIterations; ++k) pilotShrink += radiusScaleSquared(k, alpha) / K;
+    for (int e = 1; e < kEstimators; ++e) {
+      double iterations = base.budgetIterations > 0 ? base.budgetIterations : perPixel / (spp * c.cost[size_t(e)]);
+      c.iterations[size_t(e)] = std::max(1.0, std::floor(iterations));
+      const int its = int(std::min(c.iterations[size_t(e)], 1e6));
+      c.penalty[size_t(e)] = its > 1 ? std::pow(double(its), kGatherPenaltyExponent) : 1.0;
+      // The blur is O(r^2): the mean image's is the pilot's times mean s_j^2 over the
+      // iterations over the pilot's mean (one light set, iteration 0 alone, keeps the largest
+      // radii). s_j^2 by progressive.h's recurrence as j runs (radiusScaleSquared(j) would redo
+      // it for every j); beyond 4,096 iterations the mean moves little.
+      const int terms = std::min(its, 4096);
+      double shrink = 0, s2 = 1;
+      for (int j = 1; j <= terms; ++j) {
+        if (j > 1) s2 *= (j - 1 + alpha) / j;
+        shrink += s2;
+      }
+      shrink /= terms;
+      c.biasScale[size_t(e)] = pilotShrink > 0 ? shrink / pilotShrink : 1.0;
+    }
+    for (int e = 0; e < kEstimators; ++e) c.predictedRelMse[size_t(e)] = predicted(split(img, Estimator(e)), e);
+  };
+  analyse();
+  // B is screened on R1's (low) figure of its rest: where even that puts it kScreenMargin
+  // above the best of the path tracer and A image-wide, Rm (a path-traced pass of its own, a
+  // third of the pilot) is not run and no tile takes B.
+  const double bestOther = std::min(c.predictedRelMse[0], c.predictedRelMse[1] * kUnbiasedMargin);
+  c.screenedB = c.predictedRelMse[2] > kScreenMargin * bestOther;
+  if (!c.screenedB) {
+    runPass(kRm);
+    analyse();
+  }
   c.tile.resize(size_t(ntiles));
   for (size_t t = 0; t < size_t(ntiles); ++t) {
     const double wt = 1.0 / (tileCount[t] + kTilePrior);
@@ -347,7 +417,7 @@ AutoChoice chooseEstimators(const Scene& scene, const MethodParams& base, double
       f[size_t(k)] = std::max((tileSum[t][size_t(k)] + kTilePrior * img[size_t(k)]) * wt, 0.0);
     int best = 0;
     double bestScore = 0;
-    for (int e = 0; e < kEstimators; ++e) {
+    for (int e = 0; e < (c.screenedB ? 2 : kEstimators); ++e) {
       // A black tile (every figure 0) takes the cheapest estimator.
       const double score = predicted(split(f, Estimator(e)), e) * (e == 0 ? 1.0 : kUnbiasedMargin) +
                            1e-15 * c.cost[size_t(e)];
@@ -355,7 +425,6 @@ AutoChoice chooseEstimators(const Scene& scene, const MethodParams& base, double
     }
     c.tile[t] = Estimator(best);
   }
-  for (int e = 0; e < kEstimators; ++e) c.predictedRelMse[size_t(e)] = predicted(split(img, Estimator(e)), e);
   // A path-traced sample costs what the costliest chosen gatherer's does (or B's, when the path
   // tracer has every tile, so that an iteration stays long against its fixed costs).
   double ref = 0;

@@ -5,7 +5,8 @@
 //   B   VSL cuts with one indirect bounce traced and the lights of depth >= 2 gathered
 //       (--first-bounce trace, many_light.h).
 // A pilot renders each estimator over kPilotIterations independent light sets, on a 16th of the
-// image's pixels (every n-th of each row and column; 256 to kPilotPixels), outside the image. Per tile it
+// image's pixels (every n-th of each row and column; 256 to kPilotPixels) or fewer where that
+// would cost more than kPilotShare of the budget, outside the image. Per tile it
 // measures the between-iteration relative variance V of a sample (which holds the light set's
 // share, unlike the spread of one iteration's samples), and per estimator a deterministic cost
 // c per sample in ray units (rays + kPairCost x light-pixel pairs), so that the choice depends
@@ -24,6 +25,8 @@
 // |---------------------|---------|---------------------------------------------------------|
 // | kPilotIterations    | 4       | light sets (and path-traced passes) per estimator        |
 // | kPilotPixels        | 1024    | most pilot pixels (a 16th of the image, at least 256)    |
+// | kPilotShare         | 0.04    | the pilot's share of the budget above 256 pixels         |
+// | kScreenMargin       | 2       | B left out, unmeasured in full, this far behind          |
 // | kPairCost           | see .cpp| a light-pixel pair's cost in rays (measured)             |
 // | kTilePrior          | 16      | pixels' weight of the image-wide V in a tile's estimate  |
 // | kGatherPenaltyExp.  | 0.35    | a gatherer's error over N iterations: V / N x N^0.35     |
@@ -31,6 +34,7 @@
 #pragma once
 
 #include <array>
+#include <map>
 #include <memory>
 #include <string>
 #include <vector>
@@ -59,7 +63,14 @@ struct AutoChoice {
   // predicted relMSE at the budget (image-wide).
   std::array<double, kEstimators> bias2{}, biasScale{1, 1, 1}, predictedRelMse{};
   float gatherProbability = 1;  // B's (--gather-probability), from the pilot
+  // The image's mean luminance the pilot's first light set probed for the cut's threshold
+  // floor (CutParams::floorMean), reused by every iteration; < 0: not probed.
+  float floorMean = -1;
   double pilotSeconds = 0;
+  size_t pilotPixels = 0;
+  std::map<std::string, double> passSeconds;  // the pilot's time per pass (A's first build in A)
+  // B left out on its screen (its low estimate far above the best other's; auto_method.cpp).
+  bool screenedB = false;
   bool uses(Estimator e) const;
   double share(Estimator e) const;  // of the tiles
   nlohmann::json toJson() const;

@@ -431,7 +431,11 @@ std::shared_ptr<const TracedLights> traceMethodLights(const Scene& scene, const 
 std::unique_ptr<Integrator> makeIntegrator(const Scene& scene, MethodParams p, nlohmann::json* stats) {
   const MethodInfo& info = methodInfo(p.method);
   if (!info.kind) return std::make_unique<PathTracer>(p.path);
-  if (info.automatic) return makeTiledIntegrator(scene, chooseEstimators(scene, p, kDefaultRadiusAlpha), p, stats);
+  if (info.automatic) {
+    const AutoChoice choice = chooseEstimators(scene, p, kDefaultRadiusAlpha);
+    if (choice.floorMean >= 0) p.many.cut.floorMean = choice.floorMean;  // the pilot's probe
+    return makeTiledIntegrator(scene, choice, p, stats);
+  }
   const TracePlan plan = planTrace(scene, p, info);
   const float sharpOption = plan.sharpOption;
   const bool sharp = plan.sharp;

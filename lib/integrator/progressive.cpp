@@ -34,12 +34,32 @@ ProgressiveSource::ProgressiveSource(const Scene& scene, const MethodParams& bas
 const Integrator& ProgressiveSource::integrator(int iteration) {
   current_.reset();  // one light set in memory at a time
   prepare_ = nlohmann::json();
-  if (methodInfo(base_.method).automatic) {
-    if (!choice_) choice_ = std::make_unique<AutoChoice>(chooseEstimators(scene_, base_, alpha_));
-    current_ = makeTiledIntegrator(scene_, *choice_, iterationParams(base_, iteration, alpha_), &prepare_);
-    return *current_;
+  const bool automatic = methodInfo(base_.method).automatic;
+  if (automatic && !choice_) {
+    choice_ = std::make_unique<AutoChoice>(chooseEstimators(scene_, base_, alpha_));
+    // The pilot probed the cut's floor on its first light set: every iteration reuses it.
+    if (choice_->floorMean >= 0) base_.many.cut.floorMean = choice_->floorMean;
   }
-  current_ = makeIntegrator(scene_, iterationParams(base_, iteration, alpha_), &prepare_);
+  auto make = [&](int i) {
+    const MethodParams p = iterationParams(base_, i, alpha_);
+    return automatic ? makeTiledIntegrator(scene_, *choice_, p, &prepare_) : makeIntegrator(scene_, p, &prepare_);
+  };
+  // The cut's threshold floor is a fraction of the image's mean luminance, probed with cuts
+  // before the render (gather_cut.cpp): the same quantity in every iteration, so it is probed on
+  // iteration 0's light set alone and reused (the probe cost 60 of a 90-ms preparation of 10^4
+  // lights). A render resumed at a later iteration first builds iteration 0 for it, so that its
+  // floor, and its image, are those of the render it continues.
+  if (!floorProbed_ && base_.many.cut.floorMean < 0 && base_.many.cut.floorFraction > 0) {
+    floorProbed_ = true;
+    current_ = make(0);
+    // Without a cut gatherer, or with too few lights for a tree, there is nothing to reuse.
+    if (prepare_.contains("threshold_floor"))
+      base_.many.cut.floorMean = prepare_["threshold_floor"]["probe_mean_luminance"].get<float>();
+    if (iteration == 0) return *current_;
+    current_.reset();
+    prepare_ = nlohmann::json();
+  }
+  current_ = make(iteration);
   return *current_;
 }
 

@@ -55,6 +55,7 @@ class ProgressiveSource : public IterationSource {
   MethodParams base_;
   double alpha_;
   std::unique_ptr<AutoChoice> choice_;  // `auto`: the pilot's, made before the first iteration
+  bool floorProbed_ = false;            // the cut's floor taken from iteration 0 (or not needed)
   std::unique_ptr<Integrator> current_;
   nlohmann::json prepare_;
   std::vector<std::string> aovNames_;

@@ -47,10 +47,11 @@ class CutGatherer : public Gatherer {
                        {"time_build", tree_->stats().seconds}};
       if (p_.cut.floorFraction > 0) {
         auto t0 = std::chrono::steady_clock::now();
-        double mean = probeMeanLuminance(ctx);
+        const bool known = p_.cut.floorMean >= 0;
+        double mean = known ? double(p_.cut.floorMean) : probeMeanLuminance(ctx);
         cut_.floorLuminance = float(p_.cut.floorFraction * mean);
         stats["threshold_floor"] = {{"fraction", p_.cut.floorFraction}, {"probe_mean_luminance", mean},
-                                    {"luminance", cut_.floorLuminance},
+                                    {"probed", !known}, {"luminance", cut_.floorLuminance},
                                     {"time", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()}};
       }
     } else {

@@ -54,6 +54,9 @@ struct CutParams {
   // The cut gatherer's floor as a fraction of the image's mean luminance (probed before the
   // render); 0 disables it.
   float floorFraction = 0.01f;
+  // That mean luminance where it is already known (a progressive render probes it once, on its
+  // first light set, and every later iteration reuses it); < 0: probed by the gatherer.
+  float floorMean = -1;
 };
 
 struct CutStats {
