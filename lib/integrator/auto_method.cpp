@@ -28,7 +28,11 @@ constexpr double kTilePrior = 16;
 // A gatherer takes a tile only where its predicted relMSE is this many times below the path
 // tracer's: the pilot's bias estimate is the fragile part of the prediction (on the glossy
 // Cornell box it put A's at a tenth of what 20 s then showed), and the path tracer has none.
-constexpr double kUnbiasedMargin = 1.5;
+constexpr double kUnbiasedMargin = 1.2;
+// The fewest paths a sample of a render the path tracer has all of.
+constexpr double kAllPtRepeats = 8;
+// Standard errors taken off a bias estimate (one-sided, 97.7% under a normal approximation).
+constexpr double kBiasZ = 2;
 // A progressive gatherer's error falls more slowly than 1 / time: its radii shrink and its
 // variance per iteration grows. Measured on the wide spot room (docs/benchmarks/progressive.md):
 // progressive VSL cuts fall as t^-0.66 where the path tracer falls as t^-1, so over N iterations
@@ -319,6 +323,16 @@ AutoChoice chooseEstimators(const Scene& scene, const MethodParams& base, double
     const double bs = c.biasScale[size_t(e)];
     return (sp.traced + sp.gathered * c.penalty[size_t(e)]) / samples + sp.bias2 * bs * bs;
   };
+  // A gatherer's squared bias counts only where the pilot resolves it: its estimate less
+  // kBiasZ standard errors (from the figure's spread over the pixels), clipped at 0. Where the
+  // path tracer's pilot is far noisier than the bias (the glossy room: 144 per path), the
+  // unclipped estimate is noise of noise, and it had put half the room's tiles on the path tracer,
+  // which A beat there 5x; other figures are their mean, clipped at 0.
+  PixelFigures imgRaw{}, spread{};
+  auto significant = [&](int f, double mean, double weight) {
+    const bool bias = f == kFbiasA || f == kFbiasB;
+    return std::max(mean - (bias && weight > 0 ? kBiasZ * std::sqrt(spread[size_t(f)] / weight) : 0.0), 0.0);
+  };
   auto analyse = [&] {
     const int rest = ran[kRm] ? kRm : kR1;
     const double restPaths = ran[kRm] ? ptRepeats : 1;
@@ -356,7 +370,14 @@ AutoChoice chooseEstimators(const Scene& scene, const MethodParams& base, double
       for (int f = 0; f < kFigures; ++f) tileSum[t][size_t(f)] += fig[i][size_t(f)], img[size_t(f)] += fig[i][size_t(f)];
       tileCount[t] += 1;
     }
-    for (double& v : img) v = n > 0 ? std::max(v / double(n), 0.0) : 0.0;
+    // The spread of each figure over the pixels, for the bias figures' standard errors.
+    for (int f = 0; f < kFigures; ++f) {
+      imgRaw[size_t(f)] = n > 0 ? img[size_t(f)] / double(n) : 0.0;
+      double ss = 0;
+      for (size_t i = 0; i < n; ++i) ss += (fig[i][size_t(f)] - imgRaw[size_t(f)]) * (fig[i][size_t(f)] - imgRaw[size_t(f)]);
+      spread[size_t(f)] = n > 1 ? ss / double(n - 1) : 0.0;
+    }
+    for (int f = 0; f < kFigures; ++f) img[size_t(f)] = significant(f, imgRaw[size_t(f)], double(n));
     // B's gather probability: the one-region form of efficiency-aware Russian roulette (Rath
     // et al. 2022): with the rest's variance a and cost c_R, the gather's second moment b and
     // cost c_G, V(q) = a + b / q - (E G)^2 and c(q) = c_R + q c_G, least V c at
@@ -402,7 +423,8 @@ AutoChoice chooseEstimators(const Scene& scene, const MethodParams& base, double
   analyse();
   // B is screened on R1's (low) figure of its rest: where even that puts it kScreenMargin
   // above the best of the path tracer and A image-wide, Rm (a path-traced pass of its own, a
-  // third of the pilot) is not run and no tile takes B.
+  // third of the pilot) is not run and no tile takes B. (Screening B on R1 alone, before T,
+  // saved nothing: one path a sample misses the rare paths that make most of B's error.)
   const double bestOther = std::min(c.predictedRelMse[0], c.predictedRelMse[1] * kUnbiasedMargin);
   c.screenedB = c.predictedRelMse[2] > kScreenMargin * bestOther;
   if (!c.screenedB) {
@@ -414,7 +436,7 @@ AutoChoice chooseEstimators(const Scene& scene, const MethodParams& base, double
     const double wt = 1.0 / (tileCount[t] + kTilePrior);
     PixelFigures f;
     for (int k = 0; k < kFigures; ++k)
-      f[size_t(k)] = std::max((tileSum[t][size_t(k)] + kTilePrior * img[size_t(k)]) * wt, 0.0);
+      f[size_t(k)] = significant(k, (tileSum[t][size_t(k)] + kTilePrior * imgRaw[size_t(k)]) * wt, tileCount[t] + kTilePrior);
     int best = 0;
     double bestScore = 0;
     for (int e = 0; e < (c.screenedB ? 2 : kEstimators); ++e) {
@@ -425,13 +447,14 @@ AutoChoice chooseEstimators(const Scene& scene, const MethodParams& base, double
     }
     c.tile[t] = Estimator(best);
   }
-  // A path-traced sample costs what the costliest chosen gatherer's does (or B's, when the path
-  // tracer has every tile, so that an iteration stays long against its fixed costs).
+  // A path-traced sample costs what the costliest chosen gatherer's does (or, when the path
+  // tracer has every tile, B's and at least kAllPtRepeats paths, so that an iteration stays long
+  // against its fixed costs).
+  const double ptCost = std::max(c.cost[size_t(Estimator::Pt)], 1.0);
   double ref = 0;
   for (Estimator e : {Estimator::A, Estimator::B})
     if (c.uses(e)) ref = std::max(ref, c.cost[size_t(e)]);
-  if (ref == 0) ref = c.cost[size_t(Estimator::B)];
-  const double ptCost = std::max(c.cost[size_t(Estimator::Pt)], 1.0);
+  if (ref == 0) ref = std::max(c.cost[size_t(Estimator::B)], kAllPtRepeats * ptCost);
   c.repeats[size_t(Estimator::Pt)] = int(std::clamp(std::lround(ref / ptCost), 1L, 4096L));
   c.pilotSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return c;
