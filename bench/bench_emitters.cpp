@@ -41,31 +41,32 @@ double seconds(std::chrono::steady_clock::time_point t0) {
 
 void benchBuild(const std::vector<size_t>& counts) {
   std::printf("## Emitter tree build (synthetic emitters)\n\n");
-  std::printf("| emitters | normals | build (s, best of 3) | nodes | depth | bytes per emitter |\n"
-              "|---:|---|---:|---:|---:|---:|\n");
+  std::printf(
+      "| emitters | normals | build (s, best of 3) | nodes | depth | bytes per emitter |\n"
+      "|---:|---|---:|---:|---:|---:|\n");
   for (size_t n : counts)
-   for (bool random : {false, true}) {
-    std::vector<EmitterBounds> lights(n);
-    Rng rng(1, n);
-    for (EmitterBounds& b : lights) {
-      Vec3 c(60 * rng.uniform() - 30, 5.95f, 60 * rng.uniform() - 30);
-      float h = 0.02f + 0.05f * rng.uniform();
-      b.box.extend(c - Vec3(h, 0, h));
-      b.box.extend(c + Vec3(h, 0, h));
-      // Hall-like: all facing down; or facing anywhere (a lit mesh, a crowd of lamps).
-      b.w = random ? sampleUniformSphere(Vec2(rng.uniform(), rng.uniform())) : Vec3(0, -1, 0);
-      b.phi = (1 + 7 * rng.uniform()) * h * h;
+    for (bool random : {false, true}) {
+      std::vector<EmitterBounds> lights(n);
+      Rng rng(1, n);
+      for (EmitterBounds& b : lights) {
+        Vec3 c(60 * rng.uniform() - 30, 5.95f, 60 * rng.uniform() - 30);
+        float h = 0.02f + 0.05f * rng.uniform();
+        b.box.extend(c - Vec3(h, 0, h));
+        b.box.extend(c + Vec3(h, 0, h));
+        // Hall-like: all facing down; or facing anywhere (a lit mesh, a crowd of lamps).
+        b.w = random ? sampleUniformSphere(Vec2(rng.uniform(), rng.uniform())) : Vec3(0, -1, 0);
+        b.phi = (1 + 7 * rng.uniform()) * h * h;
+      }
+      EmitterTree t;
+      double best = 1e30;
+      for (int k = 0; k < 3; ++k) {
+        auto t0 = std::chrono::steady_clock::now();
+        t.build(lights);
+        best = std::min(best, seconds(t0));
+      }
+      std::printf("| %zu | %s | %.3f | %zu | %d | %.1f |\n", n, random ? "random" : "one (down)", best, t.nodeCount(),
+                  t.depth(), double(t.bytes()) / double(t.lightCount()));
     }
-    EmitterTree t;
-    double best = 1e30;
-    for (int k = 0; k < 3; ++k) {
-      auto t0 = std::chrono::steady_clock::now();
-      t.build(lights);
-      best = std::min(best, seconds(t0));
-    }
-    std::printf("| %zu | %s | %.3f | %zu | %d | %.1f |\n", n, random ? "random" : "one (down)", best, t.nodeCount(), t.depth(),
-                double(t.bytes()) / double(t.lightCount()));
-  }
   std::printf("\n");
 }
 
@@ -99,8 +100,8 @@ void benchScene(const std::string& label, const std::string& path, int size, int
   auto tree = loadGltf(path, log, lt);
   double load = seconds(t0);
   auto power = loadGltf(path, log, lp);
-  std::printf("## %s (%s): %zu emitters, %dx%d, path tracer\n\n", label.c_str(), path.c_str(),
-              tree->lights.count(), size, size);
+  std::printf("## %s (%s): %zu emitters, %dx%d, path tracer\n\n", label.c_str(), path.c_str(), tree->lights.count(),
+              size, size);
   std::printf("load %.2f s (tree built in %.3f s, %.1f bytes per emitter)\n", load, tree->lights.treeSeconds,
               double(tree->lights.tree.bytes()) / double(std::max<size_t>(1, tree->lights.tree.lightCount())));
   RenderParams rp;
@@ -124,9 +125,12 @@ void benchScene(const std::string& label, const std::string& path, int size, int
   std::printf("\n");
   // The cut methods' direct light: sampled per shading point against the emitters in the tree
   // (the hall's emissive triangles as point samples, the street's spot lights as they are).
-  std::printf("vsl-cuts, %d spp, --direct sample against --direct cut (time: light tracing, k-NN, tree and "
-              "render; relMSE x time is the error of one second, smaller is better)\n\n", 4);
-  std::printf("| VSLs | direct | emitters in the tree | time s | average cut | relMSE | relMSE x time | sample / cut |\n");
+  std::printf(
+      "vsl-cuts, %d spp, --direct sample against --direct cut (time: light tracing, k-NN, tree and "
+      "render; relMSE x time is the error of one second, smaller is better)\n\n",
+      4);
+  std::printf(
+      "| VSLs | direct | emitters in the tree | time s | average cut | relMSE | relMSE x time | sample / cut |\n");
   std::printf("|---:|---|---:|---:|---:|---:|---:|---:|\n");
   for (size_t n : manyLights) {
     double work[2] = {0, 0};
@@ -171,15 +175,24 @@ int main(int argc, char** argv) {
   for (int i = 1; i < argc; ++i) {
     std::string a = argv[i];
     auto next = [&] { return i + 1 < argc ? std::string(argv[++i]) : std::string(); };
-    if (a == "--size") size = std::stoi(next());
-    else if (a == "--hall") hall = std::stoul(next());
-    else if (a == "--street") street = std::stoul(next());
-    else if (a == "--ref-spp") refSpp = std::stoi(next());
-    else if (a == "--budgets") budgetsArg = next();
-    else if (a == "--threads") threads = std::stoi(next());
-    else if (a == "--scenes") scenes = next();
-    else if (a == "--build-counts") buildArg = next();
-    else if (a == "--vsls") manyArg = next();
+    if (a == "--size")
+      size = std::stoi(next());
+    else if (a == "--hall")
+      hall = std::stoul(next());
+    else if (a == "--street")
+      street = std::stoul(next());
+    else if (a == "--ref-spp")
+      refSpp = std::stoi(next());
+    else if (a == "--budgets")
+      budgetsArg = next();
+    else if (a == "--threads")
+      threads = std::stoi(next());
+    else if (a == "--scenes")
+      scenes = next();
+    else if (a == "--build-counts")
+      buildArg = next();
+    else if (a == "--vsls")
+      manyArg = next();
     else {
       std::fprintf(stderr, "unknown argument %s\n", a.c_str());
       return 2;

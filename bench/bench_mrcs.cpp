@@ -46,16 +46,26 @@ int main(int argc, char** argv) {
   for (int i = 1; i < argc; ++i) {
     std::string a = argv[i];
     auto next = [&] { return i + 1 < argc ? std::string(argv[++i]) : std::string(); };
-    if (a == "--size") size = std::stoi(next());
-    else if (a == "--lights") lights = std::stoul(next());
-    else if (a == "--spp") spp = std::stoi(next());
-    else if (a == "--subset") subset = std::stoi(next());
-    else if (a == "--threads") threads = std::stoi(next());
-    else if (a == "--kind") kind = next();
-    else if (a == "--rows") rows = std::stoi(next());
-    else if (a == "--clusters") clustersArg = next();
-    else if (a == "--cut-errors") errorsArg = next();
-    else sceneArg = a;
+    if (a == "--size")
+      size = std::stoi(next());
+    else if (a == "--lights")
+      lights = std::stoul(next());
+    else if (a == "--spp")
+      spp = std::stoi(next());
+    else if (a == "--subset")
+      subset = std::stoi(next());
+    else if (a == "--threads")
+      threads = std::stoi(next());
+    else if (a == "--kind")
+      kind = next();
+    else if (a == "--rows")
+      rows = std::stoi(next());
+    else if (a == "--clusters")
+      clustersArg = next();
+    else if (a == "--cut-errors")
+      errorsArg = next();
+    else
+      sceneArg = a;
   }
   try {
     Log log;
@@ -82,12 +92,13 @@ int main(int argc, char** argv) {
     bp.pixelStride = subset;
     RenderOutput bf = render(*scene, *brute, bp);
     double bfSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    std::printf("scene %s, %dx%d, %d spp, %zu %s lights; brute force on every %d-th pixel: %.1f s (x %d = %.0f s "
-                "for the image)\n",
-                scene->name.c_str(), size, size, spp, lights, kind.c_str(), subset, bfSeconds, subset * subset,
-                bfSeconds * subset * subset);
-    std::printf("%-28s %9s %9s %9s %10s %9s %9s %10s\n", "run", "prepare s", "render s", "total s", "pairs/px",
-                "vsBF", "relBF", "unseen %");
+    std::printf(
+        "scene %s, %dx%d, %d spp, %zu %s lights; brute force on every %d-th pixel: %.1f s (x %d = %.0f s "
+        "for the image)\n",
+        scene->name.c_str(), size, size, spp, lights, kind.c_str(), subset, bfSeconds, subset * subset,
+        bfSeconds * subset * subset);
+    std::printf("%-28s %9s %9s %9s %10s %9s %9s %10s\n", "run", "prepare s", "render s", "total s", "pairs/px", "vsBF",
+                "relBF", "unseen %");
     std::map<std::string, std::vector<std::pair<double, double>>> curves;
     auto run = [&](const std::string& label, const std::string& curve, const MethodParams& mp) {
       auto t1 = std::chrono::steady_clock::now();
@@ -141,8 +152,9 @@ int main(int argc, char** argv) {
       std::printf("the time ranges of the two gatherers do not overlap (cuts %.1f-%.1f s, mrcs %.1f-%.1f s)\n", alo,
                   ahi, blo, bhi);
     }
-    std::printf("vsBF/relBF: mean ratio and relMSE against brute force on the subset; unseen %%: flux share of the "
-                "lights that reach none of the MRCS rows (not rendered).\n");
+    std::printf(
+        "vsBF/relBF: mean ratio and relMSE against brute force on the subset; unseen %%: flux share of the "
+        "lights that reach none of the MRCS rows (not rendered).\n");
   } catch (const std::exception& e) {
     std::fprintf(stderr, "vslcuts_bench_mrcs: error: %s\n", e.what());
     return 1;

@@ -35,10 +35,14 @@ int main(int argc, char** argv) {
   std::string sceneArg = "builtin:glossy_room";
   int threads = 0, size = 256, spp = 16;
   for (int i = 1; i < argc; ++i) {
-    if (!std::strcmp(argv[i], "--threads") && i + 1 < argc) threads = std::atoi(argv[++i]);
-    else if (!std::strcmp(argv[i], "--size") && i + 1 < argc) size = std::atoi(argv[++i]);
-    else if (!std::strcmp(argv[i], "--spp") && i + 1 < argc) spp = std::atoi(argv[++i]);
-    else sceneArg = argv[i];
+    if (!std::strcmp(argv[i], "--threads") && i + 1 < argc)
+      threads = std::atoi(argv[++i]);
+    else if (!std::strcmp(argv[i], "--size") && i + 1 < argc)
+      size = std::atoi(argv[++i]);
+    else if (!std::strcmp(argv[i], "--spp") && i + 1 < argc)
+      spp = std::atoi(argv[++i]);
+    else
+      sceneArg = argv[i];
   }
   try {
     Log log;
@@ -91,17 +95,19 @@ int main(int argc, char** argv) {
     double ptRate = total / out.stats.seconds;
     double pathRate = double(out.stats.samples) / out.stats.seconds;
 
-    std::printf("scene %s, %zu triangles, %d threads, %dx%d at %d spp\n", scene->name.c_str(),
-                scene->stats.triangles, nthreads, size, size, spp);
+    std::printf("scene %s, %zu triangles, %d threads, %dx%d at %d spp\n", scene->name.c_str(), scene->stats.triangles,
+                nthreads, size, size, spp);
     std::printf("%-34s %12s %10s\n", "measure", "Mrays/s", "ratio");
     std::printf("%-34s %12.2f %10s\n", "embree rtcIntersect1 (camera)", camRate * 1e-6, "1.00");
-    std::printf("%-34s %12.2f %10.2f\n", "embree rtcOccluded1 (surface pairs)", shadowRate * 1e-6, shadowRate / camRate);
+    std::printf("%-34s %12.2f %10.2f\n", "embree rtcOccluded1 (surface pairs)", shadowRate * 1e-6,
+                shadowRate / camRate);
     std::printf("%-34s %12.2f %10.2f\n", "path tracer, all rays", ptRate * 1e-6, ptRate / shadowRate);
     std::printf("%-34s %12.2f\n", "path tracer, paths (M/s)", pathRate * 1e-6);
-    std::printf("rays per path %.2f (camera %.2f, bounce %.2f, shadow %.2f); ratio column of the "
-                "path tracer is against rtcOccluded1\n",
-                total / out.stats.samples, double(rc.cameraRays) / out.stats.samples,
-                double(rc.bounceRays) / out.stats.samples, double(rc.shadowRays) / out.stats.samples);
+    std::printf(
+        "rays per path %.2f (camera %.2f, bounce %.2f, shadow %.2f); ratio column of the "
+        "path tracer is against rtcOccluded1\n",
+        total / out.stats.samples, double(rc.cameraRays) / out.stats.samples, double(rc.bounceRays) / out.stats.samples,
+        double(rc.shadowRays) / out.stats.samples);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "vslcuts_bench_rays: error: %s\n", e.what());
     return 1;

@@ -17,12 +17,18 @@ int main(int argc, char** argv) {
   for (int i = 1; i < argc; ++i) {
     std::string a = argv[i];
     auto next = [&] { return i + 1 < argc ? std::string(argv[++i]) : std::string(); };
-    if (a == "--size") p.size = std::stoi(next());
-    else if (a == "--spp") p.spp = std::stoi(next());
-    else if (a == "--ref-spp") p.refSpp = std::stoi(next());
-    else if (a == "--lights") p.lights = std::stoul(next());
-    else if (a == "--threads") p.threads = std::stoi(next());
-    else data = a;
+    if (a == "--size")
+      p.size = std::stoi(next());
+    else if (a == "--spp")
+      p.spp = std::stoi(next());
+    else if (a == "--ref-spp")
+      p.refSpp = std::stoi(next());
+    else if (a == "--lights")
+      p.lights = std::stoul(next());
+    else if (a == "--threads")
+      p.threads = std::stoi(next());
+    else
+      data = a;
   }
   try {
     p.scenes = stiffScenes(data);

@@ -14,8 +14,8 @@
 
 #include "image/metrics.h"
 #include "integrator/methods.h"
-#include "integrator/run_report.h"
 #include "integrator/render.h"
+#include "integrator/run_report.h"
 #include "scene/builtin.h"
 
 using namespace vslcuts;
@@ -26,13 +26,20 @@ int main(int argc, char** argv) {
   for (int i = 1; i < argc; ++i) {
     std::string a = argv[i];
     auto next = [&] { return i + 1 < argc ? std::string(argv[++i]) : std::string(); };
-    if (a == "--size") size = std::stoi(next());
-    else if (a == "--ref-spp") refSpp = std::stoi(next());
-    else if (a == "--spp") spp = std::stoi(next());
-    else if (a == "--lights") lightsArg = next();
-    else if (a == "--threads") threads = std::stoi(next());
-    else if (a == "--out") out = next();
-    else sceneArg = a;
+    if (a == "--size")
+      size = std::stoi(next());
+    else if (a == "--ref-spp")
+      refSpp = std::stoi(next());
+    else if (a == "--spp")
+      spp = std::stoi(next());
+    else if (a == "--lights")
+      lightsArg = next();
+    else if (a == "--threads")
+      threads = std::stoi(next());
+    else if (a == "--out")
+      out = next();
+    else
+      sceneArg = a;
   }
   try {
     Log log;
@@ -49,10 +56,10 @@ int main(int argc, char** argv) {
     RenderOutput ref = render(*scene, *pt, rp);
     writeExr(out + "_reference.exr", {{"", {"R", "G", "B"}, &ref.color}});
     writePngPreview(out + "_reference.png", ref.color);
-    std::printf("scene %s, %dx%d; reference: path tracer %d spp, %.1f s, mean luminance %.4f\n",
-                scene->name.c_str(), size, size, refSpp, ref.stats.seconds, ref.color.meanLuminance());
-    std::printf("%-14s %8s %12s %10s %10s %12s %10s\n", "method", "lights", "mean ratio", "relMSE",
-                "time s", "pairs", "ns/pair");
+    std::printf("scene %s, %dx%d; reference: path tracer %d spp, %.1f s, mean luminance %.4f\n", scene->name.c_str(),
+                size, size, refSpp, ref.stats.seconds, ref.color.meanLuminance());
+    std::printf("%-14s %8s %12s %10s %10s %12s %10s\n", "method", "lights", "mean ratio", "relMSE", "time s", "pairs",
+                "ns/pair");
     std::stringstream ls(lightsArg);
     std::string tok;
     while (std::getline(ls, tok, ',')) {
@@ -80,8 +87,8 @@ int main(int argc, char** argv) {
         ImageMetrics m = compareImages(o.color, ref.color);
         uint64_t pairs = counterByName(*integ, o.stats.rays, "light_pixel_pairs");
         double nsPair = pairs ? o.stats.seconds * 1e9 / double(pairs) : 0;
-        std::printf("%-14s %8zu %12.4f %10.4f %10.2f %12llu %10.1f\n", v.label, n, m.meanRatio,
-                    m.relMse, o.stats.seconds + prep, (unsigned long long)pairs, nsPair);
+        std::printf("%-14s %8zu %12.4f %10.4f %10.2f %12llu %10.1f\n", v.label, n, m.meanRatio, m.relMse,
+                    o.stats.seconds + prep, (unsigned long long)pairs, nsPair);
         std::fflush(stdout);
         std::string name = out + "_" + v.label + "_" + tok;
         writeExr(name + ".exr", {{"", {"R", "G", "B"}, &o.color}});

@@ -3,7 +3,6 @@
 #pragma once
 
 #include <CLI/CLI.hpp>
-
 #include <map>
 #include <string>
 #include <vector>
@@ -30,7 +29,7 @@ struct RenderArgs {
   float exposure = 0;
   bool noPng = false;
   bool force = false;
-  double maxMemory = 0;  // bytes; 0: what the machine allows
+  double maxMemory = 0;              // bytes; 0: what the machine allows
   std::vector<std::string> ignored;  // options the method does not use
   LoadOptions load;
   std::string envFile;

@@ -1,7 +1,6 @@
 // The vslcuts command `compare`: error metrics and error maps of a test EXR against a reference.
-#include <nlohmann/json.hpp>
-
 #include <cstdio>
+#include <nlohmann/json.hpp>
 
 #include "cli.h"
 #include "core/error.h"
@@ -23,9 +22,16 @@ int runCompare(const CompareArgs& a) {
   if (!a.errorMap.empty()) writePngPreview(a.errorMap, errorMap(t, r, a.maxError));
   if (!a.signedMap.empty()) writePngPreview(a.signedMap, signedErrorMap(t, r, a.maxError));
   if (a.json) {
-    json j = {{"test", a.test}, {"reference", a.ref}, {"width", t.width}, {"height", t.height},
-              {"rmse", m.rmse}, {"relmse", m.relMse}, {"mare", m.mare}, {"ssim", m.ssim},
-              {"mean_luminance_ratio", m.meanRatio}, {"test_non_finite_pixels", badTest}};
+    json j = {{"test", a.test},
+              {"reference", a.ref},
+              {"width", t.width},
+              {"height", t.height},
+              {"rmse", m.rmse},
+              {"relmse", m.relMse},
+              {"mare", m.mare},
+              {"ssim", m.ssim},
+              {"mean_luminance_ratio", m.meanRatio},
+              {"test_non_finite_pixels", badTest}};
     std::printf("%s\n", j.dump(2).c_str());
   } else {
     std::printf("test       %s\nreference  %s (%dx%d)\n", a.test.c_str(), a.ref.c_str(), r.width, r.height);

@@ -1,7 +1,6 @@
 // The vslcuts command `info`: what a scene contains and each method's run plan (or the methods as JSON).
-#include <nlohmann/json.hpp>
-
 #include <cstdio>
+#include <nlohmann/json.hpp>
 
 #include "cli.h"
 #include "core/error.h"
@@ -27,18 +26,18 @@ int runInfo(const InfoArgs& a) {
               scene->stats.triangles, scene->stats.skippedDegenerate, scene->stats.skippedNonFinite);
   size_t texBytes = 0;
   for (const Texture& t : scene->textures) texBytes += t.bytes();
-  std::printf("materials  %zu\ntextures   %zu (%.1f MB)\nlights     %zu emissive triangles, %zu punctual; %.4g W total\n",
-              scene->materials.size(), scene->textures.size(), double(texBytes) * 1e-6, scene->stats.emissiveTriangles,
-              scene->stats.punctualLights, scene->lights.totalPower());
+  std::printf(
+      "materials  %zu\ntextures   %zu (%.1f MB)\nlights     %zu emissive triangles, %zu punctual; %.4g W total\n",
+      scene->materials.size(), scene->textures.size(), double(texBytes) * 1e-6, scene->stats.emissiveTriangles,
+      scene->stats.punctualLights, scene->lights.totalPower());
   const LightSet& ls = scene->lights;
   std::printf("sampler    %s (%s)", ls.useTree ? "tree" : "power", ls.samplerReason.c_str());
   if (ls.useTree)
     std::printf(": %zu nodes, depth %d, %.1f bytes per emitter, built in %.3f s", ls.tree.nodeCount(), ls.tree.depth(),
                 double(ls.tree.bytes()) / double(std::max<size_t>(1, ls.tree.lightCount())), ls.treeSeconds);
   std::printf("\n");
-  std::printf("bounds     [%g %g %g] - [%g %g %g]\ncamera     %s, yfov %.2f deg\n", b.lo.x, b.lo.y, b.lo.z,
-              b.hi.x, b.hi.y, b.hi.z, scene->hasCamera ? "from file" : "default framing",
-              glm::degrees(scene->camera.yfov));
+  std::printf("bounds     [%g %g %g] - [%g %g %g]\ncamera     %s, yfov %.2f deg\n", b.lo.x, b.lo.y, b.lo.z, b.hi.x,
+              b.hi.y, b.hi.z, scene->hasCamera ? "from file" : "default framing", glm::degrees(scene->camera.yfov));
   // The run plan (run_report.h): the scene's stages once, then each method's own, prepared with a
   // small light set (the k-NN, tree and clustering decisions do not depend on the count).
   const json scenePlan = planJson(*scene, json());
@@ -63,7 +62,8 @@ int runInfo(const InfoArgs& a) {
     }
     std::printf("  %-9s %s\n", m.name.c_str(), planLine(own).substr(6).c_str());
   }
-  std::printf("           (the methods' stages with 1,000 lights; --stats of a render holds its own plan with reasons)\n");
+  std::printf(
+      "           (the methods' stages with 1,000 lights; --stats of a render holds its own plan with reasons)\n");
   std::printf("built-in   ");
   for (const auto& n : builtinSceneNames()) std::printf("%s ", n.c_str());
   std::printf("\n");

@@ -1,9 +1,8 @@
 // The vslcuts command `render`: a scene to an EXR (and PNG preview), with --stats, checkpoints and MPI ranks.
-#include <nlohmann/json.hpp>
-
 #include <chrono>
 #include <cstdio>
 #include <fstream>
+#include <nlohmann/json.hpp>
 
 #include "cli.h"
 #include "core/error.h"
@@ -60,12 +59,13 @@ int runRender(const RenderArgs& a) {
   RenderParams rp = a.render;
   rp.processes = gProcesses;
   const bool progressive = resolveRun(*scene, mp, rp, a.iterations);  // integrator/run.h
-  Image reference;  // rank 0 alone scores the image
+  Image reference;                                                    // rank 0 alone scores the image
   if (!a.reference.empty() && lead()) {
     reference = readExr(a.reference);
     if (reference.width != rp.width || reference.height != rp.height)
       throw InputError(a.reference, "is " + std::to_string(reference.width) + "x" + std::to_string(reference.height) +
-                                        " but the render is " + std::to_string(rp.width) + "x" + std::to_string(rp.height));
+                                        " but the render is " + std::to_string(rp.width) + "x" +
+                                        std::to_string(rp.height));
     if (size_t n = countNonFinite(reference)) throw InputError(a.reference, std::to_string(n) + " NaN/Inf pixels");
   }
   if (!rp.checkpointPath.empty()) {
@@ -97,16 +97,18 @@ int runRender(const RenderArgs& a) {
   RunOutcome run = prepareAndRender(*scene, mp, rp, progressive, a.radiusAlpha, [&](const json& prep) {
     prepBytes = gProcesses ? gProcesses->bytesSent - bytes0 : 0;
     for (const std::string& w : prepareWarnings(prep)) log.warn(scene->name + ": " + w);
-    log.info("vslcuts: " + scene->name + ": " + std::to_string(scene->stats.triangles) + " triangles, " +
-             std::to_string(scene->lights.count()) + " lights; " + std::to_string(rp.width) + "x" +
-             std::to_string(rp.height) + ", method " + mp.method +
-             (prep.contains("lights") ? ", " + std::to_string(prep["lights"].get<size_t>()) + " virtual lights" : "") +
-             (progressive ? ", progressive: " +
-                                (rp.iterations > 0 ? std::to_string(rp.iterations) + " iterations" : std::string("iterations")) +
-                                " of " + std::to_string(mp.trace.count) + " new lights and " + std::to_string(rp.spp) + " spp" +
-                                (rp.timeBudget > 0 ? " for " + std::to_string(int(std::lround(rp.timeBudget))) + " s" : "")
-                          : "") +
-             (gProcesses ? ", " + std::to_string(gProcesses->size()) + " MPI ranks" : ""));
+    log.info(
+        "vslcuts: " + scene->name + ": " + std::to_string(scene->stats.triangles) + " triangles, " +
+        std::to_string(scene->lights.count()) + " lights; " + std::to_string(rp.width) + "x" +
+        std::to_string(rp.height) + ", method " + mp.method +
+        (prep.contains("lights") ? ", " + std::to_string(prep["lights"].get<size_t>()) + " virtual lights" : "") +
+        (progressive
+             ? ", progressive: " +
+                   (rp.iterations > 0 ? std::to_string(rp.iterations) + " iterations" : std::string("iterations")) +
+                   " of " + std::to_string(mp.trace.count) + " new lights and " + std::to_string(rp.spp) + " spp" +
+                   (rp.timeBudget > 0 ? " for " + std::to_string(int(std::lround(rp.timeBudget))) + " s" : "")
+             : "") +
+        (gProcesses ? ", " + std::to_string(gProcesses->size()) + " MPI ranks" : ""));
   });
   const double prepSeconds = run.prepareSeconds;
   RenderOutput& out = run.out;
@@ -135,9 +137,14 @@ int runRender(const RenderArgs& a) {
       const RankStats& rs = out.stats.ranks.at(size_t(r));
       tiles += rs.tiles;
       bytes += pb + rs.bytesSent;
-      mpi["per_rank"].push_back({{"rank", r}, {"threads", rs.threads}, {"tiles", rs.tiles},
-                                 {"time_load", load}, {"time_prepare", prepare}, {"time_render_busy", rs.busySeconds},
-                                 {"bytes_sent_prepare", pb}, {"bytes_sent_render", rs.bytesSent}});
+      mpi["per_rank"].push_back({{"rank", r},
+                                 {"threads", rs.threads},
+                                 {"tiles", rs.tiles},
+                                 {"time_load", load},
+                                 {"time_prepare", prepare},
+                                 {"time_render_busy", rs.busySeconds},
+                                 {"bytes_sent_prepare", pb},
+                                 {"bytes_sent_render", rs.bytesSent}});
     }
     mpi["tiles"] = tiles;
     mpi["bytes_sent"] = bytes;
@@ -191,8 +198,8 @@ int runRender(const RenderArgs& a) {
     j["memory"]["estimate_bytes_per_light"] = mem.bytesPerLight;
     if (reference.width > 0) {
       ImageMetrics m = compareImages(out.color, reference);
-      j["error"] = {{"reference", a.reference}, {"relmse", m.relMse}, {"rmse", m.rmse}, {"mare", m.mare},
-                    {"ssim", m.ssim}, {"mean_luminance_ratio", m.meanRatio}};
+      j["error"] = {{"reference", a.reference}, {"relmse", m.relMse}, {"rmse", m.rmse},
+                    {"mare", m.mare},           {"ssim", m.ssim},     {"mean_luminance_ratio", m.meanRatio}};
     }
     std::ofstream f(a.statsFile);
     if (!f) throw InputError(a.statsFile, "cannot write the stats file");

@@ -30,8 +30,9 @@ int runStudyCommand(StudyCommand& c) {
                  sp.outDir.c_str());
     return 0;
   }
-  std::fprintf(stderr, "vslcuts: study of %zu runs written to %s (study.csv, study.json, relmse_vs_time.svg/.png, index.html)\n",
-               r.runs.size(), sp.outDir.c_str());
+  std::fprintf(
+      stderr, "vslcuts: study of %zu runs written to %s (study.csv, study.json, relmse_vs_time.svg/.png, index.html)\n",
+      r.runs.size(), sp.outDir.c_str());
   for (const auto& [t, m] : r.bestAtTime) std::fprintf(stderr, "  at %8.3g s lowest relMSE: %s\n", t, m.c_str());
   for (const StudyRun& run : r.runs)
     if (std::isfinite(run.ptSecondsAtEqualError))

@@ -25,7 +25,8 @@ extern "C" void onInterrupt(int sig) {
 int runMain(int argc, char** argv);
 
 int main(int argc, char** argv) {
-  interruptFlag();  // the flag exists before the handler can touch it (a static initialised in a handler is not signal-safe)
+  interruptFlag();  // the flag exists before the handler can touch it (a static initialised in a handler is not
+                    // signal-safe)
   std::signal(SIGINT, onInterrupt);
   gProcesses = startProcessGroup(&argc, &argv);
   // mpirun passes Ctrl-C on to the ranks as SIGTERM: the same as Ctrl-C.

@@ -7,8 +7,9 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 # The release build with MPI (Open MPI), so that the distributed tests run (mpiexec -n 3 on
 # loopback); the sanitizer and fuzz builds below are the builds without it.
-# The tests of `pip install .` and of the Blender add-on (Debian's Blender 3.4, headless).
-scripts/deps.sh python3-pip python3-venv python3-setuptools python3-wheel blender
+# The tests of `pip install .`, of the Blender add-on (Debian's Blender 3.4, headless) and of the
+# format (clang-format).
+scripts/deps.sh python3-pip python3-venv python3-setuptools python3-wheel blender clang-format
 VSLCUTS_MPI=1 scripts/build.sh
 ctest --test-dir build --output-on-failure -j"$(nproc)"
 [ "${VSLCUTS_QUICK:-0}" = 1 ] && exit 0

@@ -36,6 +36,18 @@ if(Python3_Interpreter_FOUND)
            $<TARGET_FILE:vslcuts_cli> ${PROJECT_SOURCE_DIR})
 endif()
 
+# Every C++ file formatted by the committed .clang-format (scripts/check_format.py; --fix
+# formats them). Once, in the release build.
+find_program(VSLCUTS_CLANG_FORMAT NAMES clang-format clang-format-14)
+if(Python3_Interpreter_FOUND AND NOT VSLCUTS_SANITIZE)
+  if(VSLCUTS_CLANG_FORMAT)
+    add_test(NAME Format.ClangFormat COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/scripts/check_format.py
+             ${VSLCUTS_CLANG_FORMAT} ${PROJECT_SOURCE_DIR})
+  else()
+    message(WARNING "clang-format not found (Debian: apt-get install clang-format): the format test is left out")
+  endif()
+endif()
+
 # No file of lib/ includes a layer above its own (scripts/check_layers.py).
 if(Python3_Interpreter_FOUND)
   add_test(NAME Layers.IncludesGoDown COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/scripts/check_layers.py

@@ -5,6 +5,8 @@
 // image for any thread count, and the choice itself on two scenes whose answer is known from
 // the benches: the path tracer on the directly lit Cornell box, A on the room lit through a
 // small patch (docs/hybrid.md).
+#include "integrator/auto_method.h"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -12,7 +14,6 @@
 #include <vector>
 
 #include "core/log.h"
-#include "integrator/auto_method.h"
 #include "integrator/progressive.h"
 #include "scene/builtin.h"
 #include "test_util.h"

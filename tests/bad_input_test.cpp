@@ -33,11 +33,11 @@ namespace {
 using json = nlohmann::json;
 using vslcuts::InputError;
 using vslcuts::Log;
+using vslcuts::test::base64;
 using vslcuts::test::readFile;
 using vslcuts::test::RunResult;
 using vslcuts::test::tempPath;
 using vslcuts::test::writeFile;
-using vslcuts::test::base64;
 
 const float kNaN = std::numeric_limits<float>::quiet_NaN();
 const float kInf = std::numeric_limits<float>::infinity();
@@ -94,22 +94,19 @@ struct TestScene {
     doc["asset"] = {{"version", "2.0"}, {"generator", "vslcuts bad_input_test"}};
     doc["scene"] = 0;
     doc["scenes"] = json::array({{{"nodes", camera ? json{0, 1, 2} : json{0, 1}}}});
-    doc["nodes"] = json::array(
-        {{{"name", "floor"}, {"mesh", 0}},
-         {{"name", "light"}, {"mesh", 1}},
-         {{"name", "camera"}, {"camera", 0}, {"translation", {0.0, 0.6, 3.0}}}});
+    doc["nodes"] = json::array({{{"name", "floor"}, {"mesh", 0}},
+                                {{"name", "light"}, {"mesh", 1}},
+                                {{"name", "camera"}, {"camera", 0}, {"translation", {0.0, 0.6, 3.0}}}});
     doc["cameras"] = json::array(
-        {{{"type", "perspective"},
-          {"perspective", {{"yfov", 0.8}, {"aspectRatio", 1.0}, {"znear", 0.01}}}}});
-    doc["materials"] = json::array(
-        {{{"name", "diffuse"},
-          {"pbrMetallicRoughness",
-           {{"baseColorFactor", {0.8, 0.8, 0.8, 1.0}}, {"metallicFactor", 0.0}, {"roughnessFactor", 1.0}}}},
-         {{"name", "emitter"},
-          {"pbrMetallicRoughness",
-           {{"baseColorFactor", {0.0, 0.0, 0.0, 1.0}}, {"metallicFactor", 0.0}}},
-          {"emissiveFactor", {1.0, 1.0, 1.0}},
-          {"extensions", {{"KHR_materials_emissive_strength", {{"emissiveStrength", emission}}}}}}});
+        {{{"type", "perspective"}, {"perspective", {{"yfov", 0.8}, {"aspectRatio", 1.0}, {"znear", 0.01}}}}});
+    doc["materials"] =
+        json::array({{{"name", "diffuse"},
+                      {"pbrMetallicRoughness",
+                       {{"baseColorFactor", {0.8, 0.8, 0.8, 1.0}}, {"metallicFactor", 0.0}, {"roughnessFactor", 1.0}}}},
+                     {{"name", "emitter"},
+                      {"pbrMetallicRoughness", {{"baseColorFactor", {0.0, 0.0, 0.0, 1.0}}, {"metallicFactor", 0.0}}},
+                      {"emissiveFactor", {1.0, 1.0, 1.0}},
+                      {"extensions", {{"KHR_materials_emissive_strength", {{"emissiveStrength", emission}}}}}}});
     doc["extensionsUsed"] = {"KHR_materials_emissive_strength"};
     json floorPrims = json::array({{{"attributes", {{"POSITION", 0}}}, {"indices", 2}, {"material", 0}}});
     if (!extraPos.empty()) floorPrims.push_back({{"attributes", {{"POSITION", 4}}}, {"material", 0}});
@@ -118,24 +115,39 @@ struct TestScene {
          {{"name", "light"},
           {"primitives", json::array({{{"attributes", {{"POSITION", 1}}}, {"indices", 3}, {"material", 1}}})}}});
     doc["buffers"] = json::array({{{"byteLength", bin.size()}}});
-    doc["bufferViews"] = json::array(
-        {{{"buffer", 0}, {"byteOffset", 0}, {"byteLength", posBytes}, {"target", 34962}},
-         {{"buffer", 0}, {"byteOffset", posBytes}, {"byteLength", idxBytes}, {"target", 34963}}});
+    doc["bufferViews"] =
+        json::array({{{"buffer", 0}, {"byteOffset", 0}, {"byteLength", posBytes}, {"target", 34962}},
+                     {{"buffer", 0}, {"byteOffset", posBytes}, {"byteLength", idxBytes}, {"target", 34963}}});
     json acc = json::array();
-    acc.push_back(minMax(floorPos, {{"bufferView", 0}, {"byteOffset", 0}, {"componentType", 5126},
-                                    {"count", floorPos.size() / 3}, {"type", "VEC3"}}));
-    acc.push_back(minMax(lightPos, {{"bufferView", 0}, {"byteOffset", floorPos.size() * 4},
-                                    {"componentType", 5126}, {"count", lightPos.size() / 3}, {"type", "VEC3"}}));
-    acc.push_back({{"bufferView", 1}, {"byteOffset", 0}, {"componentType", 5123},
-                   {"count", floorIdx.size()}, {"type", "SCALAR"}});
-    acc.push_back({{"bufferView", 1}, {"byteOffset", floorIdx.size() * 2}, {"componentType", 5123},
-                   {"count", lightIdx.size()}, {"type", "SCALAR"}});
+    acc.push_back(minMax(floorPos, {{"bufferView", 0},
+                                    {"byteOffset", 0},
+                                    {"componentType", 5126},
+                                    {"count", floorPos.size() / 3},
+                                    {"type", "VEC3"}}));
+    acc.push_back(minMax(lightPos, {{"bufferView", 0},
+                                    {"byteOffset", floorPos.size() * 4},
+                                    {"componentType", 5126},
+                                    {"count", lightPos.size() / 3},
+                                    {"type", "VEC3"}}));
+    acc.push_back({{"bufferView", 1},
+                   {"byteOffset", 0},
+                   {"componentType", 5123},
+                   {"count", floorIdx.size()},
+                   {"type", "SCALAR"}});
+    acc.push_back({{"bufferView", 1},
+                   {"byteOffset", floorIdx.size() * 2},
+                   {"componentType", 5123},
+                   {"count", lightIdx.size()},
+                   {"type", "SCALAR"}});
     if (!extraPos.empty()) {
       // min/max omitted: JSON cannot hold the NaNs some tests put here.
-      doc["bufferViews"].push_back({{"buffer", 0}, {"byteOffset", extraOffset},
-                                    {"byteLength", extraPos.size() * 4}, {"target", 34962}});
-      acc.push_back({{"bufferView", 2}, {"byteOffset", 0}, {"componentType", 5126},
-                     {"count", extraPos.size() / 3}, {"type", "VEC3"}});
+      doc["bufferViews"].push_back(
+          {{"buffer", 0}, {"byteOffset", extraOffset}, {"byteLength", extraPos.size() * 4}, {"target", 34962}});
+      acc.push_back({{"bufferView", 2},
+                     {"byteOffset", 0},
+                     {"componentType", 5126},
+                     {"count", extraPos.size() / 3},
+                     {"type", "VEC3"}});
     }
     doc["accessors"] = acc;
     return *this;
@@ -184,8 +196,7 @@ std::string withoutPath(std::string text, const std::string& path) {
 
 // The loader API must throw InputError naming the file and the problem; the CLI must print
 // that, exit non-zero without a signal, and write no image.
-void expectRejected(const std::string& path, const std::vector<std::string>& problem,
-                    const std::string& cliArgs = "") {
+void expectRejected(const std::string& path, const std::vector<std::string>& problem, const std::string& cliArgs = "") {
   SCOPED_TRACE(path);
   {
     Log log;
@@ -207,7 +218,8 @@ void expectRejected(const std::string& path, const std::vector<std::string>& pro
   EXPECT_NE(r.exitCode, 0) << r.output;
   EXPECT_NE(r.output.find(path), std::string::npos) << "CLI message does not name the file:\n" << r.output;
   for (const std::string& p : problem)
-    EXPECT_NE(withoutPath(r.output, path).find(p), std::string::npos) << "CLI message lacks '" << p << "':\n" << r.output;
+    EXPECT_NE(withoutPath(r.output, path).find(p), std::string::npos) << "CLI message lacks '" << p << "':\n"
+                                                                      << r.output;
   EXPECT_NE(withoutPath(r.output, path).find("error"), std::string::npos) << r.output;
   EXPECT_FALSE(fileExists(out)) << "an image was written for a bad input";
 }
@@ -219,8 +231,8 @@ void expectOptionRejected(const std::string& args, const std::string& option) {
   RunResult r = vslcuts::test::runCli("render " + args + " -q -o '" + out + "'");
   EXPECT_LT(r.exitCode, 128) << r.output;
   EXPECT_NE(r.exitCode, 0) << r.output;
-  EXPECT_NE(withoutPath(r.output, out).find(option), std::string::npos)
-      << "message does not name " << option << ":\n" << r.output;
+  EXPECT_NE(withoutPath(r.output, out).find(option), std::string::npos) << "message does not name " << option << ":\n"
+                                                                        << r.output;
   EXPECT_FALSE(fileExists(out));
 }
 
@@ -262,9 +274,7 @@ TEST(BadInputBase, ValidSceneRendersThroughTheCli) {
 // ---------------------------------------------------------------------------------------------
 // Files that cannot be read or parsed.
 
-TEST(BadInputFile, NonexistentFile) {
-  expectRejected(tempPath("does_not_exist.gltf"), {"cannot open"});
-}
+TEST(BadInputFile, NonexistentFile) { expectRejected(tempPath("does_not_exist.gltf"), {"cannot open"}); }
 
 TEST(BadInputFile, EmptyFile) {
   std::string path = tempPath("empty.gltf");
@@ -317,8 +327,21 @@ TEST(BadInputFile, TruncatedGlb) {
   uint32_t jsonLen;
   std::memcpy(&jsonLen, glb.data() + 12, 4);
   size_t binStart = 20 + jsonLen;  // BIN chunk header
-  std::vector<size_t> cuts = {2,  4,  8,  11, 12, 16, 19, 20, 20 + jsonLen / 2, binStart, binStart + 4,
-                              binStart + 8, binStart + 8 + 40, glb.size() - 4, glb.size() - 1};
+  std::vector<size_t> cuts = {2,
+                              4,
+                              8,
+                              11,
+                              12,
+                              16,
+                              19,
+                              20,
+                              20 + jsonLen / 2,
+                              binStart,
+                              binStart + 4,
+                              binStart + 8,
+                              binStart + 8 + 40,
+                              glb.size() - 4,
+                              glb.size() - 1};
   for (size_t cut : cuts) {
     ASSERT_LT(cut, glb.size());
     std::string path = tempPath("cut_" + std::to_string(cut) + ".glb");
@@ -443,9 +466,9 @@ TEST(BadInputBuffer, IndexOutOfRangeInGlb) {
 
 TEST(BadInputGeometry, NaNTrianglesAreSkippedWithACountedWarning) {
   TestScene s;
-  s.extraPos = {kNaN, 0, 0,   0.5f, 0, 0,   0, 0, 0.5f,    // one NaN coordinate
-                kNaN, kNaN, kNaN, kNaN, kNaN, kNaN, kNaN, kNaN, kNaN,  // all NaN
-                -0.2f, 0.01f, 0.2f, 0.2f, 0.01f, 0.2f, 0, 0.01f, -0.2f};  // valid, kept
+  s.extraPos = {kNaN,  0,     0,    0.5f, 0,     0,    0,    0,     0.5f,    // one NaN coordinate
+                kNaN,  kNaN,  kNaN, kNaN, kNaN,  kNaN, kNaN, kNaN,  kNaN,    // all NaN
+                -0.2f, 0.01f, 0.2f, 0.2f, 0.01f, 0.2f, 0,    0.01f, -0.2f};  // valid, kept
   s.build();
   std::string path = s.writeEmbedded("nan_positions.gltf");
   Log log;
@@ -501,8 +524,8 @@ TEST(BadInputGeometry, InfTriangleInASceneWithoutCameraStillRenders) {
 
 TEST(BadInputGeometry, DegenerateTrianglesAreSkippedWithACountedWarning) {
   TestScene s;
-  s.extraPos = {100, 0, 0, 150, 0, 0, 200, 0, 0,          // collinear, far outside the scene
-                0, 0, 0,   0, 0, 0,   1, 0, 1,            // repeated vertex
+  s.extraPos = {100,  0, 0,    150,  0, 0,    200,  0, 0,      // collinear, far outside the scene
+                0,    0, 0,    0,    0, 0,    1,    0, 1,      // repeated vertex
                 0.5f, 0, 0.5f, 0.5f, 0, 0.5f, 0.5f, 0, 0.5f};  // a point
   s.build();
   std::string path = s.writeEmbedded("degenerate.gltf");
@@ -544,7 +567,8 @@ TEST(BadInputGeometry, SceneWithNoLights) {
   // `study` loads the scene as `render` does, with the same flag.
   const std::string study = " study '" + path + "' --reference '" + tempPath("no_lights_ref.exr") +
                             "' --make-reference 0.2 --width 8 --height 8 --methods pt,vpl --pt-times 0.05 --lights 100 "
-                            "--out '" + tempPath("no_lights_study") + "' -q";
+                            "--out '" +
+                            tempPath("no_lights_study") + "' -q";
   r = vslcuts::test::runCli(study);
   ASSERT_EQ(r.exitCode, 0) << r.output;
   EXPECT_NE(r.output.find("uniform white environment"), std::string::npos) << r.output;
@@ -596,7 +620,8 @@ TEST(BadInputOptions, UnwritableOutput) {
 
 // NaN and Inf compare false with both ends of a range: every numeric option refuses them by name.
 TEST(BadInputOptions, NaNAndInfAreRefused) {
-  for (const char* opt : {"--cut-error", "--vsl-scale", "--vsl-rmin", "--clamp", "--clamp-distance", "--exposure", "--time"})
+  for (const char* opt :
+       {"--cut-error", "--vsl-scale", "--vsl-rmin", "--clamp", "--clamp-distance", "--exposure", "--time"})
     for (const char* v : {"nan", "inf", "-nan"}) expectOptionRejected(std::string(opt) + " " + v + kSmall, opt);
 }
 
@@ -683,7 +708,8 @@ TEST(BadInputSecurity, BuffersOutsideTheSceneFolderAreRefused) {
   writeFile(outside, s.bin);
   std::string fifo = dir + "/pipe.bin";
   ASSERT_EQ(std::system(("rm -f '" + fifo + "' && mkfifo '" + fifo + "'").c_str()), 0);
-  for (const std::string& uri : {std::string("../sandbox_secret.bin"), outside, std::string("/dev/zero"), std::string("pipe.bin")}) {
+  for (const std::string& uri :
+       {std::string("../sandbox_secret.bin"), outside, std::string("/dev/zero"), std::string("pipe.bin")}) {
     SCOPED_TRACE(uri);
     json d = s.doc;
     d["buffers"][0]["uri"] = uri;
@@ -761,7 +787,8 @@ TEST(BadInputJson, WrongTypesNameTheField) {
     TestScene s;
     s.build();
     s.doc["materials"][0]["pbrMetallicRoughness"]["metallicFactor"] = "high";
-    expectRejected(s.writeEmbedded("type_metallic.gltf"), {"materials[0].pbrMetallicRoughness.metallicFactor", "number"});
+    expectRejected(s.writeEmbedded("type_metallic.gltf"),
+                   {"materials[0].pbrMetallicRoughness.metallicFactor", "number"});
   }
   {
     TestScene s;
@@ -814,8 +841,10 @@ TEST(BadInputJson, NodeDagExpansionIsCapped) {
   const int kLevels = 30;
   for (int k = 0; k < kLevels; ++k) {
     json n = {{"name", "dag" + std::to_string(k)}};
-    if (k + 1 < kLevels) n["children"] = {first + k + 1, first + k + 1};
-    else n["mesh"] = 0;
+    if (k + 1 < kLevels)
+      n["children"] = {first + k + 1, first + k + 1};
+    else
+      n["mesh"] = 0;
     nodes.push_back(n);
   }
   s.doc["nodes"] = nodes;

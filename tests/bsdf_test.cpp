@@ -8,6 +8,8 @@
 // K configurations is tested at an overall significance of 1% with the Sidak correction
 // (per test alpha = 1 - 0.99^(1/K)): a correct sampler fails the whole suite with probability
 // 1%, but seeds are fixed, so the result is reproducible.
+#include "material/bsdf.h"
+
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -16,7 +18,6 @@
 
 #include "core/rng.h"
 #include "core/sampling.h"
-#include "material/bsdf.h"
 #include "test_util.h"
 
 using namespace vslcuts;
@@ -39,8 +40,8 @@ std::vector<Config> configs() {
     c.push_back({"metal_a" + std::to_string(a),
                  ReflectionBsdf::metalRough(Spectrum(0.9f, 0.8f, 0.6f), 1.0f, a, a, Spectrum(0.04f), 1.0f)});
   }
-  c.push_back({"metal_aniso_0.05_0.5",
-               ReflectionBsdf::metalRough(Spectrum(0.9f), 1.0f, 0.05f, 0.5f, Spectrum(0.04f), 1.0f)});
+  c.push_back(
+      {"metal_aniso_0.05_0.5", ReflectionBsdf::metalRough(Spectrum(0.9f), 1.0f, 0.05f, 0.5f, Spectrum(0.04f), 1.0f)});
   c.push_back({"dielectric_aniso_0.3_0.02",
                ReflectionBsdf::metalRough(Spectrum(0.5f), 0.0f, 0.3f, 0.02f, Spectrum(0.04f), 1.0f)});
   c.push_back({"ward_0.05_0.2", ReflectionBsdf::ward(Spectrum(0.2f), Spectrum(0.5f), 0.05f, 0.2f)});
@@ -83,7 +84,8 @@ ChiSquareResult chiSquare(const SurfaceBsdf& sampler, const SurfaceBsdf& bsdf, c
   Frame fr = Frame::fromNormal(axis);
   // Bin edges in theta' equidistant in G = theta/(2(theta+s)) + theta/(2 pi): fine near the lobe
   // axis (scale s), still linear at large angles where a diffuse lobe lives.
-  double s = bsdf.r.model == BsdfModel::Diffuse && !bsdf.hasTransmission() ? 1.0 : std::sqrt(bsdf.r.alphaX * bsdf.r.alphaY);
+  double s =
+      bsdf.r.model == BsdfModel::Diffuse && !bsdf.hasTransmission() ? 1.0 : std::sqrt(bsdf.r.alphaX * bsdf.r.alphaY);
   auto G = [&](double th) { return 0.5 * th / (th + s) + 0.5 * th / kPi; };
   std::vector<double> edges(kThetaBins + 1);
   for (int i = 0; i <= kThetaBins; ++i) {
@@ -124,8 +126,7 @@ ChiSquareResult chiSquare(const SurfaceBsdf& sampler, const SurfaceBsdf& bsdf, c
         for (int b = 0; b < kSubPhi; ++b) {
           double th = edges[i] + (a + 0.5) * dth;
           double ph = (j + (b + 0.5) / kSubPhi) * 2 * kPi / kPhiBins - kPi;
-          Vec3 l(float(std::sin(th) * std::cos(ph)), float(std::sin(th) * std::sin(ph)),
-                 float(std::cos(th)));
+          Vec3 l(float(std::sin(th) * std::cos(ph)), float(std::sin(th) * std::sin(ph)), float(std::cos(th)));
           acc += bsdf.pdf(wo, fr.toWorld(l)) * std::sin(th) * dth * dph;
         }
       expected[i * kPhiBins + j] = acc * kSamples;
@@ -296,8 +297,8 @@ TEST(BsdfSampling, PdfBoundInConeHoldsOverTheCone) {
         Frame f = Frame::fromNormal(a);
         float largest = 0;
         for (int j = 0; j < 64; ++j) {
-          Vec3 local = j < 8   ? Vec3(st * std::cos(0.785f * j), st * std::sin(0.785f * j), ct)  // the edge
-                       : j == 8 ? Vec3(0, 0, 1)                                                    // the axis
+          Vec3 local = j < 8    ? Vec3(st * std::cos(0.785f * j), st * std::sin(0.785f * j), ct)  // the edge
+                       : j == 8 ? Vec3(0, 0, 1)                                                   // the axis
                                 : sampleUniformCone(Vec2(rng.uniform(), rng.uniform()), omc);
           Vec3 w = j == 9 && k % 3 == 2 ? nearest : f.toWorld(local);
           float p = b.pdf(wo, w);
@@ -323,8 +324,7 @@ TEST(ReflectionBsdf, Reciprocity) {
       Vec3 a = upper(sampleUniformSphere(Vec2(rng.uniform(), rng.uniform())));
       Vec3 b = upper(sampleUniformSphere(Vec2(rng.uniform(), rng.uniform())));
       Spectrum fab = c.bsdf.eval(a, b), fba = c.bsdf.eval(b, a);
-      for (int ch = 0; ch < 3; ++ch)
-        ASSERT_NEAR(fab[ch], fba[ch], 1e-4f * std::max(fab[ch], 1e-3f)) << c.name;
+      for (int ch = 0; ch < 3; ++ch) ASSERT_NEAR(fab[ch], fba[ch], 1e-4f * std::max(fab[ch], 1e-3f)) << c.name;
     }
 }
 
@@ -332,9 +332,10 @@ TEST(ReflectionBsdf, Reciprocity) {
 // It must not exceed 1 by more than 4 standard errors (one-sided, p ~ 3e-5 per case).
 TEST(ReflectionBsdf, EnergyConservation) {
   std::vector<Config> cs = configs();
-  cs.push_back({"white_dielectric_rough",
-                ReflectionBsdf::metalRough(Spectrum(1.0f), 0.0f, 0.5f, 0.5f, Spectrum(0.04f), 1.0f)});
-  cs.push_back({"white_metal_rough", ReflectionBsdf::metalRough(Spectrum(1.0f), 1.0f, 1.0f, 1.0f, Spectrum(0.04f), 1.0f)});
+  cs.push_back(
+      {"white_dielectric_rough", ReflectionBsdf::metalRough(Spectrum(1.0f), 0.0f, 0.5f, 0.5f, Spectrum(0.04f), 1.0f)});
+  cs.push_back(
+      {"white_metal_rough", ReflectionBsdf::metalRough(Spectrum(1.0f), 1.0f, 1.0f, 1.0f, Spectrum(0.04f), 1.0f)});
   cs.push_back({"white_ward", ReflectionBsdf::ward(Spectrum(0.5f), Spectrum(0.5f), 0.5f, 0.5f)});
   cs.push_back({"white_glass_rough", SurfaceBsdf::gltf(Spectrum(1.0f), 0.0f, 0.3f, 0.3f, Spectrum(0.04f), 1.0f, 1.0f)});
   Rng rng = Rng::forKey(6, 6);
@@ -352,8 +353,7 @@ TEST(ReflectionBsdf, EnergyConservation) {
       }
       glm::dvec3 mean = sum / double(n);
       glm::dvec3 se = glm::sqrt(glm::max(sum2 / double(n) - mean * mean, glm::dvec3(0)) / double(n));
-      for (int ch = 0; ch < 3; ++ch)
-        EXPECT_LE(mean[ch], 1.0 + 4 * se[ch]) << c.name << " at " << inc << " deg";
+      for (int ch = 0; ch < 3; ++ch) EXPECT_LE(mean[ch], 1.0 + 4 * se[ch]) << c.name << " at " << inc << " deg";
     }
 }
 

@@ -3,9 +3,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
-#include <cstring>
-
 #include <cstdio>
+#include <cstring>
 #include <fstream>
 
 #include "core/error.h"
@@ -126,9 +125,10 @@ TEST(Checkpoint, InterruptWritesTheImageSoFar) {
 // stops within a few seconds, says where, exits 130 and writes nothing.
 TEST(Checkpoint, InterruptDuringPreparationStopsSoon) {
   std::string out = test::tempPath("interrupted_prep.exr");
-  std::string cmd = "sh -c 'start=$(date +%s); " + std::string(VSLCUTS_CLI) +
-                    " render builtin:glossy_room --method vsl-cuts --lights 10000000 --width 16 --height 16 -q -o " +
-                    out + " & pid=$!; sleep 1; kill -INT $pid; wait $pid; echo exit=$? seconds=$(( $(date +%s) - start ))' 2>&1";
+  std::string cmd =
+      "sh -c 'start=$(date +%s); " + std::string(VSLCUTS_CLI) +
+      " render builtin:glossy_room --method vsl-cuts --lights 10000000 --width 16 --height 16 -q -o " + out +
+      " & pid=$!; sleep 1; kill -INT $pid; wait $pid; echo exit=$? seconds=$(( $(date +%s) - start ))' 2>&1";
   std::string output = test::runShell(cmd, 90).output;
   EXPECT_NE(output.find("exit=130"), std::string::npos) << output;
   EXPECT_NE(output.find("interrupted during light tracing"), std::string::npos) << output;

@@ -115,8 +115,12 @@ TEST(CliRender, DefaultSceneWritesExrAndPng) {
   EXPECT_EQ(params["lights"], 2000);
   // A method alone renders the default scene, a scene alone `auto`.
   std::string m = tempPath("cli_default_method.exr"), sc = tempPath("cli_default_scene.exr");
-  ASSERT_EQ(vslcuts::test::runCli("render --method pt --width 8 --height 8 --spp 1 -q --no-png -o '" + m + "'").exitCode, 0);
-  ASSERT_EQ(vslcuts::test::runCli("render builtin:cornell_glossy --width 8 --height 8 --spp 1 -q --no-png -o '" + sc + "'").exitCode, 0);
+  ASSERT_EQ(
+      vslcuts::test::runCli("render --method pt --width 8 --height 8 --spp 1 -q --no-png -o '" + m + "'").exitCode, 0);
+  ASSERT_EQ(
+      vslcuts::test::runCli("render builtin:cornell_glossy --width 8 --height 8 --spp 1 -q --no-png -o '" + sc + "'")
+          .exitCode,
+      0);
   vslcuts::readExr(m, &attrs);
   EXPECT_EQ(json::parse(attrs["vslcuts/params"])["scene"], "builtin:cornell_box");
   vslcuts::readExr(sc, &attrs);
@@ -125,7 +129,8 @@ TEST(CliRender, DefaultSceneWritesExrAndPng) {
 
 TEST(CliRender, NoPngWritesOnlyExr) {
   std::string exr = tempPath("cli_nopng.exr"), png = tempPath("cli_nopng.png");
-  RunResult r = vslcuts::test::runCli("render builtin:cornell_box --width 16 --height 16 --spp 1 -q --no-png -o '" + exr + "'");
+  RunResult r =
+      vslcuts::test::runCli("render builtin:cornell_box --width 16 --height 16 --spp 1 -q --no-png -o '" + exr + "'");
   ASSERT_EQ(r.exitCode, 0) << r.output;
   EXPECT_GT(fileSize(exr), 0u);
   EXPECT_FALSE(std::ifstream(png).good());
@@ -133,7 +138,8 @@ TEST(CliRender, NoPngWritesOnlyExr) {
 
 TEST(CliRender, StatsJsonHasTimeRaysAndNonFinite) {
   std::string exr = tempPath("cli_stats.exr"), stats = tempPath("cli_stats.json");
-  RunResult r = vslcuts::test::runCli("render builtin:cornell_box --method pt --width 16 --height 16 --spp 2 -q -o '" + exr + "' --stats '" + stats + "'");
+  RunResult r = vslcuts::test::runCli("render builtin:cornell_box --method pt --width 16 --height 16 --spp 2 -q -o '" +
+                                      exr + "' --stats '" + stats + "'");
   ASSERT_EQ(r.exitCode, 0) << r.output;
   json st;
   ASSERT_NO_THROW(st = json::parse(readFile(stats))) << readFile(stats);
@@ -176,9 +182,9 @@ TEST(CliInfo, BuiltinCornellBoxListsTriangles) {
 // Renders the built-in Cornell box at 32x32, 4 spp and returns the EXR's RGB.
 vslcuts::Image renderCornell(int threads, uint64_t seed) {
   std::string exr = tempPath("det_t" + std::to_string(threads) + "_s" + std::to_string(seed) + ".exr");
-  RunResult r = vslcuts::test::runCli("render builtin:cornell_box --width 32 --height 32 --spp 4 --seed " +
-                            std::to_string(seed) + " --threads " + std::to_string(threads) +
-                            " -q --no-png -o '" + exr + "'");
+  RunResult r =
+      vslcuts::test::runCli("render builtin:cornell_box --width 32 --height 32 --spp 4 --seed " + std::to_string(seed) +
+                            " --threads " + std::to_string(threads) + " -q --no-png -o '" + exr + "'");
   EXPECT_EQ(r.exitCode, 0) << r.output;
   if (r.exitCode != 0) return {};
   std::map<std::string, std::string> attrs;
@@ -208,9 +214,11 @@ TEST(CliDeterminism, SameSeedSameImageForAnyThreadCount) {
 
 TEST(CliAovs, ExrHasAlbedoNormalDepthLayers) {
   std::string with = tempPath("aovs_on.exr"), without = tempPath("aovs_off.exr");
-  RunResult r = vslcuts::test::runCli("render builtin:cornell_box --width 16 --height 16 --spp 1 -q --no-png --aovs -o '" + with + "'");
+  RunResult r = vslcuts::test::runCli(
+      "render builtin:cornell_box --width 16 --height 16 --spp 1 -q --no-png --aovs -o '" + with + "'");
   ASSERT_EQ(r.exitCode, 0) << r.output;
-  r = vslcuts::test::runCli("render builtin:cornell_box --width 16 --height 16 --spp 1 -q --no-png -o '" + without + "'");
+  r = vslcuts::test::runCli("render builtin:cornell_box --width 16 --height 16 --spp 1 -q --no-png -o '" + without +
+                            "'");
   ASSERT_EQ(r.exitCode, 0) << r.output;
 
   {
@@ -219,8 +227,8 @@ TEST(CliAovs, ExrHasAlbedoNormalDepthLayers) {
     std::set<std::string> layers;
     ch.layers(layers);
     for (const char* l : {"albedo", "normal", "depth"}) EXPECT_TRUE(layers.count(l)) << "no layer " << l;
-    for (const char* c : {"R", "G", "B", "albedo.R", "albedo.G", "albedo.B", "normal.X", "normal.Y",
-                          "normal.Z", "depth.Z"})
+    for (const char* c :
+         {"R", "G", "B", "albedo.R", "albedo.G", "albedo.B", "normal.X", "normal.Y", "normal.Z", "depth.Z"})
       EXPECT_NE(ch.findChannel(c), nullptr) << "no channel " << c;
 
     // The depth layer holds real distances: positive and finite where the box is seen.
@@ -275,7 +283,8 @@ TEST(CliEnvironment, EnvMapFromExrAndBadFiles) {
   std::string envPath = tempPath("env.exr"), out = tempPath("env_render.exr"), stats = tempPath("env_render.json");
   vslcuts::writeExr(envPath, {{"", {"R", "G", "B"}, &env}});
   RunResult r = vslcuts::test::runCli("render builtin:cornell_box --env '" + envPath +
-                                      "' --env-rotate 90 --width 16 --height 16 --spp 1 -q -o '" + out + "' --stats '" + stats + "'");
+                                      "' --env-rotate 90 --width 16 --height 16 --spp 1 -q -o '" + out + "' --stats '" +
+                                      stats + "'");
   ASSERT_EQ(r.exitCode, 0) << r.output;
   json st = json::parse(readFile(stats));
   EXPECT_GT(st["mean_luminance"].get<double>(), 0.0);
@@ -283,7 +292,8 @@ TEST(CliEnvironment, EnvMapFromExrAndBadFiles) {
   EXPECT_EQ(st["params"]["env_rotate"], 90.0);
   std::string bad = tempPath("not_env.txt");
   vslcuts::test::writeFile(bad, "hello");
-  r = vslcuts::test::runCli("render builtin:cornell_box --env '" + bad + "' --width 8 --height 8 --spp 1 -q -o '" + out + "'");
+  r = vslcuts::test::runCli("render builtin:cornell_box --env '" + bad + "' --width 8 --height 8 --spp 1 -q -o '" +
+                            out + "'");
   EXPECT_NE(r.exitCode, 0) << r.output;
   EXPECT_LT(r.exitCode, 128) << r.output;
   EXPECT_NE(r.output.find(bad), std::string::npos) << r.output;

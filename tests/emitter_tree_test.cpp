@@ -11,6 +11,8 @@
 //   corrected two-sided 1e-4 over the receivers), and so do path-traced images;
 // - with one emitter the image equals power sampling's bit for bit;
 // - the tree takes 28 (2n - 1) + 8 n bytes for n lights and stays shallow for coincident ones.
+#include "scene/emitter_tree.h"
+
 #include <gtest/gtest.h>
 
 #include <array>
@@ -22,7 +24,6 @@
 #include "integrator/path_tracer.h"
 #include "integrator/render.h"
 #include "scene/direct_light.h"
-#include "scene/emitter_tree.h"
 #include "scene/scene.h"
 #include "test_util.h"
 
@@ -307,8 +308,7 @@ TEST(EmitterTree, ThePilotSeesLightThatPowerSamplingMissed) {
     const double varPower = m2[0] - mean * mean, varTree = m2[1] - mean * mean;
     // A tree sample costs at most a shadow ray and two traversals of the tree's levels.
     const double treeCost = 1 + 2 * LightSet::kPilotLevelCost * ls.tree.depth();
-    EXPECT_LT(varTree * treeCost, 0.01 * varPower)
-        << "the tree should be far better at (" << x.x << ", " << x.z << ")";
+    EXPECT_LT(varTree * treeCost, 0.01 * varPower) << "the tree should be far better at (" << x.x << ", " << x.z << ")";
   }
 }
 
@@ -370,8 +370,10 @@ TEST(EmitterTree, SamplingFrequencyMatchesPmfChiSquare) {
     for (double c : count) fails -= c;
     for (size_t i = 0; i < L.count(); ++i) pmfSum += L.pmfFor(r.p, r.n, i);
     double eFail = kSamples * std::max(0.0, 1 - pmfSum);
-    if (eFail >= 5) stat += (fails - eFail) * (fails - eFail) / eFail, ++bins;
-    else poolObs += fails, poolExp += eFail;
+    if (eFail >= 5)
+      stat += (fails - eFail) * (fails - eFail) / eFail, ++bins;
+    else
+      poolObs += fails, poolExp += eFail;
     if (poolExp >= 5) stat += (poolObs - poolExp) * (poolObs - poolExp) / poolExp, ++bins;
     if (bins < 2) continue;
     double p = test::chiSquareSurvival(stat, bins - 1);
@@ -413,8 +415,8 @@ TEST(EmitterTree, LightsNeverChosenCannotReachTheReceiver) {
     for (size_t i = 0; i < L.count(); ++i) {
       if (L.pmfFor(r.p, r.n, i) > 0) continue;
       ++zeros;
-      EXPECT_FALSE(canReach(*s, i, r, rng)) << "light " << i << " has pmf 0 at receiver " << r.p.x << ","
-                                            << r.p.y << "," << r.p.z;
+      EXPECT_FALSE(canReach(*s, i, r, rng))
+          << "light " << i << " has pmf 0 at receiver " << r.p.x << "," << r.p.y << "," << r.p.z;
     }
   }
   EXPECT_GT(zeros, 1000u);  // the check has cases: lights behind receivers or facing away
@@ -525,7 +527,8 @@ TEST(EmitterTree, SizeAndDepth) {
   // Lights at x = 2^k make a chain (each split takes the farthest one off): deeper than 16
   // 4-wide levels, so paths take 8 bytes; probabilities still sum to one.
   std::vector<EmitterBounds> chain(64);
-  for (size_t k = 0; k < chain.size(); ++k) chain[k].box.extend(Vec3(std::ldexp(1.0f, int(k)), 0, 0)), chain[k].phi = 1, chain[k].cosO = -1;
+  for (size_t k = 0; k < chain.size(); ++k)
+    chain[k].box.extend(Vec3(std::ldexp(1.0f, int(k)), 0, 0)), chain[k].phi = 1, chain[k].cosO = -1;
   t.build(chain);
   EXPECT_GT(t.depth(), 16);
   EXPECT_EQ(t.bytes(), 112 * t.nodeCount() + 8 * chain.size());

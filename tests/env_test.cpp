@@ -27,8 +27,8 @@ namespace {
 
 // A Lambertian quad (rho 0.5, ior 1: no specular layer) with corners `pos`; `extraNodes` adds
 // nodes after the quad's (e.g. a camera, with its "cameras" entry after a comma).
-std::unique_ptr<Scene> lambertQuad(const float (&pos)[12], const std::string& extraNodes,
-                                   const std::string& extraTop, const LoadOptions& opt) {
+std::unique_ptr<Scene> lambertQuad(const float (&pos)[12], const std::string& extraNodes, const std::string& extraTop,
+                                   const LoadOptions& opt) {
   uint32_t idx[6] = {0, 1, 2, 0, 2, 3};
   std::string bin(reinterpret_cast<const char*>(pos), sizeof pos);
   bin.append(reinterpret_cast<const char*>(idx), sizeof idx);

@@ -31,9 +31,14 @@ void pad4(std::string& buf) {
 // An emissive quad (so the scene has a light) plus whatever the test adds.
 struct GltfBuilder {
   std::string bin;
-  json doc = {{"asset", {{"version", "2.0"}}}, {"scene", 0}, {"scenes", json::array({{{"nodes", json::array()}}})},
-              {"nodes", json::array()}, {"meshes", json::array()}, {"accessors", json::array()},
-              {"bufferViews", json::array()}, {"materials", json::array()}};
+  json doc = {{"asset", {{"version", "2.0"}}},
+              {"scene", 0},
+              {"scenes", json::array({{{"nodes", json::array()}}})},
+              {"nodes", json::array()},
+              {"meshes", json::array()},
+              {"accessors", json::array()},
+              {"bufferViews", json::array()},
+              {"materials", json::array()}};
 
   int view(size_t offset, size_t length, int stride = 0) {
     json v = {{"buffer", 0}, {"byteOffset", offset}, {"byteLength", length}};
@@ -54,8 +59,12 @@ struct GltfBuilder {
       lo = glm::min(lo, p), hi = glm::max(hi, p);
     }
     int bv = view(off, bin.size() - off);
-    return accessor({{"bufferView", bv}, {"componentType", 5126}, {"count", v.size()}, {"type", "VEC3"},
-                     {"min", {lo.x, lo.y, lo.z}}, {"max", {hi.x, hi.y, hi.z}}});
+    return accessor({{"bufferView", bv},
+                     {"componentType", 5126},
+                     {"count", v.size()},
+                     {"type", "VEC3"},
+                     {"min", {lo.x, lo.y, lo.z}},
+                     {"max", {hi.x, hi.y, hi.z}}});
   }
   int floatVec2(const std::vector<Vec2>& v) {
     pad4(bin);
@@ -94,8 +103,8 @@ struct GltfBuilder {
   }
   std::string text() {
     json d = doc;
-    d["buffers"] = json::array({{{"byteLength", bin.size()},
-                                 {"uri", "data:application/octet-stream;base64," + base64(bin)}}});
+    d["buffers"] =
+        json::array({{{"byteLength", bin.size()}, {"uri", "data:application/octet-stream;base64," + base64(bin)}}});
     return d.dump();
   }
   std::unique_ptr<Scene> load(Log& log) {
@@ -135,8 +144,8 @@ TEST(Gltf, NodeHierarchyTrsAndMatrix) {
   int m = b.mesh({{"attributes", {{"POSITION", pos}}}});
   // child: translate (1,0,0) after parent: matrix scale 2 + translate (0,0,3); rotation 90 deg
   // about z on the child. World of vertex (1,0,0): parent(child(v)).
-  int child = b.node({{"mesh", m}, {"translation", {1, 0, 0}},
-                      {"rotation", {0, 0, std::sin(kPi / 4), std::cos(kPi / 4)}}}, false);
+  int child = b.node(
+      {{"mesh", m}, {"translation", {1, 0, 0}}, {"rotation", {0, 0, std::sin(kPi / 4), std::cos(kPi / 4)}}}, false);
   b.node({{"children", {child}}, {"matrix", {2, 0, 0, 0, 0, 2, 0, 0, 0, 0, 2, 0, 0, 0, 3, 1}}});
   Log log;
   auto s = b.load(log);
@@ -178,8 +187,12 @@ TEST(Gltf, InterleavedAndSparseAccessors) {
     append(b.bin, v), append(b.bin, Vec3(0, 0, 1));
   }
   int bv = b.view(off, b.bin.size() - off, 24);
-  int pos = b.accessor({{"bufferView", bv}, {"componentType", 5126}, {"count", 3}, {"type", "VEC3"},
-                        {"min", {0, 0, 0}}, {"max", {1, 1, 0}}});
+  int pos = b.accessor({{"bufferView", bv},
+                        {"componentType", 5126},
+                        {"count", 3},
+                        {"type", "VEC3"},
+                        {"min", {0, 0, 0}},
+                        {"max", {1, 1, 0}}});
   // Sparse substitution: vertex 2 becomes (0, 3, 0).
   pad4(b.bin);
   size_t ioff = b.bin.size();
@@ -190,11 +203,11 @@ TEST(Gltf, InterleavedAndSparseAccessors) {
   append(b.bin, Vec3(0, 3, 0));
   int vview = b.view(voff, 12);
   json& acc = b.doc["accessors"][pos];
-  acc["sparse"] = {{"count", 1},
-                   {"indices", {{"bufferView", iview}, {"componentType", 5123}}},
-                   {"values", {{"bufferView", vview}}}};
+  acc["sparse"] = {
+      {"count", 1}, {"indices", {{"bufferView", iview}, {"componentType", 5123}}}, {"values", {{"bufferView", vview}}}};
   acc["max"] = {1, 3, 0};
-  int nrm = b.accessor({{"bufferView", bv}, {"byteOffset", 12}, {"componentType", 5126}, {"count", 3}, {"type", "VEC3"}});
+  int nrm =
+      b.accessor({{"bufferView", bv}, {"byteOffset", 12}, {"componentType", 5126}, {"count", 3}, {"type", "VEC3"}});
   b.node({{"mesh", b.mesh({{"attributes", {{"POSITION", pos}, {"NORMAL", nrm}}}})}});
   Log log;
   auto s = b.load(log);
@@ -283,13 +296,15 @@ TEST(Gltf, TextureTransformAndSecondUvSet) {
   b.doc["textures"] = json::array({{{"source", 0}}});
   b.doc["extensionsUsed"] = {"KHR_texture_transform"};
   json xf = {{"offset", {0.5, 0.25}}, {"rotation", kPi / 2}, {"scale", {2, 3}}, {"texCoord", 1}};
-  int mat = b.material({{"pbrMetallicRoughness",
-                         {{"baseColorTexture", {{"index", 0}, {"texCoord", 0}, {"extensions", {{"KHR_texture_transform", xf}}}}},
-                          {"metallicRoughnessTexture", {{"index", 0}, {"texCoord", 3}}}}}});
+  int mat = b.material(
+      {{"pbrMetallicRoughness",
+        {{"baseColorTexture", {{"index", 0}, {"texCoord", 0}, {"extensions", {{"KHR_texture_transform", xf}}}}},
+         {"metallicRoughnessTexture", {{"index", 0}, {"texCoord", 3}}}}}});
   int pos = b.floatVec3({{0, 0, 0}, {1, 0, 0}, {0, 1, 0}});
   int uv0 = b.floatVec2({{0, 0}, {0, 0}, {0, 0}});
   int uv1 = b.floatVec2({{0, 0}, {1, 0}, {0, 1}});
-  b.node({{"mesh", b.mesh({{"attributes", {{"POSITION", pos}, {"TEXCOORD_0", uv0}, {"TEXCOORD_1", uv1}}}, {"material", mat}})}});
+  b.node({{"mesh", b.mesh({{"attributes", {{"POSITION", pos}, {"TEXCOORD_0", uv0}, {"TEXCOORD_1", uv1}}},
+                           {"material", mat}})}});
   Log log;
   auto s = b.load(log);
   const Material& m = s->materials[size_t(mat)];
@@ -330,12 +345,14 @@ TEST(Gltf, AlphaMaskCutsOutAndBlendIsStochasticCoverage) {
     int pos = b.floatVec3({{-1, 2, -1}, {1, 2, -1}, {1, 2, 1}, {-1, 2, 1}});
     int uv = b.floatVec2({{0, 0}, {1, 0}, {1, 1}, {0, 1}});
     int idx = b.indices<uint32_t>({0, 1, 2, 0, 2, 3}, 5125);
-    b.node({{"mesh", b.mesh({{"attributes", {{"POSITION", pos}, {"TEXCOORD_0", uv}}}, {"indices", idx}, {"material", mat}})}});
+    b.node({{"mesh",
+             b.mesh({{"attributes", {{"POSITION", pos}, {"TEXCOORD_0", uv}}}, {"indices", idx}, {"material", mat}})}});
     Log log;
     return b.load(log);
   };
-  auto mask = quadScene({{"alphaMode", "MASK"}, {"alphaCutoff", 0.5},
-                         {"pbrMetallicRoughness", {{"baseColorTexture", {{"index", 0}}}}}}, true);
+  auto mask = quadScene(
+      {{"alphaMode", "MASK"}, {"alphaCutoff", 0.5}, {"pbrMetallicRoughness", {{"baseColorTexture", {{"index", 0}}}}}},
+      true);
   EXPECT_FALSE(mask->occluded(Vec3(-0.5f, 0, 0), Vec3(0, 1, 0), 4));
   EXPECT_TRUE(mask->occluded(Vec3(0.5f, 0, 0), Vec3(0, 1, 0), 4));
   SurfaceInteraction si;
@@ -344,7 +361,8 @@ TEST(Gltf, AlphaMaskCutsOutAndBlendIsStochasticCoverage) {
   ASSERT_TRUE(mask->intersect(Ray{Vec3(0.5f, 0, 0), Vec3(0, 1, 0), kInf}, &si));
   EXPECT_NEAR(si.t, 2.0f, 1e-4f);
 
-  auto blend = quadScene({{"alphaMode", "BLEND"}, {"pbrMetallicRoughness", {{"baseColorFactor", {1, 1, 1, 0.3}}}}}, false);
+  auto blend =
+      quadScene({{"alphaMode", "BLEND"}, {"pbrMetallicRoughness", {{"baseColorFactor", {1, 1, 1, 0.3}}}}}, false);
   const int n = 20000;
   int blocked = 0;
   Rng rng = Rng::forKey(5, 1);
@@ -367,7 +385,8 @@ TEST(Gltf, PunctualLightsAndEmissiveStrength) {
   b.doc["extensionsUsed"] = {"KHR_lights_punctual", "KHR_materials_emissive_strength"};
   b.doc["extensions"] = {{"KHR_lights_punctual",
                           {{"lights", json::array({{{"type", "point"}, {"color", {1, 0.5, 0.25}}, {"intensity", 8}},
-                                                   {{"type", "spot"}, {"intensity", 2},
+                                                   {{"type", "spot"},
+                                                    {"intensity", 2},
                                                     {"spot", {{"innerConeAngle", 0.1}, {"outerConeAngle", 0.5}}}},
                                                    {{"type", "directional"}, {"intensity", 3}}})}}}};
   for (int i = 0; i < 3; ++i)
@@ -390,7 +409,8 @@ TEST(Gltf, PunctualLightsAndEmissiveStrength) {
 TEST(Gltf, CameraFromNodeAndDefaultFraming) {
   GltfBuilder b;
   b.addEmitter();
-  b.doc["cameras"] = json::array({{{"type", "perspective"}, {"perspective", {{"yfov", 0.6}, {"znear", 0.1}, {"aspectRatio", 2.0}}}}});
+  b.doc["cameras"] =
+      json::array({{{"type", "perspective"}, {"perspective", {{"yfov", 0.6}, {"znear", 0.1}, {"aspectRatio", 2.0}}}}});
   b.node({{"camera", 0}, {"translation", {0, 1, 10}}});
   Log log;
   auto s = b.load(log);
@@ -440,15 +460,18 @@ TEST(Gltf, TexturesOfOneImageShareItsTexels) {
   b.addEmitter();
   unsigned char px[8] = {0, 0, 0, 255, 255, 255, 255, 255};
   b.doc["images"] = json::array({{{"uri", pngUri(2, 1, px, 4)}}});
-  b.doc["samplers"] = json::array({{{"magFilter", 9728}, {"minFilter", 9728}, {"wrapS", 33071}}, {{"magFilter", 9729}}});
+  b.doc["samplers"] =
+      json::array({{{"magFilter", 9728}, {"minFilter", 9728}, {"wrapS", 33071}}, {{"magFilter", 9729}}});
   b.doc["textures"] = json::array({{{"source", 0}, {"sampler", 0}}, {{"source", 0}, {"sampler", 1}}});
   int m0 = b.material({{"pbrMetallicRoughness", {{"baseColorTexture", {{"index", 0}}}}}});
-  int m1 = b.material({{"pbrMetallicRoughness", {{"baseColorTexture", {{"index", 1}}}, {"metallicRoughnessTexture", {{"index", 1}}}}}});
+  int m1 = b.material(
+      {{"pbrMetallicRoughness", {{"baseColorTexture", {{"index", 1}}}, {"metallicRoughnessTexture", {{"index", 1}}}}}});
   int pos = b.floatVec3({{-1, 2, -1}, {1, 2, -1}, {1, 2, 1}});
   int uv = b.floatVec2({{0, 0}, {1, 0}, {1, 1}});
   int idx = b.indices<uint32_t>({0, 1, 2}, 5125);
   for (int m : {m0, m1})
-    b.node({{"mesh", b.mesh({{"attributes", {{"POSITION", pos}, {"TEXCOORD_0", uv}}}, {"indices", idx}, {"material", m}})}});
+    b.node({{"mesh",
+             b.mesh({{"attributes", {{"POSITION", pos}, {"TEXCOORD_0", uv}}}, {"indices", idx}, {"material", m}})}});
   Log log;
   auto s = b.load(log);
   ASSERT_EQ(s->textures.size(), 3u);  // sRGB nearest, sRGB bilinear, linear bilinear

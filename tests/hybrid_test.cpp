@@ -130,6 +130,9 @@ TEST(Hybrid, RoomsCountEachBounceOnce) {
                   {"cornell_glossy", loadBuiltinScene("cornell_glossy", log)},
                   {"sharp_lobes", loadGltf(std::string(VSLCUTS_SCENE_DATA) + "/stiff/sharp_lobes.gltf", log)}};
   for (const Case& c : cases) {
+    // Under the sanitizers the scene of most code paths alone (sharp lobes traced and gathered;
+    // 49 s there for the three).
+    if (test::kSanitized && c.name != "sharp_lobes") continue;
     MethodParams pt2, direct;
     pt2.path.maxDepth = 2;
     direct.path.maxDepth = 1;

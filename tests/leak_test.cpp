@@ -9,6 +9,7 @@
 #include "integrator/methods.h"
 #include "integrator/render.h"
 #include "scene/scene.h"
+#include "test_util.h"
 
 using namespace vslcuts;
 
@@ -34,12 +35,12 @@ std::unique_ptr<Scene> boxScene(bool open, bool onFloor = false, bool pointLight
   s->materials = {grey, lamp};
   quad(*s, Vec3(-5, 0, -5), Vec3(-5, 0, 5), Vec3(5, 0, 5), Vec3(5, 0, -5), 0);
   const float x0 = -0.5f, x1 = 0.5f, y0 = onFloor ? 0.0f : 0.2f, y1 = y0 + 1.0f, z0 = -0.5f, z1 = 0.5f;
-  quad(*s, Vec3(x0, y0, z0), Vec3(x0, y0, z1), Vec3(x1, y0, z1), Vec3(x1, y0, z0), 0);  // bottom, +y
-  quad(*s, Vec3(x0, y1, z0), Vec3(x1, y1, z0), Vec3(x1, y1, z1), Vec3(x0, y1, z1), 0);  // top, -y
-  quad(*s, Vec3(x0, y0, z0), Vec3(x1, y0, z0), Vec3(x1, y1, z0), Vec3(x0, y1, z0), 0);  // back, +z
+  quad(*s, Vec3(x0, y0, z0), Vec3(x0, y0, z1), Vec3(x1, y0, z1), Vec3(x1, y0, z0), 0);             // bottom, +y
+  quad(*s, Vec3(x0, y1, z0), Vec3(x1, y1, z0), Vec3(x1, y1, z1), Vec3(x0, y1, z1), 0);             // top, -y
+  quad(*s, Vec3(x0, y0, z0), Vec3(x1, y0, z0), Vec3(x1, y1, z0), Vec3(x0, y1, z0), 0);             // back, +z
   if (!open) quad(*s, Vec3(x1, y0, z1), Vec3(x0, y0, z1), Vec3(x0, y1, z1), Vec3(x1, y1, z1), 0);  // front, -z
-  quad(*s, Vec3(x0, y0, z1), Vec3(x0, y0, z0), Vec3(x0, y1, z0), Vec3(x0, y1, z1), 0);  // left, +x
-  quad(*s, Vec3(x1, y0, z0), Vec3(x1, y0, z1), Vec3(x1, y1, z1), Vec3(x1, y1, z0), 0);  // right, -x
+  quad(*s, Vec3(x0, y0, z1), Vec3(x0, y0, z0), Vec3(x0, y1, z0), Vec3(x0, y1, z1), 0);             // left, +x
+  quad(*s, Vec3(x1, y0, z0), Vec3(x1, y0, z1), Vec3(x1, y1, z1), Vec3(x1, y1, z0), 0);             // right, -x
   const float h = 0.15f, y = y1 - 0.02f;
   if (pointLight) {
     PunctualLight l;
@@ -61,11 +62,13 @@ std::unique_ptr<Scene> boxScene(bool open, bool onFloor = false, bool pointLight
 double meanLuminance(const Scene& scene, const std::string& method, size_t* nonFinite) {
   MethodParams mp;
   mp.method = method;
-  mp.trace.count = 3000;
+  // Smaller under the sanitizers (86 s a test there at the release size): darkness is exact
+  // at any size, and the open box stays well above 0.005.
+  mp.trace.count = test::kSanitized ? 1000 : 3000;
   mp.trace.seed = 5;
   auto integ = makeIntegrator(scene, mp, nullptr);
   RenderParams rp;
-  rp.width = rp.height = 32;
+  rp.width = rp.height = test::kSanitized ? 16 : 32;
   rp.spp = 2;
   rp.seed = 3;
   rp.quiet = true;

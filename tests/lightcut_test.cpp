@@ -1,20 +1,20 @@
 // Light tree structure, conservative cut bounds (randomized, against the exact contribution of
 // every light of random clusters) and the cut's error guarantee against brute force.
+#include "manylight/lightcut.h"
+
 #include <gtest/gtest.h>
 #include <tbb/task_arena.h>
 
-#include <memory>
-
 #include <functional>
+#include <memory>
 
 #include "core/sampling.h"
 #include "image/metrics.h"
 #include "integrator/methods.h"
-#include "integrator/run_report.h"
 #include "integrator/render.h"
+#include "integrator/run_report.h"
 #include "manylight/emitter_samples.h"
 #include "manylight/group_cut.h"
-#include "manylight/lightcut.h"
 #include "manylight/vsl.h"
 #include "scene/builtin.h"
 #include "test_util.h"
@@ -56,8 +56,8 @@ Vec3 randomUpper(Rng& rng) {
 // A random cluster: lights in a box of size `extent` around `centre`, normals within a cone.
 // A room-like cluster has every normal an axis direction or its exact opposite (a floor and a
 // ceiling, two opposite walls): the cones' degenerate case.
-std::vector<VirtualLight> randomCluster(Rng& rng, int n, const Vec3& centre, float extent, float rMin,
-                                        float rMax, bool room = false) {
+std::vector<VirtualLight> randomCluster(Rng& rng, int n, const Vec3& centre, float extent, float rMin, float rMax,
+                                        bool room = false) {
   Vec3 axis = randomDir(rng);
   float spread = rng.uniform() * 2.0f;
   Vec3 roomAxis(0, 0, 1), roomOther(0, 0, 1);
@@ -78,8 +78,8 @@ std::vector<VirtualLight> randomCluster(Rng& rng, int n, const Vec3& centre, flo
 }
 
 // The exact VSL contribution by dense quadrature of the cone integral (no visibility).
-Spectrum vslQuadrature(const VirtualLight& l, const Vec3& x, const Frame& fx, const ReflectionBsdf& bx,
-                       const Vec3& wo, int n) {
+Spectrum vslQuadrature(const VirtualLight& l, const Vec3& x, const Frame& fx, const ReflectionBsdf& bx, const Vec3& wo,
+                       int n) {
   VslCone cone = vslCone(x, fx.n, l.p, l.radius);
   Frame cf = Frame::fromNormal(cone.axis);
   double thetaMax = cone.inside ? kPi / 2 : std::asin(std::min(1.0, cone.sinMax));
@@ -87,8 +87,8 @@ Spectrum vslQuadrature(const VirtualLight& l, const Vec3& x, const Frame& fx, co
   for (int i = 0; i < n; ++i)
     for (int j = 0; j < n; ++j) {
       double th = (i + 0.5) * thetaMax / n, ph = (j + 0.5) * 2 * kPi / n;
-      Vec3 w = cf.toWorld(Vec3(float(std::sin(th) * std::cos(ph)), float(std::sin(th) * std::sin(ph)),
-                               float(std::cos(th))));
+      Vec3 w =
+          cf.toWorld(Vec3(float(std::sin(th) * std::cos(ph)), float(std::sin(th) * std::sin(ph)), float(std::cos(th))));
       Vec3 wx = fx.toLocal(w), wl = l.frame.toLocal(-w);
       if (wx.z <= 0 || wl.z <= 0) continue;
       sum += glm::dvec3(bx.eval(wo, wx) * l.bsdf.eval(l.wIn, wl) * (wx.z * wl.z)) * std::sin(th);
@@ -236,14 +236,17 @@ TEST(Bounds, BoxViewAngleBoundsHold) {
       maxTrue = std::max(maxTrue, ang);
     }
     double deltaTrue = std::max(0.0, minTrue - beta);
-    ASSERT_LE(lo.t, sqr(std::tan(0.5 * deltaTrue)) * (1 + 1e-5) + 1e-14) << k << " beta " << beta << " min " << minTrue << " gamma " << v.gamma() << " A " << std::acos(double(glm::dot(axis, v.dir))) << " toward " << toward;
+    ASSERT_LE(lo.t, sqr(std::tan(0.5 * deltaTrue)) * (1 + 1e-5) + 1e-14)
+        << k << " beta " << beta << " min " << minTrue << " gamma " << v.gamma() << " A "
+        << std::acos(double(glm::dot(axis, v.dir))) << " toward " << toward;
     if (maxTrue + beta < kPi) {
       ASSERT_LE(cosHi, std::cos(0.5 * (maxTrue + beta)) + 1e-6) << k;
     }
     if (tiny && !v.inside) {
       ++tightChecked;
       double deltaBound = 2 * std::atan(std::sqrt(double(lo.t)));
-      EXPECT_NEAR(deltaBound, deltaTrue, 1e-4) << k << " toward " << toward << " beta " << beta << " true " << deltaTrue << " gamma " << v.gamma() << " bound " << deltaBound << " lo.t " << lo.t;
+      EXPECT_NEAR(deltaBound, deltaTrue, 1e-4) << k << " toward " << toward << " beta " << beta << " true " << deltaTrue
+                                               << " gamma " << v.gamma() << " bound " << deltaBound << " lo.t " << lo.t;
     }
   }
   EXPECT_GT(tightChecked, 5000);
@@ -368,7 +371,7 @@ void forEachBoundCase(int trials, uint64_t seed, const std::function<void(const 
       Vec3 centre = Vec3(0, 0, 0.2f + 2.0f * rng.uniform()) + 0.5f * randomDir(rng);
       ls = randomCluster(rng, 8, centre, extent, 0.01f, spherical ? 0.4f : 0.0f, room);
       if (trial % 5 == 0) x = ls[0].p + Vec3(0.3f * ls[0].radius);  // near / inside a sphere
-      if (trial % 7 == 0) x = centre;                                // inside the box
+      if (trial % 7 == 0) x = centre;                               // inside the box
       fx = Frame::fromNormal(trial % 3 == 0 ? glm::normalize(Vec3(1, 0, 0.05f)) : randomUpper(rng));
       wo = randomUpper(rng);
       bx = randomBsdf(rng);
@@ -404,7 +407,8 @@ struct BoundPopulation {
 const BoundPopulation& boundPopulation() {
   static const BoundPopulation pop = [] {
     BoundPopulation p;
-    forEachBoundCase(1200, 13, [&](const BoundCase& c) { p.cases.push_back(c); }, &p.insideSphere);
+    forEachBoundCase(
+        1200, 13, [&](const BoundCase& c) { p.cases.push_back(c); }, &p.insideSphere);
     return p;
   }();
   return pop;
@@ -434,8 +438,8 @@ TEST(Bounds, NodeBoundsAreConservative) {
 // the area-weighted emission in the second sphere term; the area-weighted light albedo in the
 // third), and so does scaling m on anisotropic receivers alone (the two-alpha bound).
 TEST(Bounds, EveryFactorIsNeeded) {
-  const char* names[] = {"m", "g", "e", "rhoX", "eArea", "albedoArea", "m (anisotropic receivers)",
-                         "the normals' diffuse joint"};
+  const char* names[] = {
+      "m", "g", "e", "rhoX", "eArea", "albedoArea", "m (anisotropic receivers)", "the normals' diffuse joint"};
   const std::vector<BoundCase>& cases = boundPopulation().cases;
   for (int f = 0; f < 8; ++f) {
     int broken = 0;
@@ -465,7 +469,8 @@ TEST(Bounds, FacingBoundsHoldAloneAndBind) {
     float product = t.g * (t.mD + t.mG) * (t.eD + t.eG);
     if (t.normalJoint < kInf) {
       ++withNormalJoint;
-      ASSERT_TRUE(holds(t.g * t.normalJoint, c.exact)) << "normal joint " << t.g * t.normalJoint << " exact " << c.exact;
+      ASSERT_TRUE(holds(t.g * t.normalJoint, c.exact))
+          << "normal joint " << t.g * t.normalJoint << " exact " << c.exact;
       normalBinds += t.g * t.normalJoint < product;
       normalTight += !holds(0.4f * t.g * t.normalJoint, c.exact);
     }
@@ -494,7 +499,9 @@ TEST(Bounds, FacingGapIsALowerBound) {
     float gap = facingGap(a, b);
     if (gap <= 0) continue;
     ++positive;
-    auto coneAngle = [](const Vec3& w, const DirCone& c) { return std::max(0.0f, angleBetween(w, c.axis) - c.angle()); };
+    auto coneAngle = [](const Vec3& w, const DirCone& c) {
+      return std::max(0.0f, angleBetween(w, c.axis) - c.angle());
+    };
     for (int s = 0; s < 16; ++s) {
       Vec3 w = randomDir(rng);
       ASSERT_GE(coneAngle(w, a) + coneAngle(-w, b), gap - 1e-5f) << k;
@@ -589,8 +596,8 @@ TEST(Bounds, EmitterLightBoundsAreConservativeAndLeavesTight) {
     for (size_t i = 0; i < ls.size(); ++i) {
       const VirtualLight& l = ls[i];
       exact[i] = luminance(l.emitter != EmitterKind::Surface ? emitterContribution(l, x)
-                           : spherical ? vslQuadrature(l, x.si.p, x.frame, x.bsdf, x.wo, 64)
-                                       : vplContribution(l, x.si.p, x.frame, x.bsdf, x.wo));
+                           : spherical                       ? vslQuadrature(l, x.si.p, x.frame, x.bsdf, x.wo, 64)
+                                                             : vplContribution(l, x.si.p, x.frame, x.bsdf, x.wo));
     }
     for (int32_t ref : allRefs(tree)) {
       std::vector<uint32_t> members;
@@ -627,65 +634,65 @@ TEST(Bounds, EmitterLightBoundsAreConservativeAndLeavesTight) {
 TEST(LightTree, StructureForSmallAndDegenerateSets) {
   Rng rng(14, 1);
   for (int n : {1, 2, 3, 17, 1000})
-  for (LightTreeBuild build : {LightTreeBuild::TopDown, LightTreeBuild::Agglomerative}) {
-    for (bool coincident : {false, true}) {
-      std::vector<VirtualLight> ls = randomCluster(rng, n, Vec3(0), 1.0f, 0.01f, 0.1f);
-      if (coincident)
-        for (VirtualLight& l : ls) l.p = Vec3(0.5f);
-      for (int rebuiltSubtreeLights : {1, 4, kDefaultRebuiltSubtreeLights, kMaxRebuiltSubtreeLights}) {
-      LightTree t(ls, 2.0f, 1, build, rebuiltSubtreeLights);
-      const int kept = build == LightTreeBuild::TopDown ? rebuiltSubtreeLights : 1;
-      ASSERT_EQ(t.rebuiltSubtreeLights(), kept);
-      if (kept == 1) {
-        ASSERT_EQ(t.nodes().size(), size_t(n - 1));  // the leaves are the lights
-      } else {
-        // Stored: only the nodes above more than rebuiltSubtreeLights lights.
-        ASSERT_EQ(t.nodes().empty(), n <= kept);
-        ASSERT_LT(t.nodes().size(), size_t(std::max(n - 1, 1)));
-      }
-      ASSERT_EQ(t.allRefs().size(), size_t(2 * n - 1));  // a full binary tree over the lights
-      ASSERT_EQ(LightTree::isLeaf(t.root()), n == 1);
-      std::vector<uint32_t> members;
-      collectLights(t, t.root(), members);
-      ASSERT_EQ(members.size(), size_t(n));
-      std::sort(members.begin(), members.end());
-      for (int i = 0; i < n; ++i) ASSERT_EQ(members[i], uint32_t(i));  // every light once
-      double lum = 0;
-      for (const VirtualLight& l : ls) lum += luminance(l.flux);
-      EXPECT_NEAR(t.lum(t.root()), lum, 1e-3 * lum);
-      LightTreeNode root = t.nodeFor(t.root());
-      for (const VirtualLight& l : ls) {
-        EXPECT_EQ(root.box.distance2(l.p), 0.0f);
-        EXPECT_GE(glm::dot(l.frame.n, root.normals.axis), root.normals.cosTheta - 1e-4f);
-      }
-      if (build == LightTreeBuild::TopDown) {
-        EXPECT_LE(t.stats().depth, size_t(64 + 2 + 2 * std::log2(double(n) + 1)));
-      }
-      // Every node, stored or rebuilt, holds its lights and its children's: boxes, weights,
-      // and a representative among its lights.
-      for (int32_t ref : t.allRefs()) {
-        if (LightTree::isLeaf(ref)) continue;
-        LightTreeNode nd = t.nodeFor(ref);
-        std::vector<uint32_t> under;
-        collectLights(t, ref, under);
-        double sum = 0;
-        for (uint32_t i : under) {
-          sum += luminance(ls[i].flux);
-          ASSERT_EQ(nd.box.distance2(ls[i].p), 0.0f);
-          ASSERT_GE(glm::dot(ls[i].frame.n, nd.normals.axis), std::cos(nd.normals.angle()) - 1e-5f);
+    for (LightTreeBuild build : {LightTreeBuild::TopDown, LightTreeBuild::Agglomerative}) {
+      for (bool coincident : {false, true}) {
+        std::vector<VirtualLight> ls = randomCluster(rng, n, Vec3(0), 1.0f, 0.01f, 0.1f);
+        if (coincident)
+          for (VirtualLight& l : ls) l.p = Vec3(0.5f);
+        for (int rebuiltSubtreeLights : {1, 4, kDefaultRebuiltSubtreeLights, kMaxRebuiltSubtreeLights}) {
+          LightTree t(ls, 2.0f, 1, build, rebuiltSubtreeLights);
+          const int kept = build == LightTreeBuild::TopDown ? rebuiltSubtreeLights : 1;
+          ASSERT_EQ(t.rebuiltSubtreeLights(), kept);
+          if (kept == 1) {
+            ASSERT_EQ(t.nodes().size(), size_t(n - 1));  // the leaves are the lights
+          } else {
+            // Stored: only the nodes above more than rebuiltSubtreeLights lights.
+            ASSERT_EQ(t.nodes().empty(), n <= kept);
+            ASSERT_LT(t.nodes().size(), size_t(std::max(n - 1, 1)));
+          }
+          ASSERT_EQ(t.allRefs().size(), size_t(2 * n - 1));  // a full binary tree over the lights
+          ASSERT_EQ(LightTree::isLeaf(t.root()), n == 1);
+          std::vector<uint32_t> members;
+          collectLights(t, t.root(), members);
+          ASSERT_EQ(members.size(), size_t(n));
+          std::sort(members.begin(), members.end());
+          for (int i = 0; i < n; ++i) ASSERT_EQ(members[i], uint32_t(i));  // every light once
+          double lum = 0;
+          for (const VirtualLight& l : ls) lum += luminance(l.flux);
+          EXPECT_NEAR(t.lum(t.root()), lum, 1e-3 * lum);
+          LightTreeNode root = t.nodeFor(t.root());
+          for (const VirtualLight& l : ls) {
+            EXPECT_EQ(root.box.distance2(l.p), 0.0f);
+            EXPECT_GE(glm::dot(l.frame.n, root.normals.axis), root.normals.cosTheta - 1e-4f);
+          }
+          if (build == LightTreeBuild::TopDown) {
+            EXPECT_LE(t.stats().depth, size_t(64 + 2 + 2 * std::log2(double(n) + 1)));
+          }
+          // Every node, stored or rebuilt, holds its lights and its children's: boxes, weights,
+          // and a representative among its lights.
+          for (int32_t ref : t.allRefs()) {
+            if (LightTree::isLeaf(ref)) continue;
+            LightTreeNode nd = t.nodeFor(ref);
+            std::vector<uint32_t> under;
+            collectLights(t, ref, under);
+            double sum = 0;
+            for (uint32_t i : under) {
+              sum += luminance(ls[i].flux);
+              ASSERT_EQ(nd.box.distance2(ls[i].p), 0.0f);
+              ASSERT_GE(glm::dot(ls[i].frame.n, nd.normals.axis), std::cos(nd.normals.angle()) - 1e-5f);
+            }
+            ASSERT_NEAR(nd.lum, sum, 1e-4 * sum + 1e-12);
+            ASSERT_NEAR(t.lum(ref), sum, 1e-4 * sum + 1e-12);
+            ASSERT_NE(std::find(under.begin(), under.end(), nd.rep), under.end());
+            ASSERT_EQ(nd.rep, t.rep(ref));
+            // The per-thread cache of rebuilt nodes gives the node itself.
+            LightTreeNode scratch;
+            const LightTreeNode& c = t.cached(ref, scratch);
+            ASSERT_EQ(std::memcmp(&c, &nd, sizeof nd), 0);
+          }
         }
-        ASSERT_NEAR(nd.lum, sum, 1e-4 * sum + 1e-12);
-        ASSERT_NEAR(t.lum(ref), sum, 1e-4 * sum + 1e-12);
-        ASSERT_NE(std::find(under.begin(), under.end(), nd.rep), under.end());
-        ASSERT_EQ(nd.rep, t.rep(ref));
-        // The per-thread cache of rebuilt nodes gives the node itself.
-        LightTreeNode scratch;
-        const LightTreeNode& c = t.cached(ref, scratch);
-        ASSERT_EQ(std::memcmp(&c, &nd, sizeof nd), 0);
-      }
       }
     }
-  }
 }
 
 // The lights put in leaf order: every node keeps its bounds and its representative's record, a
@@ -731,8 +738,8 @@ TEST(LightTree, AMillionLights) {
   LightTree t(ls, 17.0f, 2);
   EXPECT_LE(t.nodes().size(), 2 * ls.size() / size_t(kDefaultRebuiltSubtreeLights + 1));
   EXPECT_LE(t.stats().depth, size_t(64 + 2 + 2 * std::log2(1e6)));
-  std::printf("[   INFO   ] 1e6 lights: build %.2f s, depth %zu, %zu bytes/node, %.0f bytes/light\n",
-              t.stats().seconds, t.stats().depth, LightTree::bytesPerNode(), LightTree::bytesPerLight());
+  std::printf("[   INFO   ] 1e6 lights: build %.2f s, depth %zu, %zu bytes/node, %.0f bytes/light\n", t.stats().seconds,
+              t.stats().depth, LightTree::bytesPerNode(), LightTree::bytesPerLight());
 }
 
 // The top-down build splits large subtrees across threads: the tree (every stored node's bounds,
@@ -1027,8 +1034,10 @@ TEST(Lightcut, ThresholdFloorEndsCutsInShadow) {
     CutStats g0, g1;
     CutParams gq = cp;
     gq.floorLuminance = 0;
-    evaluateGroupCut(tree, gp, true, gq, [&](uint32_t, uint32_t) { return Spectrum(0); }, rng, g0, 0.0f);
-    evaluateGroupCut(tree, gp, true, cp, [&](uint32_t, uint32_t) { return Spectrum(0); }, rng, g1, 0.0f);
+    evaluateGroupCut(
+        tree, gp, true, gq, [&](uint32_t, uint32_t) { return Spectrum(0); }, rng, g0, 0.0f);
+    evaluateGroupCut(
+        tree, gp, true, cp, [&](uint32_t, uint32_t) { return Spectrum(0); }, rng, g1, 0.0f);
     EXPECT_LT(g1.cutNodes, g0.cutNodes);
   }
   EXPECT_GE(pts.size(), 10u);
@@ -1176,9 +1185,10 @@ TEST(GroupCut, RendersMatchBruteForceWithFewerRaysForAnyThreadCount) {
       return out;
     };
     std::string cuts = std::string(m) + "-cuts";
-    RenderOutput brute = run(m, 4, 0), shared = run(cuts, 4, 1), shared2 = run(cuts, 4, 2),
-                 single = run(cuts, 1, 0);
-    EXPECT_NEAR(shared.color.meanLuminance(), brute.color.meanLuminance(), CutParams{}.error * brute.color.meanLuminance()) << m;
+    RenderOutput brute = run(m, 4, 0), shared = run(cuts, 4, 1), shared2 = run(cuts, 4, 2), single = run(cuts, 1, 0);
+    EXPECT_NEAR(shared.color.meanLuminance(), brute.color.meanLuminance(),
+                CutParams{}.error * brute.color.meanLuminance())
+        << m;
     EXPECT_LT(double(shared.stats.rays.shadowRays), 0.6 * double(single.stats.rays.shadowRays)) << m;
     // One cut per pixel group (none where no sample meets a non-delta surface).
     EXPECT_LE(sharedCuts, uint64_t(24 * 24)) << m;

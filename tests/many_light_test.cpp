@@ -26,7 +26,6 @@ using test::tQuantile1e3;
 
 using test::loadTestScene;
 
-
 }  // namespace
 
 // In the closed furnace every light path hits a wall: the first-hit lights carry exactly the
@@ -129,11 +128,10 @@ TEST(ManyLight, FurnaceVsl) {
 // walls' reflection) through the mirror, where no virtual light is stored and a light's shadow
 // ray cannot bend. With the delta paths (many_light.h) a smooth point's sampled ray goes on
 // through the mirror and the answer is 2 within the light sets' noise (t at 1e-3 over 12
-// seeds) and the blur's allowance below; without them instant radiosity's paths lose that light: the mean falls clearly below
-// 2 (7% at this sphere's size), which shows the check can fail. VSLs, whose pairs are bounded:
-// points seen through the mirror reach the walls' edges, where an unclamped VPL pair has no
-// finite variance. The cut at zero error (its samples' points gathered as a group) takes the
-// same paths: it equals brute force on the same lights.
+// seeds) and the blur's allowance below; without them instant radiosity's paths lose that light: the mean falls clearly
+// below 2 (7% at this sphere's size), which shows the check can fail. VSLs, whose pairs are bounded: points seen
+// through the mirror reach the walls' edges, where an unclamped VPL pair has no finite variance. The cut at zero error
+// (its samples' points gathered as a group) takes the same paths: it equals brute force on the same lights.
 TEST(ManyLight, FurnaceSeenThroughAMirror) {
   auto scene = loadTestScene("furnace_mirror.gltf");
   MethodParams mp;
@@ -153,8 +151,8 @@ TEST(ManyLight, FurnaceSeenThroughAMirror) {
   RenderOutput brute = test::renderMethod(*scene, mp, 16, 2, 5);
   MethodParams cut = mp;
   cut.method = "vsl-cuts";
-  for (auto [name, value] : {std::pair{"--cut-error", "0"}, {"--max-cut", "16777216"}, {"--cut-floor", "0"},
-                              {"--direct", "sample"}})
+  for (auto [name, value] :
+       {std::pair{"--cut-error", "0"}, {"--max-cut", "16777216"}, {"--cut-floor", "0"}, {"--direct", "sample"}})
     setMethodOption(cut, name, value);
   RenderOutput exact = test::renderMethod(*scene, cut, 16, 2, 5);
   EXPECT_NEAR(exact.color.meanLuminance() / brute.color.meanLuminance(), 1.0, 1e-4);
@@ -393,7 +391,7 @@ TEST(ManyLight, PunctualLightsThroughTheCutAreExact) {
         if (wl.z <= 0 || wo.z <= 0) continue;
         Vec3 o = si.p + rayEpsilon(si.p) * si.ng;
         bool vis = l.type == LightType::Directional ? !scene->occluded(o, wi, kInf)
-                                                      : scene->visibleSided(si.p, si.ng, l.position, Vec3(0));
+                                                    : scene->visibleSided(si.p, si.ng, l.position, Vec3(0));
         shadowed += !vis;
         float fall = l.type == LightType::Spot ? LightSet::spotFalloff(l, glm::dot(-wi, l.direction)) : 1.0f;
         if (vis) expected += b.eval(wo, wl) * l.intensity * (fall * wl.z / d2);

@@ -2,11 +2,12 @@
 // an allocation that fails anyway ends in a clear message, never a bare std::bad_alloc; the
 // estimate covers what the light set and the tree hold. Limits are set with --max-memory or
 // `ulimit -v`, so the tests do not depend on the machine's memory.
+#include "integrator/memory.h"
+
 #include <gtest/gtest.h>
 
 #include <chrono>
 
-#include "integrator/memory.h"
 #include "test_util.h"
 
 using namespace vslcuts;
@@ -31,8 +32,8 @@ constexpr bool kAsan = false;
 TEST(Memory, ImpossibleImageIsRefusedAtOnceWithTheEstimate) {
   auto t0 = std::chrono::steady_clock::now();
   // 16384^2 pixels at 39 bytes: 10.5 GB.
-  test::RunResult r = limited("render builtin:cornell_box --width 16384 --height 16384 -q -o " +
-                              test::tempPath("huge_image.exr"));
+  test::RunResult r =
+      limited("render builtin:cornell_box --width 16384 --height 16384 -q -o " + test::tempPath("huge_image.exr"));
   double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   EXPECT_EQ(r.exitCode, 1) << r.output;
   EXPECT_NE(r.output.find("--width/--height: the run needs about 10.5 GB"), std::string::npos) << r.output;
@@ -42,8 +43,9 @@ TEST(Memory, ImpossibleImageIsRefusedAtOnceWithTheEstimate) {
 }
 
 TEST(Memory, ImpossibleLightCountIsRefusedAtOnce) {
-  test::RunResult r = limited("render builtin:glossy_room --method vsl-cuts --lights 1073741824 --width 16 --height 16 -q -o " +
-                              test::tempPath("huge_lights.exr"));
+  test::RunResult r =
+      limited("render builtin:glossy_room --method vsl-cuts --lights 1073741824 --width 16 --height 16 -q -o " +
+              test::tempPath("huge_lights.exr"));
   EXPECT_EQ(r.exitCode, 1) << r.output;
   EXPECT_NE(r.output.find("--lights: the run needs about"), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("1073741824 lights at"), std::string::npos) << r.output;
@@ -56,7 +58,8 @@ TEST(Memory, ForcedRunThatRunsOutSaysSo) {
   if (kAsan) GTEST_SKIP() << "AddressSanitizer cannot run under ulimit -v";
   test::RunResult r = test::runShell("sh -c 'ulimit -v 1500000; " + std::string(VSLCUTS_CLI) +
                                      " render builtin:glossy_room --method vsl-cuts --lights 50000000 --width 16 "
-                                     "--height 16 --force -q -o " + test::tempPath("forced.exr") + "'");
+                                     "--height 16 --force -q -o " +
+                                     test::tempPath("forced.exr") + "'");
   EXPECT_EQ(r.exitCode, 1) << r.output;
   EXPECT_NE(r.output.find("vslcuts: error: out of memory"), std::string::npos) << r.output;
   EXPECT_EQ(r.output.find("std::bad_alloc\n"), std::string::npos) << r.output;

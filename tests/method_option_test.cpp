@@ -4,9 +4,8 @@
 // help and parameters come from the same declarations.
 #include <gtest/gtest.h>
 
-#include <set>
-
 #include <nlohmann/json.hpp>
+#include <set>
 
 #include "core/error.h"
 #include "integrator/methods.h"
@@ -69,9 +68,10 @@ TEST(MethodOptions, BadValuesAreRefusedByName) {
   const struct {
     const char* option;
     const char* value;
-  } bad[] = {{"--cut-error", "nan"}, {"--cut-error", "inf"}, {"--cut-error", "-0.1"}, {"--cut-error", "11"},
-             {"--cut-error", "0.1x"}, {"--max-cut", "1.5"}, {"--max-cut", "0"}, {"--lights", "-1"},
-             {"--lights", ""}, {"--cull-view", "yes"}, {"--clamp-mode", "soft"}, {"--direct", "Cut"},
+  } bad[] = {{"--cut-error", "nan"},      {"--cut-error", "inf"},   {"--cut-error", "-0.1"},
+             {"--cut-error", "11"},       {"--cut-error", "0.1x"},  {"--max-cut", "1.5"},
+             {"--max-cut", "0"},          {"--lights", "-1"},       {"--lights", ""},
+             {"--cull-view", "yes"},      {"--clamp-mode", "soft"}, {"--direct", "Cut"},
              {"--diffuse-emission", "1"}, {"--vsl-k", "1025"}};
   for (const auto& b : bad) {
     const MethodOption* o = find(b.option);
@@ -113,9 +113,10 @@ TEST(MethodOptions, TheCliTakesThemFromTheRows) {
     EXPECT_NE(r.output.find(shown), std::string::npos) << "help lacks '" << shown << "'";
   }
   const std::string stats = test::tempPath("method_options.json"), out = test::tempPath("method_options.exr");
-  r = test::runCli("render builtin:cornell_glossy --method vsl-cuts --width 8 --height 8 --spp 1 -q --no-png "
-                   "--lights 64 --vsl-k 7 --max-cut 33 --stochastic --direct-env cut --cull-view false --stats " +
-                   stats + " -o " + out);
+  r = test::runCli(
+      "render builtin:cornell_glossy --method vsl-cuts --width 8 --height 8 --spp 1 -q --no-png "
+      "--lights 64 --vsl-k 7 --max-cut 33 --stochastic --direct-env cut --cull-view false --stats " +
+      stats + " -o " + out);
   ASSERT_EQ(r.exitCode, 0) << r.output;
   nlohmann::json j = nlohmann::json::parse(test::readFile(stats))["params"];
   EXPECT_EQ(j["lights"], 64);

@@ -9,7 +9,6 @@
 #include <chrono>
 #include <cstdlib>
 #include <fstream>
-
 #include <nlohmann/json.hpp>
 
 #include "image/image.h"
@@ -59,7 +58,8 @@ TEST_F(Mpi, RenderEqualsOneProcessBitForBit) {
       {"vsl-cuts", "builtin:glossy_room --width 36 --height 20 --spp 20 --lights 3000 --aovs", 3 * 2 * 3},
       // Progressive: three iterations, each with its own light set traced in shares by the ranks.
       {"vsl-cuts", "builtin:glossy_room --width 24 --height 24 --spp 2 --lights 1000 --iterations 3", 2 * 2 * 1 * 3},
-      {"vpl-mrcs", "builtin:cornell_glossy --width 24 --height 24 --spp 1 --lights 800 --iterations 3 --rows 32 --clusters 60",
+      {"vpl-mrcs",
+       "builtin:cornell_glossy --width 24 --height 24 --spp 1 --lights 800 --iterations 3 --rows 32 --clusters 60",
        2 * 2 * 1 * 3},
   };
   for (const Case& c : cases) {
@@ -100,7 +100,8 @@ TEST_F(Mpi, CheckpointOfOneRankCountResumesUnderAnother) {
   ASSERT_EQ(test::runCli(args + "--spp 12 -o " + full).exitCode, 0);
   test::RunResult a = test::runShell(mpiexec(2) + cli() + args + "--spp 4 -o " + part + " --checkpoint " + ck);
   ASSERT_EQ(a.exitCode, 0) << a.output;
-  test::RunResult b = test::runShell(mpiexec(3) + cli() + args + "--spp 12 -o " + rest + " --checkpoint " + ck + " --resume");
+  test::RunResult b =
+      test::runShell(mpiexec(3) + cli() + args + "--spp 12 -o " + rest + " --checkpoint " + ck + " --resume");
   ASSERT_EQ(b.exitCode, 0) << b.output;
   Image x = readExr(full), y = readExr(rest);
   ASSERT_EQ(x.data.size(), y.data.size());
@@ -135,7 +136,8 @@ TEST_F(Mpi, RankThatDiesEndsTheJob) {
 // A rank that stops answering (SIGSTOP) ends the job after --mpi-timeout.
 TEST_F(Mpi, RankThatHangsEndsTheJobAfterTheTimeout) {
   std::string out = test::tempPath("mpi_hangs.exr"), script = test::tempPath("mpi_hang.sh");
-  std::string args = " render builtin:cornell_box --method pt --time 40 --width 32 --height 32 -q --no-png --mpi-timeout 3 -o " + out;
+  std::string args =
+      " render builtin:cornell_box --method pt --time 40 --width 32 --height 32 -q --no-png --mpi-timeout 3 -o " + out;
   test::writeFile(script, "#!/bin/sh\n" + cli() + args + " &\npid=$!\nsleep 1.5\nkill -STOP $pid\nwait $pid\n");
   test::RunResult r = test::runShell(mpiexec(2) + cli() + args + " : -n 1 sh " + script, 40);
   EXPECT_NE(r.exitCode, 0) << r.output;
@@ -147,8 +149,9 @@ TEST_F(Mpi, RankThatHangsEndsTheJobAfterTheTimeout) {
 TEST_F(Mpi, InterruptWritesTheImageSoFar) {
   std::string out = test::tempPath("mpi_interrupted.exr");
   std::remove(out.c_str());
-  std::string cmd = "sh -c '" + mpiexec(3) + cli() + " render builtin:cornell_box --method pt --time 60 --width 32 --height 32 -q --no-png -o " +
-                    out + " & pid=$!; sleep 2; kill -INT $pid; wait $pid; echo exit=$?'";
+  std::string cmd = "sh -c '" + mpiexec(3) + cli() +
+                    " render builtin:cornell_box --method pt --time 60 --width 32 --height 32 -q --no-png -o " + out +
+                    " & pid=$!; sleep 2; kill -INT $pid; wait $pid; echo exit=$?'";
   test::RunResult r = test::runShell(cmd, 50);
   EXPECT_NE(r.output.find("interrupted; the image so far"), std::string::npos) << r.output;
   EXPECT_EQ(r.output.find("exit=0"), std::string::npos) << r.output;

@@ -1,16 +1,16 @@
 // Matrix row-column sampling (manylight/gather_mrcs.h): the clustering on synthetic reduced
 // matrices (every column in one cluster, zero columns in clusters of their own chosen by power,
-// weights total / own norm or power, unbiased for any pixel, degenerate inputs), brute force when there are as many clusters as lights,
-// and the image unbiased over the representative choice (Student's t over seeds).
+// weights total / own norm or power, unbiased for any pixel, degenerate inputs), brute force when there are as many
+// clusters as lights, and the image unbiased over the representative choice (Student's t over seeds).
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <set>
 
 #include "core/rng.h"
+#include "image/metrics.h"
 #include "integrator/methods.h"
 #include "integrator/render.h"
-#include "image/metrics.h"
 #include "integrator/run_report.h"
 #include "manylight/gather_mrcs.h"
 #include "scene/builtin.h"

@@ -1,14 +1,14 @@
 // Progressive many-light rendering (integrator/progressive.h): the radius and clamp schedules,
 // iterations that converge where one light set cannot, and determinism (threads, resume).
+#include "integrator/progressive.h"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <cstdio>
-
 #include <nlohmann/json.hpp>
 
 #include "core/error.h"
-#include "integrator/progressive.h"
 #include "integrator/render.h"
 #include "test_util.h"
 
@@ -241,9 +241,10 @@ TEST(Progressive, ConvergesWhereOneLightSetCannot) {
     EXPECT_LT(mseN, 3 * sp.pixelVariance / n) << m;
     EXPECT_LT(mse64, 0.25 * mse4) << m;
     EXPECT_GT(fixedN, 3 * sf.pixelVariance / n) << m << ": one light set passed the consistency test";
-    std::printf("%s: progressive mse after 4 %.3g, 64 %.3g, %d %.3g (sigma^2/N %.3g), mean %.5f +- %.5f; one set: "
-                "mse %.3g (sigma^2/N %.3g), mean %.5f\n",
-                m, mse4, mse64, n, mseN, sp.pixelVariance / n, sp.mean, sp.meanSe, fixedN, sf.pixelVariance / n, sf.mean);
+    std::printf(
+        "%s: progressive mse after 4 %.3g, 64 %.3g, %d %.3g (sigma^2/N %.3g), mean %.5f +- %.5f; one set: "
+        "mse %.3g (sigma^2/N %.3g), mean %.5f\n",
+        m, mse4, mse64, n, mseN, sp.pixelVariance / n, sp.mean, sp.meanSe, fixedN, sf.pixelVariance / n, sf.mean);
   }
 }
 
@@ -330,13 +331,16 @@ TEST(Progressive, CommandLine) {
   EXPECT_GE(j["iterations"]["count"].get<int>(), 1);
   EXPECT_FALSE(j["params"]["diffuse_emission"].get<bool>());  // auto: the whole BSDF when progressive
   EXPECT_FLOAT_EQ(j["params"]["clamp_distance"].get<float>(), kProgressiveClampDistance);
-  r = test::runCli(base + "--method vpl-cuts --lights 400 --spp 1 --iterations 2 --diffuse-emission true "
-                   "--clamp-distance 0.2 --stats " + stats + " -o " + out);
+  r = test::runCli(base +
+                   "--method vpl-cuts --lights 400 --spp 1 --iterations 2 --diffuse-emission true "
+                   "--clamp-distance 0.2 --stats " +
+                   stats + " -o " + out);
   ASSERT_EQ(r.exitCode, 0) << r.output;
   j = nlohmann::json::parse(test::readFile(stats));
   EXPECT_TRUE(j["params"]["diffuse_emission"].get<bool>());
   EXPECT_FLOAT_EQ(j["params"]["clamp_distance"].get<float>(), 0.2f);
-  r = test::runCli(base + "--method vpl-cuts --lights 400 --spp 1 --time 0.3 --iterations 1 --stats " + stats + " -o " + out);
+  r = test::runCli(base + "--method vpl-cuts --lights 400 --spp 1 --time 0.3 --iterations 1 --stats " + stats + " -o " +
+                   out);
   ASSERT_EQ(r.exitCode, 0) << r.output;
   j = nlohmann::json::parse(test::readFile(stats));
   EXPECT_FALSE(j["params"].contains("progressive"));
@@ -344,8 +348,10 @@ TEST(Progressive, CommandLine) {
   EXPECT_TRUE(j["params"]["diffuse_emission"].get<bool>());  // auto: the classic baseline for one set
   EXPECT_FLOAT_EQ(j["params"]["clamp_distance"].get<float>(), kClampDistance);
 
-  r = test::runCli(" render builtin:cornell_glossy --width 8 --height 8 -q --no-png --method vsl --lights 100 "
-                   "--iterations 2 --reference " + ref + " -o " + out);
+  r = test::runCli(
+      " render builtin:cornell_glossy --width 8 --height 8 -q --no-png --method vsl --lights 100 "
+      "--iterations 2 --reference " +
+      ref + " -o " + out);
   EXPECT_NE(r.exitCode, 0);
   EXPECT_NE(r.output.find(ref), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("is 16x16 but the render is 8x8"), std::string::npos) << r.output;

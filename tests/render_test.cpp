@@ -2,12 +2,13 @@
 // pixel of a W x H image is an independent estimate, so the spread of the pixels gives the
 // standard error of their mean; per-pixel bounds use z = normal quantile at 1e-3 / (W H) (Sidak-
 // style), the mean uses z(1e-3). Fixed seeds make every run reproducible.
+#include "integrator/render.h"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
 
 #include "integrator/path_tracer.h"
-#include "integrator/render.h"
 #include "scene/builtin.h"
 #include "scene/gltf_loader.h"
 #include "test_util.h"
@@ -51,8 +52,7 @@ void checkFurnace(int maxDepth, double expected) {
   EXPECT_NEAR(s.mean, expected, tolMean) << "max depth " << maxDepth << ", pixel sd " << s.sd;
   double tolPix = zPix * s.sd + 1e-5 * expected;
   for (int y = 0; y < 16; ++y)
-    for (int x = 0; x < 16; ++x)
-      ASSERT_NEAR(luminance(out.color.rgb(x, y)), expected, tolPix) << x << "," << y;
+    for (int x = 0; x < 16; ++x) ASSERT_NEAR(luminance(out.color.rgb(x, y)), expected, tolPix) << x << "," << y;
   // The tolerance must be informative: a few percent at most.
   EXPECT_LT(tolMean, 0.02 * expected);
 }

@@ -3,13 +3,14 @@
 // pair, uniform and independent values across pixels and dimensions, the independent sampler
 // drawing exactly the stream's values, and the path tracer with Sobol points unbiased,
 // deterministic for any thread count and less noisy than with independent ones.
+#include "core/sampler.h"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <set>
 #include <vector>
 
-#include "core/sampler.h"
 #include "integrator/methods.h"
 #include "integrator/render.h"
 #include "test_util.h"

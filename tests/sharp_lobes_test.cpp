@@ -5,9 +5,8 @@
 // renders bit for bit as before.
 #include <gtest/gtest.h>
 
-#include <nlohmann/json.hpp>
-
 #include <cmath>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
@@ -27,11 +26,15 @@ using namespace vslcuts;
 namespace {
 
 std::vector<std::pair<std::string, SurfaceBsdf>> sharpSurfaces() {
-  return {{"dielectric", SurfaceBsdf(ReflectionBsdf::metalRough(Spectrum(0.6f, 0.5f, 0.4f), 0.0f, 2e-3f, 2e-3f, Spectrum(0.04f), 1.0f))},
-          {"metal", SurfaceBsdf(ReflectionBsdf::metalRough(Spectrum(0.9f, 0.8f, 0.6f), 1.0f, 1e-3f, 4e-3f, Spectrum(0.04f), 1.0f))},
-          {"half_metal", SurfaceBsdf(ReflectionBsdf::metalRough(Spectrum(0.7f), 0.5f, 5e-3f, 5e-3f, Spectrum(0.04f), 1.0f))},
-          {"ward", SurfaceBsdf(ReflectionBsdf::ward(Spectrum(0.02f), Spectrum(0.9f), 1e-3f, 2e-3f))},
-          {"transmission", SurfaceBsdf::gltf(Spectrum(0.9f, 0.8f, 0.7f), 0.0f, 3e-3f, 3e-3f, Spectrum(0.04f), 1.0f, 0.6f)}};
+  return {
+      {"dielectric",
+       SurfaceBsdf(ReflectionBsdf::metalRough(Spectrum(0.6f, 0.5f, 0.4f), 0.0f, 2e-3f, 2e-3f, Spectrum(0.04f), 1.0f))},
+      {"metal",
+       SurfaceBsdf(ReflectionBsdf::metalRough(Spectrum(0.9f, 0.8f, 0.6f), 1.0f, 1e-3f, 4e-3f, Spectrum(0.04f), 1.0f))},
+      {"half_metal",
+       SurfaceBsdf(ReflectionBsdf::metalRough(Spectrum(0.7f), 0.5f, 5e-3f, 5e-3f, Spectrum(0.04f), 1.0f))},
+      {"ward", SurfaceBsdf(ReflectionBsdf::ward(Spectrum(0.02f), Spectrum(0.9f), 1e-3f, 2e-3f))},
+      {"transmission", SurfaceBsdf::gltf(Spectrum(0.9f, 0.8f, 0.7f), 0.0f, 3e-3f, 3e-3f, Spectrum(0.04f), 1.0f, 0.6f)}};
 }
 
 Vec3 randomDirection(Rng& rng) { return sampleUniformSphere(Vec2(rng.uniform(), rng.uniform())); }
@@ -48,9 +51,11 @@ TEST(SharpLobes, WhichLobesAreSharp) {
   }
   EXPECT_FALSE(SurfaceBsdf(ReflectionBsdf::lambert(Spectrum(0.5f))).hasSharpLobe(1.0f));
   // A delta mirror is followed as a delta lobe, not sampled as a sharp one.
-  EXPECT_FALSE(SurfaceBsdf(ReflectionBsdf::metalRough(Spectrum(0.9f), 1.0f, 0, 0, Spectrum(0.04f), 1.0f)).hasSharpLobe(1.0f));
+  EXPECT_FALSE(
+      SurfaceBsdf(ReflectionBsdf::metalRough(Spectrum(0.9f), 1.0f, 0, 0, Spectrum(0.04f), 1.0f)).hasSharpLobe(1.0f));
   // No specular layer (ior 1): nothing to trace.
-  EXPECT_FALSE(SurfaceBsdf(ReflectionBsdf::metalRough(Spectrum(0.5f), 0.0f, 1e-3f, 1e-3f, Spectrum(0), 0.0f)).hasSharpLobe(0.01f));
+  EXPECT_FALSE(SurfaceBsdf(ReflectionBsdf::metalRough(Spectrum(0.5f), 0.0f, 1e-3f, 1e-3f, Spectrum(0), 0.0f))
+                   .hasSharpLobe(0.01f));
 }
 
 // f = f_smooth + f_sharp for every pair of directions (both sides of a transmitting surface),
@@ -178,7 +183,8 @@ TEST(SharpLobes, ThePlanSaysWhatRuns) {
     makeIntegrator(*sharp, mp, &prep);
     nlohmann::json plan = planJson(*sharp, prep);
     EXPECT_TRUE(stageOf(plan, "sharp_lobes")["on"].get<bool>());
-    EXPECT_NE(stageOf(plan, "sharp_lobes")["why"].get<std::string>().find(std::string(method) == "vsl-cuts" ? "lights" : "path"),
+    EXPECT_NE(stageOf(plan, "sharp_lobes")["why"].get<std::string>().find(std::string(method) == "vsl-cuts" ? "lights"
+                                                                                                            : "path"),
               std::string::npos);
     EXPECT_FALSE(stageOf(plan, "view_cull")["on"].get<bool>());
     EXPECT_EQ(stageOf(plan, "knn")["on"].get<bool>(), std::string(method) == "vsl-cuts");

@@ -1,9 +1,10 @@
 // The tiny stability suite (the full one is bench/vslcuts_bench_stability): every stiff scene
 // of data/stiff with every registered method and the radius extremes, 16x16, 2 spp, 300 lights.
+#include "study/stability.h"
+
 #include <gtest/gtest.h>
 
 #include "integrator/methods.h"
-#include "study/stability.h"
 
 using namespace vslcuts;
 
@@ -17,6 +18,6 @@ TEST(Stability, StiffScenesWithEveryMethod) {
   // Every registered method at its defaults, plus unclamped VPLs and the two radius extremes.
   EXPECT_EQ(rows.size(), p.scenes.size() * (methods().size() + 3));
   for (const StabilityRow& r : rows)
-    EXPECT_TRUE(r.pass) << r.scene << " / " << r.variant << ": " << r.why << " (ratio " << r.ratio << " in ["
-                        << r.lo << ", " << r.hi << "], max " << r.maxPixel << " bound " << r.bound << ")";
+    EXPECT_TRUE(r.pass) << r.scene << " / " << r.variant << ": " << r.why << " (ratio " << r.ratio << " in [" << r.lo
+                        << ", " << r.hi << "], max " << r.maxPixel << " bound " << r.bound << ")";
 }

@@ -1,5 +1,7 @@
 // A tiny study end to end: reference made on the fly, CSV/JSON/plots/report written, the report
 // self-contained (no network), the best-at-time table consistent with the runs.
+#include "study/study.h"
+
 #include <gtest/gtest.h>
 
 #include <nlohmann/json.hpp>
@@ -7,7 +9,6 @@
 
 #include "core/error.h"
 #include "image/image.h"
-#include "study/study.h"
 #include "test_util.h"
 
 using namespace vslcuts;

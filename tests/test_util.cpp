@@ -1,14 +1,10 @@
 #include "test_util.h"
 
-#include <algorithm>
 #include <gtest/gtest.h>
-
-#include "integrator/render.h"
-#include "scene/gltf_loader.h"
-
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
@@ -16,6 +12,9 @@
 #include <map>
 #include <sstream>
 #include <stdexcept>
+
+#include "integrator/render.h"
+#include "scene/gltf_loader.h"
 
 namespace vslcuts::test {
 
@@ -133,7 +132,7 @@ double normalQuantileTwoSided(double p) {
 }
 
 double tQuantile1e3(int df) {
-  static const std::map<int, double> t = {{1, 636.6}, {2, 31.60}, {3, 12.92}, {4, 8.61}, {5, 6.87}, {6, 5.96},
+  static const std::map<int, double> t = {{1, 636.6}, {2, 31.60}, {3, 12.92}, {4, 8.61},  {5, 6.87}, {6, 5.96},
                                           {7, 5.41},  {8, 5.04},  {9, 4.78},  {11, 4.44}, {15, 4.07}};
   auto it = t.upper_bound(std::max(df, 1));
   return std::prev(it)->second;

@@ -20,6 +20,15 @@
 #endif
 
 namespace vslcuts::test {
+// The sanitizer build, where an exact (non-statistical) test may render a smaller problem.
+#ifdef VSLCUTS_SANITIZED
+constexpr bool kSanitized = true;
+#else
+constexpr bool kSanitized = false;
+#endif
+}  // namespace vslcuts::test
+
+namespace vslcuts::test {
 
 std::string tempPath(const std::string& name);
 // A scene from tests/data, loaded quietly.

@@ -67,23 +67,26 @@ std::unique_ptr<Scene> quadScene(const std::vector<Quad>& quads, const std::stri
       return "[" + std::to_string(v[0]) + "," + std::to_string(v[1]) + "," + std::to_string(v[2]) + "]";
     };
     std::string sep = q ? "," : "";
-    accessors += sep + R"({"bufferView":)" + std::to_string(2 * q) + R"(,"componentType":5126,"count":4,"type":"VEC3","min":)" +
-                 vec(lo) + R"(,"max":)" + vec(hi) + R"(},{"bufferView":)" + std::to_string(2 * q + 1) +
+    accessors += sep + R"({"bufferView":)" + std::to_string(2 * q) +
+                 R"(,"componentType":5126,"count":4,"type":"VEC3","min":)" + vec(lo) + R"(,"max":)" + vec(hi) +
+                 R"(},{"bufferView":)" + std::to_string(2 * q + 1) +
                  R"(,"componentType":5125,"count":6,"type":"SCALAR"})";
-    views += sep + R"({"buffer":0,"byteOffset":)" + std::to_string(off) + R"(,"byteLength":48},{"buffer":0,"byteOffset":)" +
-             std::to_string(off + 48) + R"(,"byteLength":24})";
+    views += sep + R"({"buffer":0,"byteOffset":)" + std::to_string(off) +
+             R"(,"byteLength":48},{"buffer":0,"byteOffset":)" + std::to_string(off + 48) + R"(,"byteLength":24})";
     meshes += sep + R"({"primitives":[{"attributes":{"POSITION":)" + std::to_string(2 * q) + R"(},"indices":)" +
               std::to_string(2 * q + 1) + R"(,"material":)" + std::to_string(quads[q].material) + "}]}";
     nodes += sep + R"({"mesh":)" + std::to_string(q) + "}";
     nodeList += sep + std::to_string(q);
   }
   if (!extraNodes.empty()) nodeList += "," + std::to_string(quads.size());
-  std::string json = R"({"asset":{"version":"2.0"},"scene":0,"scenes":[{"nodes":[)" + nodeList + R"(]}],"nodes":[)" +
-                     nodes + extraNodes + "]," + extraTop +
-                     R"("extensionsUsed":["KHR_materials_ior","KHR_materials_transmission","KHR_materials_emissive_strength"],
-    "materials":)" + materials + R"(,"meshes":[)" + meshes + R"(],"accessors":[)" + accessors + R"(],"bufferViews":[)" +
-                     views + R"(],"buffers":[{"byteLength":)" + std::to_string(bin.size()) +
-                     R"(,"uri":"data:application/octet-stream;base64,)" + test::base64(bin) + R"("}]})";
+  std::string json =
+      R"({"asset":{"version":"2.0"},"scene":0,"scenes":[{"nodes":[)" + nodeList + R"(]}],"nodes":[)" + nodes +
+      extraNodes + "]," + extraTop +
+      R"("extensionsUsed":["KHR_materials_ior","KHR_materials_transmission","KHR_materials_emissive_strength"],
+    "materials":)" +
+      materials + R"(,"meshes":[)" + meshes + R"(],"accessors":[)" + accessors + R"(],"bufferViews":[)" + views +
+      R"(],"buffers":[{"byteLength":)" + std::to_string(bin.size()) +
+      R"(,"uri":"data:application/octet-stream;base64,)" + test::base64(bin) + R"("}]})";
   Log log;
   log.quiet = log.silent = true;
   return loadGltfFromString(json, "transmission_scene", "", log, opt);
@@ -92,11 +95,11 @@ std::unique_ptr<Scene> quadScene(const std::vector<Quad>& quads, const std::stri
 // A grey thin-walled glTF material: base colour, roughness and transmission factor.
 std::string glassMaterial(float roughness, float base, float transmission) {
   std::string b = std::to_string(base);
-  return R"({"pbrMetallicRoughness":{"baseColorFactor":[)" + b + "," + b + "," + b + R"(,1],"metallicFactor":0,"roughnessFactor":)" +
-         std::to_string(roughness) + R"(},"doubleSided":true,"extensions":{"KHR_materials_transmission":{"transmissionFactor":)" +
+  return R"({"pbrMetallicRoughness":{"baseColorFactor":[)" + b + "," + b + "," + b +
+         R"(,1],"metallicFactor":0,"roughnessFactor":)" + std::to_string(roughness) +
+         R"(},"doubleSided":true,"extensions":{"KHR_materials_transmission":{"transmissionFactor":)" +
          std::to_string(transmission) + "}}}";
 }
-
 
 }  // namespace
 
@@ -115,8 +118,7 @@ TEST(Transmission, TheTwoMirroredHalvesAreTheBsdf) {
       Vec3 wr = flipZ(down), h = glm::normalize(wo + wr);
       GgxDistribution ggx{b.r.alphaX, b.r.alphaY};
       float fresnel = 0.04f + 0.96f * std::pow(1.0f - std::max(0.0f, glm::dot(wo, h)), 5.0f);
-      Spectrum expect = 0.6f * base * (1.0f - fresnel) *
-                        (ggx.D(h) * ggx.G2(wo, wr) / (4.0f * wo.z * std::abs(down.z)));
+      Spectrum expect = 0.6f * base * (1.0f - fresnel) * (ggx.D(h) * ggx.G2(wo, wr) / (4.0f * wo.z * std::abs(down.z)));
       Spectrum t = b.eval(wo, down), t2 = b.transmissionMirrored().eval(wo, wr);
       Spectrum r = b.eval(wo, up);
       Spectrum r2 = ReflectionBsdf::metalRough(base * 0.4f, 0.0f, alpha, alpha, Spectrum(0.04f), 1.0f).eval(wo, up);
@@ -168,7 +170,8 @@ TEST(Transmission, TheDeltaLobeGoesStraightThrough) {
     }
   }
   // Picked in proportion to F (about 0.04 at this angle) and 1 - F: binomial, 5 sigma.
-  double pF = luminance(b.deltaReflectance(wo.z)) / (luminance(b.deltaReflectance(wo.z)) + luminance(b.deltaTransmittance(wo.z)));
+  double pF = luminance(b.deltaReflectance(wo.z)) /
+              (luminance(b.deltaReflectance(wo.z)) + luminance(b.deltaTransmittance(wo.z)));
   EXPECT_NEAR(mirrored / 4000.0, pF, 5 * std::sqrt(pF * (1 - pF) / 4000));
   EXPECT_GT(through, 0);
 }
@@ -191,7 +194,8 @@ TEST(Transmission, AWhiteDeltaWallUnderAUniformSkyIsInvisible) {
     rp.quiet = true;
     RenderOutput out = render(*scene, *integ, rp);
     for (int y = 0; y < 12; ++y)
-      for (int x = 0; x < 12; ++x) ASSERT_NEAR(luminance(out.color.rgb(x, y)), 1.0f, 1e-4f) << method << " " << x << "," << y;
+      for (int x = 0; x < 12; ++x)
+        ASSERT_NEAR(luminance(out.color.rgb(x, y)), 1.0f, 1e-4f) << method << " " << x << "," << y;
   }
 }
 
@@ -228,6 +232,8 @@ TEST(Transmission, LightThroughARoughPaneAgreesWithThePathTracer) {
                      R"("cameras":[{"type":"perspective","perspective":{"yfov":1.2,"znear":0.01}}],)", LoadOptions{});
   };
   for (bool lookUp : {false, true}) {
+    // Under the sanitizers one view (its code paths are the other's; 68 s there for both).
+    if (test::kSanitized && lookUp) continue;
     auto scene = makeScene(1.0f, lookUp);
     const char* view = lookUp ? "looking up at the pane" : "looking down at the floor";
     MethodParams pt;
@@ -258,7 +264,8 @@ TEST(Transmission, GltfExtensionIsReadWithItsTextureAndVolume) {
   std::vector<Quad> quads = {{{-1, -1, 0, 1, -1, 0, 1, 1, 0, -1, 1, 0}, 0}};
   LoadOptions opt;
   opt.envColor = Spectrum(1);
-  const std::string mat = R"([{"pbrMetallicRoughness":{"baseColorFactor":[1,1,1,1],"metallicFactor":0,"roughnessFactor":0.5},
+  const std::string mat =
+      R"([{"pbrMetallicRoughness":{"baseColorFactor":[1,1,1,1],"metallicFactor":0,"roughnessFactor":0.5},
       "extensions":{"KHR_materials_transmission":{"transmissionFactor":0.75},
                     "KHR_materials_volume":{"thicknessFactor":0.5,"attenuationDistance":1.0,"attenuationColor":[0.25,1,1]}}}])";
   auto scene = quadScene(quads, mat, "", "", opt);

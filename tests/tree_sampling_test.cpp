@@ -4,7 +4,6 @@
 
 #include <algorithm>
 #include <cmath>
-
 #include <nlohmann/json.hpp>
 
 #include "core/log.h"
@@ -48,7 +47,8 @@ TEST(TreeSampling, UnbiasedForTheLightSet) {
     const int n = 12;
     std::vector<double> r;
     for (uint64_t s = 1; s <= uint64_t(n); ++s)
-      r.push_back(meanOn(*scene, std::string(kind) + "-tree", 600, s, 4, 32, 4) / meanOn(*scene, kind, 600, s, 8, 32, 4));
+      r.push_back(meanOn(*scene, std::string(kind) + "-tree", 600, s, 4, 32, 4) /
+                  meanOn(*scene, kind, 600, s, 8, 32, 4));
     const test::SeedStats st = test::meanAndError(r);
     const double tol = test::tQuantile1e3(n - 1) * st.se + 2e-3;
     EXPECT_NEAR(st.mean, 1.0, tol) << "se " << st.se;
@@ -78,7 +78,8 @@ TEST(TreeSampling, MoreSamplesLessNoise) {
       RenderOutput t = test::renderMethod(*scene, mp, 16, 2, s);
       mp.method = "vpl";
       RenderOutput b = test::renderMethod(*scene, mp, 16, 2, s);
-      for (size_t k = 0; k < t.color.data.size(); ++k) e.push_back(std::fabs(double(t.color.data[k]) - b.color.data[k]));
+      for (size_t k = 0; k < t.color.data.size(); ++k)
+        e.push_back(std::fabs(double(t.color.data[k]) - b.color.data[k]));
     }
     std::nth_element(e.begin(), e.begin() + long(e.size() / 2), e.end());
     return e[e.size() / 2];

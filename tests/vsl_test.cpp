@@ -2,10 +2,11 @@
 // continuity at d = r, and the stiff cases (tiny and huge radii, x inside the sphere, grazing). Statistical
 // comparisons use z = normal quantile at 1e-3 / (number of configurations) on the standard
 // error of the mean of independent estimates.
+#include "manylight/vsl.h"
+
 #include <gtest/gtest.h>
 
 #include "core/sampling.h"
-#include "manylight/vsl.h"
 #include "test_util.h"
 
 using namespace vslcuts;
@@ -23,8 +24,8 @@ std::vector<Case> cases() {
   ReflectionBsdf ggxA = ReflectionBsdf::metalRough(Spectrum(0.5f), 0.0f, 0.3f, 0.08f, Spectrum(0.04f), 1.0f);
   ReflectionBsdf ward = ReflectionBsdf::ward(Spectrum(0.1f), Spectrum(0.7f), 0.08f, 0.3f);
   ReflectionBsdf sharp = ReflectionBsdf::metalRough(Spectrum(0.9f), 1.0f, 0.05f, 0.05f, Spectrum(0.04f), 1.0f);
-  return {{"diffuse-diffuse", lam, lam},  {"ggx-diffuse", ggx, lam}, {"diffuse-ggx", lam, ggx},
-          {"ggx-ward", ggx, ward},        {"aniso-aniso", ggxA, ward}, {"sharp-sharp", sharp, sharp}};
+  return {{"diffuse-diffuse", lam, lam}, {"ggx-diffuse", ggx, lam},   {"diffuse-ggx", lam, ggx},
+          {"ggx-ward", ggx, ward},       {"aniso-aniso", ggxA, ward}, {"sharp-sharp", sharp, sharp}};
 }
 
 struct Config {
@@ -70,8 +71,8 @@ Spectrum quadrature(const Config& c, const ReflectionBsdf& bx, int nTheta, int n
     double th = (i + 0.5) * thetaMax / nTheta;
     for (int j = 0; j < nPhi; ++j) {
       double ph = (j + 0.5) * 2 * kPi / nPhi;
-      Vec3 w = cf.toWorld(Vec3(float(std::sin(th) * std::cos(ph)), float(std::sin(th) * std::sin(ph)),
-                               float(std::cos(th))));
+      Vec3 w =
+          cf.toWorld(Vec3(float(std::sin(th) * std::cos(ph)), float(std::sin(th) * std::sin(ph)), float(std::cos(th))));
       Vec3 wx = c.fx.toLocal(w), wl = c.light.frame.toLocal(-w);
       if (wx.z <= 0 || wl.z <= 0) continue;
       Spectrum g = bx.eval(c.wo, wx) * c.light.bsdf.eval(c.light.wIn, wl) * (wx.z * wl.z);
@@ -121,8 +122,7 @@ TEST(Vsl, SmallRadiusTendsToTheVplTerm) {
     ASSERT_GT(luminance(vpl), 0) << s.name;
     Estimate e = estimate(c, s.bx, 400, 11);
     // |Omega| / (pi r^2) = 1/d^2 (1 + O(s^2)) and the integrand varies by O(s / alpha) over the cone.
-    for (int ch = 0; ch < 3; ++ch)
-      EXPECT_NEAR(e.mean[ch], vpl[ch], 5 * e.se[ch] + 0.02 * vpl[ch]) << s.name;
+    for (int ch = 0; ch < 3; ++ch) EXPECT_NEAR(e.mean[ch], vpl[ch], 5 * e.se[ch] + 0.02 * vpl[ch]) << s.name;
     // Below vplLimit the exact limit is used.
     Config tiny = makeConfig(s, 1.0, 1e-7, 0.6f, 0.4f, 0.2f, 0.3f);
     Rng rng(1, 1);
@@ -144,8 +144,7 @@ TEST(Vsl, MisEstimatorMatchesDenseQuadrature) {
       Spectrum q = quadrature(c, s.bx, 600, 600);
       Estimate e = estimate(c, s.bx, 4000, seed++);
       for (int ch = 0; ch < 3; ++ch)
-        EXPECT_NEAR(e.mean[ch], q[ch], z * e.se[ch] + 2e-3 * q[ch])
-            << s.name << " r/d " << ratio << " channel " << ch;
+        EXPECT_NEAR(e.mean[ch], q[ch], z * e.se[ch] + 2e-3 * q[ch]) << s.name << " r/d " << ratio << " channel " << ch;
     }
 }
 

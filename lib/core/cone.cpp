@@ -7,9 +7,7 @@ DirCone DirCone::withAngle(const Vec3& w, float theta) {
   return DirCone{w, std::cos(theta), theta, std::sin(theta)};
 }
 
-float angleBetween(const Vec3& a, const Vec3& b) {
-  return std::atan2(glm::length(glm::cross(a, b)), glm::dot(a, b));
-}
+float angleBetween(const Vec3& a, const Vec3& b) { return std::atan2(glm::length(glm::cross(a, b)), glm::dot(a, b)); }
 
 DirCone merge(const DirCone& a, const DirCone& b) {
   if (a.isSphere() || b.isSphere()) return DirCone::sphere(a.axis);

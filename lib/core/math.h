@@ -1,11 +1,10 @@
 // Basic vector types, constants and numerically careful helpers shared by every stage.
 #pragma once
 
-#include <glm/glm.hpp>
-
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <glm/glm.hpp>
 #include <limits>
 
 namespace vslcuts {
@@ -27,9 +26,7 @@ inline float safeAcos(float x) { return std::acos(clampf(x, -1.0f, 1.0f)); }
 inline float maxComponent(const Vec3& v) { return std::max(v.x, std::max(v.y, v.z)); }
 inline float luminance(const Spectrum& s) { return 0.2126f * s.x + 0.7152f * s.y + 0.0722f * s.z; }
 inline bool isBlack(const Spectrum& s) { return s.x == 0.0f && s.y == 0.0f && s.z == 0.0f; }
-inline bool isFinite(const Spectrum& s) {
-  return std::isfinite(s.x) && std::isfinite(s.y) && std::isfinite(s.z);
-}
+inline bool isFinite(const Spectrum& s) { return std::isfinite(s.x) && std::isfinite(s.y) && std::isfinite(s.z); }
 // A 30-bit Morton code of p in the box [lo, lo + ext]: 10 bits per axis interleaved (x lowest),
 // so that neighbouring codes are neighbouring points. An axis of zero extent gives 0.
 inline uint32_t mortonCode(const Vec3& p, const Vec3& lo, const Vec3& ext) {
@@ -66,8 +63,7 @@ struct Frame {
     float sign = std::copysign(1.0f, n.z);
     float a = -1.0f / (sign + n.z);
     float b = n.x * n.y * a;
-    return Frame(Vec3(1.0f + sign * n.x * n.x * a, sign * b, -sign * n.x),
-                 Vec3(b, sign + n.y * n.y * a, -n.y), n);
+    return Frame(Vec3(1.0f + sign * n.x * n.x * a, sign * b, -sign * n.x), Vec3(b, sign + n.y * n.y * a, -n.y), n);
   }
   // Gram-Schmidt of a tangent against n; falls back to fromNormal for a degenerate tangent.
   static Frame fromNormalTangent(const Vec3& n, const Vec3& tangent) {

@@ -1,10 +1,10 @@
 #include "core/process_group.h"
 
-#include "core/interrupt.h"
-
 #include <cstring>
 #include <new>
 #include <stdexcept>
+
+#include "core/interrupt.h"
 
 namespace vslcuts {
 

@@ -84,7 +84,9 @@ bool mpiSupport();
 class Packer {
  public:
   template <class T>
-  void put(const T& v) { bytes.append(reinterpret_cast<const char*>(&v), sizeof v); }
+  void put(const T& v) {
+    bytes.append(reinterpret_cast<const char*>(&v), sizeof v);
+  }
   void putBytes(const void* data, size_t n) { bytes.append(static_cast<const char*>(data), n); }
   std::string bytes;
 };

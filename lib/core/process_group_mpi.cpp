@@ -58,7 +58,8 @@ class MpiProcessGroup : public ProcessGroup {
   }
 
   std::vector<std::string> allgather(const std::string& mine) override {
-    if (mine.size() > size_t(INT_MAX)) abort("a message of " + std::to_string(mine.size()) + " bytes is over MPI's 2 GiB limit", 1);
+    if (mine.size() > size_t(INT_MAX))
+      abort("a message of " + std::to_string(mine.size()) + " bytes is over MPI's 2 GiB limit", 1);
     uint64_t n = mine.size();
     std::vector<uint64_t> sizes(size_);
     MPI_Request req;
@@ -71,9 +72,11 @@ class MpiProcessGroup : public ProcessGroup {
       counts[r] = int(sizes[r]);
       total += sizes[r];
     }
-    if (total > uint64_t(INT_MAX)) abort("an all-gather of " + std::to_string(total) + " bytes is over MPI's 2 GiB limit", 1);
+    if (total > uint64_t(INT_MAX))
+      abort("an all-gather of " + std::to_string(total) + " bytes is over MPI's 2 GiB limit", 1);
     std::string all(total, '\0');
-    MPI_Iallgatherv(mine.data(), int(n), MPI_BYTE, &all[0], counts.data(), displs.data(), MPI_BYTE, MPI_COMM_WORLD, &req);
+    MPI_Iallgatherv(mine.data(), int(n), MPI_BYTE, &all[0], counts.data(), displs.data(), MPI_BYTE, MPI_COMM_WORLD,
+                    &req);
     wait(&req, "the other ranks (all-gather)");
     bytesSent += n * uint64_t(size_ - 1);
     std::vector<std::string> out(size_);
@@ -95,7 +98,8 @@ class MpiProcessGroup : public ProcessGroup {
   }
 
   void send(int to, int tag, const std::string& bytes) override {
-    if (bytes.size() > size_t(INT_MAX)) abort("a message of " + std::to_string(bytes.size()) + " bytes is over MPI's 2 GiB limit", 1);
+    if (bytes.size() > size_t(INT_MAX))
+      abort("a message of " + std::to_string(bytes.size()) + " bytes is over MPI's 2 GiB limit", 1);
     MPI_Request req;
     MPI_Isend(bytes.data(), int(bytes.size()), MPI_BYTE, to, tag, MPI_COMM_WORLD, &req);
     wait(&req, "a receiver");

@@ -7,7 +7,11 @@
 namespace vslcuts {
 
 Progress::Progress(std::string label, uint64_t total, bool quiet, ProgressCallback callback)
-    : label_(std::move(label)), total_(total ? total : 1), quiet_(quiet), tty_(isatty(2)), callback_(std::move(callback)) {
+    : label_(std::move(label)),
+      total_(total ? total : 1),
+      quiet_(quiet),
+      tty_(isatty(2)),
+      callback_(std::move(callback)) {
   start_ = lastDraw_ = lastCall_ = std::chrono::steady_clock::now();
 }
 

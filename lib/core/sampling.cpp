@@ -64,8 +64,7 @@ Distribution1D::Distribution1D(const std::vector<double>& weights) {
     cdf_[i + 1] = cdf_[i] + w;
   }
   total_ = cdf_.back();
-  for (size_t i = 0; i < weights.size(); ++i)
-    pmf_[i] = total_ > 0 ? float(weights[i] / total_) : 0.0f;
+  for (size_t i = 0; i < weights.size(); ++i) pmf_[i] = total_ > 0 ? float(weights[i] / total_) : 0.0f;
 }
 
 size_t Distribution1D::sample(float u, float* uRemapped) const {
@@ -127,4 +126,3 @@ Vec3 sampleSphericalTriangle(const SphericalTriangle& t, const Vec2& u) {
 }
 
 }  // namespace vslcuts
-

@@ -37,9 +37,9 @@ Vec2 sampleUniformTriangle(const Vec2& u);
 // A spherical triangle: triangle (a, b, c) seen from the origin (its vertices relative to the
 // viewer), in double precision.
 struct SphericalTriangle {
-  glm::dvec3 a, b, c;  // unit directions to the vertices
+  glm::dvec3 a, b, c;                 // unit directions to the vertices
   double cosAlpha = 1, sinAlpha = 0;  // the angle at a
-  double area = 0;     // solid angle (0 when degenerate)
+  double area = 0;                    // solid angle (0 when degenerate)
 };
 SphericalTriangle sphericalTriangle(const glm::dvec3& a, const glm::dvec3& b, const glm::dvec3& c);
 // A direction uniform in the spherical triangle's solid angle for u in [0,1)^2 (Arvo 1995,

@@ -4,13 +4,12 @@
 #include <ImfFrameBuffer.h>
 #include <ImfHeader.h>
 #include <ImfInputFile.h>
+#include <ImfOutputFile.h>
 #include <ImfStdIO.h>
+#include <ImfStringAttribute.h>
 #include <ImfVersion.h>
 #include <ImfXdr.h>
-#include <ImfOutputFile.h>
-#include <ImfStringAttribute.h>
 #include <stb_image_write.h>
-
 #include <unistd.h>
 
 #include <algorithm>
@@ -125,7 +124,8 @@ Image readExr(const std::string& path, std::map<std::string, std::string>* attri
         std::memcpy(&size, &bytes[at], 4);
         at += 4;
         if (size < 0 || uint64_t(size) > fileSize - at)
-          throw InputError(path, "OpenEXR header attribute of " + std::to_string(size) + " bytes runs past the end of the file");
+          throw InputError(
+              path, "OpenEXR header attribute of " + std::to_string(size) + " bytes runs past the end of the file");
         at += size_t(size);
         if (at >= bytes.size() && bytes.size() < fileSize) break;  // beyond the first 16 MiB: left to OpenEXR
       }
@@ -164,8 +164,7 @@ Image readExr(const std::string& path, std::map<std::string, std::string>* attri
     Imf::InputFile file(path.c_str());
     const Imf::Header& hd = file.header();
     if (hd.dataWindow() != dw) throw InputError(path, "inconsistent data window");
-    bool rgb = hd.channels().findChannel("R") && hd.channels().findChannel("G") &&
-               hd.channels().findChannel("B");
+    bool rgb = hd.channels().findChannel("R") && hd.channels().findChannel("G") && hd.channels().findChannel("B");
     bool y = hd.channels().findChannel("Y");
     if (!rgb && !y) throw InputError(path, "no R,G,B or Y channels");
     Image img(w, h, rgb ? 3 : 1);
@@ -174,8 +173,9 @@ Image readExr(const std::string& path, std::map<std::string, std::string>* attri
     // computed here would point outside the array: undefined behaviour, found by fuzz_exr).
     const char* names[3] = {"R", "G", "B"};
     for (int c = 0; c < img.channels; ++c)
-      fb.insert(rgb ? names[c] : "Y", Imf::Slice::Make(Imf::FLOAT, img.data.data() + c, dw, sizeof(float) * img.channels,
-                                                       sizeof(float) * img.channels * size_t(w)));
+      fb.insert(rgb ? names[c] : "Y",
+                Imf::Slice::Make(Imf::FLOAT, img.data.data() + c, dw, sizeof(float) * img.channels,
+                                 sizeof(float) * img.channels * size_t(w)));
     // The other layers: channels "LAYER.C", grouped by LAYER, read in the same pass.
     if (layers) {
       layers->clear();

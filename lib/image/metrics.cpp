@@ -9,8 +9,8 @@ namespace vslcuts {
 
 ImageMetrics compareImages(const Image& t, const Image& r) {
   if (t.width != r.width || t.height != r.height)
-    throw Error("image sizes differ: " + std::to_string(t.width) + "x" + std::to_string(t.height) +
-                " vs " + std::to_string(r.width) + "x" + std::to_string(r.height));
+    throw Error("image sizes differ: " + std::to_string(t.width) + "x" + std::to_string(t.height) + " vs " +
+                std::to_string(r.width) + "x" + std::to_string(r.height));
   const double eps = kRelMseEpsilon;
   ImageMetrics m;
   double se = 0, rel = 0, are = 0, lt = 0, lr = 0;
@@ -83,8 +83,11 @@ double ssim(const Image& t, const Image& r) {
 Image errorMap(const Image& t, const Image& r, double maxError) {
   if (t.width != r.width || t.height != r.height) throw Error("image sizes differ");
   // A viridis-like ramp through five stops.
-  static const Spectrum stops[5] = {{0.267f, 0.005f, 0.329f}, {0.229f, 0.322f, 0.546f}, {0.128f, 0.567f, 0.551f},
-                                    {0.369f, 0.789f, 0.383f}, {0.993f, 0.906f, 0.144f}};
+  static const Spectrum stops[5] = {{0.267f, 0.005f, 0.329f},
+                                    {0.229f, 0.322f, 0.546f},
+                                    {0.128f, 0.567f, 0.551f},
+                                    {0.369f, 0.789f, 0.383f},
+                                    {0.993f, 0.906f, 0.144f}};
   Image out(t.width, t.height, 3);
   for (int y = 0; y < t.height; ++y)
     for (int x = 0; x < t.width; ++x) {

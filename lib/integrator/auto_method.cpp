@@ -60,8 +60,8 @@ class Repeated : public Integrator {
     return inner_->LiSampled(scene, ray, sampler, counters, aovs);
   }
   int sampleGroup() const override { return inner_->sampleGroup(); }
-  void LiGroup(const Scene& scene, const Ray* rays, Rng* rngs, int n, Rng& groupRng, RayCounters& counters,
-               Aovs* aovs, Spectrum* out) const override {
+  void LiGroup(const Scene& scene, const Ray* rays, Rng* rngs, int n, Rng& groupRng, RayCounters& counters, Aovs* aovs,
+               Spectrum* out) const override {
     inner_->LiGroup(scene, rays, rngs, n, groupRng, counters, aovs, out);
   }
   int repeats() const override { return repeats_; }
@@ -121,9 +121,12 @@ std::string fmt(double v) {
 
 const char* estimatorName(Estimator e) {
   switch (e) {
-    case Estimator::Pt: return "pt";
-    case Estimator::A: return "A";
-    case Estimator::B: return "B";
+    case Estimator::Pt:
+      return "pt";
+    case Estimator::A:
+      return "A";
+    case Estimator::B:
+      return "B";
   }
   return "?";
 }
@@ -135,21 +138,22 @@ double AutoChoice::share(Estimator e) const {
 }
 
 nlohmann::json AutoChoice::toJson() const {
-  nlohmann::json j = {{"tiles", tile.size()}, {"tiles_x", tilesX}, {"tiles_y", tilesY},
-                      {"pilot_seconds", pilotSeconds}, {"pilot_pixels", pilotPixels},
-                      {"pilot_pass_seconds", passSeconds}, {"B_screened_out", screenedB},
-                      {"estimators", nlohmann::json::object()}};
+  nlohmann::json j = {{"tiles", tile.size()},        {"tiles_x", tilesX},
+                      {"tiles_y", tilesY},           {"pilot_seconds", pilotSeconds},
+                      {"pilot_pixels", pilotPixels}, {"pilot_pass_seconds", passSeconds},
+                      {"B_screened_out", screenedB}, {"estimators", nlohmann::json::object()}};
   for (int e = 0; e < kEstimators; ++e)
-    j["estimators"][estimatorName(Estimator(e))] = {{"share", share(Estimator(e))},
-                                                    {"cost_per_sample", cost[e]},
-                                                    {"relative_variance", variance[e]},
-                                                    {"efficiency", cost[e] * variance[e] > 0 ? 1.0 / (cost[e] * variance[e]) : 0.0},
-                                                    {"predicted_iterations", iterations[e]},
-                                                    {"rate_penalty", penalty[e]},
-                                                    {"relative_bias2", bias2[e]},
-                                                    {"bias_scale", biasScale[e]},
-                                                    {"predicted_relmse", predictedRelMse[e]},
-                                                    {"repeats", repeats[e]}};
+    j["estimators"][estimatorName(Estimator(e))] = {
+        {"share", share(Estimator(e))},
+        {"cost_per_sample", cost[e]},
+        {"relative_variance", variance[e]},
+        {"efficiency", cost[e] * variance[e] > 0 ? 1.0 / (cost[e] * variance[e]) : 0.0},
+        {"predicted_iterations", iterations[e]},
+        {"rate_penalty", penalty[e]},
+        {"relative_bias2", bias2[e]},
+        {"bias_scale", biasScale[e]},
+        {"predicted_relmse", predictedRelMse[e]},
+        {"repeats", repeats[e]}};
   j["estimator_help"] = {{"pt", "the path tracer"},
                          {"A", "VSL cuts, depth-1 lights gathered"},
                          {"B", "VSL cuts, first bounce traced (--first-bounce trace)"}};
@@ -167,8 +171,9 @@ std::string AutoChoice::summary() const {
   std::string s;
   for (int e = 0; e < kEstimators; ++e) {
     const Estimator x = Estimator(e);
-    s += std::string(s.empty() ? "" : ", ") + estimatorName(x) + " " + std::to_string(int(std::lround(100 * share(x)))) +
-         "% of tiles (predicted relMSE " + fmt(predictedRelMse[e]) + (repeats[e] > 1 ? ", " + std::to_string(repeats[e]) + " paths a sample" : "") + ")";
+    s += std::string(s.empty() ? "" : ", ") + estimatorName(x) + " " +
+         std::to_string(int(std::lround(100 * share(x)))) + "% of tiles (predicted relMSE " + fmt(predictedRelMse[e]) +
+         (repeats[e] > 1 ? ", " + std::to_string(repeats[e]) + " paths a sample" : "") + ")";
   }
   return s + (screenedB ? "; B screened out" : "; B gathers with probability " + fmt(gatherProbability)) + "; pilot " +
          fmt(pilotSeconds) + " s on " + std::to_string(pilotPixels) + " pixels";
@@ -236,7 +241,8 @@ AutoChoice chooseEstimators(const Scene& scene, const MethodParams& base, double
   auto rayUnits = [&](const Integrator& integ, const RenderOutput& out) {
     const nlohmann::json rep = integ.report(out.stats.rays, false);
     const double pairs = rep.contains("light_pixel_pairs") ? rep["light_pixel_pairs"].get<double>() : 0.0;
-    return double(out.stats.rays.cameraRays + out.stats.rays.bounceRays + out.stats.rays.shadowRays) + kPairCost * pairs;
+    return double(out.stats.rays.cameraRays + out.stats.rays.bounceRays + out.stats.rays.shadowRays) +
+           kPairCost * pairs;
   };
   // The pilot's size: its cost kept to about kPilotShare of the budget's ray units, between
   // kMinPilotPixels (all of a small image) and a 16th of the image (at most kPilotPixels). Its
@@ -253,7 +259,9 @@ AutoChoice chooseEstimators(const Scene& scene, const MethodParams& base, double
                                  : std::max(1, base.budgetIterations) * spp * coarseCost * npix;
   const double affordable = kPilotShare * budgetUnits / (3 * kPilotIterations * std::max(coarseCost, 1.0));
   const double most = std::clamp(npix / 16, kMinPilotPixels, kPilotPixels);
-  const int stride = affordable >= most ? strideFor(most) : affordable <= kMinPilotPixels ? coarse : strideFor(affordable);
+  const int stride = affordable >= most              ? strideFor(most)
+                     : affordable <= kMinPilotPixels ? coarse
+                                                     : strideFor(affordable);
   const std::vector<size_t> pixels = pixelsOf(stride);
   const size_t n = pixels.size();
   c.pilotPixels = n;
@@ -270,13 +278,15 @@ AutoChoice chooseEstimators(const Scene& scene, const MethodParams& base, double
     const bool repeated = pass == kPt || pass == kRm;
     // As many paths as cost a gatherer's sample, from R1's cost (about a path-traced sample's).
     if (pass == kPt)
-      ptRepeats = int(std::clamp(std::lround(std::max(passCost[kA], passCost[kT]) / std::max(passCost[kR1], 1.0)), 1L, 4096L));
+      ptRepeats =
+          int(std::clamp(std::lround(std::max(passCost[kA], passCost[kT]) / std::max(passCost[kR1], 1.0)), 1L, 4096L));
     double units = 0;
     const auto start = std::chrono::steady_clock::now();
     for (int k = 0; k < kPilotIterations; ++k) {
       std::unique_ptr<Integrator> made = pass == kA && k == 0 ? std::move(firstA) : make(pass, k);
       const Repeated integ(made.get(), repeated ? ptRepeats : 1);
-      RenderOutput out = pass == kA && k == 0 && stride == coarse ? std::move(firstOut) : renderPass(integ, pass, k, stride);
+      RenderOutput out =
+          pass == kA && k == 0 && stride == coarse ? std::move(firstOut) : renderPass(integ, pass, k, stride);
       units += rayUnits(*made, out);
       std::vector<float>& v = lum[size_t(pass)][size_t(k)];
       v.resize(n);
@@ -355,8 +365,12 @@ AutoChoice chooseEstimators(const Scene& scene, const MethodParams& base, double
       auto rel = [&](double v) { return std::isfinite(v) ? v / norm : 0.0; };
       const double g = mean[kT] - mean[size_t(rest)], dA = mean[kA] - mean[kPt], dB = mean[kT] - mean[kPt];
       // var[] of a pass is that of its samples: the path tracer's and Rm's hold ptRepeats paths.
-      fig[i] = {rel(var[kA]), rel(var[kPt] * ptRepeats), rel(var[size_t(rest)] * restPaths), rel(var[kT] - var[kR1]),
-                rel(g * g - (var[kT] + var[size_t(rest)]) / K), rel(dA * dA - (var[kA] + var[kPt]) / K),
+      fig[i] = {rel(var[kA]),
+                rel(var[kPt] * ptRepeats),
+                rel(var[size_t(rest)] * restPaths),
+                rel(var[kT] - var[kR1]),
+                rel(g * g - (var[kT] + var[size_t(rest)]) / K),
+                rel(dA * dA - (var[kA] + var[kPt]) / K),
                 rel(dB * dB - (var[kT] + var[kPt]) / K)};
     }
     // Per tile: its pixels' mean, shrunk toward the image's by kTilePrior pixels' weight (a
@@ -367,14 +381,16 @@ AutoChoice chooseEstimators(const Scene& scene, const MethodParams& base, double
     for (size_t i = 0; i < n; ++i) {
       const int x = int(pixels[i] % size_t(w)), y = int(pixels[i] / size_t(w));
       const size_t t = size_t((y / render_detail::kTile) * c.tilesX + x / render_detail::kTile);
-      for (int f = 0; f < kFigures; ++f) tileSum[t][size_t(f)] += fig[i][size_t(f)], img[size_t(f)] += fig[i][size_t(f)];
+      for (int f = 0; f < kFigures; ++f)
+        tileSum[t][size_t(f)] += fig[i][size_t(f)], img[size_t(f)] += fig[i][size_t(f)];
       tileCount[t] += 1;
     }
     // The spread of each figure over the pixels, for the bias figures' standard errors.
     for (int f = 0; f < kFigures; ++f) {
       imgRaw[size_t(f)] = n > 0 ? img[size_t(f)] / double(n) : 0.0;
       double ss = 0;
-      for (size_t i = 0; i < n; ++i) ss += (fig[i][size_t(f)] - imgRaw[size_t(f)]) * (fig[i][size_t(f)] - imgRaw[size_t(f)]);
+      for (size_t i = 0; i < n; ++i)
+        ss += (fig[i][size_t(f)] - imgRaw[size_t(f)]) * (fig[i][size_t(f)] - imgRaw[size_t(f)]);
       spread[size_t(f)] = n > 1 ? ss / double(n - 1) : 0.0;
     }
     for (int f = 0; f < kFigures; ++f) img[size_t(f)] = significant(f, imgRaw[size_t(f)], double(n));
@@ -436,13 +452,14 @@ AutoChoice chooseEstimators(const Scene& scene, const MethodParams& base, double
     const double wt = 1.0 / (tileCount[t] + kTilePrior);
     PixelFigures f;
     for (int k = 0; k < kFigures; ++k)
-      f[size_t(k)] = significant(k, (tileSum[t][size_t(k)] + kTilePrior * imgRaw[size_t(k)]) * wt, tileCount[t] + kTilePrior);
+      f[size_t(k)] =
+          significant(k, (tileSum[t][size_t(k)] + kTilePrior * imgRaw[size_t(k)]) * wt, tileCount[t] + kTilePrior);
     int best = 0;
     double bestScore = 0;
     for (int e = 0; e < (c.screenedB ? 2 : kEstimators); ++e) {
       // A black tile (every figure 0) takes the cheapest estimator.
-      const double score = predicted(split(f, Estimator(e)), e) * (e == 0 ? 1.0 : kUnbiasedMargin) +
-                           1e-15 * c.cost[size_t(e)];
+      const double score =
+          predicted(split(f, Estimator(e)), e) * (e == 0 ? 1.0 : kUnbiasedMargin) + 1e-15 * c.cost[size_t(e)];
       if (e == 0 || score < bestScore) best = e, bestScore = score;
     }
     c.tile[t] = Estimator(best);

@@ -11,15 +11,14 @@
 // share, unlike the spread of one iteration's samples), and per estimator a deterministic cost
 // c per sample in ray units (rays + kPairCost x light-pixel pairs), so that the choice depends
 // on neither the timing nor the thread count. B is measured with and without its gather, which
-// gives the gather probability q of least variance x cost (--gather-probability). Each tile takes the estimator of least V c, its
-// efficiency's inverse, times a gatherer's penalty for its slower rate over the iterations the
-// budget holds (kGatherPenaltyExponent), plus a gatherer's squared bias: the pilot's mean
-// against the path tracer's, shrunk as the radii will over those iterations. Precisely, the
-// predicted relMSE V / (budget / c) + bias^2 is least. The render then runs iterations as a progressive method does; a tile
-// that chose the path tracer makes each of its samples the mean of `repeats` paths, as many as
-// cost what the costliest chosen gatherer's sample costs, so that every tile spends about the
-// same time per iteration. All three estimators are consistent for the same limit and the
-// choice comes from samples independent of the image's, so the image is consistent.
+// gives the gather probability q of least variance x cost (--gather-probability). Each tile takes the estimator of
+// least V c, its efficiency's inverse, times a gatherer's penalty for its slower rate over the iterations the budget
+// holds (kGatherPenaltyExponent), plus a gatherer's squared bias: the pilot's mean against the path tracer's, shrunk as
+// the radii will over those iterations. Precisely, the predicted relMSE V / (budget / c) + bias^2 is least. The render
+// then runs iterations as a progressive method does; a tile that chose the path tracer makes each of its samples the
+// mean of `repeats` paths, as many as cost what the costliest chosen gatherer's sample costs, so that every tile spends
+// about the same time per iteration. All three estimators are consistent for the same limit and the choice comes from
+// samples independent of the image's, so the image is consistent.
 //
 // | parameter           | default | meaning                                                 |
 // |---------------------|---------|---------------------------------------------------------|
@@ -36,10 +35,9 @@
 #include <array>
 #include <map>
 #include <memory>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
-
-#include <nlohmann/json.hpp>
 
 #include "integrator/methods.h"
 
@@ -74,7 +72,7 @@ struct AutoChoice {
   bool uses(Estimator e) const;
   double share(Estimator e) const;  // of the tiles
   nlohmann::json toJson() const;
-  std::string summary() const;      // one line: the shares, costs and repeats
+  std::string summary() const;  // one line: the shares, costs and repeats
 };
 
 // The parameters of estimator e's method from those of `auto` (the options it was given).

@@ -39,15 +39,17 @@ class TreeSamplingGatherer : public Gatherer {
 
   void prepare(const GatherContext& ctx, std::vector<VirtualLight>& lights, nlohmann::json& stats) override {
     if (lights.size() <= p_.treeThreshold) {
-      stats["tree"] = {{"skipped", "at most " + std::to_string(p_.treeThreshold) +
-                                       " lights: every light is evaluated, no tree"}};
+      stats["tree"] = {
+          {"skipped", "at most " + std::to_string(p_.treeThreshold) + " lights: every light is evaluated, no tree"}};
       return;
     }
     tree_ = std::make_unique<LightTree>(lights, ctx.scene->bounds().diagonal(), ctx.seed, LightTreeBuild::TopDown,
                                         p_.rebuiltSubtreeLights);
     tree_->reorderLights(lights);
-    stats["tree"] = {{"nodes", tree_->stats().nodes}, {"depth", tree_->stats().depth},
-                     {"leaf_lights", tree_->rebuiltSubtreeLights()}, {"time_build", tree_->stats().seconds},
+    stats["tree"] = {{"nodes", tree_->stats().nodes},
+                     {"depth", tree_->stats().depth},
+                     {"leaf_lights", tree_->rebuiltSubtreeLights()},
+                     {"time_build", tree_->stats().seconds},
                      {"samples_per_point", p_.samples}};
   }
 
@@ -75,9 +77,9 @@ class TreeSamplingGatherer : public Gatherer {
         // Where a bound is not finite (x inside a node's box of points) the flux decides.
         double w[2];
         for (int s = 0; s < 2; ++s) {
-          const LightTreeNode& cn =
-              LightTree::isLeaf(child[s]) ? (childScratch[s] = tree_->leafNode(tree_->lightOf(child[s])))
-                                          : tree_->node(child[s], childScratch[s]);
+          const LightTreeNode& cn = LightTree::isLeaf(child[s])
+                                        ? (childScratch[s] = tree_->leafNode(tree_->lightOf(child[s])))
+                                        : tree_->node(child[s], childScratch[s]);
           // The bound itself, by measurement: its distance factor taken to the node's centre
           // instead (Conty Estevez and Kulla's importance) gave 15x the relMSE against brute force
           // on the glossy room (3,000 VPLs, 32x32, 8 draws), the bound scaled by d_min^2 /
@@ -124,7 +126,9 @@ class TreeSamplingGatherer : public Gatherer {
 
 const GathererInfo& treeSamplingGatherer() {
   static const GathererInfo row{
-      "tree", "tree", "{noun} sampled per shading point by descending the light tree",
+      "tree",
+      "tree",
+      "{noun} sampled per shading point by descending the light tree",
       {kSamples
            .option(1, 1 << 16,
                    "tree sampling: lights drawn per shading point by descending the light tree in proportion to "

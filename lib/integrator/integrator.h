@@ -3,11 +3,10 @@
 
 #include <algorithm>
 #include <cstdint>
+#include <nlohmann/json.hpp>
 #include <stdexcept>
 #include <string>
 #include <vector>
-
-#include <nlohmann/json.hpp>
 
 #include "core/counters.h"
 #include "core/rng.h"
@@ -41,8 +40,7 @@ class Integrator {
   virtual ~Integrator() = default;
   virtual const char* name() const = 0;
   // Radiance along a camera ray. `aovs` may be null.
-  virtual Spectrum Li(const Scene& scene, const Ray& ray, Rng& rng, RayCounters& counters,
-                      Aovs* aovs) const = 0;
+  virtual Spectrum Li(const Scene& scene, const Ray& ray, Rng& rng, RayCounters& counters, Aovs* aovs) const = 0;
   // The same with the path's sample values from `sampler` (--sampler): an integrator that
   // assigns dimensions by purpose overrides it (the path tracer); the default draws all from
   // the path's stream, sampler.rng(). The camera's jitter took dimensions 0 and 1.
@@ -66,11 +64,13 @@ class Integrator {
   virtual int repeats() const { return 1; }
   // The method's own figures of a finished render (from its counter slots); `full` adds costly
   // diagnostics. Merged into the run's JSON (integrator/run_report.h).
-  virtual nlohmann::json report(const RayCounters& /*counters*/, bool /*full*/) const { return nlohmann::json::object(); }
+  virtual nlohmann::json report(const RayCounters& /*counters*/, bool /*full*/) const {
+    return nlohmann::json::object();
+  }
   // Radiance of n camera rays of one pixel: `rngs[k]` is sample k's stream, `groupRng` the
   // group's own; `aovs` is null or n entries. The default evaluates each ray alone.
-  virtual void LiGroup(const Scene& scene, const Ray* rays, Rng* rngs, int n, Rng& /*groupRng*/,
-                       RayCounters& counters, Aovs* aovs, Spectrum* out) const {
+  virtual void LiGroup(const Scene& scene, const Ray* rays, Rng* rngs, int n, Rng& /*groupRng*/, RayCounters& counters,
+                       Aovs* aovs, Spectrum* out) const {
     for (int k = 0; k < n; ++k) out[k] = Li(scene, rays[k], rngs[k], counters, aovs ? &aovs[k] : nullptr);
   }
 };

@@ -53,8 +53,8 @@ nlohmann::json ManyLightIntegrator::report(const RayCounters& c, bool full) cons
   return j;
 }
 
-Spectrum ManyLightIntegrator::Li(const Scene& scene, const Ray& cameraRay, Rng& rng,
-                                 RayCounters& counters, Aovs* aovs) const {
+Spectrum ManyLightIntegrator::Li(const Scene& scene, const Ray& cameraRay, Rng& rng, RayCounters& counters,
+                                 Aovs* aovs) const {
   return cameraPath(scene, cameraRay, rng, counters, aovs, nullptr);
 }
 
@@ -127,8 +127,8 @@ Spectrum ManyLightIntegrator::tracedBounce(const Scene& scene, const ShadingPoin
 }
 
 Spectrum ManyLightIntegrator::sidePath(const Scene& scene, const ShadingPoint& x, const SurfaceBsdf& smooth,
-                                       const Spectrum& beta, int depth, const Ray& ray, Rng* rng,
-                                       RayCounters& counters, std::vector<ShadingPoint>* deferred) const {
+                                       const Spectrum& beta, int depth, const Ray& ray, Rng* rng, RayCounters& counters,
+                                       std::vector<ShadingPoint>* deferred) const {
   // A key of its own (not the delta pick's) for the gatherers' own camera points.
   Rng keyed;
   Rng& r = rng ? *rng : (keyed = keyedByRay(ray, depth | 0x10000));
@@ -212,7 +212,8 @@ bool ManyLightIntegrator::nextVertex(const Scene& scene, Walk& w, ShadingPoint& 
     x.key = uint64_t(peek.nextU32()) << 32 | peek.nextU32();
   } else {
     const std::array<uint32_t, 6> b = rayBits(w.ray);
-    x.key = hashCombine(hashCombine(uint64_t(b[0]) << 32 | b[1], uint64_t(b[2]) << 32 | b[3]), uint64_t(b[4]) << 32 | b[5]);
+    x.key =
+        hashCombine(hashCombine(uint64_t(b[0]) << 32 | b[1], uint64_t(b[2]) << 32 | b[3]), uint64_t(b[4]) << 32 | b[5]);
   }
   return true;
 }
@@ -283,9 +284,10 @@ bool ManyLightIntegrator::throughLobes(const Scene& scene, Walk& w, const Shadin
   // picked in proportion to the lobes' weights so that the path never branches.
   Rng keyed;
   Rng& r = w.rng ? *w.rng : (keyed = keyedByRay(w.ray, w.depth));
-  const float pSharp = !lobes.hasSharp                                                       ? 0.0f
-                       : (w.sharpOnly || lobes.smooth.isBlack() || !sharpPaths || bounced) ? 1.0f
-                                                                                              : lobes.full.sharpProbability(x.wo.z);
+  const float pSharp = !lobes.hasSharp ? 0.0f
+                       : (w.sharpOnly || lobes.smooth.isBlack() || !sharpPaths || bounced)
+                           ? 1.0f
+                           : lobes.full.sharpProbability(x.wo.z);
   const bool viaSharp = pSharp >= 1 || (pSharp > 0 && r.uniform() < pSharp);
   const float prob = viaSharp ? pSharp : 1.0f - pSharp;
   const SurfaceBsdf& part = viaSharp ? lobes.sharp : lobes.smooth;
@@ -356,7 +358,8 @@ Spectrum ManyLightIntegrator::walk(const Scene& scene, Walk& w, RayCounters& cou
     if (!nextVertex(scene, w, x)) break;
     const SurfaceInteraction& si = x.si;
     Spectrum Le(0);
-    if (w.countEmission && scene.lights.triLight[si.tri] >= 0) Le = scene.lights.emitted(scene, si.tri, si.uv, si.frontFace);
+    if (w.countEmission && scene.lights.triLight[si.tri] >= 0)
+      Le = scene.lights.emitted(scene, si.tri, si.uv, si.frontFace);
     w.L += w.beta * Le;
     if (w.depth == maxDepth) break;
     ++w.depth;

@@ -46,13 +46,13 @@
 namespace vslcuts {
 
 struct ManyLightSetup {
-  std::string name;      // the method's name
+  std::string name;  // the method's name
   int maxDepth = -1;
-  uint64_t seed = 0;     // for the gatherer's own choices (tree representatives, MRCS)
+  uint64_t seed = 0;          // for the gatherer's own choices (tree representatives, MRCS)
   int width = 0, height = 0;  // the image, for gatherers that sample it before rendering
   int threads = 0;
   bool quiet = true;
-  bool directByCut = false;  // the lights include emitter samples (depth 0): no sampled direct light
+  bool directByCut = false;         // the lights include emitter samples (depth 0): no sampled direct light
   bool environmentSampled = false;  // with directByCut: the environment alone is sampled per point
   // Specular lobes narrower than this alpha are path-traced (the header; 0: none), with Russian
   // roulette from depth rrDepth.
@@ -73,11 +73,10 @@ class ManyLightIntegrator : public Integrator {
   ManyLightIntegrator(const Scene& scene, std::vector<VirtualLight> lights, std::unique_ptr<LightKind> kind,
                       std::unique_ptr<Gatherer> gatherer, const ManyLightSetup& setup, nlohmann::json& stats);
   const char* name() const override { return setup_.name.c_str(); }
-  Spectrum Li(const Scene& scene, const Ray& ray, Rng& rng, RayCounters& counters,
-              Aovs* aovs) const override;
+  Spectrum Li(const Scene& scene, const Ray& ray, Rng& rng, RayCounters& counters, Aovs* aovs) const override;
   int sampleGroup() const override { return gatherer_->sampleGroup(); }
-  void LiGroup(const Scene& scene, const Ray* rays, Rng* rngs, int n, Rng& groupRng,
-               RayCounters& counters, Aovs* aovs, Spectrum* out) const override;
+  void LiGroup(const Scene& scene, const Ray* rays, Rng* rngs, int n, Rng& groupRng, RayCounters& counters, Aovs* aovs,
+               Spectrum* out) const override;
   const StatNames& statNames() const override { return names_; }
   std::vector<std::string> aovNames() const override { return gatherer_->aovNames(); }
   // The kind's and the gatherer's figures of a finished render; `full` adds costly diagnostics

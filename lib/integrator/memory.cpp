@@ -7,7 +7,6 @@
 #include <cstdio>
 #include <fstream>
 
-
 namespace vslcuts {
 
 MemoryEstimate estimateMemory(const MethodParams& m, int width, int height, bool aovs, size_t extraLights) {

@@ -13,9 +13,9 @@
 namespace vslcuts {
 
 struct MemoryEstimate {
-  uint64_t image = 0;         // per-pixel sums and the output layers
-  uint64_t lights = 0;        // the virtual lights and what the method builds over them, at the peak
-  double bytesPerLight = 0;   // lights / the light count
+  uint64_t image = 0;        // per-pixel sums and the output layers
+  uint64_t lights = 0;       // the virtual lights and what the method builds over them, at the peak
+  double bytesPerLight = 0;  // lights / the light count
   uint64_t total() const { return image + lights; }
 };
 

@@ -16,11 +16,16 @@ namespace {
 
 const char* typeName(OptionType t) {
   switch (t) {
-    case OptionType::Integer: return "integer";
-    case OptionType::Real: return "real";
-    case OptionType::Boolean: return "boolean";
-    case OptionType::Flag: return "flag";
-    case OptionType::Choice: return "choice";
+    case OptionType::Integer:
+      return "integer";
+    case OptionType::Real:
+      return "real";
+    case OptionType::Boolean:
+      return "boolean";
+    case OptionType::Flag:
+      return "flag";
+    case OptionType::Choice:
+      return "choice";
   }
   return "?";
 }
@@ -97,21 +102,29 @@ nlohmann::json MethodOption::value(const MethodParams& p) const {
   if (json) return json(p);
   std::string v = get(p);
   switch (type) {
-    case OptionType::Integer: return nlohmann::json::parse(v);
-    case OptionType::Real: return std::strtod(v.c_str(), nullptr);
+    case OptionType::Integer:
+      return nlohmann::json::parse(v);
+    case OptionType::Real:
+      return std::strtod(v.c_str(), nullptr);
     case OptionType::Boolean:
-    case OptionType::Flag: return v == "true";
-    case OptionType::Choice: return v;
+    case OptionType::Flag:
+      return v == "true";
+    case OptionType::Choice:
+      return v;
   }
   return v;
 }
 
 std::string MethodOption::typeText() const {
   switch (type) {
-    case OptionType::Integer: return "INT in [" + realText(lo) + " - " + realText(hi) + "]";
-    case OptionType::Real: return "FLOAT in [" + realText(lo) + " - " + realText(hi) + "]";
-    case OptionType::Boolean: return "BOOLEAN";
-    case OptionType::Flag: return "";
+    case OptionType::Integer:
+      return "INT in [" + realText(lo) + " - " + realText(hi) + "]";
+    case OptionType::Real:
+      return "FLOAT in [" + realText(lo) + " - " + realText(hi) + "]";
+    case OptionType::Boolean:
+      return "BOOLEAN";
+    case OptionType::Flag:
+      return "";
     case OptionType::Choice: {
       std::string t;
       for (const std::string& c : choices) t += (t.empty() ? "TEXT:{" : ",") + c;
@@ -128,14 +141,22 @@ nlohmann::json MethodOption::describe() const {
   // The default as a value of its type (10000, 0.02, false, "auto"), for JSON and Python.
   const std::string d = get(MethodParams());
   switch (type) {
-    case OptionType::Integer: j["default"] = std::stoll(d); break;
+    case OptionType::Integer:
+      j["default"] = std::stoll(d);
+      break;
     case OptionType::Real:  // JSON has no infinity: a non-finite default stays text ("inf")
-      if (std::isfinite(std::stod(d))) j["default"] = std::stod(d);
-      else j["default"] = d;
+      if (std::isfinite(std::stod(d)))
+        j["default"] = std::stod(d);
+      else
+        j["default"] = d;
       break;
     case OptionType::Boolean:
-    case OptionType::Flag: j["default"] = d == "true"; break;
-    case OptionType::Choice: j["default"] = d; break;
+    case OptionType::Flag:
+      j["default"] = d == "true";
+      break;
+    case OptionType::Choice:
+      j["default"] = d;
+      break;
   }
   if (!sweep.empty()) j["study_sweep"] = sweep;
   return j;
@@ -195,7 +216,8 @@ MethodOption RowValue<T>::option(double lo, double hi, std::string help) const {
     };
     // Stored as the double of the T value, so that value(p) reads back exactly what was set.
     o.set = [self](MethodParams& p, const std::string& v) {
-      p.rowValues[self.name] = std::is_same_v<T, int> ? double(int(std::stoll(v))) : double(float(std::strtod(v.c_str(), nullptr)));
+      p.rowValues[self.name] =
+          std::is_same_v<T, int> ? double(int(std::stoll(v))) : double(float(std::strtod(v.c_str(), nullptr)));
     };
   }
   return o;

@@ -2,10 +2,9 @@
 
 #include <algorithm>
 
+#include "core/error.h"
 #include "integrator/auto_method.h"
 #include "integrator/progressive.h"
-
-#include "core/error.h"
 #include "manylight/emitter_samples.h"
 #include "manylight/gather_brute.h"
 #include "manylight/light_tree.h"
@@ -21,9 +20,10 @@ MethodOption diffuseEmissionOption() {
   o.name = "--diffuse-emission";
   o.type = OptionType::Choice;
   o.choices = {"auto", "true", "false"};
-  o.help = "vpl: lights emit only their diffuse part (true: the classic clamped baseline), or their whole BSDF "
-           "(false); auto: true for one light set, false when progressive (the dropped glossy emission is a bias "
-           "that no number of iterations removes)";
+  o.help =
+      "vpl: lights emit only their diffuse part (true: the classic clamped baseline), or their whole BSDF "
+      "(false); auto: true for one light set, false when progressive (the dropped glossy emission is a bias "
+      "that no number of iterations removes)";
   o.get = [](const MethodParams& p) {
     const auto& d = p.many.vpl.diffuseEmission;
     return std::string(!d ? "auto" : *d ? "true" : "false");
@@ -39,107 +39,141 @@ MethodOption diffuseEmissionOption() {
 }
 
 const LightKindInfo kVpl{
-    "vpl", "VPLs", "instant radiosity, the clamped baseline", false,
-    {choiceOption<ClampMode>("--clamp-mode", [](MethodParams& p) -> ClampMode& { return p.many.vpl.clampMode; },
-                             {"none", "term", "geometry"},
-                             "vpl: term (min(C_i, c) on luminance), geometry (cos cos / d^2 <= b) or none"),
-     realOption("--clamp", [](MethodParams& p) -> float& { return p.many.vpl.clamp; }, 0, 1e30,
-                "vpl: the clamp c or b; 0 = automatic from --clamp-distance"),
+    "vpl",
+    "VPLs",
+    "instant radiosity, the clamped baseline",
+    false,
+    {choiceOption<ClampMode>(
+         "--clamp-mode", [](MethodParams& p) -> ClampMode& { return p.many.vpl.clampMode; },
+         {"none", "term", "geometry"}, "vpl: term (min(C_i, c) on luminance), geometry (cos cos / d^2 <= b) or none"),
+     realOption(
+         "--clamp", [](MethodParams& p) -> float& { return p.many.vpl.clamp; }, 0, 1e30,
+         "vpl: the clamp c or b; 0 = automatic from --clamp-distance"),
      [] {
-       MethodOption o = realOption("--clamp-distance", [](MethodParams& p) -> float& { return p.many.vpl.clampDistance; },
-                                   0, 10,
-                                   "vpl: automatic clamp = an average light's value at this distance (scene "
-                                   "diagonals); 0: 0.05 for one light set, 0.01 when progressive (the lights then "
-                                   "emit their glossy peaks)");
+       MethodOption o = realOption(
+           "--clamp-distance", [](MethodParams& p) -> float& { return p.many.vpl.clampDistance; }, 0, 10,
+           "vpl: automatic clamp = an average light's value at this distance (scene "
+           "diagonals); 0: 0.05 for one light set, 0.01 when progressive (the lights then "
+           "emit their glossy peaks)");
        o.json = [](const MethodParams& p) { return nlohmann::json(p.many.vpl.autoClampDistance()); };
        return o;
      }(),
      diffuseEmissionOption()},
     [](const MethodParams& p) { return makeVplKind(p.many.vpl); }};
 const LightKindInfo kVsl{
-    "vsl", "VSLs", "virtual spherical lights", true,
-    {integerOption("--vsl-k", [](MethodParams& p) -> int& { return p.radius.k; }, 1, 1024,
-                   "vsl: radius from the distance to the k-th nearest light"),
+    "vsl",
+    "VSLs",
+    "virtual spherical lights",
+    true,
+    {integerOption(
+         "--vsl-k", [](MethodParams& p) -> int& { return p.radius.k; }, 1, 1024,
+         "vsl: radius from the distance to the k-th nearest light"),
      [] {
-       MethodOption o = realOption("--vsl-scale", [](MethodParams& p) -> float& { return p.radius.scale; }, 0, 1e6,
-                                   "vsl: radius scale s (0: 1 for one light set, 0.5 when progressive)");
+       MethodOption o = realOption(
+           "--vsl-scale", [](MethodParams& p) -> float& { return p.radius.scale; }, 0, 1e6,
+           "vsl: radius scale s (0: 1 for one light set, 0.5 when progressive)");
        o.json = [](const MethodParams& p) { return nlohmann::json(p.radius.resolvedScale()); };
        return o;
      }(),
-     realOption("--vsl-rmin", [](MethodParams& p) -> float& { return p.radius.rMin; }, 0, 1e30,
-                "vsl: smallest radius in scene units (0: 1e-4 x diagonal)"),
-     realOption("--vsl-rmax", [](MethodParams& p) -> float& { return p.radius.rMax; }, 0, 1e30,
-                "vsl: largest radius in scene units (0: 0.05 x diagonal)"),
-     integerOption("--vsl-max-rounds", [](MethodParams& p) -> int& { return p.many.vsl.maxRounds; }, 1, 1024,
-                   "vsl: most MIS rounds per light-pixel pair"),
-     realOption("--vsl-hit-chance", [](MethodParams& p) -> float& { return p.many.vsl.hitChance; }, 0, 1,
-                "vsl: a BSDF sampling technique is left out of a pair's MIS when the chance that its sample lands "
-                "in the light's cone is bounded below this (0: never on that ground)")},
+     realOption(
+         "--vsl-rmin", [](MethodParams& p) -> float& { return p.radius.rMin; }, 0, 1e30,
+         "vsl: smallest radius in scene units (0: 1e-4 x diagonal)"),
+     realOption(
+         "--vsl-rmax", [](MethodParams& p) -> float& { return p.radius.rMax; }, 0, 1e30,
+         "vsl: largest radius in scene units (0: 0.05 x diagonal)"),
+     integerOption(
+         "--vsl-max-rounds", [](MethodParams& p) -> int& { return p.many.vsl.maxRounds; }, 1, 1024,
+         "vsl: most MIS rounds per light-pixel pair"),
+     realOption(
+         "--vsl-hit-chance", [](MethodParams& p) -> float& { return p.many.vsl.hitChance; }, 0, 1,
+         "vsl: a BSDF sampling technique is left out of a pair's MIS when the chance that its sample lands "
+         "in the light's cone is bounded below this (0: never on that ground)")},
     [](const MethodParams& p) { return makeVslKind(p.many.vsl); }};
 
 // Gatherers.
-const GathererInfo kBrute{"brute", "", "{title}, every light at every pixel", {}, false, [](const MethodParams&) { return makeBruteGatherer(); },
+const GathererInfo kBrute{"brute",
+                          "",
+                          "{title}, every light at every pixel",
+                          {},
+                          false,
+                          [](const MethodParams&) { return makeBruteGatherer(); },
                           [](const MethodParams&) { return 0.0; }};
 const GathererInfo kCut{
-    "cut", "cuts", "{noun} with a light tree and per-pixel cuts",
-    {realOption("--cut-error", [](MethodParams& p) -> float& { return p.many.cut.error; }, 0, 10,
-                "cuts: relative error threshold of the cut")
+    "cut",
+    "cuts",
+    "{noun} with a light tree and per-pixel cuts",
+    {realOption(
+         "--cut-error", [](MethodParams& p) -> float& { return p.many.cut.error; }, 0, 10,
+         "cuts: relative error threshold of the cut")
          .swept({"0.02"}, "e"),
-     realOption("--cut-floor", [](MethodParams& p) -> float& { return p.many.cut.floorFraction; }, 0, 1,
-                "cuts: dark pixels: below this fraction of the image's mean luminance (probed before the render) "
-                "the threshold is absolute, --cut-error x fraction x mean (0: pure Weber; a pixel in shadow then "
-                "refines its whole cut)"),
-     integerOption("--max-cut", [](MethodParams& p) -> int& { return p.many.cut.maxCut; }, 1, 1 << 24,
-                   "cuts: largest cut in nodes per shading point (a budget: raise it, e.g. 100000, for cuts that "
-                   "end by their error bound alone)"),
+     realOption(
+         "--cut-floor", [](MethodParams& p) -> float& { return p.many.cut.floorFraction; }, 0, 1,
+         "cuts: dark pixels: below this fraction of the image's mean luminance (probed before the render) "
+         "the threshold is absolute, --cut-error x fraction x mean (0: pure Weber; a pixel in shadow then "
+         "refines its whole cut)"),
+     integerOption(
+         "--max-cut", [](MethodParams& p) -> int& { return p.many.cut.maxCut; }, 1, 1 << 24,
+         "cuts: largest cut in nodes per shading point (a budget: raise it, e.g. 100000, for cuts that "
+         "end by their error bound alone)"),
      rebuiltSubtreeLightsOption(),
-     flagOption("--stochastic", [](MethodParams& p) -> bool& { return p.many.cut.stochastic; },
-                "cuts: sample one light per cut node instead of the fixed representative")
+     flagOption(
+         "--stochastic", [](MethodParams& p) -> bool& { return p.many.cut.stochastic; },
+         "cuts: sample one light per cut node instead of the fixed representative")
          .swept({"false", "true"}, "stoch"),
-     integerOption("--cut-group", [](MethodParams& p) -> int& { return p.many.cut.group; }, 1, 16,
-                   "cuts: samples of a pixel that share one cut (1: a cut per sample; not with --stochastic)"),
-     choiceOption<DirectMode>("--direct", [](MethodParams& p) -> DirectMode& { return p.many.direct; },
-                              {"sample", "cut", "auto"},
-                              "cuts: direct light from sampled emitters (sample), or from the emitters as lights in "
-                              "the light tree with the virtual lights (cut: one cut covers direct and indirect "
-                              "light; emissive triangles as point samples, punctual lights as they are; the "
-                              "environment per --direct-env); auto: cut when the scene has more than " +
-                                  std::to_string(kAutoTreeEmitters) + " emitters, and for progressive renders"),
+     integerOption(
+         "--cut-group", [](MethodParams& p) -> int& { return p.many.cut.group; }, 1, 16,
+         "cuts: samples of a pixel that share one cut (1: a cut per sample; not with --stochastic)"),
+     choiceOption<DirectMode>(
+         "--direct", [](MethodParams& p) -> DirectMode& { return p.many.direct; }, {"sample", "cut", "auto"},
+         "cuts: direct light from sampled emitters (sample), or from the emitters as lights in "
+         "the light tree with the virtual lights (cut: one cut covers direct and indirect "
+         "light; emissive triangles as point samples, punctual lights as they are; the "
+         "environment per --direct-env); auto: cut when the scene has more than " +
+             std::to_string(kAutoTreeEmitters) + " emitters, and for progressive renders"),
      [] {
-       MethodOption o = flagOption("--direct-env", [](MethodParams& p) -> bool& { return p.many.envInCut; },
-                                   "cuts with direct light through the cut: the environment sampled per shading "
-                                   "point with MIS (sample), or as --direct-samples directional lights in the tree "
-                                   "(cut; glossy reflections of it then show the directions)");
+       MethodOption o = flagOption(
+           "--direct-env", [](MethodParams& p) -> bool& { return p.many.envInCut; },
+           "cuts with direct light through the cut: the environment sampled per shading "
+           "point with MIS (sample), or as --direct-samples directional lights in the tree "
+           "(cut; glossy reflections of it then show the directions)");
        o.type = OptionType::Choice;
        o.choices = {"sample", "cut"};
        o.get = [](const MethodParams& p) { return std::string(p.many.envInCut ? "cut" : "sample"); };
        o.set = [](MethodParams& p, const std::string& v) { p.many.envInCut = v == "cut"; };
        return o;
      }(),
-     countOption("--direct-samples", [](MethodParams& p) -> size_t& { return p.many.directSamples; }, 0,
-                 double(size_t(1) << 30),
-                 "cuts with --direct cut: point samples of the emissive triangles and directional samples of the "
-                 "environment, each (0: one per emissive triangle, at least 4096; 4096 of the environment)")},
+     countOption(
+         "--direct-samples", [](MethodParams& p) -> size_t& { return p.many.directSamples; }, 0,
+         double(size_t(1) << 30),
+         "cuts with --direct cut: point samples of the emissive triangles and directional samples of the "
+         "environment, each (0: one per emissive triangle, at least 4096; 4096 of the environment)")},
     true,
     [](const MethodParams& p) {
-      return makeCutGatherer(CutGatherParams{p.many.cut, p.many.treeThreshold, p.many.treeBuild, p.many.rebuiltSubtreeLights});
+      return makeCutGatherer(
+          CutGatherParams{p.many.cut, p.many.treeThreshold, p.many.treeBuild, p.many.rebuiltSubtreeLights});
     },
     treeBytesPerLight};
 const GathererInfo kMrcs{
-    "mrcs", "mrcs", "{noun} with matrix row-column sampling (Hasan et al. 2007, 2009; one clustering per light set)",
-    {integerOption("--rows", [](MethodParams& p) -> int& { return p.many.mrcs.rows; }, 1, 1 << 20,
-                   "mrcs: sampled pixels (rows of the reduced matrix)")
+    "mrcs",
+    "mrcs",
+    "{noun} with matrix row-column sampling (Hasan et al. 2007, 2009; one clustering per light set)",
+    {integerOption(
+         "--rows", [](MethodParams& p) -> int& { return p.many.mrcs.rows; }, 1, 1 << 20,
+         "mrcs: sampled pixels (rows of the reduced matrix)")
          .swept({"300"}, "r"),
-     integerOption("--clusters", [](MethodParams& p) -> int& { return p.many.mrcs.clusters; }, 1, 1 << 30,
-                   "mrcs: light clusters (lights evaluated per shading point)")
+     integerOption(
+         "--clusters", [](MethodParams& p) -> int& { return p.many.mrcs.clusters; }, 1, 1 << 30,
+         "mrcs: light clusters (lights evaluated per shading point)")
          .swept({"300", "1000"}, "c"),
-     realOption("--near-field", [](MethodParams& p) -> float& { return p.many.mrcs.nearField; }, 0, 1e6,
-                "mrcs: a cluster's members within this many times its spread of a shading point are evaluated "
-                "themselves, the representative stands for the rest (unbiased; 0: the representative alone)"),
-     booleanOption("--cluster-spheres", [](MethodParams& p) -> bool& { return p.many.mrcs.clusterSpheres; },
-                   "vsl-mrcs: beyond the near field a representative's sphere grows by its cluster's spread, shrunk "
-                   "with progressive radii (true), or keeps its own k-NN sphere (false; always without a near "
-                   "field)")},
+     realOption(
+         "--near-field", [](MethodParams& p) -> float& { return p.many.mrcs.nearField; }, 0, 1e6,
+         "mrcs: a cluster's members within this many times its spread of a shading point are evaluated "
+         "themselves, the representative stands for the rest (unbiased; 0: the representative alone)"),
+     booleanOption(
+         "--cluster-spheres", [](MethodParams& p) -> bool& { return p.many.mrcs.clusterSpheres; },
+         "vsl-mrcs: beyond the near field a representative's sphere grows by its cluster's spread, shrunk "
+         "with progressive radii (true), or keeps its own k-NN sphere (false; always without a near "
+         "field)")},
     false,
     [](const MethodParams& p) {
       MrcsParams m = p.many.mrcs;
@@ -155,30 +189,36 @@ const GathererInfo kMrcs{
 // Every many-light method's.
 const std::vector<MethodOption>& manyLightOptions() {
   static const std::vector<MethodOption> options = {
-      countOption("--lights", [](MethodParams& p) -> size_t& { return p.trace.count; }, 1, double(size_t(1) << 30),
-                  "vpl/vsl: virtual lights to store (light paths are traced until at least this many)"),
-      booleanOption("--cull-view", [](MethodParams& p) -> bool& { return p.cullView; },
-                    "vpl/vsl: drop virtual lights that cannot reach what the camera sees (true/false)"),
-      realOption("--sharp-alpha", [](MethodParams& p) -> float& { return p.trace.sharpAlpha; }, 0, 1,
-                 "vpl/vsl: specular lobes narrower than this GGX/Ward alpha (roughness^2) are path-traced, "
-                 "not lit by virtual lights (0: none)"),
-      choiceOption<SharpCaustics>("--sharp-caustics", [](MethodParams& p) -> SharpCaustics& { return p.many.sharpCaustics; },
-                                  {"auto", "path", "lights"},
-                                  "vpl/vsl: the light a sharp lobe reflects onto a smooth surface: traced from the camera "
-                                  "(path) or carried by virtual lights on the sharp surfaces (lights); auto: lights for "
-                                  "VSLs, path for VPLs"),
-      booleanOption("--delta-paths", [](MethodParams& p) -> bool& { return p.many.deltaPaths; },
-                    "vpl/vsl: trace a smooth surface's sampled ray on through the perfect mirrors and clear "
-                    "glass it meets, which hold no virtual light (false: instant radiosity's paths, which "
-                    "miss the light seen through them; true/false)"),
-      choiceOption<FirstBounce>("--first-bounce", [](MethodParams& p) -> FirstBounce& { return p.many.firstBounce; },
-                                {"gather", "trace"},
-                                "vpl/vsl: light of one indirect bounce: from the depth-1 virtual lights (gather), or "
-                                "traced as a path (trace: a BSDF sample and the direct light at its hit; only "
-                                "lights of depth 2 and more are gathered, direct light is sampled; docs/hybrid.md)"),
-      realOption("--gather-probability", [](MethodParams& p) -> float& { return p.many.gatherProbability; }, 1e-4, 1,
-                 "vpl/vsl with --first-bounce trace: a shading point gathers the lights with this probability, "
-                 "weighted by its inverse (unbiased; several traced bounces then share one gather's cost)")};
+      countOption(
+          "--lights", [](MethodParams& p) -> size_t& { return p.trace.count; }, 1, double(size_t(1) << 30),
+          "vpl/vsl: virtual lights to store (light paths are traced until at least this many)"),
+      booleanOption(
+          "--cull-view", [](MethodParams& p) -> bool& { return p.cullView; },
+          "vpl/vsl: drop virtual lights that cannot reach what the camera sees (true/false)"),
+      realOption(
+          "--sharp-alpha", [](MethodParams& p) -> float& { return p.trace.sharpAlpha; }, 0, 1,
+          "vpl/vsl: specular lobes narrower than this GGX/Ward alpha (roughness^2) are path-traced, "
+          "not lit by virtual lights (0: none)"),
+      choiceOption<SharpCaustics>(
+          "--sharp-caustics", [](MethodParams& p) -> SharpCaustics& { return p.many.sharpCaustics; },
+          {"auto", "path", "lights"},
+          "vpl/vsl: the light a sharp lobe reflects onto a smooth surface: traced from the camera "
+          "(path) or carried by virtual lights on the sharp surfaces (lights); auto: lights for "
+          "VSLs, path for VPLs"),
+      booleanOption(
+          "--delta-paths", [](MethodParams& p) -> bool& { return p.many.deltaPaths; },
+          "vpl/vsl: trace a smooth surface's sampled ray on through the perfect mirrors and clear "
+          "glass it meets, which hold no virtual light (false: instant radiosity's paths, which "
+          "miss the light seen through them; true/false)"),
+      choiceOption<FirstBounce>(
+          "--first-bounce", [](MethodParams& p) -> FirstBounce& { return p.many.firstBounce; }, {"gather", "trace"},
+          "vpl/vsl: light of one indirect bounce: from the depth-1 virtual lights (gather), or "
+          "traced as a path (trace: a BSDF sample and the direct light at its hit; only "
+          "lights of depth 2 and more are gathered, direct light is sampled; docs/hybrid.md)"),
+      realOption(
+          "--gather-probability", [](MethodParams& p) -> float& { return p.many.gatherProbability; }, 1e-4, 1,
+          "vpl/vsl with --first-bounce trace: a shading point gathers the lights with this probability, "
+          "weighted by its inverse (unbiased; several traced bounces then share one gather's cost)")};
   return options;
 }
 
@@ -237,11 +277,12 @@ const std::vector<const LightKindInfo*>& lightKinds() {
 }
 
 MethodOption rebuiltSubtreeLightsOption() {
-  return integerOption("--tree-leaf-lights", [](MethodParams& p) -> int& { return p.many.rebuiltSubtreeLights; }, 1,
-                       kMaxRebuiltSubtreeLights,
-                       "cuts, tree sampling: subtrees of the light tree with at most this many lights are rebuilt "
-                       "from their lights when reached instead of stored (1: every node stored, about 350 B per "
-                       "light; 8: about 190 B per light)");
+  return integerOption(
+      "--tree-leaf-lights", [](MethodParams& p) -> int& { return p.many.rebuiltSubtreeLights; }, 1,
+      kMaxRebuiltSubtreeLights,
+      "cuts, tree sampling: subtrees of the light tree with at most this many lights are rebuilt "
+      "from their lights when reached instead of stored (1: every node stored, about 350 B per "
+      "light; 8: about 190 B per light)");
 }
 
 double treeBytesPerLight(const MethodParams& p) {
@@ -356,7 +397,8 @@ DirectPlan directPlan(const Scene& scene, const MethodParams& p) {
   // that hardly matter), and for progressive renders whatever the count: each iteration draws
   // new emitter samples, so their error averages out like the rest of the light set's. Sampled
   // where a few emitters make light sampling with MIS cheap and a single light set would keep its
-  // emitter samples' error. Measured by `bench/bench_light_sampler.py --choice direct` (docs/benchmarks/feature_pairs.md,
+  // emitter samples' error. Measured by `bench/bench_light_sampler.py --choice direct`
+  // (docs/benchmarks/feature_pairs.md,
   // `--direct auto`): progressive vsl-cuts through the cut is within 1.18x of sampling on every
   // scene of data/ and up to 1.8x better, where the count rule was 1.41x behind on the glossy
   // Cornell box (vpl-cuts: 1.19x and 1.52x).
@@ -370,7 +412,8 @@ DirectPlan directPlan(const Scene& scene, const MethodParams& p) {
     return plan;
   }
   plan.cut = true;
-  if (!ls.emissiveTris.empty()) plan.triangleSamples = p.many.directSamples > 0 ? p.many.directSamples : defaultEmitterSamples(scene);
+  if (!ls.emissiveTris.empty())
+    plan.triangleSamples = p.many.directSamples > 0 ? p.many.directSamples : defaultEmitterSamples(scene);
   plan.punctual = ls.punctual.size();
   if (ls.hasEnv() && p.many.envInCut)
     plan.environmentSamples = p.many.directSamples > 0 ? p.many.directSamples : kDefaultEnvironmentSamples;
@@ -399,14 +442,18 @@ TracePlan planTrace(const Scene& scene, MethodParams& p, const MethodInfo& info)
   if (!t.sharp) p.trace.sharpAlpha = 0;
   // With caustics carried by lights, the lights keep their sharp lobes (only receivers split).
   t.caustics = p.many.sharpCaustics;
-  if (t.caustics == SharpCaustics::Auto) t.caustics = info.kind->needsRadii ? SharpCaustics::Lights : SharpCaustics::Path;
+  if (t.caustics == SharpCaustics::Auto)
+    t.caustics = info.kind->needsRadii ? SharpCaustics::Lights : SharpCaustics::Path;
   t.trace = p.trace;
   if (t.caustics == SharpCaustics::Lights) t.trace.sharpAlpha = 0;
-  t.identity = {{"kind", info.kind->name}, {"lights", t.trace.count}, {"seed", t.trace.seed},
+  t.identity = {{"kind", info.kind->name},       {"lights", t.trace.count},     {"seed", t.trace.seed},
                 {"max_depth", t.trace.maxDepth}, {"rr_depth", t.trace.rrDepth}, {"sharp_alpha", t.trace.sharpAlpha}};
   if (info.kind->needsRadii)
-    t.identity["radius"] = {{"k", p.radius.k}, {"scale", p.radius.resolvedScale()}, {"rmin", p.radius.rMin},
-                            {"rmax", p.radius.rMax}, {"shrink", p.radius.shrink}};
+    t.identity["radius"] = {{"k", p.radius.k},
+                            {"scale", p.radius.resolvedScale()},
+                            {"rmin", p.radius.rMin},
+                            {"rmax", p.radius.rMax},
+                            {"shrink", p.radius.shrink}};
   return t;
 }
 
@@ -487,9 +534,14 @@ std::unique_ptr<Integrator> makeIntegrator(const Scene& scene, MethodParams p, n
   }
   RadiusStats rs;
   if (info.kind->needsRadii) {
-    rs = haveRadii ? p.traced->radius : assignVslRadii(set.lights, p.radius, scene.bounds().diagonal(), p.trace.threads);
-    st["radius"] = {{"min", rs.min}, {"median", rs.median}, {"max", rs.max},
-                    {"clamp_min", rs.rMin}, {"clamp_max", rs.rMax}, {"k", p.radius.k},
+    rs =
+        haveRadii ? p.traced->radius : assignVslRadii(set.lights, p.radius, scene.bounds().diagonal(), p.trace.threads);
+    st["radius"] = {{"min", rs.min},
+                    {"median", rs.median},
+                    {"max", rs.max},
+                    {"clamp_min", rs.rMin},
+                    {"clamp_max", rs.rMax},
+                    {"k", p.radius.k},
                     {"scale", p.radius.resolvedScale()}};
     st["time_knn"] = rs.seconds;
   }
@@ -501,8 +553,11 @@ std::unique_ptr<Integrator> makeIntegrator(const Scene& scene, MethodParams p, n
                                       info.kind->needsRadii ? rs.rMax : 0.0f, set.lights, p.radius.shrink);
     size_t punctual = appendPunctualLights(scene, set.lights);
     size_t env = appendEnvironmentSamples(scene, direct.environmentSamples, p.trace.seed, set.lights);
-    st["direct"] = {{"mode", "cut"}, {"emitter_samples", got}, {"punctual_lights", punctual},
-                    {"environment_samples", env}, {"environment_sampled", direct.environmentSampled}};
+    st["direct"] = {{"mode", "cut"},
+                    {"emitter_samples", got},
+                    {"punctual_lights", punctual},
+                    {"environment_samples", env},
+                    {"environment_sampled", direct.environmentSampled}};
   } else {
     st["direct"] = {{"mode", "sample"}, {"reason", direct.reason}};
   }

@@ -14,10 +14,9 @@
 
 #include <map>
 #include <memory>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
-
-#include <nlohmann/json.hpp>
 
 #include "integrator/many_light.h"
 #include "integrator/method_option.h"
@@ -80,8 +79,8 @@ struct MethodParams {
   LightTraceParams trace;
   ManyLightParams many;
   VslRadiusParams radius;
-  bool cullView = true;   // drop virtual lights that cannot reach what the camera sees
-  float viewAspect = 0;   // image aspect for that test (0: the camera's, else 1)
+  bool cullView = true;       // drop virtual lights that cannot reach what the camera sees
+  float viewAspect = 0;       // image aspect for that test (0: the camera's, else 1)
   int width = 0, height = 0;  // the image, for gatherers that sample it first (MRCS); 0: the camera's
   bool quiet = true;          // no progress bars while preparing
   // The run's budget as resolveRun (run.h) sets it, for `auto`'s choice (auto_method.h): the
@@ -139,7 +138,7 @@ struct GathererInfo {
 
 struct MethodInfo {
   std::string name;
-  const LightKindInfo* kind = nullptr;     // null: the path tracer
+  const LightKindInfo* kind = nullptr;  // null: the path tracer
   const GathererInfo* gatherer = nullptr;
   int defaultSpp = 4;
   std::string help;

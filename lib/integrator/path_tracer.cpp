@@ -4,8 +4,7 @@
 
 namespace vslcuts {
 
-Spectrum PathTracer::Li(const Scene& scene, const Ray& cameraRay, Rng& rng, RayCounters& counters,
-                        Aovs* aovs) const {
+Spectrum PathTracer::Li(const Scene& scene, const Ray& cameraRay, Rng& rng, RayCounters& counters, Aovs* aovs) const {
   Sampler s(rng);
   return LiSampled(scene, cameraRay, s, counters, aovs);
 }

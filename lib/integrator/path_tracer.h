@@ -27,8 +27,7 @@ class PathTracer : public Integrator {
   static constexpr int kMaxBounces = vslcuts::kMaxBounces;
   explicit PathTracer(const PathParams& p) : params_(p) {}
   const char* name() const override { return "pt"; }
-  Spectrum Li(const Scene& scene, const Ray& ray, Rng& rng, RayCounters& counters,
-              Aovs* aovs) const override;
+  Spectrum Li(const Scene& scene, const Ray& ray, Rng& rng, RayCounters& counters, Aovs* aovs) const override;
   // Dimensions: the camera's 0 and 1, then kDimsPerBounce per bounce from kFirstBounceDim (the
   // light choice, the light's point, the BSDF's lobe and direction, Russian roulette).
   Spectrum LiSampled(const Scene& scene, const Ray& ray, Sampler& sampler, RayCounters& counters,

@@ -16,7 +16,6 @@
 #pragma once
 
 #include <memory>
-
 #include <nlohmann/json.hpp>
 
 #include "integrator/auto_method.h"

@@ -16,7 +16,6 @@
 
 #include "core/error.h"
 #include "core/interrupt.h"
-
 #include "core/progress.h"
 #include "integrator/render_detail.h"
 
@@ -30,8 +29,8 @@ constexpr uint64_t kGroupStream = uint64_t(1) << 62;  // the groups' streams, ap
 constexpr uint64_t kRepeatStream = uint64_t(1) << 61;  // a repeated sample's further paths
 constexpr uint64_t kSobolKey = 0x736f626f6c706978ULL;  // "sobolpix": the pixels' scrambles
 
-void renderTile(const Scene& scene, const Integrator& whole, const RenderParams& p, int tx, int ty,
-                int s0, int s1, Accumulators& acc, ThreadCounters& tc) {
+void renderTile(const Scene& scene, const Integrator& whole, const RenderParams& p, int tx, int ty, int s0, int s1,
+                Accumulators& acc, ThreadCounters& tc) {
   const int tilesX = (p.width + kTile - 1) / kTile;
   const Integrator& integ = whole.forTile(ty * tilesX + tx);
   const int repeats = std::max(1, integ.repeats());
@@ -141,7 +140,6 @@ void writeImages(const Accumulators& acc, const RenderParams& p, int done, std::
 
 using namespace render_detail;
 
-
 void resolveResolution(const Scene& scene, RenderParams& p) {
   float aspect = scene.camera.aspectRatio > 0 ? scene.camera.aspectRatio : 1.0f;
   if (p.width <= 0 && p.height <= 0) {
@@ -173,9 +171,7 @@ RenderOutput render(const Scene& scene, const Integrator& integ, const RenderPar
   int ntiles = tilesX * tilesY;
   tbb::enumerable_thread_specific<ThreadCounters> counters;
   auto t0 = std::chrono::steady_clock::now();
-  auto elapsed = [&] {
-    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  };
+  auto elapsed = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(); };
 
   tbb::task_arena arena(p.threads > 0 ? p.threads : tbb::task_arena::automatic);
   std::unique_ptr<Coordinator> coord;
@@ -199,9 +195,9 @@ RenderOutput render(const Scene& scene, const Integrator& integ, const RenderPar
   bool interrupted = false;
   auto pass = [&](int s0, int s1, Progress* prog) {
     if (coord) {
-      coord->pass(s0, s1, prog, [&](int t) {
-        renderTile(scene, integ, p, t % tilesX, t / tilesX, s0, s1, acc, counters.local());
-      }, arena);
+      coord->pass(
+          s0, s1, prog,
+          [&](int t) { renderTile(scene, integ, p, t % tilesX, t / tilesX, s0, s1, acc, counters.local()); }, arena);
       return;
     }
     arena.execute([&] {
@@ -215,8 +211,7 @@ RenderOutput render(const Scene& scene, const Integrator& integ, const RenderPar
   };
 
   if (p.timeBudget > 0) {
-    Progress prog(std::string("render ") + integ.name(), uint64_t(std::ceil(p.timeBudget * 10)), p.quiet,
-                  p.progress);
+    Progress prog(std::string("render ") + integ.name(), uint64_t(std::ceil(p.timeBudget * 10)), p.quiet, p.progress);
     // Passes of at least one sample group, so that grouped samples are not split by passes.
     int step = std::max({1, p.passSpp, integ.sampleGroup()});
     // At least one pass; then more while the budget lasts (predicted from the last pass).
@@ -292,8 +287,9 @@ RenderOutput renderIterations(const Scene& scene, IterationSource& source, const
     acc.stride = p.width;
     if (p.resume && !p.checkpointPath.empty()) done = readCheckpoint(p, acc, &resumedNonFinite);
     if (done % p.spp != 0)
-      throw InputError(p.checkpointPath, "holds " + std::to_string(done) + " samples per pixel, not whole iterations of " +
-                                             std::to_string(p.spp) + " (--spp is the samples of one iteration)");
+      throw InputError(p.checkpointPath, "holds " + std::to_string(done) +
+                                             " samples per pixel, not whole iterations of " + std::to_string(p.spp) +
+                                             " (--spp is the samples of one iteration)");
   }
   const int tilesX = (p.width + kTile - 1) / kTile, tilesY = (p.height + kTile - 1) / kTile;
   const int ntiles = tilesX * tilesY;
@@ -306,10 +302,10 @@ RenderOutput renderIterations(const Scene& scene, IterationSource& source, const
   if (processes) out.stats.ranks.resize(size_t(processes->size()));
   std::unique_ptr<Progress> prog;
   if (lead)
-    prog = std::make_unique<Progress>(
-        "render " + std::string(source.progressive() ? "progressive" : "iterations"),
-        p.timeBudget > 0 ? uint64_t(std::ceil(p.timeBudget * 10)) : uint64_t(std::max(0, p.iterations - startIteration)),
-        p.quiet, p.progress);
+    prog = std::make_unique<Progress>("render " + std::string(source.progressive() ? "progressive" : "iterations"),
+                                      p.timeBudget > 0 ? uint64_t(std::ceil(p.timeBudget * 10))
+                                                       : uint64_t(std::max(0, p.iterations - startIteration)),
+                                      p.quiet, p.progress);
   uint64_t shown = 0;
   bool interrupted = false;
   double lastIteration = 0;
@@ -353,9 +349,9 @@ RenderOutput renderIterations(const Scene& scene, IterationSource& source, const
     for (int a = s0; a < s1 && !interrupted;) {
       const int b = std::min(s1, a + step);
       if (coord) {
-        coord->pass(a, b, nullptr, [&](int t) {
-          renderTile(scene, *integ, p, t % tilesX, t / tilesX, a, b, acc, counters.local());
-        }, arena);
+        coord->pass(
+            a, b, nullptr,
+            [&](int t) { renderTile(scene, *integ, p, t % tilesX, t / tilesX, a, b, acc, counters.local()); }, arena);
       } else {
         arena.execute([&] {
           tbb::parallel_for(tbb::blocked_range<int>(0, ntiles, 1), [&](const tbb::blocked_range<int>& r) {

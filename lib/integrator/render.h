@@ -7,10 +7,10 @@
 #include <string>
 #include <vector>
 
-#include "core/process_group.h"
-#include "image/image.h"
 #include "core/interrupt.h"  // requestInterrupt(): running renders stop after their current pass
+#include "core/process_group.h"
 #include "core/progress.h"
+#include "image/image.h"
 #include "integrator/integrator.h"
 
 namespace vslcuts {
@@ -20,16 +20,16 @@ struct IterationRecord;
 struct RenderParams {
   int width = 0, height = 0;  // 0: from the camera's aspect ratio, 512 on the long side
   int spp = 16;
-  double timeBudget = 0;      // seconds; > 0 renders passes of passSpp until the budget is spent
+  double timeBudget = 0;  // seconds; > 0 renders passes of passSpp until the budget is spent
   int passSpp = 1;
   uint64_t seed = 0;
   // The camera paths' sample values (core/sampler.h): Sobol for the camera's jitter of every
   // method and for all of the path tracer's dimensions; virtual lights' paths stay independent.
   SamplerKind sampler = SamplerKind::Sobol;
-  int threads = 0;            // 0: all cores
+  int threads = 0;  // 0: all cores
   bool quiet = false;
   bool aovs = false;
-  int pixelStride = 1;        // > 1: only pixels with x and y divisible by it (benchmark subsets)
+  int pixelStride = 1;  // > 1: only pixels with x and y divisible by it (benchmark subsets)
   // Checkpoints: the per-pixel sums and the samples done, written every checkpointSeconds, at
   // the end and on interruption; with resume, a render continues from the file when it exists
   // and was made with the same `identity` (scene + method + parameters), so that the result
@@ -58,12 +58,12 @@ struct RenderParams {
 
 // One iteration of renderIterations.
 struct IterationRecord {
-  int iteration = 0;           // 0-based
-  int spp = 0;                 // samples per pixel of the mean so far
-  double prepareSeconds = 0;   // building the iteration's integrator (light tracing, k-NN, tree, ...)
+  int iteration = 0;          // 0-based
+  int spp = 0;                // samples per pixel of the mean so far
+  double prepareSeconds = 0;  // building the iteration's integrator (light tracing, k-NN, tree, ...)
   double renderSeconds = 0;
-  double elapsed = 0;          // since the render began, every preparation included
-  double relMse = std::numeric_limits<double>::quiet_NaN();     // set by onIteration
+  double elapsed = 0;                                        // since the render began, every preparation included
+  double relMse = std::numeric_limits<double>::quiet_NaN();  // set by onIteration
   double meanRatio = std::numeric_limits<double>::quiet_NaN();
 };
 
@@ -82,19 +82,19 @@ class IterationSource {
 // One rank's share of a distributed render.
 struct RankStats {
   int threads = 0;
-  uint64_t tiles = 0;       // tile passes rendered
-  double busySeconds = 0;   // rendering (not waiting)
-  uint64_t bytesSent = 0;   // by the render's messages
+  uint64_t tiles = 0;      // tile passes rendered
+  double busySeconds = 0;  // rendering (not waiting)
+  uint64_t bytesSent = 0;  // by the render's messages
 };
 
 struct RenderStats {
   double seconds = 0;
-  bool interrupted = false;   // stopped early by requestInterrupt() (e.g. Ctrl-C)
-  int resumedSpp = 0;         // samples per pixel taken over from a checkpoint
-  int spp = 0;                // samples per pixel actually taken
+  bool interrupted = false;  // stopped early by requestInterrupt() (e.g. Ctrl-C)
+  int resumedSpp = 0;        // samples per pixel taken over from a checkpoint
+  int spp = 0;               // samples per pixel actually taken
   uint64_t samples = 0, nonFinite = 0;
   RayCounters rays;
-  std::vector<RankStats> ranks;  // distributed: per rank, rank 0 first (empty in one process)
+  std::vector<RankStats> ranks;             // distributed: per rank, rank 0 first (empty in one process)
   std::vector<IterationRecord> iterations;  // renderIterations: those of this run (after any resumed)
   int resumedIterations = 0;
 };

@@ -75,15 +75,17 @@ int readCheckpoint(const RenderParams& p, Accumulators& acc, uint64_t* nonFinite
   if (!in(&id[0], idLen) || !get(w) || !get(h) || !get(aovs) || !get(done) || !get(*nonFinite))
     throw InputError(p.checkpointPath, "truncated checkpoint");
   if (id != p.identity || w != p.width || h != p.height || bool(aovs) != p.aovs)
-    throw InputError(p.checkpointPath, "was made by a different render (scene, method, parameters, size or "
-                                       "--aovs differ); remove it or choose another --checkpoint");
+    throw InputError(p.checkpointPath,
+                     "was made by a different render (scene, method, parameters, size or "
+                     "--aovs differ); remove it or choose another --checkpoint");
   bool ok = blob(acc.color);
   if (p.aovs) {
     ok = ok && blob(acc.normal) && blob(acc.albedoDepth);
     for (auto& e : acc.extra) ok = ok && blob(e);
   }
   uint64_t stored = 0;
-  if (!ok || !f.read(reinterpret_cast<char*>(&stored), sizeof stored)) throw InputError(p.checkpointPath, "truncated checkpoint");
+  if (!ok || !f.read(reinterpret_cast<char*>(&stored), sizeof stored))
+    throw InputError(p.checkpointPath, "truncated checkpoint");
   if (stored != sum.h) throw InputError(p.checkpointPath, "damaged checkpoint (checksum mismatch)");
   if (done < 1 || done > kMaxCheckpointSpp)
     throw InputError(p.checkpointPath, "damaged checkpoint (" + std::to_string(done) + " samples done)");

@@ -12,8 +12,8 @@
 #include <thread>
 #include <vector>
 
-#include "core/process_group.h"
 #include "core/error.h"
+#include "core/process_group.h"
 #include "core/progress.h"
 #include "integrator/render.h"
 
@@ -45,8 +45,8 @@ struct Accumulators {
 };
 
 // Accumulates samples [s0, s1) of every pixel of tile (tx, ty) into the sums (render.cpp).
-void renderTile(const Scene& scene, const Integrator& integ, const RenderParams& p, int tx, int ty,
-                int s0, int s1, Accumulators& acc, ThreadCounters& tc);
+void renderTile(const Scene& scene, const Integrator& integ, const RenderParams& p, int tx, int ty, int s0, int s1,
+                Accumulators& acc, ThreadCounters& tc);
 
 // The mean images of `done` samples per pixel from the sums (only the colour when colourOnly).
 void writeImages(const Accumulators& acc, const RenderParams& p, int done, std::vector<std::string> names,
@@ -79,8 +79,15 @@ void unpackTile(Unpacker& in, const RenderParams& p, int t, int tilesX, Accumula
 class Coordinator {
  public:
   Coordinator(ProcessGroup& c, const RenderParams& p, int tilesX, int ntiles, Accumulators& acc)
-      : c_(c), p_(p), tilesX_(tilesX), ntiles_(ntiles), acc_(acc), threads_(size_t(c.size()), 0),
-        nonFinite_(size_t(c.size()), 0), contacted_(size_t(c.size()), false), bytes0_(c.bytesSent) {}
+      : c_(c),
+        p_(p),
+        tilesX_(tilesX),
+        ntiles_(ntiles),
+        acc_(acc),
+        threads_(size_t(c.size()), 0),
+        nonFinite_(size_t(c.size()), 0),
+        contacted_(size_t(c.size()), false),
+        bytes0_(c.bytesSent) {}
 
   template <class RenderLocal>
   void pass(int s0, int s1, Progress* prog, const RenderLocal& renderLocal, tbb::task_arena& arena) {

@@ -33,10 +33,11 @@ MemoryEstimate checkRunMemory(const Scene& scene, const MethodParams& mp, const 
   if (mem.total() > avail && !force) {
     bool lights = mem.lights > mem.image;
     throw InputError(lights ? "--lights" : "--width/--height",
-                     "the run needs about " + formatBytes(double(mem.total())) + " (image " + formatBytes(double(mem.image)) +
-                         ", " + std::to_string(mp.trace.count + extra) + " lights at " +
-                         std::to_string(int(mem.bytesPerLight)) + " bytes each) but this process may use " +
-                         formatBytes(double(avail)) + " (" + source + "); use fewer lights or a smaller image, "
+                     "the run needs about " + formatBytes(double(mem.total())) + " (image " +
+                         formatBytes(double(mem.image)) + ", " + std::to_string(mp.trace.count + extra) +
+                         " lights at " + std::to_string(int(mem.bytesPerLight)) +
+                         " bytes each) but this process may use " + formatBytes(double(avail)) + " (" + source +
+                         "); use fewer lights or a smaller image, "
                          "or --force to try anyway");
   }
   return mem;

@@ -4,16 +4,15 @@
 // two front ends cannot drift apart.
 #pragma once
 
+#include <chrono>
+#include <functional>
+#include <memory>
 #include <nlohmann/json.hpp>
 
 #include "integrator/memory.h"
 #include "integrator/methods.h"
 #include "integrator/progressive.h"
 #include "integrator/render.h"
-
-#include <chrono>
-#include <functional>
-#include <memory>
 
 namespace vslcuts {
 

@@ -37,10 +37,13 @@ nlohmann::json lightSamplerJson(const LightSet& lights) {
   nlohmann::json j = {{"kind", lights.useTree ? "tree" : "power"}, {"reason", lights.samplerReason}};
   if (lights.useTree) {
     const EmitterTree& t = lights.tree;
-    j["tree"] = {{"emitters", t.lightCount()}, {"nodes", t.nodeCount()}, {"depth", t.depth()},
+    j["tree"] = {{"emitters", t.lightCount()},
+                 {"nodes", t.nodeCount()},
+                 {"depth", t.depth()},
                  {"bytes", t.bytes()},
                  {"bytes_per_emitter", t.lightCount() ? double(t.bytes()) / double(t.lightCount()) : 0.0},
-                 {"build_seconds", lights.treeSeconds}, {"p_infinite", lights.pInfinite}};
+                 {"build_seconds", lights.treeSeconds},
+                 {"p_infinite", lights.pInfinite}};
   }
   return j;
 }
@@ -55,7 +58,9 @@ nlohmann::json planJson(const Scene& scene, const nlohmann::json& prep) {
   const LightSet& ls = scene.lights;
   stage("emitter_tree", ls.useTree, ls.samplerReason, ls.useTree ? ls.treeSeconds : NAN);
   stage("environment", ls.hasEnv(),
-        ls.envMap ? "an environment map, importance-sampled" : ls.hasEnv() ? "a uniform environment" : "none");
+        ls.envMap     ? "an environment map, importance-sampled"
+        : ls.hasEnv() ? "a uniform environment"
+                      : "none");
   size_t alpha = 0, transmitting = 0;
   for (const Material& m : scene.materials) {
     alpha += m.alphaMode != Material::Alpha::Opaque;
@@ -71,12 +76,16 @@ nlohmann::json planJson(const Scene& scene, const nlohmann::json& prep) {
   size_t texBytes = 0;
   for (const Texture& t : scene.textures) texBytes += t.bytes();
   stage("textures", !scene.textures.empty(),
-        scene.textures.empty() ? "none" : std::to_string(scene.textures.size()) + " images, " + std::to_string(texBytes) + " bytes",
+        scene.textures.empty()
+            ? "none"
+            : std::to_string(scene.textures.size()) + " images, " + std::to_string(texBytes) + " bytes",
         scene.textures.empty() ? NAN : scene.stats.timeImages);
   stage("transmission", transmitting > 0,
         transmitting > 0 ? std::to_string(transmitting) + " transmitting materials (two receivers per point)" : "none");
   if (!prep.is_object() || !prep.contains("lights")) return plan;
-  auto num = [&](const nlohmann::json& j, const char* k) { return j.contains(k) && j[k].is_number() ? j[k].get<double>() : NAN; };
+  auto num = [&](const nlohmann::json& j, const char* k) {
+    return j.contains(k) && j[k].is_number() ? j[k].get<double>() : NAN;
+  };
   stage("virtual_lights", true, std::to_string(prep["lights"].get<size_t>()) + " lights", num(prep, "time_generation"));
   stage("knn", prep.contains("radius"), prep.contains("radius") ? "the spheres' radii" : "points have no radius",
         num(prep, "time_knn"));
@@ -89,7 +98,8 @@ nlohmann::json planJson(const Scene& scene, const nlohmann::json& prep) {
     stage("sharp_lobes", on,
           on ? "a material may have a lobe narrower than alpha " + fmtNumber(a) + "; caustics by " +
                    sl.value("caustics", std::string("?"))
-             : a > 0 ? "no material has a lobe narrower than alpha " + fmtNumber(a) : "--sharp-alpha 0");
+          : a > 0 ? "no material has a lobe narrower than alpha " + fmtNumber(a)
+                  : "--sharp-alpha 0");
   }
   if (prep.contains("dropped_outside_view"))
     stage("view_cull", true, std::to_string(prep["dropped_outside_view"].get<size_t>()) + " lights dropped");
@@ -138,61 +148,75 @@ nlohmann::json iterationsJson(const RenderStats& st) {
   nlohmann::json list = nlohmann::json::array();
   double prepare = 0, total = 0;
   for (const IterationRecord& it : st.iterations) {
-    nlohmann::json e = {{"iteration", it.iteration}, {"spp", it.spp}, {"time_prepare", it.prepareSeconds},
-                        {"time_render", it.renderSeconds}, {"elapsed", it.elapsed}};
+    nlohmann::json e = {{"iteration", it.iteration},
+                        {"spp", it.spp},
+                        {"time_prepare", it.prepareSeconds},
+                        {"time_render", it.renderSeconds},
+                        {"elapsed", it.elapsed}};
     if (std::isfinite(it.relMse)) e["relmse"] = it.relMse;
     if (std::isfinite(it.meanRatio)) e["mean_luminance_ratio"] = it.meanRatio;
     list.push_back(e);
     prepare += it.prepareSeconds;
     total += it.prepareSeconds + it.renderSeconds;
   }
-  return {{"count", st.iterations.size()}, {"resumed", st.resumedIterations},
-          {"prepare_share", total > 0 ? prepare / total : 0.0}, {"per_iteration", list}};
+  return {{"count", st.iterations.size()},
+          {"resumed", st.resumedIterations},
+          {"prepare_share", total > 0 ? prepare / total : 0.0},
+          {"per_iteration", list}};
 }
 
 nlohmann::json runJson(const RunRecord& r) {
   const RenderStats& st = r.output->stats;
   const Scene& scene = *r.scene;
   int w = r.output->color.width, h = r.output->color.height;
-  double mrays = double(st.rays.cameraRays + st.rays.bounceRays + st.rays.shadowRays) / std::max(st.seconds, 1e-9) * 1e-6;
+  double mrays =
+      double(st.rays.cameraRays + st.rays.bounceRays + st.rays.shadowRays) / std::max(st.seconds, 1e-9) * 1e-6;
   nlohmann::json counters = nlohmann::json::object();
   const StatNames& names = r.integrator->statNames();
   for (size_t i = 0; i < names.sums.size(); ++i) counters[names.sums[i]] = st.rays.sum[i];
   for (size_t i = 0; i < names.maxima.size(); ++i) counters[names.maxima[i]] = st.rays.max[i];
-  nlohmann::json j = {
-      {"params", r.params},
-      {"time", {{"load", r.loadSeconds},
-                {"load_phases", {{"parse", scene.stats.timeParse}, {"images", scene.stats.timeImages},
-                                 {"meshes", scene.stats.timeMeshes}, {"lights", scene.stats.timeLights},
-                                 {"bvh", scene.stats.timeBvh}}},
-                {"prepare", r.prepareSeconds},
-                {"render", st.seconds}}},
-      {"many_light", r.prepare.is_null() ? nlohmann::json::object() : r.prepare},
-      {"counters", counters},
-      {"shadow_rays_per_pixel", double(st.rays.shadowRays) / double(std::max(1, w * h))},
-      {"samples", st.samples},
-      {"spp", st.spp},
-      {"non_finite_rejected", st.nonFinite},
-      {"rays", {{"camera", st.rays.cameraRays}, {"bounce", st.rays.bounceRays},
-                {"shadow", st.rays.shadowRays}, {"mrays_per_second", mrays}}},
-      {"scene", {{"triangles", scene.stats.triangles},
-                 {"skipped_degenerate", scene.stats.skippedDegenerate},
-                 {"skipped_non_finite", scene.stats.skippedNonFinite},
-                 {"emissive_triangles", scene.stats.emissiveTriangles},
-                 {"emissive_black_dropped", scene.stats.emissiveBlackDropped},
-                 {"textures", scene.textures.size()},
-                 {"texture_bytes", [&] {
-                    size_t b = 0;
-                    for (const Texture& t : scene.textures) b += t.bytes();
-                    return b;
-                  }()},
-                 {"punctual_lights", scene.stats.punctualLights}}},
-      {"light_sampler", lightSamplerJson(scene.lights)},
-      {"plan", planJson(scene, r.prepare)},
-      {"memory", {{"peak_rss", peakRssBytes()}}},
-      {"mean_luminance", r.output->color.meanLuminance()},
-      {"warnings", r.warnings},
-      {"output", r.outputPath}};
+  nlohmann::json j = {{"params", r.params},
+                      {"time",
+                       {{"load", r.loadSeconds},
+                        {"load_phases",
+                         {{"parse", scene.stats.timeParse},
+                          {"images", scene.stats.timeImages},
+                          {"meshes", scene.stats.timeMeshes},
+                          {"lights", scene.stats.timeLights},
+                          {"bvh", scene.stats.timeBvh}}},
+                        {"prepare", r.prepareSeconds},
+                        {"render", st.seconds}}},
+                      {"many_light", r.prepare.is_null() ? nlohmann::json::object() : r.prepare},
+                      {"counters", counters},
+                      {"shadow_rays_per_pixel", double(st.rays.shadowRays) / double(std::max(1, w * h))},
+                      {"samples", st.samples},
+                      {"spp", st.spp},
+                      {"non_finite_rejected", st.nonFinite},
+                      {"rays",
+                       {{"camera", st.rays.cameraRays},
+                        {"bounce", st.rays.bounceRays},
+                        {"shadow", st.rays.shadowRays},
+                        {"mrays_per_second", mrays}}},
+                      {"scene",
+                       {{"triangles", scene.stats.triangles},
+                        {"skipped_degenerate", scene.stats.skippedDegenerate},
+                        {"skipped_non_finite", scene.stats.skippedNonFinite},
+                        {"emissive_triangles", scene.stats.emissiveTriangles},
+                        {"emissive_black_dropped", scene.stats.emissiveBlackDropped},
+                        {"textures", scene.textures.size()},
+                        {"texture_bytes",
+                         [&] {
+                           size_t b = 0;
+                           for (const Texture& t : scene.textures) b += t.bytes();
+                           return b;
+                         }()},
+                        {"punctual_lights", scene.stats.punctualLights}}},
+                      {"light_sampler", lightSamplerJson(scene.lights)},
+                      {"plan", planJson(scene, r.prepare)},
+                      {"memory", {{"peak_rss", peakRssBytes()}}},
+                      {"mean_luminance", r.output->color.meanLuminance()},
+                      {"warnings", r.warnings},
+                      {"output", r.outputPath}};
   // The method's figures (pairs, MIS rounds, the cut, the clustering) at the top level.
   nlohmann::json own = r.integrator->report(st.rays, r.full);
   for (auto it = own.begin(); it != own.end(); ++it) j[it.key()] = it.value();

@@ -2,10 +2,9 @@
 // counts, warnings): the one place that builds it, for `render --stats`, studies and benches.
 #pragma once
 
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
-
-#include <nlohmann/json.hpp>
 
 #include "integrator/render.h"
 
@@ -20,7 +19,7 @@ struct RunRecord {
   double loadSeconds = 0, prepareSeconds = 0;
   std::vector<std::string> warnings;
   std::string outputPath;
-  bool full = false;       // costly diagnostics (the cut's bound slack)
+  bool full = false;  // costly diagnostics (the cut's bound slack)
 };
 
 // The light sampler of next-event estimation: which, why, and the tree's size.

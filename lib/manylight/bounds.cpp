@@ -29,9 +29,7 @@ float coneBoxBound(const Vec3& lo, const Vec3& hi, const Vec3& axis) {
 }
 }  // namespace
 
-float boxCosineBound(const Box3& b, const Vec3& x, const Vec3& axis) {
-  return coneBoxBound(b.lo - x, b.hi - x, axis);
-}
+float boxCosineBound(const Box3& b, const Vec3& x, const Vec3& axis) { return coneBoxBound(b.lo - x, b.hi - x, axis); }
 
 float boxCosineBoundToward(const Box3& b, const Vec3& x, const Vec3& axis) {
   return coneBoxBound(x - b.hi, x - b.lo, axis);
@@ -168,9 +166,7 @@ float stretchedCapMin(const Vec3& c, float gamma, float ax, float ay) {
   if (std::abs(double(c.z)) >= cg) return 1.0f;  // +z or -z inside the cap
   Frame f = Frame::fromNormal(c);
   glm::dvec3 A(1.0 / (double(ax) * ax), 1.0 / (double(ay) * ay), 1.0);
-  auto q = [&](const Vec3& u, const Vec3& v) {
-    return A.x * u.x * v.x + A.y * u.y * v.y + A.z * u.z * v.z;
-  };
+  auto q = [&](const Vec3& u, const Vec3& v) { return A.x * u.x * v.x + A.y * u.y * v.y + A.z * u.z * v.z; };
   double cc = q(c, c), c1 = q(c, f.t), c2 = q(c, f.b), e11 = q(f.t, f.t), e22 = q(f.b, f.b), e12 = q(f.t, f.b);
   double a0 = cg * cg * cc + sg * sg * 0.5 * (e11 + e22);
   double h1 = 2 * cg * sg * std::hypot(c1, c2);
@@ -193,8 +189,10 @@ bool halfVectorCone(const Vec3& wo, const Vec3& a, float gamma, Vec3* axis, floa
 float albedoBound(const ReflectionBsdf& b) {
   float d = maxComponent(b.diffuse);
   switch (b.model) {
-    case BsdfModel::Diffuse: return d;
-    case BsdfModel::Ward: return d + maxComponent(b.specular);
+    case BsdfModel::Diffuse:
+      return d;
+    case BsdfModel::Ward:
+      return d + maxComponent(b.specular);
     case BsdfModel::MetalRough: {
       float layer = 1.0f - std::min(b.f0Diffuse, b.f90Diffuse);
       float f0, f90;

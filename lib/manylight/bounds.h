@@ -144,9 +144,9 @@ float facingGap(const DirCone& a, const DirCone& b);
 // cosine-sine pairs (no acos/asin): the angular radius has sin = R/d, and the angle to an axis
 // has cos = dot and sin = |cross|, accurate at small angles where float acos is not.
 struct BoxView {
-  Vec3 dir{0, 0, 1};  // unit direction from x to the box centre
+  Vec3 dir{0, 0, 1};          // unit direction from x to the box centre
   float cosG = -1, sinG = 0;  // angular radius gamma
-  bool inside = true;          // x within the bounding sphere: every direction possible
+  bool inside = true;         // x within the bounding sphere: every direction possible
   static BoxView of(const Box3& b, const Vec3& x);
   float gamma() const { return inside ? kPi : float(std::atan2(sinG, cosG)); }
   // Half of the smallest angle between unit `axis` and the directions from x to the box

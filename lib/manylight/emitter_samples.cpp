@@ -7,9 +7,7 @@
 
 namespace vslcuts {
 
-size_t defaultEmitterSamples(const Scene& scene) {
-  return std::max<size_t>(4096, scene.lights.emissiveTris.size());
-}
+size_t defaultEmitterSamples(const Scene& scene) { return std::max<size_t>(4096, scene.lights.emissiveTris.size()); }
 
 size_t appendEmitterSamples(const Scene& scene, size_t count, uint64_t seed, float rMin, float rMax,
                             std::vector<VirtualLight>& out, float shrink) {
@@ -18,7 +16,8 @@ size_t appendEmitterSamples(const Scene& scene, size_t count, uint64_t seed, flo
   // The triangles' own power distribution: stratifying over the CDF of every light would spend
   // the samples that land on punctual lights (which enter the tree as themselves), so a scene
   // whose point lights carry most of the power kept almost none of its triangle samples.
-  const Distribution1D tris(std::vector<double>(ls.power.begin(), ls.power.begin() + ptrdiff_t(ls.emissiveTris.size())));
+  const Distribution1D tris(
+      std::vector<double>(ls.power.begin(), ls.power.begin() + ptrdiff_t(ls.emissiveTris.size())));
   if (tris.empty()) return 0;
   size_t added = 0;
   out.reserve(out.size() + count);

@@ -18,8 +18,8 @@
 // then bounds its emission by lum(I)); a spot light the same with the cone of its outer angle; a
 // directional light of irradiance E flux pi E at a far stand-in point (virtual_light.h). With
 // `--direct-env cut` the environment becomes `count` directional lights drawn by its own sampling density from a
-// randomly shifted Hammersley set (stratified in both dimensions): direction w_k with irradiance L(w_k) / (count pdf(w_k)), so their sum
-// f_x cos_x is the importance-sampled estimator of the environment's direct light. All have
+// randomly shifted Hammersley set (stratified in both dimensions): direction w_k with irradiance L(w_k) / (count
+// pdf(w_k)), so their sum f_x cos_x is the importance-sampled estimator of the environment's direct light. All have
 // radius 0 (points, also for the VSL kind: a point light is a point) and depth 0.
 #pragma once
 

@@ -15,8 +15,7 @@ namespace {
 class BruteGatherer : public Gatherer {
  public:
   const char* name() const override { return "brute"; }
-  Spectrum gather(const GatherContext& ctx, const ShadingPoint& x, Rng& rng, RayCounters& c,
-                  float*) const override {
+  Spectrum gather(const GatherContext& ctx, const ShadingPoint& x, Rng& rng, RayCounters& c, float*) const override {
     return gatherAll(ctx, x, rng, c);
   }
 };

@@ -40,23 +40,29 @@ class CutGatherer : public Gatherer {
       // The lights of a subtree then lie together in memory (the rebuilt subtrees and the
       // representatives of neighbouring cut nodes read neighbouring records).
       tree_->reorderLights(lights);
-      stats["tree"] = {{"nodes", tree_->stats().nodes}, {"depth", tree_->stats().depth},
-                       {"bytes_per_node", LightTree::bytesPerNode()}, {"leaf_lights", tree_->rebuiltSubtreeLights()},
-                       {"bytes_per_light", double(tree_->nodes().size() * LightTree::bytesPerNode()) /
-                                               double(ctx.lights->size()) + 2 * sizeof(uint32_t)},
-                       {"time_build", tree_->stats().seconds}};
+      stats["tree"] = {
+          {"nodes", tree_->stats().nodes},
+          {"depth", tree_->stats().depth},
+          {"bytes_per_node", LightTree::bytesPerNode()},
+          {"leaf_lights", tree_->rebuiltSubtreeLights()},
+          {"bytes_per_light", double(tree_->nodes().size() * LightTree::bytesPerNode()) / double(ctx.lights->size()) +
+                                  2 * sizeof(uint32_t)},
+          {"time_build", tree_->stats().seconds}};
       if (p_.cut.floorFraction > 0) {
         auto t0 = std::chrono::steady_clock::now();
         const bool known = p_.cut.floorMean >= 0;
         double mean = known ? double(p_.cut.floorMean) : probeMeanLuminance(ctx);
         cut_.floorLuminance = float(p_.cut.floorFraction * mean);
-        stats["threshold_floor"] = {{"fraction", p_.cut.floorFraction}, {"probe_mean_luminance", mean},
-                                    {"probed", !known}, {"luminance", cut_.floorLuminance},
-                                    {"time", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()}};
+        stats["threshold_floor"] = {
+            {"fraction", p_.cut.floorFraction},
+            {"probe_mean_luminance", mean},
+            {"probed", !known},
+            {"luminance", cut_.floorLuminance},
+            {"time", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()}};
       }
     } else {
-      stats["tree"] = {{"skipped", "at most " + std::to_string(p_.treeThreshold) +
-                                       " lights: every light is evaluated, no tree"}};
+      stats["tree"] = {
+          {"skipped", "at most " + std::to_string(p_.treeThreshold) + " lights: every light is evaluated, no tree"}};
     }
   }
 
@@ -91,18 +97,22 @@ class CutGatherer : public Gatherer {
     if (!tree_) return;
     double cuts = double(c.sum[cuts_]);
     uint64_t capped = c.sum[capped_];
-    nlohmann::json j = {{"average", cuts > 0 ? double(c.sum[nodes_]) / cuts : 0.0},
-                        {"max", c.max[largest_]},
-                        {"cuts", c.sum[cuts_]},
-                        {"capped", capped},
-                        {"capped_percent", cuts > 0 ? 100.0 * double(capped) / cuts : 0.0},
-                        {"capped_draws_per_capped_cut", capped > 0 ? double(c.sum[cappedDraws_]) / double(capped) : 0.0},
-                        {"over_default_cap_percent", cuts > 0 ? 100.0 * double(c.sum[overDefault_]) / cuts : 0.0},
-                        {"ended_by_threshold_percent", cuts > 0 ? 100.0 * (1.0 - double(capped) / cuts) : 0.0}};
+    nlohmann::json j = {
+        {"average", cuts > 0 ? double(c.sum[nodes_]) / cuts : 0.0},
+        {"max", c.max[largest_]},
+        {"cuts", c.sum[cuts_]},
+        {"capped", capped},
+        {"capped_percent", cuts > 0 ? 100.0 * double(capped) / cuts : 0.0},
+        {"capped_draws_per_capped_cut", capped > 0 ? double(c.sum[cappedDraws_]) / double(capped) : 0.0},
+        {"over_default_cap_percent", cuts > 0 ? 100.0 * double(c.sum[overDefault_]) / cuts : 0.0},
+        {"ended_by_threshold_percent", cuts > 0 ? 100.0 * (1.0 - double(capped) / cuts) : 0.0}};
     if (full && ctx.width > 0 && ctx.height > 0) {
       auto t0 = std::chrono::steady_clock::now();
       Slack s = slack(ctx, slackPixelsFor(ctx.lights->size()));
-      j["slack"] = {{"points", s.points}, {"refined_nodes", s.nodes}, {"median", s.median}, {"p90", s.p90},
+      j["slack"] = {{"points", s.points},
+                    {"refined_nodes", s.nodes},
+                    {"median", s.median},
+                    {"p90", s.p90},
                     {"time_slack", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()}};
     }
     out["cut"] = j;
@@ -158,7 +168,7 @@ class CutGatherer : public Gatherer {
             CutStats cs;
             auto eval = [&](uint32_t i) { return ctx.pair(i, x, rc); };
             float v = luminance(x.beta * (x.known + evaluateCut(*tree_, pt, ctx.kind->spherical(), q, eval, rng, cs,
-                                                                 luminance(x.known))));
+                                                                luminance(x.known))));
             if (std::isfinite(v) && v > 0) value[size_t(k)] += v;
           }
         }
@@ -180,8 +190,8 @@ class CutGatherer : public Gatherer {
     std::vector<float> ratios, exact(lights.size());
     for (int j = 0; j < n; ++j)
       for (int i = 0; i < n; ++i) {
-        Ray ray = scene.camera.generateRay((i + 0.5f) * ctx.width / n, (j + 0.5f) * ctx.height / n, ctx.width,
-                                           ctx.height);
+        Ray ray =
+            scene.camera.generateRay((i + 0.5f) * ctx.width / n, (j + 0.5f) * ctx.height / n, ctx.width, ctx.height);
         ShadingPoint x;
         if (!scene.intersect(ray, &x.si)) continue;
         // The reflection half only: a probe pixel is one receiver (a transmitting point's

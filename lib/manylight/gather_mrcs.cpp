@@ -158,7 +158,8 @@ MrcsClustering mrcsCluster(const std::vector<float>& columns, size_t rows, size_
   clusters = std::max<size_t>(clusters, 1);
   if (clusters >= m) {  // every light alone: brute force
     out.clusters.resize(m);
-    for (size_t j = 0; j < m; ++j) out.clusters[j].members = {uint32_t(j)}, out.clusters[j].representative = uint32_t(j);
+    for (size_t j = 0; j < m; ++j)
+      out.clusters[j].members = {uint32_t(j)}, out.clusters[j].representative = uint32_t(j);
     return out;
   }
   Columns c{columns, rows, std::vector<double>(m, 0.0)};
@@ -216,7 +217,8 @@ MrcsClustering mrcsCluster(const std::vector<float>& columns, size_t rows, size_
     std::vector<uint32_t> centres;
     for (size_t k = 0; k < c0; ++k) {
       double u = rng.uniformDouble() * acc;
-      size_t i = std::min<size_t>(size_t(std::upper_bound(cdf.begin(), cdf.end(), u) - cdf.begin()), nonzero.size() - 1);
+      size_t i =
+          std::min<size_t>(size_t(std::upper_bound(cdf.begin(), cdf.end(), u) - cdf.begin()), nonzero.size() - 1);
       centres.push_back(nonzero[i]);
     }
     std::sort(centres.begin(), centres.end());
@@ -479,8 +481,9 @@ class MrcsGatherer : public Gatherer {
                      {"clusters_with_near_field", withNear},
                      {"near_field_radius_mean", withNear ? nearRadiusSum / double(withNear) : 0.0}};
     if (m > 0 && cl.zeroColumns == m && clusters_.size() < m)
-      stats["warnings"].push_back("mrcs: all " + std::to_string(m) + " reduced columns are zero (no virtual light reaches the " +
-                                  std::to_string(R) + " sampled pixels): the clusters follow position and power alone");
+      stats["warnings"].push_back("mrcs: all " + std::to_string(m) +
+                                  " reduced columns are zero (no virtual light reaches the " + std::to_string(R) +
+                                  " sampled pixels): the clusters follow position and power alone");
   }
 
   // Per cluster: the members within the near radius of x are evaluated themselves (weight 1),

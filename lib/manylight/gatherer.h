@@ -15,12 +15,12 @@ struct GatherContext {
   const std::vector<VirtualLight>* lights = nullptr;
   const LightKind* kind = nullptr;
   bool randomizedKind = false;  // kind->randomized(), asked once
-  int maxDepth = -1;       // a light of depth j serves a point of depth k when j + k <= maxDepth
-  int pairSlot = 0;        // counter of light-pixel pairs (sum slot)
-  int width = 0, height = 0;  // the image (0 when not known)
+  int maxDepth = -1;            // a light of depth j serves a point of depth k when j + k <= maxDepth
+  int pairSlot = 0;             // counter of light-pixel pairs (sum slot)
+  int width = 0, height = 0;    // the image (0 when not known)
   uint64_t seed = 0;
   int threads = 0;
-  bool quiet = true;          // no progress bars for preparation phases
+  bool quiet = true;  // no progress bars for preparation phases
   // The shading points of one camera ray (its path through delta bounces), for gatherers that
   // look at the image before rendering (MRCS rows). No direct light is computed.
   std::function<void(const Ray&, RayCounters&, std::vector<ShadingPoint>&)> cameraPoints;
@@ -72,7 +72,8 @@ class Gatherer {
   // Once, after the kind's prepare, before rendering; figures go to `stats`. `lights` is the
   // set ctx.lights points to: a gatherer may reorder it (the cut puts it in its tree's leaf
   // order), and light indices mean positions in it from then on.
-  virtual void prepare(const GatherContext& /*ctx*/, std::vector<VirtualLight>& /*lights*/, nlohmann::json& /*stats*/) {}
+  virtual void prepare(const GatherContext& /*ctx*/, std::vector<VirtualLight>& /*lights*/, nlohmann::json& /*stats*/) {
+  }
   // Samples of one pixel evaluated together (gatherGroup); 1: each alone.
   virtual int sampleGroup() const { return 1; }
   // Indirect light at x, not weighted by x.beta; `aov` is null or the kAovSlots layer values of

@@ -7,7 +7,7 @@ namespace vslcuts {
 namespace {
 struct GatherNode {
   ReceiverBound rb;
-  float w = 0;      // sum of the points' weights (largest channel)
+  float w = 0;       // sum of the points' weights (largest channel)
   uint32_t rep = 0;  // representative point
   int32_t child[2] = {-1, -1};
   bool leaf() const { return child[0] < 0; }
@@ -57,8 +57,8 @@ struct Entry {
 }  // namespace
 
 Spectrum evaluateGroupCut(const LightTree& tree, const std::vector<GatherPoint>& points, bool spherical,
-                          const CutParams& p, const std::function<Spectrum(uint32_t, uint32_t)>& evalLight,
-                          Rng& rng, CutStats& stats, float known) {
+                          const CutParams& p, const std::function<Spectrum(uint32_t, uint32_t)>& evalLight, Rng& rng,
+                          CutStats& stats, float known) {
   if (tree.empty() || points.empty()) return Spectrum(0);
   known = std::isfinite(known) ? std::max(known, 0.0f) : 0.0f;
   std::vector<ReceiverBound> leafBounds(points.size());
@@ -107,8 +107,15 @@ Spectrum evaluateGroupCut(const LightTree& tree, const std::vector<GatherPoint>&
     if (LightTree::isLeaf(l.ref) && g[gi].leaf()) return;  // exact
     const LightTreeNode& n = *l.node;
     float diag = (spherical ? n.sphereBox : n.box).diagonal();
-    heap.push_back({g[gi].w * nodeBound(n, g[gi].rb, spherical), l.ref, gi, l.rep, l.lum, l.repLum, diag,
-                    {n.child[0], n.child[1]}, rv});
+    heap.push_back({g[gi].w * nodeBound(n, g[gi].rb, spherical),
+                    l.ref,
+                    gi,
+                    l.rep,
+                    l.lum,
+                    l.repLum,
+                    diag,
+                    {n.child[0], n.child[1]},
+                    rv});
     std::push_heap(heap.begin(), heap.end());
   };
   {
@@ -135,9 +142,9 @@ Spectrum evaluateGroupCut(const LightTree& tree, const std::vector<GatherPoint>&
     // wider than the lights, or when their normals or mirror directions differ by more than
     // 0.1 rad (points on different surfaces: the merged receiver bound is what is loose).
     constexpr float kConeSplit = 0.1f;
-    bool splitGather = lightLeaf || (!gn.leaf() && (gn.rb.points.diagonal() > top.diagonal ||
-                                                    gn.rb.normals.angle() > kConeSplit ||
-                                                    gn.rb.mirrors.angle() > kConeSplit));
+    bool splitGather =
+        lightLeaf || (!gn.leaf() && (gn.rb.points.diagonal() > top.diagonal || gn.rb.normals.angle() > kConeSplit ||
+                                     gn.rb.mirrors.angle() > kConeSplit));
     for (int c = 0; c < 2; ++c) {
       int32_t li = splitGather ? top.light : top.child[c];
       int32_t gi = splitGather ? gn.child[c] : top.gather;

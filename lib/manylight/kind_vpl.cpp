@@ -18,9 +18,9 @@ class VplKind : public LightKind {
   void prepare(const Scene& scene, std::vector<VirtualLight>& lights, nlohmann::json& stats) override {
     if (p_.emitsDiffuseOnly()) {
       // A thin wall's transmission half has no diffuse lobe: as a diffuse emitter it is black.
-      lights.erase(std::remove_if(lights.begin(), lights.end(),
-                                  [](const VirtualLight& l) { return l.bsdf.complementFresnel; }),
-                   lights.end());
+      lights.erase(
+          std::remove_if(lights.begin(), lights.end(), [](const VirtualLight& l) { return l.bsdf.complementFresnel; }),
+          lights.end());
       for (VirtualLight& l : lights) l.bsdf = ReflectionBsdf::lambert(l.bsdf.diffuse);
     }
     clamp_ = p_.clamp;
@@ -41,7 +41,7 @@ class VplKind : public LightKind {
   }
 
   Spectrum eval(const VirtualLight& l, const ShadingPoint& x, Rng&, RayCounters&) const override {
-    if (l.emitter != EmitterKind::Surface) return emitterContribution(l, x);  // punctual: exact
+    if (l.emitter != EmitterKind::Surface) return emitterContribution(l, x);     // punctual: exact
     if (l.depth == 0) return vplContribution(l, x.si.p, x.frame, x.bsdf, x.wo);  // direct light: exact
     if (p_.clampMode == ClampMode::Geometry) {
       // Kollig-Keller: the geometry term G = cos_x cos_l / d^2 is clamped to b.

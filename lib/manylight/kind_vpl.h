@@ -30,8 +30,8 @@ constexpr float kProgressiveClampDistance = 0.01f;
 
 struct VplParams {
   ClampMode clampMode = ClampMode::Term;
-  float clamp = 0;          // 0: automatic
-  float clampDistance = 0;  // in scene diagonals; 0: the mode's default (above)
+  float clamp = 0;                      // 0: automatic
+  float clampDistance = 0;              // in scene diagonals; 0: the mode's default (above)
   std::optional<bool> diffuseEmission;  // unset: the mode's default
   // The light set is one iteration of a progressive render: sets the two defaults above (the
   // dropped glossy emission would be a bias that no number of iterations removes).

@@ -1,14 +1,14 @@
 #include "manylight/knn.h"
 
-#include "core/interrupt.h"
-
-#include <flann/flann.hpp>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 #include <tbb/parallel_sort.h>
 #include <tbb/task_arena.h>
 
 #include <algorithm>
+#include <flann/flann.hpp>
+
+#include "core/interrupt.h"
 
 namespace vslcuts {
 
@@ -60,8 +60,7 @@ std::vector<float> kthNeighbourDistances(const std::vector<Vec3>& points, int k,
       sp.cores = 1;
       index.knnSearch(q, mi, md, size_t(kk), sp);
       // Sorted squared distances; the query itself is one of the zero-distance entries.
-      for (size_t i = 0; i < m; ++i)
-        out[uint32_t(keyed[r.begin() + i])] = std::sqrt(std::max(0.0f, md[i][kk - 1]));
+      for (size_t i = 0; i < m; ++i) out[uint32_t(keyed[r.begin() + i])] = std::sqrt(std::max(0.0f, md[i][kk - 1]));
     });
   });
   checkInterrupt("the k-nearest-neighbour search");

@@ -12,10 +12,9 @@
 
 #include <functional>
 #include <memory>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
-
-#include <nlohmann/json.hpp>
 
 #include "core/counters.h"
 #include "core/rng.h"
@@ -29,10 +28,10 @@ struct ShadingPoint {
   SurfaceInteraction si;
   ReflectionBsdf bsdf;
   Frame frame;
-  Vec3 wo;        // local
-  Spectrum beta;  // path throughput from the camera
-  Spectrum known;  // direct light + emission there (not weighted): what a cut threshold already sees
-  int depth;      // 1 at the first hit
+  Vec3 wo;                   // local
+  Spectrum beta;             // path throughput from the camera
+  Spectrum known;            // direct light + emission there (not weighted): what a cut threshold already sees
+  int depth;                 // 1 at the first hit
   bool transmitted = false;  // the transmission half of a transmitting point (frame turned over)
   // Keys the random numbers of each light's evaluation here (GatherContext::pairWith), so that a
   // pair's estimate does not depend on which gatherer asks, in which order, or how often.

@@ -18,8 +18,7 @@ namespace {
 constexpr int kMaxLightDepth = 1024;
 
 // One light path; returns the rays it traced.
-uint64_t tracePath(const Scene& scene, const LightTraceParams& p, uint64_t pathIndex,
-                   std::vector<VirtualLight>& out) {
+uint64_t tracePath(const Scene& scene, const LightTraceParams& p, uint64_t pathIndex, std::vector<VirtualLight>& out) {
   Rng rng = Rng::forKey(p.seed ^ 0x6c696768745f7472ULL, pathIndex);
   EmissionSample es;
   float ul = rng.uniform();

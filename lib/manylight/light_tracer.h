@@ -46,7 +46,7 @@ struct LightTraceParams {
 
 struct VirtualLightSet {
   std::vector<VirtualLight> lights;
-  uint64_t paths = 0;      // light paths traced (the flux normaliser)
+  uint64_t paths = 0;  // light paths traced (the flux normaliser)
   uint64_t rays = 0;
   double seconds = 0;
   bool anyGlossy = false;  // some light has a non-Lambertian lobe

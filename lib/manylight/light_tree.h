@@ -9,8 +9,8 @@
 // along the widest axis) and not stored: node() rebuilds them from their lights, so only the
 // nodes above them take memory. Each node keeps the box of
 // light centres, the normal cone, the flux, r_min/r_max of its spheres, bounds of its lights'
-// flux-weighted emission bounds (diffuse and glossy), the cone of glossy lobe axes, and a representative drawn from its children's in
-// proportion to luminous flux (so a node is an unbiased estimator of its subtree over builds).
+// flux-weighted emission bounds (diffuse and glossy), the cone of glossy lobe axes, and a representative drawn from its
+// children's in proportion to luminous flux (so a node is an unbiased estimator of its subtree over builds).
 #pragma once
 
 #include <cstdint>
@@ -22,10 +22,10 @@
 namespace vslcuts {
 
 struct LightTreeNode {
-  Box3 box;            // light centres
-  Box3 sphereBox;      // the lights' spheres (centres grown by each radius; = box for points)
-  DirCone normals;     // light normals
-  float lum = 0;       // luminance of the lights' flux
+  Box3 box;         // light centres
+  Box3 sphereBox;   // the lights' spheres (centres grown by each radius; = box for points)
+  DirCone normals;  // light normals
+  float lum = 0;    // luminance of the lights' flux
   // Luminance of the representative's flux: the estimate's scale lum / repLum, kept in the node
   // the cut has just loaded (reading it from the light array would cost a cache miss per evaluation).
   float repLum = 0;
@@ -38,9 +38,9 @@ struct LightTreeNode {
   // (pi r_i^2) with rho_i a bound of light i's directional albedo (the sphere bounds, lightcut.h).
   float emitDiffuseArea = 0, albedoArea = 0;
   GlossyLobe emitGlossArea;
-  DirCone lobeAxes;       // mirror directions of the glossy lights' incident directions
-  DirCone inDirs;         // the glossy lights' incident directions (for the Fresnel bound)
-  uint32_t rep = 0;    // representative light
+  DirCone lobeAxes;             // mirror directions of the glossy lights' incident directions
+  DirCone inDirs;               // the glossy lights' incident directions (for the Fresnel bound)
+  uint32_t rep = 0;             // representative light
   int32_t child[2] = {-1, -1};  // node references (LightTree: stored >= 0, rebuilt or lights < 0)
 };
 
@@ -167,10 +167,10 @@ class LightTree {
   std::vector<LightTreeNode> nodes_;
   int32_t root_ = 0;
   int rebuiltSubtreeLights_ = 1;
-  std::vector<float> lum_;  // per light: its weight (luminance of the flux, x R^2 when directional)
+  std::vector<float> lum_;       // per light: its weight (luminance of the flux, x R^2 when directional)
   std::vector<uint32_t> order_;  // leaf position -> light (empty once the lights are in leaf order)
   bool inLeafOrder_ = false;
-  uint64_t id_ = 0;  // tags this tree's entries in the rebuilt-node cache
+  uint64_t id_ = 0;              // tags this tree's entries in the rebuilt-node cache
   std::vector<uint8_t> glossy_;  // build only: the light's lobe has a glossy part
   float c2_ = 1;
   float far_ = 1;  // farLightDistance of the scene: a directional light's weight is lum R^2

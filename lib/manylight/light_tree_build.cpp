@@ -13,8 +13,8 @@
 
 namespace vslcuts {
 
-using light_tree_detail::SplitCost;
 using light_tree_detail::mergeNodes;
+using light_tree_detail::SplitCost;
 
 namespace {
 constexpr int kBins = 12;
@@ -56,8 +56,8 @@ DirCone ritterCone(size_t m, Get get) {
 }
 }  // namespace
 
-LightTree::LightTree(const std::vector<VirtualLight>& lights, float diag, uint64_t seed,
-                     LightTreeBuild method, int rebuiltSubtreeLights)
+LightTree::LightTree(const std::vector<VirtualLight>& lights, float diag, uint64_t seed, LightTreeBuild method,
+                     int rebuiltSubtreeLights)
     : lights_(&lights), id_(light_tree_detail::newTreeId()), seed_(seed) {
   checkInterrupt("the light tree build");
   auto t0 = std::chrono::steady_clock::now();
@@ -163,8 +163,7 @@ size_t LightTree::splitRange(std::vector<uint32_t>& idx, size_t begin, size_t en
   // emitters: glossy clusters then keep narrow lobe-axis cones and their falloff bounds bite.
   const std::function<bool(uint32_t)> firstSplits[] = {
       [&](uint32_t i) { return L[i].emitter == EmitterKind::Directional; },
-      [&](uint32_t i) { return L[i].emitter != EmitterKind::Surface; },
-      [&](uint32_t i) { return glossy_[i] != 0; }};
+      [&](uint32_t i) { return L[i].emitter != EmitterKind::Surface; }, [&](uint32_t i) { return glossy_[i] != 0; }};
   bool separated = false;
   for (const auto& kind : firstSplits) {
     size_t n = size_t(std::count_if(idx.begin() + begin, idx.begin() + end, kind));

@@ -110,18 +110,21 @@ int bestSmallSplit(const SplitItem* items, int n, double c2, bool glossy, int* o
     std::sort(o, o + n, [&](int a, int b) {
       const SplitItem &x = items[a], &y = items[b];
       auto key = [&](const SplitItem& t) {
-        return std::make_tuple(axis < 3 ? t.p[axis] : t.dir[axis - 3], t.p.x, t.p.y, t.p.z, t.radius, t.lum,
-                               t.dir.x, t.dir.y, t.dir.z);
+        return std::make_tuple(axis < 3 ? t.p[axis] : t.dir[axis - 3], t.p.x, t.p.y, t.p.z, t.radius, t.lum, t.dir.x,
+                               t.dir.y, t.dir.z);
       };
       return key(x) < key(y);
     });
     double c;
-    int mid = cheapestSplit(n, c2, [&](int k, Box3* b, Vec3* dir, double* l) {
-      const SplitItem& t = items[o[k]];
-      *b = Box3{t.p, t.p}.grown(t.radius);
-      *dir = t.dir;
-      *l = t.lum;
-    }, &c);
+    int mid = cheapestSplit(
+        n, c2,
+        [&](int k, Box3* b, Vec3* dir, double* l) {
+          const SplitItem& t = items[o[k]];
+          *b = Box3{t.p, t.p}.grown(t.radius);
+          *dir = t.dir;
+          *l = t.lum;
+        },
+        &c);
     if (c < bestCost) {
       bestCost = c, best = mid;
       if (order) std::copy(o, o + n, order);
@@ -190,7 +193,8 @@ void LightTree::leaf(uint32_t i, Leaf& out) const {
     case EmitterKind::Directional:
       // Every receiver's exact direction -n meets the box around the stand-in (virtual_light.h);
       // the margin covers the float rounding of coordinates of the stand-in's magnitude.
-      n.box = n.box.grown(0.5f * std::sqrt(c2_) * 1.001f + 4e-7f * (std::abs(l.p.x) + std::abs(l.p.y) + std::abs(l.p.z)));
+      n.box =
+          n.box.grown(0.5f * std::sqrt(c2_) * 1.001f + 4e-7f * (std::abs(l.p.x) + std::abs(l.p.y) + std::abs(l.p.z)));
       break;
   }
   n.sphereBox = n.box.grown(l.radius);

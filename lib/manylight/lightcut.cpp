@@ -169,8 +169,8 @@ struct HeapItem {
 }  // namespace
 
 Spectrum evaluateCut(const LightTree& tree, const CutPoint& pt, bool spherical, const CutParams& p,
-                     const std::function<Spectrum(uint32_t)>& evalLight, Rng& rng, CutStats& stats,
-                     float known, std::vector<std::pair<int32_t, float>>* refined) {
+                     const std::function<Spectrum(uint32_t)>& evalLight, Rng& rng, CutStats& stats, float known,
+                     std::vector<std::pair<int32_t, float>>* refined) {
   if (tree.empty()) return Spectrum(0);
   ReceiverBound rb = receiverBound(pt);
   thread_local std::vector<Entry> entries;
@@ -205,8 +205,7 @@ Spectrum evaluateCut(const LightTree& tree, const CutPoint& pt, bool spherical, 
     }
   }
   while (!heap.empty() && int(cutSize) < p.maxCut) {
-    if (!(heap.front().bound > p.error * std::max(known + std::max(luminance(total), 0.0f), p.floorLuminance)))
-      break;
+    if (!(heap.front().bound > p.error * std::max(known + std::max(luminance(total), 0.0f), p.floorLuminance))) break;
     std::pop_heap(heap.begin(), heap.end());
     const Entry top = entries[heap.back().entry];
     heap.pop_back();
@@ -292,7 +291,8 @@ void cutSlack(const LightTree& tree, const CutPoint& pt, bool spherical, const C
   CutParams q = p;
   q.stochastic = false;
   Rng rng(0, 0);
-  evaluateCut(tree, pt, spherical, q, [&](uint32_t i) { return Spectrum(exact[i]); }, rng, cs, 0.0f, &refined);
+  evaluateCut(
+      tree, pt, spherical, q, [&](uint32_t i) { return Spectrum(exact[i]); }, rng, cs, 0.0f, &refined);
   for (const auto& [node, bound] : refined)
     if (of(node) > 0) ratios->push_back(float(double(bound) / of(node)));
 }

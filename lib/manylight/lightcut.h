@@ -61,7 +61,7 @@ struct CutParams {
 
 struct CutStats {
   uint64_t cuts = 0, cutNodes = 0, maxCutSize = 0, evaluations = 0;
-  uint64_t capped = 0;  // cuts that stopped at maxCut with a bound still above the threshold
+  uint64_t capped = 0;       // cuts that stopped at maxCut with a bound still above the threshold
   uint64_t cappedDraws = 0;  // lights drawn for the unresolved nodes of capped cuts (sampleCapped)
 };
 
@@ -78,8 +78,7 @@ struct CutPoint {
 // the whole of what the pixel sees there, as Lightcuts does with direct light in its tree.
 // `refined`, when given, receives (node, bound) of every node the cut refined.
 Spectrum evaluateCut(const LightTree& tree, const CutPoint& pt, bool spherical, const CutParams& p,
-                     const std::function<Spectrum(uint32_t)>& evalLight, Rng& rng, CutStats& stats,
-                     float known = 0.0f,
+                     const std::function<Spectrum(uint32_t)>& evalLight, Rng& rng, CutStats& stats, float known = 0.0f,
                      std::vector<std::pair<int32_t, float>>* refined = nullptr);
 
 // Slack of the bounds at one shading point: runs the cut with every light's exact unoccluded
@@ -96,9 +95,9 @@ struct ReceiverBound {
   Box3 points;
   DirCone normals, mirrors, wos;  // world
   LobeBound lobe;
-  float albedo = 0;        // bound of the directional albedo
+  float albedo = 0;          // bound of the directional albedo
   bool anisotropic = false;  // one point with an anisotropic lobe: the two-alpha bound
-  Frame frame;             // that point's shading frame
+  Frame frame;               // that point's shading frame
 };
 ReceiverBound receiverBound(const CutPoint& pt);
 ReceiverBound merge(const ReceiverBound& a, const ReceiverBound& b);
@@ -116,15 +115,15 @@ ReceiverBound merge(const ReceiverBound& a, const ReceiverBound& b);
 // the normals, `normalJoint` the whole product through the same angle, so
 //   m e <= min( min(mD eD, jointDD) + mD eG + mG e,  normalJoint ).
 struct NodeBoundTerms {
-  float mD = 0, mG = 0;  // M_x: receiver f cos over the directions to the node (diffuse, glossy)
-  float g = 0;           // |Omega| / (pi r^2) (spheres) or 1 / d^2 (points), maximum
-  float eD = 0, eG = 0;  // sum_i lum(Phi_i) M_l,i (diffuse, glossy emission)
+  float mD = 0, mG = 0;      // M_x: receiver f cos over the directions to the node (diffuse, glossy)
+  float g = 0;               // |Omega| / (pi r^2) (spheres) or 1 / d^2 (points), maximum
+  float eD = 0, eG = 0;      // sum_i lum(Phi_i) M_l,i (diffuse, glossy emission)
   float jointDD = kInf;      // bound of mD eD from the normals' gap (tight: a closed form)
   float normalJoint = kInf;  // bound of the whole m e from the normals' gap (two branches)
-  float rhoX = 0;        // receiver directional albedo bound
-  float eArea = 0;       // sum_i lum(Phi_i) M_l,i / (pi r_i^2)
-  float albedoArea = 0;  // sum_i lum(Phi_i) rho_i / (pi r_i^2)
-  bool spherical = false;  // the area terms apply (spheres only, r_min > 0)
+  float rhoX = 0;            // receiver directional albedo bound
+  float eArea = 0;           // sum_i lum(Phi_i) M_l,i / (pi r_i^2)
+  float albedoArea = 0;      // sum_i lum(Phi_i) rho_i / (pi r_i^2)
+  bool spherical = false;    // the area terms apply (spheres only, r_min > 0)
   float combine() const;
 };
 NodeBoundTerms nodeBoundTerms(const LightTreeNode& n, const ReceiverBound& rb, bool spherical);

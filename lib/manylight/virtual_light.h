@@ -24,14 +24,14 @@ enum class EmitterKind : uint8_t {
 };
 
 struct VirtualLight {
-  Vec3 p;             // position
-  Frame frame;        // shading frame at the light (n = frame.n, on the side the path came from)
-  Vec3 wIn;           // incident direction in the local frame, pointing back along the path
-  ReflectionBsdf bsdf;          // BSDF at the light
-  Spectrum flux{0};   // path throughput / number of light paths, W
-  Vec3 ng;            // geometric normal on the path's side (shadow-ray offsets; 0: no offset)
-  float radius = 0;   // VSL radius (0 for a VPL)
-  uint16_t depth = 0; // scattering vertices on the light path up to this one (1 = first hit)
+  Vec3 p;               // position
+  Frame frame;          // shading frame at the light (n = frame.n, on the side the path came from)
+  Vec3 wIn;             // incident direction in the local frame, pointing back along the path
+  ReflectionBsdf bsdf;  // BSDF at the light
+  Spectrum flux{0};     // path throughput / number of light paths, W
+  Vec3 ng;              // geometric normal on the path's side (shadow-ray offsets; 0: no offset)
+  float radius = 0;     // VSL radius (0 for a VPL)
+  uint16_t depth = 0;   // scattering vertices on the light path up to this one (1 = first hit)
   EmitterKind emitter = EmitterKind::Surface;
 };
 

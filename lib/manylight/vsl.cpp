@@ -92,8 +92,7 @@ Spectrum vslContribution(const VirtualLight& l, const Vec3& x, const Frame& fx, 
       double nm = -double(glm::dot(fx.n, nl));
       double integral = A * cx * cl + B * (nm - cx * cl);
       if (stats) ++stats->closedForm;
-      return l.flux * (l.bsdf.diffuse * bx.diffuse) *
-             float(kInvPi * kInvPi * integral / (kPi * r * r));
+      return l.flux * (l.bsdf.diffuse * bx.diffuse) * float(kInvPi * kInvPi * integral / (kPi * r * r));
     }
   }
   Frame coneFrame = Frame::fromNormal(cone.axis);

@@ -59,8 +59,7 @@ Spectrum vplContribution(const VirtualLight& l, const Vec3& x, const Frame& fx, 
 
 // The VSL estimate (unbiased for the cone integral), visibility excluded.
 Spectrum vslContribution(const VirtualLight& l, const Vec3& x, const Frame& fx, const ReflectionBsdf& bx,
-                         const Vec3& woLocal, const VslParams& params, Rng& rng,
-                         VslStats* stats = nullptr);
+                         const Vec3& woLocal, const VslParams& params, Rng& rng, VslStats* stats = nullptr);
 
 // Number of MIS rounds for a pair: more when both lobes are sharp compared with the cone.
 int vslRounds(const ReflectionBsdf& bx, const ReflectionBsdf& bl, double thetaMax, const VslParams& params);

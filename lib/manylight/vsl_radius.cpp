@@ -7,8 +7,7 @@
 
 namespace vslcuts {
 
-RadiusStats assignVslRadii(std::vector<VirtualLight>& lights, const VslRadiusParams& p,
-                           float diag, int threads) {
+RadiusStats assignVslRadii(std::vector<VirtualLight>& lights, const VslRadiusParams& p, float diag, int threads) {
   auto t0 = std::chrono::steady_clock::now();
   RadiusStats st;
   st.rMin = (p.rMin > 0 ? p.rMin : 1e-4f * diag) * p.shrink;

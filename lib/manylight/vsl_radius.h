@@ -19,7 +19,7 @@ constexpr float kProgressiveRadiusScale = 0.5f;
 
 struct VslRadiusParams {
   int k = 10;
-  float scale = 0;  // 0: the mode's default, 1 for one light set, kProgressiveRadiusScale when progressive
+  float scale = 0;           // 0: the mode's default, 1 for one light set, kProgressiveRadiusScale when progressive
   bool progressive = false;  // the light set is one iteration of a progressive render
   float resolvedScale() const { return scale > 0 ? scale : progressive ? kProgressiveRadiusScale : 1.0f; }
   float rMin = 0;  // 0: 1e-4 x scene diagonal
@@ -34,7 +34,7 @@ struct RadiusStats {
   double seconds = 0;
 };
 
-RadiusStats assignVslRadii(std::vector<VirtualLight>& lights, const VslRadiusParams& p,
-                           float sceneDiagonal, int threads = 0);
+RadiusStats assignVslRadii(std::vector<VirtualLight>& lights, const VslRadiusParams& p, float sceneDiagonal,
+                           int threads = 0);
 
 }  // namespace vslcuts

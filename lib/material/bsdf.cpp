@@ -8,9 +8,7 @@ namespace {
 
 // Ward half-vector density in solid angle of h (Walter 2005, "Notes on the Ward BRDF"):
 // p(h) = exp(-tan^2(theta_h) (cos^2 phi / ax^2 + sin^2 phi / ay^2)) / (pi ax ay cos^3 theta_h).
-float wardExponent(const Vec3& h, float ax, float ay) {
-  return (sqr(h.x / ax) + sqr(h.y / ay)) / sqr(h.z);
-}
+float wardExponent(const Vec3& h, float ax, float ay) { return (sqr(h.x / ax) + sqr(h.y / ay)) / sqr(h.z); }
 float wardHalfPdf(const Vec3& h, float ax, float ay) {
   if (h.z <= 0) return 0;
   return std::exp(-wardExponent(h, ax, ay)) / (kPi * ax * ay * h.z * h.z * h.z);
@@ -36,7 +34,7 @@ ReflectionBsdf ReflectionBsdf::ward(const Spectrum& rhoD, const Spectrum& rhoS, 
 }
 
 ReflectionBsdf ReflectionBsdf::metalRough(const Spectrum& base, float metallic, float ax, float ay,
-                      const Spectrum& dielectricF0, float dielectricF90) {
+                                          const Spectrum& dielectricF0, float dielectricF90) {
   ReflectionBsdf b;
   b.model = BsdfModel::MetalRough;
   metallic = clampf(metallic, 0, 1);
@@ -57,8 +55,8 @@ ReflectionBsdf ReflectionBsdf::metalRough(const Spectrum& base, float metallic, 
   return b;
 }
 
-SurfaceBsdf SurfaceBsdf::gltf(const Spectrum& base, float metallic, float ax, float ay,
-                              const Spectrum& dielectricF0, float dielectricF90, float transmission) {
+SurfaceBsdf SurfaceBsdf::gltf(const Spectrum& base, float metallic, float ax, float ay, const Spectrum& dielectricF0,
+                              float dielectricF90, float transmission) {
   transmission = clampf(transmission, 0, 1);
   SurfaceBsdf s(ReflectionBsdf::metalRough(base, metallic, ax, ay, dielectricF0, dielectricF90));
   if (transmission > 0) {
@@ -127,9 +125,12 @@ void ReflectionBsdf::fresnelRange(float* f0, float* f90v) const {
 
 bool ReflectionBsdf::hasNonDelta() const {
   switch (model) {
-    case BsdfModel::Diffuse: return !vslcuts::isBlack(diffuse);
-    case BsdfModel::Ward: return true;
-    case BsdfModel::MetalRough: return alphaX > 0 || !vslcuts::isBlack(diffuse);
+    case BsdfModel::Diffuse:
+      return !vslcuts::isBlack(diffuse);
+    case BsdfModel::Ward:
+      return true;
+    case BsdfModel::MetalRough:
+      return alphaX > 0 || !vslcuts::isBlack(diffuse);
   }
   return false;
 }
@@ -348,8 +349,10 @@ bool ReflectionBsdf::sampleWith(const Spectrum& T, const Vec3& wo, float uc, con
 
 Spectrum ReflectionBsdf::albedoApprox(float cosO) const {
   switch (model) {
-    case BsdfModel::Diffuse: return diffuse;
-    case BsdfModel::Ward: return diffuse + specular;
+    case BsdfModel::Diffuse:
+      return diffuse;
+    case BsdfModel::Ward:
+      return diffuse + specular;
     case BsdfModel::MetalRough: {
       float tO = 1.0f - schlick(f0Diffuse, f90Diffuse, cosO);
       return diffuse * tO + specularFresnel(cosO);

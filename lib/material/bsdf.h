@@ -58,7 +58,7 @@ struct ReflectionBsdf {
   // glTF: base colour, metallic, GGX alphas, dielectric F0 (RGB, already times specularFactor)
   // and dielectric F90 (specularFactor, or 0 when ior = 1).
   static ReflectionBsdf metalRough(const Spectrum& base, float metallic, float alphaX, float alphaY,
-                         const Spectrum& dielectricF0, float dielectricF90);
+                                   const Spectrum& dielectricF0, float dielectricF90);
 
   bool hasDeltaLobe() const { return model == BsdfModel::MetalRough && alphaX == 0; }
   // A specular lobe (Ward's or GGX's, not a delta) narrower than alpha `sharpAlpha` along both
@@ -99,9 +99,7 @@ struct ReflectionBsdf {
   // A thin wall's transmission of tint T: its straight-through weight T (1 - F(c)) with the
   // layer's scalar Fresnel, and its lobe as a reflection (the GGX lobe of these alphas with that
   // complementary Fresnel), for wi mirrored through the surface.
-  Spectrum transmittance(const Spectrum& T, float c) const {
-    return T * (1.0f - schlick(f0Diffuse, f90Diffuse, c));
-  }
+  Spectrum transmittance(const Spectrum& T, float c) const { return T * (1.0f - schlick(f0Diffuse, f90Diffuse, c)); }
   ReflectionBsdf mirroredTransmission(const Spectrum& T) const;
   // The same with a thin-walled transmission lobe of tint T below the surface (SurfaceBsdf).
   Spectrum evalWith(const Spectrum& T, const Vec3& wo, const Vec3& wi) const;

@@ -21,7 +21,8 @@ SurfaceBsdf evalMaterial(const Material& m, const std::vector<Texture>& textures
   if (m.baseColorTex.valid()) base *= Spectrum(textures[m.baseColorTex.index].sample(m.baseColorTex.uv(uv)));
   float metallic = m.metallic, roughness = m.roughness;
   if (m.metallicRoughnessTex.valid()) {
-    Vec4 t = textures[m.metallicRoughnessTex.index].sample(m.metallicRoughnessTex.uv(uv));  // glTF: G = roughness, B = metallic
+    Vec4 t = textures[m.metallicRoughnessTex.index].sample(
+        m.metallicRoughnessTex.uv(uv));  // glTF: G = roughness, B = metallic
     roughness *= t.y;
     metallic *= t.z;
   }

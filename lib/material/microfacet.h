@@ -28,9 +28,7 @@ struct GgxDistribution {
   // Height-correlated masking-shadowing.
   float G2(const Vec3& wo, const Vec3& wi) const { return 1.0f / (1.0f + lambda(wo) + lambda(wi)); }
   // Density of visible normals for wo (wo.z > 0): G1(wo) max(0, wo.h) D(h) / wo.z.
-  float visibleD(const Vec3& wo, const Vec3& h) const {
-    return G1(wo) * std::max(0.0f, glm::dot(wo, h)) * D(h) / wo.z;
-  }
+  float visibleD(const Vec3& wo, const Vec3& h) const { return G1(wo) * std::max(0.0f, glm::dot(wo, h)) * D(h) / wo.z; }
   Vec3 sampleVisibleNormal(const Vec3& wo, const Vec2& u) const;
 };
 

@@ -7,14 +7,16 @@ namespace vslcuts {
 namespace {
 int wrapIndex(int i, int n, Wrap w) {
   switch (w) {
-    case Wrap::Clamp: return std::min(std::max(i, 0), n - 1);
+    case Wrap::Clamp:
+      return std::min(std::max(i, 0), n - 1);
     case Wrap::Mirror: {
       int period = 2 * n;
       int m = ((i % period) + period) % period;
       return m < n ? m : period - 1 - m;
     }
     case Wrap::Repeat:
-    default: return ((i % n) + n) % n;
+    default:
+      return ((i % n) + n) % n;
   }
 }
 }  // namespace
@@ -71,8 +73,8 @@ Vec4 Texture::sample(const Vec2& uv) const {
   if (nearest) return texel(int(std::floor(x + 0.5f)), int(std::floor(y + 0.5f)));
   int x0 = int(std::floor(x)), y0 = int(std::floor(y));
   float fx = x - x0, fy = y - y0;
-  return (1 - fx) * (1 - fy) * texel(x0, y0) + fx * (1 - fy) * texel(x0 + 1, y0) +
-         (1 - fx) * fy * texel(x0, y0 + 1) + fx * fy * texel(x0 + 1, y0 + 1);
+  return (1 - fx) * (1 - fy) * texel(x0, y0) + fx * (1 - fy) * texel(x0 + 1, y0) + (1 - fx) * fy * texel(x0, y0 + 1) +
+         fx * fy * texel(x0 + 1, y0 + 1);
 }
 
 }  // namespace vslcuts

@@ -36,8 +36,8 @@ bool bsdfSampleForMis(const SurfaceInteraction& si, const SurfaceBsdf& bsdf, con
 }
 }  // namespace
 
-Spectrum sampleDirect(const Scene& scene, const SurfaceInteraction& si, const SurfaceBsdf& bsdf,
-                      const Frame& frame, const Vec3& wo, Sampler& rng, RayCounters& counters) {
+Spectrum sampleDirect(const Scene& scene, const SurfaceInteraction& si, const SurfaceBsdf& bsdf, const Frame& frame,
+                      const Vec3& wo, Sampler& rng, RayCounters& counters) {
   LightSample ls;
   float ul = rng.get1D();
   Vec2 u = rng.get2D();
@@ -45,8 +45,8 @@ Spectrum sampleDirect(const Scene& scene, const SurfaceInteraction& si, const Su
   return lightSampleEstimate(scene, si, bsdf, frame, wo, ls, counters);
 }
 
-Spectrum directLighting(const Scene& scene, const SurfaceInteraction& si, const SurfaceBsdf& bsdf,
-                        const Frame& frame, const Vec3& wo, Sampler& rng, RayCounters& counters) {
+Spectrum directLighting(const Scene& scene, const SurfaceInteraction& si, const SurfaceBsdf& bsdf, const Frame& frame,
+                        const Vec3& wo, Sampler& rng, RayCounters& counters) {
   Spectrum L = sampleDirect(scene, si, bsdf, frame, wo, rng, counters);
   BsdfSample bs;
   Vec3 wi;

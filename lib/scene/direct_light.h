@@ -11,13 +11,13 @@ namespace vslcuts {
 
 // Direct light at a surface point from the real emitters: one light sample (MIS-weighted against
 // the BSDF for area lights). Shared by the path tracer and the many-light methods.
-Spectrum sampleDirect(const Scene& scene, const SurfaceInteraction& si, const SurfaceBsdf& bsdf,
-                      const Frame& frame, const Vec3& woLocal, Sampler& sampler, RayCounters& counters);
+Spectrum sampleDirect(const Scene& scene, const SurfaceInteraction& si, const SurfaceBsdf& bsdf, const Frame& frame,
+                      const Vec3& woLocal, Sampler& sampler, RayCounters& counters);
 
 // Full direct light at a non-delta surface point: one light sample and one BSDF sample, both
 // MIS-weighted (the BSDF sample's ray is traced to find an emitter).
-Spectrum directLighting(const Scene& scene, const SurfaceInteraction& si, const SurfaceBsdf& bsdf,
-                        const Frame& frame, const Vec3& woLocal, Sampler& sampler, RayCounters& counters);
+Spectrum directLighting(const Scene& scene, const SurfaceInteraction& si, const SurfaceBsdf& bsdf, const Frame& frame,
+                        const Vec3& woLocal, Sampler& sampler, RayCounters& counters);
 
 // The environment's light alone at a non-delta surface point (the other emitters are lights of
 // the cut, `--direct cut`): one direction drawn by the environment's own density and one BSDF

@@ -1,8 +1,5 @@
 #include "scene/emitter_tree.h"
 
-#include "core/cone.h"
-#include "core/large_array.h"
-
 #include <emmintrin.h>
 #include <tbb/parallel_invoke.h>
 
@@ -11,13 +8,15 @@
 #include <cmath>
 #include <cstring>
 
+#include "core/cone.h"
+#include "core/large_array.h"
+
 namespace vslcuts {
 
 namespace {
 
 constexpr uint32_t kLeaf = 0x80000000u;
 constexpr uint64_t kNoTrail = ~uint64_t(0);
-
 
 // Octahedral unit-vector code, 16 bits per coordinate.
 inline uint16_t quant16(float x) { return uint16_t(std::lround((std::clamp(x, -1.0f, 1.0f) + 1) * 0.5f * 65535)); }
@@ -142,7 +141,8 @@ inline float boundsImportance(const ImportanceBounds& b, const Vec3& p, const Ve
 
 float emitterImportance(const EmitterBounds& b, const Vec3& p, const Vec3& n) {
   Vec3 half = 0.5f * (b.box.hi - b.box.lo);
-  return boundsImportance(ImportanceBounds{b.box.centre(), glm::dot(half, half), b.w, b.phi, b.cosO, b.cosE, b.twoSided}, p, n);
+  return boundsImportance(
+      ImportanceBounds{b.box.centre(), glm::dot(half, half), b.w, b.phi, b.cosO, b.cosE, b.twoSided}, p, n);
 }
 
 struct EmitterTree::Prim {
@@ -151,13 +151,13 @@ struct EmitterTree::Prim {
   uint32_t id;
 };
 
-
 EmitterTree::Node EmitterTree::encode(const EmitterBounds& b) const {
   Node nd{};
   for (int a = 0; a < 3; ++a) {
     double ext = rootExtent_[a];
     if (ext > 0) {
-      double lo = (double(b.box.lo[a]) - rootLo_[a]) / ext * 65535, hi = (double(b.box.hi[a]) - rootLo_[a]) / ext * 65535;
+      double lo = (double(b.box.lo[a]) - rootLo_[a]) / ext * 65535,
+             hi = (double(b.box.hi[a]) - rootLo_[a]) / ext * 65535;
       nd.qlo[a] = uint16_t(std::clamp(std::floor(lo) - 1, 0.0, 65535.0));
       nd.qhi[a] = uint16_t(std::clamp(std::ceil(hi) + 1, 0.0, 65535.0));
     } else {
@@ -231,18 +231,25 @@ void EmitterTree::importance4(const Group& g, const Vec3& p, const Vec3& n, floa
   __m128 fx = _mm_mul_ps(_mm_sub_ps(one, ay), _mm_or_ps(_mm_and_ps(ox, signBit), one));
   __m128 fy = _mm_mul_ps(_mm_sub_ps(one, ax), _mm_or_ps(_mm_and_ps(oy, signBit), one));
   ox = sel(fold, fx, ox), oy = sel(fold, fy, oy);
-  const __m128 inv = _mm_div_ps(one, _mm_sqrt_ps(_mm_add_ps(_mm_add_ps(_mm_mul_ps(ox, ox), _mm_mul_ps(oy, oy)), _mm_mul_ps(oz, oz))));
-  __m128 cosW = _mm_mul_ps(_mm_add_ps(_mm_add_ps(_mm_mul_ps(ox, wi[0]), _mm_mul_ps(oy, wi[1])), _mm_mul_ps(oz, wi[2])), inv);
+  const __m128 inv =
+      _mm_div_ps(one, _mm_sqrt_ps(_mm_add_ps(_mm_add_ps(_mm_mul_ps(ox, ox), _mm_mul_ps(oy, oy)), _mm_mul_ps(oz, oz))));
+  __m128 cosW =
+      _mm_mul_ps(_mm_add_ps(_mm_add_ps(_mm_mul_ps(ox, wi[0]), _mm_mul_ps(oy, wi[1])), _mm_mul_ps(oz, wi[2])), inv);
   // Cosines and the two-sided flag.
-  const __m128i qo = _mm_unpacklo_epi16(_mm_loadl_epi64(reinterpret_cast<const __m128i*>(g.qCosO)), _mm_setzero_si128());
-  const __m128 twoSided = _mm_castsi128_ps(_mm_cmpeq_epi32(_mm_and_si128(qo, _mm_set1_epi32(0x8000)), _mm_set1_epi32(0x8000)));
+  const __m128i qo =
+      _mm_unpacklo_epi16(_mm_loadl_epi64(reinterpret_cast<const __m128i*>(g.qCosO)), _mm_setzero_si128());
+  const __m128 twoSided =
+      _mm_castsi128_ps(_mm_cmpeq_epi32(_mm_and_si128(qo, _mm_set1_epi32(0x8000)), _mm_set1_epi32(0x8000)));
   cosW = sel(twoSided, _mm_andnot_ps(signBit, cosW), cosW);
   const __m128 minus1 = _mm_set1_ps(-1), eps = _mm_set1_ps(1 + 1e-6f);
-  const __m128 cosO = _mm_max_ps(minus1, _mm_sub_ps(_mm_mul_ps(_mm_cvtepi32_ps(_mm_and_si128(qo, _mm_set1_epi32(0x7fff))),
-                                                               _mm_set1_ps(2.0f / 32767)), eps));
+  const __m128 cosO = _mm_max_ps(
+      minus1,
+      _mm_sub_ps(_mm_mul_ps(_mm_cvtepi32_ps(_mm_and_si128(qo, _mm_set1_epi32(0x7fff))), _mm_set1_ps(2.0f / 32767)),
+                 eps));
   const __m128 cosE = _mm_max_ps(minus1, _mm_sub_ps(_mm_mul_ps(u16x4(g.qCosE), qs), eps));
   // theta' = max(0, theta_w - theta_o - theta_b).
-  const __m128 sinW = sqrt0(_mm_sub_ps(one, _mm_mul_ps(cosW, cosW))), sinO = sqrt0(_mm_sub_ps(one, _mm_mul_ps(cosO, cosO)));
+  const __m128 sinW = sqrt0(_mm_sub_ps(one, _mm_mul_ps(cosW, cosW))),
+               sinO = sqrt0(_mm_sub_ps(one, _mm_mul_ps(cosO, cosO)));
   const __m128 c1 = _mm_cmplt_ps(cosW, cosO);
   const __m128 cosX = sel(c1, _mm_add_ps(_mm_mul_ps(cosW, cosO), _mm_mul_ps(sinW, sinO)), one);
   const __m128 sinX = sel(c1, _mm_sub_ps(_mm_mul_ps(sinW, cosO), _mm_mul_ps(cosW, sinO)), zero);
@@ -250,8 +257,9 @@ void EmitterTree::importance4(const Group& g, const Vec3& p, const Vec3& n, floa
   __m128 alive = _mm_cmpgt_ps(cosP, cosE);
   __m128 imp = _mm_div_ps(_mm_mul_ps(phi, cosP), _mm_add_ps(d2, r2));
   if (n != Vec3(0)) {
-    const __m128 cosI = _mm_sub_ps(zero, _mm_add_ps(_mm_add_ps(_mm_mul_ps(wi[0], _mm_set1_ps(n.x)), _mm_mul_ps(wi[1], _mm_set1_ps(n.y))),
-                                                    _mm_mul_ps(wi[2], _mm_set1_ps(n.z))));
+    const __m128 cosI = _mm_sub_ps(
+        zero, _mm_add_ps(_mm_add_ps(_mm_mul_ps(wi[0], _mm_set1_ps(n.x)), _mm_mul_ps(wi[1], _mm_set1_ps(n.y))),
+                         _mm_mul_ps(wi[2], _mm_set1_ps(n.z))));
     const __m128 sinI = sqrt0(_mm_sub_ps(one, _mm_mul_ps(cosI, cosI)));
     const __m128 cosIp = sel(_mm_cmplt_ps(cosI, cosB), _mm_add_ps(_mm_mul_ps(cosI, cosB), _mm_mul_ps(sinI, sinB)), one);
     alive = _mm_and_ps(alive, _mm_cmpgt_ps(cosIp, zero));
@@ -526,7 +534,8 @@ void EmitterTree::buildRange(Prim* prims, size_t count, uint32_t nodeIndex, int 
   // dominated the build: every split of the centroids sorted along each axis is costed exactly by
   // power x surface area (a few lights that close share their orientation). Measured on the hall
   // and the street, the path tracer's relMSE at equal samples is the same as with the binned cost
-  // down to 5 lights, and 10^6 emitters facing every way build in ~0.8 s instead of 1.24 s (docs/benchmarks/emitters.md).
+  // down to 5 lights, and 10^6 emitters facing every way build in ~0.8 s instead of 1.24 s
+  // (docs/benchmarks/emitters.md).
   size_t mid = 0;
   if (depth < capDepth_ && count > 16) {
     evaluateSplits();

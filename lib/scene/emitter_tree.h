@@ -25,11 +25,11 @@ namespace vslcuts {
 
 // What the tree knows of one emitter, or of a set of them.
 struct EmitterBounds {
-  Box3 box;            // where it emits from
-  Vec3 w{0, 0, 1};     // axis of its normals
-  float phi = 0;       // power (luminance, W)
-  float cosO = 1;      // the normals lie within angle theta_o of w
-  float cosE = 0;      // and emission within theta_e of a normal (pi/2 for a Lambertian emitter)
+  Box3 box;               // where it emits from
+  Vec3 w{0, 0, 1};        // axis of its normals
+  float phi = 0;          // power (luminance, W)
+  float cosO = 1;         // the normals lie within angle theta_o of w
+  float cosE = 0;         // and emission within theta_e of a normal (pi/2 for a Lambertian emitter)
   bool twoSided = false;  // emits on both sides of each normal
 };
 
@@ -48,7 +48,7 @@ class EmitterTree {
   size_t bytes() const {
     return groups_.size() * sizeof(Group) + trail_.size() * sizeof(uint64_t) + trail32_.size() * sizeof(uint32_t);
   }
-  int depth() const { return depth_; }                 // levels of 4-wide nodes
+  int depth() const { return depth_; }  // levels of 4-wide nodes
 
   // Picks a light for the receiver (p, n) with probability pmf; false when none can reach it.
   bool sample(const Vec3& p, const Vec3& n, double u, uint32_t* light, float* pmf) const;
@@ -70,9 +70,9 @@ class EmitterTree {
     uint16_t qlo[3], qhi[3];  // box, in 1/65535 steps of the root box, rounded outwards
     uint32_t octW;            // octahedral code of the axis
     float phi;
-    uint16_t qCosO;           // bit 15: two-sided; bits 0-14: cos theta_o rounded down
-    uint16_t qCosE;           // cos theta_e rounded down
-    uint32_t child;           // leaf (bit 31): the light's index; else the second child
+    uint16_t qCosO;  // bit 15: two-sided; bits 0-14: cos theta_o rounded down
+    uint16_t qCosE;  // cos theta_e rounded down
+    uint32_t child;  // leaf (bit 31): the light's index; else the second child
   };
   static_assert(sizeof(Node) == 28, "nodes are 28 bytes");
   // Four children's Nodes, field by field (structure of arrays, for SSE loads).
@@ -91,12 +91,12 @@ class EmitterTree {
   void buildRange(Prim* prims, size_t count, uint32_t nodeIndex, int depth);
   uint32_t collapse(size_t binary, size_t lights, int depth, uint64_t trail, std::vector<Group>& out, int* maxDepth);
 
-  LargeArray<Node> nodes_;        // the binary tree while building: depth first, a node's first
-                                  // child follows it
-  std::vector<Group> groups_;     // the 4-wide tree; group 0 is the root
-  uint32_t single_ = 0;           // the light when there is only one (no groups)
-  std::vector<uint64_t> trail_;   // per light: bits 2k, 2k+1 = its child at 4-wide depth k
-  std::vector<uint32_t> trail32_; // the same in 32 bits when the tree is at most 16 levels deep
+  LargeArray<Node> nodes_;         // the binary tree while building: depth first, a node's first
+                                   // child follows it
+  std::vector<Group> groups_;      // the 4-wide tree; group 0 is the root
+  uint32_t single_ = 0;            // the light when there is only one (no groups)
+  std::vector<uint64_t> trail_;    // per light: bits 2k, 2k+1 = its child at 4-wide depth k
+  std::vector<uint32_t> trail32_;  // the same in 32 bits when the tree is at most 16 levels deep
   Vec3 rootLo_{0}, rootExtent_{0}, boxHalfStep_{0};
   size_t lightCount_ = 0;
   int depth_ = 0;

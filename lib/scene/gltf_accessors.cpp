@@ -12,24 +12,34 @@ namespace {
 size_t componentSize(int type) {
   switch (type) {
     case TINYGLTF_COMPONENT_TYPE_BYTE:
-    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE: return 1;
+    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE:
+      return 1;
     case TINYGLTF_COMPONENT_TYPE_SHORT:
-    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT: return 2;
+    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT:
+      return 2;
     case TINYGLTF_COMPONENT_TYPE_INT:
     case TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT:
-    case TINYGLTF_COMPONENT_TYPE_FLOAT: return 4;
-    default: return 0;
+    case TINYGLTF_COMPONENT_TYPE_FLOAT:
+      return 4;
+    default:
+      return 0;
   }
 }
 
 int componentCount(int type) {
   switch (type) {
-    case TINYGLTF_TYPE_SCALAR: return 1;
-    case TINYGLTF_TYPE_VEC2: return 2;
-    case TINYGLTF_TYPE_VEC3: return 3;
-    case TINYGLTF_TYPE_VEC4: return 4;
-    case TINYGLTF_TYPE_MAT4: return 16;
-    default: return 0;
+    case TINYGLTF_TYPE_SCALAR:
+      return 1;
+    case TINYGLTF_TYPE_VEC2:
+      return 2;
+    case TINYGLTF_TYPE_VEC3:
+      return 3;
+    case TINYGLTF_TYPE_VEC4:
+      return 4;
+    case TINYGLTF_TYPE_MAT4:
+      return 16;
+    default:
+      return 0;
   }
 }
 
@@ -40,7 +50,8 @@ double readComponent(const unsigned char* p, int type, bool normalized) {
       std::memcpy(&f, p, 4);
       return f;
     }
-    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE: return normalized ? *p / 255.0 : *p;
+    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE:
+      return normalized ? *p / 255.0 : *p;
     case TINYGLTF_COMPONENT_TYPE_BYTE: {
       double v = int8_t(*p);
       return normalized ? std::max(v / 127.0, -1.0) : v;
@@ -86,8 +97,8 @@ std::vector<double> Loader::readAccessor(int index, const std::string& what, int
   if (a.bufferView >= 0 && a.bufferView < int(m_.bufferViews.size())) {
     int bi = m_.bufferViews[a.bufferView].buffer;
     if (bi >= 0 && bi < int(m_.buffers.size()) && a.count > m_.buffers[bi].data.size())
-      fail(name + ": accessor out of range (count " + std::to_string(a.count) + " but buffer " +
-           std::to_string(bi) + " has only " + std::to_string(m_.buffers[bi].data.size()) + " bytes)");
+      fail(name + ": accessor out of range (count " + std::to_string(a.count) + " but buffer " + std::to_string(bi) +
+           " has only " + std::to_string(m_.buffers[bi].data.size()) + " bytes)");
   } else if (a.bufferView < 0 && a.count > (size_t(1) << 26) / size_t(comps)) {
     fail(name + ": count " + std::to_string(a.count) + " is too large for an accessor without a bufferView");
   }
@@ -99,17 +110,17 @@ std::vector<double> Loader::readAccessor(int index, const std::string& what, int
     size_t span = a.count - 1 > SIZE_MAX / std::max<size_t>(stride, 1) ? SIZE_MAX : (a.count - 1) * stride;
     size_t need = span > SIZE_MAX - a.byteOffset - elem ? SIZE_MAX : span + a.byteOffset + elem;
     if (a.byteOffset > SIZE_MAX - elem || need > v.byteLength)
-      fail(name + ": accessor out of range (needs " + (need == SIZE_MAX ? std::string("more than 2^64") : std::to_string(need)) +
-           " bytes of bufferView " + std::to_string(a.bufferView) + ", which has " + std::to_string(v.byteLength) + ")");
+      fail(name + ": accessor out of range (needs " +
+           (need == SIZE_MAX ? std::string("more than 2^64") : std::to_string(need)) + " bytes of bufferView " +
+           std::to_string(a.bufferView) + ", which has " + std::to_string(v.byteLength) + ")");
   }
   std::vector<double> out(a.count * size_t(comps), 0.0);
   // Saturating arithmetic for the range checks: offsets near 2^64 must not wrap around.
   auto add = [](size_t x, size_t y) { return x > SIZE_MAX - y ? SIZE_MAX : x + y; };
   auto mul = [](size_t x, size_t y) { return y != 0 && x > SIZE_MAX / y ? SIZE_MAX : x * y; };
 
-  auto readView = [&](int viewIndex, size_t byteOffset, size_t count, int ncomp, int ctype,
-                      size_t elemStrideDefault, const std::string& label,
-                      const std::function<void(size_t, const unsigned char*)>& sink) {
+  auto readView = [&](int viewIndex, size_t byteOffset, size_t count, int ncomp, int ctype, size_t elemStrideDefault,
+                      const std::string& label, const std::function<void(size_t, const unsigned char*)>& sink) {
     if (viewIndex < 0 || viewIndex >= int(m_.bufferViews.size()))
       fail(label + ": bufferView " + std::to_string(viewIndex) + " does not exist");
     const tg::BufferView& v = m_.bufferViews[viewIndex];
@@ -128,16 +139,15 @@ std::vector<double> Loader::readAccessor(int index, const std::string& what, int
     if (count == 0) return;
     size_t need = add(add(byteOffset, mul(stride, count - 1)), elem);
     if (need > v.byteLength)
-      fail(label + ": accessor out of range (needs " + std::to_string(need) +
-           " bytes of bufferView " + std::to_string(viewIndex) + ", which has " +
-           std::to_string(v.byteLength) + ")");
+      fail(label + ": accessor out of range (needs " + std::to_string(need) + " bytes of bufferView " +
+           std::to_string(viewIndex) + ", which has " + std::to_string(v.byteLength) + ")");
     const unsigned char* base = b.data.data() + v.byteOffset + byteOffset;
     for (size_t i = 0; i < count; ++i) sink(i, base + i * stride);
   };
 
   if (a.bufferView >= 0) {
-    readView(a.bufferView, a.byteOffset, a.count, comps, a.componentType, size_t(comps) * csize,
-             name, [&](size_t i, const unsigned char* p) {
+    readView(a.bufferView, a.byteOffset, a.count, comps, a.componentType, size_t(comps) * csize, name,
+             [&](size_t i, const unsigned char* p) {
                for (int c = 0; c < comps; ++c)
                  out[i * comps + c] = readComponent(p + c * csize, a.componentType, a.normalized);
              });
@@ -150,13 +160,11 @@ std::vector<double> Loader::readAccessor(int index, const std::string& what, int
     std::vector<size_t> idx(n);
     int ictype = a.sparse.indices.componentType;
     if (componentSize(ictype) == 0) fail(name + ": bad sparse index type");
-    readView(a.sparse.indices.bufferView, size_t(a.sparse.indices.byteOffset), n, 1, ictype,
-             componentSize(ictype), name + " sparse indices", [&](size_t i, const unsigned char* p) {
-               idx[i] = size_t(readComponent(p, ictype, false));
-             });
-    readView(a.sparse.values.bufferView, size_t(a.sparse.values.byteOffset), n, comps,
-             a.componentType, size_t(comps) * csize, name + " sparse values",
-             [&](size_t i, const unsigned char* p) {
+    readView(a.sparse.indices.bufferView, size_t(a.sparse.indices.byteOffset), n, 1, ictype, componentSize(ictype),
+             name + " sparse indices",
+             [&](size_t i, const unsigned char* p) { idx[i] = size_t(readComponent(p, ictype, false)); });
+    readView(a.sparse.values.bufferView, size_t(a.sparse.values.byteOffset), n, comps, a.componentType,
+             size_t(comps) * csize, name + " sparse values", [&](size_t i, const unsigned char* p) {
                if (idx[i] >= a.count) fail(name + ": sparse index out of range");
                for (int c = 0; c < comps; ++c)
                  out[idx[i] * comps + c] = readComponent(p + c * csize, a.componentType, a.normalized);

@@ -1,21 +1,18 @@
 // glTF file access: the sandboxed file callbacks, the JSON nesting check, the deferred image
 // decoding, and loadGltf / loadGltfFromString.
-#include "scene/gltf_loader.h"
-
-#include <stb_image.h>
-#include <tbb/parallel_for.h>
-
-#include <nlohmann/json.hpp>
-
 #include <limits.h>
+#include <stb_image.h>
 #include <stdlib.h>
 #include <sys/stat.h>
+#include <tbb/parallel_for.h>
 
 #include <chrono>
 #include <cstring>
 #include <fstream>
 #include <iterator>
+#include <nlohmann/json.hpp>
 
+#include "scene/gltf_loader.h"
 #include "scene/gltf_loader_internal.h"
 #include "scene/gltf_schema.h"
 
@@ -134,11 +131,13 @@ struct DeferredImages {
       int w = 0, h = 0, comp = 0, n = int(e.size());
       if (stbi_info_from_memory(e.data(), n, &w, &h, &comp) && uint64_t(w) * uint64_t(h) > maxPixels)
         throw InputError(name, "image " + std::to_string(i) + " is " + std::to_string(w) + " x " + std::to_string(h) +
-                                   " = " + std::to_string(uint64_t(w) * uint64_t(h)) + " pixels, more than --max-texture-pixels " +
-                                   std::to_string(maxPixels) + " (raise it to load this image)");
+                                   " = " + std::to_string(uint64_t(w) * uint64_t(h)) +
+                                   " pixels, more than --max-texture-pixels " + std::to_string(maxPixels) +
+                                   " (raise it to load this image)");
       if (stbi_is_16_bit_from_memory(e.data(), n)) {
         if (stbi_us* px = stbi_load_16_from_memory(e.data(), n, &w, &h, &comp, 4)) {
-          img.image.assign(reinterpret_cast<unsigned char*>(px), reinterpret_cast<unsigned char*>(px) + size_t(w) * h * 8);
+          img.image.assign(reinterpret_cast<unsigned char*>(px),
+                           reinterpret_cast<unsigned char*>(px) + size_t(w) * h * 8);
           img.bits = 16;
           img.pixel_type = TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT;
           stbi_image_free(px);
@@ -176,8 +175,8 @@ std::unique_ptr<Scene> finish(bool ok, tg::Model& model, const std::string& err,
   st.timeParse = parseSeconds;
   st.timeImages = std::chrono::duration<double>(t1 - t0).count();
   // build() ends with the light set and the BVH, timed by Scene::commit.
-  st.timeMeshes = std::max(0.0, std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count() -
-                                    st.timeLights - st.timeBvh);
+  st.timeMeshes = std::max(
+      0.0, std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count() - st.timeLights - st.timeBvh);
   return scene;
 }
 
@@ -210,8 +209,8 @@ std::unique_ptr<Scene> loadGltf(const std::string& path, Log& log, const LoadOpt
     g.seekg(0);
     g.read(reinterpret_cast<char*>(header), sizeof header);
     if (size < sizeof header)
-      throw InputError(path, "truncated glTF binary: " + std::to_string(size) +
-                                 " bytes, shorter than the 12-byte GLB header");
+      throw InputError(
+          path, "truncated glTF binary: " + std::to_string(size) + " bytes, shorter than the 12-byte GLB header");
     if (header[1] != 2)
       throw InputError(path, "glTF binary version " + std::to_string(header[1]) + " is not supported (2 is)");
     if (header[2] > size)
@@ -239,8 +238,8 @@ std::unique_ptr<Scene> loadGltf(const std::string& path, Log& log, const LoadOpt
                 std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), options);
 }
 
-std::unique_ptr<Scene> loadGltfFromString(const std::string& json, const std::string& name,
-                                          const std::string& baseDir, Log& log, const LoadOptions& options) {
+std::unique_ptr<Scene> loadGltfFromString(const std::string& json, const std::string& name, const std::string& baseDir,
+                                          Log& log, const LoadOptions& options) {
   auto t0 = std::chrono::steady_clock::now();
   tg::TinyGLTF loader;
   DeferredImages images;

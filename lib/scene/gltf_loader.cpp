@@ -10,10 +10,10 @@ namespace vslcuts::gltf {
 
 namespace {
 
-const std::set<std::string> kSupportedExtensions = {
-    "KHR_lights_punctual",         "KHR_materials_emissive_strength", "KHR_materials_ior",
-    "KHR_materials_specular",      "KHR_materials_anisotropy",        "KHR_texture_transform",
-    "KHR_materials_transmission",  "KHR_materials_volume"};
+const std::set<std::string> kSupportedExtensions = {"KHR_lights_punctual",        "KHR_materials_emissive_strength",
+                                                    "KHR_materials_ior",          "KHR_materials_specular",
+                                                    "KHR_materials_anisotropy",   "KHR_texture_transform",
+                                                    "KHR_materials_transmission", "KHR_materials_volume"};
 
 glm::dmat4 nodeMatrix(const tg::Node& n) {
   if (n.matrix.size() == 16) return glm::make_mat4(n.matrix.data());
@@ -37,7 +37,8 @@ void Loader::loadCamera(int ci, const glm::dmat4& xf) {
     warnOnce("camera " + std::to_string(ci) + " is " + c.type + "; only perspective cameras are used");
     return;
   }
-  if (!(c.perspective.yfov > 0 && c.perspective.yfov < kPi)) fail("camera " + std::to_string(ci) + ": yfov must be in (0, pi)");
+  if (!(c.perspective.yfov > 0 && c.perspective.yfov < kPi))
+    fail("camera " + std::to_string(ci) + ": yfov must be in (0, pi)");
   Camera cam;
   cam.yfov = float(c.perspective.yfov);
   cam.aspectRatio = float(c.perspective.aspectRatio);
@@ -55,7 +56,8 @@ void Loader::loadCamera(int ci, const glm::dmat4& xf) {
 }
 
 void Loader::loadLight(int li, const glm::dmat4& xf) {
-  if (li < 0 || li >= int(m_.lights.size())) fail("KHR_lights_punctual light " + std::to_string(li) + " does not exist");
+  if (li < 0 || li >= int(m_.lights.size()))
+    fail("KHR_lights_punctual light " + std::to_string(li) + " does not exist");
   const tg::Light& l = m_.lights[li];
   PunctualLight pl;
   Spectrum color(1);
@@ -93,8 +95,7 @@ void Loader::loadNode(int ni, const glm::dmat4& parent, int depth) {
   if (n.mesh >= 0) loadMesh(n.mesh, xf);
   if (n.camera >= 0) loadCamera(n.camera, xf);
   auto it = n.extensions.find("KHR_lights_punctual");
-  if (it != n.extensions.end() && it->second.Has("light"))
-    loadLight(it->second.Get("light").GetNumberAsInt(), xf);
+  if (it != n.extensions.end() && it->second.Has("light")) loadLight(it->second.Get("light").GetNumberAsInt(), xf);
   for (int c : n.children) loadNode(c, xf, depth + 1);
 }
 
@@ -105,7 +106,8 @@ std::unique_ptr<Scene> Loader::build() {
     if (!kSupportedExtensions.count(ext))
       warnOnce("required extension " + ext + " is not supported; the image may be wrong");
   for (const std::string& ext : m_.extensionsUsed)
-    if (!kSupportedExtensions.count(ext) && std::find(m_.extensionsRequired.begin(), m_.extensionsRequired.end(), ext) == m_.extensionsRequired.end())
+    if (!kSupportedExtensions.count(ext) &&
+        std::find(m_.extensionsRequired.begin(), m_.extensionsRequired.end(), ext) == m_.extensionsRequired.end())
       warnOnce("extension " + ext + " is not supported; ignored");
   if (!m_.animations.empty()) warnOnce("animations are ignored");
   loadMaterials();
@@ -127,8 +129,7 @@ std::unique_ptr<Scene> Loader::build() {
     log_.warn(file_ + ": " + std::to_string(st.skippedNonFinite) + " triangles with NaN/Inf vertices skipped");
   if (st.skippedDegenerate > 0)
     log_.warn(file_ + ": " + std::to_string(st.skippedDegenerate) + " degenerate (zero-area) triangles skipped");
-  if (scene_->mesh.indices.empty() && scene_->lights.punctual.empty())
-    fail("no renderable triangles");
+  if (scene_->mesh.indices.empty() && scene_->lights.punctual.empty()) fail("no renderable triangles");
   // Embree asserts (and aborts) on rays whose origin or extent reaches ~1.8e18; refuse geometry,
   // lights and cameras beyond kMaxCoordinate, well inside what it traces.
   constexpr float kMaxCoordinate = 1e16f;
@@ -148,12 +149,14 @@ std::unique_ptr<Scene> Loader::build() {
   // Lights that emit nothing (zero or negative intensity, a spot with a closed cone) are no light.
   if (scene_->lights.empty() || !(scene_->lights.totalPower() > 0)) {
     if (!options_.defaultLight)
-      fail("the scene has no light sources (no emissive material with non-zero emission on any "
-           "triangle and no KHR_lights_punctual light with positive power); the image would be black");
+      fail(
+          "the scene has no light sources (no emissive material with non-zero emission on any "
+          "triangle and no KHR_lights_punctual light with positive power); the image would be black");
     scene_->lights.envL = Spectrum(1);
     scene_->lights.build(*scene_);
-    log_.warn(file_ + ": the scene has no light sources; lit by a uniform white environment (radiance 1). "
-                      "--env-color R,G,B sets another, --no-default-light makes this an error");
+    log_.warn(file_ +
+              ": the scene has no light sources; lit by a uniform white environment (radiance 1). "
+              "--env-color R,G,B sets another, --no-default-light makes this an error");
   }
   return std::move(scene_);
 }

@@ -13,8 +13,7 @@ namespace vslcuts {
 // Throws InputError naming the file and the problem.
 std::unique_ptr<Scene> loadGltf(const std::string& path, Log& log, const LoadOptions& options = {});
 // `name` is used in messages; `baseDir` resolves external buffers and images.
-std::unique_ptr<Scene> loadGltfFromString(const std::string& json, const std::string& name,
-                                          const std::string& baseDir, Log& log,
-                                          const LoadOptions& options = {});
+std::unique_ptr<Scene> loadGltfFromString(const std::string& json, const std::string& name, const std::string& baseDir,
+                                          Log& log, const LoadOptions& options = {});
 
 }  // namespace vslcuts

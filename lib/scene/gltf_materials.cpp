@@ -31,41 +31,45 @@ int Loader::loadTexture(int t, bool srgb, const std::string& slot) {
   if (decoded != imageTexture_.end()) {
     out.shareTexels(scene_->textures[size_t(decoded->second)]);
   } else {
-  int nc = img.component;
-  size_t bytes = size_t(img.bits / 8);
-  if (nc < 1 || nc > 4 || (bytes != 1 && bytes != 2 && bytes != 4)) fail(slot + ": unsupported image format");
-  size_t n = size_t(img.width) * img.height;
-  if (n * nc * bytes > img.image.size()) fail(slot + ": image data truncated");
-  if (bytes == 1) {
-    // 8-bit stays 8-bit: grey to RGB, missing alpha opaque; decoded at lookup.
-    std::vector<uint8_t> px(4 * n);
-    for (size_t i = 0; i < n; ++i) {
-      const unsigned char* p = &img.image[i * nc];
-      uint8_t r = p[0], g = nc >= 3 ? p[1] : p[0], b = nc >= 3 ? p[2] : p[0];
-      uint8_t a = nc == 4 ? p[3] : nc == 2 ? p[1] : 255;
-      px[4 * i] = r, px[4 * i + 1] = g, px[4 * i + 2] = b, px[4 * i + 3] = a;
-    }
-    out.set8(img.width, img.height, std::move(px), srgb);
-  } else {
-    std::vector<Vec4> texels(n);
-    for (size_t i = 0; i < n; ++i) {
-      Vec4 v(0, 0, 0, 1);
-      for (int c = 0; c < nc; ++c) {
-        const unsigned char* p = &img.image[(i * nc + c) * bytes];
-        float x = bytes == 2 ? (p[0] | (p[1] << 8)) / 65535.0f : [&] { float f; std::memcpy(&f, p, 4); return f; }();
-        v[c] = (srgb && c < 3) ? srgbToLinear(x) : x;
+    int nc = img.component;
+    size_t bytes = size_t(img.bits / 8);
+    if (nc < 1 || nc > 4 || (bytes != 1 && bytes != 2 && bytes != 4)) fail(slot + ": unsupported image format");
+    size_t n = size_t(img.width) * img.height;
+    if (n * nc * bytes > img.image.size()) fail(slot + ": image data truncated");
+    if (bytes == 1) {
+      // 8-bit stays 8-bit: grey to RGB, missing alpha opaque; decoded at lookup.
+      std::vector<uint8_t> px(4 * n);
+      for (size_t i = 0; i < n; ++i) {
+        const unsigned char* p = &img.image[i * nc];
+        uint8_t r = p[0], g = nc >= 3 ? p[1] : p[0], b = nc >= 3 ? p[2] : p[0];
+        uint8_t a = nc == 4 ? p[3] : nc == 2 ? p[1] : 255;
+        px[4 * i] = r, px[4 * i + 1] = g, px[4 * i + 2] = b, px[4 * i + 3] = a;
       }
-      if (nc == 1) v = Vec4(v.x, v.x, v.x, 1);
-      if (nc == 2) v = Vec4(v.x, v.x, v.x, v.y);
-      texels[i] = v;
+      out.set8(img.width, img.height, std::move(px), srgb);
+    } else {
+      std::vector<Vec4> texels(n);
+      for (size_t i = 0; i < n; ++i) {
+        Vec4 v(0, 0, 0, 1);
+        for (int c = 0; c < nc; ++c) {
+          const unsigned char* p = &img.image[(i * nc + c) * bytes];
+          float x = bytes == 2 ? (p[0] | (p[1] << 8)) / 65535.0f : [&] {
+            float f;
+            std::memcpy(&f, p, 4);
+            return f;
+          }();
+          v[c] = (srgb && c < 3) ? srgbToLinear(x) : x;
+        }
+        if (nc == 1) v = Vec4(v.x, v.x, v.x, 1);
+        if (nc == 2) v = Vec4(v.x, v.x, v.x, v.y);
+        texels[i] = v;
+      }
+      out.setFloat(img.width, img.height, std::move(texels));
     }
-    out.setFloat(img.width, img.height, std::move(texels));
-  }
   }
   if (tex.sampler >= 0 && tex.sampler < int(m_.samplers.size())) {
     const tg::Sampler& s = m_.samplers[tex.sampler];
     auto wrap = [](int w) {
-      return w == TINYGLTF_TEXTURE_WRAP_CLAMP_TO_EDGE ? Wrap::Clamp
+      return w == TINYGLTF_TEXTURE_WRAP_CLAMP_TO_EDGE     ? Wrap::Clamp
              : w == TINYGLTF_TEXTURE_WRAP_MIRRORED_REPEAT ? Wrap::Mirror
                                                           : Wrap::Repeat;
     };
@@ -94,7 +98,8 @@ TextureRef Loader::loadTextureRef(const Info& info, bool srgb, const std::string
       return Vec2(float(v.Get(key).Get(0).GetNumberAsDouble()), float(v.Get(key).Get(1).GetNumberAsDouble()));
     };
     Vec2 offset = vec2("offset", Vec2(0)), scale = vec2("scale", Vec2(1));
-    float rotation = v.Has("rotation") && v.Get("rotation").IsNumber() ? float(v.Get("rotation").GetNumberAsDouble()) : 0.0f;
+    float rotation =
+        v.Has("rotation") && v.Get("rotation").IsNumber() ? float(v.Get("rotation").GetNumberAsDouble()) : 0.0f;
     if (!std::isfinite(offset.x) || !std::isfinite(offset.y) || !std::isfinite(scale.x) || !std::isfinite(scale.y) ||
         !std::isfinite(rotation))
       fail(slot + ": non-finite KHR_texture_transform");
@@ -102,7 +107,8 @@ TextureRef Loader::loadTextureRef(const Info& info, bool srgb, const std::string
     if (v.Has("texCoord") && v.Get("texCoord").IsInt()) texCoord = v.Get("texCoord").GetNumberAsInt();
   }
   if (texCoord < 0 || texCoord > 1) {
-    warnOnce(slot + ": texCoord " + std::to_string(texCoord) + " is not supported (TEXCOORD_0 and _1 are); TEXCOORD_0 used");
+    warnOnce(slot + ": texCoord " + std::to_string(texCoord) +
+             " is not supported (TEXCOORD_0 and _1 are); TEXCOORD_0 used");
     texCoord = 0;
   }
   r.texCoord = texCoord;
@@ -187,15 +193,14 @@ void Loader::loadMaterials() {
       } else if (ext == "KHR_materials_anisotropy") {
         m.anisotropyStrength = clampf(float(numberOr(val, "anisotropyStrength", 0.0)), 0, 1);
         m.anisotropyRotation = float(numberOr(val, "anisotropyRotation", 0.0));
-        if (val.Has("anisotropyTexture"))
-          warnOnce(label + ": anisotropyTexture is not supported; factors used");
+        if (val.Has("anisotropyTexture")) warnOnce(label + ": anisotropyTexture is not supported; factors used");
       } else if (ext == "KHR_materials_transmission") {
         m.transmission = float(numberOr(val, "transmissionFactor", 0.0));
         if (!(m.transmission >= 0.0f && m.transmission <= 1.0f))
           fail(label + ": KHR_materials_transmission transmissionFactor must be in [0, 1]");
         if (val.Has("transmissionTexture"))
-          m.transmissionTex = loadTextureRef(textureInfoOf(val.Get("transmissionTexture")), false,
-                                             label + " transmissionTexture");
+          m.transmissionTex =
+              loadTextureRef(textureInfoOf(val.Get("transmissionTexture")), false, label + " transmissionTexture");
       } else if (ext == "KHR_materials_volume") {
         // Read as a thin wall: no refraction inside, the attenuation of one normal crossing.
         float thickness = float(numberOr(val, "thicknessFactor", 0.0));
@@ -203,13 +208,15 @@ void Loader::loadMaterials() {
         Spectrum color = vec3Or(val, "attenuationColor", Spectrum(1));
         if (!(thickness >= 0) || !(dist > 0) || !isFinite(color) || std::min({color.x, color.y, color.z}) < 0 ||
             !std::isfinite(thickness))
-          fail(label + ": KHR_materials_volume needs thicknessFactor >= 0, attenuationDistance > 0 and a "
-                       "non-negative finite attenuationColor");
+          fail(label +
+               ": KHR_materials_volume needs thicknessFactor >= 0, attenuationDistance > 0 and a "
+               "non-negative finite attenuationColor");
         if (thickness > 0 && std::isfinite(dist))
           m.volumeTint = glm::pow(glm::min(color, Spectrum(1)), Spectrum(thickness / dist));
         if (thickness > 0)
-          warnOnce(label + ": KHR_materials_volume is rendered thin-walled (no refraction; attenuation of "
-                           "one crossing at normal incidence)");
+          warnOnce(label +
+                   ": KHR_materials_volume is rendered thin-walled (no refraction; attenuation of "
+                   "one crossing at normal incidence)");
         if (val.Has("thicknessTexture")) warnOnce(label + ": thicknessTexture is not supported; factor used");
       } else {
         warnOnce(label + ": material extension " + ext + " is not supported; ignored");
@@ -237,10 +244,10 @@ void Loader::loadMaterials() {
       m.alphaMode = Material::Alpha::Opaque;
       warnOnce(label + ": alphaMode BLEND on an emissive material is rendered opaque");
     }
-    if (!isFinite(m.baseColor) || !isFinite(m.emission) || !std::isfinite(m.roughness) ||
-        !std::isfinite(m.metallic) || !std::isfinite(m.baseAlpha) || !std::isfinite(m.specularFactor) ||
-        !isFinite(m.specularColor) || !std::isfinite(m.anisotropyStrength) || !std::isfinite(m.anisotropyRotation) ||
-        !isFinite(m.wardRhoD) || !isFinite(m.wardRhoS) || !std::isfinite(m.wardAlphaX) || !std::isfinite(m.wardAlphaY) ||
+    if (!isFinite(m.baseColor) || !isFinite(m.emission) || !std::isfinite(m.roughness) || !std::isfinite(m.metallic) ||
+        !std::isfinite(m.baseAlpha) || !std::isfinite(m.specularFactor) || !isFinite(m.specularColor) ||
+        !std::isfinite(m.anisotropyStrength) || !std::isfinite(m.anisotropyRotation) || !isFinite(m.wardRhoD) ||
+        !isFinite(m.wardRhoS) || !std::isfinite(m.wardAlphaX) || !std::isfinite(m.wardAlphaY) ||
         !std::isfinite(m.normalScale))
       fail(label + ": non-finite material factor (a value overflows a float or is NaN/Inf)");
     scene_->materials.push_back(m);

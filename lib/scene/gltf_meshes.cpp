@@ -11,7 +11,7 @@ namespace {
 // normalised; those of zero or non-finite length are zero and the normal marked missing).
 void appendVertices(TriangleMesh& out, const PrimitiveAttributes& at, const glm::dmat4& xf) {
   glm::dmat3 nxf = glm::transpose(glm::inverse(glm::dmat3(xf)));
-  const std::vector<double>& pos = at.pos, &nrm = at.nrm, &uv = at.uv, &uv1 = at.uv1, &tan = at.tan;
+  const std::vector<double>&pos = at.pos, &nrm = at.nrm, &uv = at.uv, &uv1 = at.uv1, &tan = at.tan;
   for (size_t v = 0; v < at.vertices; ++v) {
     glm::dvec4 p = xf * glm::dvec4(pos[3 * v], pos[3 * v + 1], pos[3 * v + 2], 1.0);
     out.positions.push_back(Vec3(p));
@@ -158,8 +158,7 @@ std::vector<uint32_t> Loader::readIndices(const tg::Primitive& prim, size_t nv, 
     idx.reserve(ix.size());
     for (double d : ix) {
       if (d < 0 || d >= double(nv))
-        fail(label + ": index " + std::to_string(int64_t(d)) + " out of range (" +
-             std::to_string(nv) + " vertices)");
+        fail(label + ": index " + std::to_string(int64_t(d)) + " out of range (" + std::to_string(nv) + " vertices)");
       idx.push_back(uint32_t(d));
     }
   } else {
@@ -192,8 +191,8 @@ void Loader::loadMesh(int meshIndex, const glm::dmat4& xf) {
 
 void Loader::loadPrimitive(const tg::Primitive& prim, const std::string& label, const glm::dmat4& xf) {
   if (prim.mode != TINYGLTF_MODE_TRIANGLES) {
-    static const char* names[] = {"POINTS", "LINES", "LINE_LOOP", "LINE_STRIP", "TRIANGLES",
-                                  "TRIANGLE_STRIP", "TRIANGLE_FAN"};
+    static const char* names[] = {"POINTS",    "LINES",          "LINE_LOOP",   "LINE_STRIP",
+                                  "TRIANGLES", "TRIANGLE_STRIP", "TRIANGLE_FAN"};
     std::string mode = prim.mode >= 0 && prim.mode <= 6 ? names[prim.mode] : std::to_string(prim.mode);
     warnOnce("primitive mode " + mode + " is not supported; such primitives are skipped");
     return;
@@ -211,7 +210,8 @@ void Loader::loadPrimitive(const tg::Primitive& prim, const std::string& label, 
   appendVertices(out, at, xf);
   const bool needTangents = at.tan.empty() && (anisotropic || mat.normalTex.valid());
   if (needTangents && at.uv.empty())
-    warnOnce(label + ": anisotropic or normal-mapped material without TANGENT or TEXCOORD_0; "
+    warnOnce(label +
+             ": anisotropic or normal-mapped material without TANGENT or TEXCOORD_0; "
              "an arbitrary tangent frame is used");
   const size_t firstIndex = out.indices.size();
   const bool flip = glm::determinant(glm::dmat3(xf)) < 0;

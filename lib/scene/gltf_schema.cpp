@@ -1,7 +1,6 @@
 #include "scene/gltf_schema.h"
 
 #include <nlohmann/json.hpp>
-
 #include <vector>
 
 #include "core/error.h"
@@ -14,12 +13,18 @@ enum class T : uint8_t { Integer, Number, String, Boolean, Array, Object };
 
 const char* typeName(T t) {
   switch (t) {
-    case T::Integer: return "an integer";
-    case T::Number: return "a number";
-    case T::String: return "a string";
-    case T::Boolean: return "true or false";
-    case T::Array: return "an array";
-    default: return "an object";
+    case T::Integer:
+      return "an integer";
+    case T::Number:
+      return "a number";
+    case T::String:
+      return "a string";
+    case T::Boolean:
+      return "true or false";
+    case T::Array:
+      return "an array";
+    default:
+      return "an object";
   }
 }
 
@@ -32,42 +37,81 @@ struct Rule {
 // wrong type there would be dropped silently by the parser and the default used instead).
 std::vector<Rule> makeRules() {
   const std::pair<const char*, T> table[] = {
-      {"asset", T::Object}, {"asset/version", T::String}, {"scene", T::Integer},
-      {"scenes", T::Array}, {"scenes/*/nodes", T::Array}, {"scenes/*/nodes/*", T::Integer},
-      {"nodes", T::Array}, {"nodes/*/children", T::Array}, {"nodes/*/children/*", T::Integer},
-      {"nodes/*/mesh", T::Integer}, {"nodes/*/camera", T::Integer}, {"nodes/*/skin", T::Integer},
-      {"nodes/*/translation", T::Array}, {"nodes/*/translation/*", T::Number},
-      {"nodes/*/rotation", T::Array}, {"nodes/*/rotation/*", T::Number},
-      {"nodes/*/scale", T::Array}, {"nodes/*/scale/*", T::Number},
-      {"nodes/*/matrix", T::Array}, {"nodes/*/matrix/*", T::Number},
+      {"asset", T::Object},
+      {"asset/version", T::String},
+      {"scene", T::Integer},
+      {"scenes", T::Array},
+      {"scenes/*/nodes", T::Array},
+      {"scenes/*/nodes/*", T::Integer},
+      {"nodes", T::Array},
+      {"nodes/*/children", T::Array},
+      {"nodes/*/children/*", T::Integer},
+      {"nodes/*/mesh", T::Integer},
+      {"nodes/*/camera", T::Integer},
+      {"nodes/*/skin", T::Integer},
+      {"nodes/*/translation", T::Array},
+      {"nodes/*/translation/*", T::Number},
+      {"nodes/*/rotation", T::Array},
+      {"nodes/*/rotation/*", T::Number},
+      {"nodes/*/scale", T::Array},
+      {"nodes/*/scale/*", T::Number},
+      {"nodes/*/matrix", T::Array},
+      {"nodes/*/matrix/*", T::Number},
       {"nodes/*/extensions/KHR_lights_punctual/light", T::Integer},
-      {"meshes", T::Array}, {"meshes/*/primitives", T::Array}, {"meshes/*/primitives/*/attributes", T::Object},
-      {"meshes/*/primitives/*/attributes/*", T::Integer}, {"meshes/*/primitives/*/indices", T::Integer},
-      {"meshes/*/primitives/*/material", T::Integer}, {"meshes/*/primitives/*/mode", T::Integer},
-      {"accessors", T::Array}, {"accessors/*/bufferView", T::Integer}, {"accessors/*/byteOffset", T::Integer},
-      {"accessors/*/componentType", T::Integer}, {"accessors/*/count", T::Integer},
-      {"accessors/*/normalized", T::Boolean}, {"accessors/*/type", T::String},
-      {"accessors/*/min", T::Array}, {"accessors/*/min/*", T::Number},
-      {"accessors/*/max", T::Array}, {"accessors/*/max/*", T::Number},
-      {"accessors/*/sparse/count", T::Integer}, {"accessors/*/sparse/indices/bufferView", T::Integer},
-      {"accessors/*/sparse/indices/byteOffset", T::Integer}, {"accessors/*/sparse/indices/componentType", T::Integer},
-      {"accessors/*/sparse/values/bufferView", T::Integer}, {"accessors/*/sparse/values/byteOffset", T::Integer},
-      {"bufferViews", T::Array}, {"bufferViews/*/buffer", T::Integer}, {"bufferViews/*/byteOffset", T::Integer},
-      {"bufferViews/*/byteLength", T::Integer}, {"bufferViews/*/byteStride", T::Integer},
-      {"buffers", T::Array}, {"buffers/*/byteLength", T::Integer}, {"buffers/*/uri", T::String},
-      {"materials", T::Array}, {"materials/*/pbrMetallicRoughness", T::Object},
+      {"meshes", T::Array},
+      {"meshes/*/primitives", T::Array},
+      {"meshes/*/primitives/*/attributes", T::Object},
+      {"meshes/*/primitives/*/attributes/*", T::Integer},
+      {"meshes/*/primitives/*/indices", T::Integer},
+      {"meshes/*/primitives/*/material", T::Integer},
+      {"meshes/*/primitives/*/mode", T::Integer},
+      {"accessors", T::Array},
+      {"accessors/*/bufferView", T::Integer},
+      {"accessors/*/byteOffset", T::Integer},
+      {"accessors/*/componentType", T::Integer},
+      {"accessors/*/count", T::Integer},
+      {"accessors/*/normalized", T::Boolean},
+      {"accessors/*/type", T::String},
+      {"accessors/*/min", T::Array},
+      {"accessors/*/min/*", T::Number},
+      {"accessors/*/max", T::Array},
+      {"accessors/*/max/*", T::Number},
+      {"accessors/*/sparse/count", T::Integer},
+      {"accessors/*/sparse/indices/bufferView", T::Integer},
+      {"accessors/*/sparse/indices/byteOffset", T::Integer},
+      {"accessors/*/sparse/indices/componentType", T::Integer},
+      {"accessors/*/sparse/values/bufferView", T::Integer},
+      {"accessors/*/sparse/values/byteOffset", T::Integer},
+      {"bufferViews", T::Array},
+      {"bufferViews/*/buffer", T::Integer},
+      {"bufferViews/*/byteOffset", T::Integer},
+      {"bufferViews/*/byteLength", T::Integer},
+      {"bufferViews/*/byteStride", T::Integer},
+      {"buffers", T::Array},
+      {"buffers/*/byteLength", T::Integer},
+      {"buffers/*/uri", T::String},
+      {"materials", T::Array},
+      {"materials/*/pbrMetallicRoughness", T::Object},
       {"materials/*/pbrMetallicRoughness/baseColorFactor", T::Array},
       {"materials/*/pbrMetallicRoughness/baseColorFactor/*", T::Number},
       {"materials/*/pbrMetallicRoughness/metallicFactor", T::Number},
       {"materials/*/pbrMetallicRoughness/roughnessFactor", T::Number},
-      {"materials/*/pbrMetallicRoughness/baseColorTexture/index", T::Integer}, {"materials/*/pbrMetallicRoughness/baseColorTexture/texCoord", T::Integer},
-      {"materials/*/pbrMetallicRoughness/metallicRoughnessTexture/index", T::Integer}, {"materials/*/pbrMetallicRoughness/metallicRoughnessTexture/texCoord", T::Integer},
-      {"materials/*/normalTexture/index", T::Integer}, {"materials/*/normalTexture/texCoord", T::Integer},
-      {"materials/*/occlusionTexture/index", T::Integer}, {"materials/*/occlusionTexture/texCoord", T::Integer},
-      {"materials/*/emissiveTexture/index", T::Integer}, {"materials/*/emissiveTexture/texCoord", T::Integer},
-      {"materials/*/normalTexture/scale", T::Number}, {"materials/*/emissiveFactor", T::Array},
-      {"materials/*/emissiveFactor/*", T::Number}, {"materials/*/alphaMode", T::String},
-      {"materials/*/alphaCutoff", T::Number}, {"materials/*/doubleSided", T::Boolean},
+      {"materials/*/pbrMetallicRoughness/baseColorTexture/index", T::Integer},
+      {"materials/*/pbrMetallicRoughness/baseColorTexture/texCoord", T::Integer},
+      {"materials/*/pbrMetallicRoughness/metallicRoughnessTexture/index", T::Integer},
+      {"materials/*/pbrMetallicRoughness/metallicRoughnessTexture/texCoord", T::Integer},
+      {"materials/*/normalTexture/index", T::Integer},
+      {"materials/*/normalTexture/texCoord", T::Integer},
+      {"materials/*/occlusionTexture/index", T::Integer},
+      {"materials/*/occlusionTexture/texCoord", T::Integer},
+      {"materials/*/emissiveTexture/index", T::Integer},
+      {"materials/*/emissiveTexture/texCoord", T::Integer},
+      {"materials/*/normalTexture/scale", T::Number},
+      {"materials/*/emissiveFactor", T::Array},
+      {"materials/*/emissiveFactor/*", T::Number},
+      {"materials/*/alphaMode", T::String},
+      {"materials/*/alphaCutoff", T::Number},
+      {"materials/*/doubleSided", T::Boolean},
       {"materials/*/extensions/KHR_materials_emissive_strength/emissiveStrength", T::Number},
       {"materials/*/extensions/KHR_materials_ior/ior", T::Number},
       {"materials/*/extensions/KHR_materials_specular/specularFactor", T::Number},
@@ -82,13 +126,23 @@ std::vector<Rule> makeRules() {
       {"materials/*/extensions/KHR_materials_volume/attenuationDistance", T::Number},
       {"materials/*/extensions/KHR_materials_volume/attenuationColor", T::Array},
       {"materials/*/extensions/KHR_materials_volume/attenuationColor/*", T::Number},
-      {"textures", T::Array}, {"textures/*/source", T::Integer}, {"textures/*/sampler", T::Integer},
-      {"images", T::Array}, {"images/*/uri", T::String}, {"images/*/mimeType", T::String},
+      {"textures", T::Array},
+      {"textures/*/source", T::Integer},
+      {"textures/*/sampler", T::Integer},
+      {"images", T::Array},
+      {"images/*/uri", T::String},
+      {"images/*/mimeType", T::String},
       {"images/*/bufferView", T::Integer},
-      {"samplers", T::Array}, {"samplers/*/magFilter", T::Integer}, {"samplers/*/minFilter", T::Integer},
-      {"samplers/*/wrapS", T::Integer}, {"samplers/*/wrapT", T::Integer},
-      {"cameras", T::Array}, {"cameras/*/type", T::String}, {"cameras/*/perspective/yfov", T::Number},
-      {"cameras/*/perspective/aspectRatio", T::Number}, {"cameras/*/perspective/znear", T::Number},
+      {"samplers", T::Array},
+      {"samplers/*/magFilter", T::Integer},
+      {"samplers/*/minFilter", T::Integer},
+      {"samplers/*/wrapS", T::Integer},
+      {"samplers/*/wrapT", T::Integer},
+      {"cameras", T::Array},
+      {"cameras/*/type", T::String},
+      {"cameras/*/perspective/yfov", T::Number},
+      {"cameras/*/perspective/aspectRatio", T::Number},
+      {"cameras/*/perspective/znear", T::Number},
       {"cameras/*/perspective/zfar", T::Number},
       {"extensions/KHR_lights_punctual/lights", T::Array},
       {"extensions/KHR_lights_punctual/lights/*/type", T::String},
@@ -98,8 +152,10 @@ std::vector<Rule> makeRules() {
       {"extensions/KHR_lights_punctual/lights/*/range", T::Number},
       {"extensions/KHR_lights_punctual/lights/*/spot/innerConeAngle", T::Number},
       {"extensions/KHR_lights_punctual/lights/*/spot/outerConeAngle", T::Number},
-      {"extensionsUsed", T::Array}, {"extensionsUsed/*", T::String},
-      {"extensionsRequired", T::Array}, {"extensionsRequired/*", T::String},
+      {"extensionsUsed", T::Array},
+      {"extensionsUsed/*", T::String},
+      {"extensionsRequired", T::Array},
+      {"extensionsRequired/*", T::String},
   };
   std::vector<Rule> rules;
   for (const auto& [pattern, type] : table) {
@@ -134,8 +190,10 @@ struct TypeProbe : nlohmann::json_sax<nlohmann::json> {
   std::string where() const {
     std::string s;
     for (const Frame& f : stack) {
-      if (f.array) s += "[" + std::to_string(f.index) + "]";
-      else s += (s.empty() ? "" : ".") + f.key;
+      if (f.array)
+        s += "[" + std::to_string(f.index) + "]";
+      else
+        s += (s.empty() ? "" : ".") + f.key;
     }
     return s;
   }

@@ -1,15 +1,14 @@
 #include "scene/lights.h"
 
-#include "scene/scene.h"
-#include "scene/direct_light.h"
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
 
 #include "core/error.h"
 #include "core/rng.h"
 #include "image/metrics.h"
-
-#include <algorithm>
-#include <chrono>
-#include <cstdio>
+#include "scene/direct_light.h"
+#include "scene/scene.h"
 
 namespace vslcuts {
 
@@ -143,7 +142,8 @@ void LightSet::build(const Scene& scene) {
     // Power of a Lambertian emitter: pi * A * Le per emitting side.
     double p = kPi * double(scene.triangleArea(t)) * lum * (m.doubleSided ? 2 : 1);
     if (std::isinf(p))
-      throw InputError(scene.name, "emissive triangle " + std::to_string(t) + " has an infinite power (its area x radiance overflows)");
+      throw InputError(scene.name, "emissive triangle " + std::to_string(t) +
+                                       " has an infinite power (its area x radiance overflows)");
     if (!(p > 0)) continue;
     triLight[t] = int32_t(emissiveTris.size());
     emissiveTris.push_back(t);
@@ -154,10 +154,17 @@ void LightSet::build(const Scene& scene) {
   for (const PunctualLight& l : punctual) {
     double p = luminance(l.intensity);
     switch (l.type) {
-      case LightType::Point: p *= 4 * kPi; break;
-      case LightType::Spot: p *= 2 * kPi * (1 - 0.5 * (l.cosInner + l.cosOuter)); break;
-      case LightType::Directional: p *= kPi * radius * radius; break;
-      default: break;
+      case LightType::Point:
+        p *= 4 * kPi;
+        break;
+      case LightType::Spot:
+        p *= 2 * kPi * (1 - 0.5 * (l.cosInner + l.cosOuter));
+        break;
+      case LightType::Directional:
+        p *= kPi * radius * radius;
+        break;
+      default:
+        break;
     }
     if (!std::isfinite(p))
       throw InputError(scene.name, "a punctual light has an infinite power (its intensity overflows over the scene)");
@@ -175,9 +182,12 @@ void LightSet::build(const Scene& scene) {
 
 const char* lightSamplerName(LightSamplerKind k) {
   switch (k) {
-    case LightSamplerKind::Power: return "power";
-    case LightSamplerKind::Tree: return "tree";
-    default: return "auto";
+    case LightSamplerKind::Power:
+      return "power";
+    case LightSamplerKind::Tree:
+      return "tree";
+    default:
+      return "auto";
   }
 }
 
@@ -195,8 +205,8 @@ void LightSet::buildSampler(const Scene& scene) {
     for (int k = 0; k < 3; ++k) b.box.extend(scene.mesh.positions[idx[k]]);
     b.w = scene.triangleNormal(t);
     b.phi = float(power[i]);
-    b.cosO = 1;   // one normal
-    b.cosE = 0;   // Lambertian: emission up to 90 degrees from it
+    b.cosO = 1;  // one normal
+    b.cosE = 0;  // Lambertian: emission up to 90 degrees from it
     b.twoSided = scene.materials[scene.mesh.triMaterial[t]].doubleSided;
     finite += power[i] > 0;
   }
@@ -215,8 +225,8 @@ void LightSet::buildSampler(const Scene& scene) {
       // Full intensity within the inner cone (theta_o), falling to zero at the outer one.
       b.w = l.direction;
       b.cosO = l.cosInner;
-      b.cosE = std::cos(std::max(0.0f, std::acos(std::clamp(l.cosOuter, -1.0f, 1.0f)) -
-                                           std::acos(std::clamp(l.cosInner, -1.0f, 1.0f))));
+      b.cosE = std::cos(std::max(
+          0.0f, std::acos(std::clamp(l.cosOuter, -1.0f, 1.0f)) - std::acos(std::clamp(l.cosInner, -1.0f, 1.0f))));
     } else {
       b.cosO = -1;  // every direction
       b.cosE = 0;
@@ -287,7 +297,8 @@ void LightSet::pilotSampler(const Scene& scene, size_t finite) {
   for (int py = 0; py < h; ++py)
     for (int px = 0; px < w; ++px) {
       Rng rng = Rng::forKey(0x70696c6f74ULL, uint64_t(py) * 4096 + uint64_t(px));
-      const float cx = std::floor((px + 0.5f) * float(nw) / float(w)), cy = std::floor((py + 0.5f) * float(nh) / float(h));
+      const float cx = std::floor((px + 0.5f) * float(nw) / float(w)),
+                  cy = std::floor((py + 0.5f) * float(nh) / float(h));
       double sum[2] = {0, 0}, sum2[2] = {0, 0};
       bool lit = false;
       for (int k = 0; k < kPilotSamples; ++k) {
@@ -301,7 +312,8 @@ void LightSet::pilotSampler(const Scene& scene, size_t finite) {
           Ray ray = scene.camera.generateRay(cx + rng.uniform(), cy + rng.uniform(), nw, nh);
           double e = 0;
           if (scene.intersect(ray, &si)) {
-            if (si.tri < triLight.size() && triLight[si.tri] >= 0) e += luminance(emitted(scene, si.tri, si.uv, si.frontFace));
+            if (si.tri < triLight.size() && triLight[si.tri] >= 0)
+              e += luminance(emitted(scene, si.tri, si.uv, si.frontFace));
             Frame frame;
             SurfaceBsdf bsdf = scene.bsdf(si, &frame);
             const Vec3 wo = frame.toLocal(-ray.d);
@@ -324,7 +336,7 @@ void LightSet::pilotSampler(const Scene& scene, size_t finite) {
                   const Vec3 woy = fy.toLocal(-wi);
                   if (woy.z > 0 && by.hasNonDelta()) {
                     e += luminance(bs.weight * directLighting(scene, y, by, fy, woy, rng, counters[t]));
-                        }
+                  }
                 }
               }
             }
@@ -369,14 +381,20 @@ void LightSet::pilotSampler(const Scene& scene, size_t finite) {
   useTree = missed >= 0 ? missed == 0 : told ? pilotTree < pilotPower : finite > kAutoTreeEmitters;
   char why[260];
   if (missed >= 0)
-    std::snprintf(why, sizeof why, "auto: %zu finite emitters; pilot at %d camera points: %s sampling found %.3g of the %.3g that %s found",
-                  finite, points, missed == 0 ? "power" : "tree", total[missed], total[1 - missed], missed == 0 ? "tree" : "power");
+    std::snprintf(
+        why, sizeof why,
+        "auto: %zu finite emitters; pilot at %d camera points: %s sampling found %.3g of the %.3g that %s found",
+        finite, points, missed == 0 ? "power" : "tree", total[missed], total[1 - missed],
+        missed == 0 ? "tree" : "power");
   else if (told)
-    std::snprintf(why, sizeof why, "auto: %zu finite emitters; pilot at %d camera points: relative variance x cost %.3g (power), %.3g (tree)",
-                  finite, points, pilotPower, pilotTree);
+    std::snprintf(
+        why, sizeof why,
+        "auto: %zu finite emitters; pilot at %d camera points: relative variance x cost %.3g (power), %.3g (tree)",
+        finite, points, pilotPower, pilotTree);
   else
-    std::snprintf(why, sizeof why, "auto: %zu finite emitters (%s than %zu); the pilot's %d camera points see no direct light",
-                  finite, useTree ? "more" : "no more", kAutoTreeEmitters, points);
+    std::snprintf(why, sizeof why,
+                  "auto: %zu finite emitters (%s than %zu); the pilot's %d camera points see no direct light", finite,
+                  useTree ? "more" : "no more", kAutoTreeEmitters, points);
   samplerReason = why;
 }
 
@@ -453,7 +471,7 @@ namespace {
 bool rayTriangleBarycentrics(const Scene& scene, uint32_t tri, const Vec3& o, const Vec3& w, Vec2* b) {
   const uint32_t* idx = &scene.mesh.indices[3 * size_t(tri)];
   const glm::dvec3 v0(scene.mesh.positions[idx[0]]), e1 = glm::dvec3(scene.mesh.positions[idx[1]]) - v0,
-      e2 = glm::dvec3(scene.mesh.positions[idx[2]]) - v0, d(w);
+                                                     e2 = glm::dvec3(scene.mesh.positions[idx[2]]) - v0, d(w);
   const glm::dvec3 pv = glm::cross(d, e2);
   const double det = glm::dot(e1, pv);
   if (!(std::abs(det) > 0)) return false;

@@ -37,12 +37,12 @@ struct PunctualLight {
 float spotFalloff(float cosInner, float cosOuter, float cosAngle);
 
 struct LightSample {
-  Vec3 wi;           // from the reference point towards the light (unit)
-  float dist = 0;    // distance to the light point (infinite for directional)
-  Spectrum L{0};     // radiance (area) or intensity / d^2 (punctual) arriving at the point
-  float pdf = 0;     // solid angle (area) or discrete probability (delta lights)
+  Vec3 wi;         // from the reference point towards the light (unit)
+  float dist = 0;  // distance to the light point (infinite for directional)
+  Spectrum L{0};   // radiance (area) or intensity / d^2 (punctual) arriving at the point
+  float pdf = 0;   // solid angle (area) or discrete probability (delta lights)
   bool delta = false;
-  Vec3 p, n;         // point and normal on the light (n = 0 for punctual)
+  Vec3 p, n;              // point and normal on the light (n = 0 for punctual)
   bool infinite = false;  // the environment: visibility is a ray to infinity along wi
 };
 
@@ -56,11 +56,11 @@ struct EmissionSample {
 
 // A uniform point on emissive triangle `tri`, on one of its emitting sides.
 struct AreaPoint {
-  Vec3 p, n;           // point and the emitting side's normal
+  Vec3 p, n;  // point and the emitting side's normal
   TexCoords uv;
-  Spectrum Le{0};      // radiance leaving that side
-  float area = 0;      // of the triangle
-  float sides = 1;     // 2 for a double-sided emitter (a side was chosen with probability 1/2)
+  Spectrum Le{0};   // radiance leaving that side
+  float area = 0;   // of the triangle
+  float sides = 1;  // 2 for a double-sided emitter (a side was chosen with probability 1/2)
 };
 
 // How next-event estimation picks a light: by power alone, or by the emitter tree (auto: a pilot
@@ -148,8 +148,7 @@ class LightSet {
   AreaPoint sampleAreaPoint(const Scene& scene, size_t i, const Vec2& uPos, float uSide) const;
   // Power-proportional light choice, uniform position, cosine (area) or uniform (point, spot
   // cone) direction; directional lights start on a disc covering the scene.
-  bool sampleEmission(const Scene& scene, float uLight, const Vec2& uPos, const Vec2& uDir,
-                      EmissionSample* es) const;
+  bool sampleEmission(const Scene& scene, float uLight, const Vec2& uPos, const Vec2& uDir, EmissionSample* es) const;
 };
 
 }  // namespace vslcuts

@@ -39,7 +39,8 @@ Vec3 Scene::triangleNormal(uint32_t tri) const {
 float Scene::triangleArea(uint32_t tri) const {
   const uint32_t* idx = &mesh.indices[3 * size_t(tri)];
   glm::dvec3 a(mesh.positions[idx[0]]);
-  return float(0.5 * glm::length(glm::cross(glm::dvec3(mesh.positions[idx[1]]) - a, glm::dvec3(mesh.positions[idx[2]]) - a)));
+  return float(0.5 *
+               glm::length(glm::cross(glm::dvec3(mesh.positions[idx[1]]) - a, glm::dvec3(mesh.positions[idx[2]]) - a)));
 }
 
 Vec3 Scene::pointOnTriangle(uint32_t tri, const Vec2& b, TexCoords* uv) const {
@@ -78,10 +79,10 @@ void alphaFilter(const RTCFilterFunctionNArguments* args) {
         std::memcpy(&b, &f, 4);
         return uint64_t(b);
       };
-      uint64_t h = hashCombine(hashCombine(tri, bits(u) << 32 | bits(v)),
-                               hashCombine(bits(RTCRayN_dir_x(args->ray, args->N, i)) << 32 |
-                                               bits(RTCRayN_dir_y(args->ray, args->N, i)),
-                                           bits(RTCRayN_dir_z(args->ray, args->N, i))));
+      uint64_t h = hashCombine(
+          hashCombine(tri, bits(u) << 32 | bits(v)),
+          hashCombine(bits(RTCRayN_dir_x(args->ray, args->N, i)) << 32 | bits(RTCRayN_dir_y(args->ray, args->N, i)),
+                      bits(RTCRayN_dir_z(args->ray, args->N, i))));
       keep = double(h >> 11) * 0x1p-53 < double(alpha);
     }
     if (!keep) args->valid[i] = 0;
@@ -139,14 +140,13 @@ void Scene::commit() {
       RTCGeometry geom = rtcNewGeometry(device_, RTC_GEOMETRY_TYPE_TRIANGLE);
       rtcSetSharedGeometryBuffer(geom, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, embreeVertices_.data(), 0,
                                  3 * sizeof(float), nv);
-      auto* ix = static_cast<uint32_t*>(rtcSetNewGeometryBuffer(
-          geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 3 * sizeof(uint32_t), n));
+      auto* ix = static_cast<uint32_t*>(
+          rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 3 * sizeof(uint32_t), n));
       if (!ix) throw Error("Embree: out of memory for " + std::to_string(nt) + " triangles");
       if (!split) {
         std::copy(mesh.indices.begin(), mesh.indices.end(), ix);
       } else {
-        for (size_t i = 0; i < n; ++i)
-          std::copy_n(&mesh.indices[3 * size_t(geomTris_[g][i])], 3, ix + 3 * i);
+        for (size_t i = 0; i < n; ++i) std::copy_n(&mesh.indices[3 * size_t(geomTris_[g][i])], 3, ix + 3 * i);
       }
       if ((split && g == 1) || filterAll) {
         rtcSetGeometryUserData(geom, this);

@@ -18,9 +18,9 @@ namespace vslcuts {
 
 struct SurfaceInteraction {
   Vec3 p;
-  Vec3 ng;       // geometric normal, on the side of the incoming ray
-  Frame shading; // shading frame, n on the same side as ng
-  TexCoords uv;  // TEXCOORD_0 and TEXCOORD_1
+  Vec3 ng;        // geometric normal, on the side of the incoming ray
+  Frame shading;  // shading frame, n on the same side as ng
+  TexCoords uv;   // TEXCOORD_0 and TEXCOORD_1
   float t = 0;
   uint32_t tri = 0;
   int material = 0;
@@ -29,7 +29,7 @@ struct SurfaceInteraction {
 
 struct TriangleMesh {
   std::vector<Vec3> positions;
-  std::vector<Vec3> normals;   // per vertex; empty entries fall back to the face normal
+  std::vector<Vec3> normals;  // per vertex; empty entries fall back to the face normal
   std::vector<Vec2> uvs;
   std::vector<Vec2> uvs1;      // TEXCOORD_1 (zero where a primitive has none)
   std::vector<Vec4> tangents;  // xyz + handedness; zero when not available
@@ -55,7 +55,7 @@ struct LoadOptions {
   Spectrum envColor{0};
   std::shared_ptr<const EnvironmentMap> envMap;  // replaces envColor when set
   bool defaultLight = false;
-  bool allowOutsidePaths = false;  // external buffers and images may lie outside the scene's folder
+  bool allowOutsidePaths = false;                 // external buffers and images may lie outside the scene's folder
   uint64_t maxTexturePixels = uint64_t(1) << 26;  // larger images are refused (header read first)
   LightSamplerKind lightSampler = LightSamplerKind::Auto;  // next-event estimation's light choice
   // Emitting triangles sampled by solid angle where area / distance^2 is at least this (lights.h;

@@ -126,23 +126,27 @@ void writeLogLogSvg(const std::string& path, const PlotSpec& spec, const std::ve
     << "' font-family='sans-serif' font-size='12'>\n<rect width='100%' height='100%' fill='white'/>\n";
   for (double e = f.x0; e <= f.x1 + 1e-9; e += 1) {
     double x = f.px(std::pow(10.0, e));
-    std::snprintf(buf, sizeof buf, "<line x1='%.1f' y1='%d' x2='%.1f' y2='%d' stroke='#ddd'/><text x='%.1f' y='%d' text-anchor='middle'>1e%g</text>\n",
+    std::snprintf(buf, sizeof buf,
+                  "<line x1='%.1f' y1='%d' x2='%.1f' y2='%d' stroke='#ddd'/><text x='%.1f' y='%d' "
+                  "text-anchor='middle'>1e%g</text>\n",
                   x, f.top, x, f.h - f.bottom, x, f.h - f.bottom + 16, e);
     o << buf;
   }
   for (double e = f.y0; e <= f.y1 + 1e-9; e += 1) {
     double y = f.py(std::pow(10.0, e));
-    std::snprintf(buf, sizeof buf, "<line x1='%d' y1='%.1f' x2='%d' y2='%.1f' stroke='#ddd'/><text x='%d' y='%.1f' text-anchor='end'>1e%g</text>\n",
+    std::snprintf(buf, sizeof buf,
+                  "<line x1='%d' y1='%.1f' x2='%d' y2='%.1f' stroke='#ddd'/><text x='%d' y='%.1f' "
+                  "text-anchor='end'>1e%g</text>\n",
                   f.left, y, f.w - f.right, y, f.left - 6, y + 4, e);
     o << buf;
   }
   std::snprintf(buf, sizeof buf, "<rect x='%d' y='%d' width='%d' height='%d' fill='none' stroke='black'/>\n", f.left,
                 f.top, f.w - f.left - f.right, f.h - f.top - f.bottom);
   o << buf;
-  o << "<text x='" << (f.left + (f.w - f.right)) / 2 << "' y='" << f.h - 20 << "' text-anchor='middle'>" << escape(spec.xLabel)
-    << "</text>\n<text x='18' y='" << f.h / 2 << "' transform='rotate(-90 18 " << f.h / 2 << ")' text-anchor='middle'>"
-    << escape(spec.yLabel) << "</text>\n<text x='" << f.w / 2 << "' y='24' text-anchor='middle' font-size='15'>"
-    << escape(spec.title) << "</text>\n";
+  o << "<text x='" << (f.left + (f.w - f.right)) / 2 << "' y='" << f.h - 20 << "' text-anchor='middle'>"
+    << escape(spec.xLabel) << "</text>\n<text x='18' y='" << f.h / 2 << "' transform='rotate(-90 18 " << f.h / 2
+    << ")' text-anchor='middle'>" << escape(spec.yLabel) << "</text>\n<text x='" << f.w / 2
+    << "' y='24' text-anchor='middle' font-size='15'>" << escape(spec.title) << "</text>\n";
   for (size_t si = 0; si < series.size(); ++si) {
     const PlotSeries& s = series[si];
     const char* col = kColours[si % 8];
@@ -154,11 +158,13 @@ void writeLogLogSvg(const std::string& path, const PlotSpec& spec, const std::ve
     }
     o << "'/>\n";
     for (size_t i : idx) {
-      std::snprintf(buf, sizeof buf, "<circle cx='%.1f' cy='%.1f' r='3.5' fill='%s'/>\n", f.px(s.x[i]), f.py(s.y[i]), col);
+      std::snprintf(buf, sizeof buf, "<circle cx='%.1f' cy='%.1f' r='3.5' fill='%s'/>\n", f.px(s.x[i]), f.py(s.y[i]),
+                    col);
       o << buf;
     }
     int ly = f.top + 10 + int(si) * 20;
-    std::snprintf(buf, sizeof buf, "<line x1='%d' y1='%d' x2='%d' y2='%d' stroke='%s' stroke-width='2'/><text x='%d' y='%d'>",
+    std::snprintf(buf, sizeof buf,
+                  "<line x1='%d' y1='%d' x2='%d' y2='%d' stroke='%s' stroke-width='2'/><text x='%d' y='%d'>",
                   f.w - f.right + 12, ly, f.w - f.right + 36, ly, col, f.w - f.right + 42, ly + 4);
     o << buf << escape(s.label) << "</text>\n";
   }
@@ -169,8 +175,10 @@ void writeLogLogPng(const std::string& path, const PlotSpec& spec, const std::ve
   Frame2 f = frameFor(spec, series);
   Canvas c(f.w, f.h);
   Spectrum grid(0.75f), black(0.0f);
-  for (double e = f.x0; e <= f.x1 + 1e-9; e += 1) c.line(f.px(std::pow(10.0, e)), f.top, f.px(std::pow(10.0, e)), f.h - f.bottom, grid, 1);
-  for (double e = f.y0; e <= f.y1 + 1e-9; e += 1) c.line(f.left, f.py(std::pow(10.0, e)), f.w - f.right, f.py(std::pow(10.0, e)), grid, 1);
+  for (double e = f.x0; e <= f.x1 + 1e-9; e += 1)
+    c.line(f.px(std::pow(10.0, e)), f.top, f.px(std::pow(10.0, e)), f.h - f.bottom, grid, 1);
+  for (double e = f.y0; e <= f.y1 + 1e-9; e += 1)
+    c.line(f.left, f.py(std::pow(10.0, e)), f.w - f.right, f.py(std::pow(10.0, e)), grid, 1);
   c.line(f.left, f.top, f.w - f.right, f.top, black, 1);
   c.line(f.left, f.h - f.bottom, f.w - f.right, f.h - f.bottom, black, 1);
   c.line(f.left, f.top, f.left, f.h - f.bottom, black, 1);

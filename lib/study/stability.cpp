@@ -24,10 +24,10 @@ struct Variant {
 // clamped VPLs only remove light (diffuse emission removes the glossy part too); unclamped
 // VPLs and tiny spheres are unbiased but heavy-tailed at low light counts; VSLs at the default
 // radius blur (at a few hundred lights the radii reach the r_max clamp, larger than the 0.2 m
-// grazing corridor, which then loses about a third of its light); huge spheres (x inside most of them, light leaking past horizons)
-// may move energy either way but must stay bounded. Each envelope is widened by the 99.9% band
-// of the image mean's pixel noise (two renders over the light set), since the paths through
-// sharp lobes are traced at a few samples per pixel.
+// grazing corridor, which then loses about a third of its light); huge spheres (x inside most of them, light leaking
+// past horizons) may move energy either way but must stay bounded. Each envelope is widened by the 99.9% band of the
+// image mean's pixel noise (two renders over the light set), since the paths through sharp lobes are traced at a few
+// samples per pixel.
 std::vector<Variant> variants(size_t lights, float diag) {
   std::vector<Variant> v;
   auto mk = [&](const std::string& name, const std::string& method, double lo, double hi) {
@@ -40,9 +40,12 @@ std::vector<Variant> variants(size_t lights, float diag) {
   };
   // Every registered method at its defaults, with its light kind's envelope; then the variants.
   for (const MethodInfo& m : methods()) {
-    if (!m.kind) v.push_back(mk(m.name, m.name, 0, 0));
-    else if (m.kind->name == "vpl") v.push_back(mk(m.name == "vpl" ? "vpl clamped" : m.name, m.name, 0.2, 1.05));
-    else v.push_back(mk(m.name, m.name, 0.4, 1.5));
+    if (!m.kind)
+      v.push_back(mk(m.name, m.name, 0, 0));
+    else if (m.kind->name == "vpl")
+      v.push_back(mk(m.name == "vpl" ? "vpl clamped" : m.name, m.name, 0.2, 1.05));
+    else
+      v.push_back(mk(m.name, m.name, 0.4, 1.5));
   }
   Variant u = mk("vpl unclamped", "vpl", 0.4, 2.5);
   u.mp.many.vpl.clampMode = ClampMode::None;
@@ -128,7 +131,8 @@ std::vector<StabilityRow> runStability(const StabilityParams& p, Log& log) {
         rp.seed = 6;
         RenderOutput second = render(*scene, *integ, rp);
         if (refMean > 0) noiseBand = 3.29 * diffSe(out.color, second.color) / 2 / refMean;  // 99.9%, mean of two
-        for (size_t i = 0; i < out.color.data.size(); ++i) out.color.data[i] = 0.5f * (out.color.data[i] + second.color.data[i]);
+        for (size_t i = 0; i < out.color.data.size(); ++i)
+          out.color.data[i] = 0.5f * (out.color.data[i] + second.color.data[i]);
         out.stats.nonFinite += second.stats.nonFinite;
       }
       row.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -147,9 +151,12 @@ std::vector<StabilityRow> runStability(const StabilityParams& p, Log& log) {
       } else {
         row.lo = v.lo - noiseBand, row.hi = v.hi + noiseBand;
       }
-      if (row.nonFinite > 0 || !finite) row.why = std::to_string(row.nonFinite) + " non-finite samples";
-      else if (row.maxPixel > bound) row.why = "max pixel above the blow-up bound";
-      else if (refMean > 0 && (row.ratio < row.lo || row.ratio > row.hi)) row.why = "energy outside the envelope";
+      if (row.nonFinite > 0 || !finite)
+        row.why = std::to_string(row.nonFinite) + " non-finite samples";
+      else if (row.maxPixel > bound)
+        row.why = "max pixel above the blow-up bound";
+      else if (refMean > 0 && (row.ratio < row.lo || row.ratio > row.hi))
+        row.why = "energy outside the envelope";
       row.pass = row.why.empty();
       rows.push_back(row);
     }

@@ -45,9 +45,11 @@ std::string shardFile(const std::string& dir, int k, int n) {
 StudyResult runStudy(const StudyParams& p, Log& log) {
   ProcessGroup* c = p.processes && p.processes->size() > 1 ? p.processes : nullptr;
   const bool lead = !c || c->rank() == 0;
-  if (c && p.shards > 0) throw InputError("--shard", "is for job arrays without MPI; under mpirun the ranks share the grid");
+  if (c && p.shards > 0)
+    throw InputError("--shard", "is for job arrays without MPI; under mpirun the ranks share the grid");
   if (p.shards > 0 && (p.shard < 1 || p.shard > p.shards))
-    throw InputError("--shard", std::to_string(p.shard) + "/" + std::to_string(p.shards) + " is not K/N with 1 <= K <= N");
+    throw InputError("--shard",
+                     std::to_string(p.shard) + "/" + std::to_string(p.shards) + " is not K/N with 1 <= K <= N");
   for (const std::string& m : p.methods) methodInfo(m);  // an unknown name fails before any run
   std::unique_ptr<Scene> scene;
   Image ref;
@@ -59,10 +61,12 @@ StudyResult runStudy(const StudyParams& p, Log& log) {
       makeDir(p.outDir + "/runs");
       if (!exists(p.reference)) {
         if (p.shards > 0)
-          throw InputError(p.reference, "does not exist: make the reference once before the shards (a study without "
-                                        "--shard, or vslcuts render --method pt), so that every shard scores against it");
+          throw InputError(p.reference,
+                           "does not exist: make the reference once before the shards (a study without "
+                           "--shard, or vslcuts render --method pt), so that every shard scores against it");
         if (!(p.makeReference > 0))
-          throw InputError(p.reference, "does not exist (render one with --method pt --time, or pass --make-reference SECONDS)");
+          throw InputError(p.reference,
+                           "does not exist (render one with --method pt --time, or pass --make-reference SECONDS)");
         makeRef = true;
       }
     }
@@ -76,12 +80,14 @@ StudyResult runStudy(const StudyParams& p, Log& log) {
     rp.threads = p.threads, rp.quiet = p.quiet, rp.processes = c;  // every rank renders a share
     RenderOutput out = render(*scene, PathTracer(PathParams{}), rp);
     if (lead)
-      writeExr(p.reference, {{"", {"R", "G", "B"}, &out.color}}, {{"vslcuts/params", "reference pt " + fmt(p.makeReference) + " s"}});
+      writeExr(p.reference, {{"", {"R", "G", "B"}, &out.color}},
+               {{"vslcuts/params", "reference pt " + fmt(p.makeReference) + " s"}});
   }
   onEveryRank(c, [&] {
     if (lead) {
       ref = readExr(p.reference);
-      if (size_t n = countNonFinite(ref)) throw InputError(p.reference, std::to_string(n) + " NaN/Inf pixels in the reference");
+      if (size_t n = countNonFinite(ref))
+        throw InputError(p.reference, std::to_string(n) + " NaN/Inf pixels in the reference");
     }
   });
   if (c) {  // the reference travels with the job: the other ranks need not see its file
@@ -112,9 +118,15 @@ StudyResult runStudy(const StudyParams& p, Log& log) {
     if (have[i]) result.runs.push_back(runs[i]);
   if (p.shards > 0) {
     // A shard writes its runs (with their grid index) for `--merge`, not the study's summary.
-    nlohmann::json js = {{"scene", p.scene}, {"reference", p.reference}, {"shard", p.shard}, {"shards", p.shards},
-                         {"grid", plan.runs.size()}, {"skipped", plan.skipped}, {"runs", nlohmann::json::array()},
-                         {"reference_size", {ref.width, ref.height}}, {"reference_mean", ref.meanLuminance()}};
+    nlohmann::json js = {{"scene", p.scene},
+                         {"reference", p.reference},
+                         {"shard", p.shard},
+                         {"shards", p.shards},
+                         {"grid", plan.runs.size()},
+                         {"skipped", plan.skipped},
+                         {"runs", nlohmann::json::array()},
+                         {"reference_size", {ref.width, ref.height}},
+                         {"reference_mean", ref.meanLuminance()}};
     for (size_t i = 0; i < runs.size(); ++i)
       if (have[i]) {
         nlohmann::json r = runToJson(runs[i]);
@@ -160,7 +172,8 @@ StudyResult mergeStudies(const StudyParams& p, const std::vector<std::string>& d
           grid = j.at("grid").get<size_t>();
         }
         if (n != total || j.at("grid").get<size_t>() != grid || j.at("scene") != first.at("scene"))
-          throw InputError(path, "belongs to another study (scene, grid or shard count differ from " + dirs.front() + ")");
+          throw InputError(path,
+                           "belongs to another study (scene, grid or shard count differ from " + dirs.front() + ")");
         if (shards.count(k)) throw InputError(path, "shard " + std::to_string(k) + " is also in " + shardDir[k]);
         shards[k] = j;
         shardDir[k] = d;
@@ -169,7 +182,8 @@ StudyResult mergeStudies(const StudyParams& p, const std::vector<std::string>& d
       }
     }
   }
-  if (shards.empty()) throw InputError(dirs.front(), "holds no shard-K-of-N.json (run `vslcuts study --shard K/N` first)");
+  if (shards.empty())
+    throw InputError(dirs.front(), "holds no shard-K-of-N.json (run `vslcuts study --shard K/N` first)");
   std::string missing;
   for (int k = 1; k <= total; ++k)
     if (!shards.count(k)) missing += (missing.empty() ? "" : ", ") + std::to_string(k);
@@ -181,7 +195,8 @@ StudyResult mergeStudies(const StudyParams& p, const std::vector<std::string>& d
     if (k == 1) result.skipped = j.at("skipped").get<std::vector<std::string>>();
     for (const auto& r : j.at("runs")) {
       size_t i = r.at("index").get<size_t>();
-      if (i >= grid || have[i]) throw InputError(shardDir[k], "shard " + std::to_string(k) + " has a run twice or out of the grid");
+      if (i >= grid || have[i])
+        throw InputError(shardDir[k], "shard " + std::to_string(k) + " has a run twice or out of the grid");
       runs[i] = runFromJson(r);
       have[i] = true;
       // The images stay where their shard wrote them unless the merge goes elsewhere.
@@ -207,12 +222,11 @@ StudyResult mergeStudies(const StudyParams& p, const std::vector<std::string>& d
   for (const auto& [k, j] : shards)
     if (j.value("reference_mean", -1.0) != ref.meanLuminance() ||
         j.value("reference_size", nlohmann::json()) != nlohmann::json{ref.width, ref.height})
-      throw InputError(q.reference, "is not the reference shard " + std::to_string(k) + " was scored against (" +
-                                        shardDir[k] + ")");
+      throw InputError(q.reference,
+                       "is not the reference shard " + std::to_string(k) + " was scored against (" + shardDir[k] + ")");
   finishStudy(q, result, ref);
   log.info("study: merged " + std::to_string(total) + " shards, " + std::to_string(grid) + " runs");
   return result;
 }
 
 }  // namespace vslcuts
-

@@ -21,17 +21,15 @@
 #pragma once
 
 #include <cmath>
-
 #include <map>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
-#include <nlohmann/json.hpp>
-
-#include "core/process_group.h"
 #include "core/log.h"
-#include "integrator/methods.h"
+#include "core/process_group.h"
 #include "image/metrics.h"
+#include "integrator/methods.h"
 #include "scene/scene.h"
 
 namespace vslcuts {
@@ -42,7 +40,7 @@ namespace vslcuts {
 std::vector<std::string> defaultStudyMethods();
 
 struct StudyParams {
-  std::string scene;        // path or builtin:NAME
+  std::string scene;  // path or builtin:NAME
   // How the scene is loaded: as `render` loads it (a scene with no light lit by the default
   // environment, with a warning, unless defaultLight is false).
   LoadOptions load = [] {
@@ -50,8 +48,8 @@ struct StudyParams {
     o.defaultLight = true;
     return o;
   }();
-  std::string reference;    // EXR
-  double makeReference = 0; // > 0: render the reference for this many seconds if it is missing
+  std::string reference;          // EXR
+  double makeReference = 0;       // > 0: render the reference for this many seconds if it is missing
   int width = 256, height = 256;  // of a reference made here
   std::string outDir = "study";
   std::vector<std::string> methods = defaultStudyMethods();
@@ -79,7 +77,6 @@ struct StudyParams {
   // own rank; rank 0 writes every output (the other ranks return an empty result).
   ProcessGroup* processes = nullptr;
 };
-
 
 struct StudyRun {
   std::string name, method;

@@ -34,7 +34,8 @@ void putImage(Packer& out, const Image& img) {
 }
 Image getImage(Unpacker& in) {
   int w = in.get<int32_t>(), h = in.get<int32_t>(), c = in.get<int32_t>();
-  if (w < 0 || h < 0 || c < 1 || c > 4 || size_t(w) * size_t(h) > (size_t(1) << 30)) throw Error("malformed image message");
+  if (w < 0 || h < 0 || c < 1 || c > 4 || size_t(w) * size_t(h) > (size_t(1) << 30))
+    throw Error("malformed image message");
   Image img(w, h, c);
   in.getBytes(img.data.data(), img.data.size() * sizeof(float));
   return img;

@@ -3,13 +3,12 @@
 #pragma once
 
 #include <cstdint>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
-#include <nlohmann/json.hpp>
-
-#include "core/process_group.h"
 #include "core/log.h"
+#include "core/process_group.h"
 #include "image/image.h"
 #include "integrator/render.h"
 #include "study/study.h"

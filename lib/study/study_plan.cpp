@@ -81,10 +81,11 @@ Plan planStudy(const StudyParams& p, int width, int height) {
       for (const Cell& cell : cells)
         for (int spp : p.spps) {
           double pairs = double(width) * height * spp * double(n);
-          std::string name = m + "_" + std::to_string(n) + cell.suffix +
-                             (p.spps.size() > 1 ? "_" + std::to_string(spp) + "spp" : "");
+          std::string name =
+              m + "_" + std::to_string(n) + cell.suffix + (p.spps.size() > 1 ? "_" + std::to_string(spp) + "spp" : "");
           if (info.gatherer->name == "brute" && pairs > p.maxPairs) {
-            plan.skipped.push_back(name + ": " + fmt(pairs) + " light-pixel pairs is over the brute-force limit " + fmt(p.maxPairs));
+            plan.skipped.push_back(name + ": " + fmt(pairs) + " light-pixel pairs is over the brute-force limit " +
+                                   fmt(p.maxPairs));
             continue;
           }
           RunSpec r;

@@ -124,8 +124,9 @@ void writeReport(const StudyParams& p, const StudyResult& r, const Image& ref) {
   for (const StudyRun& run : r.runs) {
     h << "<tr><td style='text-align:left'>" << run.name << "</td><td>" << fmt(run.seconds) << "</td><td>"
       << fmt(run.metrics.relMse) << "</td><td>" << fmt(run.metrics.rmse) << "</td><td>" << fmt(run.metrics.mare)
-      << "</td><td>" << fmt(run.metrics.ssim) << "</td><td>" << fmt(run.metrics.meanRatio) << "</td><td><img class='t' src='runs/"
-      << run.name << ".png'></td><td><img class='t' src='runs/" << run.name << "_error.png'></td><td style='text-align:left'>";
+      << "</td><td>" << fmt(run.metrics.ssim) << "</td><td>" << fmt(run.metrics.meanRatio)
+      << "</td><td><img class='t' src='runs/" << run.name << ".png'></td><td><img class='t' src='runs/" << run.name
+      << "_error.png'></td><td style='text-align:left'>";
     for (const std::string& w : run.warnings) h << w << "<br>";
     h << "</td></tr>\n";
   }
@@ -143,16 +144,26 @@ void writeReport(const StudyParams& p, const StudyResult& r, const Image& ref) {
 }  // namespace
 
 void writeRunImages(const StudyParams& p, const StudyRun& run, const Image& color, const Image& ref) {
-  writeExr(p.outDir + "/runs/" + run.name + ".exr", {{"", {"R", "G", "B"}, &color}}, {{"vslcuts/params", run.params.dump()}});
+  writeExr(p.outDir + "/runs/" + run.name + ".exr", {{"", {"R", "G", "B"}, &color}},
+           {{"vslcuts/params", run.params.dump()}});
   writePngPreview(p.outDir + "/runs/" + run.name + ".png", color);
   writePngPreview(p.outDir + "/runs/" + run.name + "_error.png", errorMap(color, ref));
 }
 
 nlohmann::json runToJson(const StudyRun& r) {
-  nlohmann::json j = {{"name", r.name}, {"method", r.method}, {"curve", r.curve}, {"seconds", r.seconds},
-                      {"params", r.params}, {"relmse", r.metrics.relMse}, {"rmse", r.metrics.rmse},
-                      {"mare", r.metrics.mare}, {"ssim", r.metrics.ssim}, {"mean_luminance_ratio", r.metrics.meanRatio},
-                      {"warnings", r.warnings}, {"stats", r.stats}, {"progressive", r.progressive}};
+  nlohmann::json j = {{"name", r.name},
+                      {"method", r.method},
+                      {"curve", r.curve},
+                      {"seconds", r.seconds},
+                      {"params", r.params},
+                      {"relmse", r.metrics.relMse},
+                      {"rmse", r.metrics.rmse},
+                      {"mare", r.metrics.mare},
+                      {"ssim", r.metrics.ssim},
+                      {"mean_luminance_ratio", r.metrics.meanRatio},
+                      {"warnings", r.warnings},
+                      {"stats", r.stats},
+                      {"progressive", r.progressive}};
   if (r.progressive) j["iteration_curve"] = r.iterationCurve;
   if (std::isfinite(r.ptSecondsAtEqualError)) {
     j["pt_seconds_at_equal_error"] = r.ptSecondsAtEqualError;
@@ -249,8 +260,8 @@ void finishStudy(const StudyParams& p, StudyResult& result, const Image& ref) {
   std::ofstream csv(p.outDir + "/study.csv");
   if (!csv) throw InputError(p.outDir + "/study.csv", "cannot write");
   csv << "name,method,seconds,relmse,rmse,mare,ssim,mean_luminance_ratio,params\n";
-  nlohmann::json js = {{"scene", p.scene}, {"reference", p.reference}, {"runs", nlohmann::json::array()},
-                       {"skipped", result.skipped}};
+  nlohmann::json js = {
+      {"scene", p.scene}, {"reference", p.reference}, {"runs", nlohmann::json::array()}, {"skipped", result.skipped}};
   for (const StudyRun& r : result.runs) {
     std::string params = r.params.dump();
     std::string quoted;

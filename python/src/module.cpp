@@ -84,13 +84,17 @@ nlohmann::json sceneInfo(const PyScene& s) {
           {"materials", sc.materials.size()},
           {"textures", sc.textures.size()},
           {"texture_bytes", texBytes},
-          {"lights", {{"emissive_triangles", sc.stats.emissiveTriangles},
-                      {"punctual", sc.stats.punctualLights},
-                      {"environment", sc.lights.hasEnv()},
-                      {"total_power", sc.lights.totalPower()}}},
+          {"lights",
+           {{"emissive_triangles", sc.stats.emissiveTriangles},
+            {"punctual", sc.stats.punctualLights},
+            {"environment", sc.lights.hasEnv()},
+            {"total_power", sc.lights.totalPower()}}},
           {"bounds", {{b.lo.x, b.lo.y, b.lo.z}, {b.hi.x, b.hi.y, b.hi.z}}},
-          {"camera", {{"from_file", sc.hasCamera}, {"yfov_degrees", sc.camera.yfov * 180.0 / kPi},
-                      {"aspect_ratio", sc.camera.aspectRatio}, {"matrix", cameraMatrix(sc.camera)}}},
+          {"camera",
+           {{"from_file", sc.hasCamera},
+            {"yfov_degrees", sc.camera.yfov * 180.0 / kPi},
+            {"aspect_ratio", sc.camera.aspectRatio},
+            {"matrix", cameraMatrix(sc.camera)}}},
           {"load_seconds", s.loadSeconds},
           {"warnings", s.warnings}};
 }
@@ -110,8 +114,8 @@ PyObject* gCancelled = nullptr;
 // The CLI's scene options (`--env-color`, `--env`, `--env-scale`, `--env-rotate`,
 // `--light-sampler`, `--max-texture-pixels`, `--no-default-light`, `--allow-outside-paths`).
 PyScene loadScene(const std::string& arg, std::optional<std::vector<float>> envColor, std::optional<std::string> env,
-                  float envScale, float envRotate, const std::string& lightSampler,
-                  std::optional<float> solidAngleMin, std::optional<uint64_t> maxTexturePixels, bool defaultLight, bool allowOutsidePaths) {
+                  float envScale, float envRotate, const std::string& lightSampler, std::optional<float> solidAngleMin,
+                  std::optional<uint64_t> maxTexturePixels, bool defaultLight, bool allowOutsidePaths) {
   LoadOptions o;
   o.defaultLight = defaultLight;
   o.allowOutsidePaths = allowOutsidePaths;
@@ -123,9 +127,12 @@ PyScene loadScene(const std::string& arg, std::optional<std::vector<float>> envC
   }
   if (!(envScale >= 0 && std::isfinite(envScale))) throw py::value_error("env_scale: a finite number >= 0");
   if (!std::isfinite(envRotate)) throw py::value_error("env_rotate: a finite number of degrees");
-  if (lightSampler == "tree") o.lightSampler = LightSamplerKind::Tree;
-  else if (lightSampler == "power") o.lightSampler = LightSamplerKind::Power;
-  else if (lightSampler != "auto") throw py::value_error("light_sampler: auto, power or tree, not '" + lightSampler + "'");
+  if (lightSampler == "tree")
+    o.lightSampler = LightSamplerKind::Tree;
+  else if (lightSampler == "power")
+    o.lightSampler = LightSamplerKind::Power;
+  else if (lightSampler != "auto")
+    throw py::value_error("light_sampler: auto, power or tree, not '" + lightSampler + "'");
   if (solidAngleMin) {
     if (!(*solidAngleMin >= 0)) throw py::value_error("solid_angle_min: a number >= 0 (inf: always by area)");
     o.solidAngleMin = *solidAngleMin;
@@ -277,8 +284,8 @@ const MethodOption& optionForKeyword(const std::string& key, const char* functio
     if (o->key() == key) return *o;
   std::string known;
   for (const MethodOption* o : methodOptions()) known += (known.empty() ? "" : ", ") + o->key();
-  throw py::type_error(std::string(function) + "() got an unexpected keyword argument '" + key + "' (method options: " +
-                       known + ")");
+  throw py::type_error(std::string(function) + "() got an unexpected keyword argument '" + key +
+                       "' (method options: " + known + ")");
 }
 
 std::string optionText(const py::handle& v) {
@@ -355,10 +362,11 @@ PyLightSet traceLightsPy(const PyScene& s, const std::string& method, uint64_t s
 
 // The Python layer (vslcuts/__init__.py) has checked the arguments' types and ranges.
 py::dict renderScene(const PyScene& s, const std::string& method, int width, int height, int spp, double time,
-                int iterations, double radiusAlpha, uint64_t seed, const std::string& sampler, int threads, int maxDepth,
-                int rrDepth, bool aovs, bool quiet, const py::object& progress, const py::object& cancel,
-                double maxMemory, bool force, const py::object& camera, const py::object& lightSet,
-                const py::object& onIteration, const py::object& referenceArg, const py::kwargs& options) {
+                     int iterations, double radiusAlpha, uint64_t seed, const std::string& sampler, int threads,
+                     int maxDepth, int rrDepth, bool aovs, bool quiet, const py::object& progress,
+                     const py::object& cancel, double maxMemory, bool force, const py::object& camera,
+                     const py::object& lightSet, const py::object& onIteration, const py::object& referenceArg,
+                     const py::kwargs& options) {
   // camera: None, or (16 floats column-major, yfov radians, aspect ratio or 0), checked by the
   // Python layer (vslcuts.Camera).
   std::optional<Camera> own;
@@ -428,8 +436,10 @@ py::dict renderScene(const PyScene& s, const std::string& method, int width, int
   std::unique_lock<std::shared_mutex> alone(*s.cameraLock, std::defer_lock);
   {
     py::gil_scoped_release release;  // a render holding the lock may wait for the GIL (progress)
-    if (own) alone.lock();
-    else shared.lock();
+    if (own)
+      alone.lock();
+    else
+      shared.lock();
   }
   struct CameraSwap {
     Scene& scene;
@@ -527,8 +537,8 @@ py::dict renderScene(const PyScene& s, const std::string& method, int width, int
 void runStudyPy(const py::object& sceneArg, const std::string& reference, double makeReference, int width, int height,
                 const std::optional<std::vector<std::string>>& methodsList,
                 const std::optional<std::vector<double>>& ptTimes, const std::optional<std::vector<size_t>>& lights,
-                const std::optional<std::vector<int>>& spps, double progressiveTime, double radiusAlpha,
-                uint64_t seed, int threads, bool quiet, const std::string& out, const py::kwargs& options) {
+                const std::optional<std::vector<int>>& spps, double progressiveTime, double radiusAlpha, uint64_t seed,
+                int threads, bool quiet, const std::string& out, const py::kwargs& options) {
   StudyParams sp;
   if (py::isinstance<PyScene>(sceneArg)) {
     const PyScene& s = sceneArg.cast<const PyScene&>();
@@ -623,8 +633,8 @@ PYBIND11_MODULE(_vslcuts, m) {
   m.def("load_scene", &loadScene, py::arg("scene"), py::kw_only(), py::arg("env_color") = py::none(),
         py::arg("env") = py::none(), py::arg("env_scale") = 1.0f, py::arg("env_rotate") = 0.0f,
         py::arg("light_sampler") = "auto", py::arg("solid_angle_min") = py::none(),
-        py::arg("max_texture_pixels") = py::none(),
-        py::arg("default_light") = true, py::arg("allow_outside_paths") = false,
+        py::arg("max_texture_pixels") = py::none(), py::arg("default_light") = true,
+        py::arg("allow_outside_paths") = false,
         "Loads a glTF file or builtin:NAME, with the CLI's scene options: env_color (R, G, B: a uniform "
         "environment), env (an equirectangular .exr or .hdr map, +Y up) with env_scale and env_rotate "
         "(degrees about +Y), light_sampler (auto, power or tree: next-event estimation's light choice), "
@@ -636,22 +646,38 @@ PYBIND11_MODULE(_vslcuts, m) {
   m.def("_render", &renderScene, py::arg("scene"), py::arg("method"), py::arg("width"), py::arg("height"),
         py::arg("spp"), py::arg("time"), py::arg("iterations"), py::arg("radius_alpha"), py::arg("seed"),
         py::arg("sampler"), py::arg("threads"), py::arg("max_depth"), py::arg("rr_depth"), py::arg("aovs"),
-        py::arg("quiet"), py::arg("progress"), py::arg("cancel"), py::arg("max_memory"),
-        py::arg("force"), py::arg("camera"), py::arg("light_set"), py::arg("on_iteration"), py::arg("reference"));
+        py::arg("quiet"), py::arg("progress"), py::arg("cancel"), py::arg("max_memory"), py::arg("force"),
+        py::arg("camera"), py::arg("light_set"), py::arg("on_iteration"), py::arg("reference"));
   py::class_<PyLightSet>(m, "LightSet")
       .def("__len__", [](const PyLightSet& l) { return l.traced->set.lights.size(); })
       .def_property_readonly("identity", [](const PyLightSet& l) { return fromJson(l.traced->identity); })
       .def_property_readonly("paths", [](const PyLightSet& l) { return l.traced->set.paths; })
       .def_property_readonly("seconds", [](const PyLightSet& l) { return l.traced->set.seconds; })
-      .def_property_readonly("positions", [](py::object self) { return lightField<float>(self, [](const VirtualLight& v) { return &v.p.x; }, 3); })
-      .def_property_readonly("normals", [](py::object self) {
-        return lightField<float>(self, [](const VirtualLight& v) { return &v.frame.n.x; }, 3);
-      })
-      .def_property_readonly("flux", [](py::object self) { return lightField<float>(self, [](const VirtualLight& v) { return &v.flux.x; }, 3); })
-      .def_property_readonly("radii", [](py::object self) { return lightField<float>(self, [](const VirtualLight& v) { return &v.radius; }, 0); })
-      .def_property_readonly("depth", [](py::object self) {
-        return lightField<uint16_t>(self, [](const VirtualLight& v) { return &v.depth; }, 0);
-      })
+      .def_property_readonly("positions",
+                             [](py::object self) {
+                               return lightField<float>(
+                                   self, [](const VirtualLight& v) { return &v.p.x; }, 3);
+                             })
+      .def_property_readonly("normals",
+                             [](py::object self) {
+                               return lightField<float>(
+                                   self, [](const VirtualLight& v) { return &v.frame.n.x; }, 3);
+                             })
+      .def_property_readonly("flux",
+                             [](py::object self) {
+                               return lightField<float>(
+                                   self, [](const VirtualLight& v) { return &v.flux.x; }, 3);
+                             })
+      .def_property_readonly("radii",
+                             [](py::object self) {
+                               return lightField<float>(
+                                   self, [](const VirtualLight& v) { return &v.radius; }, 0);
+                             })
+      .def_property_readonly("depth",
+                             [](py::object self) {
+                               return lightField<uint16_t>(
+                                   self, [](const VirtualLight& v) { return &v.depth; }, 0);
+                             })
       .def("__repr__", [](const PyLightSet& l) {
         return "<vslcuts.LightSet " + l.traced->identity["kind"].get<std::string>() + ", " +
                std::to_string(l.traced->set.lights.size()) + " lights>";
@@ -662,9 +688,10 @@ PYBIND11_MODULE(_vslcuts, m) {
         py::arg("height"), py::arg("methods"), py::arg("pt_times"), py::arg("lights"), py::arg("spps"),
         py::arg("progressive_time"), py::arg("radius_alpha"), py::arg("seed"), py::arg("threads"), py::arg("quiet"),
         py::arg("out"));
-  m.def("methods", [] { return fromJson(methodsJson()); },
-        "Every method: name, light kind, gatherer, default spp, help and its options (key, type, range or "
-        "choices, default, help).");
+  m.def(
+      "methods", [] { return fromJson(methodsJson()); },
+      "Every method: name, light kind, gatherer, default spp, help and its options (key, type, range or "
+      "choices, default, help).");
   m.def("builtin_scenes", &builtinSceneNames);
   m.def("read_exr", [](const std::string& path) {
     try {
@@ -691,7 +718,8 @@ PYBIND11_MODULE(_vslcuts, m) {
   });
   // A render as the CLI writes it: RGB, the AOV layers (albedo RGB, normal XYZ, depth Z, any
   // other one channel Y) and the parameters in the header.
-  m.def("_write_render", [](const std::string& path, const py::array_t<float, py::array::c_style | py::array::forcecast>& rgb,
+  m.def("_write_render", [](const std::string& path,
+                            const py::array_t<float, py::array::c_style | py::array::forcecast>& rgb,
                             const py::dict& aovs, const std::string& params) {
     Image color = fromArray(rgb);
     std::vector<Image> images;
@@ -716,18 +744,22 @@ PYBIND11_MODULE(_vslcuts, m) {
       throw py::value_error(e.what());
     }
   });
-  m.def("write_exr", [](const std::string& path, const py::array_t<float, py::array::c_style | py::array::forcecast>& a) {
-    Image img = fromArray(a);
-    std::vector<std::string> ch = img.channels == 3 ? std::vector<std::string>{"R", "G", "B"} : std::vector<std::string>{"Y"};
-    try {
-      writeExr(path, {{"", ch, &img}}, {{"software", "vslcuts 0.1"}});
-    } catch (const Error& e) {
-      throw py::value_error(e.what());
-    }
-  });
-  m.def("write_png", [](const std::string& path, const py::array_t<float, py::array::c_style | py::array::forcecast>& a,
-                        float exposure) { writePngPreview(path, fromArray(a), exposure); },
-        py::arg("path"), py::arg("rgb"), py::arg("exposure") = 0.0f);
+  m.def("write_exr",
+        [](const std::string& path, const py::array_t<float, py::array::c_style | py::array::forcecast>& a) {
+          Image img = fromArray(a);
+          std::vector<std::string> ch =
+              img.channels == 3 ? std::vector<std::string>{"R", "G", "B"} : std::vector<std::string>{"Y"};
+          try {
+            writeExr(path, {{"", ch, &img}}, {{"software", "vslcuts 0.1"}});
+          } catch (const Error& e) {
+            throw py::value_error(e.what());
+          }
+        });
+  m.def(
+      "write_png",
+      [](const std::string& path, const py::array_t<float, py::array::c_style | py::array::forcecast>& a,
+         float exposure) { writePngPreview(path, fromArray(a), exposure); },
+      py::arg("path"), py::arg("rgb"), py::arg("exposure") = 0.0f);
   m.def("_compare", [](const py::array_t<float, py::array::c_style | py::array::forcecast>& t,
                        const py::array_t<float, py::array::c_style | py::array::forcecast>& r) {
     Image a = fromArray(t), b = fromArray(r);
