@@ -13,12 +13,13 @@
 // on neither the timing nor the thread count. B is measured with and without its gather, which
 // gives the gather probability q of least variance x cost (--gather-probability). Each tile takes the estimator of
 // least V c, its efficiency's inverse, times a gatherer's penalty for its slower rate over the iterations the budget
-// holds (kGatherPenaltyExponent), plus a gatherer's squared bias: the pilot's mean against the path tracer's, shrunk as
-// the radii will over those iterations. Precisely, the predicted relMSE V / (budget / c) + bias^2 is least. The render
-// then runs iterations as a progressive method does; a tile that chose the path tracer makes each of its samples the
-// mean of `repeats` paths, as many as cost what the costliest chosen gatherer's sample costs, so that every tile spends
-// about the same time per iteration. All three estimators are consistent for the same limit and the choice comes from
-// samples independent of the image's, so the image is consistent.
+// holds (kGatherPenaltyExponent), plus a gatherer's squared bias: the pilot's mean against the path tracer's (counted
+// only beyond kBiasZ standard errors), shrunk as the radii will over those iterations. Precisely, the predicted relMSE
+// V / (budget / c) + bias^2 is least. The render then runs iterations as a progressive method does; a tile that chose
+// the path tracer makes each of its samples the mean of `repeats` paths, as many as cost what the costliest chosen
+// gatherer's sample costs, so that every tile spends about the same time per iteration. All three estimators are
+// consistent for the same limit and the choice comes from samples independent of the image's, so the image is
+// consistent.
 //
 // | parameter           | default | meaning                                                 |
 // |---------------------|---------|---------------------------------------------------------|
@@ -29,7 +30,9 @@
 // | kPairCost           | see .cpp| a light-pixel pair's cost in rays (measured)             |
 // | kTilePrior          | 16      | pixels' weight of the image-wide V in a tile's estimate  |
 // | kGatherPenaltyExp.  | 0.35    | a gatherer's error over N iterations: V / N x N^0.35     |
-// | kUnbiasedMargin     | 1.5     | a gatherer must be predicted this much below pt          |
+// | kUnbiasedMargin     | 1.2     | a gatherer must be predicted this much below pt          |
+// | kBiasZ              | 2       | standard errors taken off a bias estimate                |
+// | kAllPtRepeats       | 8       | fewest paths a sample when pt has every tile             |
 #pragma once
 
 #include <array>

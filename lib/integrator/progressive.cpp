@@ -34,7 +34,8 @@ ProgressiveSource::ProgressiveSource(const Scene& scene, const MethodParams& bas
 const Integrator& ProgressiveSource::integrator(int iteration) {
   current_.reset();  // one light set in memory at a time
   prepare_ = nlohmann::json();
-  const bool automatic = methodInfo(base_.method).automatic;
+  const MethodInfo& info = methodInfo(base_.method);
+  const bool automatic = info.automatic;
   if (automatic && !choice_) {
     choice_ = std::make_unique<AutoChoice>(chooseEstimators(scene_, base_, alpha_));
     // The pilot probed the cut's floor on its first light set: every iteration reuses it.
@@ -48,8 +49,11 @@ const Integrator& ProgressiveSource::integrator(int iteration) {
   // before the render (gather_cut.cpp): the same quantity in every iteration, so it is probed on
   // iteration 0's light set alone and reused (the probe cost 60 of a 90-ms preparation of 10^4
   // lights). A render resumed at a later iteration first builds iteration 0 for it, so that its
-  // floor, and its image, are those of the render it continues.
-  if (!floorProbed_ && base_.many.cut.floorMean < 0 && base_.many.cut.floorFraction > 0) {
+  // floor, and its image, are those of the render it continues. Only the cut gatherer probes
+  // (other methods' resumes build no extra light set).
+  const bool cuts =
+      info.usesOption("--cut-floor") && (!automatic || choice_->uses(Estimator::A) || choice_->uses(Estimator::B));
+  if (!floorProbed_ && cuts && base_.many.cut.floorMean < 0 && base_.many.cut.floorFraction > 0) {
     floorProbed_ = true;
     current_ = make(0);
     // Without a cut gatherer, or with too few lights for a tree, there is nothing to reuse.
