@@ -391,7 +391,7 @@ void forEachBoundCase(int trials, uint64_t seed, const std::function<void(const 
       double sum = 0;
       for (uint32_t m : members) sum += exact[m];
       LightTreeNode node = tree.nodeFor(ref);
-      visit(BoundCase{nodeBoundTerms(node, rb, spherical), sum, node.box.distance2(x) == 0, rb.anisotropic});
+      visit(BoundCase{nodeBoundTerms(node, rb), sum, node.box.distance2(x) == 0, rb.anisotropic});
     }
     if (insideSphere)
       for (const VirtualLight& l : ls)
@@ -605,7 +605,7 @@ TEST(Bounds, EmitterLightBoundsAreConservativeAndLeavesTight) {
       double sum = 0;
       bool far = false;
       for (uint32_t m : members) sum += exact[m], far |= ls[m].emitter == EmitterKind::Directional;
-      float b = nodeBound(tree.nodeFor(ref), rb, spherical);
+      float b = nodeBound(tree.nodeFor(ref), rb);
       ASSERT_TRUE(holds(b, sum)) << "trial " << trial << " node " << ref << " bound " << b << " exact " << sum;
       ++checked;
       withDirectional += far && sum > 0;
@@ -810,7 +810,7 @@ TEST(Lightcut, ErrorIsWithinTheBoundsAndZeroErrorIsBruteForce) {
         CutStats cs;
         CutParams cp;
         cp.maxCut = 1 << 30;
-        Spectrum cut = evaluateCut(tree, pt, spherical, cp, eval, rng, cs);
+        Spectrum cut = evaluateCut(tree, pt, cp, eval, rng, cs);
         // Guaranteed: |error| <= cut size x error x total (each unrefined bound <= error x total).
         double total = luminance(cut);
         EXPECT_LE(std::abs(total - brute), double(cs.cutNodes) * cp.error * total + 1e-6 * brute + 1e-12)
@@ -818,7 +818,7 @@ TEST(Lightcut, ErrorIsWithinTheBoundsAndZeroErrorIsBruteForce) {
         CutParams zero = cp;
         zero.error = 0;
         CutStats zs;
-        Spectrum all = evaluateCut(tree, pt, spherical, zero, eval, rng, zs);
+        Spectrum all = evaluateCut(tree, pt, zero, eval, rng, zs);
         EXPECT_NEAR(luminance(all), brute, 1e-4 * brute + 1e-9);
         EXPECT_LE(zs.cutNodes, set.lights.size());  // zero-bound nodes (no light reaches x) stay
       }
@@ -978,11 +978,11 @@ TEST(Lightcut, KnownLightRaisesTheThresholdAndCappedCutsAreCounted) {
     CutParams cp;
     cp.maxCut = 1 << 30;
     CutStats s0, s1, s2, s3, s4;
-    Spectrum c0 = evaluateCut(tree, pt, false, cp, eval, rng, s0, 0.0f);
+    Spectrum c0 = evaluateCut(tree, pt, cp, eval, rng, s0, 0.0f);
     float total = luminance(c0);
-    evaluateCut(tree, pt, false, cp, eval, rng, s1, total);
-    evaluateCut(tree, pt, false, cp, eval, rng, s2, 1e9f * (total + 1.0f));
-    evaluateCut(tree, pt, false, cp, eval, rng, s3, std::numeric_limits<float>::quiet_NaN());
+    evaluateCut(tree, pt, cp, eval, rng, s1, total);
+    evaluateCut(tree, pt, cp, eval, rng, s2, 1e9f * (total + 1.0f));
+    evaluateCut(tree, pt, cp, eval, rng, s3, std::numeric_limits<float>::quiet_NaN());
     EXPECT_LE(s1.cutNodes, s0.cutNodes);
     // Only nodes with an infinite point-light bound (x inside their box) are still refined.
     EXPECT_LE(s2.cutNodes, s1.cutNodes);
@@ -992,7 +992,7 @@ TEST(Lightcut, KnownLightRaisesTheThresholdAndCappedCutsAreCounted) {
     CutParams small = cp;
     small.maxCut = 2;
     small.error = 0;
-    evaluateCut(tree, pt, false, small, eval, rng, s4, 0.0f);
+    evaluateCut(tree, pt, small, eval, rng, s4, 0.0f);
     EXPECT_EQ(s4.cutNodes, 2u);
     EXPECT_EQ(s4.capped, 1u);
   }
@@ -1018,14 +1018,14 @@ TEST(Lightcut, ThresholdFloorEndsCutsInShadow) {
     cp.maxCut = 1 << 30;
     CutStats s0, s1;
     std::vector<std::pair<int32_t, float>> refined;
-    EXPECT_EQ(luminance(evaluateCut(tree, pt, true, cp, dark, rng, s0, 0.0f)), 0.0f);
+    EXPECT_EQ(luminance(evaluateCut(tree, pt, cp, dark, rng, s0, 0.0f)), 0.0f);
     // Pure Weber (threshold 0): every node with a positive bound is refined, down to the lights.
     EXPECT_GT(s0.cutNodes, set.lights.size() / 4);
     // A floor at the root's bound / 50: some nodes are refined, the cut ends well before the leaves.
     LightTreeNode scratch;
-    float rootBound = nodeBound(tree.cached(tree.root(), scratch), receiverBound(pt), true);
+    float rootBound = nodeBound(tree.cached(tree.root(), scratch), receiverBound(pt));
     cp.floorLuminance = rootBound / (cp.error * 50);
-    EXPECT_EQ(luminance(evaluateCut(tree, pt, true, cp, dark, rng, s1, 0.0f, &refined)), 0.0f);
+    EXPECT_EQ(luminance(evaluateCut(tree, pt, cp, dark, rng, s1, 0.0f, &refined)), 0.0f);
     for (const auto& [node, bound] : refined) ASSERT_GT(bound, cp.error * cp.floorLuminance);
     EXPECT_LT(s1.cutNodes, s0.cutNodes);
     ended += s1.cutNodes < s0.cutNodes / 4;
@@ -1035,9 +1035,9 @@ TEST(Lightcut, ThresholdFloorEndsCutsInShadow) {
     CutParams gq = cp;
     gq.floorLuminance = 0;
     evaluateGroupCut(
-        tree, gp, true, gq, [&](uint32_t, uint32_t) { return Spectrum(0); }, rng, g0, 0.0f);
+        tree, gp, gq, [&](uint32_t, uint32_t) { return Spectrum(0); }, rng, g0, 0.0f);
     evaluateGroupCut(
-        tree, gp, true, cp, [&](uint32_t, uint32_t) { return Spectrum(0); }, rng, g1, 0.0f);
+        tree, gp, cp, [&](uint32_t, uint32_t) { return Spectrum(0); }, rng, g1, 0.0f);
     EXPECT_LT(g1.cutNodes, g0.cutNodes);
   }
   EXPECT_GE(pts.size(), 10u);
@@ -1077,7 +1077,7 @@ TEST(GroupCut, MergedReceiverBoundCoversEveryPoint) {
     for (int32_t ref : allRefs(tree)) {
       std::vector<uint32_t> members;
       collectLights(tree, ref, members);
-      float b = nodeBound(tree.nodeFor(ref), rb, spherical);
+      float b = nodeBound(tree.nodeFor(ref), rb);
       for (int j = 0; j < np; ++j) {
         double sum = 0;
         for (uint32_t m : members)
@@ -1142,7 +1142,7 @@ TEST(GroupCut, ZeroErrorIsBruteForceAndTheErrorIsBounded) {
         CutParams cp;
         cp.maxCut = 1 << 30;
         CutStats cs;
-        Spectrum cut = evaluateGroupCut(tree, pts, spherical, cp, eval, rng, cs, 0.0f);
+        Spectrum cut = evaluateGroupCut(tree, pts, cp, eval, rng, cs, 0.0f);
         double total = luminance(cut);
         EXPECT_LE(std::abs(total - brute), double(cs.cutNodes) * cp.error * total + 1e-6 * brute + 1e-12)
             << sceneName << (spherical ? " vsl" : " vpl");
@@ -1150,7 +1150,7 @@ TEST(GroupCut, ZeroErrorIsBruteForceAndTheErrorIsBounded) {
         CutParams zero = cp;
         zero.error = 0;
         CutStats zs;
-        Spectrum all = evaluateGroupCut(tree, pts, spherical, zero, eval, rng, zs, 0.0f);
+        Spectrum all = evaluateGroupCut(tree, pts, zero, eval, rng, zs, 0.0f);
         EXPECT_NEAR(luminance(all), brute, 1e-4 * brute + 1e-9);
       }
       EXPECT_GE(groups, 30);

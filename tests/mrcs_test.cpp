@@ -1,4 +1,4 @@
-// Matrix row-column sampling (manylight/gather_mrcs.h): the clustering on synthetic reduced
+// Matrix row-column sampling (integrator/gather_mrcs.h): the clustering on synthetic reduced
 // matrices (every column in one cluster, zero columns in clusters of their own chosen by power,
 // weights total / own norm or power, unbiased for any pixel, degenerate inputs), brute force when there are as many
 // clusters as lights, and the image unbiased over the representative choice (Student's t over seeds).
@@ -9,10 +9,10 @@
 
 #include "core/rng.h"
 #include "image/metrics.h"
+#include "integrator/gather_mrcs.h"
 #include "integrator/methods.h"
 #include "integrator/render.h"
 #include "integrator/run_report.h"
-#include "manylight/gather_mrcs.h"
 #include "scene/builtin.h"
 #include "test_util.h"
 

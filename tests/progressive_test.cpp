@@ -91,23 +91,29 @@ TEST(Progressive, RadiusScheduleFollowsTheRecurrence) {
 }
 
 TEST(Progressive, IterationParamsShrinkRadiiAndRaiseTheClamp) {
-  MethodParams base;
-  base.method = "vsl-cuts";
-  base.trace.seed = 42;
+  // Each kind's own schedule (its row's `iterate`): VSL radii times s_j, the VPL clamp over
+  // s_j^2; neither touches the other's parameter, and the path tracer has none.
   const double alpha = 2.0 / 3.0;
-  MethodParams p0 = iterationParams(base, 0, alpha);
-  EXPECT_EQ(p0.trace.seed, 42u);
-  EXPECT_EQ(p0.radius.shrink, 1.0f);
-  EXPECT_EQ(p0.many.vpl.clampScale, 1.0f);
-  std::vector<uint64_t> seeds = {42};
-  for (int i = 1; i < 50; ++i) {
-    MethodParams p = iterationParams(base, i, alpha);
-    const double s2 = radiusScaleSquared(i + 1, alpha);
-    EXPECT_FLOAT_EQ(p.radius.shrink, float(std::sqrt(s2)));
-    EXPECT_FLOAT_EQ(p.many.vpl.clampScale, float(1 / s2));  // c_j = c_1 / s_j^2
-    EXPECT_LT(p.radius.shrink, i == 1 ? 1.0f : iterationParams(base, i - 1, alpha).radius.shrink);
-    for (uint64_t s : seeds) EXPECT_NE(p.trace.seed, s) << "iteration " << i << " reuses a light set";
-    seeds.push_back(p.trace.seed);
+  for (const char* method : {"vsl-cuts", "vpl-cuts", "pt"}) {
+    SCOPED_TRACE(method);
+    const bool vsl = std::string(method) == "vsl-cuts", vpl = std::string(method) == "vpl-cuts";
+    MethodParams base;
+    base.method = method;
+    base.trace.seed = 42;
+    MethodParams p0 = iterationParams(base, 0, alpha);
+    EXPECT_EQ(p0.trace.seed, 42u);
+    EXPECT_EQ(p0.radius.shrink, 1.0f);
+    EXPECT_EQ(p0.many.vpl.clampScale, 1.0f);
+    std::vector<uint64_t> seeds = {42};
+    for (int i = 1; i < 50; ++i) {
+      MethodParams p = iterationParams(base, i, alpha);
+      const double s2 = radiusScaleSquared(i + 1, alpha);
+      EXPECT_FLOAT_EQ(p.radius.shrink, vsl ? float(std::sqrt(s2)) : 1.0f);
+      EXPECT_FLOAT_EQ(p.many.vpl.clampScale, vpl ? float(1 / s2) : 1.0f);  // c_j = c_1 / s_j^2
+      if (vsl) EXPECT_LT(p.radius.shrink, i == 1 ? 1.0f : iterationParams(base, i - 1, alpha).radius.shrink);
+      for (uint64_t s : seeds) EXPECT_NE(p.trace.seed, s) << "iteration " << i << " reuses a light set";
+      seeds.push_back(p.trace.seed);
+    }
   }
   // The radius clamps and the emitter samples' spheres shrink with the radii.
   std::vector<VirtualLight> lights(40);

@@ -9,8 +9,8 @@
 // gatherer); methods.cpp lists treeSamplingGatherer().
 #include <cmath>
 
+#include "integrator/gather_brute.h"
 #include "integrator/methods.h"
-#include "manylight/gather_brute.h"
 #include "manylight/light_tree.h"
 #include "manylight/lightcut.h"
 
@@ -61,7 +61,6 @@ class TreeSamplingGatherer : public Gatherer {
     Rng rng = Rng::forKey(x.key, 0x7472656573616d70ULL);
     const CutPoint pt{x.si.p, x.frame, x.wo, &x.bsdf};
     const ReceiverBound rb = receiverBound(pt);
-    const bool spherical = ctx.kind->spherical();
     Spectrum sum(0);
     LightTreeNode scratch, childScratch[2];
     for (int k = 0; k < p_.samples; ++k) {
@@ -84,7 +83,7 @@ class TreeSamplingGatherer : public Gatherer {
           // instead (Conty Estevez and Kulla's importance) gave 15x the relMSE against brute force
           // on the glossy room (3,000 VPLs, 32x32, 8 draws), the bound scaled by d_min^2 /
           // d_centre^2 18x, the flux alone 6x.
-          w[s] = double(nodeBound(cn, rb, spherical));
+          w[s] = double(nodeBound(cn, rb));
         }
         if (!std::isfinite(w[0]) || !std::isfinite(w[1]))
           w[0] = double(tree_->lum(child[0])), w[1] = double(tree_->lum(child[1]));

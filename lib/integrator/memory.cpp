@@ -21,10 +21,10 @@ MemoryEstimate estimateMemory(const MethodParams& m, int width, int height, bool
   if (!info.kind) return e;
   const double light = sizeof(VirtualLight);
   // Phases in order, each adding its own peak to what stays: light tracing (the set is reserved
-  // once: no doubling), the k-NN radii (the positions, FLANN's permutation and nodes over them
-  // without a copy, the distances: about 40 B per light), then the gatherer (its row's figure).
+  // once: no doubling), the kind's step (VSLs: the k-NN radii), then the gatherer (each row's
+  // figure).
   double peak = light;
-  if (info.kind->needsRadii) peak = std::max(peak, light + 40);
+  peak = std::max(peak, light + info.kind->prepareBytesPerLight);
   peak = std::max(peak, light + info.gatherer->bytesPerLight(m));
   // `auto` may hold A's and B's light sets at once (auto_method.h; B's is A's less its depth-1
   // lights, so twice one set bounds both).

@@ -4,9 +4,9 @@
 
 #include "core/error.h"
 #include "integrator/auto_method.h"
+#include "integrator/gather_brute.h"
 #include "integrator/progressive.h"
 #include "manylight/emitter_samples.h"
-#include "manylight/gather_brute.h"
 #include "manylight/light_tree.h"
 #include "manylight/view_cull.h"
 
@@ -38,11 +38,14 @@ MethodOption diffuseEmissionOption() {
   return o;
 }
 
+// Points: no step after tracing (the kind's prepare keeps every radius 0).
+PreparedSet noPreparation(std::vector<VirtualLight>&, const MethodParams&, float) { return {}; }
+void noIdentity(const MethodParams&, nlohmann::json&) {}
+
 const LightKindInfo kVpl{
     "vpl",
     "VPLs",
     "instant radiosity, the clamped baseline",
-    false,
     {choiceOption<ClampMode>(
          "--clamp-mode", [](MethodParams& p) -> ClampMode& { return p.many.vpl.clampMode; },
          {"none", "term", "geometry"}, "vpl: term (min(C_i, c) on luminance), geometry (cos cos / d^2 <= b) or none"),
@@ -59,12 +62,43 @@ const LightKindInfo kVpl{
        return o;
      }(),
      diffuseEmissionOption()},
-    [](const MethodParams& p) { return makeVplKind(p.many.vpl); }};
+    [](const MethodParams& p) { return makeVplKind(p.many.vpl); },
+    noPreparation,
+    noIdentity,
+    0,
+    [](MethodParams& p, const MethodParams& first, double s2) {
+      p.many.vpl.clampScale = first.many.vpl.clampScale * float(1.0 / s2);
+    },
+    SharpCaustics::Path,
+    false};
+
+// The k-NN radii (manylight/vsl_radius.h) and what they read.
+PreparedSet assignRadii(std::vector<VirtualLight>& lights, const MethodParams& p, float sceneDiagonal) {
+  PreparedSet out;
+  RadiusStats& rs = out.radius;
+  rs = assignVslRadii(lights, p.radius, sceneDiagonal, p.trace.threads);
+  out.stats["radius"] = {{"min", rs.min},
+                         {"median", rs.median},
+                         {"max", rs.max},
+                         {"clamp_min", rs.rMin},
+                         {"clamp_max", rs.rMax},
+                         {"k", p.radius.k},
+                         {"scale", p.radius.resolvedScale()}};
+  out.stats["time_knn"] = rs.seconds;
+  return out;
+}
+void radiusIdentity(const MethodParams& p, nlohmann::json& identity) {
+  identity["radius"] = {{"k", p.radius.k},
+                        {"scale", p.radius.resolvedScale()},
+                        {"rmin", p.radius.rMin},
+                        {"rmax", p.radius.rMax},
+                        {"shrink", p.radius.shrink}};
+}
+
 const LightKindInfo kVsl{
     "vsl",
     "VSLs",
     "virtual spherical lights",
-    true,
     {integerOption(
          "--vsl-k", [](MethodParams& p) -> int& { return p.radius.k; }, 1, 1024,
          "vsl: radius from the distance to the k-th nearest light"),
@@ -88,104 +122,16 @@ const LightKindInfo kVsl{
          "--vsl-hit-chance", [](MethodParams& p) -> float& { return p.many.vsl.hitChance; }, 0, 1,
          "vsl: a BSDF sampling technique is left out of a pair's MIS when the chance that its sample lands "
          "in the light's cone is bounded below this (0: never on that ground)")},
-    [](const MethodParams& p) { return makeVslKind(p.many.vsl); }};
+    [](const MethodParams& p) { return makeVslKind(p.many.vsl); },
+    assignRadii,
+    radiusIdentity,
+    40,  // FLANN's permutation and nodes over the positions (no copy), the distances
+    [](MethodParams& p, const MethodParams& first, double s2) {
+      p.radius.shrink = first.radius.shrink * float(std::sqrt(s2));
+    },
+    SharpCaustics::Lights,
+    true};
 
-// Gatherers.
-const GathererInfo kBrute{"brute",
-                          "",
-                          "{title}, every light at every pixel",
-                          {},
-                          false,
-                          [](const MethodParams&) { return makeBruteGatherer(); },
-                          [](const MethodParams&) { return 0.0; }};
-const GathererInfo kCut{
-    "cut",
-    "cuts",
-    "{noun} with a light tree and per-pixel cuts",
-    {realOption(
-         "--cut-error", [](MethodParams& p) -> float& { return p.many.cut.error; }, 0, 10,
-         "cuts: relative error threshold of the cut")
-         .swept({"0.02"}, "e"),
-     realOption(
-         "--cut-floor", [](MethodParams& p) -> float& { return p.many.cut.floorFraction; }, 0, 1,
-         "cuts: dark pixels: below this fraction of the image's mean luminance (probed before the render) "
-         "the threshold is absolute, --cut-error x fraction x mean (0: pure Weber; a pixel in shadow then "
-         "refines its whole cut)"),
-     integerOption(
-         "--max-cut", [](MethodParams& p) -> int& { return p.many.cut.maxCut; }, 1, 1 << 24,
-         "cuts: largest cut in nodes per shading point (a budget: raise it, e.g. 100000, for cuts that "
-         "end by their error bound alone)"),
-     rebuiltSubtreeLightsOption(),
-     flagOption(
-         "--stochastic", [](MethodParams& p) -> bool& { return p.many.cut.stochastic; },
-         "cuts: sample one light per cut node instead of the fixed representative")
-         .swept({"false", "true"}, "stoch"),
-     integerOption(
-         "--cut-group", [](MethodParams& p) -> int& { return p.many.cut.group; }, 1, 16,
-         "cuts: samples of a pixel that share one cut (1: a cut per sample; not with --stochastic)"),
-     choiceOption<DirectMode>(
-         "--direct", [](MethodParams& p) -> DirectMode& { return p.many.direct; }, {"sample", "cut", "auto"},
-         "cuts: direct light from sampled emitters (sample), or from the emitters as lights in "
-         "the light tree with the virtual lights (cut: one cut covers direct and indirect "
-         "light; emissive triangles as point samples, punctual lights as they are; the "
-         "environment per --direct-env); auto: cut when the scene has more than " +
-             std::to_string(kAutoTreeEmitters) + " emitters, and for progressive renders"),
-     [] {
-       MethodOption o = flagOption(
-           "--direct-env", [](MethodParams& p) -> bool& { return p.many.envInCut; },
-           "cuts with direct light through the cut: the environment sampled per shading "
-           "point with MIS (sample), or as --direct-samples directional lights in the tree "
-           "(cut; glossy reflections of it then show the directions)");
-       o.type = OptionType::Choice;
-       o.choices = {"sample", "cut"};
-       o.get = [](const MethodParams& p) { return std::string(p.many.envInCut ? "cut" : "sample"); };
-       o.set = [](MethodParams& p, const std::string& v) { p.many.envInCut = v == "cut"; };
-       return o;
-     }(),
-     countOption(
-         "--direct-samples", [](MethodParams& p) -> size_t& { return p.many.directSamples; }, 0,
-         double(size_t(1) << 30),
-         "cuts with --direct cut: point samples of the emissive triangles and directional samples of the "
-         "environment, each (0: one per emissive triangle, at least 4096; 4096 of the environment)")},
-    true,
-    [](const MethodParams& p) {
-      return makeCutGatherer(
-          CutGatherParams{p.many.cut, p.many.treeThreshold, p.many.treeBuild, p.many.rebuiltSubtreeLights});
-    },
-    treeBytesPerLight};
-const GathererInfo kMrcs{
-    "mrcs",
-    "mrcs",
-    "{noun} with matrix row-column sampling (Hasan et al. 2007, 2009; one clustering per light set)",
-    {integerOption(
-         "--rows", [](MethodParams& p) -> int& { return p.many.mrcs.rows; }, 1, 1 << 20,
-         "mrcs: sampled pixels (rows of the reduced matrix)")
-         .swept({"300"}, "r"),
-     integerOption(
-         "--clusters", [](MethodParams& p) -> int& { return p.many.mrcs.clusters; }, 1, 1 << 30,
-         "mrcs: light clusters (lights evaluated per shading point)")
-         .swept({"300", "1000"}, "c"),
-     realOption(
-         "--near-field", [](MethodParams& p) -> float& { return p.many.mrcs.nearField; }, 0, 1e6,
-         "mrcs: a cluster's members within this many times its spread of a shading point are evaluated "
-         "themselves, the representative stands for the rest (unbiased; 0: the representative alone)"),
-     booleanOption(
-         "--cluster-spheres", [](MethodParams& p) -> bool& { return p.many.mrcs.clusterSpheres; },
-         "vsl-mrcs: beyond the near field a representative's sphere grows by its cluster's spread, shrunk "
-         "with progressive radii (true), or keeps its own k-NN sphere (false; always without a near "
-         "field)")},
-    false,
-    [](const MethodParams& p) {
-      MrcsParams m = p.many.mrcs;
-      m.sphereShrink = p.radius.shrink;
-      return makeMrcsGatherer(m);
-    },
-    // The reduced matrix (a float per row and light), its column norms and projections, the
-    // near field's member list and positions.
-    [](const MethodParams& p) {
-      double rows = std::max(1, p.many.mrcs.rows);
-      return 4 * rows + 4 * std::min(rows, 32.0) + 56;
-    }};
 // Every many-light method's.
 const std::vector<MethodOption>& manyLightOptions() {
   static const std::vector<MethodOption> options = {
@@ -263,11 +209,15 @@ bool mayHaveDeltaLobes(const Scene& scene) {
 
 }  // namespace
 
-// Rows in files of their own (methods.h: Adding a gatherer).
+// The gatherers' rows, each in its gatherer's file (methods.h: Adding a gatherer).
+const GathererInfo& bruteGatherer();         // gather_brute.cpp
+const GathererInfo& cutGatherer();           // gather_cut.cpp
+const GathererInfo& mrcsGatherer();          // gather_mrcs.cpp
 const GathererInfo& treeSamplingGatherer();  // gather_tree.cpp
 
 const std::vector<const GathererInfo*>& gatherers() {
-  static const std::vector<const GathererInfo*> table = {&kBrute, &kCut, &kMrcs, &treeSamplingGatherer()};
+  static const std::vector<const GathererInfo*> table = {&bruteGatherer(), &cutGatherer(), &mrcsGatherer(),
+                                                         &treeSamplingGatherer()};
   return table;
 }
 
@@ -302,7 +252,7 @@ const std::vector<MethodInfo>& methods() {
       for (const LightKindInfo* k : lightKinds())
         t.push_back({k->name + (g->suffix.empty() ? "" : "-" + g->suffix), k, g, 4,
                      replace(replace(g->help, "{noun}", k->noun), "{title}", k->title)});
-    MethodInfo a{"auto", &kVsl, &kCut, 4,
+    MethodInfo a{"auto", &kVsl, &cutGatherer(), 4,
                  "per image tile, the path tracer or VSL cuts with the first bounce gathered (A) or traced (B), "
                  "whichever a pilot measures the most efficient (docs/hybrid.md); the default"};
     a.automatic = true;
@@ -442,18 +392,12 @@ TracePlan planTrace(const Scene& scene, MethodParams& p, const MethodInfo& info)
   if (!t.sharp) p.trace.sharpAlpha = 0;
   // With caustics carried by lights, the lights keep their sharp lobes (only receivers split).
   t.caustics = p.many.sharpCaustics;
-  if (t.caustics == SharpCaustics::Auto)
-    t.caustics = info.kind->needsRadii ? SharpCaustics::Lights : SharpCaustics::Path;
+  if (t.caustics == SharpCaustics::Auto) t.caustics = info.kind->autoCaustics;
   t.trace = p.trace;
   if (t.caustics == SharpCaustics::Lights) t.trace.sharpAlpha = 0;
   t.identity = {{"kind", info.kind->name},       {"lights", t.trace.count},     {"seed", t.trace.seed},
                 {"max_depth", t.trace.maxDepth}, {"rr_depth", t.trace.rrDepth}, {"sharp_alpha", t.trace.sharpAlpha}};
-  if (info.kind->needsRadii)
-    t.identity["radius"] = {{"k", p.radius.k},
-                            {"scale", p.radius.resolvedScale()},
-                            {"rmin", p.radius.rMin},
-                            {"rmax", p.radius.rMax},
-                            {"shrink", p.radius.shrink}};
+  info.kind->addIdentity(p, t.identity);
   return t;
 }
 
@@ -467,10 +411,7 @@ std::shared_ptr<const TracedLights> traceMethodLights(const Scene& scene, const 
   TracePlan plan = planTrace(scene, p, info);
   auto t = std::make_shared<TracedLights>();
   t->set = traceVirtualLights(scene, plan.trace);
-  if (info.kind->needsRadii) {
-    t->radius = assignVslRadii(t->set.lights, p.radius, scene.bounds().diagonal(), p.trace.threads);
-    t->radii = true;
-  }
+  t->prepared = info.kind->prepareSet(t->set.lights, p, scene.bounds().diagonal());
   t->identity = plan.identity;
   return t;
 }
@@ -494,7 +435,7 @@ std::unique_ptr<Integrator> makeIntegrator(const Scene& scene, MethodParams p, n
   LightTraceParams trace = plan.trace;
   trace.reserveExtra = p.trace.reserveExtra;
   VirtualLightSet set;
-  bool haveRadii = false;  // the shared set's radii, where this method's set is that set
+  bool prepared = false;  // the kind's step done (on the shared set, where this method's set is that set)
   if (p.traced) {
     // Lights traced beforehand: the very set this method would trace, or refused.
     if (p.traced->identity != plan.identity)
@@ -502,7 +443,7 @@ std::unique_ptr<Integrator> makeIntegrator(const Scene& scene, MethodParams p, n
                                      plan.identity.dump());
     set = p.traced->set;
     set.lights.reserve(set.lights.size() + trace.reserveExtra);
-    haveRadii = p.traced->radii;
+    prepared = true;
   } else {
     set = traceVirtualLights(scene, trace);
   }
@@ -530,27 +471,18 @@ std::unique_ptr<Integrator> makeIntegrator(const Scene& scene, MethodParams p, n
                      set.lights.end());
     st["first_bounce"] = {{"mode", "trace"}, {"dropped_depth1_lights", before - set.lights.size()}};
     st["lights"] = set.lights.size();
-    haveRadii = false;  // the radii of the set that remains
+    prepared = false;  // redone on the set that remains (VSLs: its radii)
   }
-  RadiusStats rs;
-  if (info.kind->needsRadii) {
-    rs =
-        haveRadii ? p.traced->radius : assignVslRadii(set.lights, p.radius, scene.bounds().diagonal(), p.trace.threads);
-    st["radius"] = {{"min", rs.min},
-                    {"median", rs.median},
-                    {"max", rs.max},
-                    {"clamp_min", rs.rMin},
-                    {"clamp_max", rs.rMax},
-                    {"k", p.radius.k},
-                    {"scale", p.radius.resolvedScale()}};
-    st["time_knn"] = rs.seconds;
-  }
+  const PreparedSet prep =
+      prepared ? p.traced->prepared : info.kind->prepareSet(set.lights, p, scene.bounds().diagonal());
+  const RadiusStats& rs = prep.radius;
+  for (const auto& [key, value] : prep.stats.items()) st[key] = value;
   const bool directCut = direct.cut;
   if (directCut) {
     // The emitters as tree lights (after the k-NN: the triangle samples' radii come from their
     // area, the others are points).
-    size_t got = appendEmitterSamples(scene, direct.triangleSamples, p.trace.seed, rs.rMin,
-                                      info.kind->needsRadii ? rs.rMax : 0.0f, set.lights, p.radius.shrink);
+    size_t got = appendEmitterSamples(scene, direct.triangleSamples, p.trace.seed, rs.rMin, rs.rMax, set.lights,
+                                      p.radius.shrink);
     size_t punctual = appendPunctualLights(scene, set.lights);
     size_t env = appendEnvironmentSamples(scene, direct.environmentSamples, p.trace.seed, set.lights);
     st["direct"] = {{"mode", "cut"},

@@ -8,8 +8,13 @@
 // line in gatherers() (methods.cpp) that declares and lists that function. The methods KIND-SUFFIX
 // for every light kind, the CLI's options and help, the run JSON, the memory estimate, the
 // study's sweeps, the Python keywords and `info --methods` all come from the row
-// (gather_tree.cpp is the example). The older gatherers in manylight/ keep typed parameters in
-// ManyLightParams, which other code reads.
+// (gather_tree.cpp is the example). Every gatherer lives in lib/integrator/gather_*.cpp with its
+// row; the cut's and MRCS's options read typed parameters in ManyLightParams, which `auto`, the
+// run plan and the tests read too.
+//
+// Adding a light kind: its LightKind (manylight/kind_NAME.cpp) and its LightKindInfo row here
+// (methods.cpp), whose functions do every kind-specific step (the set's preparation, its
+// identity, the progressive schedule, memory); nothing else asks which kind a method has.
 #pragma once
 
 #include <map>
@@ -18,11 +23,11 @@
 #include <string>
 #include <vector>
 
+#include "integrator/gather_cut.h"
+#include "integrator/gather_mrcs.h"
 #include "integrator/many_light.h"
 #include "integrator/method_option.h"
 #include "integrator/path_tracer.h"
-#include "manylight/gather_cut.h"
-#include "manylight/gather_mrcs.h"
 #include "manylight/kind_vpl.h"
 #include "manylight/kind_vsl.h"
 #include "manylight/light_tracer.h"
@@ -101,23 +106,45 @@ struct MethodParams {
 // radii): what makeIntegrator would trace for `identity`'s parameters, shared by renders of
 // methods whose tracing is the same (the light kind, count, seed, depths, sharp-lobe rule and
 // radius parameters; identity holds them as JSON).
+// What a light kind's own step after tracing gave a set (LightKindInfo::prepareSet; VSLs: the
+// k-NN radii and their figures).
+struct PreparedSet {
+  RadiusStats radius;    // the radius clamps used (0 for points: emitter samples stay points)
+  nlohmann::json stats;  // merged into the method's stats
+};
 struct TracedLights {
   VirtualLightSet set;
-  bool radii = false;  // VSL radii assigned (the set of a VSL method)
-  RadiusStats radius;
+  PreparedSet prepared;  // the kind's step done on `set`
   nlohmann::json identity;
 };
 // Traces the lights that makeIntegrator traces for a many-light method `params.method`
 // (InputError for the path tracer and `auto`).
 std::shared_ptr<const TracedLights> traceMethodLights(const Scene& scene, const MethodParams& params);
 
+// A light kind's row: what the kind does beyond its LightKind (manylight/light_kind.h), which
+// needs the method's parameters. Every step is the kind's own function, so the code that runs
+// a method never asks which kind it has.
 struct LightKindInfo {
   std::string name;
-  std::string noun;   // "VSLs": a method's help says "{noun} with ..."
-  std::string title;  // "virtual spherical lights": the brute-force method's help
-  bool needsRadii;
+  std::string noun;                   // "VSLs": a method's help says "{noun} with ..."
+  std::string title;                  // "virtual spherical lights": the brute-force method's help
   std::vector<MethodOption> options;  // its own options (method_option.h)
   std::unique_ptr<LightKind> (*make)(const MethodParams&);
+  // Its step between tracing and the gatherer, on the set as traced (VSLs assign the k-NN
+  // radii), the parameters that step reads (added to the set's identity, so that a shared set
+  // is the one this method would make), and its peak memory per light beyond the light record.
+  PreparedSet (*prepareSet)(std::vector<VirtualLight>& lights, const MethodParams& p, float sceneDiagonal);
+  void (*addIdentity)(const MethodParams& p, nlohmann::json& identity);
+  double prepareBytesPerLight;
+  // Progressive iteration j's parameters from the first's, s_j^2 the schedule's factor
+  // (progressive.h: VSL radii times s_j, the VPL clamp over s_j^2).
+  void (*iterate)(MethodParams& p, const MethodParams& first, double s2);
+  // --sharp-caustics auto: the lights keep their sharp lobes and carry the caustics (spheres
+  // bound a spike), or the camera paths trace them (a point's clamp would drop it).
+  SharpCaustics autoCaustics;
+  // A study compares all of this kind's gatherers by default (the project's own kind), or its
+  // brute force alone.
+  bool studyEveryGatherer;
 };
 
 struct GathererInfo {

@@ -17,9 +17,9 @@ MethodParams iterationParams(const MethodParams& base, int i, double alpha) {
   // A light set of its own: light paths, emitter samples, tree representatives and MRCS choices
   // all derive from the trace seed.
   p.trace.seed = hashCombine(base.trace.seed ^ 0x70726f6772657373ULL, uint64_t(i));
-  const double s2 = radiusScaleSquared(i + 1, alpha);
-  p.radius.shrink = base.radius.shrink * float(std::sqrt(s2));
-  p.many.vpl.clampScale = base.many.vpl.clampScale * float(1.0 / s2);
+  // The kind's schedule (the path tracer has none).
+  if (const LightKindInfo* kind = methodInfo(base.method).kind)
+    kind->iterate(p, base, radiusScaleSquared(i + 1, alpha));
   return p;
 }
 

@@ -1,8 +1,8 @@
 // Gatherers: which virtual lights a shading point evaluates and how their values add up
-// (manylight/light_kind.h has the overview). One file each: gather_brute.cpp (every light),
-// gather_cut.cpp (light tree and cuts), gather_mrcs.cpp (matrix row-column sampling),
-// integrator/gather_tree.cpp (lights sampled by descending the light tree; a gatherer in a file
-// of its own with its registry row, methods.h).
+// (manylight/light_kind.h has the overview). One file each in lib/integrator/, with its
+// registry row (methods.h): gather_brute.cpp (every light), gather_cut.cpp (light tree and cuts),
+// gather_mrcs.cpp (matrix row-column sampling), gather_tree.cpp (lights sampled by descending the
+// light tree).
 #pragma once
 
 #include "manylight/light_kind.h"

@@ -56,9 +56,9 @@ struct Entry {
 };
 }  // namespace
 
-Spectrum evaluateGroupCut(const LightTree& tree, const std::vector<GatherPoint>& points, bool spherical,
-                          const CutParams& p, const std::function<Spectrum(uint32_t, uint32_t)>& evalLight, Rng& rng,
-                          CutStats& stats, float known) {
+Spectrum evaluateGroupCut(const LightTree& tree, const std::vector<GatherPoint>& points, const CutParams& p,
+                          const std::function<Spectrum(uint32_t, uint32_t)>& evalLight, Rng& rng, CutStats& stats,
+                          float known) {
   if (tree.empty() || points.empty()) return Spectrum(0);
   known = std::isfinite(known) ? std::max(known, 0.0f) : 0.0f;
   std::vector<ReceiverBound> leafBounds(points.size());
@@ -106,16 +106,9 @@ Spectrum evaluateGroupCut(const LightTree& tree, const std::vector<GatherPoint>&
     ++cutSize;
     if (LightTree::isLeaf(l.ref) && g[gi].leaf()) return;  // exact
     const LightTreeNode& n = *l.node;
-    float diag = (spherical ? n.sphereBox : n.box).diagonal();
-    heap.push_back({g[gi].w * nodeBound(n, g[gi].rb, spherical),
-                    l.ref,
-                    gi,
-                    l.rep,
-                    l.lum,
-                    l.repLum,
-                    diag,
-                    {n.child[0], n.child[1]},
-                    rv});
+    float diag = n.sphereBox.diagonal();  // the box itself for points (radius 0)
+    heap.push_back(
+        {g[gi].w * nodeBound(n, g[gi].rb), l.ref, gi, l.rep, l.lum, l.repLum, diag, {n.child[0], n.child[1]}, rv});
     std::push_heap(heap.begin(), heap.end());
   };
   {

@@ -31,8 +31,8 @@ struct GatherPoint {
 // `evalLight(light, point)` returns the light's contribution at gather point `point`, visibility
 // included. `known` is the luminance of the light already known at the points, weighted as they
 // are. Returns sum_j weight_j x (the indirect light at point j), estimated by the shared cut.
-Spectrum evaluateGroupCut(const LightTree& tree, const std::vector<GatherPoint>& points, bool spherical,
-                          const CutParams& p, const std::function<Spectrum(uint32_t, uint32_t)>& evalLight, Rng& rng,
-                          CutStats& stats, float known);
+Spectrum evaluateGroupCut(const LightTree& tree, const std::vector<GatherPoint>& points, const CutParams& p,
+                          const std::function<Spectrum(uint32_t, uint32_t)>& evalLight, Rng& rng, CutStats& stats,
+                          float known);
 
 }  // namespace vslcuts

@@ -13,9 +13,9 @@ class VplKind : public LightKind {
  public:
   explicit VplKind(const VplParams& p) : p_(p) {}
   const char* name() const override { return "vpl"; }
-  bool spherical() const override { return false; }
 
   void prepare(const Scene& scene, std::vector<VirtualLight>& lights, nlohmann::json& stats) override {
+    for (VirtualLight& l : lights) l.radius = 0;  // points, for the cut bounds
     if (p_.emitsDiffuseOnly()) {
       // A thin wall's transmission half has no diffuse lobe: as a diffuse emitter it is black.
       lights.erase(

@@ -10,7 +10,6 @@ class VslKind : public LightKind {
  public:
   explicit VslKind(const VslParams& p) : p_(p) {}
   const char* name() const override { return "vsl"; }
-  bool spherical() const override { return true; }
 
   void declareStats(StatNames& n) override {
     rounds_ = n.addSum("mis_rounds");

@@ -2,7 +2,7 @@
 //
 // - a light kind (kind_vpl.cpp, kind_vsl.cpp) says how one virtual light lights a shading point
 //   before visibility, and what the cut bounds need to know about its lights;
-// - a gatherer (gather_brute.cpp, gather_cut.cpp, gather_mrcs.cpp) chooses which lights a
+// - a gatherer (integrator/gather_*.cpp) chooses which lights a
 //   shading point evaluates and how their values add up.
 //
 // Both declare their own counters and report their own figures; the integrator
@@ -42,10 +42,10 @@ class LightKind {
  public:
   virtual ~LightKind() = default;
   virtual const char* name() const = 0;
-  // Spheres: the cut bounds add their sphere terms (lightcut.h, docs/cut_bounds.md).
-  virtual bool spherical() const = 0;
   virtual void declareStats(StatNames& /*names*/) {}
-  // Once, on the final light set, before any evaluation; figures go to `stats`.
+  // Once, on the final light set, before any evaluation (and before the gatherer builds its
+  // tree); figures go to `stats`. The cut bounds read a light's shape from its radius (a sphere,
+  // or a point at radius 0; lightcut.h): a kind whose value ignores the radius sets it to 0 here.
   virtual void prepare(const Scene& /*scene*/, std::vector<VirtualLight>& /*lights*/, nlohmann::json& /*stats*/) {}
   // Whether eval draws random numbers (the VSL cone integral): pairWith then keys them by the
   // point and the light.

@@ -55,21 +55,24 @@ float emissionBound(float emitDiffuse, const GlossyLobe& gloss, float cosL, cons
 }
 }  // namespace
 
-NodeBoundTerms nodeBoundTerms(const LightTreeNode& n, const ReceiverBound& rb, bool spherical) {
+NodeBoundTerms nodeBoundTerms(const LightTreeNode& n, const ReceiverBound& rb) {
   NodeBoundTerms t;
   // A node holding a point (an emitter of `--direct cut`, radius 0) keeps m g e alone: g is the
   // sphere bound with r_min = 0, which is at least 1 / d^2, so m g e bounds its points and its
   // spheres alike, while the area terms know nothing of the points.
-  t.spherical = spherical && n.rMin > 0;
+  t.spherical = n.rMin > 0;
+  // Points only (r_max = 0): the sphere box is the box, and the sphere bound with r_min = r_max = 0
+  // is 1 / d^2, the point bound.
+  const bool spheres = n.rMax > 0;
   // Every direction from a receiver into a light's sphere points into D = (box of the spheres)
   // - (box of the receivers); the bounds below take D with the receivers at the origin.
   const Vec3 o(0);
-  Box3 D = minkowskiDifference(spherical ? n.sphereBox : n.box, rb.points);
+  Box3 D = minkowskiDifference(spheres ? n.sphereBox : n.box, rb.points);
   float cosX = widenByCone(boxCosineBound(D, o, rb.normals.axis), rb.normals);
   float cosL = cosX > 0 ? orientedCosineBound(D, o, n.normals) : 0.0f;
   if (cosX <= 0 || cosL <= 0) return t;  // every term 0
   Box3 centres = minkowskiDifference(n.box, rb.points);
-  t.g = spherical ? sphereGeometryBound(centres, o, n.rMin, n.rMax) : pointGeometryBound(centres, o);
+  t.g = spheres ? sphereGeometryBound(centres, o, n.rMin, n.rMax) : pointGeometryBound(centres, o);
   // Glossy lobes: the half vector is at least half the angle between the lobe axis (mirror
   // direction) and the directions to the box, since reflecting about h instead of n rotates the
   // mirror direction by at most 2 angle(h, n); a cone of mirror directions takes its half-angle off.
@@ -145,9 +148,7 @@ NodeBoundTerms nodeBoundTerms(const LightTreeNode& n, const ReceiverBound& rb, b
   return t;
 }
 
-float nodeBound(const LightTreeNode& n, const ReceiverBound& rb, bool spherical) {
-  return nodeBoundTerms(n, rb, spherical).combine();
-}
+float nodeBound(const LightTreeNode& n, const ReceiverBound& rb) { return nodeBoundTerms(n, rb).combine(); }
 
 namespace {
 // A cut node with what its refinement needs (a rebuilt subtree is not rebuilt again). The heap
@@ -168,7 +169,7 @@ struct HeapItem {
 };
 }  // namespace
 
-Spectrum evaluateCut(const LightTree& tree, const CutPoint& pt, bool spherical, const CutParams& p,
+Spectrum evaluateCut(const LightTree& tree, const CutPoint& pt, const CutParams& p,
                      const std::function<Spectrum(uint32_t)>& evalLight, Rng& rng, CutStats& stats, float known,
                      std::vector<std::pair<int32_t, float>>* refined) {
   if (tree.empty()) return Spectrum(0);
@@ -187,7 +188,7 @@ Spectrum evaluateCut(const LightTree& tree, const CutPoint& pt, bool spherical, 
   // An inner node into the cut: its estimate joins the total and it waits on the heap.
   auto push = [&](int32_t ref, const LightTreeNode& n, const Spectrum& rv, Spectrum& total) {
     total += estimate(n.lum, n.repLum, rv);
-    float b = nodeBound(n, rb, spherical);
+    float b = nodeBound(n, rb);
     heap.push_back({b, uint32_t(entries.size())});
     entries.push_back({b, ref, n.rep, n.lum, n.repLum, {n.child[0], n.child[1]}, rv});
     std::push_heap(heap.begin(), heap.end());
@@ -270,8 +271,8 @@ Spectrum evaluateCut(const LightTree& tree, const CutPoint& pt, bool spherical, 
   return glm::max(total, Spectrum(0));
 }
 
-void cutSlack(const LightTree& tree, const CutPoint& pt, bool spherical, const CutParams& p,
-              const std::vector<float>& exact, std::vector<float>* ratios) {
+void cutSlack(const LightTree& tree, const CutPoint& pt, const CutParams& p, const std::vector<float>& exact,
+              std::vector<float>* ratios) {
   if (tree.empty() || LightTree::isLeaf(tree.root())) return;
   // Exact subtree sums: a reference < 0 sums its leaf positions; the stored nodes' children
   // come after them in the node array.
@@ -292,7 +293,7 @@ void cutSlack(const LightTree& tree, const CutPoint& pt, bool spherical, const C
   q.stochastic = false;
   Rng rng(0, 0);
   evaluateCut(
-      tree, pt, spherical, q, [&](uint32_t i) { return Spectrum(exact[i]); }, rng, cs, 0.0f, &refined);
+      tree, pt, q, [&](uint32_t i) { return Spectrum(exact[i]); }, rng, cs, 0.0f, &refined);
   for (const auto& [node, bound] : refined)
     if (of(node) > 0) ratios->push_back(float(double(bound) / of(node)));
 }

@@ -77,15 +77,15 @@ struct CutPoint {
 // emission): the Weber threshold compares a node's bound with error x (known + cut estimate),
 // the whole of what the pixel sees there, as Lightcuts does with direct light in its tree.
 // `refined`, when given, receives (node, bound) of every node the cut refined.
-Spectrum evaluateCut(const LightTree& tree, const CutPoint& pt, bool spherical, const CutParams& p,
+Spectrum evaluateCut(const LightTree& tree, const CutPoint& pt, const CutParams& p,
                      const std::function<Spectrum(uint32_t)>& evalLight, Rng& rng, CutStats& stats, float known = 0.0f,
                      std::vector<std::pair<int32_t, float>>* refined = nullptr);
 
 // Slack of the bounds at one shading point: runs the cut with every light's exact unoccluded
 // luminance `exact` (indexed by light) and appends bound / (exact sum of the subtree) for every
 // refined node whose lights contribute.
-void cutSlack(const LightTree& tree, const CutPoint& pt, bool spherical, const CutParams& p,
-              const std::vector<float>& exact, std::vector<float>* ratios);
+void cutSlack(const LightTree& tree, const CutPoint& pt, const CutParams& p, const std::vector<float>& exact,
+              std::vector<float>* ratios);
 
 // What the bounds need of the receiving side: one shading point (receiverBound) or a set of them
 // (merge: the samples of a pixel that share a cut). Directions from the points into a cluster
@@ -108,6 +108,9 @@ ReceiverBound merge(const ReceiverBound& a, const ReceiverBound& b);
 // so for the node  sum_i lum(Phi_i) / (pi r_i^2) Integral ... <=
 //   min( m g e,  rhoX eArea,  m albedoArea )
 // (point lights, and a spherical tree's nodes that hold a point emitter, r_min = 0: m g e alone).
+// A light's shape is its radius: a sphere of that radius, a point at radius 0 (a light kind whose
+// value ignores the radius keeps it 0, light_kind.h), so a node of points only (r_max = 0) takes
+// the point bounds and the same code bounds both kinds.
 //
 // The product m e splits into the lobes' parts, m = mD + mG (diffuse, glossy receiver) and
 // e = eD + eG (diffuse, glossy emission), and two bounds use that receivers and lights can face
@@ -126,8 +129,8 @@ struct NodeBoundTerms {
   bool spherical = false;    // the area terms apply (spheres only, r_min > 0)
   float combine() const;
 };
-NodeBoundTerms nodeBoundTerms(const LightTreeNode& n, const ReceiverBound& rb, bool spherical);
+NodeBoundTerms nodeBoundTerms(const LightTreeNode& n, const ReceiverBound& rb);
 // The bound of one node at a receiver: nodeBoundTerms(...).combine().
-float nodeBound(const LightTreeNode& n, const ReceiverBound& rb, bool spherical);
+float nodeBound(const LightTreeNode& n, const ReceiverBound& rb);
 
 }  // namespace vslcuts

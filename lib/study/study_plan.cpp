@@ -16,7 +16,7 @@ namespace vslcuts {
 std::vector<std::string> defaultStudyMethods() {
   std::vector<std::string> out = {"pt"};
   for (const MethodInfo& m : methods())
-    if (m.kind && (m.gatherer->suffix.empty() || m.kind->needsRadii)) out.push_back(m.name);
+    if (m.kind && (m.gatherer->suffix.empty() || m.kind->studyEveryGatherer)) out.push_back(m.name);
   return out;
 }
 

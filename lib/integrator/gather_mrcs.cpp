@@ -1,4 +1,4 @@
-#include "manylight/gather_mrcs.h"
+#include "integrator/gather_mrcs.h"
 
 #include <tbb/blocked_range.h>
 #include <tbb/enumerable_thread_specific.h>
@@ -12,6 +12,7 @@
 
 #include "core/interrupt.h"
 #include "core/progress.h"
+#include "integrator/methods.h"
 
 namespace vslcuts {
 
@@ -443,7 +444,7 @@ class MrcsGatherer : public Gatherer {
           // see it, under a cone of half-angle at most about asin(shrink / near_field): the
           // light a grown sphere loses below a receiver's horizon (which nothing puts
           // back where it belongs) is confined to the first iterations' edge of the near field.
-          if (ctx.kind->spherical() && p_.clusterSpheres) {
+          if (L[c.representative].radius > 0 && p_.clusterSpheres) {  // a sphere (not a VPL)
             VirtualLight v = L[c.representative];
             const double g = p_.sphereShrink * spread;
             v.radius = float(std::sqrt(double(v.radius) * v.radius + g * g));
@@ -541,5 +542,43 @@ class MrcsGatherer : public Gatherer {
 }  // namespace
 
 std::unique_ptr<Gatherer> makeMrcsGatherer(const MrcsParams& p) { return std::make_unique<MrcsGatherer>(p); }
+
+// Its registry row (methods.cpp lists it in gatherers()); its options read p.many.mrcs.
+const GathererInfo& mrcsGatherer() {
+  static const GathererInfo row{
+      "mrcs",
+      "mrcs",
+      "{noun} with matrix row-column sampling (Hasan et al. 2007, 2009; one clustering per light set)",
+      {integerOption(
+           "--rows", [](MethodParams& p) -> int& { return p.many.mrcs.rows; }, 1, 1 << 20,
+           "mrcs: sampled pixels (rows of the reduced matrix)")
+           .swept({"300"}, "r"),
+       integerOption(
+           "--clusters", [](MethodParams& p) -> int& { return p.many.mrcs.clusters; }, 1, 1 << 30,
+           "mrcs: light clusters (lights evaluated per shading point)")
+           .swept({"300", "1000"}, "c"),
+       realOption(
+           "--near-field", [](MethodParams& p) -> float& { return p.many.mrcs.nearField; }, 0, 1e6,
+           "mrcs: a cluster's members within this many times its spread of a shading point are evaluated "
+           "themselves, the representative stands for the rest (unbiased; 0: the representative alone)"),
+       booleanOption(
+           "--cluster-spheres", [](MethodParams& p) -> bool& { return p.many.mrcs.clusterSpheres; },
+           "vsl-mrcs: beyond the near field a representative's sphere grows by its cluster's spread, shrunk "
+           "with progressive radii (true), or keeps its own k-NN sphere (false; always without a near "
+           "field)")},
+      false,
+      [](const MethodParams& p) {
+        MrcsParams m = p.many.mrcs;
+        m.sphereShrink = p.radius.shrink;
+        return makeMrcsGatherer(m);
+      },
+      // The reduced matrix (a float per row and light), its column norms and projections, the
+      // near field's member list and positions.
+      [](const MethodParams& p) {
+        double rows = std::max(1, p.many.mrcs.rows);
+        return 4 * rows + 4 * std::min(rows, 32.0) + 56;
+      }};
+  return row;
+}
 
 }  // namespace vslcuts

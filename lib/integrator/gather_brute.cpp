@@ -1,5 +1,6 @@
-#include "manylight/gather_brute.h"
+#include "integrator/gather_brute.h"
 
+#include "integrator/methods.h"
 namespace vslcuts {
 
 Spectrum gatherAll(const GatherContext& ctx, const ShadingPoint& x, Rng& rng, RayCounters& c) {
@@ -23,5 +24,17 @@ class BruteGatherer : public Gatherer {
 }  // namespace
 
 std::unique_ptr<Gatherer> makeBruteGatherer() { return std::make_unique<BruteGatherer>(); }
+
+// Its registry row (methods.cpp lists it in gatherers()).
+const GathererInfo& bruteGatherer() {
+  static const GathererInfo row{"brute",
+                                "",
+                                "{title}, every light at every pixel",
+                                {},
+                                false,
+                                [](const MethodParams&) { return makeBruteGatherer(); },
+                                [](const MethodParams&) { return 0.0; }};
+  return row;
+}
 
 }  // namespace vslcuts

@@ -1,4 +1,4 @@
-#include "manylight/gather_cut.h"
+#include "integrator/gather_cut.h"
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
@@ -7,7 +7,8 @@
 #include <algorithm>
 #include <chrono>
 
-#include "manylight/gather_brute.h"
+#include "integrator/gather_brute.h"
+#include "integrator/methods.h"
 #include "manylight/group_cut.h"
 
 namespace vslcuts {
@@ -74,7 +75,7 @@ class CutGatherer : public Gatherer {
     CutPoint pt{x.si.p, x.frame, x.wo, &x.bsdf};
     CutStats cs;
     auto eval = [&](uint32_t i) { return ctx.pair(i, x, c); };
-    Spectrum s = evaluateCut(*tree_, pt, ctx.kind->spherical(), cut_, eval, rng, cs, luminance(x.known));
+    Spectrum s = evaluateCut(*tree_, pt, cut_, eval, rng, cs, luminance(x.known));
     count(cs, c);
     if (aov) aov[0] = float(cs.cutNodes);
     return s;
@@ -87,7 +88,7 @@ class CutGatherer : public Gatherer {
     for (const ShadingPoint& x : pts) gp.push_back({CutPoint{x.si.p, x.frame, x.wo, &x.bsdf}, x.beta});
     CutStats cs;
     auto eval = [&](uint32_t light, uint32_t point) { return ctx.pair(light, pts[point], c); };
-    Spectrum s = evaluateGroupCut(*tree_, gp, ctx.kind->spherical(), cut_, eval, rng, cs, known);
+    Spectrum s = evaluateGroupCut(*tree_, gp, cut_, eval, rng, cs, known);
     count(cs, c);
     if (aov) aov[0] = float(cs.cutNodes);
     return s;
@@ -167,8 +168,7 @@ class CutGatherer : public Gatherer {
             CutPoint pt{x.si.p, x.frame, x.wo, &x.bsdf};
             CutStats cs;
             auto eval = [&](uint32_t i) { return ctx.pair(i, x, rc); };
-            float v = luminance(x.beta * (x.known + evaluateCut(*tree_, pt, ctx.kind->spherical(), q, eval, rng, cs,
-                                                                luminance(x.known))));
+            float v = luminance(x.beta * (x.known + evaluateCut(*tree_, pt, q, eval, rng, cs, luminance(x.known))));
             if (std::isfinite(v) && v > 0) value[size_t(k)] += v;
           }
         }
@@ -205,7 +205,7 @@ class CutGatherer : public Gatherer {
         Rng rng = Rng::forKey(0x736c61636bULL, uint64_t(j), uint64_t(i));
         for (size_t k = 0; k < lights.size(); ++k) exact[k] = ctx.kind->exact(lights[k], x, rng);
         CutPoint pt{x.si.p, x.frame, x.wo, &x.bsdf};
-        cutSlack(*tree_, pt, ctx.kind->spherical(), p_.cut, exact, &ratios);
+        cutSlack(*tree_, pt, p_.cut, exact, &ratios);
         ++out.points;
       }
     out.nodes = ratios.size();
@@ -229,5 +229,66 @@ class CutGatherer : public Gatherer {
 }  // namespace
 
 std::unique_ptr<Gatherer> makeCutGatherer(const CutGatherParams& p) { return std::make_unique<CutGatherer>(p); }
+
+// Its registry row (methods.cpp lists it in gatherers()): the options read the typed
+// parameters in ManyLightParams (p.many.cut and the direct light's), which `auto` and the run plan read too.
+const GathererInfo& cutGatherer() {
+  static const GathererInfo row{
+      "cut",
+      "cuts",
+      "{noun} with a light tree and per-pixel cuts",
+      {realOption(
+           "--cut-error", [](MethodParams& p) -> float& { return p.many.cut.error; }, 0, 10,
+           "cuts: relative error threshold of the cut")
+           .swept({"0.02"}, "e"),
+       realOption(
+           "--cut-floor", [](MethodParams& p) -> float& { return p.many.cut.floorFraction; }, 0, 1,
+           "cuts: dark pixels: below this fraction of the image's mean luminance (probed before the render) "
+           "the threshold is absolute, --cut-error x fraction x mean (0: pure Weber; a pixel in shadow then "
+           "refines its whole cut)"),
+       integerOption(
+           "--max-cut", [](MethodParams& p) -> int& { return p.many.cut.maxCut; }, 1, 1 << 24,
+           "cuts: largest cut in nodes per shading point (a budget: raise it, e.g. 100000, for cuts that "
+           "end by their error bound alone)"),
+       rebuiltSubtreeLightsOption(),
+       flagOption(
+           "--stochastic", [](MethodParams& p) -> bool& { return p.many.cut.stochastic; },
+           "cuts: sample one light per cut node instead of the fixed representative")
+           .swept({"false", "true"}, "stoch"),
+       integerOption(
+           "--cut-group", [](MethodParams& p) -> int& { return p.many.cut.group; }, 1, 16,
+           "cuts: samples of a pixel that share one cut (1: a cut per sample; not with --stochastic)"),
+       choiceOption<DirectMode>(
+           "--direct", [](MethodParams& p) -> DirectMode& { return p.many.direct; }, {"sample", "cut", "auto"},
+           "cuts: direct light from sampled emitters (sample), or from the emitters as lights in "
+           "the light tree with the virtual lights (cut: one cut covers direct and indirect "
+           "light; emissive triangles as point samples, punctual lights as they are; the "
+           "environment per --direct-env); auto: cut when the scene has more than " +
+               std::to_string(kAutoTreeEmitters) + " emitters, and for progressive renders"),
+       [] {
+         MethodOption o = flagOption(
+             "--direct-env", [](MethodParams& p) -> bool& { return p.many.envInCut; },
+             "cuts with direct light through the cut: the environment sampled per shading "
+             "point with MIS (sample), or as --direct-samples directional lights in the tree "
+             "(cut; glossy reflections of it then show the directions)");
+         o.type = OptionType::Choice;
+         o.choices = {"sample", "cut"};
+         o.get = [](const MethodParams& p) { return std::string(p.many.envInCut ? "cut" : "sample"); };
+         o.set = [](MethodParams& p, const std::string& v) { p.many.envInCut = v == "cut"; };
+         return o;
+       }(),
+       countOption(
+           "--direct-samples", [](MethodParams& p) -> size_t& { return p.many.directSamples; }, 0,
+           double(size_t(1) << 30),
+           "cuts with --direct cut: point samples of the emissive triangles and directional samples of the "
+           "environment, each (0: one per emissive triangle, at least 4096; 4096 of the environment)")},
+      true,
+      [](const MethodParams& p) {
+        return makeCutGatherer(
+            CutGatherParams{p.many.cut, p.many.treeThreshold, p.many.treeBuild, p.many.rebuiltSubtreeLights});
+      },
+      treeBytesPerLight};
+  return row;
+}
 
 }  // namespace vslcuts
