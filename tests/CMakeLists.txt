@@ -1,6 +1,6 @@
 find_package(GTest REQUIRED)
 file(GLOB VSLCUTS_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
-add_executable(vslcuts_tests ${VSLCUTS_TEST_SOURCES} test_util.cpp)
+add_executable(vslcuts_tests ${VSLCUTS_TEST_SOURCES} test_util.cpp test_gltf.cpp)
 target_compile_options(vslcuts_tests PRIVATE -Wall -Wextra -Wno-unused-parameter)
 target_link_libraries(vslcuts_tests PRIVATE vslcuts::vslcuts GTest::gtest GTest::gtest_main OpenEXR::OpenEXR PkgConfig::STB)
 target_compile_definitions(vslcuts_tests PRIVATE

@@ -1,7 +1,6 @@
 // glTF loader features: node transforms, index types, interleaved and sparse accessors,
 // generated normals, textures (sRGB decoding), punctual lights, emissive strength, cameras.
 #include <gtest/gtest.h>
-#include <stb_image_write.h>
 
 #include <algorithm>
 #include <cstring>
@@ -12,121 +11,23 @@
 #include "core/rng.h"
 #include "scene/builtin.h"
 #include "scene/gltf_loader.h"
+#include "test_gltf.h"
 #include "test_util.h"
 
 using namespace vslcuts;
 using json = nlohmann::json;
-using vslcuts::test::base64;
 
 namespace {
 
-template <class T>
-void append(std::string& buf, const T& v) {
-  buf.append(reinterpret_cast<const char*>(&v), sizeof(T));
-}
-void pad4(std::string& buf) {
-  while (buf.size() % 4) buf.push_back('\0');
-}
+using test::GltfBuilder;
+using test::pngDataUri;
 
-// An emissive quad (so the scene has a light) plus whatever the test adds.
-struct GltfBuilder {
-  std::string bin;
-  json doc = {{"asset", {{"version", "2.0"}}},
-              {"scene", 0},
-              {"scenes", json::array({{{"nodes", json::array()}}})},
-              {"nodes", json::array()},
-              {"meshes", json::array()},
-              {"accessors", json::array()},
-              {"bufferViews", json::array()},
-              {"materials", json::array()}};
-
-  int view(size_t offset, size_t length, int stride = 0) {
-    json v = {{"buffer", 0}, {"byteOffset", offset}, {"byteLength", length}};
-    if (stride) v["byteStride"] = stride;
-    doc["bufferViews"].push_back(v);
-    return int(doc["bufferViews"].size()) - 1;
-  }
-  int accessor(json a) {
-    doc["accessors"].push_back(a);
-    return int(doc["accessors"].size()) - 1;
-  }
-  int floatVec3(const std::vector<Vec3>& v) {
-    pad4(bin);
-    size_t off = bin.size();
-    Vec3 lo(1e30f), hi(-1e30f);
-    for (const Vec3& p : v) {
-      append(bin, p.x), append(bin, p.y), append(bin, p.z);
-      lo = glm::min(lo, p), hi = glm::max(hi, p);
-    }
-    int bv = view(off, bin.size() - off);
-    return accessor({{"bufferView", bv},
-                     {"componentType", 5126},
-                     {"count", v.size()},
-                     {"type", "VEC3"},
-                     {"min", {lo.x, lo.y, lo.z}},
-                     {"max", {hi.x, hi.y, hi.z}}});
-  }
-  int floatVec2(const std::vector<Vec2>& v) {
-    pad4(bin);
-    size_t off = bin.size();
-    for (const Vec2& p : v) append(bin, p.x), append(bin, p.y);
-    int bv = view(off, bin.size() - off);
-    return accessor({{"bufferView", bv}, {"componentType", 5126}, {"count", v.size()}, {"type", "VEC2"}});
-  }
-  template <class I>
-  int indices(const std::vector<I>& ix, int componentType) {
-    pad4(bin);
-    size_t off = bin.size();
-    for (I i : ix) append(bin, i);
-    int bv = view(off, bin.size() - off);
-    return accessor({{"bufferView", bv}, {"componentType", componentType}, {"count", ix.size()}, {"type", "SCALAR"}});
-  }
-  int material(json m) {
-    doc["materials"].push_back(m);
-    return int(doc["materials"].size()) - 1;
-  }
-  int mesh(json prim) {
-    doc["meshes"].push_back({{"primitives", json::array({prim})}});
-    return int(doc["meshes"].size()) - 1;
-  }
-  int node(json n, bool root = true) {
-    doc["nodes"].push_back(n);
-    int i = int(doc["nodes"].size()) - 1;
-    if (root) doc["scenes"][0]["nodes"].push_back(i);
-    return i;
-  }
-  void addEmitter() {
-    int pos = floatVec3({{-1, 5, -1}, {1, 5, -1}, {1, 5, 1}, {-1, 5, 1}});
-    int idx = indices<uint32_t>({0, 2, 1, 0, 3, 2}, 5125);
-    int mat = material({{"emissiveFactor", {1, 1, 1}}});
-    node({{"mesh", mesh({{"attributes", {{"POSITION", pos}}}, {"indices", idx}, {"material", mat}})}});
-  }
-  std::string text() {
-    json d = doc;
-    d["buffers"] =
-        json::array({{{"byteLength", bin.size()}, {"uri", "data:application/octet-stream;base64," + base64(bin)}}});
-    return d.dump();
-  }
-  std::unique_ptr<Scene> load(Log& log) {
-    log.quiet = true;
-    std::string path = test::tempPath("builder_" + std::to_string(counter()++) + ".gltf");
-    test::writeFile(path, text());
-    return loadGltf(path, log);
-  }
-  static int& counter() {
-    static int c = 0;
-    return c;
-  }
-};
-
-// A w x h RGB (or RGBA) image as a glTF data URI (PNG).
-std::string pngUri(int w, int h, const unsigned char* px, int channels = 3) {
-  std::string png;
-  auto sink = [](void* ctx, void* data, int size) {
-    static_cast<std::string*>(ctx)->append(static_cast<char*>(data), size_t(size));
-  };
-  if (!stbi_write_png_to_func(sink, &png, w, h, channels, px, w * channels)) return "";
-  return "data:image/png;base64," + base64(png);
+// The emissive quad at y = 5 facing down that gives most scenes here a light.
+void addEmitter(GltfBuilder& b) {
+  int pos = b.vec3({{-1, 5, -1}, {1, 5, -1}, {1, 5, 1}, {-1, 5, 1}});
+  int idx = b.indices(std::vector<uint32_t>{0, 2, 1, 0, 3, 2});
+  int mat = b.material({{"emissiveFactor", {1, 1, 1}}});
+  b.node({{"mesh", b.mesh(GltfBuilder::primitive(pos, idx, mat))}});
 }
 
 bool hasPosition(const Scene& s, const Vec3& p, float eps = 1e-5f) {
@@ -139,8 +40,8 @@ bool hasPosition(const Scene& s, const Vec3& p, float eps = 1e-5f) {
 
 TEST(Gltf, NodeHierarchyTrsAndMatrix) {
   GltfBuilder b;
-  b.addEmitter();
-  int pos = b.floatVec3({{0, 0, 0}, {1, 0, 0}, {0, 1, 0}});
+  addEmitter(b);
+  int pos = b.vec3({{0, 0, 0}, {1, 0, 0}, {0, 1, 0}});
   int m = b.mesh({{"attributes", {{"POSITION", pos}}}});
   // child: translate (1,0,0) after parent: matrix scale 2 + translate (0,0,3); rotation 90 deg
   // about z on the child. World of vertex (1,0,0): parent(child(v)).
@@ -159,14 +60,14 @@ TEST(Gltf, NodeHierarchyTrsAndMatrix) {
 TEST(Gltf, IndexTypesAndNonIndexed) {
   for (int type : {5121, 5123, 5125, -1}) {
     GltfBuilder b;
-    b.addEmitter();
-    int pos = b.floatVec3({{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {1, 1, 0}});
+    addEmitter(b);
+    int pos = b.vec3({{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {1, 1, 0}});
     json prim = {{"attributes", {{"POSITION", pos}}}};
-    if (type == 5121) prim["indices"] = b.indices<uint8_t>({0, 1, 2, 1, 3, 2}, type);
-    if (type == 5123) prim["indices"] = b.indices<uint16_t>({0, 1, 2, 1, 3, 2}, type);
-    if (type == 5125) prim["indices"] = b.indices<uint32_t>({0, 1, 2, 1, 3, 2}, type);
+    if (type == 5121) prim["indices"] = b.indices(std::vector<uint8_t>{0, 1, 2, 1, 3, 2});
+    if (type == 5123) prim["indices"] = b.indices(std::vector<uint16_t>{0, 1, 2, 1, 3, 2});
+    if (type == 5125) prim["indices"] = b.indices(std::vector<uint32_t>{0, 1, 2, 1, 3, 2});
     if (type == -1) {
-      int pos6 = b.floatVec3({{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {1, 0, 0}, {1, 1, 0}, {0, 1, 0}});
+      int pos6 = b.vec3({{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {1, 0, 0}, {1, 1, 0}, {0, 1, 0}});
       prim["attributes"]["POSITION"] = pos6;
     }
     b.node({{"mesh", b.mesh(prim)}});
@@ -178,15 +79,13 @@ TEST(Gltf, IndexTypesAndNonIndexed) {
 
 TEST(Gltf, InterleavedAndSparseAccessors) {
   GltfBuilder b;
-  b.addEmitter();
+  addEmitter(b);
   // Interleaved POSITION + NORMAL, stride 24.
-  pad4(b.bin);
-  size_t off = b.bin.size();
-  std::vector<Vec3> p = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}};
-  for (const Vec3& v : p) {
-    append(b.bin, v), append(b.bin, Vec3(0, 0, 1));
-  }
-  int bv = b.view(off, b.bin.size() - off, 24);
+  std::vector<Vec3> interleaved;
+  for (const Vec3& v : {Vec3(0, 0, 0), Vec3(1, 0, 0), Vec3(0, 1, 0)})
+    interleaved.insert(interleaved.end(), {v, Vec3(0, 0, 1)});
+  size_t off = b.bytes(interleaved);
+  int bv = b.bufferView(off, interleaved.size() * sizeof(Vec3), 24);
   int pos = b.accessor({{"bufferView", bv},
                         {"componentType", 5126},
                         {"count", 3},
@@ -194,14 +93,8 @@ TEST(Gltf, InterleavedAndSparseAccessors) {
                         {"min", {0, 0, 0}},
                         {"max", {1, 1, 0}}});
   // Sparse substitution: vertex 2 becomes (0, 3, 0).
-  pad4(b.bin);
-  size_t ioff = b.bin.size();
-  append(b.bin, uint16_t(2));
-  pad4(b.bin);
-  int iview = b.view(ioff, 2);
-  size_t voff = b.bin.size();
-  append(b.bin, Vec3(0, 3, 0));
-  int vview = b.view(voff, 12);
+  int iview = b.bufferView(b.bytes(std::vector<uint16_t>{2}), 2);
+  int vview = b.bufferView(b.bytes(std::vector<Vec3>{{0, 3, 0}}), 12);
   json& acc = b.doc["accessors"][pos];
   acc["sparse"] = {
       {"count", 1}, {"indices", {{"bufferView", iview}, {"componentType", 5123}}}, {"values", {{"bufferView", vview}}}};
@@ -225,13 +118,12 @@ TEST(Gltf, InterleavedAndSparseAccessors) {
 
 TEST(Gltf, BaseColorTextureIsDecodedFromSrgb) {
   GltfBuilder b;
-  b.addEmitter();
+  addEmitter(b);
   // 1x1 PNG of sRGB code 188 (linear 0.5029).
   unsigned char px[3] = {188, 188, 188};
-  b.doc["images"] = json::array({{{"uri", pngUri(1, 1, px)}}});
-  b.doc["textures"] = json::array({{{"source", 0}}});
-  int mat = b.material({{"pbrMetallicRoughness", {{"baseColorTexture", {{"index", 0}}}, {"metallicFactor", 0.0}}}});
-  int pos = b.floatVec3({{0, 0, 0}, {1, 0, 0}, {0, 1, 0}});
+  int tex = b.texture(b.image(pngDataUri(1, 1, px)));
+  int mat = b.material({{"pbrMetallicRoughness", {{"baseColorTexture", {{"index", tex}}}, {"metallicFactor", 0.0}}}});
+  int pos = b.vec3({{0, 0, 0}, {1, 0, 0}, {0, 1, 0}});
   b.node({{"mesh", b.mesh({{"attributes", {{"POSITION", pos}}}, {"material", mat}})}});
   Log log;
   auto s = b.load(log);
@@ -255,8 +147,7 @@ TEST(Gltf, EmissiveTexturePowerFollowsTheTexelsEachTriangleCovers) {
   for (int j = 0; j < N; ++j)
     for (int i = 0; i < N; ++i)
       for (int c = 0; c < 3; ++c) px[(j * N + i) * 3 + c] = (i < N / 2 && j < N / 2) ? 255 : 0;
-  b.doc["images"] = json::array({{{"uri", pngUri(N, N, px)}}});
-  b.doc["textures"] = json::array({{{"source", 0}}});
+  int tex = b.texture(b.image(pngDataUri(N, N, px)));
   std::vector<Vec3> pos;
   std::vector<Vec2> uv;
   std::vector<uint32_t> idx;
@@ -270,9 +161,9 @@ TEST(Gltf, EmissiveTexturePowerFollowsTheTexelsEachTriangleCovers) {
       uint32_t a = uint32_t(j * (N + 1) + i), c = a + uint32_t(N + 1);
       idx.insert(idx.end(), {a, c, a + 1, a + 1, c, c + 1});
     }
-  int mat = b.material({{"emissiveFactor", {1, 1, 1}}, {"emissiveTexture", {{"index", 0}}}});
-  b.node({{"mesh", b.mesh({{"attributes", {{"POSITION", b.floatVec3(pos)}, {"TEXCOORD_0", b.floatVec2(uv)}}},
-                           {"indices", b.indices(idx, 5125)},
+  int mat = b.material({{"emissiveFactor", {1, 1, 1}}, {"emissiveTexture", {{"index", tex}}}});
+  b.node({{"mesh", b.mesh({{"attributes", {{"POSITION", b.vec3(pos)}, {"TEXCOORD_0", b.vec2(uv)}}},
+                           {"indices", b.indices(idx)},
                            {"material", mat}})}});
   Log log;
   auto s = b.load(log);
@@ -290,19 +181,18 @@ TEST(Gltf, EmissiveTexturePowerFollowsTheTexelsEachTriangleCovers) {
 // A ray hitting the triangle reads the second set at the hit.
 TEST(Gltf, TextureTransformAndSecondUvSet) {
   GltfBuilder b;
-  b.addEmitter();
+  addEmitter(b);
   unsigned char px[3] = {255, 255, 255};
-  b.doc["images"] = json::array({{{"uri", pngUri(1, 1, px)}}});
-  b.doc["textures"] = json::array({{{"source", 0}}});
-  b.doc["extensionsUsed"] = {"KHR_texture_transform"};
+  int tex = b.texture(b.image(pngDataUri(1, 1, px)));
+  b.useExtension("KHR_texture_transform");
   json xf = {{"offset", {0.5, 0.25}}, {"rotation", kPi / 2}, {"scale", {2, 3}}, {"texCoord", 1}};
   int mat = b.material(
       {{"pbrMetallicRoughness",
-        {{"baseColorTexture", {{"index", 0}, {"texCoord", 0}, {"extensions", {{"KHR_texture_transform", xf}}}}},
-         {"metallicRoughnessTexture", {{"index", 0}, {"texCoord", 3}}}}}});
-  int pos = b.floatVec3({{0, 0, 0}, {1, 0, 0}, {0, 1, 0}});
-  int uv0 = b.floatVec2({{0, 0}, {0, 0}, {0, 0}});
-  int uv1 = b.floatVec2({{0, 0}, {1, 0}, {0, 1}});
+        {{"baseColorTexture", {{"index", tex}, {"texCoord", 0}, {"extensions", {{"KHR_texture_transform", xf}}}}},
+         {"metallicRoughnessTexture", {{"index", tex}, {"texCoord", 3}}}}}});
+  int pos = b.vec3({{0, 0, 0}, {1, 0, 0}, {0, 1, 0}});
+  int uv0 = b.vec2({{0, 0}, {0, 0}, {0, 0}});
+  int uv1 = b.vec2({{0, 0}, {1, 0}, {0, 1}});
   b.node({{"mesh", b.mesh({{"attributes", {{"POSITION", pos}, {"TEXCOORD_0", uv0}, {"TEXCOORD_1", uv1}}},
                            {"material", mat}})}});
   Log log;
@@ -334,17 +224,16 @@ TEST(Gltf, TextureTransformAndSecondUvSet) {
 TEST(Gltf, AlphaMaskCutsOutAndBlendIsStochasticCoverage) {
   auto quadScene = [](const json& material, bool textured) {
     GltfBuilder b;
-    b.addEmitter();
+    addEmitter(b);
     if (textured) {
       unsigned char px[8] = {255, 255, 255, 0, 255, 255, 255, 255};  // left clear, right opaque
-      b.doc["images"] = json::array({{{"uri", pngUri(2, 1, px, 4)}}});
-      b.doc["samplers"] = json::array({{{"magFilter", 9728}, {"minFilter", 9728}}});
-      b.doc["textures"] = json::array({{{"source", 0}, {"sampler", 0}}});
+      // Texture 0, which the MASK material names.
+      b.texture(b.image(pngDataUri(2, 1, px, 4)), b.sampler({{"magFilter", 9728}, {"minFilter", 9728}}));
     }
     int mat = b.material(material);
-    int pos = b.floatVec3({{-1, 2, -1}, {1, 2, -1}, {1, 2, 1}, {-1, 2, 1}});
-    int uv = b.floatVec2({{0, 0}, {1, 0}, {1, 1}, {0, 1}});
-    int idx = b.indices<uint32_t>({0, 1, 2, 0, 2, 3}, 5125);
+    int pos = b.vec3({{-1, 2, -1}, {1, 2, -1}, {1, 2, 1}, {-1, 2, 1}});
+    int uv = b.vec2({{0, 0}, {1, 0}, {1, 1}, {0, 1}});
+    int idx = b.indices(std::vector<uint32_t>{0, 1, 2, 0, 2, 3});
     b.node({{"mesh",
              b.mesh({{"attributes", {{"POSITION", pos}, {"TEXCOORD_0", uv}}}, {"indices", idx}, {"material", mat}})}});
     Log log;
@@ -378,19 +267,17 @@ TEST(Gltf, AlphaMaskCutsOutAndBlendIsStochasticCoverage) {
 
 TEST(Gltf, PunctualLightsAndEmissiveStrength) {
   GltfBuilder b;
-  int pos = b.floatVec3({{-1, 0, -1}, {1, 0, -1}, {1, 0, 1}});
+  int pos = b.vec3({{-1, 0, -1}, {1, 0, -1}, {1, 0, 1}});
   int mat = b.material({{"emissiveFactor", {0.5, 0.25, 1}},
                         {"extensions", {{"KHR_materials_emissive_strength", {{"emissiveStrength", 4.0}}}}}});
   b.node({{"mesh", b.mesh({{"attributes", {{"POSITION", pos}}}, {"material", mat}})}});
-  b.doc["extensionsUsed"] = {"KHR_lights_punctual", "KHR_materials_emissive_strength"};
-  b.doc["extensions"] = {{"KHR_lights_punctual",
-                          {{"lights", json::array({{{"type", "point"}, {"color", {1, 0.5, 0.25}}, {"intensity", 8}},
-                                                   {{"type", "spot"},
-                                                    {"intensity", 2},
-                                                    {"spot", {{"innerConeAngle", 0.1}, {"outerConeAngle", 0.5}}}},
-                                                   {{"type", "directional"}, {"intensity", 3}}})}}}};
-  for (int i = 0; i < 3; ++i)
-    b.node({{"translation", {0, 2 + i, 0}}, {"extensions", {{"KHR_lights_punctual", {{"light", i}}}}}});
+  b.useExtension("KHR_materials_emissive_strength");
+  int lights[3] = {
+      b.punctualLight({{"type", "point"}, {"color", {1, 0.5, 0.25}}, {"intensity", 8}}),
+      b.punctualLight(
+          {{"type", "spot"}, {"intensity", 2}, {"spot", {{"innerConeAngle", 0.1}, {"outerConeAngle", 0.5}}}}),
+      b.punctualLight({{"type", "directional"}, {"intensity", 3}})};
+  for (int i = 0; i < 3; ++i) b.lightNode(lights[i], Vec3(0, 2 + i, 0));
   Log log;
   auto s = b.load(log);
   ASSERT_EQ(s->lights.punctual.size(), 3u);
@@ -408,10 +295,8 @@ TEST(Gltf, PunctualLightsAndEmissiveStrength) {
 
 TEST(Gltf, CameraFromNodeAndDefaultFraming) {
   GltfBuilder b;
-  b.addEmitter();
-  b.doc["cameras"] =
-      json::array({{{"type", "perspective"}, {"perspective", {{"yfov", 0.6}, {"znear", 0.1}, {"aspectRatio", 2.0}}}}});
-  b.node({{"camera", 0}, {"translation", {0, 1, 10}}});
+  addEmitter(b);
+  b.node({{"camera", b.perspectiveCamera(0.6, 0.1, 2.0)}, {"translation", {0, 1, 10}}});
   Log log;
   auto s = b.load(log);
   EXPECT_TRUE(s->hasCamera);
@@ -424,7 +309,7 @@ TEST(Gltf, CameraFromNodeAndDefaultFraming) {
   EXPECT_LT(r.d.x, 0);
 
   GltfBuilder nocam;
-  nocam.addEmitter();
+  addEmitter(nocam);
   auto s2 = nocam.load(log);
   EXPECT_FALSE(s2->hasCamera);
   Vec3 toCentre = glm::normalize(s2->bounds().centre() - s2->camera.position());
@@ -433,12 +318,13 @@ TEST(Gltf, CameraFromNodeAndDefaultFraming) {
 
 TEST(Gltf, UnsupportedFeaturesWarnOnce) {
   GltfBuilder b;
-  b.addEmitter();
-  int pos = b.floatVec3({{0, 0, 0}, {1, 0, 0}, {0, 1, 0}});
+  addEmitter(b);
+  int pos = b.vec3({{0, 0, 0}, {1, 0, 0}, {0, 1, 0}});
   json prim = {{"attributes", {{"POSITION", pos}}}, {"mode", 1}};
   b.node({{"mesh", b.mesh(prim)}});
   b.node({{"mesh", b.mesh(prim)}});
-  b.doc["extensionsUsed"] = {"KHR_materials_clearcoat", "KHR_materials_transmission"};
+  b.useExtension("KHR_materials_clearcoat");
+  b.useExtension("KHR_materials_transmission");
   Log log;
   auto s = b.load(log);
   int lines = 0, clearcoat = 0, transmission = 0;
@@ -457,18 +343,18 @@ TEST(Gltf, UnsupportedFeaturesWarnOnce) {
 // used as sRGB colour and as linear data is two conversions.
 TEST(Gltf, TexturesOfOneImageShareItsTexels) {
   GltfBuilder b;
-  b.addEmitter();
+  addEmitter(b);
   unsigned char px[8] = {0, 0, 0, 255, 255, 255, 255, 255};
-  b.doc["images"] = json::array({{{"uri", pngUri(2, 1, px, 4)}}});
-  b.doc["samplers"] =
-      json::array({{{"magFilter", 9728}, {"minFilter", 9728}, {"wrapS", 33071}}, {{"magFilter", 9729}}});
-  b.doc["textures"] = json::array({{{"source", 0}, {"sampler", 0}}, {{"source", 0}, {"sampler", 1}}});
-  int m0 = b.material({{"pbrMetallicRoughness", {{"baseColorTexture", {{"index", 0}}}}}});
+  int img = b.image(pngDataUri(2, 1, px, 4));
+  int nearestClamp = b.texture(img, b.sampler({{"magFilter", 9728}, {"minFilter", 9728}, {"wrapS", 33071}}));
+  int bilinear = b.texture(img, b.sampler({{"magFilter", 9729}}));
+  int m0 = b.material({{"pbrMetallicRoughness", {{"baseColorTexture", {{"index", nearestClamp}}}}}});
   int m1 = b.material(
-      {{"pbrMetallicRoughness", {{"baseColorTexture", {{"index", 1}}}, {"metallicRoughnessTexture", {{"index", 1}}}}}});
-  int pos = b.floatVec3({{-1, 2, -1}, {1, 2, -1}, {1, 2, 1}});
-  int uv = b.floatVec2({{0, 0}, {1, 0}, {1, 1}});
-  int idx = b.indices<uint32_t>({0, 1, 2}, 5125);
+      {{"pbrMetallicRoughness",
+        {{"baseColorTexture", {{"index", bilinear}}}, {"metallicRoughnessTexture", {{"index", bilinear}}}}}});
+  int pos = b.vec3({{-1, 2, -1}, {1, 2, -1}, {1, 2, 1}});
+  int uv = b.vec2({{0, 0}, {1, 0}, {1, 1}});
+  int idx = b.indices(std::vector<uint32_t>{0, 1, 2});
   for (int m : {m0, m1})
     b.node({{"mesh",
              b.mesh({{"attributes", {{"POSITION", pos}, {"TEXCOORD_0", uv}}}, {"indices", idx}, {"material", m}})}});
