@@ -3,9 +3,10 @@
 // exit code >= 128) and never a hang. NaN-vertex and degenerate triangles are skipped with a
 // warning that counts them; if that leaves a valid lit scene the render succeeds.
 //
-// The scene files are generated here, in a temporary directory: a small valid base scene (a
-// diffuse floor quad lit by an emissive quad above it, with a camera), written as .gltf with a
-// base64 data URI, as .gltf with an external .bin, or as .glb, and then corrupted per test.
+// The scene files are generated here, in a temporary directory, with the tests' glTF builder
+// (test_gltf.h): a small valid base scene (a diffuse floor quad lit by an emissive quad above it,
+// with a camera), written as .gltf with a base64 data URI, as .gltf with an external .bin, or as
+// .glb, and then corrupted per test.
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
@@ -26,6 +27,7 @@
 #include "image/image.h"
 #include "scene/gltf_loader.h"
 #include "scene/scene.h"
+#include "test_gltf.h"
 #include "test_util.h"
 
 namespace {
@@ -46,13 +48,13 @@ const std::string kSmall = " --width 16 --height 16 --spp 1 -q ";
 
 bool fileExists(const std::string& path) { return std::ifstream(path).good(); }
 
-template <class T>
-void append(std::string& bin, const std::vector<T>& v) {
-  bin.append(reinterpret_cast<const char*>(v.data()), v.size() * sizeof(T));
-}
-
-// The base scene. Tests change the vertex/index arrays (before build()) or the JSON (after).
-struct TestScene {
+// The base scene, built with the shared glTF builder (test_gltf.h), whose doc, bin and writers
+// the tests use. Tests change the vertex/index arrays (before build()) or the JSON (after). The
+// layout the corruptions below refer to: bufferView 0 holds both position arrays (floor at 0,
+// light at 48: 96 bytes), bufferView 1 both index arrays (floor, then light: 24 bytes), bufferView
+// 2 the extra triangles; accessors 0-3 are floor positions, light positions, floor indices and
+// light indices, 4 the extra positions; nodes 0-2 floor, light, camera; material 0 the floor's.
+struct TestScene : vslcuts::test::GltfBuilder {
   // Floor: y = 0, [-1, 1]^2 in x and z, counter-clockwise seen from +y.
   std::vector<float> floorPos = {-1, 0, -1, 1, 0, -1, 1, 0, 1, -1, 0, 1};
   std::vector<uint16_t> floorIdx = {0, 2, 1, 0, 3, 2};
@@ -64,124 +66,62 @@ struct TestScene {
   float emission = 4.0f;
   bool camera = true;  // without one the renderer frames the scene bounds
 
-  json doc;         // valid after build(); the buffer has no uri yet
-  std::string bin;  // the buffer's bytes
-
-  static json minMax(const std::vector<float>& p, json acc) {
-    float lo[3] = {kInf, kInf, kInf}, hi[3] = {-kInf, -kInf, -kInf};
-    for (size_t i = 0; i < p.size(); ++i) {
-      lo[i % 3] = std::min(lo[i % 3], p[i]);
-      hi[i % 3] = std::max(hi[i % 3], p[i]);
-    }
-    acc["min"] = {lo[0], lo[1], lo[2]};
-    acc["max"] = {hi[0], hi[1], hi[2]};
-    return acc;
-  }
-
+  // doc and bin are valid after build(); buffers[0] has no uri (the writers add it).
   TestScene& build() {
-    bin.clear();
-    append(bin, floorPos);
-    append(bin, lightPos);
-    size_t posBytes = bin.size();
-    append(bin, floorIdx);
-    append(bin, lightIdx);
-    size_t idxBytes = bin.size() - posBytes;
-    while (bin.size() % 4) bin += '\0';
-    size_t extraOffset = bin.size();
-    append(bin, extraPos);
+    GltfBuilder& b = *this;
+    b = GltfBuilder();
+    const size_t floorAt = b.bytes(floorPos), lightAt = b.bytes(lightPos);
+    const int posView = b.bufferView(floorAt, bin.size() - floorAt, 0, kArrayBuffer);
+    const size_t floorIdxAt = b.bytes(floorIdx), lightIdxAt = b.bytes(lightIdx);
+    const int idxView = b.bufferView(floorIdxAt, bin.size() - floorIdxAt, 0, kElementArrayBuffer);
+    auto positions = [&](const std::vector<float>& p, size_t at) {
+      return b.accessor(withMinMax({{"bufferView", posView},
+                                    {"byteOffset", at - floorAt},
+                                    {"componentType", kFloat},
+                                    {"count", p.size() / 3},
+                                    {"type", "VEC3"}},
+                                   p.data(), p.size() / 3));
+    };
+    auto indices = [&](const std::vector<uint16_t>& ix, size_t at) {
+      return b.accessor({{"bufferView", idxView},
+                         {"byteOffset", at - floorIdxAt},
+                         {"componentType", kUnsignedShort},
+                         {"count", ix.size()},
+                         {"type", "SCALAR"}});
+    };
+    const int floorPosAcc = positions(floorPos, floorAt), lightPosAcc = positions(lightPos, lightAt);
+    const int floorIdxAcc = indices(floorIdx, floorIdxAt), lightIdxAcc = indices(lightIdx, lightIdxAt);
 
-    doc = json::object();
-    doc["asset"] = {{"version", "2.0"}, {"generator", "vslcuts bad_input_test"}};
-    doc["scene"] = 0;
-    doc["scenes"] = json::array({{{"nodes", camera ? json{0, 1, 2} : json{0, 1}}}});
-    doc["nodes"] = json::array({{{"name", "floor"}, {"mesh", 0}},
-                                {{"name", "light"}, {"mesh", 1}},
-                                {{"name", "camera"}, {"camera", 0}, {"translation", {0.0, 0.6, 3.0}}}});
-    doc["cameras"] = json::array(
-        {{{"type", "perspective"}, {"perspective", {{"yfov", 0.8}, {"aspectRatio", 1.0}, {"znear", 0.01}}}}});
-    doc["materials"] =
-        json::array({{{"name", "diffuse"},
-                      {"pbrMetallicRoughness",
-                       {{"baseColorFactor", {0.8, 0.8, 0.8, 1.0}}, {"metallicFactor", 0.0}, {"roughnessFactor", 1.0}}}},
-                     {{"name", "emitter"},
-                      {"pbrMetallicRoughness", {{"baseColorFactor", {0.0, 0.0, 0.0, 1.0}}, {"metallicFactor", 0.0}}},
-                      {"emissiveFactor", {1.0, 1.0, 1.0}},
-                      {"extensions", {{"KHR_materials_emissive_strength", {{"emissiveStrength", emission}}}}}}});
-    doc["extensionsUsed"] = {"KHR_materials_emissive_strength"};
-    json floorPrims = json::array({{{"attributes", {{"POSITION", 0}}}, {"indices", 2}, {"material", 0}}});
-    if (!extraPos.empty()) floorPrims.push_back({{"attributes", {{"POSITION", 4}}}, {"material", 0}});
-    doc["meshes"] = json::array(
-        {{{"name", "floor"}, {"primitives", floorPrims}},
-         {{"name", "light"},
-          {"primitives", json::array({{{"attributes", {{"POSITION", 1}}}, {"indices", 3}, {"material", 1}}})}}});
-    doc["buffers"] = json::array({{{"byteLength", bin.size()}}});
-    doc["bufferViews"] =
-        json::array({{{"buffer", 0}, {"byteOffset", 0}, {"byteLength", posBytes}, {"target", 34962}},
-                     {{"buffer", 0}, {"byteOffset", posBytes}, {"byteLength", idxBytes}, {"target", 34963}}});
-    json acc = json::array();
-    acc.push_back(minMax(floorPos, {{"bufferView", 0},
-                                    {"byteOffset", 0},
-                                    {"componentType", 5126},
-                                    {"count", floorPos.size() / 3},
-                                    {"type", "VEC3"}}));
-    acc.push_back(minMax(lightPos, {{"bufferView", 0},
-                                    {"byteOffset", floorPos.size() * 4},
-                                    {"componentType", 5126},
-                                    {"count", lightPos.size() / 3},
-                                    {"type", "VEC3"}}));
-    acc.push_back({{"bufferView", 1},
-                   {"byteOffset", 0},
-                   {"componentType", 5123},
-                   {"count", floorIdx.size()},
-                   {"type", "SCALAR"}});
-    acc.push_back({{"bufferView", 1},
-                   {"byteOffset", floorIdx.size() * 2},
-                   {"componentType", 5123},
-                   {"count", lightIdx.size()},
-                   {"type", "SCALAR"}});
+    const int diffuse =
+        b.material({{"name", "diffuse"},
+                    {"pbrMetallicRoughness",
+                     {{"baseColorFactor", {0.8, 0.8, 0.8, 1.0}}, {"metallicFactor", 0.0}, {"roughnessFactor", 1.0}}}});
+    const int emitter =
+        b.material({{"name", "emitter"},
+                    {"pbrMetallicRoughness", {{"baseColorFactor", {0.0, 0.0, 0.0, 1.0}}, {"metallicFactor", 0.0}}},
+                    {"emissiveFactor", {1.0, 1.0, 1.0}},
+                    {"extensions", {{"KHR_materials_emissive_strength", {{"emissiveStrength", emission}}}}}});
+    b.useExtension("KHR_materials_emissive_strength");
+
+    json floorPrims = json::array({primitive(floorPosAcc, floorIdxAcc, diffuse)});
     if (!extraPos.empty()) {
       // min/max omitted: JSON cannot hold the NaNs some tests put here.
-      doc["bufferViews"].push_back(
-          {{"buffer", 0}, {"byteOffset", extraOffset}, {"byteLength", extraPos.size() * 4}, {"target", 34962}});
-      acc.push_back({{"bufferView", 2},
-                     {"byteOffset", 0},
-                     {"componentType", 5126},
-                     {"count", extraPos.size() / 3},
-                     {"type", "VEC3"}});
+      size_t at = b.bytes(extraPos);
+      int view = b.bufferView(at, extraPos.size() * 4, 0, kArrayBuffer);
+      int acc = b.accessor({{"bufferView", view},
+                            {"byteOffset", 0},
+                            {"componentType", kFloat},
+                            {"count", extraPos.size() / 3},
+                            {"type", "VEC3"}});
+      floorPrims.push_back(primitive(acc, -1, diffuse));
     }
-    doc["accessors"] = acc;
+    b.node({{"name", "floor"}, {"mesh", b.meshOf(floorPrims, "floor")}});
+    b.node(
+        {{"name", "light"}, {"mesh", b.meshOf(json::array({primitive(lightPosAcc, lightIdxAcc, emitter)}), "light")}});
+    // The camera node is there either way; without `camera` the scene does not list it.
+    b.node({{"name", "camera"}, {"camera", b.perspectiveCamera(0.8, 0.01, 1.0)}, {"translation", {0.0, 0.6, 3.0}}},
+           camera);
     return *this;
-  }
-
-  // .gltf with the buffer as a base64 data URI.
-  std::string writeEmbedded(const std::string& name) const {
-    json d = doc;
-    d["buffers"][0]["uri"] = "data:application/octet-stream;base64," + base64(bin);
-    std::string path = tempPath(name);
-    writeFile(path, d.dump(1));
-    return path;
-  }
-  // .gltf next to an external .bin (written unless writeBin is false).
-  std::string writeExternal(const std::string& name, bool writeBin = true, size_t binBytes = std::string::npos) const {
-    std::string binName = name.substr(0, name.rfind('.')) + ".bin";
-    json d = doc;
-    d["buffers"][0]["uri"] = binName;
-    std::string path = tempPath(name);
-    writeFile(path, d.dump(1));
-    if (writeBin) writeFile(tempPath(binName), bin.substr(0, binBytes));
-    return path;
-  }
-  // Binary glTF bytes: header, JSON chunk padded with spaces, BIN chunk padded with zeros.
-  std::string glbBytes() const {
-    std::string js = doc.dump();
-    while (js.size() % 4) js += ' ';
-    std::string b = bin;
-    while (b.size() % 4) b += '\0';
-    auto u32 = [](uint32_t v) { return std::string(reinterpret_cast<const char*>(&v), 4); };
-    std::string out = "glTF" + u32(2) + u32(uint32_t(12 + 8 + js.size() + 8 + b.size()));
-    out += u32(uint32_t(js.size())) + u32(0x4E4F534Au) + js;
-    out += u32(uint32_t(b.size())) + u32(0x004E4942u) + b;
-    return out;
   }
 };
 
@@ -679,13 +619,8 @@ TEST(BadInputJson, DeepNestingIsRefused) {
   std::string path = tempPath("deep_nesting.gltf");
   writeFile(path, json);
   expectRejected(path, {"nested deeper than"});
-  while (json.size() % 4) json += ' ';
-  std::string glb = "glTF";
-  auto u32 = [&](uint32_t v) { glb.append(reinterpret_cast<const char*>(&v), 4); };
-  u32(2), u32(uint32_t(12 + 8 + json.size())), u32(uint32_t(json.size())), u32(0x4E4F534Au);
-  glb += json;
   std::string glbPath = tempPath("deep_nesting.glb");
-  writeFile(glbPath, glb);
+  writeFile(glbPath, vslcuts::test::GltfBuilder::glb(json));  // a JSON chunk only
   expectRejected(glbPath, {"nested deeper than"});
 }
 
@@ -737,11 +672,7 @@ TEST(BadInputGeometry, OnlyLightWithNoPowerIsNoLight) {
   TestScene s;
   s.emission = 0.0f;
   s.build();
-  json& d = s.doc;
-  d["extensionsUsed"] = {"KHR_lights_punctual"};
-  d["extensions"]["KHR_lights_punctual"]["lights"] = {{{"type", "point"}, {"intensity", 0.0}}};
-  d["nodes"].push_back({{"extensions", {{"KHR_lights_punctual", {{"light", 0}}}}}, {"translation", {0, 1, 0}}});
-  d["scenes"][0]["nodes"].push_back(int(d["nodes"].size()) - 1);
+  s.lightNode(s.punctualLight({{"type", "point"}, {"intensity", 0.0}}), vslcuts::Vec3(0, 1, 0));
   expectRejected(s.writeEmbedded("zero_power_light.gltf"), {"no light sources"}, " --no-default-light");
 }
 
@@ -876,9 +807,8 @@ TEST(BadInputBuffer, HugeImagesAreRefusedBeforeDecoding) {
   png += be32(0) + iend + be32(crc(iend));
   TestScene s;
   s.build();
-  s.doc["images"] = json::array({{{"uri", "data:image/png;base64," + base64(png)}}});
-  s.doc["textures"] = json::array({{{"source", 0}}});
-  s.doc["materials"][0]["pbrMetallicRoughness"]["baseColorTexture"] = {{"index", 0}};
+  int texture = s.texture(s.image("data:image/png;base64," + base64(png)));
+  s.doc["materials"][0]["pbrMetallicRoughness"]["baseColorTexture"] = {{"index", texture}};
   expectRejected(s.writeEmbedded("huge_image.gltf"), {"268435456 pixels", "--max-texture-pixels"});
 }
 
