@@ -18,49 +18,28 @@
 #include "manylight/emitter_samples.h"
 #include "manylight/light_tracer.h"
 #include "scene/environment.h"
-#include "scene/gltf_loader.h"
+#include "test_gltf.h"
 #include "test_util.h"
 
 using namespace vslcuts;
 
 namespace {
 
-// A Lambertian quad (rho 0.5, ior 1: no specular layer) with corners `pos`; `extraNodes` adds
-// nodes after the quad's (e.g. a camera, with its "cameras" entry after a comma).
-std::unique_ptr<Scene> lambertQuad(const float (&pos)[12], const std::string& extraNodes, const std::string& extraTop,
-                                   const LoadOptions& opt) {
-  uint32_t idx[6] = {0, 1, 2, 0, 2, 3};
-  std::string bin(reinterpret_cast<const char*>(pos), sizeof pos);
-  bin.append(reinterpret_cast<const char*>(idx), sizeof idx);
-  float lo[3], hi[3];
-  for (int c = 0; c < 3; ++c) {
-    lo[c] = std::min({pos[c], pos[3 + c], pos[6 + c], pos[9 + c]});
-    hi[c] = std::max({pos[c], pos[3 + c], pos[6 + c], pos[9 + c]});
-  }
-  auto vec = [](const float* v) {
-    return "[" + std::to_string(v[0]) + "," + std::to_string(v[1]) + "," + std::to_string(v[2]) + "]";
-  };
-  std::string json = R"({"asset":{"version":"2.0"},"scene":0,"scenes":[{"nodes":[0)" +
-                     std::string(extraNodes.empty() ? "" : ",1") + R"(]}],"nodes":[{"mesh":0})" + extraNodes + "]," +
-                     extraTop + R"("extensionsUsed":["KHR_materials_ior"],
-    "materials":[{"pbrMetallicRoughness":{"baseColorFactor":[0.5,0.5,0.5,1],"metallicFactor":0},
-                  "extensions":{"KHR_materials_ior":{"ior":1.0}}}],
-    "meshes":[{"primitives":[{"attributes":{"POSITION":0},"indices":1,"material":0}]}],
-    "accessors":[{"bufferView":0,"componentType":5126,"count":4,"type":"VEC3","min":)" +
-                     vec(lo) + R"(,"max":)" + vec(hi) + R"(},
-                 {"bufferView":1,"componentType":5125,"count":6,"type":"SCALAR"}],
-    "bufferViews":[{"buffer":0,"byteOffset":0,"byteLength":48},{"buffer":0,"byteOffset":48,"byteLength":24}],
-    "buffers":[{"byteLength":72,"uri":"data:application/octet-stream;base64,)" +
-                     test::base64(bin) + R"("}]})";
-  Log log;
-  log.quiet = true;
-  return loadGltfFromString(json, "env_quad", "", log, opt);
+// A Lambertian quad (rho 0.5, ior 1: no specular layer) with corners `pos`; the caller may add
+// to it (e.g. a camera) before loading it.
+test::GltfBuilder lambertQuad(const float (&pos)[12]) {
+  test::GltfBuilder b;
+  b.useExtension("KHR_materials_ior");
+  int mat = b.material({{"pbrMetallicRoughness", {{"baseColorFactor", {0.5, 0.5, 0.5, 1}}, {"metallicFactor", 0}}},
+                        {"extensions", {{"KHR_materials_ior", {{"ior", 1.0}}}}}});
+  b.quad(pos, mat);
+  return b;
 }
 
 // The quad in z = 0 facing +Z, seen by the default camera.
 std::unique_ptr<Scene> quadUnderEnvironment(const LoadOptions& opt) {
   const float pos[12] = {-1, -1, 0, 1, -1, 0, 1, 1, 0, -1, 1, 0};
-  return lambertQuad(pos, "", "", opt);
+  return lambertQuad(pos).load(opt);
 }
 
 }  // namespace
@@ -302,8 +281,11 @@ TEST(Environment, OneBrightTexelGivesTheDirectionalAnswer) {
   opt.envMap = std::make_shared<EnvironmentMap>(W, H, std::move(rgb), 1.0f, 0.0f);
   // A quad in y = 0 facing +Y under a camera looking straight down at it (every pixel on it).
   const float pos[12] = {-1, 0, 1, 1, 0, 1, 1, 0, -1, -1, 0, -1};
-  auto scene = lambertQuad(pos, R"(,{"camera":0,"translation":[0,3,0],"rotation":[-0.7071068,0,0,0.7071068]})",
-                           R"("cameras":[{"type":"perspective","perspective":{"yfov":0.3,"znear":0.01}}],)", opt);
+  test::GltfBuilder b = lambertQuad(pos);
+  b.node({{"camera", b.perspectiveCamera(0.3, 0.01)},
+          {"translation", {0, 3, 0}},
+          {"rotation", {-0.7071068, 0, 0, 0.7071068}}});
+  auto scene = b.load(opt);
   double t0 = kPi * ty / H, t1 = kPi * (ty + 1) / H;
   double E = V * (2 * kPi / W) * (sqr(float(std::sin(t1))) - sqr(float(std::sin(t0)))) / 2;
   double expected = 0.5 / kPi * E;

@@ -18,7 +18,7 @@
 #include "manylight/light_tracer.h"
 #include "material/bsdf.h"
 #include "material/microfacet.h"
-#include "scene/gltf_loader.h"
+#include "test_gltf.h"
 #include "test_util.h"
 
 using namespace vslcuts;
@@ -44,61 +44,23 @@ struct Quad {
   int material;
 };
 
-// A glTF scene of quads (one mesh each) with the given materials JSON, plus extra top-level
-// entries and extra nodes (e.g. a camera).
-std::unique_ptr<Scene> quadScene(const std::vector<Quad>& quads, const std::string& materials,
-                                 const std::string& extraNodes, const std::string& extraTop, const LoadOptions& opt) {
-  std::string bin;
-  const uint32_t idx[6] = {0, 1, 2, 0, 2, 3};
-  std::string accessors, views, meshes, nodes, nodeList;
-  for (size_t q = 0; q < quads.size(); ++q) {
-    size_t off = bin.size();
-    bin.append(reinterpret_cast<const char*>(quads[q].pos), sizeof quads[q].pos);
-    bin.append(reinterpret_cast<const char*>(idx), sizeof idx);
-    float lo[3], hi[3];
-    for (int c = 0; c < 3; ++c) {
-      lo[c] = hi[c] = quads[q].pos[c];
-      for (int v = 1; v < 4; ++v) {
-        lo[c] = std::min(lo[c], quads[q].pos[3 * v + c]);
-        hi[c] = std::max(hi[c], quads[q].pos[3 * v + c]);
-      }
-    }
-    auto vec = [](const float* v) {
-      return "[" + std::to_string(v[0]) + "," + std::to_string(v[1]) + "," + std::to_string(v[2]) + "]";
-    };
-    std::string sep = q ? "," : "";
-    accessors += sep + R"({"bufferView":)" + std::to_string(2 * q) +
-                 R"(,"componentType":5126,"count":4,"type":"VEC3","min":)" + vec(lo) + R"(,"max":)" + vec(hi) +
-                 R"(},{"bufferView":)" + std::to_string(2 * q + 1) +
-                 R"(,"componentType":5125,"count":6,"type":"SCALAR"})";
-    views += sep + R"({"buffer":0,"byteOffset":)" + std::to_string(off) +
-             R"(,"byteLength":48},{"buffer":0,"byteOffset":)" + std::to_string(off + 48) + R"(,"byteLength":24})";
-    meshes += sep + R"({"primitives":[{"attributes":{"POSITION":)" + std::to_string(2 * q) + R"(},"indices":)" +
-              std::to_string(2 * q + 1) + R"(,"material":)" + std::to_string(quads[q].material) + "}]}";
-    nodes += sep + R"({"mesh":)" + std::to_string(q) + "}";
-    nodeList += sep + std::to_string(q);
-  }
-  if (!extraNodes.empty()) nodeList += "," + std::to_string(quads.size());
-  std::string json =
-      R"({"asset":{"version":"2.0"},"scene":0,"scenes":[{"nodes":[)" + nodeList + R"(]}],"nodes":[)" + nodes +
-      extraNodes + "]," + extraTop +
-      R"("extensionsUsed":["KHR_materials_ior","KHR_materials_transmission","KHR_materials_emissive_strength"],
-    "materials":)" +
-      materials + R"(,"meshes":[)" + meshes + R"(],"accessors":[)" + accessors + R"(],"bufferViews":[)" + views +
-      R"(],"buffers":[{"byteLength":)" + std::to_string(bin.size()) +
-      R"(,"uri":"data:application/octet-stream;base64,)" + test::base64(bin) + R"("}]})";
-  Log log;
-  log.quiet = log.silent = true;
-  return loadGltfFromString(json, "transmission_scene", "", log, opt);
+// A glTF scene of quads (one mesh each) with the given materials; the caller may add to it (e.g.
+// a camera) before loading it.
+test::GltfBuilder quadScene(const std::vector<Quad>& quads, const std::vector<nlohmann::json>& materials) {
+  test::GltfBuilder b;
+  for (const char* ext : {"KHR_materials_ior", "KHR_materials_transmission", "KHR_materials_emissive_strength"})
+    b.useExtension(ext);
+  for (const nlohmann::json& m : materials) b.material(m);
+  for (const Quad& q : quads) b.quad(q.pos, q.material);
+  return b;
 }
 
 // A grey thin-walled glTF material: base colour, roughness and transmission factor.
-std::string glassMaterial(float roughness, float base, float transmission) {
-  std::string b = std::to_string(base);
-  return R"({"pbrMetallicRoughness":{"baseColorFactor":[)" + b + "," + b + "," + b +
-         R"(,1],"metallicFactor":0,"roughnessFactor":)" + std::to_string(roughness) +
-         R"(},"doubleSided":true,"extensions":{"KHR_materials_transmission":{"transmissionFactor":)" +
-         std::to_string(transmission) + "}}}";
+nlohmann::json glassMaterial(float roughness, float base, float transmission) {
+  return {{"pbrMetallicRoughness",
+           {{"baseColorFactor", {base, base, base, 1}}, {"metallicFactor", 0}, {"roughnessFactor", roughness}}},
+          {"doubleSided", true},
+          {"extensions", {{"KHR_materials_transmission", {{"transmissionFactor", transmission}}}}}};
 }
 
 }  // namespace
@@ -182,7 +144,7 @@ TEST(Transmission, AWhiteDeltaWallUnderAUniformSkyIsInvisible) {
   LoadOptions opt;
   opt.envColor = Spectrum(1);
   std::vector<Quad> quads = {{{-1, -1, 0, 1, -1, 0, 1, 1, 0, -1, 1, 0}, 0}};
-  auto scene = quadScene(quads, std::string("[") + glassMaterial(0.0f, 1.0f, 1.0f) + "]", "", "", opt);
+  auto scene = quadScene(quads, {glassMaterial(0.0f, 1.0f, 1.0f)}).load(opt);
   for (const char* method : {"pt", "vpl", "vsl-cuts"}) {
     MethodParams mp;
     mp.method = method;
@@ -211,11 +173,13 @@ TEST(Transmission, AWhiteDeltaWallUnderAUniformSkyIsInvisible) {
 // the floor black.
 TEST(Transmission, LightThroughARoughPaneAgreesWithThePathTracer) {
   auto makeScene = [](float transmission, bool lookUp) {
-    std::string materials = std::string("[") + glassMaterial(0.5f, 0.9f, transmission) +
-                            R"(,{"pbrMetallicRoughness":{"baseColorFactor":[0.6,0.6,0.6,1],"metallicFactor":0},
-                                  "extensions":{"KHR_materials_ior":{"ior":1.0}}},
-                                 {"emissiveFactor":[1,1,1],"extensions":{"KHR_materials_emissive_strength":{"emissiveStrength":8}},
-                                  "pbrMetallicRoughness":{"baseColorFactor":[0,0,0,1]}}])";
+    const std::vector<nlohmann::json> materials = {
+        glassMaterial(0.5f, 0.9f, transmission),
+        {{"pbrMetallicRoughness", {{"baseColorFactor", {0.6, 0.6, 0.6, 1}}, {"metallicFactor", 0}}},
+         {"extensions", {{"KHR_materials_ior", {{"ior", 1.0}}}}}},
+        {{"emissiveFactor", {1, 1, 1}},
+         {"extensions", {{"KHR_materials_emissive_strength", {{"emissiveStrength", 8}}}}},
+         {"pbrMetallicRoughness", {{"baseColorFactor", {0, 0, 0, 1}}}}}};
     std::vector<Quad> quads = {
         {{-20, -20, 0.5f, 20, -20, 0.5f, 20, 20, 0.5f, -20, 20, 0.5f}, 0},
         {{-20, -20, 0, 20, -20, 0, 20, 20, 0, -20, 20, 0}, 1},
@@ -226,10 +190,11 @@ TEST(Transmission, LightThroughARoughPaneAgreesWithThePathTracer) {
     } else {
       quads.push_back({{-0.5f, -0.5f, 1, -0.5f, 0.5f, 1, 0.5f, 0.5f, 1, 0.5f, -0.5f, 1}, 2});  // emitter, faces -Z
     }
-    std::string camera = lookUp ? R"(,{"camera":0,"translation":[0,0,0.3],"rotation":[1,0,0,0]})"
-                                : R"(,{"camera":0,"translation":[0,0,0.3]})";
-    return quadScene(quads, materials, camera,
-                     R"("cameras":[{"type":"perspective","perspective":{"yfov":1.2,"znear":0.01}}],)", LoadOptions{});
+    test::GltfBuilder b = quadScene(quads, materials);
+    nlohmann::json camera = {{"camera", b.perspectiveCamera(1.2, 0.01)}, {"translation", {0, 0, 0.3}}};
+    if (lookUp) camera["rotation"] = {1, 0, 0, 0};
+    b.node(camera);
+    return b.load();
   };
   for (bool lookUp : {false, true}) {
     // Under the sanitizers one view (its code paths are the other's; 68 s there for both).
@@ -264,11 +229,13 @@ TEST(Transmission, GltfExtensionIsReadWithItsTextureAndVolume) {
   std::vector<Quad> quads = {{{-1, -1, 0, 1, -1, 0, 1, 1, 0, -1, 1, 0}, 0}};
   LoadOptions opt;
   opt.envColor = Spectrum(1);
-  const std::string mat =
-      R"([{"pbrMetallicRoughness":{"baseColorFactor":[1,1,1,1],"metallicFactor":0,"roughnessFactor":0.5},
-      "extensions":{"KHR_materials_transmission":{"transmissionFactor":0.75},
-                    "KHR_materials_volume":{"thicknessFactor":0.5,"attenuationDistance":1.0,"attenuationColor":[0.25,1,1]}}}])";
-  auto scene = quadScene(quads, mat, "", "", opt);
+  const nlohmann::json mat = {
+      {"pbrMetallicRoughness", {{"baseColorFactor", {1, 1, 1, 1}}, {"metallicFactor", 0}, {"roughnessFactor", 0.5}}},
+      {"extensions",
+       {{"KHR_materials_transmission", {{"transmissionFactor", 0.75}}},
+        {"KHR_materials_volume",
+         {{"thicknessFactor", 0.5}, {"attenuationDistance", 1.0}, {"attenuationColor", {0.25, 1, 1}}}}}}};
+  auto scene = quadScene(quads, {mat}).load(opt);
   const Material& m = scene->materials[0];
   EXPECT_FLOAT_EQ(m.transmission, 0.75f);
   EXPECT_NEAR(m.volumeTint.x, 0.5f, 1e-5f);  // 0.25^(0.5 / 1)
@@ -281,9 +248,9 @@ TEST(Transmission, GltfExtensionIsReadWithItsTextureAndVolume) {
   EXPECT_NEAR(b.transmission.y, 0.75f, 1e-5f);
   EXPECT_NEAR(b.r.diffuse.y, 0.25f, 1e-5f);
   // Out of range: a clear error naming the field.
-  const std::string bad = R"([{"extensions":{"KHR_materials_transmission":{"transmissionFactor":1.5}}}])";
+  const nlohmann::json bad = {{"extensions", {{"KHR_materials_transmission", {{"transmissionFactor", 1.5}}}}}};
   try {
-    quadScene(quads, bad, "", "", opt);
+    quadScene(quads, {bad}).load(opt);
     FAIL() << "transmissionFactor 1.5 accepted";
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("transmissionFactor"), std::string::npos) << e.what();
