@@ -51,7 +51,9 @@ class GltfBuilder {
   // start at +inf and -inf and take std::min / std::max, so a NaN coordinate is skipped and an
   // all-NaN component gives infinities (which JSON writes as null).
   static json withMinMax(json a, const float* xyz, size_t points);
-  static json withMinMax(json a, const std::vector<Vec3>& p) { return withMinMax(a, &p[0].x, p.size()); }
+  static json withMinMax(json a, const std::vector<Vec3>& p) {
+    return withMinMax(a, p.empty() ? nullptr : &p[0].x, p.size());
+  }
 
   // Tightly packed accessors on a bufferView of their own (4-byte aligned). vec3 writes min and
   // max (glTF requires them on POSITION) unless minMax is false.
