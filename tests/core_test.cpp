@@ -752,6 +752,14 @@ TEST(CoreLargeArray, SizesAlignmentAndContents) {
   LargeArray<Plain> q = std::move(p);
   ASSERT_EQ(q.size(), 3u);
   EXPECT_EQ(q[2].i, -4);
+  // A moved-from array is empty: no size without storage to index.
+  EXPECT_EQ(p.size(), 0u);  // NOLINT(bugprone-use-after-move): the state after a move is the contract
+  EXPECT_EQ(p.data(), nullptr);
+  LargeArray<Plain> r(7);
+  r = std::move(q);
+  EXPECT_EQ(r.size(), 3u);
+  EXPECT_EQ(r[2].i, -4);
+  EXPECT_EQ(q.size(), 0u);  // NOLINT(bugprone-use-after-move)
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -110,7 +110,9 @@ TEST(Progressive, IterationParamsShrinkRadiiAndRaiseTheClamp) {
       const double s2 = radiusScaleSquared(i + 1, alpha);
       EXPECT_FLOAT_EQ(p.radius.shrink, vsl ? float(std::sqrt(s2)) : 1.0f);
       EXPECT_FLOAT_EQ(p.many.vpl.clampScale, vpl ? float(1 / s2) : 1.0f);  // c_j = c_1 / s_j^2
-      if (vsl) EXPECT_LT(p.radius.shrink, i == 1 ? 1.0f : iterationParams(base, i - 1, alpha).radius.shrink);
+      if (vsl) {
+        EXPECT_LT(p.radius.shrink, i == 1 ? 1.0f : iterationParams(base, i - 1, alpha).radius.shrink);
+      }
       for (uint64_t s : seeds) EXPECT_NE(p.trace.seed, s) << "iteration " << i << " reuses a light set";
       seeds.push_back(p.trace.seed);
     }

@@ -22,6 +22,14 @@ class LargeArray {
  public:
   LargeArray() = default;
   explicit LargeArray(size_t n) { reset(n); }
+  // Moves leave the source empty (size 0), not a size without storage.
+  LargeArray(LargeArray&& o) noexcept : data_(std::move(o.data_)), size_(o.size_) { o.size_ = 0; }
+  LargeArray& operator=(LargeArray&& o) noexcept {
+    data_ = std::move(o.data_);
+    size_ = o.size_;
+    o.size_ = 0;
+    return *this;
+  }
   void reset(size_t n = 0) {
     data_.reset();
     size_ = 0;

@@ -21,6 +21,9 @@ inline uint64_t hashCombine(uint64_t a, uint64_t b) { return mixBits(a ^ (mixBit
 class Rng {
  public:
   Rng() { seed(0, 0); }
+  // A raw PCG32 stream: streams of related `seq` values (1 and 3, 0 and 2^62) are strongly
+  // correlated, a property of PCG32's increments. Independent streams come from forKey, which
+  // hashes its key.
   Rng(uint64_t seq, uint64_t offset) { seed(seq, offset); }
   // A stream per (a, b, c) key, e.g. (user seed, pixel index, sample index).
   static Rng forKey(uint64_t a, uint64_t b, uint64_t c = 0) {

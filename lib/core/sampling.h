@@ -56,7 +56,8 @@ class Distribution1D {
   size_t size() const { return pmf_.size(); }
   bool empty() const { return pmf_.empty() || total_ <= 0; }
   double total() const { return total_; }
-  // Picks an index for u in [0,1); remaps u to a fresh uniform for reuse.
+  // Picks an index for u in [0,1); remaps u to a fresh uniform for reuse. Needs !empty() (the
+  // callers check it: an empty distribution has nothing to pick).
   size_t sample(float u, float* uRemapped = nullptr) const;
   float pmf(size_t i) const { return pmf_[i]; }
 
