@@ -57,6 +57,7 @@ struct SceneArgs {
 struct CompareArgs {
   std::string test, ref, errorMap, signedMap;
   bool json = false;
+  bool hash = false;  // print each file's pixel hash instead of the metrics (no reference needed)
   double maxError = 1.0;
 };
 

@@ -207,12 +207,20 @@ CLI::App* addCompareCommand(CLI::App& app, CompareArgs& a) {
   const CLI::Validator finiteNumber = finiteValidator();
   CLI::App* compare = app.add_subcommand("compare", "Error metrics of a test EXR against a reference EXR");
   compare->add_option("test", a.test, "Test image (EXR)")->required();
-  compare->add_option("reference", a.ref, "Reference image (EXR)")->required();
+  compare->add_option("reference", a.ref, "Reference image (EXR; not needed with --hash)");
   compare->add_flag("--json", a.json, "Print the metrics as JSON");
-  compare->add_option("--error-map", a.errorMap, "Write a false-colour map of |t - r| / (r + 0.01) (PNG)");
-  compare->add_option("--signed-map", a.signedMap,
-                      "Write a map of (t - r) / (r + 0.01): red where the test is brighter, blue where darker, white "
-                      "where equal (PNG)");
+  CLI::Option* errorMap =
+      compare->add_option("--error-map", a.errorMap, "Write a false-colour map of |t - r| / (r + 0.01) (PNG)");
+  CLI::Option* signedMap =
+      compare->add_option("--signed-map", a.signedMap,
+                          "Write a map of (t - r) / (r + 0.01): red where the test is brighter, blue where darker, "
+                          "white where equal (PNG)");
+  compare
+      ->add_flag("--hash", a.hash,
+                 "Print a hash of each image's pixels (every layer's size and float values, not the header) "
+                 "instead of the metrics")
+      ->excludes(errorMap)
+      ->excludes(signedMap);
   compare->add_option("--max-error", a.maxError, "Relative error at the top of the error maps' colour scales")
       ->capture_default_str()
       ->check(CLI::Range(1e-6, 1e6))

@@ -86,3 +86,42 @@ TEST(CliCompare, MetricsJsonErrorMapAndBadPairs) {
   EXPECT_LT(unreadable.exitCode, 128);
   EXPECT_NE(unreadable.output.find(junk), std::string::npos);
 }
+
+// `compare A.exr --hash`: the same pixels hash alike whatever the header holds, a pixel one ulp
+// off or another layer hashes otherwise (scripts/check_identical.py --record and --against).
+TEST(CliCompare, HashOfThePixelsNotTheHeader) {
+  std::string a = test::tempPath("hash_a.exr"), b = test::tempPath("hash_b.exr"), c = test::tempPath("hash_c.exr"),
+              d = test::tempPath("hash_d.exr");
+  Image ia = constant(8, 8, 0.3f), ic = ia, depth(8, 8, 1);
+  ic.at(5, 2)[1] = std::nextafter(0.3f, 1.0f);
+  writeExr(a, {{"", {"R", "G", "B"}, &ia}}, {{"vslcuts:seconds", "1.5"}, {"vslcuts:commit", "abc"}});
+  writeExr(b, {{"", {"R", "G", "B"}, &ia}}, {{"vslcuts:seconds", "2.5"}});
+  writeExr(c, {{"", {"R", "G", "B"}, &ic}});
+  writeExr(d, {{"", {"R", "G", "B"}, &ia}, {"depth", {"Z"}, &depth}});
+  auto hash = [](const std::string& file) {
+    test::RunResult r = test::runCli("compare '" + file + "' --hash");
+    EXPECT_EQ(r.exitCode, 0) << r.output;
+    EXPECT_NE(r.output.find(file), std::string::npos) << r.output;
+    return r.output.substr(0, r.output.find(' '));
+  };
+  const std::string ha = hash(a);
+  EXPECT_EQ(ha.size(), 16u) << ha;
+  EXPECT_EQ(hash(b), ha);
+  EXPECT_NE(hash(c), ha);
+  EXPECT_NE(hash(d), ha);
+
+  test::RunResult j = test::runCli("compare '" + a + "' '" + c + "' --hash --json");
+  ASSERT_EQ(j.exitCode, 0) << j.output;
+  nlohmann::json arr = nlohmann::json::parse(j.output);
+  ASSERT_EQ(arr.size(), 2u);
+  EXPECT_EQ(arr[0]["pixel_hash"], ha);
+  EXPECT_EQ(arr[1]["pixel_hash"], hash(c));
+
+  test::RunResult noRef = test::runCli("compare '" + a + "'");
+  EXPECT_NE(noRef.exitCode, 0);
+  EXPECT_LT(noRef.exitCode, 128);
+  EXPECT_NE(noRef.output.find("--hash"), std::string::npos) << noRef.output;
+  test::RunResult withMap = test::runCli("compare '" + a + "' --hash --error-map '" + test::tempPath("m.png") + "'");
+  EXPECT_NE(withMap.exitCode, 0);
+  EXPECT_LT(withMap.exitCode, 128);
+}
