@@ -12,6 +12,8 @@ cd "$(dirname "$0")/.."
 scripts/deps.sh python3-pip python3-venv python3-setuptools python3-wheel blender clang-format
 VSLCUTS_MPI=1 scripts/build.sh
 ctest --test-dir build --output-on-failure -j"$(nproc)"
+# Images.BitIdenticalToTheRecord skips itself on a machine or build unlike its record's: say why.
+sed -n '/^SKIPPED: this machine/,/^(re-record/p' build/Testing/Temporary/LastTest.log
 [ "${VSLCUTS_QUICK:-0}" = 1 ] && exit 0
 
 # The suite under the sanitizers, built with the same compiler as the release run (random

@@ -29,6 +29,18 @@ if(Python3_Interpreter_FOUND AND NOT VSLCUTS_SANITIZE)
   set_tests_properties(CrossCheck.EveryMethodOnEveryDataScene PROPERTIES TIMEOUT 900 RUN_SERIAL TRUE)
 endif()
 
+# Every method on every built-in scene gives the pixels recorded in tests/data/image_hashes.json
+# (scripts/check_identical.py --against: 100 renders at 24x24, about 40 s). Exit 77, a skip that
+# says why, on a machine or build whose fingerprint (CPU model and ISA flags, compiler, build type,
+# glibc, Embree) is not the record's. A change that alters images on purpose re-records (the
+# script's docstring). The release build only, as the record is.
+if(Python3_Interpreter_FOUND AND NOT VSLCUTS_SANITIZE)
+  add_test(NAME Images.BitIdenticalToTheRecord
+           COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/scripts/check_identical.py $<TARGET_FILE:vslcuts_cli>
+                   --against ${CMAKE_CURRENT_SOURCE_DIR}/data/image_hashes.json)
+  set_tests_properties(Images.BitIdenticalToTheRecord PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
+endif()
+
 # The CLI reference names every option of every command's --help, and the docs' links resolve
 # inside the clone (scripts/check_docs.py).
 if(Python3_Interpreter_FOUND)
