@@ -5,6 +5,10 @@ any option at equal time (e.g. `--option=--triangle-sampling --values area,solid
 
     python3 bench/bench_sampler.py [--size 32] [--spps 1,16,256,4096] [--method pt] [SCENES...]
     python3 bench/bench_sampler.py --option=--triangle-sampling --values area,solid-angle --times 2,8 [SCENES...]
+    python3 bench/bench_sampler.py --binaries OLD_VSLCUTS,NEW_VSLCUTS --times 4 [SCENES...]
+
+With --binaries the two sides are two builds with the same options (a change with no option
+of its own, e.g. a new default, against the commit before it); the reference is the second's.
 
 For every scene (default: data/*.gltf) and sample count N, pairs of renders per sampler with
 two seeds each; the noise of one render is the mean over pixels of (a - b)^2 / (ref^2 + 0.01) / 2
@@ -32,11 +36,13 @@ CLI = os.environ.get("VSLCUTS_CLI", os.path.join(ROOT, "build", "cli", "vslcuts"
 
 
 def render(scene, out, value, budget, seed, args, option=None):
-    """budget: samples per pixel, or seconds with --times; returns the render's seconds."""
+    """budget: samples per pixel, or seconds with --times; returns the render's seconds. With
+    --binaries, value is the binary."""
     amount = ["--time", str(budget)] if args.times else ["--spp", str(budget)]
-    r = subprocess.run([CLI, "render", scene, "--method", args.method, "-o", out, "--no-png", "--width",
-                        str(args.size), "--height", str(args.size), "--seed", str(seed), "--stats", out + ".json",
-                        option or args.option, value] + amount + args.extra.split(), check=True, capture_output=True)
+    cli, chosen = (value, []) if args.binaries and option is None else (CLI, [option or args.option, value])
+    r = subprocess.run([cli, "render", scene, "--method", args.method, "-o", out, "--no-png", "--width",
+                        str(args.size), "--height", str(args.size), "--seed", str(seed), "--stats", out + ".json"] +
+                       chosen + amount + args.extra.split(), check=True, capture_output=True)
     with open(out + ".json") as f:
         return json.load(f)["time"]["render"]
 
@@ -59,11 +65,18 @@ def main():
     ap.add_argument("--method", default="pt")
     ap.add_argument("--extra", default="", help="more render options for every run")
     ap.add_argument("--json", help="write the rows here")
+    ap.add_argument("--binaries", default="", help="OLD,NEW: two vslcuts builds instead of two option values")
     args = ap.parse_args()
+    global CLI
+    if args.binaries:
+        args.values = args.binaries
+        CLI = args.binaries.split(",")[1]
     scenes = args.scenes or sorted(glob.glob(os.path.join(ROOT, "data", "*.gltf")))
     budgets = [float(t) for t in args.times.split(",")] if args.times else [int(s) for s in args.spps.split(",")]
     va, vb = args.values.split(",")
-    print(f"{'scene':18} {'time' if args.times else 'spp':>5} {va:>12} {vb:>12} {'ratio':>7}")
+    label = {v: (os.path.basename(os.path.dirname(os.path.dirname(v))) or v)[-12:] if args.binaries else v
+             for v in (va, vb)}
+    print(f"{'scene':18} {'time' if args.times else 'spp':>5} {label[va]:>12} {label[vb]:>12} {'ratio':>7}")
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         for scene in scenes:

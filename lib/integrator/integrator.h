@@ -2,6 +2,7 @@
 #pragma once
 
 #include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <nlohmann/json.hpp>
 #include <stdexcept>
@@ -14,6 +15,14 @@
 #include "scene/scene.h"
 
 namespace vslcuts {
+
+// Russian roulette on a camera path of throughput beta (from the roulette's depth on): the path
+// goes on with this probability and beta is divided by it (unbiased for any probability in
+// (0, 1]). sqrt of the throughput's largest component, as Blender Cycles does, where pbrt takes
+// the component itself: in a bright closed room the light still to come after a few bounces is
+// not small when the throughput is, and ending those paths early cost more noise than their
+// rays (measured: docs/benchmarks/sampling.md, "Russian roulette").
+inline float rouletteSurvival(const Spectrum& beta) { return std::min(1.0f, std::sqrt(maxComponent(beta))); }
 
 // The longest camera path of any integrator (--max-depth -1 means up to this): guards against a
 // pathological albedo of 1 where Russian roulette would not end a path.

@@ -299,9 +299,9 @@ bool ManyLightIntegrator::throughLobes(const Scene& scene, Walk& w, const Shadin
   if (!sameSide(wi, x.si.ng, bs.wi, part)) return false;
   w.beta *= bs.weight / prob;
   if (w.depth >= setup_.rrDepth) {
-    float q = std::max(0.0f, 1.0f - maxComponent(w.beta));
-    if (r.uniform() < q) return false;
-    w.beta /= 1.0f - q;
+    const float survive = rouletteSurvival(w.beta);
+    if (!(r.uniform() < survive)) return false;
+    w.beta /= survive;
   }
   if (isBlack(w.beta) || !isFinite(w.beta)) return false;
   w.ray = Ray{offsetRayOrigin(x.si.p, x.si.ng, wi), wi, kInf};

@@ -66,9 +66,9 @@ Spectrum PathTracer::LiSampled(const Scene& scene, const Ray& cameraRay, Sampler
     ray = Ray{offsetRayOrigin(si.p, si.ng, wi), wi, kInf};
     ++counters.bounceRays;
     if (depth >= params_.rrDepth) {
-      float q = std::max(0.0f, 1.0f - maxComponent(beta));
-      if (rng.get1D() < q) break;
-      beta /= 1.0f - q;
+      const float survive = rouletteSurvival(beta);
+      if (!(rng.get1D() < survive)) break;
+      beta /= survive;
     }
     if (isBlack(beta)) break;
   }

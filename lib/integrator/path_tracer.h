@@ -2,8 +2,8 @@
 //
 // Unidirectional path tracing with next-event estimation. Area lights are sampled by power and
 // combined with BSDF sampling by the power heuristic (Veach 1997); punctual lights are delta
-// lights and only reached by NEE; delta BSDF lobes skip NEE. Russian roulette on the path
-// throughput from rrDepth on (pbrt-v4's rule). maxDepth has pbrt's meaning: 1 = direct light
+// lights and only reached by NEE; delta BSDF lobes skip NEE. Russian roulette from rrDepth on,
+// surviving with sqrt of the throughput (rouletteSurvival, integrator.h). maxDepth has pbrt's meaning: 1 = direct light
 // only, 2 = one indirect bounce, -1 = unlimited (Russian roulette ends paths; a hard cap of
 // kMaxBounces guards against a pathological albedo of 1).
 //
