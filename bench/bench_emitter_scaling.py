@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Cost of every method against the number of real emitters (issue #11's "done when").
+"""Cost of every method against the number of real emitters.
 
 Generates the hall (data/generate_many_lights.py) with each --counts number of emissive quads
 (twice as many emissive triangles) and renders it with every method at the same settings

@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """What a scene pays for a feature it does not use: pairs of scenes that differ in one feature,
-rendered with the same method, seed and samples, timed in one run (issue #27's feature pairs).
+rendered with the same method, seed and samples, timed in one run.
 
     python3 bench/bench_feature_pairs.py [--size 128] [--repeats 3] [--methods pt,vsl-cuts]
 

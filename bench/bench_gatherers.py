@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Gatherers at equal time on one light set: relMSE against a path-traced reference (issue #26).
+"""Gatherers at equal time on one light set: relMSE against a path-traced reference.
 
 For each scene and light count, every --methods entry renders one light set (`--iterations 1`)
 at each --spp count; the time is preparation plus render. Each method after the first is then

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Automatic choices against the fixed ones at equal time (issue #27: each `auto` within 1.15x of
+"""Automatic choices against the fixed ones at equal time (the target: each `auto` within 1.15x of
 the better fixed choice's relMSE).
 
     python3 bench/bench_light_sampler.py [--size 64] [--time 2] [--ref-time 20] [SCENES...]

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Memory per virtual light, measured by peak RSS (issue #13), against the estimate the CLI refuses
+"""Memory per virtual light, measured by peak RSS, against the estimate the CLI refuses
 impossible runs with.
 
 For each method, renders the glossy room at 16x16, 1 spp with --lights N for a small N0 and the

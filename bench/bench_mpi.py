@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Distributed rendering on this machine and a model for more ranks (issue #12).
+"""Distributed rendering on this machine and a model for more ranks.
 
 1. Parallel efficiency: the glossy room (vsl-cuts, --lights L, SIZE^2, 4 spp) as 1 rank x 2 threads
    and as 2 ranks x 1 thread (mpirun), best of --repeat runs each; efficiency = T(1x2) / T(2x1),

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Progressive many-light rendering against the path tracer: error against time (issue #24).
+"""Progressive many-light rendering against the path tracer: error against time.
 
 For each scene (builtin:NAME or a .gltf path), at SIZE^2:
 1. Two independent path-traced references A and B of --ref-time seconds each (kept in --out and

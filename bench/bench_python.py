@@ -1,4 +1,4 @@
-"""The Python module's overhead against the CLI for the same render (issue #25: at most 2% of
+"""The Python module's overhead against the CLI for the same render (the target: at most 2% of
 the render time at 256x256).
 
     PYTHONPATH=build/python python3 bench/bench_python.py [--size 256] [--repeats 3]

@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """Every registered method against its own brute force and the path tracer, on every scene of
-data/ (the stiff ones too) and on any glTF files given (issue #28). Methods come from the
+data/ (the stiff ones too) and on any glTF files given. Methods come from the
 registry (`vslcuts info --methods`), so a new method is checked without touching this file.
 
 For each scene, at SIZE^2 (long side), with --lights lights:

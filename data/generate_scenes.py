@@ -28,7 +28,7 @@ SCRIPT_DIR = os.path.dirname(os.path.abspath(__file__))
 DATA_DIR = SCRIPT_DIR
 TEST_DATA_DIR = os.path.normpath(os.path.join(SCRIPT_DIR, "..", "tests", "data"))
 DEFAULT_CORNELL_JSON = os.path.normpath(
-    os.path.join(SCRIPT_DIR, "..", "..", "shared", "data", "cornell_box_data.json"))
+    os.path.join(SCRIPT_DIR, "cornell_box_data.json"))
 GENERATOR = "vslcuts data/generate_scenes.py"
 DATA_URI_PREFIX = "data:application/octet-stream;base64,"
 

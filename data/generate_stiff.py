@@ -1,8 +1,8 @@
 #!/usr/bin/env python3
 """Writes the stiff scenes of the stability suite into data/stiff/ (see data/README.md).
 
-Each scene isolates one of the stiff cases of ../shared/docs/vsl.md section 7; the radius
-extremes (tiny and huge spheres, shading points inside spheres) are method options applied to
+Each scene isolates one case where a VSL estimator is numerically stiff (data/README.md lists
+them); the radius extremes (tiny and huge spheres, shading points inside spheres) are method options applied to
 these scenes by the suite. Uses the builder of generate_scenes.py (standard library only).
 """
 import json

@@ -181,9 +181,7 @@ MrcsClustering mrcsCluster(const std::vector<float>& columns, size_t rows, size_
   // that is a share q of the image escapes all R jittered rows with probability (1 - q)^R, 5%
   // at q = 3/R. So they get clusters in proportion to their share of the power times 3/R (at
   // least one when they have any, and what the seen ones cannot use; a single cluster stays
-  // with the seen lights). Measured on the glossy room (300 rows and clusters, 10^4 VSLs, a
-  // fifth of the power unseen): relMSE against brute force 0.026 with one unseen cluster,
-  // 0.039 with clusters in proportion to the power alone.
+  // with the seen lights; docs/benchmarks/gatherers_mrcs.md compares it with the power alone).
   size_t unseenBudget = 0;
   if (!zero.empty() && zeroPower > 0) {
     if (nonzero.empty()) {

@@ -79,10 +79,8 @@ class TreeSamplingGatherer : public Gatherer {
           const LightTreeNode& cn = LightTree::isLeaf(child[s])
                                         ? (childScratch[s] = tree_->leafNode(tree_->lightOf(child[s])))
                                         : tree_->node(child[s], childScratch[s]);
-          // The bound itself, by measurement: its distance factor taken to the node's centre
-          // instead (Conty Estevez and Kulla's importance) gave 15x the relMSE against brute force
-          // on the glossy room (3,000 VPLs, 32x32, 8 draws), the bound scaled by d_min^2 /
-          // d_centre^2 18x, the flux alone 6x.
+          // The bound itself: it beat Conty Estevez and Kulla's importance (the distance to the
+          // node's centre) and the flux alone by 6-18x in relMSE (docs/benchmarks/gatherers_mrcs.md).
           w[s] = double(nodeBound(cn, rb));
         }
         if (!std::isfinite(w[0]) || !std::isfinite(w[1]))

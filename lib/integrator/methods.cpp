@@ -347,11 +347,7 @@ DirectPlan directPlan(const Scene& scene, const MethodParams& p) {
   // that hardly matter), and for progressive renders whatever the count: each iteration draws
   // new emitter samples, so their error averages out like the rest of the light set's. Sampled
   // where a few emitters make light sampling with MIS cheap and a single light set would keep its
-  // emitter samples' error. Measured by `bench/bench_light_sampler.py --choice direct`
-  // (docs/benchmarks/feature_pairs.md,
-  // `--direct auto`): progressive vsl-cuts through the cut is within 1.18x of sampling on every
-  // scene of data/ and up to 1.8x better, where the count rule was 1.41x behind on the glossy
-  // Cornell box (vpl-cuts: 1.19x and 1.52x).
+  // emitter samples' error (measured: docs/benchmarks/feature_pairs.md, `--direct auto`).
   // The environment stays sampled (with MIS against the BSDF) unless --direct-env cut: as fixed
   // directions in the tree its glossy reflections become dots (docs/benchmarks/emitters.md).
   const size_t emitters = ls.emissiveTris.size() + ls.punctual.size();

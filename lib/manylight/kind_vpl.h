@@ -21,10 +21,8 @@ enum class ClampMode { None, Term, Geometry };
 
 // The automatic clamp's distance for one light set (the classic baseline) and for the iterations
 // of a progressive render. Progressive lights emit their whole BSDF, whose glossy peaks a clamp
-// sized for Lambert at 0.05 cuts hard: at 30 s (64x64, 30,000 lights an iteration) 0.05 kept
-// 0.947 / 0.985 / 0.984 of the glossy room's and the two spot rooms' light, 0.01 kept 0.987 /
-// 0.997 / 0.994 at 0.47-0.81x the relMSE, and 0.005 or 0.002 began to make fireflies
-// (docs/progressive.md).
+// sized for Lambert cuts hard; smaller distances begin to make fireflies (the measurement:
+// docs/progressive.md).
 constexpr float kClampDistance = 0.05f;
 constexpr float kProgressiveClampDistance = 0.01f;
 

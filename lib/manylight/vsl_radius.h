@@ -12,9 +12,8 @@ namespace vslcuts {
 
 // The k-NN radius's scale when a render is progressive: its iterations average the noise of
 // smaller spheres away, and their blur's bias falls more slowly than r^2 where a glossy lobe is
-// narrower than the sphere. At 60 s (64x64, 30,000 VSLs and 1 spp an iteration) 0.5 took
-// vsl-cuts' mean from 0.983 / 0.996 / 0.993 to 0.991 / 1.000 / 0.997 on the glossy room and the
-// two spot rooms, at 0.97 / 1.01 / 1.12x the relMSE (docs/progressive.md).
+// narrower than the sphere; 0.5 brought the means within 1% at about the same relMSE
+// (docs/progressive.md).
 constexpr float kProgressiveRadiusScale = 0.5f;
 
 struct VslRadiusParams {

@@ -532,10 +532,8 @@ void EmitterTree::buildRange(Prim* prims, size_t count, uint32_t nodeIndex, int 
   // Nodes of at most 16 lights (over nine tenths of the inner nodes) skip the binned costs, whose
   // fixed part (36 buckets, 66 cone unions and orientation measures, each with trigonometry)
   // dominated the build: every split of the centroids sorted along each axis is costed exactly by
-  // power x surface area (a few lights that close share their orientation). Measured on the hall
-  // and the street, the path tracer's relMSE at equal samples is the same as with the binned cost
-  // down to 5 lights, and 10^6 emitters facing every way build in ~0.8 s instead of 1.24 s
-  // (docs/benchmarks/emitters.md).
+  // power x surface area (a few lights that close share their orientation): the same relMSE as
+  // the binned cost, in two thirds of the build time (docs/benchmarks/emitters.md).
   size_t mid = 0;
   if (depth < capDepth_ && count > 16) {
     evaluateSplits();

@@ -1,4 +1,4 @@
-"""The Python API's contract (issue #42): installing with pip, checked arguments, paths and NumPy
+"""The Python API's contract: installing with pip, checked arguments, paths and NumPy
 types, cancellation with the partial image. Run by ctest as Python.Pytest."""
 import json
 import os
