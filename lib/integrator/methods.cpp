@@ -70,7 +70,11 @@ const LightKindInfo kVpl{
       p.many.vpl.clampScale = first.many.vpl.clampScale * float(1.0 / s2);
     },
     SharpCaustics::Path,
-    false};
+    false,
+    0.2f,
+    1.05f,
+    "vpl clamped",
+    [](MethodParams& p, bool progressive) { p.many.vpl.progressive = progressive; }};
 
 // The k-NN radii (manylight/vsl_radius.h) and what they read.
 PreparedSet assignRadii(std::vector<VirtualLight>& lights, const MethodParams& p, float sceneDiagonal) {
@@ -130,7 +134,11 @@ const LightKindInfo kVsl{
       p.radius.shrink = first.radius.shrink * float(std::sqrt(s2));
     },
     SharpCaustics::Lights,
-    true};
+    true,
+    0.4f,
+    1.5f,
+    "vsl",
+    [](MethodParams& p, bool progressive) { p.radius.progressive = progressive; }};
 
 // Every many-light method's.
 const std::vector<MethodOption>& manyLightOptions() {
@@ -351,7 +359,7 @@ DirectPlan directPlan(const Scene& scene, const MethodParams& p) {
   // The environment stays sampled (with MIS against the BSDF) unless --direct-env cut: as fixed
   // directions in the tree its glossy reflections become dots (docs/benchmarks/emitters.md).
   const size_t emitters = ls.emissiveTris.size() + ls.punctual.size();
-  const bool renewed = p.radius.progressive || p.many.vpl.progressive;
+  const bool renewed = p.progressive;
   if (p.many.direct == DirectMode::Auto && (emitters == 0 || (emitters <= kAutoTreeEmitters && !renewed))) {
     plan.reason = std::to_string(emitters) + " emitters, at most " + std::to_string(kAutoTreeEmitters) +
                   ", one light set: light sampling with MIS";
@@ -524,8 +532,8 @@ std::unique_ptr<Integrator> makeIntegrator(const Scene& scene, MethodParams p, n
 }
 
 void setProgressive(MethodParams& p, bool progressive) {
-  p.many.vpl.progressive = progressive;
-  p.radius.progressive = progressive;
+  p.progressive = progressive;
+  for (const LightKindInfo* k : lightKinds()) k->setProgressive(p, progressive);
 }
 
 nlohmann::json toJson(const MethodParams& p) {

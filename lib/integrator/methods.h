@@ -87,6 +87,7 @@ struct MethodParams {
   bool cullView = true;       // drop virtual lights that cannot reach what the camera sees
   float viewAspect = 0;       // image aspect for that test (0: the camera's, else 1)
   int width = 0, height = 0;  // the image, for gatherers that sample it first (MRCS); 0: the camera's
+  bool progressive = false;   // the render's light sets are progressive iterations (setProgressive)
   bool quiet = true;          // no progress bars while preparing
   // The run's budget as resolveRun (run.h) sets it, for `auto`'s choice (auto_method.h): the
   // iterations asked for (0: as many as the time allows), the time budget and the samples of
@@ -145,6 +146,13 @@ struct LightKindInfo {
   // A study compares all of this kind's gatherers by default (the project's own kind), or its
   // brute force alone.
   bool studyEveryGatherer;
+  // The stability suite's envelope of its methods' mean over the path tracer's at their
+  // defaults (lib/study/stability.cpp; a clamp loses light), and what its brute-force method
+  // is called there.
+  float stableLo, stableHi;
+  const char* stableName;
+  // Its parameters' progressive defaults on or off (setProgressive).
+  void (*setProgressive)(MethodParams& p, bool progressive);
 };
 
 struct GathererInfo {
@@ -218,6 +226,7 @@ std::unique_ptr<Integrator> makeIntegrator(const Scene& scene, MethodParams para
 
 // Marks the parameters as those of a progressive render (new light sets per iteration), which
 // changes the defaults of the VPL clamp, the VPL emission and the VSL radius scale.
+// The progressive defaults on or off: MethodParams::progressive and every light kind's own.
 void setProgressive(MethodParams& p, bool progressive);
 
 // The method and every option it uses, resolved (the run JSON and the checkpoint identity).

@@ -42,10 +42,8 @@ std::vector<Variant> variants(size_t lights, float diag) {
   for (const MethodInfo& m : methods()) {
     if (!m.kind)
       v.push_back(mk(m.name, m.name, 0, 0));
-    else if (m.kind->name == "vpl")
-      v.push_back(mk(m.name == "vpl" ? "vpl clamped" : m.name, m.name, 0.2, 1.05));
     else
-      v.push_back(mk(m.name, m.name, 0.4, 1.5));
+      v.push_back(mk(m.name == m.kind->name ? m.kind->stableName : m.name, m.name, m.kind->stableLo, m.kind->stableHi));
   }
   Variant u = mk("vpl unclamped", "vpl", 0.4, 2.5);
   u.mp.many.vpl.clampMode = ClampMode::None;
