@@ -136,6 +136,60 @@ void writeImages(const Accumulators& acc, const RenderParams& p, int done, std::
   }
 }
 
+using Counters = tbb::enumerable_thread_specific<ThreadCounters>;
+
+// One pass of samples [s0, s1) over every tile: on this process's threads, or handed out to the
+// ranks by `coord`. `prog` (may be null) advances by a tile's samples.
+void renderPass(const Scene& scene, const Integrator& integ, const RenderParams& p, int tilesX, int ntiles, int s0,
+                int s1, Accumulators& acc, Counters& counters, tbb::task_arena& arena, Coordinator* coord,
+                Progress* prog) {
+  if (coord) {
+    coord->pass(
+        s0, s1, prog,
+        [&](int t) { renderTile(scene, integ, p, t % tilesX, t / tilesX, s0, s1, acc, counters.local()); }, arena);
+    return;
+  }
+  arena.execute([&] {
+    tbb::parallel_for(tbb::blocked_range<int>(0, ntiles, 1), [&](const tbb::blocked_range<int>& r) {
+      for (int t = r.begin(); t < r.end(); ++t) {
+        renderTile(scene, integ, p, t % tilesX, t / tilesX, s0, s1, acc, counters.local());
+        if (prog) prog->add(uint64_t(s1 - s0));
+      }
+    });
+  });
+}
+
+// The ranks' figures of a finished distributed pass set (rank 0's: this process's threads and
+// tiles); their rays and non-finite samples go into `stats`.
+std::vector<RankStats> finishRanks(Coordinator& coord, tbb::task_arena& arena, RenderStats& stats) {
+  const double busy = coord.localBusy;
+  const uint64_t localTiles = coord.localTiles.load();
+  std::vector<RankStats> ranks = coord.finish(stats.rays, stats.nonFinite);
+  ranks[0].threads = arena.max_concurrency();
+  ranks[0].tiles = localTiles;
+  ranks[0].busySeconds = busy;
+  return ranks;
+}
+
+// The non-finite samples rejected so far: the resumed ones, the other ranks' and this process's.
+uint64_t nonFiniteSoFar(const Counters& counters, uint64_t resumed, const Coordinator* coord) {
+  uint64_t nf = resumed + (coord ? coord->remoteNonFinite() : 0);
+  for (const ThreadCounters& c : counters) nf += c.nonFinite;
+  return nf;
+}
+
+// A render's end: this process's counters into out.stats, the mean of `done` samples per pixel
+// into the images.
+void finishOutput(const Counters& counters, const Accumulators& acc, const RenderParams& p, int done,
+                  const std::vector<std::string>& aovNames, RenderOutput& out) {
+  out.stats.spp = done;
+  for (const ThreadCounters& c : counters) {
+    out.stats.rays += c.rays;
+    out.stats.nonFinite += c.nonFinite;
+  }
+  writeImages(acc, p, done, aovNames, out);
+}
+
 }  // namespace render_detail
 
 using namespace render_detail;
@@ -185,29 +239,14 @@ RenderOutput render(const Scene& scene, const Integrator& integ, const RenderPar
   auto afterPass = [&] {
     bool stop = interruptRequested();
     if (!p.checkpointPath.empty() && (stop || elapsed() - lastCheckpoint >= p.checkpointSeconds)) {
-      uint64_t nf = resumedNonFinite + (coord ? coord->remoteNonFinite() : 0);
-      for (const ThreadCounters& c : counters) nf += c.nonFinite;
-      writeCheckpoint(p, acc, done, nf);
+      writeCheckpoint(p, acc, done, nonFiniteSoFar(counters, resumedNonFinite, coord.get()));
       lastCheckpoint = elapsed();
     }
     return stop;
   };
   bool interrupted = false;
   auto pass = [&](int s0, int s1, Progress* prog) {
-    if (coord) {
-      coord->pass(
-          s0, s1, prog,
-          [&](int t) { renderTile(scene, integ, p, t % tilesX, t / tilesX, s0, s1, acc, counters.local()); }, arena);
-      return;
-    }
-    arena.execute([&] {
-      tbb::parallel_for(tbb::blocked_range<int>(0, ntiles, 1), [&](const tbb::blocked_range<int>& r) {
-        for (int t = r.begin(); t < r.end(); ++t) {
-          renderTile(scene, integ, p, t % tilesX, t / tilesX, s0, s1, acc, counters.local());
-          if (prog) prog->add(uint64_t(s1 - s0));
-        }
-      });
-    });
+    renderPass(scene, integ, p, tilesX, ntiles, s0, s1, acc, counters, arena, coord.get(), prog);
   };
 
   if (p.timeBudget > 0) {
@@ -240,33 +279,17 @@ RenderOutput render(const Scene& scene, const Integrator& integ, const RenderPar
       if ((interrupted = afterPass())) break;
     }
   }
-  if (!p.checkpointPath.empty() && !interrupted) {
-    uint64_t nf = resumedNonFinite + (coord ? coord->remoteNonFinite() : 0);
-    for (const ThreadCounters& c : counters) nf += c.nonFinite;
-    writeCheckpoint(p, acc, done, nf);
-  }
+  if (!p.checkpointPath.empty() && !interrupted)
+    writeCheckpoint(p, acc, done, nonFiniteSoFar(counters, resumedNonFinite, coord.get()));
 
   RenderOutput out;
-  if (coord) {
-    double busy = coord->localBusy;
-    uint64_t localTiles = coord->localTiles.load();
-    std::vector<RankStats> ranks = coord->finish(out.stats.rays, out.stats.nonFinite);
-    ranks[0].threads = arena.max_concurrency();
-    ranks[0].tiles = localTiles;
-    ranks[0].busySeconds = busy;
-    out.stats.ranks = ranks;
-  }
+  if (coord) out.stats.ranks = finishRanks(*coord, arena, out.stats);
   out.stats.interrupted = interrupted;
   out.stats.resumedSpp = resumed;
   out.stats.nonFinite += resumedNonFinite;
   out.stats.seconds = elapsed();
-  out.stats.spp = done;
   out.stats.samples = uint64_t(npix) * done;
-  for (const ThreadCounters& c : counters) {
-    out.stats.rays += c.rays;
-    out.stats.nonFinite += c.nonFinite;
-  }
-  writeImages(acc, p, done, integ.aovNames(), out);
+  finishOutput(counters, acc, p, done, integ.aovNames(), out);
   return out;
 }
 
@@ -348,28 +371,12 @@ RenderOutput renderIterations(const Scene& scene, IterationSource& source, const
     const int step = std::max(1, std::min(p.spp, 8));
     for (int a = s0; a < s1 && !interrupted;) {
       const int b = std::min(s1, a + step);
-      if (coord) {
-        coord->pass(
-            a, b, nullptr,
-            [&](int t) { renderTile(scene, *integ, p, t % tilesX, t / tilesX, a, b, acc, counters.local()); }, arena);
-      } else {
-        arena.execute([&] {
-          tbb::parallel_for(tbb::blocked_range<int>(0, ntiles, 1), [&](const tbb::blocked_range<int>& r) {
-            for (int t = r.begin(); t < r.end(); ++t)
-              renderTile(scene, *integ, p, t % tilesX, t / tilesX, a, b, acc, counters.local());
-          });
-        });
-      }
+      renderPass(scene, *integ, p, tilesX, ntiles, a, b, acc, counters, arena, coord.get(), nullptr);
       done = a = b;
       interrupted = interruptRequested();
     }
     if (coord) {
-      const double busy = coord->localBusy;
-      const uint64_t localTiles = coord->localTiles.load();
-      std::vector<RankStats> ranks = coord->finish(out.stats.rays, out.stats.nonFinite);
-      ranks[0].threads = arena.max_concurrency();
-      ranks[0].tiles = localTiles;
-      ranks[0].busySeconds = busy;
+      const std::vector<RankStats> ranks = finishRanks(*coord, arena, out.stats);
       for (size_t r = 0; r < ranks.size(); ++r) {
         RankStats& s = out.stats.ranks[r];
         s.threads = ranks[r].threads;
@@ -382,9 +389,9 @@ RenderOutput renderIterations(const Scene& scene, IterationSource& source, const
     // Interrupted inside the iteration: its samples count, not in the checkpoint; the loop's top
     // then tells the other ranks to stop.
     if (done < s1) continue;
-    uint64_t nonFinite = resumedNonFinite + out.stats.nonFinite;
-    for (const ThreadCounters& c : counters) nonFinite += c.nonFinite;
-    if (!p.checkpointPath.empty()) writeCheckpoint(p, acc, done, nonFinite);
+    // The other ranks' non-finite samples are in out.stats (finishRanks) by now.
+    if (!p.checkpointPath.empty())
+      writeCheckpoint(p, acc, done, nonFiniteSoFar(counters, resumedNonFinite + out.stats.nonFinite, nullptr));
     IterationRecord rec;
     rec.iteration = next;
     rec.spp = done;
@@ -412,13 +419,8 @@ RenderOutput renderIterations(const Scene& scene, IterationSource& source, const
   out.stats.resumedIterations = startIteration;
   out.stats.nonFinite += resumedNonFinite;
   out.stats.seconds = elapsed();
-  out.stats.spp = done;
   out.stats.samples = uint64_t(npix) * uint64_t(done - startIteration * p.spp);
-  for (const ThreadCounters& c : counters) {
-    out.stats.rays += c.rays;
-    out.stats.nonFinite += c.nonFinite;
-  }
-  writeImages(acc, p, done, source.aovNames(), out);
+  finishOutput(counters, acc, p, done, source.aovNames(), out);
   return out;
 }
 
