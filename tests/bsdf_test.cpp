@@ -343,17 +343,17 @@ TEST(ReflectionBsdf, EnergyConservation) {
     for (float inc : {0.0f, 30.0f, 60.0f, 80.0f, 89.0f}) {
       Vec3 wo = dirFromAngles(inc, 0.4f);
       const int n = 100000;
-      glm::dvec3 sum(0), sum2(0);
+      std::vector<double> w[3];  // per channel; a failed sample weighs 0
       for (int k = 0; k < n; ++k) {
         BsdfSample bs;
-        if (!c.bsdf.sample(wo, rng.uniform(), Vec2(rng.uniform(), rng.uniform()), &bs)) continue;
-        glm::dvec3 w(bs.weight);
-        sum += w;
-        sum2 += w * w;
+        bool ok = c.bsdf.sample(wo, rng.uniform(), Vec2(rng.uniform(), rng.uniform()), &bs);
+        for (int ch = 0; ch < 3; ++ch) w[ch].push_back(ok ? double(bs.weight[ch]) : 0.0);
       }
-      glm::dvec3 mean = sum / double(n);
-      glm::dvec3 se = glm::sqrt(glm::max(sum2 / double(n) - mean * mean, glm::dvec3(0)) / double(n));
-      for (int ch = 0; ch < 3; ++ch) EXPECT_LE(mean[ch], 1.0 + 4 * se[ch]) << c.name << " at " << inc << " deg";
+      for (int ch = 0; ch < 3; ++ch) {
+        // The variance about the mean over n (not n - 1), as this test has always taken it.
+        const test::SeedStats st = test::meanAndError(w[ch], test::Divisor::N);
+        EXPECT_LE(st.mean, 1.0 + 4 * st.se) << c.name << " at " << inc << " deg";
+      }
     }
 }
 

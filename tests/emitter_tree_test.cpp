@@ -145,12 +145,9 @@ double verifiedTreeAdvantage(Scene& s) {
     for (int t = 0; t < 2; ++t) {
       s.lights.useTree = t == 1;
       EmitterTree::countLevels(t == 1 ? &levels : nullptr);
-      double sum = 0, sum2 = 0;
-      for (int j = 0; j < 32; ++j) {
-        double e = luminance(directLighting(s, si, bsdf, frame, wo, rng, c[t]));
-        sum += e, sum2 += e * e;
-      }
-      vi[t] = std::max(0.0, sum2 / 32 - (sum / 32) * (sum / 32)) * 32 / 31;
+      std::vector<double> e;
+      for (int j = 0; j < 32; ++j) e.push_back(luminance(directLighting(s, si, bsdf, frame, wo, rng, c[t])));
+      vi[t] = test::sampleVariance(e);
     }
     EmitterTree::countLevels(nullptr);
     estimates += 32;
@@ -159,16 +156,12 @@ double verifiedTreeAdvantage(Scene& s) {
   s.lights.useTree = chosen;
   const double cost[2] = {double(c[0].shadowRays) / double(estimates),
                           (double(c[1].shadowRays) + LightSet::kPilotLevelCost * double(levels)) / double(estimates)};
-  double m = 0, m2 = 0;
-  for (const auto& vi : v) {
-    const double d = cost[1] * vi[1] - cost[0] * vi[0];
-    m += d, m2 += d * d;
-  }
-  m /= double(v.size());
-  double se = std::sqrt(std::max(0.0, m2 / double(v.size()) - m * m) / double(v.size()));
+  std::vector<double> d;
+  for (const auto& vi : v) d.push_back(cost[1] * vi[1] - cost[0] * vi[0]);
+  const test::SeedStats st = test::meanAndError(d, test::Divisor::N);  // over n, as it always was
   EXPECT_GT(v.size(), 500u);
-  EXPECT_GT(std::abs(m), 3.29 * se) << "the scene does not separate the samplers";
-  return -m;  // > 0: the tree is better
+  EXPECT_GT(std::abs(st.mean), 3.29 * st.se) << "the scene does not separate the samplers";
+  return -st.mean;  // > 0: the tree is better
 }
 
 std::unique_ptr<Scene> pilotScene(bool corridor) {
@@ -437,16 +430,15 @@ TEST(EmitterTree, DirectEstimateAgreesWithPowerSampling) {
     for (int m = 0; m < 2; ++m) {
       const Scene& sc = m ? *power : *tree;
       Rng rng(101, uint64_t(m));
-      double sum = 0, sum2 = 0;
+      std::vector<double> v(kSamples, 0.0);
       for (int k = 0; k < kSamples; ++k) {
         LightSample ls;
-        double v = 0;
         if (sc.lights.sample(sc, r.p, r.n, rng.uniform(), Vec2(rng.uniform(), rng.uniform()), &ls))
-          v = luminance(ls.L) * std::max(0.0f, glm::dot(ls.wi, r.n)) / ls.pdf;
-        sum += v, sum2 += v * v;
+          v[k] = luminance(ls.L) * std::max(0.0f, glm::dot(ls.wi, r.n)) / ls.pdf;
       }
-      mean[m] = sum / kSamples;
-      var[m] = (sum2 / kSamples - mean[m] * mean[m]) / (kSamples - 1);
+      const test::SeedStats st = test::meanAndError(v);
+      mean[m] = st.mean;
+      var[m] = st.se * st.se;
     }
     double t = (mean[0] - mean[1]) / std::sqrt(var[0] + var[1]);
     EXPECT_LT(std::abs(t), z) << "tree " << mean[0] << " power " << mean[1];
@@ -463,15 +455,11 @@ TEST(EmitterTree, PathTracedImageAgreesWithPowerSampling) {
   EXPECT_GT(a.color.meanLuminance(), 0.05);
   // Welch's t over the pixels' luminance (independent estimates of the same pixel values):
   // the difference of the two images' means against its standard error, z(1e-4).
-  int n = a.color.width * a.color.height;
-  double d = 0, d2 = 0;
+  std::vector<double> d;
   for (int y = 0; y < a.color.height; ++y)
-    for (int x = 0; x < a.color.width; ++x) {
-      double v = luminance(a.color.rgb(x, y)) - luminance(b.color.rgb(x, y));
-      d += v, d2 += v * v;
-    }
-  double md = d / n, se = std::sqrt((d2 / n - md * md) / (n - 1));
-  EXPECT_LT(std::abs(md), test::normalQuantileTwoSided(1e-4) * se + 1e-7) << "mean difference " << md;
+    for (int x = 0; x < a.color.width; ++x) d.push_back(luminance(a.color.rgb(x, y)) - luminance(b.color.rgb(x, y)));
+  const test::SeedStats st = test::meanAndError(d);
+  EXPECT_LT(std::abs(st.mean), test::normalQuantileTwoSided(1e-4) * st.se + 1e-7) << "mean difference " << st.mean;
 }
 
 // The floor under one emitter 1.5 m above its centre: a triangle facing down or a point light.

@@ -70,7 +70,7 @@ QuadPixels renderQuad(const Scene& scene, const Integrator& integ) {
   rp.quiet = true;
   RenderOutput out = render(scene, integ, rp);
   QuadPixels q;
-  double s = 0, s2 = 0;
+  std::vector<double> on;
   for (int y = 0; y < size; ++y)
     for (int x = 0; x < size; ++x) {
       int hits = 0;
@@ -80,15 +80,17 @@ QuadPixels renderQuad(const Scene& scene, const Integrator& integ) {
       }
       float v = luminance(out.color.rgb(x, y));
       if (hits == 4) {
-        s += v, s2 += double(v) * v, ++q.n;
+        on.push_back(v);
       } else if (hits == 0) {
         q.backgroundError = std::max(q.backgroundError, double(std::abs(v - 1.0f)));
         ++q.background;
       }
     }
+  q.n = int(on.size());
   if (q.n > 1) {
-    q.mean = s / q.n;
-    q.se = std::sqrt(std::max(0.0, s2 / q.n - q.mean * q.mean) / (q.n - 1));
+    const test::SeedStats st = test::meanAndError(on);
+    q.mean = st.mean;
+    q.se = st.se;
   }
   return q;
 }
@@ -146,13 +148,11 @@ TEST(Environment, DirectionalSamplesThroughTheCut) {
       Rng rng(seed, 4);
       v.push_back(luminance(integ->Li(*scene, ray, rng, c, nullptr)));
     }
-    double mean = 0, var = 0;
-    for (double x : v) mean += x / double(v.size());
-    for (double x : v) var += (x - mean) * (x - mean) / double(v.size() - 1);
-    double tol = test::tQuantile1e3(int(v.size()) - 1) * std::sqrt(var / double(v.size()));
-    EXPECT_NEAR(mean, 0.5, tol) << method;
+    const test::SeedStats st = test::meanAndError(v);
+    double tol = test::tQuantile1e3(st.n - 1) * st.se;
+    EXPECT_NEAR(st.mean, 0.5, tol) << method;
     EXPECT_LT(tol, 0.02 * 0.5) << method;
-    EXPECT_GT(var, 0) << method << ": the sample sets do not differ";
+    EXPECT_GT(st.sd, 0) << method << ": the sample sets do not differ";
   }
 }
 
@@ -296,13 +296,9 @@ TEST(Environment, OneBrightTexelGivesTheDirectionalAnswer) {
   rp.spp = 16;
   rp.quiet = true;
   RenderOutput out = render(*scene, *integ, rp);
-  double s = 0, s2 = 0;
-  int n = 0;
+  std::vector<double> v;
   for (int y = 0; y < 16; ++y)
-    for (int x = 0; x < 16; ++x) {
-      double v = luminance(out.color.rgb(x, y));
-      s += v, s2 += v * v, ++n;
-    }
-  double mean = s / n, se = std::sqrt(std::max(0.0, s2 / n - mean * mean) / (n - 1));
-  EXPECT_NEAR(mean, expected, 4.5 * se + 1e-4 * expected) << "standard error " << se;
+    for (int x = 0; x < 16; ++x) v.push_back(luminance(out.color.rgb(x, y)));
+  const test::SeedStats st = test::meanAndError(v);
+  EXPECT_NEAR(st.mean, expected, 4.5 * st.se + 1e-4 * expected) << "standard error " << st.se;
 }

@@ -915,14 +915,12 @@ TEST(Lightcut, CappedCutsKeepTheMean) {
   for (bool draw : {true, false}) {
     std::vector<double> ratios;
     for (uint64_t seed = 1; seed <= 6; ++seed) ratios.push_back(meanOf(30, draw, seed) / meanOf(1 << 24, draw, seed));
-    double m = 0, v = 0;
-    for (double r : ratios) m += r / 6;
-    for (double r : ratios) v += (r - m) * (r - m) / 5;
-    double tol = 6.87 * std::sqrt(v / 6) + 0.03;
+    const test::SeedStats st = test::meanAndError(ratios);
+    double tol = 6.87 * st.se + 0.03;
     if (draw) {
-      EXPECT_NEAR(m, 1.0, tol) << "sd " << std::sqrt(v);
+      EXPECT_NEAR(st.mean, 1.0, tol) << "sd " << st.sd;
     } else {
-      EXPECT_GT(std::abs(m - 1.0), tol) << "fixed representatives: mean ratio " << m << " sd " << std::sqrt(v);
+      EXPECT_GT(std::abs(st.mean - 1.0), tol) << "fixed representatives: mean ratio " << st.mean << " sd " << st.sd;
     }
   }
 }

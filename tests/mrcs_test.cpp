@@ -105,7 +105,7 @@ TEST(Mrcs, EstimateIsUnbiasedForLightsTheRowsMiss) {
   double truth = 0;
   for (size_t j = 0; j < m; ++j) truth += g[j] = rng.uniformDouble();
   const int K = 400;
-  double s[2] = {0, 0}, s2[2] = {0, 0};
+  std::vector<double> d[2];
   for (int k = 0; k < K; ++k) {
     MrcsClustering cl = mrcsCluster(cols, R, C, uint64_t(k), pos, power);
     double all = 0, seenOnly = 0;
@@ -113,14 +113,14 @@ TEST(Mrcs, EstimateIsUnbiasedForLightsTheRowsMiss) {
       all += c.weight * g[c.representative];
       if (!c.unseen) seenOnly += c.weight * g[c.representative];
     }
-    double d[2] = {all - truth, seenOnly - truth};
-    for (int v = 0; v < 2; ++v) s[v] += d[v], s2[v] += d[v] * d[v];
+    d[0].push_back(all - truth);
+    d[1].push_back(seenOnly - truth);
   }
   double t[2];
   for (int v = 0; v < 2; ++v) {
-    double mean = s[v] / K, sd = std::sqrt(std::max(0.0, (s2[v] - K * mean * mean) / (K - 1)));
-    ASSERT_GT(sd, 0.0) << "the choice made no difference: the test cannot fail";
-    t[v] = mean / (sd / std::sqrt(double(K)));
+    const test::SeedStats st = test::meanAndError(d[v]);
+    ASSERT_GT(st.sd, 0.0) << "the choice made no difference: the test cannot fail";
+    t[v] = st.mean / st.se;
   }
   EXPECT_LT(std::abs(t[0]), 3.32) << "with the unseen clusters";
   EXPECT_GT(std::abs(t[1]), 3.32) << "dropping the unseen lights must be rejected";
@@ -216,7 +216,8 @@ TEST(Mrcs, UnbiasedOverRepresentativeChoices) {
   double brute = test::renderMethod(*scene, bf, size, 1, 2).color.meanLuminance();
   for (int rows : {64, 3}) {
     const int K = 64;
-    double s = 0, s2 = 0, zeroShare = 0;
+    std::vector<double> diffs;
+    double zeroShare = 0;
     for (int k = 0; k < K; ++k) {
       MethodParams mr = bf;
       mr.method = "vpl-mrcs";
@@ -231,15 +232,15 @@ TEST(Mrcs, UnbiasedOverRepresentativeChoices) {
       zeroShare += prep["mrcs"]["zero_column_flux_share"].get<double>() / K;
       ASSERT_LE(prep["mrcs"]["clusters"].get<int>(), 48);
       ASSERT_GT(prep["mrcs"]["clusters_with_near_field"].get<int>(), 0) << "the near field's split is not tested";
-      s += d, s2 += d * d;
+      diffs.push_back(d);
     }
     if (rows == 3) {
       EXPECT_GT(zeroShare, 0.1) << "the rows miss too few lights for the test to mean anything";
     }
-    double mean = s / K, sd = std::sqrt(std::max(0.0, (s2 - K * mean * mean) / (K - 1)));
-    ASSERT_GT(sd, 0.0) << "the representative choice made no difference: the test cannot fail";
-    double t = mean / (sd / std::sqrt(double(K)));
-    EXPECT_LT(std::abs(t), 3.39) << rows << " rows: mean difference " << mean << " of " << brute << ", sd " << sd
+    const test::SeedStats st = test::meanAndError(diffs);
+    ASSERT_GT(st.sd, 0.0) << "the representative choice made no difference: the test cannot fail";
+    double t = st.mean / st.se;
+    EXPECT_LT(std::abs(t), 3.39) << rows << " rows: mean difference " << st.mean << " of " << brute << ", sd " << st.sd
                                  << ", unseen flux " << zeroShare;
   }
 }

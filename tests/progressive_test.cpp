@@ -201,17 +201,15 @@ Spread spread(const IterationImages& im) {
   const size_t px = im.lum[0].size(), n = im.lum.size();
   Spread s;
   std::vector<double> means(n, 0.0);
+  std::vector<double> pixel(n);
   for (size_t i = 0; i < px; ++i) {
-    double m = 0, v = 0;
-    for (size_t k = 0; k < n; ++k) m += im.lum[k][i] / double(n);
-    for (size_t k = 0; k < n; ++k) v += (im.lum[k][i] - m) * (im.lum[k][i] - m) / double(n - 1);
-    s.pixelVariance += v / double(px);
+    for (size_t k = 0; k < n; ++k) pixel[k] = im.lum[k][i];
+    s.pixelVariance += test::sampleVariance(pixel) / double(px);
     for (size_t k = 0; k < n; ++k) means[k] += im.lum[k][i] / double(px);
   }
-  double v = 0;
-  for (double x : means) s.mean += x / double(n);
-  for (double x : means) v += (x - s.mean) * (x - s.mean) / double(n - 1);
-  s.meanSe = std::sqrt(v / double(n));
+  const test::SeedStats st = test::meanAndError(means);
+  s.mean = st.mean;
+  s.meanSe = st.se;
   return s;
 }
 }  // namespace

@@ -27,17 +27,14 @@ struct PixelStats {
 };
 
 PixelStats luminanceStats(const Image& img) {
-  PixelStats s;
-  s.n = img.width * img.height;
-  double sum = 0, sum2 = 0;
+  std::vector<double> v;
   for (int y = 0; y < img.height; ++y)
-    for (int x = 0; x < img.width; ++x) {
-      double v = luminance(img.rgb(x, y));
-      sum += v;
-      sum2 += v * v;
-    }
-  s.mean = sum / s.n;
-  s.sd = std::sqrt(std::max(0.0, sum2 / s.n - s.mean * s.mean) * s.n / (s.n - 1));
+    for (int x = 0; x < img.width; ++x) v.push_back(luminance(img.rgb(x, y)));
+  const test::SeedStats st = test::meanAndError(v);
+  PixelStats s;
+  s.n = st.n;
+  s.mean = st.mean;
+  s.sd = st.sd;
   return s;
 }
 
@@ -84,7 +81,7 @@ TEST(PathTracer, PlaneUnderPointLightMatchesAnalytic) {
   int checked = 0;
   for (int y = 0; y < size; ++y)
     for (int x = 0; x < size; ++x) {
-      double sum = 0, sum2 = 0;
+      std::vector<double> footprint;
       const int q = 16;
       for (int a = 0; a < q; ++a)
         for (int b = 0; b < q; ++b) {
@@ -93,12 +90,11 @@ TEST(PathTracer, PlaneUnderPointLightMatchesAnalytic) {
           double t = -r.o.y / r.d.y;
           double px = r.o.x + t * r.d.x, pz = r.o.z + t * r.d.z;
           double d = std::sqrt(px * px + h * h + pz * pz);
-          double L = rho * I * h / (kPi * d * d * d);
-          sum += L;
-          sum2 += L * L;
+          footprint.push_back(rho * I * h / (kPi * d * d * d));
         }
-      double mean = sum / (q * q);
-      double var = std::max(0.0, sum2 / (q * q) - mean * mean);
+      // The footprint's variance over the rule's points (divided by their number: the integral's).
+      const double mean = test::meanAndError(footprint).mean;
+      const double var = test::sampleVariance(footprint, test::Divisor::N);
       double tol = z * std::sqrt(var / spp) + 2e-3 * mean;  // + float and quadrature rounding
       EXPECT_NEAR(out.color.rgb(x, y).x, mean, tol) << x << "," << y;
       ++checked;

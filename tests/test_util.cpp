@@ -183,13 +183,22 @@ SeedStats renderSeeds(const Scene& scene, MethodParams mp, int size, int spp, in
   return meanAndError(v);
 }
 
-SeedStats meanAndError(const std::vector<double>& v) {
+double sampleVariance(const std::vector<double>& v, Divisor divisor) {
+  if (v.empty()) return 0;
+  double mean = 0, var = 0;
+  for (double x : v) mean += x / double(v.size());
+  const double d = divisor == Divisor::N ? double(v.size()) : double(std::max<size_t>(1, v.size() - 1));
+  for (double x : v) var += (x - mean) * (x - mean) / d;
+  return var;
+}
+
+SeedStats meanAndError(const std::vector<double>& v, Divisor divisor) {
   SeedStats st;
   st.n = int(v.size());
   if (v.empty()) return st;
   for (double x : v) st.mean += x / double(v.size());
-  double var = 0;
-  for (double x : v) var += (x - st.mean) * (x - st.mean) / double(std::max<size_t>(1, v.size() - 1));
+  const double var = sampleVariance(v, divisor);
+  st.sd = std::sqrt(var);
   st.se = std::sqrt(var / double(v.size()));
   return st;
 }

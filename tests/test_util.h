@@ -73,9 +73,16 @@ RenderOutput renderPt(const Scene& scene, int size, int spp, int maxDepth = -1, 
 struct SeedStats {
   double mean = 0, se = 0;
   int n = 0;
+  double sd = 0;  // the values' standard deviation (se = sd / sqrt(n))
 };
-// The mean of independent values and its standard error (sample sd / sqrt(n)).
-SeedStats meanAndError(const std::vector<double>& values);
+// The denominator of a variance: n - 1 for the unbiased estimate from a sample (the default), n
+// for the spread of the values themselves (E[x^2] - E[x]^2: a quadrature's points, or the
+// population form some tests use on very many samples, where the two differ by 1 / n).
+enum class Divisor { NMinus1, N };
+// The variance of `values` (two-pass: about the mean); 0 for fewer than two values with n - 1.
+double sampleVariance(const std::vector<double>& values, Divisor divisor = Divisor::NMinus1);
+// The mean of independent values and its standard error (sd / sqrt(n), sd from sampleVariance).
+SeedStats meanAndError(const std::vector<double>& values, Divisor divisor = Divisor::NMinus1);
 SeedStats renderSeeds(const Scene& scene, MethodParams mp, int size, int spp, int seeds, uint64_t traceSeed0 = 1000,
                       uint64_t renderSeed0 = 77);
 
