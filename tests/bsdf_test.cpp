@@ -329,7 +329,10 @@ TEST(ReflectionBsdf, Reciprocity) {
 }
 
 // Directional albedo by importance sampling: mean of the sample weights (failures count 0).
-// It must not exceed 1 by more than 4 standard errors (one-sided, p ~ 3e-5 per case).
+// It must not exceed 1 by more than 4 standard errors (one-sided, p ~ 3e-5 per case), and those
+// 4 standard errors must stay under 0.02 up to 80 degrees (measured at most 0.008), so that an
+// albedo 2% above 1 fails there; at 89 degrees, where the thin walls' transmission weights are
+// heavy-tailed (measured up to 0.034), under 0.07.
 TEST(ReflectionBsdf, EnergyConservation) {
   std::vector<Config> cs = configs();
   cs.push_back(
@@ -352,7 +355,10 @@ TEST(ReflectionBsdf, EnergyConservation) {
       for (int ch = 0; ch < 3; ++ch) {
         // The variance about the mean over n (not n - 1), as this test has always taken it.
         const test::SeedStats st = test::meanAndError(w[ch], test::Divisor::N);
-        EXPECT_LE(st.mean, 1.0 + 4 * st.se) << c.name << " at " << inc << " deg";
+        const double tol = 4 * st.se;
+        EXPECT_LE(st.mean, 1.0 + tol) << c.name << " at " << inc << " deg";
+        const double gain = inc < 85 ? 0.02 : 0.07;
+        EXPECT_LT(tol, gain) << c.name << " at " << inc << " deg: an energy gain of " << gain << " would pass";
       }
     }
 }

@@ -416,6 +416,8 @@ TEST(EmitterTree, LightsNeverChosenCannotReachTheReceiver) {
 }
 
 // Irradiance-like direct estimate sum L cos / pdf (no visibility) with each sampler: same mean.
+// The tolerance must stay under 20% of the mean at every receiver (measured 1.3-8.1%), so that
+// a sampler 20% off power sampling's mean at any receiver fails.
 TEST(EmitterTree, DirectEstimateAgreesWithPowerSampling) {
   auto tree = mixedScene(LightSamplerKind::Tree, 150, 15, 15, true);
   auto power = mixedScene(LightSamplerKind::Power, 150, 15, 15, true);
@@ -440,8 +442,9 @@ TEST(EmitterTree, DirectEstimateAgreesWithPowerSampling) {
       mean[m] = st.mean;
       var[m] = st.se * st.se;
     }
-    double t = (mean[0] - mean[1]) / std::sqrt(var[0] + var[1]);
-    EXPECT_LT(std::abs(t), z) << "tree " << mean[0] << " power " << mean[1];
+    const double tol = z * std::sqrt(var[0] + var[1]);
+    EXPECT_LT(std::abs(mean[0] - mean[1]), tol) << "tree " << mean[0] << " power " << mean[1];
+    EXPECT_LT(tol, 0.2 * mean[1]) << "a 20% error would pass at this receiver";
   }
 }
 
@@ -454,12 +457,15 @@ TEST(EmitterTree, PathTracedImageAgreesWithPowerSampling) {
   EXPECT_EQ(a.stats.nonFinite, 0u);
   EXPECT_GT(a.color.meanLuminance(), 0.05);
   // Welch's t over the pixels' luminance (independent estimates of the same pixel values):
-  // the difference of the two images' means against its standard error, z(1e-4).
+  // the difference of the two images' means against its standard error, z(1e-4). The tolerance
+  // must stay under 20% of the image mean (measured 8.9%), so that an image 20% off fails.
   std::vector<double> d;
   for (int y = 0; y < a.color.height; ++y)
     for (int x = 0; x < a.color.width; ++x) d.push_back(luminance(a.color.rgb(x, y)) - luminance(b.color.rgb(x, y)));
   const test::SeedStats st = test::meanAndError(d);
-  EXPECT_LT(std::abs(st.mean), test::normalQuantileTwoSided(1e-4) * st.se + 1e-7) << "mean difference " << st.mean;
+  const double tol = test::normalQuantileTwoSided(1e-4) * st.se + 1e-7;
+  EXPECT_LT(std::abs(st.mean), tol) << "mean difference " << st.mean;
+  EXPECT_LT(tol, 0.2 * b.color.meanLuminance()) << "a 20% error would pass";
 }
 
 // The floor under one emitter 1.5 m above its centre: a triangle facing down or a point light.

@@ -98,7 +98,8 @@ QuadPixels renderQuad(const Scene& scene, const Integrator& integ) {
 }  // namespace
 
 // Pixels whose footprint lies wholly on the quad against 0.5, with z = 4.5 on the standard error
-// of their mean; pixels wholly off it must be exactly 1.
+// of their mean; pixels wholly off it must be exactly 1. The tolerance must stay under 5% of 0.5
+// (measured 0.9% for the path tracer, 2.1% for VPLs and VSL cuts), so that a 5% error fails.
 TEST(Environment, LambertianQuadReflectsRhoTimesTheEnvironment) {
   LoadOptions opt;
   opt.envColor = Spectrum(1);
@@ -113,7 +114,9 @@ TEST(Environment, LambertianQuadReflectsRhoTimesTheEnvironment) {
     ASSERT_GT(q.n, 20) << "the quad covers too few pixels for the test";
     ASSERT_GT(q.background, 0);
     EXPECT_LT(q.backgroundError, 1e-5) << method << ": a background pixel is not exactly 1";
-    EXPECT_NEAR(q.mean, 0.5, 4.5 * q.se + 1e-4) << method << " over " << q.n << " pixels, standard error " << q.se;
+    const double tol = 4.5 * q.se + 1e-4;
+    EXPECT_NEAR(q.mean, 0.5, tol) << method << " over " << q.n << " pixels, standard error " << q.se;
+    EXPECT_LT(tol, 0.05 * 0.5) << method << ": a 5% error would pass";
   }
 }
 
@@ -158,7 +161,10 @@ TEST(Environment, DirectionalSamplesThroughTheCut) {
 
 // With --direct cut and the environment sampled (--direct-env sample, the default), the cut holds
 // no light of the environment and each shading point samples it with MIS against the BSDF: the
-// quad's pixels give 0.5 (z = 4.5 on their mean over the pixels wholly on it), for both kinds.
+// quad's pixels give 0.5 (z = 4.5 on their mean over the pixels wholly on it), for both kinds;
+// the tolerance stays under 5% of 0.5 (measured 2.0%), so that a 5% error fails and so does
+// the environment counted twice, once by its samples and once by the BSDF's, without the MIS
+// weight (1 instead of 0.5).
 TEST(Environment, SampledWhileTheOtherEmittersAreInTheCut) {
   LoadOptions opt;
   opt.envColor = Spectrum(1);
@@ -176,7 +182,9 @@ TEST(Environment, SampledWhileTheOtherEmittersAreInTheCut) {
     EXPECT_TRUE(st["direct"]["environment_sampled"].get<bool>());
     QuadPixels q = renderQuad(*scene, *integ);
     ASSERT_GT(q.n, 20);
-    EXPECT_NEAR(q.mean, 0.5, 4.5 * q.se + 1e-4) << method << " over " << q.n << " pixels, standard error " << q.se;
+    const double tol = 4.5 * q.se + 1e-4;
+    EXPECT_NEAR(q.mean, 0.5, tol) << method << " over " << q.n << " pixels, standard error " << q.se;
+    EXPECT_LT(tol, 0.05 * 0.5) << method << ": a 5% error would pass";
     EXPECT_GT(q.se, 0) << method << ": no noise at all (is the environment sampled?)";
   }
 }
@@ -270,7 +278,8 @@ TEST(Environment, MapSamplerMatchesItsDensity) {
 // One bright texel (radiance V) near the zenith, everything else black, over a Lambertian quad
 // facing +Y (rho 0.5): the quad reflects rho / pi x E with E = V x integral of cos over the
 // texel = V x (2 pi / W) x (sin^2 theta1 - sin^2 theta0) / 2, the analytic directional answer
-// for that texel. Path tracer, z = 4.5 on the pixel mean.
+// for that texel. Path tracer, z = 4.5 on the pixel mean; the tolerance stays under 0.5% of the
+// answer (measured 0.085%), so that a 0.5% error fails.
 TEST(Environment, OneBrightTexelGivesTheDirectionalAnswer) {
   const int W = 32, H = 16;
   const float V = 50;
@@ -300,5 +309,7 @@ TEST(Environment, OneBrightTexelGivesTheDirectionalAnswer) {
   for (int y = 0; y < 16; ++y)
     for (int x = 0; x < 16; ++x) v.push_back(luminance(out.color.rgb(x, y)));
   const test::SeedStats st = test::meanAndError(v);
-  EXPECT_NEAR(st.mean, expected, 4.5 * st.se + 1e-4 * expected) << "standard error " << st.se;
+  const double tol = 4.5 * st.se + 1e-4 * expected;
+  EXPECT_NEAR(st.mean, expected, tol) << "standard error " << st.se;
+  EXPECT_LT(tol, 0.005 * expected) << "a 0.5% error would pass";
 }

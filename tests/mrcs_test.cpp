@@ -202,6 +202,8 @@ TEST(Mrcs, AsManyClustersAsLightsIsBruteForceBitForBit) {
 // members evaluated themselves and a representative for the rest, and must stay unbiased.
 // H0: E[mean(MRCS) - mean(brute)] = 0; two-sided Student's t with
 // 63 degrees of freedom at 0.1% (|t| < 3.39); a 5% bias of the weights gives t = 4.5 (measured).
+// The tolerance, 3.39 standard errors, stays under 5% of the brute-force mean (measured 0.4% with
+// 64 rows, 2.2% with 3), so that a 5% bias of the image mean fails.
 TEST(Mrcs, UnbiasedOverRepresentativeChoices) {
   Log log;
   log.quiet = true;
@@ -239,7 +241,8 @@ TEST(Mrcs, UnbiasedOverRepresentativeChoices) {
     }
     const test::SeedStats st = test::meanAndError(diffs);
     ASSERT_GT(st.sd, 0.0) << "the representative choice made no difference: the test cannot fail";
-    double t = st.mean / st.se;
+    const double t = st.mean / st.se, tol = 3.39 * st.se;
+    EXPECT_LT(tol, 0.05 * brute) << rows << " rows: a 5% bias would pass";
     EXPECT_LT(std::abs(t), 3.39) << rows << " rows: mean difference " << st.mean << " of " << brute << ", sd " << st.sd
                                  << ", unseen flux " << zeroShare;
   }

@@ -218,7 +218,8 @@ Spread spread(const IterationImages& im) {
 // automatic term clamp, rising by the schedule) and VSLs (radii shrinking by it): 256 progressive
 // iterations of 300 lights at 1 spp, against 256 iterations over one fixed light set.
 // - The mean over iterations of independent light sets: the image mean is 2 within t(1e-3, 63)
-//   standard errors of the per-iteration means; the per-pixel squared error after all N
+//   standard errors of the per-iteration means (a tolerance under 1% of 2, measured 0.45%, so
+//   that a 1% bias fails); the per-pixel squared error after all N
 //   iterations is within 3x of what the measured per-iteration variance allows, sigma^2 / N
 //   (mse N / sigma^2 is about chi^2_P / P over P pixels; with 64 pixels, or as few as 16
 //   independent ones, 3x is exceeded with probability below 1e-4); and the error after 64
@@ -243,7 +244,9 @@ TEST(Progressive, ConvergesWhereOneLightSetCannot) {
     Spread sp = spread(prog), sf = spread(fixed);
     const double mse4 = msePerPixel(prog, 4, 2.0), mse64 = msePerPixel(prog, 64, 2.0);
     const double mseN = msePerPixel(prog, n, 2.0), fixedN = msePerPixel(fixed, n, 2.0);
-    EXPECT_NEAR(sp.mean, 2.0, test::tQuantile1e3(n - 1) * sp.meanSe) << m;
+    const double tol = test::tQuantile1e3(n - 1) * sp.meanSe;
+    EXPECT_NEAR(sp.mean, 2.0, tol) << m;
+    EXPECT_LT(tol, 0.01 * 2.0) << m << ": a 1% bias would pass";
     EXPECT_LT(mseN, 3 * sp.pixelVariance / n) << m;
     EXPECT_LT(mse64, 0.25 * mse4) << m;
     EXPECT_GT(fixedN, 3 * sf.pixelVariance / n) << m << ": one light set passed the consistency test";

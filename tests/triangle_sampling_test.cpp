@@ -167,7 +167,9 @@ TEST(TriangleSampling, SampleDensityIsPdfArea) {
 // The direct light at receivers near the emitter (light and BSDF samples, MIS-weighted: the
 // light sample alone is only its MIS share, which depends on the density): solid-angle and area sampling agree (Welch's
 // t on 4,000 estimates each, two-sided 1e-4 per receiver), and solid-angle sampling's variance
-// is lower where the triangle is near (area sampling's 1/d^2 is unbounded there).
+// is lower where the triangle is near (area sampling's 1/d^2 is unbounded there). The
+// tolerance stays under 25% of the mean (measured 11% at x = 0.05, 7% at 0.3, 4% at 1.5), so
+// that a 25% disagreement fails at every receiver.
 TEST(TriangleSampling, DirectLightAgreesWithAreaAtLowerVariance) {
   auto sa = wallEmitter(0), ar = wallEmitter(kInf);
   const int n = 4000;
@@ -189,7 +191,9 @@ TEST(TriangleSampling, DirectLightAgreesWithAreaAtLowerVariance) {
       mean[which] = st.mean;
       var[which] = st.se * st.se;
     }
-    EXPECT_NEAR(mean[0], mean[1], z * std::sqrt(var[0] + var[1])) << "receiver at x = " << x;
+    const double tol = z * std::sqrt(var[0] + var[1]);
+    EXPECT_NEAR(mean[0], mean[1], tol) << "receiver at x = " << x;
+    EXPECT_LT(tol, 0.25 * mean[1]) << "receiver at x = " << x << ": a 25% error would pass";
     EXPECT_GT(mean[0], 0.01);
     if (x < 1) {
       EXPECT_LT(var[0] * 2, var[1]) << "receiver at x = " << x;

@@ -133,6 +133,9 @@ TEST(Vsl, SmallRadiusTendsToTheVplTerm) {
   }
 }
 
+// Each case's tolerance stays under 7% of the quadrature (measured 0.2% for the closed form,
+// 0.7-3.5% for the sampled cases), so that a 7% error in any one case fails; a 1% scale error of
+// every case fails the test (at r/d = 0.05 the sampled cases' tolerance is 0.7-0.8%).
 TEST(Vsl, MisEstimatorMatchesDenseQuadrature) {
   std::vector<Case> ss = cases();
   const double ratios[] = {0.05, 0.3, 0.9, 1.5};  // r / d; 1.5 = x inside the sphere
@@ -143,8 +146,11 @@ TEST(Vsl, MisEstimatorMatchesDenseQuadrature) {
       Config c = makeConfig(s, 1.0, ratio, 0.5f, 1.0f, 0.3f, 0.2f);
       Spectrum q = quadrature(c, s.bx, 600, 600);
       Estimate e = estimate(c, s.bx, 4000, seed++);
-      for (int ch = 0; ch < 3; ++ch)
-        EXPECT_NEAR(e.mean[ch], q[ch], z * e.se[ch] + 2e-3 * q[ch]) << s.name << " r/d " << ratio << " channel " << ch;
+      for (int ch = 0; ch < 3; ++ch) {
+        const double tol = z * e.se[ch] + 2e-3 * q[ch];
+        EXPECT_NEAR(e.mean[ch], q[ch], tol) << s.name << " r/d " << ratio << " channel " << ch;
+        EXPECT_LT(tol, 0.07 * q[ch]) << s.name << " r/d " << ratio << " channel " << ch << ": a 7% error would pass";
+      }
     }
 }
 
@@ -159,7 +165,8 @@ TEST(Vsl, DiffusePairsUseTheClosedFormWhereTheConeClearsBothHorizons) {
   Spectrum q = quadrature(c, s.bx, 1000, 1000);
   EXPECT_NEAR(a.x, q.x, 1e-3f * q.x);
   // A cone that crosses the receiver's horizon is sampled instead: with both lobes much wider
-  // than the cone, by the cone technique alone; still unbiased against quadrature.
+  // than the cone, by the cone technique alone; still unbiased against quadrature, within a
+  // tolerance under 10% of it (measured 4.1%), so that a 10% error fails.
   Config g = makeConfig(s, 1.0, 0.2, 1.45f, 1.0f, 0.3f, 0.2f);
   VslStats sg;
   vslContribution(g.light, g.x, g.fx, s.bx, g.wo, VslParams{}, rng, &sg);
@@ -168,7 +175,9 @@ TEST(Vsl, DiffusePairsUseTheClosedFormWhereTheConeClearsBothHorizons) {
   Spectrum qg = quadrature(g, s.bx, 1000, 1000);
   Estimate e = estimate(g, s.bx, 4000, 21);
   ASSERT_GT(qg.x, 0);
-  EXPECT_NEAR(e.mean.x, qg.x, test::normalQuantileTwoSided(1e-3) * e.se.x + 2e-3 * qg.x);
+  const double tol = test::normalQuantileTwoSided(1e-3) * e.se.x + 2e-3 * qg.x;
+  EXPECT_NEAR(e.mean.x, qg.x, tol);
+  EXPECT_LT(tol, 0.1 * qg.x) << "a 10% error would pass";
 }
 
 TEST(Vsl, ContinuousAtTheSphereSurface) {
@@ -221,7 +230,8 @@ TEST(Vsl, BoundedByFluxOverProjectedArea) {
 // The hit-chance rule (VslParams::hitChance) leaves out a BSDF technique whose samples would
 // almost never land in the cone. Over cones from 0.002 to 0.3 rad, glossy highlights on and off
 // axis: the estimate keeps its mean (the two estimators' difference within z(1e-3 / K) standard
-// errors), its standard error grows by at most 10%, and the rule does leave techniques out (fewer MIS rounds).
+// errors, a tolerance under 7% of the mean: measured at most 2.9%, so that a 7% change of the mean
+// fails), its standard error grows by at most 10%, and the rule does leave techniques out (fewer MIS rounds).
 TEST(Vsl, HitChanceRuleKeepsMeanAndNoise) {
   const double ratios[] = {0.002, 0.01, 0.05, 0.3};
   const float misses[] = {0.0f, 0.05f, 0.3f};
@@ -239,7 +249,9 @@ TEST(Vsl, HitChanceRuleKeepsMeanAndNoise) {
         Estimate ea = estimate(c, s.bx, n, 7, off), eb = estimate(c, s.bx, n, 7, on);
         double ma = luminance(Spectrum(ea.mean)), mb = luminance(Spectrum(eb.mean));
         double sa = luminance(Spectrum(ea.se)), sb = luminance(Spectrum(eb.se));
-        EXPECT_LE(std::abs(ma - mb), z * std::hypot(sa, sb) + 1e-9 * ma) << s.name << " r/d " << rd << " miss " << miss;
+        const double tol = z * std::hypot(sa, sb) + 1e-9 * ma;
+        EXPECT_LE(std::abs(ma - mb), tol) << s.name << " r/d " << rd << " miss " << miss;
+        EXPECT_LT(tol, 0.07 * ma) << s.name << " r/d " << rd << " miss " << miss << ": a 7% change would pass";
         EXPECT_LE(sb, 1.1 * sa + 1e-9 * ma) << s.name << " r/d " << rd << " miss " << miss;
         for (int k = 0; k < 200; ++k) {
           VslStats a, b;
