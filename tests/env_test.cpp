@@ -162,9 +162,8 @@ TEST(Environment, DirectionalSamplesThroughTheCut) {
 // With --direct cut and the environment sampled (--direct-env sample, the default), the cut holds
 // no light of the environment and each shading point samples it with MIS against the BSDF: the
 // quad's pixels give 0.5 (z = 4.5 on their mean over the pixels wholly on it), for both kinds;
-// the tolerance stays under 5% of 0.5 (measured 2.0%), so that a 5% error fails and so does
-// the environment counted twice, once by its samples and once by the BSDF's, without the MIS
-// weight (1 instead of 0.5).
+// the tolerance stays under 5% of 0.5 (measured 2.0%), so that a 5% error fails, and so do the
+// BSDF samples without their MIS weight (0.59, checked by hand).
 TEST(Environment, SampledWhileTheOtherEmittersAreInTheCut) {
   LoadOptions opt;
   opt.envColor = Spectrum(1);
