@@ -1,17 +1,16 @@
-// Light tracing, k-NN radii and the brute-force many-light integrators against analytic answers
-// and the path tracer. Many-light images share one light set across pixels, so their pixels are
-// correlated: independent estimates come from independent light sets (seeds), and tolerances use
-// Student's t quantile for the number of seeds at two-sided 1e-3.
+// The brute-force many-light integrators against analytic answers and the path tracer (light
+// tracing is tested in light_tracer_test.cpp, the k-NN radii in vsl_radius_test.cpp). Many-light
+// images share one light set across pixels, so their pixels are correlated: independent
+// estimates come from independent light sets (seeds), and tolerances use Student's t quantile
+// for the number of seeds at two-sided 1e-3.
 #include <gtest/gtest.h>
 
 #include <cmath>
-#include <map>
 
 #include "core/error.h"
 #include "integrator/methods.h"
 #include "integrator/render.h"
 #include "manylight/emitter_samples.h"
-#include "manylight/knn.h"
 #include "scene/builtin.h"
 #include "scene/gltf_loader.h"
 #include "test_util.h"
@@ -27,71 +26,6 @@ using test::tQuantile1e3;
 using test::loadTestScene;
 
 }  // namespace
-
-// In the closed furnace every light path hits a wall: the first-hit lights carry exactly the
-// emitted power, the second-hit ones rho times it (Lambertian sampling weight is exactly rho and
-// Russian roulette starts at depth 3); deeper levels are unbiased but random.
-TEST(LightTracer, FluxPerDepthInTheFurnace) {
-  auto scene = loadTestScene("furnace.gltf");
-  LightTraceParams p;
-  p.count = 20000;
-  p.seed = 3;
-  VirtualLightSet set = traceVirtualLights(*scene, p);
-  ASSERT_GE(set.lights.size(), p.count);
-  double power = kPi * 24.0 * 1.0;  // pi A Le, six 2x2 m walls
-  std::map<uint32_t, double> perDepth;
-  for (const VirtualLight& l : set.lights) perDepth[l.depth] += l.flux.y;
-  EXPECT_NEAR(perDepth[1], power * double(set.paths - 0) / set.paths, 1e-3 * power);
-  // The last path may be cut short of nothing (whole paths are kept), so depth 1 and 2 are exact
-  // up to float rounding.
-  EXPECT_NEAR(perDepth[2], 0.5 * power, 1e-3 * power);
-  // Depth 3: each path survives roulette with probability 1/4 carrying 4 rho^2 Phi / P.
-  double s = 0.25, se = 0.25 * power * std::sqrt((1 - s) / (s * set.paths));
-  EXPECT_NEAR(perDepth[3], 0.25 * power, 4.5 * se + 1e-3 * power);
-}
-
-TEST(LightTracer, DeterministicForAnyThreadCount) {
-  auto scene = loadTestScene("furnace.gltf");
-  LightTraceParams p;
-  p.count = 5000;
-  p.seed = 9;
-  p.threads = 1;
-  VirtualLightSet a = traceVirtualLights(*scene, p);
-  p.threads = 2;
-  VirtualLightSet b = traceVirtualLights(*scene, p);
-  ASSERT_EQ(a.lights.size(), b.lights.size());
-  for (size_t i = 0; i < a.lights.size(); ++i) {
-    ASSERT_EQ(a.lights[i].p, b.lights[i].p);
-    ASSERT_EQ(a.lights[i].flux, b.lights[i].flux);
-  }
-}
-
-TEST(Knn, DistancesDuplicatesAndDegenerateSets) {
-  std::vector<Vec3> line;
-  for (int i = 0; i < 50; ++i) line.push_back(Vec3(float(i), 0, 0));  // all on a line
-  std::vector<float> d = kthNeighbourDistances(line, 2);
-  EXPECT_FLOAT_EQ(d[0], 2.0f);   // end point: neighbours at 1 and 2
-  EXPECT_FLOAT_EQ(d[25], 1.0f);  // interior: 1, 1
-  std::vector<Vec3> dup(20, Vec3(1, 2, 3));
-  for (float v : kthNeighbourDistances(dup, 5)) EXPECT_EQ(v, 0.0f);
-  EXPECT_TRUE(std::isinf(kthNeighbourDistances({Vec3(0)}, 8)[0]));  // a single light
-  std::vector<float> few = kthNeighbourDistances({Vec3(0), Vec3(3, 4, 0)}, 8);
-  EXPECT_FLOAT_EQ(few[0], 5.0f);  // fewer than k others: the farthest one
-}
-
-TEST(VslRadius, ClampedToTheRange) {
-  std::vector<VirtualLight> ls(3);
-  ls[0].p = ls[1].p = Vec3(0);  // duplicates: 0 -> rMin
-  ls[2].p = Vec3(100, 0, 0);    // isolated -> rMax
-  VslRadiusParams p;
-  p.k = 1;
-  p.rMin = 0.01f;
-  p.rMax = 0.5f;
-  RadiusStats st = assignVslRadii(ls, p, 10.0f);
-  EXPECT_FLOAT_EQ(ls[0].radius, 0.01f);
-  EXPECT_FLOAT_EQ(ls[2].radius, 0.5f);
-  EXPECT_FLOAT_EQ(st.max, 0.5f);
-}
 
 // White furnace, Le = 1, rho = 0.5: every pixel is 2. Unclamped VPLs are unbiased (instant
 // radiosity without clamping is a consistent, unbiased estimator), so only the light-set noise
