@@ -439,7 +439,8 @@ TEST(CoreRng, StreamsAreDeterministicPerKey) {
 }
 
 // uniform(): 24-bit values k / 2^24 in [0, 1); uniformDouble(): 53-bit values in [0, 1). Both
-// uniform: 2^20 values each in 1,024 bins (chi-square, 1e-6 / 2 each).
+// uniform: 2^20 values each in 1,024 bins (chi-square, 1e-6 / 2 each). (This covers the former
+// smoke_test.cpp's Rng.UniformInUnitInterval, 10^5 values of uniform() in [0, 1).)
 TEST(CoreRng, UniformValuesAreUniform) {
   const int n = 1 << 20, bins = 1024;
   Rng r = Rng::forKey(6, 1);
