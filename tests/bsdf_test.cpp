@@ -329,7 +329,10 @@ TEST(ReflectionBsdf, Reciprocity) {
 }
 
 // Directional albedo by importance sampling: mean of the sample weights (failures count 0).
-// It must not exceed 1 by more than 4 standard errors (one-sided, p ~ 3e-5 per case).
+// It must not exceed 1 by more than 4 standard errors (one-sided, p ~ 3e-5 per case), and those
+// 4 standard errors must stay under 0.02 up to 80 degrees (measured at most 0.008), so that an
+// albedo 2% above 1 fails there; at 89 degrees, where the thin walls' transmission weights are
+// heavy-tailed (measured up to 0.034), under 0.07.
 TEST(ReflectionBsdf, EnergyConservation) {
   std::vector<Config> cs = configs();
   cs.push_back(
@@ -343,17 +346,20 @@ TEST(ReflectionBsdf, EnergyConservation) {
     for (float inc : {0.0f, 30.0f, 60.0f, 80.0f, 89.0f}) {
       Vec3 wo = dirFromAngles(inc, 0.4f);
       const int n = 100000;
-      glm::dvec3 sum(0), sum2(0);
+      std::vector<double> w[3];  // per channel; a failed sample weighs 0
       for (int k = 0; k < n; ++k) {
         BsdfSample bs;
-        if (!c.bsdf.sample(wo, rng.uniform(), Vec2(rng.uniform(), rng.uniform()), &bs)) continue;
-        glm::dvec3 w(bs.weight);
-        sum += w;
-        sum2 += w * w;
+        bool ok = c.bsdf.sample(wo, rng.uniform(), Vec2(rng.uniform(), rng.uniform()), &bs);
+        for (int ch = 0; ch < 3; ++ch) w[ch].push_back(ok ? double(bs.weight[ch]) : 0.0);
       }
-      glm::dvec3 mean = sum / double(n);
-      glm::dvec3 se = glm::sqrt(glm::max(sum2 / double(n) - mean * mean, glm::dvec3(0)) / double(n));
-      for (int ch = 0; ch < 3; ++ch) EXPECT_LE(mean[ch], 1.0 + 4 * se[ch]) << c.name << " at " << inc << " deg";
+      for (int ch = 0; ch < 3; ++ch) {
+        // The variance about the mean over n (not n - 1), as this test has always taken it.
+        const test::SeedStats st = test::meanAndError(w[ch], test::Divisor::N);
+        const double tol = 4 * st.se;
+        EXPECT_LE(st.mean, 1.0 + tol) << c.name << " at " << inc << " deg";
+        const double gain = inc < 85 ? 0.02 : 0.07;
+        EXPECT_LT(tol, gain) << c.name << " at " << inc << " deg: an energy gain of " << gain << " would pass";
+      }
     }
 }
 

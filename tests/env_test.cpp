@@ -70,7 +70,7 @@ QuadPixels renderQuad(const Scene& scene, const Integrator& integ) {
   rp.quiet = true;
   RenderOutput out = render(scene, integ, rp);
   QuadPixels q;
-  double s = 0, s2 = 0;
+  std::vector<double> on;
   for (int y = 0; y < size; ++y)
     for (int x = 0; x < size; ++x) {
       int hits = 0;
@@ -80,15 +80,17 @@ QuadPixels renderQuad(const Scene& scene, const Integrator& integ) {
       }
       float v = luminance(out.color.rgb(x, y));
       if (hits == 4) {
-        s += v, s2 += double(v) * v, ++q.n;
+        on.push_back(v);
       } else if (hits == 0) {
         q.backgroundError = std::max(q.backgroundError, double(std::abs(v - 1.0f)));
         ++q.background;
       }
     }
+  q.n = int(on.size());
   if (q.n > 1) {
-    q.mean = s / q.n;
-    q.se = std::sqrt(std::max(0.0, s2 / q.n - q.mean * q.mean) / (q.n - 1));
+    const test::SeedStats st = test::meanAndError(on);
+    q.mean = st.mean;
+    q.se = st.se;
   }
   return q;
 }
@@ -96,7 +98,8 @@ QuadPixels renderQuad(const Scene& scene, const Integrator& integ) {
 }  // namespace
 
 // Pixels whose footprint lies wholly on the quad against 0.5, with z = 4.5 on the standard error
-// of their mean; pixels wholly off it must be exactly 1.
+// of their mean; pixels wholly off it must be exactly 1. The tolerance must stay under 5% of 0.5
+// (measured 0.9% for the path tracer, 2.1% for VPLs and VSL cuts), so that a 5% error fails.
 TEST(Environment, LambertianQuadReflectsRhoTimesTheEnvironment) {
   LoadOptions opt;
   opt.envColor = Spectrum(1);
@@ -111,7 +114,9 @@ TEST(Environment, LambertianQuadReflectsRhoTimesTheEnvironment) {
     ASSERT_GT(q.n, 20) << "the quad covers too few pixels for the test";
     ASSERT_GT(q.background, 0);
     EXPECT_LT(q.backgroundError, 1e-5) << method << ": a background pixel is not exactly 1";
-    EXPECT_NEAR(q.mean, 0.5, 4.5 * q.se + 1e-4) << method << " over " << q.n << " pixels, standard error " << q.se;
+    const double tol = 4.5 * q.se + 1e-4;
+    EXPECT_NEAR(q.mean, 0.5, tol) << method << " over " << q.n << " pixels, standard error " << q.se;
+    EXPECT_LT(tol, 0.05 * 0.5) << method << ": a 5% error would pass";
   }
 }
 
@@ -146,19 +151,19 @@ TEST(Environment, DirectionalSamplesThroughTheCut) {
       Rng rng(seed, 4);
       v.push_back(luminance(integ->Li(*scene, ray, rng, c, nullptr)));
     }
-    double mean = 0, var = 0;
-    for (double x : v) mean += x / double(v.size());
-    for (double x : v) var += (x - mean) * (x - mean) / double(v.size() - 1);
-    double tol = test::tQuantile1e3(int(v.size()) - 1) * std::sqrt(var / double(v.size()));
-    EXPECT_NEAR(mean, 0.5, tol) << method;
+    const test::SeedStats st = test::meanAndError(v);
+    double tol = test::tQuantile1e3(st.n - 1) * st.se;
+    EXPECT_NEAR(st.mean, 0.5, tol) << method;
     EXPECT_LT(tol, 0.02 * 0.5) << method;
-    EXPECT_GT(var, 0) << method << ": the sample sets do not differ";
+    EXPECT_GT(st.sd, 0) << method << ": the sample sets do not differ";
   }
 }
 
 // With --direct cut and the environment sampled (--direct-env sample, the default), the cut holds
 // no light of the environment and each shading point samples it with MIS against the BSDF: the
-// quad's pixels give 0.5 (z = 4.5 on their mean over the pixels wholly on it), for both kinds.
+// quad's pixels give 0.5 (z = 4.5 on their mean over the pixels wholly on it), for both kinds;
+// the tolerance stays under 5% of 0.5 (measured 2.0%), so that a 5% error fails, and so do the
+// BSDF samples without their MIS weight (0.59, checked by hand).
 TEST(Environment, SampledWhileTheOtherEmittersAreInTheCut) {
   LoadOptions opt;
   opt.envColor = Spectrum(1);
@@ -176,7 +181,9 @@ TEST(Environment, SampledWhileTheOtherEmittersAreInTheCut) {
     EXPECT_TRUE(st["direct"]["environment_sampled"].get<bool>());
     QuadPixels q = renderQuad(*scene, *integ);
     ASSERT_GT(q.n, 20);
-    EXPECT_NEAR(q.mean, 0.5, 4.5 * q.se + 1e-4) << method << " over " << q.n << " pixels, standard error " << q.se;
+    const double tol = 4.5 * q.se + 1e-4;
+    EXPECT_NEAR(q.mean, 0.5, tol) << method << " over " << q.n << " pixels, standard error " << q.se;
+    EXPECT_LT(tol, 0.05 * 0.5) << method << ": a 5% error would pass";
     EXPECT_GT(q.se, 0) << method << ": no noise at all (is the environment sampled?)";
   }
 }
@@ -270,7 +277,8 @@ TEST(Environment, MapSamplerMatchesItsDensity) {
 // One bright texel (radiance V) near the zenith, everything else black, over a Lambertian quad
 // facing +Y (rho 0.5): the quad reflects rho / pi x E with E = V x integral of cos over the
 // texel = V x (2 pi / W) x (sin^2 theta1 - sin^2 theta0) / 2, the analytic directional answer
-// for that texel. Path tracer, z = 4.5 on the pixel mean.
+// for that texel. Path tracer, z = 4.5 on the pixel mean; the tolerance stays under 0.5% of the
+// answer (measured 0.085%), so that a 0.5% error fails.
 TEST(Environment, OneBrightTexelGivesTheDirectionalAnswer) {
   const int W = 32, H = 16;
   const float V = 50;
@@ -296,13 +304,11 @@ TEST(Environment, OneBrightTexelGivesTheDirectionalAnswer) {
   rp.spp = 16;
   rp.quiet = true;
   RenderOutput out = render(*scene, *integ, rp);
-  double s = 0, s2 = 0;
-  int n = 0;
+  std::vector<double> v;
   for (int y = 0; y < 16; ++y)
-    for (int x = 0; x < 16; ++x) {
-      double v = luminance(out.color.rgb(x, y));
-      s += v, s2 += v * v, ++n;
-    }
-  double mean = s / n, se = std::sqrt(std::max(0.0, s2 / n - mean * mean) / (n - 1));
-  EXPECT_NEAR(mean, expected, 4.5 * se + 1e-4 * expected) << "standard error " << se;
+    for (int x = 0; x < 16; ++x) v.push_back(luminance(out.color.rgb(x, y)));
+  const test::SeedStats st = test::meanAndError(v);
+  const double tol = 4.5 * st.se + 1e-4 * expected;
+  EXPECT_NEAR(st.mean, expected, tol) << "standard error " << st.se;
+  EXPECT_LT(tol, 0.005 * expected) << "a 0.5% error would pass";
 }
