@@ -1,7 +1,7 @@
 // Conservative bounds for light-cut refinement (Walter et al. 2005, sec. 4; docs/cut_bounds.md): upper
 // bounds of each factor of a cluster's contribution to a shading point, so that
 // sum_i lum(C_i) <= lum(I_C) * M_ub * G_ub * E_ub. Each is proved by a randomized test against the
-// exact contribution of every light of random clusters (tests/lightcut_test.cpp).
+// exact contribution of every light of random clusters (tests/bounds_test.cpp).
 #pragma once
 
 #include <algorithm>
