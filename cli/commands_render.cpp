@@ -53,9 +53,6 @@ int runRender(const RenderArgs& a) {
   double loadSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 
   MethodParams mp = a.m;
-  mp.trace.seed = a.render.seed;
-  mp.trace.threads = a.render.threads;
-  mp.trace.processes = gProcesses;
   RenderParams rp = a.render;
   rp.processes = gProcesses;
   const bool progressive = resolveRun(*scene, mp, rp, a.iterations);  // integrator/run.h
@@ -82,7 +79,6 @@ int runRender(const RenderArgs& a) {
     id["solid_angle_min"] = scene->lights.solidAngleMin;
     rp.identity = id.dump();
   }
-  mp.quiet = rp.quiet || !lead();  // preparation progress bars (MRCS rows) on rank 0 only
   // Refuse what cannot fit before allocating any of it (every rank checks its own machine).
   MemoryEstimate mem;
   onEveryRank(gProcesses, [&] { mem = checkRunMemory(*scene, mp, rp, a.maxMemory, "--max-memory", a.force); });

@@ -1,6 +1,7 @@
 #include "integrator/run.h"
 
 #include "core/error.h"
+#include "core/process_group.h"
 
 namespace vslcuts {
 
@@ -17,6 +18,11 @@ bool resolveRun(const Scene& scene, MethodParams& mp, RenderParams& rp, int iter
   setProgressive(mp, progressive);
   mp.width = rp.width;
   mp.height = rp.height;
+  mp.trace.seed = rp.seed;
+  mp.trace.threads = rp.threads;
+  mp.trace.processes = rp.processes;
+  // Preparation progress bars (MRCS rows) on rank 0 only.
+  mp.quiet = rp.quiet || (rp.processes && rp.processes->rank() != 0);
   mp.budgetIterations = progressive ? iterations : 1;
   mp.budgetSeconds = rp.timeBudget;
   mp.iterationSpp = rp.spp;

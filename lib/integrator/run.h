@@ -24,7 +24,11 @@ bool isProgressiveRun(const std::string& method, int iterations, double timeBudg
 // Fills in what the request leaves open and puts the run's mode into both parameter sets: spp 0
 // is the method's default, the resolution the camera's (render.h), the iterations `iterations`,
 // the progressive defaults (setProgressive), the image size in mp and, when the request gave a
-// size, the aspect of the view-culling test. Returns whether the run is progressive.
+// size, the aspect of the view-culling test, the budget `auto` plans for (iterations, seconds,
+// samples per iteration). The render's seed, threads, MPI ranks and quiet are the owners of the
+// method's (the lights' seed, threads and ranks, the preparation's progress bars, shown on
+// rank 0 only); a front end that traces its lights with another seed sets it after this.
+// Returns whether the run is progressive.
 bool resolveRun(const Scene& scene, MethodParams& mp, RenderParams& rp, int iterations);
 
 // The run's memory estimate (with the emitters that --direct cut adds). Unless `force`, a run

@@ -426,9 +426,6 @@ py::dict renderScene(const PyScene& s, const std::string& method, int width, int
     };
   mp.path.maxDepth = maxDepth;
   mp.path.rrDepth = rrDepth;
-  mp.trace.seed = mp.traced ? mp.traced->identity["seed"].get<uint64_t>() : seed;
-  mp.trace.threads = threads;
-  mp.quiet = quiet;
   // The CLI's defaults and rules (integrator/run.h): 512 on the long side at the camera's
   // aspect, the method's spp, progressive under a time budget.
   // Renders with their own camera take the scene alone, and put its camera back after.
@@ -452,7 +449,8 @@ py::dict renderScene(const PyScene& s, const std::string& method, int width, int
     swap.saved = s.scene->camera;
     s.scene->camera = *own;
   }
-  const bool progressive = resolveRun(*s.scene, mp, rp, iterations);
+  const bool progressive = resolveRun(*s.scene, mp, rp, iterations);           // the seed, threads and quiet too
+  if (mp.traced) mp.trace.seed = mp.traced->identity["seed"].get<uint64_t>();  // the light set's own
   if (reference && (reference->width != rp.width || reference->height != rp.height))
     throw py::value_error("render(): the reference is " + std::to_string(reference->width) + "x" +
                           std::to_string(reference->height) + " but the render is " + std::to_string(rp.width) + "x" +
