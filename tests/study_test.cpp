@@ -9,6 +9,8 @@
 
 #include "core/error.h"
 #include "image/image.h"
+#include "integrator/run.h"
+#include "scene/builtin.h"
 #include "test_util.h"
 
 using namespace vslcuts;
@@ -160,6 +162,57 @@ TEST(Study, ProgressiveRunsGiveCurves) {
   EXPECT_TRUE(j.contains("pt_error_falls_with_time"));
   std::string svg = test::readFile(p.outDir + "/relmse_vs_time.svg");
   EXPECT_NE(svg.find("vsl-cuts progressive 300 lights"), std::string::npos);
+}
+
+// A study's run goes through the render's pipeline (integrator/run.h): `auto` in a progressive
+// run plans for the study's time budget, its pilot choosing what `render --time` chooses (and not
+// one light set's worth, as when the study set its parameters by hand), and the run's params are
+// render's (scene, size, sampler, interruption).
+TEST(Study, AutoPlansForTheStudysBudgetAsRenderDoes) {
+  StudyParams p;
+  p.scene = "builtin:cornell_box";
+  p.outDir = test::tempPath("study_auto");
+  p.reference = test::tempPath("study_auto_ref.exr");
+  p.makeReference = 0.2;
+  p.width = 24, p.height = 16;
+  p.methods = {"auto"};
+  p.sweeps["--stochastic"] = {"false"};
+  p.lights = {300};
+  p.spps = {1};
+  p.progressiveTime = 0.5;
+  p.threads = 2;
+  p.quiet = true;
+  Log log;
+  log.quiet = true;
+  StudyResult r = runStudy(p, log);
+  ASSERT_EQ(r.runs.size(), 2u);
+  const StudyRun& prog = r.runs[1];
+  ASSERT_TRUE(prog.progressive);
+  ASSERT_TRUE(prog.stats.contains("auto")) << prog.stats.dump();
+
+  // The same run as `render --method auto --lights 300 --spp 1 --time 0.5 --seed 1 --width 24
+  // --height 16` makes it.
+  std::unique_ptr<Scene> scene = loadSceneArg(p.scene, log, p.load);
+  MethodParams mp;
+  mp.method = "auto";
+  mp.trace.count = 300;
+  RenderParams rp;
+  rp.width = 24, rp.height = 16, rp.spp = 1, rp.timeBudget = 0.5, rp.seed = 1, rp.threads = 2, rp.quiet = true;
+  const bool progressive = resolveRun(*scene, mp, rp, 0);
+  ASSERT_TRUE(progressive);
+  RunOutcome own = prepareAndRender(*scene, mp, rp, progressive, p.radiusAlpha);
+  ASSERT_TRUE(own.prepare.contains("auto"));
+  const nlohmann::json& mine = prog.stats["auto"]["estimators"];
+  const nlohmann::json& render = own.prepare["auto"]["estimators"];
+  for (const char* e : {"A", "B"}) EXPECT_EQ(mine[e]["predicted_iterations"], render[e]["predicted_iterations"]) << e;
+  EXPECT_EQ(prog.stats["auto"]["pilot_pixels"], own.prepare["auto"]["pilot_pixels"]);
+  EXPECT_EQ(prog.params["time_budget"].get<double>(), 0.5);
+  EXPECT_EQ(prog.params["scene"], scene->name);
+  EXPECT_EQ(prog.params["width"], 24);
+  EXPECT_EQ(prog.params["height"], 16);
+  EXPECT_EQ(prog.params["sampler"], "sobol");
+  EXPECT_EQ(prog.params["interrupted"], false);
+  EXPECT_EQ(prog.params["resumed_spp"], 0);
 }
 
 // The grid comes from the registry rows: a sweep given (tree samples) replaces the row's, the

@@ -94,16 +94,13 @@ Plan planStudy(const StudyParams& p, int width, int height) {
           r.curve = cell.curve;
           r.mp.method = m;
           r.mp.trace.count = n;
-          r.mp.trace.seed = p.seed;
           r.rp.spp = spp;
           r.rp.seed = p.seed;
           plan.runs.push_back(r);
           if (p.progressiveTime > 0) {
             r.name = name + "_progressive_" + fmt(p.progressiveTime) + "s";
-            r.progressive = true;
-            setProgressive(r.mp, true);  // its defaults, as `render --time` on a many-light method
+            r.progressive = true;  // as `render --time` on a many-light method (resolveRun)
             r.rp.timeBudget = p.progressiveTime;
-            r.rp.iterations = 0;
             plan.runs.push_back(r);
           }
         }
@@ -116,8 +113,10 @@ StudyRun executeRun(const StudyParams& p, const Scene& scene, const Image& ref, 
   MethodParams& mp = spec.mp;
   RenderParams& rp = spec.rp;
   rp.width = ref.width, rp.height = ref.height, rp.threads = p.threads, rp.quiet = p.quiet;
-  mp.width = ref.width, mp.height = ref.height, mp.quiet = p.quiet;
-  mp.trace.threads = p.threads;
+  // The CLI's and Python's rules (integrator/run.h): a progressive run's defaults and budget (the
+  // iterations a time budget holds), the image's aspect for view culling, the seed and threads.
+  const bool progressive = resolveRun(scene, mp, rp, spec.progressive ? 0 : 1);
+  if (progressive != spec.progressive) throw Error("study: " + spec.name + ": the plan and resolveRun disagree");
   auto t0 = std::chrono::steady_clock::now();
   std::vector<std::pair<double, double>> iterationCurve;
   if (spec.progressive)
@@ -143,16 +142,7 @@ StudyRun executeRun(const StudyParams& p, const Scene& scene, const Image& ref, 
   run.curve = spec.curve.empty() ? mp.method : spec.curve;
   // A progressive run is a curve of its own (its iterations).
   if (spec.progressive) run.curve += " progressive " + std::to_string(mp.trace.count) + " lights";
-  run.params = toJson(mp);
-  if (spec.progressive) {
-    run.params["progressive"] = true;
-    run.params["radius_alpha"] = p.radiusAlpha;
-    run.params["iterations"] = out.stats.iterations.size();
-    run.params["spp_per_iteration"] = rp.spp;
-  }
-  run.params["spp"] = out.stats.spp;
-  run.params["time_budget"] = rp.timeBudget;
-  run.params["seed"] = rp.seed;
+  run.params = runParams(scene, mp, rp, out, spec.progressive, p.radiusAlpha);  // as render's
   run.seconds = secs;
   run.metrics = compareImages(out.color, ref);
   for (const std::string& w : prepareWarnings(prep)) {
