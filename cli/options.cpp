@@ -295,6 +295,20 @@ CLI::App* addStudyCommand(CLI::App& app, StudyCommand& c, double& mpiTimeout) {
   study->add_option("--max-pairs", sp.maxPairs, "Skip brute-force runs above this many light-pixel pairs")
       ->capture_default_str();
   study->add_option("--seed", sp.seed, "Random seed")->capture_default_str();
+  study
+      ->add_option("--max-depth", sp.path.maxDepth,
+                   "Longest path of every run and of a reference made here (as for render); -1 = unlimited")
+      ->capture_default_str()
+      ->check(CLI::Range(-1, PathTracer::kMaxBounces));
+  study->add_option("--rr-depth", sp.path.rrDepth, "Depth at which Russian roulette starts (as for render)")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 1 << 20));
+  study
+      ->add_option_function<std::string>(
+          "--sampler", [&sp](const std::string& v) { sp.sampler = samplerFromName(v); },
+          "Camera paths' sample values of every run: sobol or independent (as for render)")
+      ->check(CLI::IsMember({"independent", "sobol"}))
+      ->default_str(samplerName(RenderParams().sampler));
   study->add_option("--threads", sp.threads, "Worker threads (0 = all cores)")
       ->capture_default_str()
       ->check(CLI::Range(0, 4096));

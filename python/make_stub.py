@@ -109,8 +109,9 @@ def render(scene: Union[Scene, Path], method: str = ..., *, width: int = ..., he
 def study(scene: Union[Scene, Path], reference: Union[Path, np.ndarray], *, methods: Optional[Sequence[str]] = ..., out: Optional[Path] = ...,
           pt_times: Optional[Sequence[float]] = ..., lights: Optional[Sequence[int]] = ...,
           spps: Optional[Sequence[int]] = ..., progressive_time: float = ..., make_reference: float = ...,
-          width: int = ..., height: int = ..., radius_alpha: float = ..., seed: int = ..., threads: int = ...,
-          quiet: Optional[bool] = ..., plot: bool = ...%s) -> List[Dict[str, Any]]: ...
+          width: int = ..., height: int = ..., radius_alpha: float = ..., seed: int = ...,
+          sampler: Optional[Literal['sobol', 'independent']] = ..., max_depth: int = ..., rr_depth: int = ...,
+          threads: int = ..., quiet: Optional[bool] = ..., plot: bool = ...%s) -> List[Dict[str, Any]]: ...
 
 def plot_study(study: Union[str, Dict[str, Any], Sequence[Dict[str, Any]]], path: Optional[str] = ...,
                ax: Any = ..., title: Optional[str] = ...) -> Any: ...

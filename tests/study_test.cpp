@@ -215,6 +215,34 @@ TEST(Study, AutoPlansForTheStudysBudgetAsRenderDoes) {
   EXPECT_EQ(prog.params["resumed_spp"], 0);
 }
 
+// The render-level options reach every run of a study (the path tracer's too), as render's
+// --max-depth, --rr-depth and --sampler.
+TEST(Study, RenderOptionsReachEveryRun) {
+  StudyParams p;
+  p.scene = "builtin:cornell_box";
+  p.outDir = test::tempPath("study_depth");
+  p.reference = test::tempPath("study_depth_ref.exr");
+  p.makeReference = 0.1;
+  p.width = p.height = 12;
+  p.methods = {"pt", "vpl"};
+  p.ptTimes = {0.05};
+  p.lights = {100};
+  p.spps = {1};
+  p.path.maxDepth = 1;
+  p.path.rrDepth = 2;
+  p.sampler = SamplerKind::Independent;
+  p.quiet = true;
+  Log log;
+  log.quiet = true;
+  StudyResult r = runStudy(p, log);
+  ASSERT_EQ(r.runs.size(), 2u);
+  for (const StudyRun& run : r.runs) {
+    EXPECT_EQ(run.params["max_depth"], 1) << run.name;
+    EXPECT_EQ(run.params["rr_depth"], 2) << run.name;
+    EXPECT_EQ(run.params["sampler"], "independent") << run.name;
+  }
+}
+
 // The grid comes from the registry rows: a sweep given (tree samples) replaces the row's, the
 // rows' own sweeps apply otherwise (deterministic and stochastic cuts), options given once reach
 // the runs whose methods use them and no others, and a name no method has is refused.

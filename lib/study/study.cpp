@@ -78,7 +78,7 @@ StudyResult runStudy(const StudyParams& p, Log& log) {
     RenderParams rp;
     rp.width = p.width, rp.height = p.height, rp.timeBudget = p.makeReference, rp.seed = p.seed + 1000003,
     rp.threads = p.threads, rp.quiet = p.quiet, rp.processes = c;  // every rank renders a share
-    RenderOutput out = render(*scene, PathTracer(PathParams{}), rp);
+    RenderOutput out = render(*scene, PathTracer(p.path), rp);
     if (lead)
       writeExr(p.reference, {{"", {"R", "G", "B"}, &out.color}},
                {{"vslcuts/params", "reference pt " + fmt(p.makeReference) + " s"}});

@@ -28,6 +28,7 @@
 
 #include "core/log.h"
 #include "core/process_group.h"
+#include "core/sampler.h"
 #include "image/metrics.h"
 #include "integrator/methods.h"
 #include "scene/scene.h"
@@ -63,6 +64,10 @@ struct StudyParams {
   std::vector<int> spps = {4};  // anti-aliasing: at 1 spp visible emitter edges dominate relMSE
   double maxPairs = 4e9;
   uint64_t seed = 1;
+  // Every run's, as render's --max-depth, --rr-depth and --sampler (a reference made here takes
+  // the same path length and roulette, so that it converges to what the runs estimate).
+  PathParams path;
+  SamplerKind sampler = SamplerKind::Sobol;
   int threads = 0;
   bool quiet = false;
   // --shard K/N (1 <= K <= N): only the grid's runs i with i % N == K - 1, written with their

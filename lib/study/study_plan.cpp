@@ -113,6 +113,8 @@ StudyRun executeRun(const StudyParams& p, const Scene& scene, const Image& ref, 
   MethodParams& mp = spec.mp;
   RenderParams& rp = spec.rp;
   rp.width = ref.width, rp.height = ref.height, rp.threads = p.threads, rp.quiet = p.quiet;
+  rp.sampler = p.sampler;
+  mp.path = p.path;
   // The CLI's and Python's rules (integrator/run.h): a progressive run's defaults and budget (the
   // iterations a time budget holds), the image's aspect for view culling, the seed and threads.
   const bool progressive = resolveRun(scene, mp, rp, spec.progressive ? 0 : 1);

@@ -536,7 +536,8 @@ void runStudyPy(const py::object& sceneArg, const std::string& reference, double
                 const std::optional<std::vector<std::string>>& methodsList,
                 const std::optional<std::vector<double>>& ptTimes, const std::optional<std::vector<size_t>>& lights,
                 const std::optional<std::vector<int>>& spps, double progressiveTime, double radiusAlpha, uint64_t seed,
-                int threads, bool quiet, const std::string& out, const py::kwargs& options) {
+                const std::string& sampler, int maxDepth, int rrDepth, int threads, bool quiet, const std::string& out,
+                const py::kwargs& options) {
   StudyParams sp;
   if (py::isinstance<PyScene>(sceneArg)) {
     const PyScene& s = sceneArg.cast<const PyScene&>();
@@ -565,6 +566,11 @@ void runStudyPy(const py::object& sceneArg, const std::string& reference, double
   sp.progressiveTime = progressiveTime;
   sp.radiusAlpha = radiusAlpha;
   sp.seed = seed;
+  if (sampler != "sobol" && sampler != "independent")
+    throw py::value_error("sampler must be 'sobol' or 'independent', not '" + sampler + "'");
+  sp.sampler = samplerFromName(sampler);
+  sp.path.maxDepth = maxDepth;
+  sp.path.rrDepth = rrDepth;
   sp.threads = threads;
   sp.quiet = quiet;
   sp.outDir = out;
@@ -684,8 +690,8 @@ PYBIND11_MODULE(_vslcuts, m) {
         py::arg("max_depth"), py::arg("rr_depth"));
   m.def("_study", &runStudyPy, py::arg("scene"), py::arg("reference"), py::arg("make_reference"), py::arg("width"),
         py::arg("height"), py::arg("methods"), py::arg("pt_times"), py::arg("lights"), py::arg("spps"),
-        py::arg("progressive_time"), py::arg("radius_alpha"), py::arg("seed"), py::arg("threads"), py::arg("quiet"),
-        py::arg("out"));
+        py::arg("progressive_time"), py::arg("radius_alpha"), py::arg("seed"), py::arg("sampler"), py::arg("max_depth"),
+        py::arg("rr_depth"), py::arg("threads"), py::arg("quiet"), py::arg("out"));
   m.def(
       "methods", [] { return fromJson(methodsJson()); },
       "Every method: name, light kind, gatherer, default spp, help and its options (key, type, range or "

@@ -409,6 +409,9 @@ def test_a_light_set_refuses_what_it_was_not_traced_for():
     (lambda: vslcuts.study("cornell_box", "r.exr", pt_times=1.0), TypeError, "pt_times must be a list"),
     (lambda: vslcuts.study("cornell_box", "r.exr", lights=[0]), ValueError, "study(): lights must be in [1, 1099511627776], got 0"),
     (lambda: vslcuts.study("cornell_box", "r.exr", methods=[3]), TypeError, "methods must be names"),
+    (lambda: vslcuts.study("cornell_box", "r.exr", max_depth=-2), ValueError, "study(): max_depth must be in [-1,"),
+    (lambda: vslcuts.study("cornell_box", "r.exr", rr_depth=0), ValueError, "study(): rr_depth must be in [1,"),
+    (lambda: vslcuts.study("cornell_box", "r.exr", sampler="halton"), ValueError, "study(): sampler must be"),
     (lambda: vslcuts.trace_lights("cornell_box", 0), ValueError, "trace_lights(): count must be"),
 ])
 def test_scene_study_and_light_arguments_are_checked(call, error, text):

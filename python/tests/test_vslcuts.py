@@ -166,6 +166,25 @@ def test_two_renders_at_once_give_the_serial_images():
         assert np.array_equal(out[k], serial[k]), args[k]
 
 
+def test_study_takes_the_render_options_as_the_cli_does(tmp_path):
+    # max_depth, rr_depth and sampler reach every run, the path tracer's too, as --max-depth,
+    # --rr-depth and --sampler do the CLI's.
+    ref = str(tmp_path / "ref.exr")
+    vslcuts.render("builtin:cornell_box", "pt", width=12, height=12, spp=16, seed=9).save(ref, png=False)
+    runs = vslcuts.study("builtin:cornell_box", ref, methods=["pt", "vpl"], pt_times=[0.05], lights=[100], spps=[1],
+                         max_depth=1, rr_depth=2, sampler="independent", quiet=True, plot=False)
+    subprocess.run([CLI, "study", "builtin:cornell_box", "--reference", ref, "--methods", "pt,vpl", "--pt-times",
+                    "0.05", "--lights", "100", "--spp", "1", "--max-depth", "1", "--rr-depth", "2", "--sampler",
+                    "independent", "-q", "--out", str(tmp_path / "cli")], check=True, capture_output=True)
+    with open(tmp_path / "cli" / "study.json") as f:
+        cli = json.load(f)["runs"]
+    assert len(runs) == 2 and [r["name"] for r in runs] == [r["name"] for r in cli]
+    timed = lambda r: {k: v for k, v in r["params"].items() if not (r["params"].get("time_budget") and k == "spp")}
+    for a, b in zip(runs, cli):
+        assert (a["params"]["max_depth"], a["params"]["rr_depth"], a["params"]["sampler"]) == (1, 2, "independent")
+        assert timed(a) == timed(b), a["name"]
+
+
 def test_study_runs_the_clis_grid(tmp_path):
     ref = str(tmp_path / "ref.exr")
     vslcuts.render("builtin:cornell_box", "pt", width=16, height=16, spp=64, seed=9).save(ref, png=False)

@@ -364,8 +364,8 @@ def trace_lights(scene, count=10000, kind="vsl", *, seed=0, max_depth=-1, rr_dep
 
 
 def study(scene, reference, *, methods=None, out=None, pt_times=None, lights=None, spps=None, progressive_time=0.0,
-          make_reference=0.0, width=0, height=0, radius_alpha=0.3, seed=1, threads=0, quiet=None, plot=True,
-          **options):
+          make_reference=0.0, width=0, height=0, radius_alpha=0.3, seed=1, sampler=None, max_depth=-1, rr_depth=3,
+          threads=0, quiet=None, plot=True, **options):
     """Runs the grid of `vslcuts study` against `reference` (an EXR path) and returns its runs, a
     list of dicts with every field of study.json: name, method, curve, seconds, params, the
     metrics relmse, rmse, mare, ssim and mean_luminance_ratio, warnings, stats, progressive;
@@ -379,11 +379,18 @@ def study(scene, reference, *, methods=None, out=None, pt_times=None, lights=Non
     study.csv, study.json, the plots and index.html (the CLI's; with plot=True and matplotlib
     installed, relmse_vs_time.png is drawn by vslcuts.plot); None keeps them nowhere.
     progressive_time > 0 adds a progressive run per many-light configuration. make_reference > 0
-    renders a missing reference for that many seconds at width x height. Ctrl-C stops it."""
+    renders a missing reference for that many seconds at width x height. sampler, max_depth and
+    rr_depth are every run's, as for render() (a reference made here takes the same max_depth
+    and rr_depth). Ctrl-C stops it."""
     f = "study"
     width = _int("width", _plain(width), 0, 1 << 15, f)
     height = _int("height", _plain(height), 0, 1 << 15, f)
     seed = _int("seed", _plain(seed), 0, 2 ** 64 - 1, f)
+    max_depth = _int("max_depth", _plain(max_depth), -1, _vslcuts._max_bounces, f, " (-1: unlimited)")
+    rr_depth = _int("rr_depth", _plain(rr_depth), 1, 1 << 20, f)
+    sampler = _SAMPLER_DEFAULT if sampler is None else sampler
+    if sampler not in ("sobol", "independent"):
+        raise ValueError("study(): sampler must be 'sobol' or 'independent', got %r" % (sampler,))
     threads = _int("threads", _plain(threads), 0, 4096, f, " (0: all cores)")
     radius_alpha = _real("radius_alpha", _plain(radius_alpha), 1e-3, 0.999, f)
     progressive_time = _real("progressive_time", _plain(progressive_time), 0.0, 1e7, f)
@@ -410,7 +417,8 @@ def study(scene, reference, *, methods=None, out=None, pt_times=None, lights=Non
             with tempfile.TemporaryDirectory(prefix="vslcuts-study-") as tmp:
                 return study(scene, reference, methods=methods, out=tmp, pt_times=pt_times, lights=lights, spps=spps,
                              progressive_time=progressive_time, width=width, height=height,
-                             radius_alpha=radius_alpha, seed=seed, threads=threads, quiet=quiet, plot=False, **options)
+                             radius_alpha=radius_alpha, seed=seed, sampler=sampler, max_depth=max_depth,
+                             rr_depth=rr_depth, threads=threads, quiet=quiet, plot=False, **options)
         os.makedirs(_path("out", out, "study"), exist_ok=True)
         path = os.path.join(os.fspath(out), "reference.exr")
         write_exr(path, reference)
@@ -430,8 +438,8 @@ def study(scene, reference, *, methods=None, out=None, pt_times=None, lights=Non
         with tempfile.TemporaryDirectory(prefix="vslcuts-study-") as tmp:
             return study(scene, reference, methods=methods, out=tmp, pt_times=pt_times, lights=lights, spps=spps,
                          progressive_time=progressive_time, make_reference=make_reference, width=width,
-                         height=height, radius_alpha=radius_alpha, seed=seed, threads=threads, quiet=quiet,
-                         plot=False, **options)
+                         height=height, radius_alpha=radius_alpha, seed=seed, sampler=sampler,
+                         max_depth=max_depth, rr_depth=rr_depth, threads=threads, quiet=quiet, plot=False, **options)
     if isinstance(methods, str):
         methods = [methods]
     _vslcuts._study(scene, str(reference), float(make_reference), width, height,
@@ -439,7 +447,8 @@ def study(scene, reference, *, methods=None, out=None, pt_times=None, lights=Non
                     None if pt_times is None else [float(t) for t in pt_times],
                     None if lights is None else [int(n) for n in lights],
                     None if spps is None else [int(n) for n in spps],
-                    float(progressive_time), float(radius_alpha), seed, threads, _quiet(quiet, None), str(out), **options)
+                    float(progressive_time), float(radius_alpha), seed, sampler, max_depth, rr_depth, threads,
+                    _quiet(quiet, None), str(out), **options)
     with open(os.path.join(str(out), "study.json")) as f:
         result = json.load(f)
     if plot:
