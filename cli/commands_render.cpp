@@ -84,12 +84,7 @@ int runRender(const RenderArgs& a) {
   onEveryRank(gProcesses, [&] { mem = checkRunMemory(*scene, mp, rp, a.maxMemory, "--max-memory", a.force); });
   const uint64_t bytes0 = gProcesses ? gProcesses->bytesSent : 0;
   uint64_t prepBytes = 0;
-  if (reference.width > 0)
-    rp.onIteration = [&](const Image& mean, IterationRecord& rec) {
-      ImageMetrics m = compareImages(mean, reference);
-      rec.relMse = m.relMse;
-      rec.meanRatio = m.meanRatio;
-    };
+  rp.onIteration = scoreIterations(reference.width > 0 ? &reference : nullptr);  // integrator/run.h
   RunOutcome run = prepareAndRender(*scene, mp, rp, progressive, a.radiusAlpha, [&](const json& prep) {
     prepBytes = gProcesses ? gProcesses->bytesSent - bytes0 : 0;
     for (const std::string& w : prepareWarnings(prep)) log.warn(scene->name + ": " + w);
@@ -176,22 +171,14 @@ int runRender(const RenderArgs& a) {
   const RenderStats& st = out.stats;
   double mrays = (st.rays.cameraRays + st.rays.bounceRays + st.rays.shadowRays) / std::max(st.seconds, 1e-9) * 1e-6;
   if (!a.statsFile.empty()) {
-    RunRecord rec;
-    rec.scene = scene.get();
-    rec.integrator = &used;
-    rec.params = params;
-    rec.prepare = prep;
-    rec.output = &out;
+    RunRecord rec = runRecord(*scene, run, params);  // integrator/run.h
     rec.loadSeconds = loadSeconds;
-    rec.prepareSeconds = prepSeconds;
     rec.warnings = log.warnings;
     rec.outputPath = a.output;
     rec.full = true;
+    rec.memory = &mem;
     json j = runJson(rec);
     if (!mpi.is_null()) j["mpi"] = mpi;
-    j["memory"]["estimate"] = mem.total();
-    j["memory"]["estimate_image"] = mem.image;
-    j["memory"]["estimate_bytes_per_light"] = mem.bytesPerLight;
     if (reference.width > 0) {
       ImageMetrics m = compareImages(out.color, reference);
       j["error"] = {{"reference", a.reference}, {"relmse", m.relMse}, {"rmse", m.rmse},

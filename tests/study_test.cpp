@@ -212,6 +212,7 @@ TEST(Study, AutoPlansForTheStudysBudgetAsRenderDoes) {
   EXPECT_EQ(prog.params["height"], 16);
   EXPECT_EQ(prog.params["sampler"], "sobol");
   EXPECT_EQ(prog.params["interrupted"], false);
+  EXPECT_EQ(prog.stats["interrupted"], false);  // the record's schema, as render --stats
   EXPECT_EQ(prog.params["resumed_spp"], 0);
 }
 

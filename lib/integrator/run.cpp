@@ -2,6 +2,7 @@
 
 #include "core/error.h"
 #include "core/process_group.h"
+#include "image/metrics.h"
 
 namespace vslcuts {
 
@@ -63,6 +64,30 @@ RunOutcome prepareAndRender(const Scene& scene, const MethodParams& mp, const Re
   if (progressive) r.prepare = r.source->lastPrepare();
   r.used = progressive ? r.source->current() : r.integrator.get();
   return r;
+}
+
+std::function<void(const Image&, IterationRecord&)> scoreIterations(
+    const Image* reference, std::function<void(const Image&, IterationRecord&)> then) {
+  if (!reference && !then) return {};
+  return [reference, then = std::move(then)](const Image& mean, IterationRecord& rec) {
+    if (reference) {
+      ImageMetrics m = compareImages(mean, *reference);
+      rec.relMse = m.relMse;
+      rec.meanRatio = m.meanRatio;
+    }
+    if (then) then(mean, rec);
+  };
+}
+
+RunRecord runRecord(const Scene& scene, const RunOutcome& run, const nlohmann::json& params) {
+  RunRecord rec;
+  rec.scene = &scene;
+  rec.integrator = run.used;
+  rec.params = params;
+  rec.prepare = run.prepare;
+  rec.output = &run.out;
+  rec.prepareSeconds = run.prepareSeconds;
+  return rec;
 }
 
 nlohmann::json runParams(const Scene& scene, const MethodParams& mp, const RenderParams& rp, const RenderOutput& out,

@@ -13,6 +13,7 @@
 #include "integrator/methods.h"
 #include "integrator/progressive.h"
 #include "integrator/render.h"
+#include "integrator/run_report.h"
 
 namespace vslcuts {
 
@@ -54,6 +55,17 @@ struct RunOutcome {
 // figures (the CLI's plan line and warnings).
 RunOutcome prepareAndRender(const Scene& scene, const MethodParams& mp, const RenderParams& rp, bool progressive,
                             double radiusAlpha, const std::function<void(const nlohmann::json&)>& afterPrepare = {});
+
+// The iteration callback of every front end: each iteration's error against `reference` (when
+// not null; relMSE and the mean ratio in its record, as --stats' iterations.per_iteration[]),
+// then `then` (when set: Python's on_iteration, the study's curve). Empty when both are.
+std::function<void(const Image&, IterationRecord&)> scoreIterations(
+    const Image* reference, std::function<void(const Image&, IterationRecord&)> then = {});
+
+// The record (integrator/run_report.h) of a run: the scene, the integrator that rendered, its
+// preparation's figures and time, the output and `params` (runParams and a front end's own
+// keys); a front end adds its load time, warnings, output path and memory estimate.
+RunRecord runRecord(const Scene& scene, const RunOutcome& run, const nlohmann::json& params);
 
 // The run's parameters as recorded: the method's options (the registry rows), the scene, size,
 // samples, budget, seed, interruption and resumption, and for a progressive run its iterations,

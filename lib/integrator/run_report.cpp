@@ -223,6 +223,12 @@ nlohmann::json runJson(const RunRecord& r) {
   if (own.contains("light_pixel_pairs") && st.samples > 0)
     j["pairs_per_pixel"] = double(own["light_pixel_pairs"].get<uint64_t>()) / double(std::max(1, w * h));
   if (!st.iterations.empty()) j["iterations"] = iterationsJson(st);
+  j["interrupted"] = st.interrupted;
+  if (r.memory) {
+    j["memory"]["estimate"] = r.memory->total();
+    j["memory"]["estimate_image"] = r.memory->image;
+    j["memory"]["estimate_bytes_per_light"] = r.memory->bytesPerLight;
+  }
   return j;
 }
 

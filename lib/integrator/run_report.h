@@ -6,6 +6,7 @@
 #include <string>
 #include <vector>
 
+#include "integrator/memory.h"
 #include "integrator/render.h"
 
 namespace vslcuts {
@@ -20,12 +21,17 @@ struct RunRecord {
   std::vector<std::string> warnings;
   std::string outputPath;
   bool full = false;  // costly diagnostics (the cut's bound slack)
+  // The run's memory estimate (checkRunMemory, integrator/run.h), when it made one: memory.estimate,
+  // .estimate_image and .estimate_bytes_per_light beside the measured .peak_rss.
+  const MemoryEstimate* memory = nullptr;
 };
 
 // The light sampler of next-event estimation: which, why, and the tree's size.
 nlohmann::json lightSamplerJson(const LightSet& lights);
 // The process's peak resident set so far (getrusage), bytes.
 uint64_t peakRssBytes();
+// The record: the same keys for `render --stats`, Python's stats and a study's runs (`interrupted`
+// at the top level, as in params).
 nlohmann::json runJson(const RunRecord& r);
 // A progressive render's iterations: count, resumed, the preparation's share of their time, and
 // per iteration its time, samples and (given a reference) error.

@@ -122,18 +122,13 @@ StudyRun executeRun(const StudyParams& p, const Scene& scene, const Image& ref, 
   auto t0 = std::chrono::steady_clock::now();
   std::vector<std::pair<double, double>> iterationCurve;
   if (spec.progressive)
-    rp.onIteration = [&](const Image& mean, IterationRecord& rec) {
-      ImageMetrics m = compareImages(mean, ref);
-      rec.relMse = m.relMse;
-      rec.meanRatio = m.meanRatio;
-      iterationCurve.push_back({rec.elapsed, std::max(m.relMse, 1e-12)});
-    };
+    rp.onIteration = scoreIterations(&ref, [&](const Image&, IterationRecord& rec) {
+      iterationCurve.push_back({rec.elapsed, std::max(rec.relMse, 1e-12)});
+    });
   RunOutcome outcome = prepareAndRender(scene, mp, rp, spec.progressive, p.radiusAlpha);  // integrator/run.h
   double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  const double prepSecs = outcome.prepareSeconds;
   RenderOutput& out = outcome.out;
   const nlohmann::json& prep = outcome.prepare;
-  const Integrator& used = *outcome.used;
   StudyRun run;
   run.name = spec.name;
   run.method = mp.method;
@@ -153,13 +148,7 @@ StudyRun executeRun(const StudyParams& p, const Scene& scene, const Image& ref, 
   }
   if (out.stats.nonFinite > 0)
     run.warnings.push_back(std::to_string(out.stats.nonFinite) + " non-finite samples rejected");
-  RunRecord rec;
-  rec.scene = &scene;
-  rec.integrator = &used;
-  rec.params = run.params;
-  rec.prepare = prep;
-  rec.output = &out;
-  rec.prepareSeconds = prepSecs;
+  RunRecord rec = runRecord(scene, outcome, run.params);  // integrator/run.h
   rec.warnings = run.warnings;
   run.stats = runJson(rec);
   log.info("study: " + spec.name + ": " + fmt(secs) + " s, relMSE " + fmt(run.metrics.relMse));

@@ -414,16 +414,7 @@ py::dict renderScene(const PyScene& s, const std::string& method, int width, int
   std::optional<Image> reference;
   if (!referenceArg.is_none())
     reference = fromArray(referenceArg.cast<py::array_t<float, py::array::c_style | py::array::forcecast>>());
-  auto toPython = reporter.iterationCallback(onIteration);
-  if (reference || toPython)
-    rp.onIteration = [&reference, toPython](const Image& mean, IterationRecord& rec) {
-      if (reference) {
-        ImageMetrics m = compareImages(mean, *reference);
-        rec.relMse = m.relMse;
-        rec.meanRatio = m.meanRatio;
-      }
-      if (toPython) toPython(mean, rec);
-    };
+  rp.onIteration = scoreIterations(reference ? &*reference : nullptr, reporter.iterationCallback(onIteration));
   mp.path.maxDepth = maxDepth;
   mp.path.rrDepth = rrDepth;
   // The CLI's defaults and rules (integrator/run.h): 512 on the long side at the camera's
@@ -495,24 +486,15 @@ py::dict renderScene(const PyScene& s, const std::string& method, int width, int
   // without marking it, but the image is partial all the same.
   if (reporter.cancelled()) out.stats.interrupted = true;
   const nlohmann::json& prep = run.prepare;
-  const double prepSeconds = run.prepareSeconds;
-  const Integrator& used = *run.used;
 
   nlohmann::json params = runParams(*s.scene, mp, rp, out, progressive, radiusAlpha);
   if (own) params["camera"] = {{"matrix", cameraMatrix(*own)}, {"yfov_degrees", own->yfov * 180.0 / kPi}};
-  RunRecord rec;
-  rec.scene = s.scene.get();
-  rec.integrator = &used;
-  rec.params = params;
-  rec.prepare = prep;
-  rec.output = &out;
+  RunRecord rec = runRecord(*s.scene, run, params);  // integrator/run.h: the CLI's --stats record
   rec.loadSeconds = s.loadSeconds;
-  rec.prepareSeconds = prepSeconds;
   rec.warnings = s.warnings;
   for (const auto& w : prepareWarnings(prep)) rec.warnings.push_back(w);
+  rec.memory = &mem;
   nlohmann::json stats = runJson(rec);
-  stats["memory"]["estimate"] = mem.total();
-  stats["interrupted"] = out.stats.interrupted;
 
   py::dict r;
   r["rgb"] = toArray(std::move(out.color));

@@ -51,6 +51,22 @@ def test_the_same_image_as_the_cli(tmp_path, method, cli_opts, py_opts):
         assert r.params[k] == v
 
 
+def test_stats_have_the_keys_of_the_clis_stats(tmp_path):
+    # One record (integrator/run_report.h): the same top-level keys and the same memory keys as
+    # `render --stats`, with `interrupted` at the top level in both.
+    stats = str(tmp_path / "s.json")
+    subprocess.run([CLI, "render", "builtin:cornell_box", "--method", "vsl-cuts", "--lights", "200", "--width", "12",
+                    "--height", "12", "--spp", "1", "-q", "--no-png", "-o", str(tmp_path / "c.exr"), "--stats", stats],
+                   check=True)
+    with open(stats) as f:
+        cli = json.load(f)
+    r = vslcuts.render("builtin:cornell_box", "vsl-cuts", lights=200, width=12, height=12, spp=1, quiet=True)
+    assert set(r.stats["memory"]) == set(cli["memory"]) == {"peak_rss", "estimate", "estimate_image",
+                                                            "estimate_bytes_per_light"}
+    assert r.stats["interrupted"] is False and cli["interrupted"] is False
+    assert set(r.stats) == set(cli)
+
+
 def test_methods_match_render_help():
     # Every method and every method option of methods() is in `vslcuts render --help`.
     out = subprocess.run([CLI, "render", "--help"], capture_output=True, text=True, check=True).stdout
