@@ -1,7 +1,8 @@
-// What `vslcuts render` and the Python module's render() share between a loaded scene and the
-// image: the defaults a request leaves open, the progressive rule, the memory check and the
-// run's parameters as recorded (the EXR header, --stats, Python's .params). One place, so the
-// two front ends cannot drift apart.
+// What `vslcuts render`, the Python module's render() and a study's run share between a loaded
+// scene and the image: the defaults a request leaves open, the progressive rule, the memory
+// check, the iterations' error, the run's parameters as recorded (the EXR header, --stats,
+// Python's .params, a study's params) and its record. One place, so the three front ends cannot
+// drift apart.
 #pragma once
 
 #include <chrono>
