@@ -1,6 +1,8 @@
 #include "integrator/run.h"
 
 #include "core/error.h"
+#include "core/process_group.h"
+#include "image/metrics.h"
 
 namespace vslcuts {
 
@@ -17,6 +19,11 @@ bool resolveRun(const Scene& scene, MethodParams& mp, RenderParams& rp, int iter
   setProgressive(mp, progressive);
   mp.width = rp.width;
   mp.height = rp.height;
+  mp.trace.seed = rp.seed;
+  mp.trace.threads = rp.threads;
+  mp.trace.processes = rp.processes;
+  // Preparation progress bars (MRCS rows) on rank 0 only.
+  mp.quiet = rp.quiet || (rp.processes && rp.processes->rank() != 0);
   mp.budgetIterations = progressive ? iterations : 1;
   mp.budgetSeconds = rp.timeBudget;
   mp.iterationSpp = rp.spp;
@@ -57,6 +64,30 @@ RunOutcome prepareAndRender(const Scene& scene, const MethodParams& mp, const Re
   if (progressive) r.prepare = r.source->lastPrepare();
   r.used = progressive ? r.source->current() : r.integrator.get();
   return r;
+}
+
+std::function<void(const Image&, IterationRecord&)> scoreIterations(
+    const Image* reference, std::function<void(const Image&, IterationRecord&)> then) {
+  if (!reference && !then) return {};
+  return [reference, then = std::move(then)](const Image& mean, IterationRecord& rec) {
+    if (reference) {
+      ImageMetrics m = compareImages(mean, *reference);
+      rec.relMse = m.relMse;
+      rec.meanRatio = m.meanRatio;
+    }
+    if (then) then(mean, rec);
+  };
+}
+
+RunRecord runRecord(const Scene& scene, const RunOutcome& run, const nlohmann::json& params) {
+  RunRecord rec;
+  rec.scene = &scene;
+  rec.integrator = run.used;
+  rec.params = params;
+  rec.prepare = run.prepare;
+  rec.output = &run.out;
+  rec.prepareSeconds = run.prepareSeconds;
+  return rec;
 }
 
 nlohmann::json runParams(const Scene& scene, const MethodParams& mp, const RenderParams& rp, const RenderOutput& out,

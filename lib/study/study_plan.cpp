@@ -94,16 +94,13 @@ Plan planStudy(const StudyParams& p, int width, int height) {
           r.curve = cell.curve;
           r.mp.method = m;
           r.mp.trace.count = n;
-          r.mp.trace.seed = p.seed;
           r.rp.spp = spp;
           r.rp.seed = p.seed;
           plan.runs.push_back(r);
           if (p.progressiveTime > 0) {
             r.name = name + "_progressive_" + fmt(p.progressiveTime) + "s";
-            r.progressive = true;
-            setProgressive(r.mp, true);  // its defaults, as `render --time` on a many-light method
+            r.progressive = true;  // as `render --time` on a many-light method (resolveRun)
             r.rp.timeBudget = p.progressiveTime;
-            r.rp.iterations = 0;
             plan.runs.push_back(r);
           }
         }
@@ -116,23 +113,22 @@ StudyRun executeRun(const StudyParams& p, const Scene& scene, const Image& ref, 
   MethodParams& mp = spec.mp;
   RenderParams& rp = spec.rp;
   rp.width = ref.width, rp.height = ref.height, rp.threads = p.threads, rp.quiet = p.quiet;
-  mp.width = ref.width, mp.height = ref.height, mp.quiet = p.quiet;
-  mp.trace.threads = p.threads;
+  rp.sampler = p.sampler;
+  mp.path = p.path;
+  // The CLI's and Python's rules (integrator/run.h): a progressive run's defaults and budget (the
+  // iterations a time budget holds), the image's aspect for view culling, the seed and threads.
+  const bool progressive = resolveRun(scene, mp, rp, spec.progressive ? 0 : 1);
+  if (progressive != spec.progressive) throw Error("study: " + spec.name + ": the plan and resolveRun disagree");
   auto t0 = std::chrono::steady_clock::now();
   std::vector<std::pair<double, double>> iterationCurve;
   if (spec.progressive)
-    rp.onIteration = [&](const Image& mean, IterationRecord& rec) {
-      ImageMetrics m = compareImages(mean, ref);
-      rec.relMse = m.relMse;
-      rec.meanRatio = m.meanRatio;
-      iterationCurve.push_back({rec.elapsed, std::max(m.relMse, 1e-12)});
-    };
+    rp.onIteration = scoreIterations(&ref, [&](const Image&, IterationRecord& rec) {
+      iterationCurve.push_back({rec.elapsed, std::max(rec.relMse, 1e-12)});
+    });
   RunOutcome outcome = prepareAndRender(scene, mp, rp, spec.progressive, p.radiusAlpha);  // integrator/run.h
   double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  const double prepSecs = outcome.prepareSeconds;
   RenderOutput& out = outcome.out;
   const nlohmann::json& prep = outcome.prepare;
-  const Integrator& used = *outcome.used;
   StudyRun run;
   run.name = spec.name;
   run.method = mp.method;
@@ -143,16 +139,7 @@ StudyRun executeRun(const StudyParams& p, const Scene& scene, const Image& ref, 
   run.curve = spec.curve.empty() ? mp.method : spec.curve;
   // A progressive run is a curve of its own (its iterations).
   if (spec.progressive) run.curve += " progressive " + std::to_string(mp.trace.count) + " lights";
-  run.params = toJson(mp);
-  if (spec.progressive) {
-    run.params["progressive"] = true;
-    run.params["radius_alpha"] = p.radiusAlpha;
-    run.params["iterations"] = out.stats.iterations.size();
-    run.params["spp_per_iteration"] = rp.spp;
-  }
-  run.params["spp"] = out.stats.spp;
-  run.params["time_budget"] = rp.timeBudget;
-  run.params["seed"] = rp.seed;
+  run.params = runParams(scene, mp, rp, out, spec.progressive, p.radiusAlpha);  // as render's
   run.seconds = secs;
   run.metrics = compareImages(out.color, ref);
   for (const std::string& w : prepareWarnings(prep)) {
@@ -161,13 +148,7 @@ StudyRun executeRun(const StudyParams& p, const Scene& scene, const Image& ref, 
   }
   if (out.stats.nonFinite > 0)
     run.warnings.push_back(std::to_string(out.stats.nonFinite) + " non-finite samples rejected");
-  RunRecord rec;
-  rec.scene = &scene;
-  rec.integrator = &used;
-  rec.params = run.params;
-  rec.prepare = prep;
-  rec.output = &out;
-  rec.prepareSeconds = prepSecs;
+  RunRecord rec = runRecord(scene, outcome, run.params);  // integrator/run.h
   rec.warnings = run.warnings;
   run.stats = runJson(rec);
   log.info("study: " + spec.name + ": " + fmt(secs) + " s, relMSE " + fmt(run.metrics.relMse));

@@ -414,21 +414,9 @@ py::dict renderScene(const PyScene& s, const std::string& method, int width, int
   std::optional<Image> reference;
   if (!referenceArg.is_none())
     reference = fromArray(referenceArg.cast<py::array_t<float, py::array::c_style | py::array::forcecast>>());
-  auto toPython = reporter.iterationCallback(onIteration);
-  if (reference || toPython)
-    rp.onIteration = [&reference, toPython](const Image& mean, IterationRecord& rec) {
-      if (reference) {
-        ImageMetrics m = compareImages(mean, *reference);
-        rec.relMse = m.relMse;
-        rec.meanRatio = m.meanRatio;
-      }
-      if (toPython) toPython(mean, rec);
-    };
+  rp.onIteration = scoreIterations(reference ? &*reference : nullptr, reporter.iterationCallback(onIteration));
   mp.path.maxDepth = maxDepth;
   mp.path.rrDepth = rrDepth;
-  mp.trace.seed = mp.traced ? mp.traced->identity["seed"].get<uint64_t>() : seed;
-  mp.trace.threads = threads;
-  mp.quiet = quiet;
   // The CLI's defaults and rules (integrator/run.h): 512 on the long side at the camera's
   // aspect, the method's spp, progressive under a time budget.
   // Renders with their own camera take the scene alone, and put its camera back after.
@@ -452,7 +440,8 @@ py::dict renderScene(const PyScene& s, const std::string& method, int width, int
     swap.saved = s.scene->camera;
     s.scene->camera = *own;
   }
-  const bool progressive = resolveRun(*s.scene, mp, rp, iterations);
+  const bool progressive = resolveRun(*s.scene, mp, rp, iterations);           // the seed, threads and quiet too
+  if (mp.traced) mp.trace.seed = mp.traced->identity["seed"].get<uint64_t>();  // the light set's own
   if (reference && (reference->width != rp.width || reference->height != rp.height))
     throw py::value_error("render(): the reference is " + std::to_string(reference->width) + "x" +
                           std::to_string(reference->height) + " but the render is " + std::to_string(rp.width) + "x" +
@@ -497,24 +486,15 @@ py::dict renderScene(const PyScene& s, const std::string& method, int width, int
   // without marking it, but the image is partial all the same.
   if (reporter.cancelled()) out.stats.interrupted = true;
   const nlohmann::json& prep = run.prepare;
-  const double prepSeconds = run.prepareSeconds;
-  const Integrator& used = *run.used;
 
   nlohmann::json params = runParams(*s.scene, mp, rp, out, progressive, radiusAlpha);
   if (own) params["camera"] = {{"matrix", cameraMatrix(*own)}, {"yfov_degrees", own->yfov * 180.0 / kPi}};
-  RunRecord rec;
-  rec.scene = s.scene.get();
-  rec.integrator = &used;
-  rec.params = params;
-  rec.prepare = prep;
-  rec.output = &out;
+  RunRecord rec = runRecord(*s.scene, run, params);  // integrator/run.h: the CLI's --stats record
   rec.loadSeconds = s.loadSeconds;
-  rec.prepareSeconds = prepSeconds;
   rec.warnings = s.warnings;
   for (const auto& w : prepareWarnings(prep)) rec.warnings.push_back(w);
+  rec.memory = &mem;
   nlohmann::json stats = runJson(rec);
-  stats["memory"]["estimate"] = mem.total();
-  stats["interrupted"] = out.stats.interrupted;
 
   py::dict r;
   r["rgb"] = toArray(std::move(out.color));
@@ -538,7 +518,8 @@ void runStudyPy(const py::object& sceneArg, const std::string& reference, double
                 const std::optional<std::vector<std::string>>& methodsList,
                 const std::optional<std::vector<double>>& ptTimes, const std::optional<std::vector<size_t>>& lights,
                 const std::optional<std::vector<int>>& spps, double progressiveTime, double radiusAlpha, uint64_t seed,
-                int threads, bool quiet, const std::string& out, const py::kwargs& options) {
+                const std::string& sampler, int maxDepth, int rrDepth, int threads, bool quiet, const std::string& out,
+                const py::kwargs& options) {
   StudyParams sp;
   if (py::isinstance<PyScene>(sceneArg)) {
     const PyScene& s = sceneArg.cast<const PyScene&>();
@@ -567,6 +548,11 @@ void runStudyPy(const py::object& sceneArg, const std::string& reference, double
   sp.progressiveTime = progressiveTime;
   sp.radiusAlpha = radiusAlpha;
   sp.seed = seed;
+  if (sampler != "sobol" && sampler != "independent")
+    throw py::value_error("sampler must be 'sobol' or 'independent', not '" + sampler + "'");
+  sp.sampler = samplerFromName(sampler);
+  sp.path.maxDepth = maxDepth;
+  sp.path.rrDepth = rrDepth;
   sp.threads = threads;
   sp.quiet = quiet;
   sp.outDir = out;
@@ -686,8 +672,8 @@ PYBIND11_MODULE(_vslcuts, m) {
         py::arg("max_depth"), py::arg("rr_depth"));
   m.def("_study", &runStudyPy, py::arg("scene"), py::arg("reference"), py::arg("make_reference"), py::arg("width"),
         py::arg("height"), py::arg("methods"), py::arg("pt_times"), py::arg("lights"), py::arg("spps"),
-        py::arg("progressive_time"), py::arg("radius_alpha"), py::arg("seed"), py::arg("threads"), py::arg("quiet"),
-        py::arg("out"));
+        py::arg("progressive_time"), py::arg("radius_alpha"), py::arg("seed"), py::arg("sampler"), py::arg("max_depth"),
+        py::arg("rr_depth"), py::arg("threads"), py::arg("quiet"), py::arg("out"));
   m.def(
       "methods", [] { return fromJson(methodsJson()); },
       "Every method: name, light kind, gatherer, default spp, help and its options (key, type, range or "
