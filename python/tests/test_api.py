@@ -393,7 +393,7 @@ def test_a_light_set_refuses_what_it_was_not_traced_for():
         vslcuts.render(scene, "vpl-cuts", width=4, height=4, spp=1, iterations=3, light_set=ls)
     with pytest.raises(TypeError, match="light_set must be a vslcuts.LightSet"):
         vslcuts.render(scene, "vpl-cuts", width=4, height=4, spp=1, light_set=[1, 2])
-    with pytest.raises(ValueError, match="kind must be 'vsl' or 'vpl'"):
+    with pytest.raises(ValueError, match="kind must be one of 'vpl', 'vsl'"):
         vslcuts.trace_lights(scene, 100, "photons")
 
 

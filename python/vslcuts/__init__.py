@@ -352,8 +352,9 @@ def trace_lights(scene, count=10000, kind="vsl", *, seed=0, max_depth=-1, rr_dep
     f = "trace_lights"
     if not isinstance(scene, Scene):
         scene = load_scene(scene)
-    if kind not in ("vsl", "vpl"):
-        raise ValueError("trace_lights(): kind must be 'vsl' or 'vpl', got %r" % (kind,))
+    kinds = sorted({m["kind"] for m in _vslcuts.methods() if m.get("kind")})  # the registry's light kinds
+    if kind not in kinds:
+        raise ValueError("trace_lights(): kind must be one of %s, got %r" % (", ".join(repr(k) for k in kinds), kind))
     count = _int("count", _plain(count), 1, 1 << 40, f)
     seed = _int("seed", _plain(seed), 0, 2 ** 64 - 1, f)
     max_depth = _int("max_depth", _plain(max_depth), -1, _vslcuts._max_bounces, f, " (-1: unlimited)")
